@@ -1,0 +1,12 @@
+//! A generic, allocation-free-in-the-hot-loop toolkit for partially observable Markov decision
+//! processes: small separate interfaces for the problem ([`Pomdp`], [`ObservationModel`]), the
+//! belief ([`Belief`], [`Updater`]), the planner ([`Planner`], [`Policy`]) and the simulation
+//! loop ([`simulate()`]), with particle filters, the online solvers POMCP and POMCPOW, and
+//! the classic test problems Tiger, RockSample and SimpleLightDark to check them on. It knows
+//! nothing of driving; `mergeplan` builds its merge planner on it.
+
+pub mod model;
+pub mod simulate;
+
+pub use model::{Belief, ObservationModel, Planner, Policy, Pomdp, RandomPolicy, Step, Updater};
+pub use simulate::{History, HistoryStep, simulate};
