@@ -6,7 +6,10 @@
 //! nothing of driving; `mergeplan` builds its merge planner on it.
 
 pub mod model;
+pub mod particle;
+pub mod problems;
 pub mod simulate;
+pub mod solvers;
 
 pub use model::{Belief, ObservationModel, Planner, Policy, Pomdp, RandomPolicy, Step, Updater};
 pub use simulate::{History, HistoryStep, simulate};

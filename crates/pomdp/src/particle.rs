@@ -1,0 +1,1 @@
+//! Particle beliefs and particle filters.

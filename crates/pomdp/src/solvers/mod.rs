@@ -1,0 +1,1 @@
+//! Online tree-search solvers.
