@@ -1,1 +1,6 @@
-//! mergeplan
+//! Uncertainty-aware online merge planning: the freeway-merge POMDP of Kruse et al. solved
+//! online by POMCPOW, with the trailing driver's cooperation level estimated by a particle
+//! filter, the five strategies of the paper's experiment, and the experiment itself with its
+//! table and plots. Built on the generic [`pomdp`] toolkit and the [`traffic`] world.
+
+pub mod record;

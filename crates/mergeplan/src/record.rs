@@ -1,0 +1,182 @@
+//! The records one trial produces: a per-trial summary row (one line of `trials.csv`) and the
+//! per-step trace (`trace.csv`). Trials produce these; aggregation and reports consume them.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// The five ego strategies of the experiment (model.md section 5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StrategyName {
+    /// Particle filter over c + POMCPOW; root states take c from the particles.
+    Learned,
+    /// POMCPOW assuming c = 0 (never cooperates).
+    Fixed0,
+    /// POMCPOW assuming c = 1 (always cooperates).
+    Fixed1,
+    /// POMCPOW knowing the true c.
+    Oracle,
+    /// Stochastic IDM ego, no planner.
+    Sidm,
+}
+
+impl StrategyName {
+    /// All strategies, in report order.
+    pub const ALL: [StrategyName; 5] = [
+        StrategyName::Learned,
+        StrategyName::Fixed0,
+        StrategyName::Fixed1,
+        StrategyName::Oracle,
+        StrategyName::Sidm,
+    ];
+
+    /// The lowercase name used on the command line and in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StrategyName::Learned => "learned",
+            StrategyName::Fixed0 => "fixed0",
+            StrategyName::Fixed1 => "fixed1",
+            StrategyName::Oracle => "oracle",
+            StrategyName::Sidm => "sidm",
+        }
+    }
+}
+
+impl fmt::Display for StrategyName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Error for an unknown strategy name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown strategy `{0}`: expected one of learned, fixed0, fixed1, oracle, sidm")]
+pub struct UnknownStrategy(pub String);
+
+impl FromStr for StrategyName {
+    type Err = UnknownStrategy;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        StrategyName::ALL
+            .into_iter()
+            .find(|n| n.as_str() == s)
+            .ok_or_else(|| UnknownStrategy(s.to_string()))
+    }
+}
+
+/// What identifies one trial: with common random numbers, trials with the same `trial_id`
+/// (and so the same `seed`) see the same initial jitter and world noise under every strategy.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialSpec {
+    /// Strategy driving the ego.
+    pub strategy: StrategyName,
+    /// True cooperation level of the trailing driver.
+    pub c_true: f64,
+    /// Index of the trial within the experiment.
+    pub trial_id: u64,
+    /// Seed of the world (jitter, driver parameters, noise); the agent's own stream is derived
+    /// from it and the strategy.
+    pub seed: u64,
+}
+
+/// One line of `trials.csv`: everything the aggregate report needs about one trial.
+///
+/// `min_ttc` is `inf` when the ego and the trailing car never close on each other;
+/// `time_to_merge` is empty when the ego never reached the merge point; `final_c_estimate`
+/// is empty for strategies without an estimator.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialRecord {
+    /// Strategy driving the ego.
+    pub strategy: StrategyName,
+    /// True cooperation level of the trailing driver.
+    pub c_true: f64,
+    /// Index of the trial within the experiment.
+    pub trial_id: u64,
+    /// World seed of the trial.
+    pub seed: u64,
+    /// The safety layer fired or the ego-trailing distance fell below d_safety.
+    pub hard_brake: bool,
+    /// Time of the first hard brake, s.
+    pub hard_brake_time: Option<f64>,
+    /// The vehicles' rectangles overlapped.
+    pub collision: bool,
+    /// Minimum time-to-collision between ego and trailing car, s (projected on the main lane).
+    pub min_ttc: f64,
+    /// Time until the ego reached the merge point, s.
+    pub time_to_merge: Option<f64>,
+    /// Sum of gamma^t r_t under the paper's reward, per planner step.
+    pub discounted_return: f64,
+    /// Sum of r_t.
+    pub undiscounted_return: f64,
+    /// Maximum |a| of the ego, m/s^2.
+    pub max_abs_accel: f64,
+    /// Maximum |j| of the ego, m/s^3.
+    pub max_abs_jerk: f64,
+    /// Estimated c (posterior mean) at the end of the trial.
+    pub final_c_estimate: Option<f64>,
+    /// Median planning time per step, ms.
+    pub plan_ms_median: f64,
+    /// Maximum planning time per step, ms.
+    pub plan_ms_max: f64,
+    /// Mean tree iterations per planning step.
+    pub iterations_mean: f64,
+    /// Planner steps simulated.
+    pub steps: u32,
+}
+
+/// The cooperation estimate at one step: posterior mean and the 90 % band.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EstimatePoint {
+    /// Simulation time, s.
+    pub time: f64,
+    /// Posterior mean of c.
+    pub mean: f64,
+    /// 5 % quantile.
+    pub q05: f64,
+    /// 95 % quantile.
+    pub q95: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strategy_names_round_trip_and_reject_unknown() {
+        for s in StrategyName::ALL {
+            assert_eq!(s.as_str().parse::<StrategyName>().unwrap(), s);
+        }
+        let err = "fixed2".parse::<StrategyName>().unwrap_err();
+        assert!(err.to_string().contains("fixed2"));
+    }
+
+    #[test]
+    fn trial_record_csv_round_trip_keeps_infinities_and_missing_values() {
+        let rec = TrialRecord {
+            strategy: StrategyName::Fixed1,
+            c_true: 0.0,
+            trial_id: 7,
+            seed: 42,
+            hard_brake: true,
+            hard_brake_time: Some(5.25),
+            collision: false,
+            min_ttc: f64::INFINITY,
+            time_to_merge: None,
+            discounted_return: -123.5,
+            undiscounted_return: -200.0,
+            max_abs_accel: 1.5,
+            max_abs_jerk: 0.6,
+            final_c_estimate: None,
+            plan_ms_median: 12.0,
+            plan_ms_max: 30.5,
+            iterations_mean: 1000.0,
+            steps: 80,
+        };
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.serialize(&rec).unwrap();
+        let bytes = w.into_inner().unwrap();
+        let mut r = csv::Reader::from_reader(bytes.as_slice());
+        let back: TrialRecord = r.deserialize().next().unwrap().unwrap();
+        assert_eq!(back, rec);
+    }
+}
