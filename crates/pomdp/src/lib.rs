@@ -13,3 +13,9 @@ pub mod solvers;
 
 pub use model::{Belief, ObservationModel, Planner, Policy, Pomdp, RandomPolicy, Step, Updater};
 pub use simulate::{History, HistoryStep, simulate};
+
+// Particle filters and classic problems.
+pub use particle::{
+    BootstrapFilter, FilterConfig, FilterError, FilterStats, NoPostProcess, ParticleBelief,
+    PostProcess, Recovery,
+};
