@@ -2,8 +2,15 @@
 //! RockSample(n, k) and SimpleLightDark. Each implements [`Pomdp`](crate::Pomdp) and
 //! [`ObservationModel`](crate::ObservationModel).
 
+pub mod lightdark;
+pub mod rocksample;
 pub mod tiger;
 
+pub use lightdark::SimpleLightDark;
+pub use rocksample::{
+    KnowledgeSync, PreferredActions, RockAction, RockKnowledge, RockObs, RockSample,
+    RockSampleRules, RockState,
+};
 pub use tiger::{Tiger, TigerAction, TigerExactBelief, TigerExactUpdater, TigerObs, TigerState};
 
 /// Invalid problem parameters.
