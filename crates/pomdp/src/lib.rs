@@ -19,3 +19,9 @@ pub use particle::{
     BootstrapFilter, FilterConfig, FilterError, FilterStats, NoPostProcess, ParticleBelief,
     PostProcess, Recovery,
 };
+// Online solvers.
+pub use solvers::{
+    ActionPrior, ActionStat, FinalAction, LeafEstimator, NoPrior, PlanInfo, PolicyRollout, Pomcp,
+    PomcpConfig, Pomcpow, PomcpowConfig, RandomRollout, SolverConfigError, StopReason,
+    ValueFunction, Widening,
+};

@@ -1,1 +1,638 @@
-//! Online tree-search solvers.
+//! Online Monte Carlo tree-search solvers: [`Pomcp`] (Silver & Veness 2010) for small
+//! discrete observation sets and [`Pomcpow`] (Sunberg & Kochenderfer 2018) for continuous
+//! observations, plus the pieces they share: the leaf estimators ([`LeafEstimator`]:
+//! [`RandomRollout`], [`PolicyRollout`], [`ValueFunction`]), the action priors
+//! ([`ActionPrior`], [`NoPrior`]), the planning record ([`PlanInfo`]) and the configuration
+//! error ([`SolverConfigError`]).
+//!
+//! Both solvers keep their search tree in flat `Vec`s of small node structs addressed by
+//! `u32` ids. The vectors are cleared, not freed, at the start of every planning call, so
+//! once the tree has reached its working size a call allocates only its [`PlanInfo`]. Every
+//! random draw comes from the `rng` handed to [`Planner::plan`](crate::Planner::plan): with
+//! a query budget (and no time budget) the same seed gives the same action and the same
+//! record, bit for bit.
+//!
+//! Shared conventions:
+//! - Node selection is MaxUCB: a child never tried (`n = 0`) is taken first (uniformly at
+//!   random among the untried); otherwise the child maximising
+//!   `Q + c * sqrt(ln(N + log_offset) / n)` is taken, exact ties broken uniformly at random.
+//!   `log_offset = 0` is the textbook rule; `log_offset = 1` is pomdp-py's
+//!   `Q + c*sqrt(ln(N+1)/n)`. When `N + log_offset <= 1` the exploration term is 0.
+//! - Depth: a simulation takes at most `depth_cap` steps from the root (tree and leaf
+//!   estimate together), where the cap is the smaller of `max_depth` and
+//!   [`depth_cap`]`(eps, gamma)` = `ceil(ln eps / ln gamma)`, the first depth at which
+//!   `gamma^d <= eps`.
+//! - Budget: iterations stop as soon as either `max_queries` iterations have run or
+//!   `max_time` has elapsed, both checked before every iteration.
+//! - The final action is the root child with the best `Q` (or the most visits, see
+//!   [`FinalAction`]) among the children with `n > 0`; ties go to the earlier child, which
+//!   for a fully expanded node is the earlier entry of [`Pomdp::actions`]. With no visited
+//!   child (for instance a budget of 0 queries) the first root child is returned, i.e.
+//!   `model.actions()[0]` unless an [`ActionPrior`] gave some action a count.
+
+mod pomcp;
+mod pomcpow;
+
+pub use pomcp::{Pomcp, PomcpConfig};
+pub use pomcpow::{Pomcpow, PomcpowConfig, Widening};
+
+use crate::model::{Policy, Pomdp};
+use rand::{Rng, RngExt};
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+/// Marks "no node" in the `u32` links of the flat trees.
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// A configuration value outside its allowed range.
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum SolverConfigError {
+    /// A numeric field is out of range (or NaN).
+    #[error("solver config: {field} = {value} is out of range (allowed: {allowed})")]
+    OutOfRange {
+        /// Name of the offending field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// The allowed range.
+        allowed: &'static str,
+    },
+    /// Neither a query budget nor a time budget was given, so planning would never stop.
+    #[error("solver config: no budget (set max_queries and/or max_time)")]
+    NoBudget,
+    /// Neither `eps` nor `max_depth` bounds the depth (or `eps` cannot, because gamma = 1).
+    #[error("solver config: no depth cap (eps = {eps:?}, gamma = {gamma}): set max_depth")]
+    NoDepthCap {
+        /// The configured eps.
+        eps: Option<f64>,
+        /// The model's discount.
+        gamma: f64,
+    },
+    /// The model has no actions, or more than `u32::MAX - 1`.
+    #[error("solver config: the model has {count} actions (allowed: 1..=4294967294)")]
+    ActionCount {
+        /// `model.actions().len()`.
+        count: usize,
+    },
+}
+
+/// How the action is chosen from the root once the search has stopped.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FinalAction {
+    /// Highest `Q` among the visited root children (the paper's choice).
+    #[default]
+    BestQ,
+    /// Most visits among the root children.
+    MostVisited,
+}
+
+/// Why a planning call stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// `max_queries` iterations were run.
+    Queries,
+    /// `max_time` had elapsed.
+    Time,
+}
+
+/// Statistics of one action at the root after the search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActionStat<A> {
+    /// The action.
+    pub action: A,
+    /// Visit count `N(root, a)` (prior counts included).
+    pub n: u32,
+    /// Value estimate `Q(root, a)`.
+    pub q: f64,
+}
+
+/// The record of one planning call.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanInfo<A> {
+    /// Tree queries (simulations from the root) that were run.
+    pub iterations: u64,
+    /// Wall-clock time of the whole call.
+    pub elapsed: Duration,
+    /// Why the search stopped.
+    pub stopped_by: StopReason,
+    /// The depth cap in force (steps per simulation, tree plus leaf estimate).
+    pub depth_cap: usize,
+    /// Deepest observation node created, in steps from the root (0: only the root).
+    pub tree_depth: usize,
+    /// Observation (history) nodes in the tree, root included.
+    pub obs_nodes: usize,
+    /// Action nodes in the tree.
+    pub action_nodes: usize,
+    /// Root statistics, one entry per root child in tree order.
+    pub root: Vec<ActionStat<A>>,
+}
+
+impl<A> PlanInfo<A> {
+    /// Same search, ignoring the wall-clock time: what "same seed, same result" promises.
+    pub fn same_search(&self, other: &Self) -> bool
+    where
+        A: PartialEq,
+    {
+        self.iterations == other.iterations
+            && self.stopped_by == other.stopped_by
+            && self.depth_cap == other.depth_cap
+            && self.tree_depth == other.tree_depth
+            && self.obs_nodes == other.obs_nodes
+            && self.action_nodes == other.action_nodes
+            && self.root.len() == other.root.len()
+            && self
+                .root
+                .iter()
+                .zip(&other.root)
+                .all(|(a, b)| a.action == b.action && a.n == b.n && a.q.to_bits() == b.q.to_bits())
+    }
+}
+
+/// Estimates the value of a state at a leaf of the search tree.
+///
+/// `steps` (at least 1) is how many steps are left before the depth cap; the estimate is of
+/// the discounted return `sum_{k < steps} gamma^k r_k` from `s`. It is never called on a
+/// terminal state nor at the cap. Implementations: [`RandomRollout`], [`PolicyRollout`],
+/// [`ValueFunction`].
+pub trait LeafEstimator<M: Pomdp> {
+    /// Value estimate of `s` with `steps` steps to go.
+    fn estimate<R: Rng + ?Sized>(
+        &mut self,
+        model: &M,
+        s: &M::State,
+        steps: usize,
+        rng: &mut R,
+    ) -> f64;
+}
+
+/// Runs `policy` from `s` for at most `steps` steps (stopping at a terminal state) and
+/// returns the discounted return.
+#[inline]
+fn rollout<M, R, F>(model: &M, s: &M::State, steps: usize, rng: &mut R, mut policy: F) -> f64
+where
+    M: Pomdp,
+    R: Rng + ?Sized,
+    F: FnMut(&M, &M::State, &mut R) -> M::Action,
+{
+    if steps == 0 {
+        return 0.0;
+    }
+    let gamma = model.discount();
+    let a = policy(model, s, rng);
+    let first = model.step(s, &a, rng);
+    let mut total = first.reward;
+    let mut state = first.state;
+    let mut discount = gamma;
+    for _ in 1..steps {
+        if model.is_terminal(&state) {
+            break;
+        }
+        let a = policy(model, &state, rng);
+        let step = model.step(&state, &a, rng);
+        total += discount * step.reward;
+        discount *= gamma;
+        state = step.state;
+    }
+    total
+}
+
+/// Leaf estimate by a rollout with uniformly random actions ([`Pomdp::sample_action`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RandomRollout;
+
+impl<M: Pomdp> LeafEstimator<M> for RandomRollout {
+    #[inline]
+    fn estimate<R: Rng + ?Sized>(
+        &mut self,
+        model: &M,
+        s: &M::State,
+        steps: usize,
+        rng: &mut R,
+    ) -> f64 {
+        rollout(model, s, steps, rng, |m, _, r| m.sample_action(r))
+    }
+}
+
+/// Leaf estimate by a rollout of a state-feedback [`Policy`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PolicyRollout<P>(pub P);
+
+impl<M: Pomdp, P: Policy<M>> LeafEstimator<M> for PolicyRollout<P> {
+    #[inline]
+    fn estimate<R: Rng + ?Sized>(
+        &mut self,
+        model: &M,
+        s: &M::State,
+        steps: usize,
+        rng: &mut R,
+    ) -> f64 {
+        let policy = &self.0;
+        rollout(model, s, steps, rng, |m, st, r| policy.action(m, st, r))
+    }
+}
+
+/// Leaf estimate by a value function `f(model, s, steps)`, for instance a heuristic or an
+/// offline solution; `ValueFunction(|_, _, _| 0.0)` turns leaf estimates off.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ValueFunction<F>(pub F);
+
+impl<M, F> LeafEstimator<M> for ValueFunction<F>
+where
+    M: Pomdp,
+    F: FnMut(&M, &M::State, usize) -> f64,
+{
+    #[inline]
+    fn estimate<R: Rng + ?Sized>(
+        &mut self,
+        model: &M,
+        s: &M::State,
+        steps: usize,
+        _rng: &mut R,
+    ) -> f64 {
+        (self.0)(model, s, steps)
+    }
+}
+
+/// Prior knowledge for new action nodes: an initial visit count `n0` and value `q0`
+/// (Silver & Veness's "preferred actions": e.g. `(10, 1.0)` for a preferred action and
+/// `(0, 0.0)` otherwise).
+///
+/// Called once per action node when it is created, with the state of the simulation that
+/// created it. The parent's count `N(h)` starts at the sum of its children's `n0`, so that
+/// `N(h) = sum_a N(h, a)` always holds. A non-finite `q0` is ignored (the node starts at
+/// `(0, 0)`). Closures `FnMut(&M, &M::State, &M::Action) -> (u32, f64)` implement it.
+pub trait ActionPrior<M: Pomdp> {
+    /// `(n0, q0)` for action `a` at a new node reached with state `s`.
+    fn prior(&mut self, model: &M, s: &M::State, a: &M::Action) -> (u32, f64);
+}
+
+/// No prior knowledge: every action node starts at `n = 0`, `Q = 0`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoPrior;
+
+impl<M: Pomdp> ActionPrior<M> for NoPrior {
+    #[inline(always)]
+    fn prior(&mut self, _: &M, _: &M::State, _: &M::Action) -> (u32, f64) {
+        (0, 0.0)
+    }
+}
+
+impl<M, F> ActionPrior<M> for F
+where
+    M: Pomdp,
+    F: FnMut(&M, &M::State, &M::Action) -> (u32, f64),
+{
+    #[inline]
+    fn prior(&mut self, model: &M, s: &M::State, a: &M::Action) -> (u32, f64) {
+        self(model, s, a)
+    }
+}
+
+/// Calls the prior and drops a non-finite value.
+#[inline(always)]
+pub(crate) fn checked_prior<M: Pomdp, P: ActionPrior<M>>(
+    prior: &mut P,
+    model: &M,
+    s: &M::State,
+    a: &M::Action,
+) -> (u32, f64) {
+    let (n0, q0) = prior.prior(model, s, a);
+    if q0.is_finite() { (n0, q0) } else { (0, 0.0) }
+}
+
+/// The depth cap implied by `eps` and `gamma`: the smallest `d >= 0` with `gamma^d <= eps`,
+/// i.e. `ceil(ln eps / ln gamma)` (with a 1e-9 tolerance so that exact powers such as
+/// `eps = 0.25, gamma = 0.5` give 2, not 3).
+///
+/// Errors when `eps` is not in (0, 1), `gamma` not in (0, 1], or `gamma = 1` (no finite cap).
+///
+/// ```
+/// assert_eq!(pomdp::solvers::depth_cap(0.01, 0.95).unwrap(), 90);
+/// ```
+pub fn depth_cap(eps: f64, gamma: f64) -> Result<usize, SolverConfigError> {
+    check_range("eps", eps, eps > 0.0 && eps < 1.0, "(0, 1)")?;
+    check_range("gamma", gamma, gamma > 0.0 && gamma <= 1.0, "(0, 1]")?;
+    if gamma == 1.0 {
+        return Err(SolverConfigError::NoDepthCap {
+            eps: Some(eps),
+            gamma,
+        });
+    }
+    let d = (eps.ln() / gamma.ln() - 1e-9).ceil().max(0.0);
+    if d >= u32::MAX as f64 {
+        return Err(SolverConfigError::NoDepthCap {
+            eps: Some(eps),
+            gamma,
+        });
+    }
+    Ok(d as usize)
+}
+
+pub(crate) fn check_range(
+    field: &'static str,
+    value: f64,
+    ok: bool,
+    allowed: &'static str,
+) -> Result<(), SolverConfigError> {
+    // `ok` is computed with comparisons that are false for NaN, so NaN always fails.
+    if ok {
+        Ok(())
+    } else {
+        Err(SolverConfigError::OutOfRange {
+            field,
+            value,
+            allowed,
+        })
+    }
+}
+
+/// The fields both solvers share, validated together.
+pub(crate) struct Common {
+    pub exploration: f64,
+    pub ucb_log_offset: f64,
+    pub eps: Option<f64>,
+    pub max_depth: Option<usize>,
+    pub max_queries: Option<u64>,
+    pub max_time: Option<Duration>,
+}
+
+impl Common {
+    /// Validates and returns the depth cap for a model with discount `gamma` and
+    /// `num_actions` actions.
+    pub fn validate(&self, gamma: f64, num_actions: usize) -> Result<usize, SolverConfigError> {
+        check_range(
+            "exploration",
+            self.exploration,
+            self.exploration >= 0.0 && self.exploration.is_finite(),
+            "finite, >= 0",
+        )?;
+        check_range(
+            "ucb_log_offset",
+            self.ucb_log_offset,
+            self.ucb_log_offset >= 0.0 && self.ucb_log_offset.is_finite(),
+            "finite, >= 0",
+        )?;
+        check_range("gamma", gamma, gamma > 0.0 && gamma <= 1.0, "(0, 1]")?;
+        if let Some(d) = self.max_depth {
+            check_range("max_depth", d as f64, d >= 1, ">= 1")?;
+        }
+        if self.max_queries.is_none() && self.max_time.is_none() {
+            return Err(SolverConfigError::NoBudget);
+        }
+        if num_actions == 0 || num_actions >= NONE as usize {
+            return Err(SolverConfigError::ActionCount { count: num_actions });
+        }
+        let from_eps = match self.eps {
+            Some(eps) if gamma < 1.0 => Some(depth_cap(eps, gamma)?),
+            Some(eps) => {
+                check_range("eps", eps, eps > 0.0 && eps < 1.0, "(0, 1)")?;
+                None
+            }
+            None => None,
+        };
+        match (from_eps, self.max_depth) {
+            (Some(a), Some(b)) => Ok(a.min(b)),
+            (Some(a), None) => Ok(a),
+            (None, Some(b)) => Ok(b),
+            (None, None) => Err(SolverConfigError::NoDepthCap {
+                eps: self.eps,
+                gamma,
+            }),
+        }
+    }
+}
+
+/// Tracks the query and time budget of one planning call.
+pub(crate) struct Budget {
+    start: Instant,
+    max_queries: u64,
+    max_time: Option<Duration>,
+}
+
+impl Budget {
+    pub fn new(start: Instant, max_queries: Option<u64>, max_time: Option<Duration>) -> Self {
+        Budget {
+            start,
+            max_queries: max_queries.unwrap_or(u64::MAX),
+            max_time,
+        }
+    }
+
+    /// `Some(reason)` once the budget is used up after `done` iterations.
+    #[inline]
+    pub fn exhausted(&self, done: u64) -> Option<StopReason> {
+        if done >= self.max_queries {
+            return Some(StopReason::Queries);
+        }
+        match self.max_time {
+            Some(t) if self.start.elapsed() >= t => Some(StopReason::Time),
+            _ => None,
+        }
+    }
+}
+
+/// The UCB exploration numerator `ln(N + offset)`, 0 when the argument is at most 1.
+#[inline(always)]
+pub(crate) fn ucb_log(total_n: u32, offset: f64) -> f64 {
+    let x = total_n as f64 + offset;
+    if x > 1.0 { x.ln() } else { 0.0 }
+}
+
+/// MaxUCB over `children`, given as `(id, n, q)`: an untried child (n = 0) first, uniformly
+/// among the untried; else the largest `q + c*sqrt(ln_n/n)`, exact ties uniformly at random.
+/// `children` must not be empty. The iterator is walked twice when there are untried
+/// children, so that one random draw picks among them.
+#[inline(always)]
+pub(crate) fn select_ucb<I, R>(children: I, ln_n: f64, c: f64, rng: &mut R) -> u32
+where
+    I: Iterator<Item = (u32, u32, f64)> + Clone,
+    R: Rng + ?Sized,
+{
+    let mut untried = 0u32;
+    let mut best = NONE;
+    let mut best_score = f64::NEG_INFINITY;
+    let mut ties = 0u32;
+    for (id, n, q) in children.clone() {
+        if n == 0 {
+            untried += 1;
+            continue;
+        }
+        if untried > 0 {
+            continue;
+        }
+        let score = q + c * (ln_n / n as f64).sqrt();
+        if score > best_score || best == NONE {
+            best_score = score;
+            best = id;
+            ties = 1;
+        } else if score == best_score {
+            ties += 1;
+            if rng.random_range(0..ties) == 0 {
+                best = id;
+            }
+        }
+    }
+    if untried > 0 {
+        let mut k = if untried == 1 {
+            0
+        } else {
+            rng.random_range(0..untried)
+        };
+        for (id, n, _) in children {
+            if n == 0 {
+                if k == 0 {
+                    return id;
+                }
+                k -= 1;
+            }
+        }
+    }
+    best
+}
+
+/// The final action's child among `(id, n, q)`: best `q` (or most visits) among the
+/// children with `n > 0`, ties to the earlier; the first child if none was visited.
+pub(crate) fn select_final<I>(children: I, rule: FinalAction) -> u32
+where
+    I: Iterator<Item = (u32, u32, f64)>,
+{
+    let mut first = NONE;
+    let mut best = NONE;
+    let mut best_q = f64::NEG_INFINITY;
+    let mut best_n = 0u32;
+    for (id, n, q) in children {
+        if first == NONE {
+            first = id;
+        }
+        if n == 0 {
+            continue;
+        }
+        let better = match rule {
+            FinalAction::BestQ => best == NONE || q > best_q,
+            FinalAction::MostVisited => best == NONE || n > best_n,
+        };
+        if better {
+            best = id;
+            best_q = q;
+            best_n = n;
+        }
+    }
+    if best == NONE { first } else { best }
+}
+
+/// Weight of a bucket entry: a negative or non-finite likelihood counts as 0.
+#[inline(always)]
+pub(crate) fn sanitize_weight(w: f64) -> f64 {
+    if w.is_finite() && w > 0.0 { w } else { 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    fn kids(v: &[(u32, f64)]) -> impl Iterator<Item = (u32, u32, f64)> + Clone + '_ {
+        v.iter().enumerate().map(|(i, &(n, q))| (i as u32, n, q))
+    }
+
+    #[test]
+    fn ucb_formula_matches_hand_calculation() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+        // N = 3, children (n=2, Q=1) and (n=1, Q=0.5).
+        // c = 1: 1 + sqrt(ln3/2) = 1.7412 vs 0.5 + sqrt(ln3) = 1.5481 -> child 0.
+        // c = 2: 1 + 2*0.7412 = 2.4823 vs 0.5 + 2*1.0481 = 2.5963 -> child 1.
+        let v = [(2, 1.0), (1, 0.5)];
+        let ln3 = ucb_log(3, 0.0);
+        assert!((ln3 - 1.0986122886681098).abs() < 1e-15);
+        assert_eq!(select_ucb(kids(&v), ln3, 1.0, &mut rng), 0);
+        assert_eq!(select_ucb(kids(&v), ln3, 2.0, &mut rng), 1);
+        // Crossover c* solves 1 + c*0.74115 = 0.5 + c*1.04815: c* = 0.5/0.30700 = 1.6287.
+        assert_eq!(select_ucb(kids(&v), ln3, 1.62, &mut rng), 0);
+        assert_eq!(select_ucb(kids(&v), ln3, 1.64, &mut rng), 1);
+        // pomdp-py offset: ln(N+1) = ln 4; with c = 1.5: 1 + 1.5*sqrt(ln4/2) = 2.2488,
+        // 0.5 + 1.5*sqrt(ln4) = 2.2661 -> child 1, while ln 3 gives 2.1117 vs 2.0722 -> 0.
+        assert_eq!(select_ucb(kids(&v), ucb_log(3, 1.0), 1.5, &mut rng), 1);
+        assert_eq!(select_ucb(kids(&v), ucb_log(3, 0.0), 1.5, &mut rng), 0);
+    }
+
+    #[test]
+    fn ucb_log_is_zero_below_one() {
+        assert_eq!(ucb_log(0, 0.0), 0.0);
+        assert_eq!(ucb_log(1, 0.0), 0.0);
+        assert!((ucb_log(0, 1.0)).abs() < 1e-300);
+        assert!((ucb_log(1, 1.0) - std::f64::consts::LN_2).abs() < 1e-15);
+    }
+
+    #[test]
+    fn untried_child_goes_first() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        // Child 1 is untried; child 0 has a huge Q.
+        let v = [(5, 1e9), (0, 0.0), (3, 2.0)];
+        for _ in 0..100 {
+            assert_eq!(select_ucb(kids(&v), ucb_log(8, 0.0), 1.0, &mut rng), 1);
+        }
+    }
+
+    #[test]
+    fn untried_ties_are_random_and_cover_every_child() {
+        // Three untried among four: each must come up, with frequency near 1/3.
+        let v = [(0, 0.0), (4, 100.0), (0, 0.0), (0, 0.0)];
+        let mut counts = [0u32; 4];
+        for seed in 0..3000 {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            counts[select_ucb(kids(&v), ucb_log(4, 0.0), 1.0, &mut rng) as usize] += 1;
+        }
+        assert_eq!(counts[1], 0);
+        // Binomial(3000, 1/3): sd = 25.8; allow 5 sd around 1000.
+        for i in [0, 2, 3] {
+            assert!((counts[i] as i64 - 1000).abs() < 130, "{counts:?}");
+        }
+    }
+
+    #[test]
+    fn exact_ucb_ties_are_random_and_cover_every_child() {
+        // Children 0, 2 and 3 have the same (n, Q) and so the same score; child 1 is lower.
+        let v = [(3, 1.0), (3, 0.5), (3, 1.0), (3, 1.0)];
+        let mut counts = [0u32; 4];
+        for seed in 0..3000 {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            counts[select_ucb(kids(&v), ucb_log(12, 0.0), 1.0, &mut rng) as usize] += 1;
+        }
+        assert_eq!(counts[1], 0);
+        for i in [0, 2, 3] {
+            assert!((counts[i] as i64 - 1000).abs() < 130, "{counts:?}");
+        }
+    }
+
+    #[test]
+    fn final_action_rules() {
+        let v = [(0, 50.0), (4, 1.0), (9, 0.5), (4, 1.0)];
+        assert_eq!(select_final(kids(&v), FinalAction::BestQ), 1);
+        assert_eq!(select_final(kids(&v), FinalAction::MostVisited), 2);
+        let none = [(0, 0.0), (0, 0.0)];
+        assert_eq!(select_final(kids(&none), FinalAction::BestQ), 0);
+    }
+
+    #[test]
+    fn depth_cap_hand_values() {
+        // ln 0.01 / ln 0.95 = -4.605170 / -0.051293 = 89.78 -> 90.
+        assert_eq!(depth_cap(0.01, 0.95).unwrap(), 90);
+        // ln 0.1 / ln 0.5 = 3.32 -> 4; and 0.5^4 = 0.0625 <= 0.1 < 0.5^3 = 0.125.
+        assert_eq!(depth_cap(0.1, 0.5).unwrap(), 4);
+        // Exact power: 0.5^2 = 0.25.
+        assert_eq!(depth_cap(0.25, 0.5).unwrap(), 2);
+        assert!(matches!(
+            depth_cap(0.01, 1.0),
+            Err(SolverConfigError::NoDepthCap { .. })
+        ));
+        assert!(matches!(
+            depth_cap(f64::NAN, 0.9),
+            Err(SolverConfigError::OutOfRange { field: "eps", .. })
+        ));
+        assert!(matches!(
+            depth_cap(0.1, 0.0),
+            Err(SolverConfigError::OutOfRange { field: "gamma", .. })
+        ));
+    }
+}

@@ -1,0 +1,406 @@
+//! POMCP (Silver & Veness 2010): UCT over action-observation histories, with root states
+//! drawn from the belief, for problems with a small discrete observation set.
+
+use super::{
+    ActionPrior, ActionStat, Budget, Common, FinalAction, LeafEstimator, NONE, NoPrior, PlanInfo,
+    RandomRollout, SolverConfigError, checked_prior, select_final, select_ucb, ucb_log,
+};
+use crate::model::{Belief, Planner, Pomdp};
+use rand::Rng;
+use std::time::{Duration, Instant};
+
+/// Settings of [`Pomcp`]. Build with struct update syntax from [`Default`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct PomcpConfig {
+    /// UCB exploration constant `c` (finite, >= 0; default 1.0). Scale it with the range of
+    /// returns (Silver & Veness use the difference between the best and worst return).
+    pub exploration: f64,
+    /// `offset` in the UCB term `c*sqrt(ln(N + offset)/n)` (finite, >= 0; default 0.0).
+    /// 1.0 reproduces pomdp-py's `ln(N+1)`.
+    pub ucb_log_offset: f64,
+    /// Depth cap from discounting: simulations stop at the first depth `d` with
+    /// `gamma^d <= eps` (in (0, 1); default `Some(0.01)`). `None`: only `max_depth` applies.
+    pub eps: Option<f64>,
+    /// Depth cap in steps from the root (>= 1; default `None`). With `eps` too, the smaller
+    /// cap applies. At least one of the two must give a finite cap.
+    pub max_depth: Option<usize>,
+    /// Budget in tree queries (simulations) per planning call (default `Some(1000)`).
+    pub max_queries: Option<u64>,
+    /// Budget in wall-clock time per planning call (default `None`). With both budgets the
+    /// search stops at whichever runs out first; at least one must be set.
+    pub max_time: Option<Duration>,
+    /// How the action is picked from the root (default best Q).
+    pub final_action: FinalAction,
+}
+
+impl Default for PomcpConfig {
+    fn default() -> Self {
+        PomcpConfig {
+            exploration: 1.0,
+            ucb_log_offset: 0.0,
+            eps: Some(0.01),
+            max_depth: None,
+            max_queries: Some(1000),
+            max_time: None,
+            final_action: FinalAction::BestQ,
+        }
+    }
+}
+
+impl PomcpConfig {
+    fn common(&self) -> Common {
+        Common {
+            exploration: self.exploration,
+            ucb_log_offset: self.ucb_log_offset,
+            eps: self.eps,
+            max_depth: self.max_depth,
+            max_queries: self.max_queries,
+            max_time: self.max_time,
+        }
+    }
+
+    /// Checks every field against `model` (its discount and action count) and returns the
+    /// depth cap.
+    pub fn validate<M: Pomdp>(&self, model: &M) -> Result<usize, SolverConfigError> {
+        self.common()
+            .validate(model.discount(), model.actions().len())
+    }
+}
+
+/// A history node: reached by an observation from its parent action node.
+#[derive(Clone, Copy, Debug)]
+struct HNode {
+    /// Visits `N(h)`.
+    n: u32,
+    /// Id of the first of its `|A|` consecutive action nodes.
+    first_action: u32,
+    /// Next observation child of the same action node.
+    next_sibling: u32,
+}
+
+/// An action node `(h, a)`.
+#[derive(Clone, Copy, Debug)]
+struct ANode {
+    n: u32,
+    q: f64,
+    /// Head of the list of observation children.
+    first_child: u32,
+}
+
+/// POMCP, the partially observable UCT of Silver & Veness (2010).
+///
+/// Every node is expanded with all of [`Pomdp::actions`] when it is created (action nodes
+/// of a node are consecutive in the arena, so UCB scans a contiguous slice); a new node's
+/// value comes from the [`LeafEstimator`] `E` (default [`RandomRollout`]) and its action
+/// nodes may start from the counts and values of an [`ActionPrior`] `P` (default
+/// [`NoPrior`]).
+///
+/// Observations need only `PartialEq`: the observation children of an action node sit in a
+/// linked list that is scanned linearly, which is the fastest lookup for the handful of
+/// distinct observations POMCP is meant for (Tiger: 2, RockSample: 3). For continuous or
+/// large observation sets use [`Pomcpow`](super::Pomcpow).
+///
+/// The tree is rebuilt from scratch each call (no reuse between steps); its arena keeps its
+/// capacity, so warmed-up calls do not allocate in the search loop.
+///
+/// # Example
+/// ```
+/// use pomdp::solvers::{Pomcp, PomcpConfig};
+/// use pomdp::{Belief, Planner, Pomdp, Step};
+/// use rand::{Rng, RngExt, SeedableRng};
+///
+/// /// Guess a hidden coin (heads w.p. `p`) after optionally peeking at it (cost 0.1,
+/// /// the peek shows the true face).
+/// struct Peek;
+/// impl Pomdp for Peek {
+///     type State = bool;
+///     type Action = u8; // 0 = peek, 1 = guess heads, 2 = guess tails
+///     type Obs = Option<bool>;
+///     fn discount(&self) -> f64 { 0.9 }
+///     fn initial_state<R: Rng + ?Sized>(&self, rng: &mut R) -> bool { rng.random_bool(0.5) }
+///     fn step<R: Rng + ?Sized>(&self, s: &bool, a: &u8, _: &mut R) -> Step<bool, Option<bool>> {
+///         match a {
+///             0 => Step { state: *s, obs: Some(*s), reward: -0.1 },
+///             _ => Step { state: *s, obs: None, reward: if (*a == 1) == *s { 1.0 } else { -1.0 } },
+///         }
+///     }
+///     fn actions(&self) -> &[u8] { &[0, 1, 2] }
+/// }
+/// struct Uniform;
+/// impl Belief<bool> for Uniform {
+///     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> bool { rng.random_bool(0.5) }
+/// }
+///
+/// let config = PomcpConfig { max_depth: Some(2), max_queries: Some(5000), ..Default::default() };
+/// let mut planner = Pomcp::new(&Peek, config).unwrap();
+/// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+/// let (action, info) = planner.plan(&Peek, &Uniform, &mut rng);
+/// assert_eq!(action, 0); // peeking (-0.1 + 0.9) beats guessing blind (0)
+/// assert_eq!(info.iterations, 5000);
+/// ```
+pub struct Pomcp<M: Pomdp, E = RandomRollout, P = NoPrior> {
+    config: PomcpConfig,
+    depth_cap: usize,
+    estimator: E,
+    prior: P,
+    hnodes: Vec<HNode>,
+    /// Observation label of history node `h`, at index `h - 1` (the root has none).
+    labels: Vec<M::Obs>,
+    anodes: Vec<ANode>,
+    /// Simulation path: (history node, action node, reward).
+    path: Vec<(u32, u32, f64)>,
+    tree_depth: usize,
+}
+
+impl<M: Pomdp> Pomcp<M, RandomRollout, NoPrior> {
+    /// A planner with random rollouts and no action prior; errors name the first invalid
+    /// field of `config` (checked against `model`'s discount and actions).
+    pub fn new(model: &M, config: PomcpConfig) -> Result<Self, SolverConfigError> {
+        Self::with_parts(model, config, RandomRollout, NoPrior)
+    }
+}
+
+impl<M: Pomdp, E, P> Pomcp<M, E, P> {
+    /// A planner with the given leaf estimator and action prior.
+    pub fn with_parts(
+        model: &M,
+        config: PomcpConfig,
+        estimator: E,
+        prior: P,
+    ) -> Result<Self, SolverConfigError> {
+        let depth_cap = config.validate(model)?;
+        Ok(Pomcp {
+            config,
+            depth_cap,
+            estimator,
+            prior,
+            hnodes: Vec::new(),
+            labels: Vec::new(),
+            anodes: Vec::new(),
+            path: Vec::with_capacity(depth_cap.min(4096)),
+            tree_depth: 0,
+        })
+    }
+
+    /// Replaces the leaf estimator.
+    pub fn with_estimator<E2>(self, estimator: E2) -> Pomcp<M, E2, P> {
+        Pomcp {
+            config: self.config,
+            depth_cap: self.depth_cap,
+            estimator,
+            prior: self.prior,
+            hnodes: self.hnodes,
+            labels: self.labels,
+            anodes: self.anodes,
+            path: self.path,
+            tree_depth: 0,
+        }
+    }
+
+    /// Replaces the action prior.
+    pub fn with_prior<P2>(self, prior: P2) -> Pomcp<M, E, P2> {
+        Pomcp {
+            config: self.config,
+            depth_cap: self.depth_cap,
+            estimator: self.estimator,
+            prior,
+            hnodes: self.hnodes,
+            labels: self.labels,
+            anodes: self.anodes,
+            path: self.path,
+            tree_depth: 0,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &PomcpConfig {
+        &self.config
+    }
+
+    /// The depth cap in force (steps per simulation).
+    pub fn depth_cap(&self) -> usize {
+        self.depth_cap
+    }
+}
+
+impl<M, E, P> Pomcp<M, E, P>
+where
+    M: Pomdp,
+    M::Obs: PartialEq,
+    E: LeafEstimator<M>,
+    P: ActionPrior<M>,
+{
+    fn clear(&mut self) {
+        self.hnodes.clear();
+        self.labels.clear();
+        self.anodes.clear();
+        self.tree_depth = 0;
+    }
+
+    /// Creates the action nodes of history node `h`, asking the prior with state `s`.
+    #[inline]
+    fn expand(&mut self, model: &M, h: u32, s: &M::State) {
+        let first = self.anodes.len() as u32;
+        let mut n_sum = 0u32;
+        for a in model.actions() {
+            let (n0, q0) = checked_prior(&mut self.prior, model, s, a);
+            n_sum = n_sum.saturating_add(n0);
+            self.anodes.push(ANode {
+                n: n0,
+                q: q0,
+                first_child: NONE,
+            });
+        }
+        let node = &mut self.hnodes[h as usize];
+        node.first_action = first;
+        node.n = n_sum;
+    }
+
+    /// One simulation from the root with root state `s`.
+    #[inline]
+    fn simulate<R: Rng + ?Sized>(&mut self, model: &M, s: M::State, rng: &mut R) {
+        if model.is_terminal(&s) {
+            return;
+        }
+        let actions = model.actions();
+        let na = actions.len() as u32;
+        let gamma = model.discount();
+        let c = self.config.exploration;
+        let offset = self.config.ucb_log_offset;
+        let cap = self.depth_cap;
+        self.path.clear();
+
+        let mut s = s;
+        let mut h = 0u32;
+        let mut depth = 0usize;
+        let leaf = loop {
+            let node = self.hnodes[h as usize];
+            let first = node.first_action;
+            let kids = &self.anodes[first as usize..(first + na) as usize];
+            let ln_n = ucb_log(node.n, offset);
+            let k = select_ucb(
+                kids.iter().enumerate().map(|(i, a)| (i as u32, a.n, a.q)),
+                ln_n,
+                c,
+                rng,
+            );
+            let an = first + k;
+            let step = model.step(&s, &actions[k as usize], rng);
+            self.path.push((h, an, step.reward));
+            depth += 1;
+            if depth >= cap || model.is_terminal(&step.state) {
+                break 0.0;
+            }
+            // Find the observation child.
+            let mut child = self.anodes[an as usize].first_child;
+            while child != NONE {
+                if self.labels[child as usize - 1] == step.obs {
+                    break;
+                }
+                child = self.hnodes[child as usize].next_sibling;
+            }
+            if child != NONE {
+                h = child;
+                s = step.state;
+                continue;
+            }
+            // New history node: expand it and estimate its value.
+            let new = self.hnodes.len() as u32;
+            self.hnodes.push(HNode {
+                n: 0,
+                first_action: NONE,
+                next_sibling: self.anodes[an as usize].first_child,
+            });
+            self.labels.push(step.obs);
+            self.anodes[an as usize].first_child = new;
+            self.expand(model, new, &step.state);
+            if depth > self.tree_depth {
+                self.tree_depth = depth;
+            }
+            break self
+                .estimator
+                .estimate(model, &step.state, cap - depth, rng);
+        };
+
+        let mut g = leaf;
+        for &(h, an, r) in self.path.iter().rev() {
+            g = r + gamma * g;
+            let a = &mut self.anodes[an as usize];
+            a.n += 1;
+            a.q += (g - a.q) / a.n as f64;
+            self.hnodes[h as usize].n += 1;
+        }
+    }
+}
+
+impl<M, B, E, P> Planner<M, B> for Pomcp<M, E, P>
+where
+    M: Pomdp,
+    M::Obs: PartialEq,
+    B: Belief<M::State>,
+    E: LeafEstimator<M>,
+    P: ActionPrior<M>,
+{
+    type Info = PlanInfo<M::Action>;
+
+    /// Searches from `belief` until the budget runs out. The root is expanded first with
+    /// one state drawn from `belief` (for the prior); each iteration then draws a fresh
+    /// root state. With 0 iterations the result is the first action (or the one with the
+    /// best prior value).
+    fn plan<R: Rng + ?Sized>(
+        &mut self,
+        model: &M,
+        belief: &B,
+        rng: &mut R,
+    ) -> (M::Action, Self::Info) {
+        let start = Instant::now();
+        let budget = Budget::new(start, self.config.max_queries, self.config.max_time);
+        self.clear();
+        self.hnodes.push(HNode {
+            n: 0,
+            first_action: NONE,
+            next_sibling: NONE,
+        });
+        let s0 = belief.sample(rng);
+        self.expand(model, 0, &s0);
+        drop(s0);
+
+        let mut iterations = 0u64;
+        let stopped_by = loop {
+            if let Some(reason) = budget.exhausted(iterations) {
+                break reason;
+            }
+            let s = belief.sample(rng);
+            self.simulate(model, s, rng);
+            iterations += 1;
+        };
+
+        let actions = model.actions();
+        let first = self.hnodes[0].first_action as usize;
+        let kids = &self.anodes[first..first + actions.len()];
+        let k = select_final(
+            kids.iter().enumerate().map(|(i, a)| (i as u32, a.n, a.q)),
+            self.config.final_action,
+        ) as usize;
+        let root = kids
+            .iter()
+            .zip(actions)
+            .map(|(a, act)| ActionStat {
+                action: act.clone(),
+                n: a.n,
+                q: a.q,
+            })
+            .collect();
+        let info = PlanInfo {
+            iterations,
+            elapsed: start.elapsed(),
+            stopped_by,
+            depth_cap: self.depth_cap,
+            tree_depth: self.tree_depth,
+            obs_nodes: self.hnodes.len(),
+            action_nodes: self.anodes.len(),
+            root,
+        };
+        (actions[k].clone(), info)
+    }
+}
