@@ -645,3 +645,164 @@ where
         (action, info)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Step;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// s = +-1 uniformly; action 0 measures (o = s + z, z ~ N(0, 1)), 1 guesses +, 2
+    /// guesses - (reward +1 if right, -1 if wrong). Posterior mean E[s | o] = tanh(o).
+    struct Sign;
+    impl Pomdp for Sign {
+        type State = f64;
+        type Action = u8;
+        type Obs = f64;
+        fn discount(&self) -> f64 {
+            0.95
+        }
+        fn initial_state<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+            if rng.random_bool(0.5) { 1.0 } else { -1.0 }
+        }
+        fn step<R: Rng + ?Sized>(&self, s: &f64, a: &u8, rng: &mut R) -> Step<f64, f64> {
+            if *a == 0 {
+                let u = 1.0 - rng.random::<f64>();
+                let v = rng.random::<f64>();
+                let z = (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos();
+                Step {
+                    state: *s,
+                    obs: s + z,
+                    reward: 0.0,
+                }
+            } else {
+                let right = (*a == 1) == (*s > 0.0);
+                Step {
+                    state: *s,
+                    obs: 0.0,
+                    reward: if right { 1.0 } else { -1.0 },
+                }
+            }
+        }
+        fn actions(&self) -> &[u8] {
+            &[0, 1, 2]
+        }
+    }
+    impl ObservationModel for Sign {
+        fn obs_likelihood(&self, _s: &f64, a: &u8, sp: &f64, o: &f64) -> f64 {
+            if *a == 0 {
+                (-(o - sp).powi(2) / 2.0).exp()
+            } else {
+                1.0
+            }
+        }
+    }
+    struct Prior;
+    impl Belief<f64> for Prior {
+        fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+            Sign.initial_state(rng)
+        }
+    }
+
+    #[test]
+    fn buckets_are_weighted_by_the_observation_likelihood() {
+        // k_o = 0: one observation child per action, so every measurement is routed to the
+        // first label o1 and the child's bucket holds prior states weighted by Z(o1 | s').
+        // The weighted mean must be the exact posterior mean tanh(o1) (unweighted: 0), and
+        // the child's guess values +-tanh(o1).
+        let config = PomcpowConfig {
+            exploration: 2.0,
+            max_depth: Some(2),
+            max_queries: Some(20_000),
+            obs_widening: Widening { k: 0.0, alpha: 0.5 },
+            ..Default::default()
+        };
+        let mut checked = 0;
+        for seed in 0..20 {
+            let mut p = Pomcpow::new(&Sign, config.clone()).unwrap();
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            p.plan(&Sign, &Prior, &mut rng);
+            let measure = p
+                .children(0)
+                .find(|&(id, _, _)| p.actions[id as usize] == 0)
+                .unwrap()
+                .0;
+            let child = p.anodes[measure as usize].first_child;
+            assert_eq!(p.anodes[measure as usize].num_children, 1);
+            let o1 = p.labels[child as usize - 1];
+            let t = o1.tanh();
+            if t.abs() < 0.4 {
+                continue; // too close to the unweighted mean 0 to tell them apart
+            }
+            let b = &p.buckets[child as usize - 1];
+            let (mut sw, mut sw2, mut sws) = (0.0, 0.0, 0.0);
+            let mut prev = 0.0;
+            for (i, (s, _)) in b.entries.iter().enumerate() {
+                let w = b.cum[i] - prev;
+                prev = b.cum[i];
+                assert!((w - (-(o1 - s).powi(2) / 2.0).exp()).abs() < 1e-12);
+                sw += w;
+                sw2 += w * w;
+                sws += w * s;
+            }
+            let n_eff = sw * sw / sw2;
+            let sd = ((1.0 - t * t) / n_eff).sqrt();
+            assert!(
+                (sws / sw - t).abs() < 5.0 * sd,
+                "o1 {o1}: {} vs {t}",
+                sws / sw
+            );
+            assert!(n_eff > 100.0);
+            // Values of guessing at the child: E[r | o1] = +-tanh(o1), up to the bucket
+            // resampling (variance about 3 (1 - t^2) / n).
+            for (id, n, q) in p.children(child) {
+                let exact = match p.actions[id as usize] {
+                    1 => t,
+                    2 => -t,
+                    _ => continue,
+                };
+                if n < 100 {
+                    // The worse guess gets few visits; the better one is always checked.
+                    assert!(exact < 0.0, "better guess visited {n} times");
+                    continue;
+                }
+                let sd = (3.0 * (1.0 - t * t) / n as f64).sqrt();
+                assert!(
+                    (q - exact).abs() < 5.0 * sd + 0.02,
+                    "o1 {o1}: Q {q} vs {exact} (n {n})"
+                );
+            }
+            checked += 1;
+        }
+        assert!(checked >= 5, "only {checked} informative seeds");
+    }
+
+    #[test]
+    fn bucket_sampling_follows_the_weights() {
+        // Weights 1, 0, 3: entry 1 never drawn, entries 0 and 2 in ratio 1:3.
+        let mut b = Bucket {
+            entries: Vec::new(),
+            cum: Vec::new(),
+        };
+        b.push(0u8, 0.0, 1.0);
+        b.push(1u8, 0.0, 0.0);
+        b.push(2u8, 0.0, 3.0);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut counts = [0u32; 3];
+        for _ in 0..40_000 {
+            counts[b.sample(&mut rng)] += 1;
+        }
+        assert_eq!(counts[1], 0);
+        // Binomial(40000, 1/4): sd 86.6; 5 sd.
+        assert!((counts[0] as f64 - 10_000.0).abs() < 433.0, "{counts:?}");
+        // All-zero weights fall back to the newest entry.
+        let mut z = Bucket {
+            entries: Vec::new(),
+            cum: Vec::new(),
+        };
+        z.push(0u8, 0.0, 0.0);
+        z.push(1u8, 0.0, sanitize_weight(f64::NAN));
+        assert_eq!(z.sample(&mut rng), 1);
+    }
+}
