@@ -1,0 +1,80 @@
+//! Warmed-up planning calls must not allocate in the search loop: a counting global
+//! allocator checks that a repeated call (same seed, so the same tree) allocates only the
+//! root statistics of its `PlanInfo`.
+
+mod solvers_common;
+
+use pomdp::Planner;
+use pomdp::solvers::{Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, Widening};
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use solvers_common::*;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during<F: FnOnce()>(f: F) -> usize {
+    let before = ALLOCS.with(|c| c.get());
+    f();
+    ALLOCS.with(|c| c.get()) - before
+}
+
+#[test]
+fn warmed_up_planning_calls_allocate_only_the_info() {
+    let config = PomcpConfig {
+        exploration: 100.0,
+        max_queries: Some(20_000),
+        max_depth: Some(10),
+        ..Default::default()
+    };
+    let mut p = Pomcp::new(&Tiger, config).unwrap();
+    let seed = Xoshiro256PlusPlus::seed_from_u64(1);
+    let first = allocations_during(|| {
+        p.plan(&Tiger, &Bern(0.5), &mut seed.clone());
+    });
+    // The first call grows the arena (the counter itself must see that).
+    assert!(first > 10, "{first}");
+    let second = allocations_during(|| {
+        p.plan(&Tiger, &Bern(0.5), &mut seed.clone());
+    });
+    assert_eq!(second, 1, "POMCP");
+
+    let config = PomcpowConfig {
+        exploration: 100.0,
+        max_queries: Some(20_000),
+        max_depth: Some(10),
+        obs_widening: Widening { k: 4.0, alpha: 0.3 },
+        ..Default::default()
+    };
+    let mut p = Pomcpow::new(&Tiger, config).unwrap();
+    let first = allocations_during(|| {
+        p.plan(&Tiger, &Bern(0.5), &mut seed.clone());
+    });
+    assert!(first > 10, "{first}");
+    let second = allocations_during(|| {
+        p.plan(&Tiger, &Bern(0.5), &mut seed.clone());
+    });
+    assert_eq!(second, 1, "POMCPOW");
+}
