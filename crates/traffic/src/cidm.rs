@@ -1,0 +1,256 @@
+//! The Cooperative IDM (Bouton et al. 2019; the paper, section II-B): the trailing driver T
+//! on the main lane follows IDM, and yields to the merging ego E by also treating E's
+//! projection on the main lane as a leader when `TTM(E) < c * TTM(T)`.
+//!
+//! As implemented (model.md section 1), in path coordinates of [`crate::road`] (merge point
+//! at `s = 0`, projection = identity):
+//! - `TTM(V) = -s / v`; infinite when `v = 0` and `-s > 0`; negative once past.
+//! - E is considered only while E has not merged (`s_E < 0`), T has not passed the merge
+//!   point (`s_T <= 0`) and `TTM(T)` is finite with `TTM(T) >= TTM(E)`.
+//! - Yield iff considered and `TTM(E) < c * TTM(T)` (strict): then
+//!   `a = min(IDM toward E's projection, IDM toward the real leader)`, else IDM toward the
+//!   real leader. The real leader is the nearest main-lane vehicle ahead of T (the lead
+//!   car, or the ego once it has merged ahead of T); see [`crate::scene`].
+
+use crate::idm::{IdmParams, Leader};
+
+/// Time to reach the merge point at constant speed: `remaining / v`, infinite when stopped
+/// short of the merge point, negative once past it, 0 at the merge point.
+///
+/// # Example
+/// ```
+/// use traffic::cidm::ttm;
+/// assert_eq!(ttm(-140.0, 20.0), 7.0);
+/// assert_eq!(ttm(-10.0, 0.0), f64::INFINITY);
+/// assert!(ttm(5.0, 10.0) < 0.0);
+/// ```
+#[inline]
+pub fn ttm(s: f64, v: f64) -> f64 {
+    let remaining = -s;
+    if remaining == 0.0 {
+        0.0
+    } else if v > 0.0 {
+        remaining / v
+    } else if remaining > 0.0 {
+        f64::INFINITY
+    } else {
+        f64::NEG_INFINITY
+    }
+}
+
+/// Why the merging vehicle was not considered at all.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IgnoreReason {
+    /// E is at or past the merge point: it is an ordinary main-lane vehicle now.
+    EgoMerged,
+    /// T is past the merge point.
+    TrailingPassed,
+    /// T is stopped short of the merge point (TTM(T) infinite).
+    TrailingStopped,
+    /// E would arrive after T (TTM(T) < TTM(E), including E stopped).
+    EgoArrivesLater,
+}
+
+/// Outcome of the C-IDM rule for one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Decision {
+    /// T yields: it also follows E's projection.
+    Yield,
+    /// E is considered, but `TTM(E) >= c * TTM(T)`: T does not yield.
+    NoYield,
+    /// E is not considered.
+    Ignored(IgnoreReason),
+}
+
+impl Decision {
+    /// True for [`Decision::Yield`].
+    #[inline]
+    pub fn yields(self) -> bool {
+        self == Decision::Yield
+    }
+}
+
+/// The C-IDM decision for cooperation level `c`, ego at `(s_e, v_e)` on the merge path and
+/// trailing car at `(s_t, v_t)` on the main lane.
+///
+/// # Example
+/// ```
+/// use traffic::cidm::{decide, Decision};
+/// // TTM(E) = 7 s, TTM(T) = 7.25 s: only a driver with c > 7/7.25 = 0.9655 yields.
+/// assert_eq!(decide(1.0, -140.0, 20.0, -181.25, 25.0), Decision::Yield);
+/// assert_eq!(decide(0.9, -140.0, 20.0, -181.25, 25.0), Decision::NoYield);
+/// ```
+#[inline]
+pub fn decide(c: f64, s_e: f64, v_e: f64, s_t: f64, v_t: f64) -> Decision {
+    if s_e >= 0.0 {
+        return Decision::Ignored(IgnoreReason::EgoMerged);
+    }
+    if s_t > 0.0 {
+        return Decision::Ignored(IgnoreReason::TrailingPassed);
+    }
+    let ttm_t = ttm(s_t, v_t);
+    if !ttm_t.is_finite() {
+        return Decision::Ignored(IgnoreReason::TrailingStopped);
+    }
+    let ttm_e = ttm(s_e, v_e);
+    if matches!(
+        ttm_t.partial_cmp(&ttm_e),
+        Some(std::cmp::Ordering::Less) | None
+    ) {
+        return Decision::Ignored(IgnoreReason::EgoArrivesLater);
+    }
+    if ttm_e < c * ttm_t {
+        Decision::Yield
+    } else {
+        Decision::NoYield
+    }
+}
+
+/// A C-IDM driver: IDM parameters and cooperation level `c` in `[0, 1]`.
+///
+/// # Example
+/// ```
+/// use traffic::cidm::Cidm;
+/// use traffic::idm::{IdmParams, Leader};
+/// let t = Cidm { idm: IdmParams::default(), c: 1.0 };
+/// let lead = Some(Leader { gap: 55.0, v: 25.0 });
+/// // T at -181.25 m, 25 m/s; ego at -140 m, 20 m/s: T yields and brakes for the ego.
+/// let a = t.accel(-181.25, 25.0, -140.0, 20.0, lead, 4.5);
+/// assert!(a < -1.0);
+/// let t0 = Cidm { c: 0.0, ..t };
+/// assert_eq!(t0.accel(-181.25, 25.0, -140.0, 20.0, lead, 4.5), t0.idm.accel(25.0, lead));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cidm {
+    /// The underlying IDM.
+    pub idm: IdmParams,
+    /// Cooperation level c in [0, 1].
+    pub c: f64,
+}
+
+impl Cidm {
+    /// The decision for this driver (see [`decide`]).
+    #[inline]
+    pub fn decide(&self, s_t: f64, v_t: f64, s_e: f64, v_e: f64) -> Decision {
+        decide(self.c, s_e, v_e, s_t, v_t)
+    }
+
+    /// T's acceleration at `(s_t, v_t)`, with the ego at `(s_e, v_e)` (path coordinate,
+    /// i.e. its main-lane projection) and `leader` the real leader on the main lane;
+    /// `length` is the centre-to-centre distance at which bumpers touch.
+    #[inline]
+    pub fn accel(
+        &self,
+        s_t: f64,
+        v_t: f64,
+        s_e: f64,
+        v_e: f64,
+        leader: Option<Leader>,
+        length: f64,
+    ) -> f64 {
+        let base = self.idm.accel(v_t, leader);
+        if self.decide(s_t, v_t, s_e, v_e).yields() {
+            base.min(self.idm.accel(
+                v_t,
+                Some(Leader {
+                    gap: s_e - s_t - length,
+                    v: v_e,
+                }),
+            ))
+        } else {
+            base
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decides_exactly_at_threshold() {
+        // TTM(T) = 200/25 = 8 s. c = 0.75 -> threshold TTM(E) = 6 s exactly.
+        let (s_t, v_t, c) = (-200.0, 25.0, 0.75);
+        // TTM(E) = 120/20 = 6 exactly: equality does not yield.
+        assert_eq!(decide(c, -120.0, 20.0, s_t, v_t), Decision::NoYield);
+        // Just below (one ulp of distance less) yields; just above does not.
+        let below = f64::from_bits(120.0f64.to_bits() - 1);
+        let above = f64::from_bits(120.0f64.to_bits() + 1);
+        assert_eq!(decide(c, -below, 20.0, s_t, v_t), Decision::Yield);
+        assert_eq!(decide(c, -above, 20.0, s_t, v_t), Decision::NoYield);
+        assert_eq!(decide(c, -119.9, 20.0, s_t, v_t), Decision::Yield);
+        assert_eq!(decide(c, -120.1, 20.0, s_t, v_t), Decision::NoYield);
+    }
+
+    #[test]
+    fn c0_never_yields_and_c1_whenever_ego_first() {
+        for i in 0..50 {
+            for k in 0..50 {
+                let s_e = -10.0 - 4.0 * i as f64;
+                let s_t = -5.0 - 5.0 * k as f64;
+                for v_e in [0.0, 5.0, 20.0, 30.0] {
+                    for v_t in [0.0, 10.0, 25.0] {
+                        assert!(!decide(0.0, s_e, v_e, s_t, v_t).yields());
+                        let first = ttm(s_e, v_e) < ttm(s_t, v_t) && ttm(s_t, v_t).is_finite();
+                        assert_eq!(
+                            decide(1.0, s_e, v_e, s_t, v_t).yields(),
+                            first,
+                            "{s_e} {v_e} {s_t} {v_t}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn ignored_cases() {
+        use IgnoreReason::*;
+        assert_eq!(
+            decide(1.0, -50.0, 20.0, 0.5, 25.0),
+            Decision::Ignored(TrailingPassed)
+        );
+        assert_eq!(
+            decide(1.0, 0.0, 20.0, -10.0, 25.0),
+            Decision::Ignored(EgoMerged)
+        );
+        assert_eq!(
+            decide(1.0, -50.0, 20.0, -60.0, 0.0),
+            Decision::Ignored(TrailingStopped)
+        );
+        assert_eq!(
+            decide(1.0, -50.0, 0.0, -60.0, 25.0),
+            Decision::Ignored(EgoArrivesLater)
+        );
+        assert_eq!(
+            decide(1.0, -100.0, 10.0, -60.0, 25.0),
+            Decision::Ignored(EgoArrivesLater)
+        );
+        // T exactly at the merge point: TTM(T) = 0, ego cannot arrive before.
+        assert!(!decide(1.0, -1.0, 30.0, 0.0, 25.0).yields());
+    }
+
+    #[test]
+    fn yielding_acceleration_is_min_of_both_leaders() {
+        let d = Cidm {
+            idm: IdmParams::default(),
+            c: 1.0,
+        };
+        let lead = Some(Leader { gap: 80.0, v: 25.0 });
+        let a = d.accel(-181.25, 25.0, -140.0, 20.0, lead, 4.5);
+        let hand_ego = d.idm.accel(
+            25.0,
+            Some(Leader {
+                gap: 36.75,
+                v: 20.0,
+            }),
+        );
+        assert_eq!(a, hand_ego.min(d.idm.accel(25.0, lead)));
+        // Hand: s* = 2 + 37.5 + 25*5/4 = 70.75; a = 2 (1 - (25/30)^4 - (70.75/36.75)^2).
+        let hand = 2.0 * (1.0 - (25.0f64 / 30.0).powi(4) - (70.75f64 / 36.75).powi(2));
+        assert!((a - hand).abs() < 1e-12, "{a} vs {hand}");
+        // If the lead car is the tighter constraint, it wins.
+        let tight = Some(Leader { gap: 5.0, v: 10.0 });
+        assert_eq!(d.accel(-181.25, 25.0, -140.0, 20.0, tight, 4.5), -8.0);
+    }
+}

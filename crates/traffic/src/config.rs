@@ -1,0 +1,829 @@
+//! The `[scenario]`, `[world]` and `[reward]` sections of the project's configuration file
+//! (serde, TOML). `Default` gives the values of model.md (or the documented tuned values);
+//! every numeric field is validated with an error naming its dotted path, value and range.
+//!
+//! The full project file also holds sections owned by other crates, so each section is its
+//! own struct; [`TrafficConfig`] bundles the three for tools that need only these.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ConfigError, End, check, check_order, join};
+use crate::idm::IdmParams;
+use crate::road::RoadConfig;
+use crate::sidm::NoiseParams;
+use crate::vehicle::EgoLimits;
+
+/// Vehicle footprint (all three vehicles share it).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VehicleSize {
+    /// Length in m.
+    pub length: f64,
+    /// Width in m.
+    pub width: f64,
+}
+
+impl Default for VehicleSize {
+    fn default() -> Self {
+        Self {
+            length: 4.5,
+            width: 1.8,
+        }
+    }
+}
+
+/// The ego: initial condition, reference speed, limits and its own driver model (used by
+/// the IDM/SIDM ego strategies only).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EgoConfig {
+    /// Arc length still to go to the merge point at the start, in m.
+    pub distance_to_merge: f64,
+    /// Initial speed in m/s.
+    pub speed: f64,
+    /// Initial (commanded) acceleration in m/s^2.
+    pub accel: f64,
+    /// Reference speed v_ref of the reward, in m/s.
+    pub v_ref: f64,
+    /// Lowest jerk in m/s^3.
+    pub jerk_min: f64,
+    /// Highest jerk in m/s^3.
+    pub jerk_max: f64,
+    /// Lowest commanded acceleration in m/s^2.
+    pub accel_min: f64,
+    /// Highest commanded acceleration in m/s^2.
+    pub accel_max: f64,
+    /// IDM of the IDM/SIDM ego (v0 = v_ref by default).
+    pub idm: IdmParams,
+    /// Acceleration noise of the SIDM ego.
+    pub sidm: NoiseParams,
+}
+
+impl Default for EgoConfig {
+    fn default() -> Self {
+        Self {
+            distance_to_merge: 140.0,
+            speed: 20.0,
+            accel: 0.0,
+            v_ref: 20.0,
+            jerk_min: -0.6,
+            jerk_max: 0.6,
+            accel_min: -8.0,
+            accel_max: 4.0,
+            idm: IdmParams {
+                v0: 20.0,
+                ..IdmParams::default()
+            },
+            sidm: NoiseParams::default(),
+        }
+    }
+}
+
+impl EgoConfig {
+    /// Its jerk and acceleration limits.
+    pub fn limits(&self) -> EgoLimits {
+        EgoLimits {
+            jerk_min: self.jerk_min,
+            jerk_max: self.jerk_max,
+            accel_min: self.accel_min,
+            accel_max: self.accel_max,
+        }
+    }
+
+    fn validate(&self, p: &str) -> Result<(), ConfigError> {
+        check(
+            p,
+            "distance_to_merge",
+            self.distance_to_merge,
+            End::Open(0.0),
+            End::Closed(5000.0),
+        )?;
+        check(p, "speed", self.speed, End::Closed(0.0), End::Closed(60.0))?;
+        check(p, "v_ref", self.v_ref, End::Closed(0.0), End::Closed(60.0))?;
+        check(
+            p,
+            "jerk_min",
+            self.jerk_min,
+            End::Closed(-50.0),
+            End::Closed(0.0),
+        )?;
+        check(
+            p,
+            "jerk_max",
+            self.jerk_max,
+            End::Closed(0.0),
+            End::Closed(50.0),
+        )?;
+        check_order(p, "jerk_min", self.jerk_min, "jerk_max", self.jerk_max)?;
+        check(
+            p,
+            "accel_min",
+            self.accel_min,
+            End::Closed(-50.0),
+            End::Closed(0.0),
+        )?;
+        check(
+            p,
+            "accel_max",
+            self.accel_max,
+            End::Closed(0.0),
+            End::Closed(50.0),
+        )?;
+        check_order(p, "accel_min", self.accel_min, "accel_max", self.accel_max)?;
+        check(
+            p,
+            "accel",
+            self.accel,
+            End::Closed(self.accel_min),
+            End::Closed(self.accel_max),
+        )?;
+        self.idm.validate(&join(p, "idm"))?;
+        self.sidm.validate(&join(p, "sidm"))?;
+        Ok(())
+    }
+}
+
+/// The trailing vehicle T: initial condition and nominal C-IDM driver (without c, which the
+/// experiment sets per trial).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrailingConfig {
+    /// Initial speed in m/s.
+    pub speed: f64,
+    /// T is placed so that `TTM(T) = TTM(E) + U(ttm_offset_min, ttm_offset_max)`, in s.
+    pub ttm_offset_min: f64,
+    /// Upper end of that offset, in s.
+    pub ttm_offset_max: f64,
+    /// Nominal IDM parameters of T.
+    pub idm: IdmParams,
+}
+
+impl Default for TrailingConfig {
+    fn default() -> Self {
+        Self {
+            speed: 25.0,
+            ttm_offset_min: 0.0,
+            ttm_offset_max: 0.5,
+            idm: IdmParams::default(),
+        }
+    }
+}
+
+impl TrailingConfig {
+    fn validate(&self, p: &str) -> Result<(), ConfigError> {
+        check(p, "speed", self.speed, End::Open(0.0), End::Closed(60.0))?;
+        check(
+            p,
+            "ttm_offset_min",
+            self.ttm_offset_min,
+            End::Closed(-60.0),
+            End::Closed(60.0),
+        )?;
+        check(
+            p,
+            "ttm_offset_max",
+            self.ttm_offset_max,
+            End::Closed(-60.0),
+            End::Closed(60.0),
+        )?;
+        check_order(
+            p,
+            "ttm_offset_min",
+            self.ttm_offset_min,
+            "ttm_offset_max",
+            self.ttm_offset_max,
+        )?;
+        self.idm.validate(&join(p, "idm"))
+    }
+}
+
+/// The lead vehicle L (constant speed).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct LeadConfig {
+    /// Speed in m/s; absent: T's (jittered) initial speed.
+    pub speed: Option<f64>,
+    /// Bumper-to-bumper gap ahead of T in m; absent: T's IDM equilibrium gap at T's speed
+    /// with T's (drawn) parameters.
+    pub gap: Option<f64>,
+}
+
+impl LeadConfig {
+    fn validate(&self, p: &str) -> Result<(), ConfigError> {
+        if let Some(v) = self.speed {
+            check(p, "speed", v, End::Closed(0.0), End::Closed(60.0))?;
+        }
+        if let Some(g) = self.gap {
+            check(p, "gap", g, End::Open(0.0), End::Closed(1000.0))?;
+        }
+        Ok(())
+    }
+}
+
+/// Per-trial jitter of the initial conditions (uniform, symmetric).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct JitterConfig {
+    /// Half-width of the uniform jitter of E's and T's positions, in m.
+    pub position: f64,
+    /// Half-width of the uniform jitter of E's and T's speeds, in m/s.
+    pub speed: f64,
+}
+
+impl Default for JitterConfig {
+    fn default() -> Self {
+        Self {
+            position: 3.0,
+            speed: 1.0,
+        }
+    }
+}
+
+/// `[scenario]`: road, vehicles and initial conditions.
+///
+/// # Example
+/// ```
+/// use traffic::config::ScenarioConfig;
+/// let s: ScenarioConfig = toml::from_str("[ego]\nspeed = 18.0").unwrap();
+/// assert_eq!(s.ego.speed, 18.0);
+/// assert_eq!(s.trailing.speed, 25.0); // default
+/// s.validate().unwrap();
+/// let bad: ScenarioConfig = toml::from_str("[ego]\nspeed = -1.0").unwrap();
+/// assert!(bad.validate().unwrap_err().to_string().contains("scenario.ego.speed"));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScenarioConfig {
+    /// Merge-lane shape.
+    pub road: RoadConfig,
+    /// Vehicle footprint.
+    pub vehicle: VehicleSize,
+    /// The ego.
+    pub ego: EgoConfig,
+    /// The trailing vehicle.
+    pub trailing: TrailingConfig,
+    /// The lead vehicle.
+    pub lead: LeadConfig,
+    /// Initial-condition jitter.
+    pub jitter: JitterConfig,
+}
+
+impl ScenarioConfig {
+    /// Checks every field (paths start with `scenario.`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let p = "scenario";
+        self.road.validate(&join(p, "road"))?;
+        check(
+            "scenario.vehicle",
+            "length",
+            self.vehicle.length,
+            End::Open(0.0),
+            End::Closed(30.0),
+        )?;
+        check(
+            "scenario.vehicle",
+            "width",
+            self.vehicle.width,
+            End::Open(0.0),
+            End::Closed(5.0),
+        )?;
+        self.ego.validate(&join(p, "ego"))?;
+        self.trailing.validate(&join(p, "trailing"))?;
+        self.lead.validate(&join(p, "lead"))?;
+        check(
+            "scenario.jitter",
+            "position",
+            self.jitter.position,
+            End::Closed(0.0),
+            End::Closed(100.0),
+        )?;
+        check(
+            "scenario.jitter",
+            "speed",
+            self.jitter.speed,
+            End::Closed(0.0),
+            End::Closed(20.0),
+        )?;
+        Ok(())
+    }
+}
+
+/// Per-trial draw of T's driver parameters around the nominal ones.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DriverVariation {
+    /// Feature switch.
+    pub enabled: bool,
+    /// v0, T, a_max and b are each multiplied by U(scale_min, scale_max).
+    pub scale_min: f64,
+    /// Upper end of the scale factor.
+    pub scale_max: f64,
+}
+
+impl Default for DriverVariation {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            scale_min: 0.9,
+            scale_max: 1.1,
+        }
+    }
+}
+
+/// Acceleration noise on T (SIDM formulation of [`crate::sidm`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrailingNoise {
+    /// Feature switch.
+    pub enabled: bool,
+    /// Noise parameters.
+    pub noise: NoiseParams,
+}
+
+impl Default for TrailingNoise {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            noise: NoiseParams::default(),
+        }
+    }
+}
+
+/// First-order lag between the ego's commanded and actual acceleration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActuatorLag {
+    /// Feature switch.
+    pub enabled: bool,
+    /// Time constant in s.
+    pub time_constant: f64,
+}
+
+impl Default for ActuatorLag {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            time_constant: 0.2,
+        }
+    }
+}
+
+/// Gaussian sensor noise on observed path positions and speeds of all three vehicles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorConfig {
+    /// Feature switch (off: exact observations).
+    pub enabled: bool,
+    /// Standard deviation of position noise, in m.
+    pub position_std: f64,
+    /// Standard deviation of speed noise, in m/s.
+    pub speed_std: f64,
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            position_std: 0.3,
+            speed_std: 0.2,
+        }
+    }
+}
+
+/// The safety layer: hard braking when E and T are closer than `d_safety`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SafetyConfig {
+    /// Feature switch (off: nobody brakes; the hard-brake metric still counts distances).
+    pub enabled: bool,
+    /// Distance threshold between centres, in m.
+    pub d_safety: f64,
+    /// Braking deceleration in m/s^2 (positive).
+    pub b_hard: f64,
+}
+
+impl Default for SafetyConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            d_safety: 15.0,
+            b_hard: 6.0,
+        }
+    }
+}
+
+/// `[world]`: time steps, termination, fidelity features, sensor, safety layer.
+///
+/// # Example
+/// ```
+/// use traffic::config::WorldConfig;
+/// let w = WorldConfig::default();
+/// assert_eq!(w.substeps(), 4); // 0.2 s planner step / 0.05 s world step
+/// let ideal = WorldConfig::ideal();
+/// assert!(!ideal.sensor.enabled && ideal.dt == ideal.planner_dt);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WorldConfig {
+    /// World integration step in s.
+    pub dt: f64,
+    /// Planner step in s (an integer multiple of `dt`).
+    pub planner_dt: f64,
+    /// Trial length limit in s.
+    pub max_time: f64,
+    /// The trial ends when the ego is this far past the merge point, in m.
+    pub end_past_merge: f64,
+    /// End the trial at the first collision.
+    pub terminate_on_collision: bool,
+    /// Per-trial draw of T's parameters.
+    pub driver_variation: DriverVariation,
+    /// Acceleration noise on T.
+    pub trailing_noise: TrailingNoise,
+    /// Actuator lag on the ego.
+    pub actuator_lag: ActuatorLag,
+    /// Sensor noise.
+    pub sensor: SensorConfig,
+    /// Safety layer.
+    pub safety: SafetyConfig,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            dt: 0.05,
+            planner_dt: 0.2,
+            max_time: 20.0,
+            end_past_merge: 60.0,
+            terminate_on_collision: true,
+            driver_variation: DriverVariation::default(),
+            trailing_noise: TrailingNoise::default(),
+            actuator_lag: ActuatorLag::default(),
+            sensor: SensorConfig::default(),
+            safety: SafetyConfig::default(),
+        }
+    }
+}
+
+impl WorldConfig {
+    /// Every fidelity feature off (including the safety layer) and the world stepped at the
+    /// planner's dt: then a world step is exactly the planner's point-mass model.
+    pub fn ideal() -> Self {
+        let d = Self::default();
+        Self {
+            dt: d.planner_dt,
+            driver_variation: DriverVariation {
+                enabled: false,
+                ..d.driver_variation
+            },
+            trailing_noise: TrailingNoise {
+                enabled: false,
+                ..d.trailing_noise
+            },
+            actuator_lag: ActuatorLag {
+                enabled: false,
+                ..d.actuator_lag
+            },
+            sensor: SensorConfig {
+                enabled: false,
+                ..d.sensor
+            },
+            safety: SafetyConfig {
+                enabled: false,
+                ..d.safety
+            },
+            ..d
+        }
+    }
+
+    /// World steps per planner step (`planner_dt / dt`, validated to be an integer).
+    pub fn substeps(&self) -> usize {
+        (self.planner_dt / self.dt).round() as usize
+    }
+
+    /// Checks every field (paths start with `world.`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let p = "world";
+        check(p, "dt", self.dt, End::Open(0.0), End::Closed(1.0))?;
+        check(
+            p,
+            "planner_dt",
+            self.planner_dt,
+            End::Open(0.0),
+            End::Closed(10.0),
+        )?;
+        let ratio = self.planner_dt / self.dt;
+        if (ratio - ratio.round()).abs() > 1e-9 * ratio || ratio.round() < 1.0 {
+            return Err(ConfigError::Inconsistent {
+                field: "world.planner_dt".into(),
+                value: self.planner_dt,
+                reason: format!(
+                    "must be a positive integer multiple of world.dt = {}",
+                    self.dt
+                ),
+            });
+        }
+        check(
+            p,
+            "max_time",
+            self.max_time,
+            End::Open(0.0),
+            End::Closed(3600.0),
+        )?;
+        check(
+            p,
+            "end_past_merge",
+            self.end_past_merge,
+            End::Closed(0.0),
+            End::Closed(5000.0),
+        )?;
+        let dv = &self.driver_variation;
+        check(
+            "world.driver_variation",
+            "scale_min",
+            dv.scale_min,
+            End::Open(0.0),
+            End::Closed(10.0),
+        )?;
+        check(
+            "world.driver_variation",
+            "scale_max",
+            dv.scale_max,
+            End::Open(0.0),
+            End::Closed(10.0),
+        )?;
+        check_order(
+            "world.driver_variation",
+            "scale_min",
+            dv.scale_min,
+            "scale_max",
+            dv.scale_max,
+        )?;
+        self.trailing_noise
+            .noise
+            .validate("world.trailing_noise.noise")?;
+        check(
+            "world.actuator_lag",
+            "time_constant",
+            self.actuator_lag.time_constant,
+            End::Open(0.0),
+            End::Closed(10.0),
+        )?;
+        check(
+            "world.sensor",
+            "position_std",
+            self.sensor.position_std,
+            End::Closed(0.0),
+            End::Closed(100.0),
+        )?;
+        check(
+            "world.sensor",
+            "speed_std",
+            self.sensor.speed_std,
+            End::Closed(0.0),
+            End::Closed(100.0),
+        )?;
+        check(
+            "world.safety",
+            "d_safety",
+            self.safety.d_safety,
+            End::Closed(0.0),
+            End::Closed(1000.0),
+        )?;
+        check(
+            "world.safety",
+            "b_hard",
+            self.safety.b_hard,
+            End::Open(0.0),
+            End::Closed(50.0),
+        )?;
+        Ok(())
+    }
+}
+
+/// `[reward]`: the paper's reward
+/// `R(s) = -lambda_speed |v_E - v_ref| - lambda_accel |a_E| - lambda_hard_brake 1[d(E,T) < d_safety]`
+/// and the discount.
+///
+/// # Example
+/// ```
+/// use traffic::config::RewardConfig;
+/// let r = RewardConfig::default();
+/// assert_eq!(r.reward(22.0, -0.5, 14.0, 20.0), -2.0 - 0.5 - 100.0);
+/// assert_eq!(r.reward(20.0, 0.0, 15.0, 20.0), 0.0);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardConfig {
+    /// lambda_1, weight of the speed deviation.
+    pub lambda_speed: f64,
+    /// lambda_2, weight of |a|.
+    pub lambda_accel: f64,
+    /// lambda_3, penalty of the hard-brake indicator.
+    pub lambda_hard_brake: f64,
+    /// Distance threshold of the indicator in m (must equal `world.safety.d_safety`).
+    pub d_safety: f64,
+    /// Discount factor per planner step.
+    pub discount: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            lambda_speed: 1.0,
+            lambda_accel: 1.0,
+            lambda_hard_brake: 100.0,
+            d_safety: 15.0,
+            discount: 0.95,
+        }
+    }
+}
+
+impl RewardConfig {
+    /// The reward of a state with ego speed `v_e`, ego acceleration `a_e`, Euclidean E-T
+    /// centre distance `dist`, for reference speed `v_ref`.
+    #[inline]
+    pub fn reward(&self, v_e: f64, a_e: f64, dist: f64, v_ref: f64) -> f64 {
+        let brake = if dist < self.d_safety {
+            self.lambda_hard_brake
+        } else {
+            0.0
+        };
+        -self.lambda_speed * (v_e - v_ref).abs() - self.lambda_accel * a_e.abs() - brake
+    }
+
+    /// Checks every field (paths start with `reward.`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let p = "reward";
+        check(
+            p,
+            "lambda_speed",
+            self.lambda_speed,
+            End::Closed(0.0),
+            End::Closed(1e6),
+        )?;
+        check(
+            p,
+            "lambda_accel",
+            self.lambda_accel,
+            End::Closed(0.0),
+            End::Closed(1e6),
+        )?;
+        check(
+            p,
+            "lambda_hard_brake",
+            self.lambda_hard_brake,
+            End::Closed(0.0),
+            End::Closed(1e9),
+        )?;
+        check(
+            p,
+            "d_safety",
+            self.d_safety,
+            End::Closed(0.0),
+            End::Closed(1000.0),
+        )?;
+        check(
+            p,
+            "discount",
+            self.discount,
+            End::Open(0.0),
+            End::Closed(1.0),
+        )?;
+        Ok(())
+    }
+}
+
+/// The three sections together, for tools that read only them (the full project file is
+/// assembled by the `mergeplan` crate).
+///
+/// # Example
+/// ```
+/// use traffic::config::TrafficConfig;
+/// let cfg = TrafficConfig::from_toml_str("[world]\ndt = 0.1\n[reward]\ndiscount = 0.9").unwrap();
+/// assert_eq!(cfg.world.dt, 0.1);
+/// assert!(TrafficConfig::from_toml_str("[world]\ndt = 0.0").is_err());
+/// assert!(TrafficConfig::from_toml_str("[world]\nbogus = 1").is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrafficConfig {
+    /// `[scenario]`.
+    pub scenario: ScenarioConfig,
+    /// `[world]`.
+    pub world: WorldConfig,
+    /// `[reward]`.
+    pub reward: RewardConfig,
+}
+
+impl TrafficConfig {
+    /// Validates each section and their consistency (`reward.d_safety` must equal
+    /// `world.safety.d_safety`: the planner's penalty and the world's layer use one
+    /// threshold).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.scenario.validate()?;
+        self.world.validate()?;
+        self.reward.validate()?;
+        if self.reward.d_safety != self.world.safety.d_safety {
+            return Err(ConfigError::Inconsistent {
+                field: "reward.d_safety".into(),
+                value: self.reward.d_safety,
+                reason: format!(
+                    "must equal world.safety.d_safety = {}",
+                    self.world.safety.d_safety
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Parses TOML text and validates it.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let cfg: Self = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The configuration as TOML text (every field written out).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string_pretty(self)
+            .expect("plain structs of numbers and booleans always serialise")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate_and_roundtrip() {
+        let cfg = TrafficConfig::default();
+        cfg.validate().unwrap();
+        let text = cfg.to_toml_string();
+        assert_eq!(TrafficConfig::from_toml_str(&text).unwrap(), cfg);
+        WorldConfig::ideal().validate().unwrap();
+    }
+
+    fn err_field(text: &str) -> String {
+        match TrafficConfig::from_toml_str(text).unwrap_err() {
+            ConfigError::OutOfRange { field, .. } => field,
+            ConfigError::Misordered { low_field, .. } => low_field,
+            ConfigError::Inconsistent { field, .. } => field,
+            ConfigError::Parse(m) => format!("parse: {m}"),
+        }
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        assert_eq!(
+            err_field("[scenario.ego]\nspeed = 100.0"),
+            "scenario.ego.speed"
+        );
+        assert_eq!(
+            err_field("[scenario.ego]\njerk_min = 0.5\njerk_max = 0.6"),
+            "scenario.ego.jerk_min"
+        );
+        assert_eq!(
+            err_field("[scenario.ego]\njerk_min = -0.5\njerk_max = -0.6"),
+            "scenario.ego.jerk_max"
+        );
+        assert_eq!(
+            err_field("[scenario.trailing.idm]\nv0 = nan"),
+            "scenario.trailing.idm.v0"
+        );
+        assert_eq!(
+            err_field("[scenario.ego.idm]\ndelta = inf"),
+            "scenario.ego.idm.delta"
+        );
+        assert_eq!(
+            err_field("[scenario.road]\nstart_heading_deg = 0.0"),
+            "scenario.road.start_heading_deg"
+        );
+        assert_eq!(
+            err_field("[scenario.lead]\ngap = -1.0"),
+            "scenario.lead.gap"
+        );
+        assert_eq!(err_field("[world]\ndt = 0.03"), "world.planner_dt");
+        assert_eq!(
+            err_field("[world.safety]\nb_hard = 0.0"),
+            "world.safety.b_hard"
+        );
+        assert_eq!(
+            err_field("[world.trailing_noise.noise]\nq = -0.1"),
+            "world.trailing_noise.noise.q"
+        );
+        assert_eq!(
+            err_field("[world.driver_variation]\nscale_min = 1.2"),
+            "world.driver_variation.scale_min"
+        );
+        assert_eq!(err_field("[reward]\ndiscount = 1.5"), "reward.discount");
+        assert_eq!(err_field("[reward]\nd_safety = 10.0"), "reward.d_safety");
+        assert!(err_field("[scenario.ego]\nspeeed = 1.0").starts_with("parse"));
+        let msg = TrafficConfig::from_toml_str("[scenario.ego]\nspeed = 100.0")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            msg,
+            "scenario.ego.speed = 100 is out of range; allowed: finite, in [0, 60]"
+        );
+    }
+}

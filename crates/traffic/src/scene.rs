@@ -1,0 +1,258 @@
+//! The planner's point-mass model of the merge (model.md section 3) as cheap pure
+//! functions: a [`Scene`] of three longitudinal states and a [`SceneModel`] that steps it.
+//! The world with every fidelity feature off reproduces [`SceneModel::step`] exactly, so a
+//! planner built on this model plans in the same dynamics as the ideal world.
+//!
+//! One step of length `dt` with jerk `j` and cooperation level `c`:
+//! T's acceleration is C-IDM at the start of the step (leader: the nearest main-lane
+//! vehicle ahead of T, i.e. L, or E once it has merged ahead of T), then point mass;
+//! L at constant speed; E by the explicit-Euler jerk step ([`crate::vehicle`]).
+
+use crate::cidm::{Cidm, Decision, decide};
+use crate::config::ScenarioConfig;
+use crate::error::ConfigError;
+use crate::idm::{IdmParams, Leader};
+use crate::road::Road;
+use crate::vehicle::{EgoLimits, Lon, ego_jerk_step, point_mass_step};
+
+/// The longitudinal state of the three vehicles in path coordinates (merge point at 0;
+/// the ego's `s` is its projection onto the main lane, its `a` the commanded acceleration).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Scene {
+    /// The merging ego E.
+    pub ego: Lon,
+    /// The trailing main-lane vehicle T.
+    pub trailing: Lon,
+    /// The lead main-lane vehicle L.
+    pub lead: Lon,
+}
+
+/// Everything the point-mass step needs besides the scene and c: T's IDM, the road, the
+/// vehicle length (bumper gap = centre distance - length) and the ego's limits.
+///
+/// # Example
+/// ```
+/// use traffic::config::ScenarioConfig;
+/// use traffic::scene::{Scene, SceneModel};
+/// use traffic::vehicle::Lon;
+/// let m = SceneModel::from_config(&ScenarioConfig::default()).unwrap();
+/// let s = Scene {
+///     ego: Lon { s: -140.0, v: 20.0, a: 0.0 },
+///     trailing: Lon { s: -181.25, v: 25.0, a: 0.0 },
+///     lead: Lon { s: -181.25 + 4.5 + 54.9, v: 25.0, a: 0.0 },
+/// };
+/// let next = m.step(&s, 0.0, 0.6, 0.2);
+/// assert_eq!(next.ego.s, -136.0);
+/// assert!(m.trailing_accel(&s, 1.0) < m.trailing_accel(&s, 0.0)); // c = 1 yields
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneModel {
+    /// The road (for Euclidean E-T distances).
+    pub road: Road,
+    /// T's IDM parameters.
+    pub trailing_idm: IdmParams,
+    /// Vehicle length in m.
+    pub length: f64,
+    /// Ego jerk and acceleration limits.
+    pub limits: EgoLimits,
+}
+
+impl SceneModel {
+    /// The nominal model of a scenario (T's nominal IDM parameters).
+    pub fn from_config(cfg: &ScenarioConfig) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        Ok(Self {
+            road: Road::new(&cfg.road)?,
+            trailing_idm: cfg.trailing.idm,
+            length: cfg.vehicle.length,
+            limits: cfg.ego.limits(),
+        })
+    }
+
+    /// T's real leader: the nearest main-lane vehicle ahead of T (L, or E once merged).
+    #[inline]
+    pub fn trailing_leader(&self, sc: &Scene) -> Option<Leader> {
+        let t = sc.trailing.s;
+        let mut best: Option<Lon> = None;
+        if sc.lead.s > t {
+            best = Some(sc.lead);
+        }
+        if sc.ego.s >= 0.0 && sc.ego.s > t && best.is_none_or(|b| sc.ego.s < b.s) {
+            best = Some(sc.ego);
+        }
+        best.map(|b| Leader {
+            gap: b.s - t - self.length,
+            v: b.v,
+        })
+    }
+
+    /// The ego's leader for an IDM/SIDM ego: the nearest of T and L ahead of the ego's
+    /// projection on the main lane.
+    #[inline]
+    pub fn ego_leader(&self, sc: &Scene) -> Option<Leader> {
+        let e = sc.ego.s;
+        let mut best: Option<Lon> = None;
+        for cand in [sc.trailing, sc.lead] {
+            if cand.s > e && best.is_none_or(|b| cand.s < b.s) {
+                best = Some(cand);
+            }
+        }
+        best.map(|b| Leader {
+            gap: b.s - e - self.length,
+            v: b.v,
+        })
+    }
+
+    /// The C-IDM decision of T with cooperation level `c`.
+    #[inline]
+    pub fn decision(&self, sc: &Scene, c: f64) -> Decision {
+        decide(c, sc.ego.s, sc.ego.v, sc.trailing.s, sc.trailing.v)
+    }
+
+    /// T's C-IDM acceleration with cooperation level `c`.
+    #[inline]
+    pub fn trailing_accel(&self, sc: &Scene, c: f64) -> f64 {
+        Cidm {
+            idm: self.trailing_idm,
+            c,
+        }
+        .accel(
+            sc.trailing.s,
+            sc.trailing.v,
+            sc.ego.s,
+            sc.ego.v,
+            self.trailing_leader(sc),
+            self.length,
+        )
+    }
+
+    /// One step of the point-mass model with jerk `jerk` over `dt`.
+    #[inline]
+    pub fn step(&self, sc: &Scene, c: f64, jerk: f64, dt: f64) -> Scene {
+        let a_t = self.trailing_accel(sc, c);
+        Scene {
+            ego: ego_jerk_step(sc.ego, jerk, dt, &self.limits),
+            trailing: point_mass_step(sc.trailing, a_t, dt),
+            lead: point_mass_step(sc.lead, 0.0, dt),
+        }
+    }
+
+    /// Euclidean distance between the centres of E and T (the reward's indicator).
+    #[inline]
+    pub fn distance_et(&self, sc: &Scene) -> f64 {
+        self.road.merge_main_distance(sc.ego.s, sc.trailing.s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> SceneModel {
+        SceneModel::from_config(&ScenarioConfig::default()).unwrap()
+    }
+
+    #[test]
+    fn leaders() {
+        let m = model();
+        let mut sc = Scene {
+            ego: Lon {
+                s: -10.0,
+                v: 20.0,
+                a: 0.0,
+            },
+            trailing: Lon {
+                s: -30.0,
+                v: 25.0,
+                a: 0.0,
+            },
+            lead: Lon {
+                s: 40.0,
+                v: 25.0,
+                a: 0.0,
+            },
+        };
+        // Ego not merged: T follows L.
+        assert_eq!(
+            m.trailing_leader(&sc),
+            Some(Leader {
+                gap: 70.0 - 4.5,
+                v: 25.0
+            })
+        );
+        // Ego's leader: L (T behind the projection).
+        assert_eq!(
+            m.ego_leader(&sc),
+            Some(Leader {
+                gap: 50.0 - 4.5,
+                v: 25.0
+            })
+        );
+        // Ego merged ahead of T: T follows the ego.
+        sc.ego.s = 2.0;
+        assert_eq!(
+            m.trailing_leader(&sc),
+            Some(Leader {
+                gap: 32.0 - 4.5,
+                v: 20.0
+            })
+        );
+        // T ahead of the ego's projection: the ego follows T.
+        sc.ego.s = -50.0;
+        assert_eq!(
+            m.ego_leader(&sc),
+            Some(Leader {
+                gap: 20.0 - 4.5,
+                v: 25.0
+            })
+        );
+        sc.lead.s = -40.0;
+        assert_eq!(
+            m.ego_leader(&sc),
+            Some(Leader {
+                gap: 10.0 - 4.5,
+                v: 25.0
+            })
+        );
+        sc.lead.s = -31.0;
+        assert_eq!(m.trailing_leader(&sc), None);
+    }
+
+    #[test]
+    fn step_matches_hand_formulas() {
+        let m = model();
+        let sc = Scene {
+            ego: Lon {
+                s: -140.0,
+                v: 20.0,
+                a: 0.5,
+            },
+            trailing: Lon {
+                s: -181.0,
+                v: 25.0,
+                a: 0.0,
+            },
+            lead: Lon {
+                s: -120.0,
+                v: 25.0,
+                a: 0.0,
+            },
+        };
+        let dt = 0.2;
+        for c in [0.0, 1.0] {
+            let n = m.step(&sc, c, -0.3, dt);
+            let a_t = m.trailing_accel(&sc, c);
+            assert_eq!(n.trailing.v, 25.0 + a_t * dt);
+            assert_eq!(n.trailing.s, -181.0 + 25.0 * dt + 0.5 * a_t * dt * dt);
+            assert_eq!(n.lead.s, -120.0 + 25.0 * dt);
+            assert_eq!(
+                n.ego,
+                Lon {
+                    s: -140.0 + 20.0 * dt,
+                    v: 20.0 + 0.5 * dt,
+                    a: 0.5 - 0.3 * dt
+                }
+            );
+        }
+    }
+}

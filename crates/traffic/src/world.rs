@@ -1,0 +1,623 @@
+//! The merge world: ego E on the merge lane, trailing T and lead L on the main lane,
+//! stepped at the world dt, with the fidelity features of model.md section 2 (per-trial
+//! driver parameters, acceleration noise on T, actuator lag on E, sensor noise), the
+//! safety layer, collision checks, termination and a metrics recorder.
+//!
+//! One world step of length `dt`, everything evaluated on the state at its start:
+//! 1. Safety layer: if on and the E-T centre distance is below `d_safety`, the vehicle
+//!    behind in projected order (E on a tie) brakes: its acceleration becomes
+//!    `min(own, -b_hard)` (the layer never softens a harder braking).
+//! 2. T: C-IDM with its (drawn) parameters and the true c, then point mass, then the
+//!    SIDM speed increment (if on; off when T's gap is below s0), speed clamped at 0.
+//! 3. L: constant speed.
+//! 4. E: the command updates the commanded acceleration (`Jerk(j)`:
+//!    `a_cmd + clamp(j) dt`, `Accel(a)`: `a`; both clamped to the ego's limits); the actual
+//!    acceleration follows the target (`a_cmd`, or the safety override) with the first-order
+//!    lag `a <- target + (a - target) e^(-dt/tau)` (exact for a held target), or equals it
+//!    when the lag is off; speed and position by explicit Euler on the state at the start.
+//! 5. Collision check of the footprints (oriented rectangles), termination check.
+//!
+//! With every feature off ([`WorldConfig::ideal`]) a step is exactly
+//! [`crate::scene::SceneModel::step`].
+
+use rand::Rng;
+use rand::RngExt;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use crate::cidm::{Cidm, Decision};
+use crate::config::{ScenarioConfig, TrafficConfig, WorldConfig};
+use crate::error::ConfigError;
+use crate::geometry::Rect;
+use crate::idm::IdmParams;
+use crate::metrics::{MetricsRecorder, Termination, TrialMetrics};
+use crate::rng::TrialStreams;
+use crate::road::{Lane, Road};
+use crate::scene::{Scene, SceneModel};
+use crate::sensor::{Observation, Sensor};
+use crate::sidm::NoiseState;
+use crate::vehicle::{Lon, VehicleId, VehicleState, point_mass_step};
+
+/// What the ego strategy commands for the next step(s). A NaN command is treated as zero
+/// jerk (`Jerk`) or as holding the current commanded acceleration (`Accel`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EgoCommand {
+    /// Jerk in m/s^3 (clamped to the ego's jerk limits): the planner's action.
+    Jerk(f64),
+    /// Commanded acceleration in m/s^2 (clamped to the ego's acceleration limits), for
+    /// drivers such as the SIDM ego.
+    Accel(f64),
+}
+
+/// Everything about the world at one instant (cheap to copy).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Snapshot {
+    /// Time in s.
+    pub time: f64,
+    /// The ego (its `a` is the actual acceleration).
+    pub ego: VehicleState,
+    /// The ego's commanded acceleration.
+    pub ego_accel_cmd: f64,
+    /// The trailing vehicle.
+    pub trailing: VehicleState,
+    /// The lead vehicle.
+    pub lead: VehicleState,
+    /// E-T centre distance in m.
+    pub distance_et: f64,
+    /// The vehicle the safety layer braked during the step that led here.
+    pub safety: Option<VehicleId>,
+    /// T's C-IDM decision during the step that led here (at the initial state: for it).
+    pub decision: Decision,
+    /// A colliding pair at this instant, if any.
+    pub collision: Option<(VehicleId, VehicleId)>,
+}
+
+impl Snapshot {
+    /// Header of [`Snapshot::csv_row`].
+    pub const CSV_HEADER: &'static str = "t,ego_s,ego_x,ego_y,ego_heading,ego_v,ego_a,ego_a_cmd,\
+trailing_s,trailing_x,trailing_v,trailing_a,lead_s,lead_x,lead_v,distance_et,safety,yielding,collision";
+
+    /// The snapshot as one CSV line (no newline), columns as in [`Snapshot::CSV_HEADER`].
+    pub fn csv_row(&self) -> String {
+        let safety = self.safety.map_or("", VehicleId::name);
+        let coll = self
+            .collision
+            .map_or(String::new(), |(a, b)| format!("{}-{}", a.name(), b.name()));
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            self.time,
+            self.ego.s,
+            self.ego.x,
+            self.ego.y,
+            self.ego.heading,
+            self.ego.v,
+            self.ego.a,
+            self.ego_accel_cmd,
+            self.trailing.s,
+            self.trailing.x,
+            self.trailing.v,
+            self.trailing.a,
+            self.lead.s,
+            self.lead.x,
+            self.lead.v,
+            self.distance_et,
+            safety,
+            u8::from(self.decision.yields()),
+            coll
+        )
+    }
+}
+
+/// Result of one planner step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepResult {
+    /// The observation at the end of the step.
+    pub observation: Observation,
+    /// The paper's reward of the state reached.
+    pub reward: f64,
+    /// Set once the trial has ended.
+    pub termination: Option<Termination>,
+}
+
+/// Draws T's per-trial IDM parameters: v0, T, a_max and b each times
+/// `U(scale_min, scale_max)` (four draws, in that order) when enabled.
+pub fn draw_trailing_idm<R: Rng + ?Sized>(
+    nominal: &IdmParams,
+    world: &WorldConfig,
+    rng: &mut R,
+) -> IdmParams {
+    let dv = &world.driver_variation;
+    if !dv.enabled {
+        return *nominal;
+    }
+    let mut scale = || dv.scale_min + (dv.scale_max - dv.scale_min) * rng.random::<f64>();
+    IdmParams {
+        v0: nominal.v0 * scale(),
+        time_headway: nominal.time_headway * scale(),
+        a_max: nominal.a_max * scale(),
+        b_comf: nominal.b_comf * scale(),
+        ..*nominal
+    }
+}
+
+/// Samples the initial scene: E `distance_to_merge` before the merge point at its speed;
+/// T at its speed with `TTM(T) = TTM(E) + U(ttm_offset_min, ttm_offset_max)`; then E's and
+/// T's positions and speeds jittered by `U(-position, position)`, `U(-speed, speed)`
+/// (five draws in that order); L ahead of T at the configured gap (default: T's
+/// equilibrium gap under `trailing_idm` at T's speed) and speed (default T's speed).
+pub fn sample_initial_scene<R: Rng + ?Sized>(
+    cfg: &ScenarioConfig,
+    trailing_idm: &IdmParams,
+    rng: &mut R,
+) -> Result<Scene, ConfigError> {
+    let mut u = || rng.random::<f64>();
+    let offset = cfg.trailing.ttm_offset_min
+        + (cfg.trailing.ttm_offset_max - cfg.trailing.ttm_offset_min) * u();
+    let (je, jve, jt, jvt) = (u(), u(), u(), u());
+    let jit = |unit: f64, half: f64| half * (2.0 * unit - 1.0);
+    let ttm_e = cfg.ego.distance_to_merge / cfg.ego.speed;
+    if !ttm_e.is_finite() {
+        return Err(ConfigError::Inconsistent {
+            field: "scenario.ego.speed".into(),
+            value: cfg.ego.speed,
+            reason: "must be positive so that the ego's time to merge is finite".into(),
+        });
+    }
+    let s_t_nominal = -cfg.trailing.speed * (ttm_e + offset);
+    let ego = Lon {
+        s: -cfg.ego.distance_to_merge + jit(je, cfg.jitter.position),
+        v: (cfg.ego.speed + jit(jve, cfg.jitter.speed)).max(0.0),
+        a: cfg.ego.accel,
+    };
+    let trailing = Lon {
+        s: s_t_nominal + jit(jt, cfg.jitter.position),
+        v: (cfg.trailing.speed + jit(jvt, cfg.jitter.speed)).max(0.0),
+        a: 0.0,
+    };
+    let gap = match cfg.lead.gap {
+        Some(g) => g,
+        None => trailing_idm.equilibrium_gap(trailing.v).ok_or_else(|| ConfigError::Inconsistent {
+            field: "scenario.trailing.speed".into(),
+            value: trailing.v,
+            reason: format!(
+                "the (jittered) trailing speed must be below the trailing driver's v0 = {} for an \
+                 equilibrium lead gap; lower the speed or set scenario.lead.gap",
+                trailing_idm.v0
+            ),
+        })?,
+    };
+    let lead = Lon {
+        s: trailing.s + cfg.vehicle.length + gap,
+        v: cfg.lead.speed.unwrap_or(trailing.v),
+        a: 0.0,
+    };
+    Ok(Scene {
+        ego,
+        trailing,
+        lead,
+    })
+}
+
+/// The merge world of one trial.
+///
+/// # Example
+/// ```
+/// use traffic::config::TrafficConfig;
+/// use traffic::world::{EgoCommand, World};
+/// let cfg = TrafficConfig::default();
+/// let mut w = World::new(&cfg, 0.0, 1).unwrap();
+/// while !w.is_done() {
+///     w.step_planner(EgoCommand::Jerk(0.0));
+/// }
+/// let m = w.metrics();
+/// assert!(m.min_distance.is_finite() && m.termination.is_some());
+/// ```
+#[derive(Debug, Clone)]
+pub struct World {
+    cfg: TrafficConfig,
+    road: Road,
+    model: SceneModel,
+    driver: Cidm,
+    sensor: Sensor,
+    steps: u64,
+    max_steps: u64,
+    snap: Snapshot,
+    t_noise: NoiseState,
+    rng_world: Xoshiro256PlusPlus,
+    rng_sensor: Xoshiro256PlusPlus,
+    observation: Observation,
+    recorder: MetricsRecorder,
+    done: Option<Termination>,
+}
+
+impl World {
+    /// A trial with true cooperation level `c` from trial seed `seed` (streams of
+    /// [`TrialStreams`]): draws T's parameters and the initial scene, then starts.
+    pub fn new(cfg: &TrafficConfig, c: f64, seed: u64) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        let mut streams = TrialStreams::new(seed);
+        let idm = draw_trailing_idm(&cfg.scenario.trailing.idm, &cfg.world, &mut streams.params);
+        let scene = sample_initial_scene(&cfg.scenario, &idm, &mut streams.jitter)?;
+        Self::with_initial(cfg, c, scene, idm, streams)
+    }
+
+    /// A trial from a given initial scene and T driver (for tests and replays); the
+    /// streams' `world` and `sensor` members are used.
+    pub fn with_initial(
+        cfg: &TrafficConfig,
+        c: f64,
+        scene: Scene,
+        trailing_idm: IdmParams,
+        streams: TrialStreams,
+    ) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        crate::error::check(
+            "",
+            "c",
+            c,
+            crate::error::End::Closed(0.0),
+            crate::error::End::Closed(1.0),
+        )?;
+        trailing_idm.validate("trailing_idm")?;
+        for (name, l) in [
+            ("ego", scene.ego),
+            ("trailing", scene.trailing),
+            ("lead", scene.lead),
+        ] {
+            let p = format!("initial.{name}");
+            crate::error::check(
+                &p,
+                "s",
+                l.s,
+                crate::error::End::Closed(-1e5),
+                crate::error::End::Closed(1e5),
+            )?;
+            crate::error::check(
+                &p,
+                "v",
+                l.v,
+                crate::error::End::Closed(0.0),
+                crate::error::End::Closed(100.0),
+            )?;
+            crate::error::check(
+                &p,
+                "a",
+                l.a,
+                crate::error::End::Closed(-100.0),
+                crate::error::End::Closed(100.0),
+            )?;
+        }
+        let road = Road::new(&cfg.scenario.road)?;
+        let model = SceneModel {
+            trailing_idm,
+            ..SceneModel::from_config(&cfg.scenario)?
+        };
+        let ego = VehicleState::on_road(&road, Lane::Merge, scene.ego.s, scene.ego.v, scene.ego.a);
+        let trailing =
+            VehicleState::on_road(&road, Lane::Main, scene.trailing.s, scene.trailing.v, 0.0);
+        let lead = VehicleState::on_road(&road, Lane::Main, scene.lead.s, scene.lead.v, 0.0);
+        let mut snap = Snapshot {
+            time: 0.0,
+            ego,
+            ego_accel_cmd: scene.ego.a,
+            trailing,
+            lead,
+            distance_et: road.merge_main_distance(ego.s, trailing.s),
+            safety: None,
+            decision: model.decision(&scene, c),
+            collision: None,
+        };
+        let mut w = Self {
+            cfg: *cfg,
+            road,
+            model,
+            driver: Cidm {
+                idm: trailing_idm,
+                c,
+            },
+            sensor: Sensor::new(cfg.world.sensor),
+            steps: 0,
+            max_steps: (cfg.world.max_time / cfg.world.dt).round().max(1.0) as u64,
+            snap,
+            t_noise: NoiseState::default(),
+            rng_world: streams.world,
+            rng_sensor: streams.sensor,
+            observation: Observation {
+                time: 0.0,
+                ego: crate::sensor::ObservedVehicle {
+                    s: 0.0,
+                    x: 0.0,
+                    y: 0.0,
+                    heading: 0.0,
+                    v: 0.0,
+                },
+                ego_accel: 0.0,
+                ego_accel_cmd: 0.0,
+                trailing: crate::sensor::ObservedVehicle {
+                    s: 0.0,
+                    x: 0.0,
+                    y: 0.0,
+                    heading: 0.0,
+                    v: 0.0,
+                },
+                lead: crate::sensor::ObservedVehicle {
+                    s: 0.0,
+                    x: 0.0,
+                    y: 0.0,
+                    heading: 0.0,
+                    v: 0.0,
+                },
+            },
+            recorder: MetricsRecorder::new(
+                cfg.world.safety.d_safety,
+                cfg.reward.discount,
+                cfg.scenario.vehicle.length,
+            ),
+            done: None,
+        };
+        snap.collision = w.collision_pair(&snap);
+        w.snap = snap;
+        w.recorder.record_initial(&snap);
+        w.check_termination();
+        w.observation = w.observe_now();
+        Ok(w)
+    }
+
+    fn rect(&self, v: &VehicleState) -> Rect {
+        let size = self.cfg.scenario.vehicle;
+        Rect {
+            cx: v.x,
+            cy: v.y,
+            heading: v.heading,
+            length: size.length,
+            width: size.width,
+        }
+    }
+
+    fn collision_pair(&self, s: &Snapshot) -> Option<(VehicleId, VehicleId)> {
+        let (e, t, l) = (
+            self.rect(&s.ego),
+            self.rect(&s.trailing),
+            self.rect(&s.lead),
+        );
+        if e.overlaps(&t) {
+            Some((VehicleId::Ego, VehicleId::Trailing))
+        } else if e.overlaps(&l) {
+            Some((VehicleId::Ego, VehicleId::Lead))
+        } else if t.overlaps(&l) {
+            Some((VehicleId::Trailing, VehicleId::Lead))
+        } else {
+            None
+        }
+    }
+
+    fn observe_now(&mut self) -> Observation {
+        let s = &self.snap;
+        self.sensor.observe(
+            &self.road,
+            s.time,
+            &s.ego,
+            s.ego_accel_cmd,
+            &s.trailing,
+            &s.lead,
+            &mut self.rng_sensor,
+        )
+    }
+
+    fn check_termination(&mut self) {
+        if self.done.is_some() {
+            return;
+        }
+        let t = if self.snap.collision.is_some() && self.cfg.world.terminate_on_collision {
+            Some(Termination::Collision)
+        } else if self.snap.ego.s >= self.cfg.world.end_past_merge {
+            Some(Termination::PastMerge)
+        } else if self.steps >= self.max_steps {
+            Some(Termination::TimeLimit)
+        } else {
+            None
+        };
+        if let Some(t) = t {
+            self.done = Some(t);
+            self.recorder.record_termination(t);
+        }
+    }
+
+    /// The true scene in the planner's representation (ego `a` = commanded acceleration).
+    pub fn scene(&self) -> Scene {
+        let s = &self.snap;
+        Scene {
+            ego: Lon {
+                s: s.ego.s,
+                v: s.ego.v,
+                a: s.ego_accel_cmd,
+            },
+            trailing: s.trailing.lon(),
+            lead: s.lead.lon(),
+        }
+    }
+
+    /// One world step (`world.dt`) under `cmd`. Does nothing once the trial has ended.
+    pub fn step(&mut self, cmd: EgoCommand) {
+        if self.done.is_some() {
+            return;
+        }
+        let wc = self.cfg.world;
+        let dt = wc.dt;
+        let prev = self.snap;
+        let scene = self.scene();
+
+        let safety = if wc.safety.enabled && prev.distance_et < wc.safety.d_safety {
+            Some(if scene.ego.s <= scene.trailing.s {
+                VehicleId::Ego
+            } else {
+                VehicleId::Trailing
+            })
+        } else {
+            None
+        };
+
+        // Trailing vehicle.
+        let leader = self.model.trailing_leader(&scene);
+        let decision = self.model.decision(&scene, self.driver.c);
+        let mut a_t = self.driver.accel(
+            scene.trailing.s,
+            scene.trailing.v,
+            scene.ego.s,
+            scene.ego.v,
+            leader,
+            self.model.length,
+        );
+        if safety == Some(VehicleId::Trailing) {
+            a_t = a_t.min(-wc.safety.b_hard);
+        }
+        let mut t_lon = point_mass_step(scene.trailing, a_t, dt);
+        if wc.trailing_noise.enabled {
+            let active = leader.is_none_or(|l| l.gap >= self.driver.idm.s0);
+            let dv = self.t_noise.speed_increment(
+                &wc.trailing_noise.noise,
+                dt,
+                active,
+                &mut self.rng_world,
+            );
+            t_lon.v = (t_lon.v + dv).max(0.0);
+        }
+
+        // Lead vehicle.
+        let l_lon = point_mass_step(scene.lead, 0.0, dt);
+
+        // Ego.
+        let lim = self.model.limits;
+        let a_cmd = match cmd {
+            EgoCommand::Jerk(j) => {
+                let j = if j.is_nan() {
+                    0.0
+                } else {
+                    j.clamp(lim.jerk_min, lim.jerk_max)
+                };
+                (prev.ego_accel_cmd + j * dt).clamp(lim.accel_min, lim.accel_max)
+            }
+            EgoCommand::Accel(a) => {
+                if a.is_nan() {
+                    prev.ego_accel_cmd
+                } else {
+                    a.clamp(lim.accel_min, lim.accel_max)
+                }
+            }
+        };
+        let target = if safety == Some(VehicleId::Ego) {
+            a_cmd.min(-wc.safety.b_hard)
+        } else {
+            a_cmd
+        };
+        let a_act = if wc.actuator_lag.enabled {
+            target + (prev.ego.a - target) * (-dt / wc.actuator_lag.time_constant).exp()
+        } else {
+            target
+        };
+        let e_s = prev.ego.s + prev.ego.v * dt;
+        let e_v = (prev.ego.v + prev.ego.a * dt).max(0.0);
+
+        self.steps += 1;
+        let road = &self.road;
+        let ego = VehicleState::on_road(road, Lane::Merge, e_s, e_v, a_act);
+        let trailing = VehicleState::on_road(road, Lane::Main, t_lon.s, t_lon.v, a_t);
+        let lead = VehicleState::on_road(road, Lane::Main, l_lon.s, l_lon.v, 0.0);
+        let mut next = Snapshot {
+            time: self.steps as f64 * dt,
+            ego,
+            ego_accel_cmd: a_cmd,
+            trailing,
+            lead,
+            distance_et: road.merge_main_distance(e_s, t_lon.s),
+            safety,
+            decision,
+            collision: None,
+        };
+        next.collision = self.collision_pair(&next);
+        self.snap = next;
+        self.recorder.record_step(&prev, &next);
+        self.check_termination();
+    }
+
+    /// One planner step (`world.planner_dt`, i.e. [`WorldConfig::substeps`] world steps,
+    /// fewer if the trial ends inside) holding `cmd`; records the reward of the state
+    /// reached and returns the new observation. Once ended it returns the last
+    /// observation with reward 0 and records nothing.
+    pub fn step_planner(&mut self, cmd: EgoCommand) -> StepResult {
+        if self.done.is_some() {
+            return StepResult {
+                observation: self.observation,
+                reward: 0.0,
+                termination: self.done,
+            };
+        }
+        for _ in 0..self.cfg.world.substeps() {
+            self.step(cmd);
+            if self.done.is_some() {
+                break;
+            }
+        }
+        let s = &self.snap;
+        let reward =
+            self.cfg
+                .reward
+                .reward(s.ego.v, s.ego.a, s.distance_et, self.cfg.scenario.ego.v_ref);
+        self.recorder.record_reward(reward);
+        self.observation = self.observe_now();
+        StepResult {
+            observation: self.observation,
+            reward,
+            termination: self.done,
+        }
+    }
+
+    /// The current snapshot.
+    pub fn snapshot(&self) -> &Snapshot {
+        &self.snap
+    }
+
+    /// The latest observation (taken at the start and after each planner step).
+    pub fn observation(&self) -> &Observation {
+        &self.observation
+    }
+
+    /// The metrics so far.
+    pub fn metrics(&self) -> &TrialMetrics {
+        self.recorder.metrics()
+    }
+
+    /// Why the trial ended, if it has.
+    pub fn termination(&self) -> Option<Termination> {
+        self.done
+    }
+
+    /// True once the trial has ended.
+    pub fn is_done(&self) -> bool {
+        self.done.is_some()
+    }
+
+    /// The road.
+    pub fn road(&self) -> &Road {
+        &self.road
+    }
+
+    /// The point-mass model with T's drawn parameters (what a planner that knew them would use).
+    pub fn model(&self) -> &SceneModel {
+        &self.model
+    }
+
+    /// T's driver in this trial (drawn parameters, true c).
+    pub fn trailing_driver(&self) -> &Cidm {
+        &self.driver
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TrafficConfig {
+        &self.cfg
+    }
+
+    /// Simulated time in s.
+    pub fn time(&self) -> f64 {
+        self.snap.time
+    }
+}
