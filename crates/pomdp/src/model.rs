@@ -138,7 +138,12 @@ pub trait Planner<M: Pomdp, B> {
 
     /// Chooses an action for `belief`. All randomness comes from `rng`, so the same seed
     /// gives the same action.
-    fn plan<R: Rng + ?Sized>(&mut self, model: &M, belief: &B, rng: &mut R) -> (M::Action, Self::Info);
+    fn plan<R: Rng + ?Sized>(
+        &mut self,
+        model: &M,
+        belief: &B,
+        rng: &mut R,
+    ) -> (M::Action, Self::Info);
 }
 
 /// A state-feedback policy, used for rollouts inside planners and as a baseline.
