@@ -3,4 +3,8 @@
 //! filter, the five strategies of the paper's experiment, and the experiment itself with its
 //! table and plots. Built on the generic [`pomdp`] toolkit and the [`traffic`] world.
 
+pub mod experiment;
+pub mod merge_dirs;
+pub mod plot;
 pub mod record;
+pub mod summary;

@@ -1,0 +1,599 @@
+//! Plots of the experiment, each written as PNG and SVG: the cooperation estimate of one
+//! cooperative and one non-cooperative `learned` trial side by side (the paper's Fig. 3), and
+//! the distributions of minimum time-to-collision and of time to merge per strategy, one
+//! panel per true c, as box plots with every trial drawn as a point and the hard-brake rate
+//! written above each box.
+//!
+//! DejaVu Sans is compiled into the binary (the `dejavu` crate) and registered with plotters
+//! by [`register_fonts`] (every plotting function calls it), so text renders on a machine
+//! with no system fonts.
+//!
+//! ```no_run
+//! use mergeplan::record::EstimatePoint;
+//! let trace: Vec<EstimatePoint> = (0..40)
+//!     .map(|i| EstimatePoint { time: i as f64 * 0.2, mean: 0.8, q05: 0.6, q95: 0.95 })
+//!     .collect();
+//! // Writes /tmp/estimate.png and /tmp/estimate.svg.
+//! mergeplan::plot::estimation_single(std::path::Path::new("/tmp/estimate"), &trace, 1.0).unwrap();
+//! ```
+
+use crate::experiment::{
+    CONFIG_TOML, ESTIMATES_CSV, ExperimentConfig, ExperimentError, TRIALS_CSV, io_err,
+    read_estimates, read_trials,
+};
+use crate::record::{EstimatePoint, StrategyName, TrialRecord};
+use crate::summary::{Quartiles, Z95, wilson_interval};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// Sub-directory of an experiment directory that holds the plots.
+pub const PLOTS_DIR: &str = "plots";
+
+/// Display cap of the minimum TTC, s: larger values, and the infinite ones (the cars never
+/// closed on each other), are drawn at the cap.
+pub const TTC_CAP: f64 = 20.0;
+
+/// Plotting errors.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlotError {
+    /// The embedded font could not be registered.
+    #[error("cannot register the embedded DejaVu Sans font")]
+    Font,
+    /// Nothing to plot.
+    #[error("nothing to plot: {0}")]
+    NoData(String),
+    /// A drawing backend error (file not writable, encoder failure, ...).
+    #[error("cannot draw {path}: {message}")]
+    Draw {
+        /// Output file.
+        path: PathBuf,
+        /// Backend message.
+        message: String,
+    },
+}
+
+/// Registers DejaVu Sans (regular and bold) as plotters' `sans-serif` family. Idempotent;
+/// called by every plotting function.
+pub fn register_fonts() -> Result<(), PlotError> {
+    static DONE: OnceLock<bool> = OnceLock::new();
+    let ok = *DONE.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+            .is_ok()
+            && plotters::style::register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold())
+                .is_ok()
+    });
+    if ok { Ok(()) } else { Err(PlotError::Font) }
+}
+
+const FONT: &str = "sans-serif";
+const BLUE: RGBColor = RGBColor(31, 119, 180);
+const LIGHT_BLUE: RGBColor = RGBColor(140, 185, 225);
+const TRUE_RED: RGBColor = RGBColor(214, 39, 40);
+
+/// Colour of a strategy, the same in every plot.
+pub fn strategy_color(s: StrategyName) -> RGBColor {
+    match s {
+        StrategyName::Learned => RGBColor(31, 119, 180),
+        StrategyName::Fixed0 => RGBColor(44, 160, 44),
+        StrategyName::Fixed1 => RGBColor(255, 127, 14),
+        StrategyName::Oracle => RGBColor(148, 103, 189),
+        StrategyName::Sidm => RGBColor(140, 86, 75),
+    }
+}
+
+type DrawResult = Result<(), String>;
+
+fn de<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// Renders `draw` once into `stem.png` and once into `stem.svg`.
+macro_rules! render_both {
+    ($stem:expr, $size:expr, $draw:expr) => {{
+        register_fonts()?;
+        let stem: &Path = $stem;
+        let png = stem.with_extension("png");
+        let svg = stem.with_extension("svg");
+        if let Some(parent) = stem.parent()
+            && !parent.as_os_str().is_empty()
+        {
+            let _ = std::fs::create_dir_all(parent);
+        }
+        {
+            let root = BitMapBackend::new(&png, $size).into_drawing_area();
+            ($draw)(&root)
+                .and_then(|_| root.present().map_err(de))
+                .map_err(|message| PlotError::Draw {
+                    path: png.clone(),
+                    message,
+                })?;
+        }
+        {
+            let root = SVGBackend::new(&svg, $size).into_drawing_area();
+            ($draw)(&root)
+                .and_then(|_| root.present().map_err(de))
+                .map_err(|message| PlotError::Draw {
+                    path: svg.clone(),
+                    message,
+                })?;
+        }
+        Ok::<(), PlotError>(())
+    }};
+}
+
+/// One estimation panel: mean line, shaded 90 % band, true c as a red line.
+fn draw_estimation_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    points: &[EstimatePoint],
+    c_true: f64,
+    title: &str,
+) -> DrawResult {
+    let t_max = points
+        .iter()
+        .map(|p| p.time)
+        .fold(0.0f64, f64::max)
+        .max(1.0);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 22))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(58)
+        .build_cartesian_2d(0.0..t_max, 0.0..1.0)
+        .map_err(de)?;
+    chart
+        .configure_mesh()
+        .x_desc("simulation time (s)")
+        .y_desc("estimated cooperation ĉ")
+        .label_style((FONT, 16))
+        .axis_desc_style((FONT, 18))
+        .light_line_style(RGBColor(238, 238, 238))
+        .x_max_light_lines(1)
+        .y_max_light_lines(1)
+        .draw()
+        .map_err(de)?;
+    let band: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| (p.time, p.q95))
+        .chain(points.iter().rev().map(|p| (p.time, p.q05)))
+        .collect();
+    chart
+        .draw_series(std::iter::once(Polygon::new(
+            band,
+            LIGHT_BLUE.mix(0.45).filled(),
+        )))
+        .map_err(de)?
+        .label("90 % band (q05–q95)")
+        .legend(|(x, y)| {
+            Rectangle::new([(x, y - 6), (x + 20, y + 6)], LIGHT_BLUE.mix(0.45).filled())
+        });
+    chart
+        .draw_series(LineSeries::new(
+            points.iter().map(|p| (p.time, p.mean)),
+            BLUE.stroke_width(3),
+        ))
+        .map_err(de)?
+        .label("estimate ĉ (posterior mean)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(3)));
+    chart
+        .draw_series(LineSeries::new(
+            [(0.0, c_true), (t_max, c_true)],
+            TRUE_RED.stroke_width(3),
+        ))
+        .map_err(de)?
+        .label(format!("true c = {c_true}"))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], TRUE_RED.stroke_width(3)));
+    let pos = if c_true >= 0.5 {
+        SeriesLabelPosition::LowerRight
+    } else {
+        SeriesLabelPosition::UpperRight
+    };
+    chart
+        .configure_series_labels()
+        .position(pos)
+        .label_font((FONT, 16))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.5))
+        .draw()
+        .map_err(de)?;
+    Ok(())
+}
+
+/// Plots one trial's estimation trace to `path_stem.png` and `path_stem.svg`.
+pub fn estimation_single(
+    path_stem: &Path,
+    points: &[EstimatePoint],
+    c_true: f64,
+) -> Result<(), PlotError> {
+    if points.is_empty() {
+        return Err(PlotError::NoData("empty estimation trace".into()));
+    }
+    let title = format!("Cooperation estimate, true c = {c_true}");
+    render_both!(path_stem, (900, 480), |root: &DrawingArea<_, Shift>| {
+        root.fill(&WHITE).map_err(de)?;
+        draw_estimation_panel(root, points, c_true, &title)
+    })
+}
+
+/// A trial's trace to plot: its id, true c and points.
+pub type Trace<'a> = (u64, f64, &'a [EstimatePoint]);
+
+/// The paper's Fig. 3: two estimation panels side by side (a cooperative and a
+/// non-cooperative trial), into `path_stem.png` and `path_stem.svg`.
+pub fn estimation_pair(path_stem: &Path, traces: &[Trace<'_>]) -> Result<(), PlotError> {
+    if traces.is_empty() {
+        return Err(PlotError::NoData("no estimation trace".into()));
+    }
+    let n = traces.len();
+    render_both!(path_stem, (760 * n as u32, 500), |root: &DrawingArea<
+        _,
+        Shift,
+    >| {
+        root.fill(&WHITE).map_err(de)?;
+        let panels = root.split_evenly((1, n));
+        for (panel, &(id, c, pts)) in panels.iter().zip(traces) {
+            let kind = if c >= 0.5 {
+                "cooperative"
+            } else {
+                "non-cooperative"
+            };
+            let title = format!("learned, {kind} driver (c = {c}), trial #{id}");
+            draw_estimation_panel(panel, pts, c, &title)?;
+        }
+        Ok(())
+    })
+}
+
+/// Which per-trial metric a distribution plot shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Metric {
+    /// Minimum time-to-collision, capped at [`TTC_CAP`] for display.
+    MinTtc,
+    /// Time to merge, over the trials that merged.
+    TimeToMerge,
+}
+
+impl Metric {
+    fn values(self, records: &[&TrialRecord]) -> Vec<f64> {
+        match self {
+            Metric::MinTtc => records.iter().map(|r| r.min_ttc.min(TTC_CAP)).collect(),
+            Metric::TimeToMerge => records.iter().filter_map(|r| r.time_to_merge).collect(),
+        }
+    }
+}
+
+/// Small deterministic jitter in [-1, 1] so overlapping points spread horizontally.
+fn jitter(i: usize) -> f64 {
+    let h = crate::experiment::splitmix64(0x5eed, i as u64);
+    (h >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+}
+
+/// One distribution panel: a box per strategy (quartiles, whiskers at the most extreme
+/// points within 1.5 IQR), every trial as a faint point, hard-brake rate above each box.
+fn draw_distribution_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    metric: Metric,
+    groups: &[(StrategyName, Vec<&TrialRecord>)],
+    c_true: f64,
+    y_range: (f64, f64),
+) -> DrawResult {
+    let n = groups.len();
+    let (y_lo, y_hi) = y_range;
+    // Room above the data for two lines of annotation.
+    let y_top = y_hi + 0.16 * (y_hi - y_lo);
+    let kind = if c_true >= 0.5 {
+        "cooperative"
+    } else {
+        "non-cooperative"
+    };
+    let title = format!("true c_T = {c_true} ({kind} trailing driver)");
+    let names: Vec<String> = groups.iter().map(|(s, _)| s.to_string()).collect();
+    let fmt = |x: &f64| {
+        let i = x.round();
+        if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < names.len() {
+            names[i as usize].clone()
+        } else {
+            String::new()
+        }
+    };
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 22))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(62)
+        .build_cartesian_2d(-0.5..(n as f64 - 0.5), y_lo..y_top)
+        .map_err(de)?;
+    let y_desc = match metric {
+        Metric::MinTtc => format!("minimum TTC (s), capped at {TTC_CAP} s"),
+        Metric::TimeToMerge => "time to merge (s)".to_string(),
+    };
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n)
+        .x_label_formatter(&fmt)
+        .x_desc("strategy")
+        .y_desc(y_desc)
+        .label_style((FONT, 16))
+        .axis_desc_style((FONT, 18))
+        .light_line_style(RGBColor(238, 238, 238))
+        .x_max_light_lines(1)
+        .y_max_light_lines(1)
+        .draw()
+        .map_err(de)?;
+    if metric == Metric::MinTtc {
+        chart
+            .draw_series(LineSeries::new(
+                [(-0.5, TTC_CAP), (n as f64 - 0.5, TTC_CAP)],
+                BLACK.mix(0.35).stroke_width(1),
+            ))
+            .map_err(de)?;
+    }
+    // A clean band above the data for the per-box annotations.
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(-0.5, y_hi + 0.02 * (y_hi - y_lo)), (n as f64 - 0.5, y_top)],
+            WHITE.filled(),
+        )))
+        .map_err(de)?;
+    let mut point_index = 0usize;
+    for (i, (strategy, recs)) in groups.iter().enumerate() {
+        let x = i as f64;
+        let color = strategy_color(*strategy);
+        let values = metric.values(recs);
+        for v in &values {
+            let jx = x + 0.22 * jitter(point_index);
+            point_index += 1;
+            chart
+                .draw_series(std::iter::once(Circle::new(
+                    (jx, *v),
+                    2,
+                    color.mix(0.35).filled(),
+                )))
+                .map_err(de)?;
+        }
+        if let Some(q) = Quartiles::of(&values) {
+            let iqr = q.q75 - q.q25;
+            let lo_fence = q.q25 - 1.5 * iqr;
+            let hi_fence = q.q75 + 1.5 * iqr;
+            let w_lo = values
+                .iter()
+                .copied()
+                .filter(|v| *v >= lo_fence)
+                .fold(f64::INFINITY, f64::min);
+            let w_hi = values
+                .iter()
+                .copied()
+                .filter(|v| *v <= hi_fence)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let stroke = color.stroke_width(2);
+            chart
+                .draw_series([
+                    PathElement::new(vec![(x, q.q75), (x, w_hi)], stroke),
+                    PathElement::new(vec![(x, q.q25), (x, w_lo)], stroke),
+                    PathElement::new(vec![(x - 0.12, w_hi), (x + 0.12, w_hi)], stroke),
+                    PathElement::new(vec![(x - 0.12, w_lo), (x + 0.12, w_lo)], stroke),
+                ])
+                .map_err(de)?;
+            chart
+                .draw_series([
+                    Rectangle::new(
+                        [(x - 0.3, q.q25), (x + 0.3, q.q75)],
+                        color.mix(0.25).filled(),
+                    ),
+                    Rectangle::new([(x - 0.3, q.q25), (x + 0.3, q.q75)], stroke),
+                ])
+                .map_err(de)?;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x - 0.3, q.median), (x + 0.3, q.median)],
+                    BLACK.stroke_width(3),
+                )))
+                .map_err(de)?;
+        }
+        let trials = recs.len() as u64;
+        let hb = recs.iter().filter(|r| r.hard_brake).count() as u64;
+        let (lo, hi) = wilson_interval(hb, trials, Z95);
+        let rate = hb as f64 / trials.max(1) as f64;
+        let hb_color = if hb > 0 {
+            TRUE_RED
+        } else {
+            RGBColor(90, 90, 90)
+        };
+        let centre = Pos::new(HPos::Center, VPos::Center);
+        let line1 = format!("hard brake {:.1} %", 100.0 * rate);
+        let line2 = match metric {
+            Metric::MinTtc => format!("CI [{:.1}, {:.1}], n = {trials}", 100.0 * lo, 100.0 * hi),
+            Metric::TimeToMerge => format!("not merged {}", trials as usize - values.len()),
+        };
+        let y1 = y_hi + 0.115 * (y_hi - y_lo);
+        let y2 = y_hi + 0.055 * (y_hi - y_lo);
+        chart
+            .draw_series([
+                Text::new(
+                    line1,
+                    (x, y1),
+                    (FONT, 16).into_font().color(&hb_color).pos(centre),
+                ),
+                Text::new(
+                    line2,
+                    (x, y2),
+                    (FONT, 14)
+                        .into_font()
+                        .color(&RGBColor(70, 70, 70))
+                        .pos(centre),
+                ),
+            ])
+            .map_err(de)?;
+    }
+    Ok(())
+}
+
+/// The records of one panel: its true c and, per strategy, the trials.
+type Panel<'a> = (f64, Vec<(StrategyName, Vec<&'a TrialRecord>)>);
+
+/// Groups records by true c (descending, cooperative first) then strategy (given order).
+fn panels<'a>(records: &'a [TrialRecord], order: &[StrategyName]) -> Vec<Panel<'a>> {
+    let mut cs: Vec<f64> = Vec::new();
+    for r in records {
+        if !cs.contains(&r.c_true) {
+            cs.push(r.c_true);
+        }
+    }
+    cs.sort_by(|a, b| b.total_cmp(a));
+    let mut strategies: Vec<StrategyName> = order.to_vec();
+    for r in records {
+        if !strategies.contains(&r.strategy) {
+            strategies.push(r.strategy);
+        }
+    }
+    cs.into_iter()
+        .map(|c| {
+            let groups = strategies
+                .iter()
+                .filter_map(|&s| {
+                    let mut g: Vec<&TrialRecord> = records
+                        .iter()
+                        .filter(|r| r.strategy == s && r.c_true == c)
+                        .collect();
+                    g.sort_by_key(|r| r.trial_id);
+                    (!g.is_empty()).then_some((s, g))
+                })
+                .collect();
+            (c, groups)
+        })
+        .collect()
+}
+
+/// Distribution plot of `metric` per strategy, one panel per true c, into `path_stem.png`
+/// and `path_stem.svg`.
+pub fn distributions(
+    path_stem: &Path,
+    metric: Metric,
+    records: &[TrialRecord],
+    order: &[StrategyName],
+) -> Result<(), PlotError> {
+    let panels = panels(records, order);
+    if panels.is_empty() {
+        return Err(PlotError::NoData("no trial records".into()));
+    }
+    let all: Vec<&TrialRecord> = records.iter().collect();
+    let vals = metric.values(&all);
+    let y_range = match metric {
+        Metric::MinTtc => (0.0, TTC_CAP),
+        Metric::TimeToMerge => {
+            let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if lo.is_finite() && hi.is_finite() {
+                let pad = ((hi - lo) * 0.05).max(0.5);
+                ((lo - pad).max(0.0), hi + pad)
+            } else {
+                (0.0, 20.0)
+            }
+        }
+    };
+    let caption = match metric {
+        Metric::MinTtc => format!(
+            "Minimum time-to-collision between ego and trailing car per trial. Values above \
+             {TTC_CAP} s and infinite ones (never closing) are drawn at the {TTC_CAP} s line."
+        ),
+        Metric::TimeToMerge => {
+            "Time for the ego to reach the merge point, over trials that merged.".to_string()
+        }
+    };
+    let np = panels.len() as u32;
+    let width = panels
+        .iter()
+        .map(|(_, g)| 170 * g.len() as u32 + 140)
+        .max()
+        .unwrap_or(600)
+        .max(560);
+    render_both!(path_stem, (width * np, 560), |root: &DrawingArea<
+        _,
+        Shift,
+    >| {
+        root.fill(&WHITE).map_err(de)?;
+        let (body, foot) = root.split_vertically(520);
+        foot.draw(&Text::new(
+            caption.clone(),
+            (12, 10),
+            (FONT, 15).into_font().color(&RGBColor(60, 60, 60)),
+        ))
+        .map_err(de)?;
+        let areas = body.split_evenly((1, panels.len()));
+        for (area, (c, groups)) in areas.iter().zip(&panels) {
+            draw_distribution_panel(area, metric, groups, *c, y_range)?;
+        }
+        Ok(())
+    })
+}
+
+/// All plots of an experiment directory into `DIR/plots/`: `estimation`, `min_ttc`,
+/// `time_to_merge` (each `.png` and `.svg`). The estimation plot uses the lowest-numbered
+/// `learned` trial of each true c that has a trace; it is skipped when there is none.
+/// Returns the stems written.
+pub fn plot_experiment(dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
+    let config_path = dir.join(CONFIG_TOML);
+    let text = std::fs::read_to_string(&config_path).map_err(io_err(&config_path))?;
+    let exp = ExperimentConfig::from_project_toml(&text)?;
+    let (records, _) = read_trials(&dir.join(TRIALS_CSV))?;
+    let (rows, _) = read_estimates(&dir.join(ESTIMATES_CSV))?;
+    let out = dir.join(PLOTS_DIR);
+    std::fs::create_dir_all(&out).map_err(io_err(&out))?;
+    let mut written = Vec::new();
+
+    // Only traces of trials that are complete (have their line in trials.csv).
+    let done: std::collections::HashSet<(StrategyName, u64)> =
+        records.iter().map(|r| (r.strategy, r.trial_id)).collect();
+    let mut picks: Vec<(u64, f64, Vec<EstimatePoint>)> = Vec::new();
+    let mut cs: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.strategy == StrategyName::Learned)
+        .map(|r| r.c_true)
+        .collect();
+    cs.sort_by(|a, b| b.total_cmp(a));
+    cs.dedup();
+    for c in cs {
+        let first = rows
+            .iter()
+            .filter(|r| {
+                r.strategy == StrategyName::Learned
+                    && r.c_true == c
+                    && done.contains(&(r.strategy, r.trial_id))
+            })
+            .map(|r| r.trial_id)
+            .min();
+        if let Some(id) = first {
+            let mut pts: Vec<EstimatePoint> = rows
+                .iter()
+                .filter(|r| r.strategy == StrategyName::Learned && r.trial_id == id)
+                .map(|r| r.point())
+                .collect();
+            pts.sort_by(|a, b| a.time.total_cmp(&b.time));
+            picks.push((id, c, pts));
+        }
+    }
+    if !picks.is_empty() {
+        let traces: Vec<Trace<'_>> = picks
+            .iter()
+            .map(|(i, c, p)| (*i, *c, p.as_slice()))
+            .collect();
+        let stem = out.join("estimation");
+        estimation_pair(&stem, &traces)?;
+        written.push(stem);
+    }
+    if !records.is_empty() {
+        for (name, metric) in [
+            ("min_ttc", Metric::MinTtc),
+            ("time_to_merge", Metric::TimeToMerge),
+        ] {
+            let stem = out.join(name);
+            distributions(&stem, metric, &records, &exp.strategies)?;
+            written.push(stem);
+        }
+    }
+    Ok(written)
+}

@@ -1,0 +1,308 @@
+//! The experiment harness end to end with the synthetic trial function: thread-count
+//! independence, resume after a kill (torn line, traces of in-flight trials), existing
+//! directories, configuration checks, failing trials, and shards merged into one report.
+
+use mergeplan::experiment::{
+    ESTIMATES_CSV, ExperimentConfig, ExperimentError, RunOptions, Shard, TRIALS_CSV, TrialOutput,
+    plan_trials, read_estimates, read_trials, run_experiment, synthetic_trial, write_report,
+};
+use mergeplan::merge_dirs::merge_dirs;
+use mergeplan::record::{TrialRecord, TrialSpec};
+use mergeplan::summary::{SUMMARY_JSON, SUMMARY_MD};
+use std::fs;
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mergeplan-exp-{}-{name}", std::process::id()));
+    let _ = fs::remove_dir_all(&d);
+    d
+}
+
+const TRIALS: u64 = 24;
+
+fn cfg() -> ExperimentConfig {
+    ExperimentConfig {
+        trials: TRIALS,
+        seed: 99,
+        ..ExperimentConfig::default()
+    }
+}
+
+fn config_toml(cfg: &ExperimentConfig) -> String {
+    let mut t = toml::Table::new();
+    t.insert("experiment".into(), toml::Value::try_from(cfg).unwrap());
+    let mut world = toml::Table::new();
+    world.insert("d_safety".into(), toml::Value::Float(15.0));
+    t.insert("world".into(), toml::Value::Table(world));
+    t.to_string()
+}
+
+fn opts(dir: &Path, threads: usize) -> RunOptions {
+    RunOptions {
+        threads: Some(threads),
+        ..RunOptions::new(dir, config_toml(&cfg()))
+    }
+}
+
+fn sorted_trials(dir: &Path) -> Vec<TrialRecord> {
+    let (mut r, torn) = read_trials(&dir.join(TRIALS_CSV)).unwrap();
+    assert!(!torn);
+    r.sort_by_key(|r| (r.strategy, r.trial_id));
+    r
+}
+
+fn sorted_estimate_lines(dir: &Path) -> Vec<String> {
+    let (rows, _) = read_estimates(&dir.join(ESTIMATES_CSV)).unwrap();
+    let mut v: Vec<String> = rows.iter().map(|r| format!("{r:?}")).collect();
+    v.sort();
+    v
+}
+
+/// summary.json without wall_seconds, and summary.md.
+fn report(dir: &Path) -> (serde_json::Value, String) {
+    let mut j: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.join(SUMMARY_JSON)).unwrap()).unwrap();
+    j.as_object_mut().unwrap().remove("wall_seconds");
+    (j, fs::read_to_string(dir.join(SUMMARY_MD)).unwrap())
+}
+
+fn full_run(name: &str, plots: bool) -> PathBuf {
+    let dir = tmp(name);
+    let r = run_experiment(&plan_trials(&cfg()), synthetic_trial, &opts(&dir, 2)).unwrap();
+    assert_eq!(
+        (r.completed, r.already_done, r.failed.len()),
+        (5 * TRIALS as usize, 0, 0)
+    );
+    write_report(&dir, r.wall_seconds, plots).unwrap();
+    dir
+}
+
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let specs = plan_trials(&cfg());
+    let a = tmp("t1");
+    let b = tmp("t2");
+    run_experiment(&specs, synthetic_trial, &opts(&a, 1)).unwrap();
+    run_experiment(&specs, synthetic_trial, &opts(&b, 2)).unwrap();
+    let (ra, rb) = (sorted_trials(&a), sorted_trials(&b));
+    assert_eq!(ra.len(), specs.len());
+    assert_eq!(ra, rb);
+    // Byte-identical after sorting the lines.
+    let lines = |d: &Path| {
+        let text = fs::read_to_string(d.join(TRIALS_CSV)).unwrap();
+        let mut l: Vec<String> = text.lines().map(String::from).collect();
+        l.sort();
+        l
+    };
+    assert_eq!(lines(&a), lines(&b));
+    assert_eq!(sorted_estimate_lines(&a), sorted_estimate_lines(&b));
+    // Learned trials wrote their traces; no other strategy did.
+    let (rows, _) = read_estimates(&a.join(ESTIMATES_CSV)).unwrap();
+    assert!(
+        rows.iter()
+            .all(|r| r.strategy == mergeplan::record::StrategyName::Learned)
+    );
+    let ids: std::collections::HashSet<u64> = rows.iter().map(|r| r.trial_id).collect();
+    assert_eq!(ids.len(), TRIALS as usize);
+    for d in [a, b] {
+        fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn resume_after_kill_repairs_torn_line_and_matches_uninterrupted_run() {
+    let reference = full_run("ref-resume", false);
+    let dir = tmp("resume");
+    let specs = plan_trials(&cfg());
+    // A "killed" run: only trials below 10 complete (the others fail as if never run).
+    let partial = |s: &TrialSpec| -> Result<TrialOutput, String> {
+        if s.trial_id < 10 {
+            Ok(synthetic_trial(s).unwrap())
+        } else {
+            Err("killed".into())
+        }
+    };
+    let r = run_experiment(&specs, partial, &opts(&dir, 2)).unwrap();
+    assert_eq!(r.completed, 50);
+    assert_eq!(r.failed.len(), specs.len() - 50);
+    // The kill tore the last trial line, and left the trace of an in-flight learned trial.
+    let trials_path = dir.join(TRIALS_CSV);
+    let mut text = fs::read_to_string(&trials_path).unwrap();
+    text.push_str("fixed1,1.0,11,12345,tr");
+    fs::write(&trials_path, text).unwrap();
+    let in_flight = specs
+        .iter()
+        .find(|s| s.trial_id == 13 && s.strategy == mergeplan::record::StrategyName::Learned)
+        .unwrap();
+    let trace = synthetic_trial(in_flight).unwrap().estimates;
+    let mut est = fs::read_to_string(dir.join(ESTIMATES_CSV)).unwrap();
+    for p in &trace[..5] {
+        est.push_str(&format!(
+            "learned,{},13,{},{},{},{}\n",
+            in_flight.c_true, p.time, p.mean, p.q05, p.q95
+        ));
+    }
+    est.push_str("learned,1.0,13,0.");
+    fs::write(dir.join(ESTIMATES_CSV), est).unwrap();
+    // Without --resume the directory is refused.
+    let err = run_experiment(&specs, synthetic_trial, &opts(&dir, 2)).unwrap_err();
+    assert!(matches!(err, ExperimentError::ExistingDir(_)), "{err}");
+    assert!(err.to_string().contains("--resume"));
+    let mut o = opts(&dir, 1);
+    o.resume = true;
+    let r = run_experiment(&specs, synthetic_trial, &o).unwrap();
+    assert_eq!(r.already_done, 50);
+    assert_eq!(r.completed, specs.len() - 50);
+    assert_eq!(r.repaired.len(), 2);
+    assert_eq!(sorted_trials(&dir), sorted_trials(&reference));
+    assert_eq!(
+        sorted_estimate_lines(&dir),
+        sorted_estimate_lines(&reference)
+    );
+    write_report(&dir, r.wall_seconds, false).unwrap();
+    assert_eq!(report(&dir), report(&reference));
+    // Resuming a finished run runs nothing.
+    let r = run_experiment(&specs, synthetic_trial, &o).unwrap();
+    assert_eq!((r.completed, r.already_done), (0, specs.len()));
+    for d in [dir, reference] {
+        fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn resume_refuses_a_different_configuration_but_ignores_threads() {
+    let dir = tmp("cfg");
+    let specs = plan_trials(&cfg());
+    run_experiment(&specs, synthetic_trial, &opts(&dir, 1)).unwrap();
+    let mut other = cfg();
+    other.seed = 100;
+    let mut o = opts(&dir, 1);
+    o.resume = true;
+    o.config_toml = config_toml(&other);
+    let err = run_experiment(&plan_trials(&other), synthetic_trial, &o).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        matches!(err, ExperimentError::ConfigMismatch { .. }),
+        "{msg}"
+    );
+    assert!(msg.contains("experiment.seed"), "{msg}");
+    // Only the thread count differs: accepted.
+    let mut same = cfg();
+    same.threads = Some(7);
+    o.config_toml = config_toml(&same);
+    let r = run_experiment(&specs, synthetic_trial, &o).unwrap();
+    assert_eq!(r.already_done, specs.len());
+    // --force starts over; --resume with --force is refused.
+    let mut f = opts(&dir, 1);
+    f.force = true;
+    let r = run_experiment(&specs, synthetic_trial, &f).unwrap();
+    assert_eq!((r.already_done, r.completed), (0, specs.len()));
+    assert_eq!(sorted_trials(&dir).len(), specs.len());
+    f.resume = true;
+    assert!(matches!(
+        run_experiment(&specs, synthetic_trial, &f),
+        Err(ExperimentError::ResumeAndForce)
+    ));
+    fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn failing_and_panicking_trials_are_reported_without_losing_others() {
+    let dir = tmp("fail");
+    let specs = plan_trials(&cfg());
+    let flaky = |s: &TrialSpec| -> Result<TrialOutput, String> {
+        match s.trial_id {
+            5 => Err(format!("diverged at seed {}", s.seed)),
+            6 if s.strategy == mergeplan::record::StrategyName::Sidm => panic!("boom"),
+            _ => Ok(synthetic_trial(s).unwrap()),
+        }
+    };
+    let r = run_experiment(&specs, flaky, &opts(&dir, 2)).unwrap();
+    assert_eq!(r.failed.len(), 6);
+    assert!(r.failed.iter().any(|f| f.error.contains("panicked: boom")));
+    assert!(r.failed.iter().any(|f| f.error.contains("diverged")));
+    assert_eq!(sorted_trials(&dir).len(), specs.len() - 6);
+    // The summary of the incomplete run counts the missing trials.
+    let (s, _) = write_report(&dir, r.wall_seconds, false).unwrap();
+    assert_eq!(s.trials_missing, 6);
+    fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn three_shards_merged_equal_a_single_run() {
+    let single = full_run("single", true);
+    let specs = plan_trials(&cfg());
+    let mut shard_dirs = Vec::new();
+    for k in 1..=3 {
+        let d = tmp(&format!("shard{k}"));
+        let mut o = opts(&d, 1);
+        o.shard = Shard { index: k, count: 3 };
+        let r = run_experiment(&specs, synthetic_trial, &o).unwrap();
+        assert_eq!(r.completed, specs.len() / 3);
+        write_report(&d, r.wall_seconds, false).unwrap();
+        shard_dirs.push(d);
+    }
+    let out = tmp("merged");
+    let m = merge_dirs(&shard_dirs, &out, false, true).unwrap();
+    assert!(m.missing.is_empty());
+    assert_eq!(m.trials, specs.len());
+    assert_eq!(sorted_trials(&out), sorted_trials(&single));
+    assert_eq!(report(&out), report(&single));
+    for plot in ["estimation.svg", "min_ttc.svg", "time_to_merge.svg"] {
+        let a = fs::read(single.join("plots").join(plot)).unwrap();
+        let b = fs::read(out.join("plots").join(plot)).unwrap();
+        assert!(a == b, "{plot} differs");
+    }
+    // Merging again into the same directory needs --force.
+    assert!(matches!(
+        merge_dirs(&shard_dirs, &out, false, false),
+        Err(ExperimentError::ExistingDir(_))
+    ));
+    // Two shards of three: the third's trials are reported missing.
+    let partial = tmp("merged-partial");
+    let m = merge_dirs(&shard_dirs[..2], &partial, false, false).unwrap();
+    assert_eq!(m.missing.len(), specs.len() / 3);
+    assert!(m.missing.iter().all(|s| (s.trial_id / 2) % 3 == 2));
+    assert_eq!(m.summary.trials_missing, (specs.len() / 3) as u64);
+    // The same shard twice: duplicate trials.
+    let dup = tmp("merged-dup");
+    let err = merge_dirs(
+        &[shard_dirs[0].clone(), shard_dirs[0].clone()],
+        &dup,
+        false,
+        false,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, ExperimentError::DuplicateTrial { .. }),
+        "{err}"
+    );
+    for d in shard_dirs.into_iter().chain([single, out, partial, dup]) {
+        let _ = fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn merge_refuses_shards_of_different_configurations() {
+    let a = tmp("mix-a");
+    let b = tmp("mix-b");
+    let specs = plan_trials(&cfg());
+    let mut o = opts(&a, 1);
+    o.shard = Shard { index: 1, count: 2 };
+    run_experiment(&specs, synthetic_trial, &o).unwrap();
+    let mut other = cfg();
+    other.trials = TRIALS + 2;
+    let mut o = RunOptions::new(&b, config_toml(&other));
+    o.shard = Shard { index: 2, count: 2 };
+    run_experiment(&plan_trials(&other), synthetic_trial, &o).unwrap();
+    let out = tmp("mix-out");
+    let err = merge_dirs(&[a.clone(), b.clone()], &out, false, false).unwrap_err();
+    assert!(
+        matches!(err, ExperimentError::ConfigMismatch { .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("experiment.trials"), "{err}");
+    for d in [a, b, out] {
+        let _ = fs::remove_dir_all(d);
+    }
+}

@@ -1,0 +1,304 @@
+//! Statistics, seeds, configuration and shard parsing of the experiment harness, each
+//! against an independent reference (published values, closed forms, hand calculations).
+
+use mergeplan::experiment::{ExperimentConfig, Shard, plan_trials, splitmix64};
+use mergeplan::record::{StrategyName, TrialRecord};
+use mergeplan::summary::{Quartiles, Z95, aggregate, quantile_sorted, wilson_interval};
+
+#[test]
+fn z95_is_the_normal_975_quantile() {
+    use statrs::distribution::{ContinuousCDF, Normal};
+    let n = Normal::standard();
+    assert!((n.inverse_cdf(0.975) - Z95).abs() < 1e-9);
+}
+
+#[test]
+fn wilson_matches_newcombe_1998_table() {
+    // Newcombe (1998), Statistics in Medicine 17:857, Table II, method 3 (score interval
+    // without continuity correction), four decimals.
+    let cases = [
+        (81, 263, 0.2553, 0.3662),
+        (15, 148, 0.0624, 0.1605),
+        (0, 20, 0.0000, 0.1611),
+        (1, 29, 0.0061, 0.1718),
+    ];
+    for (k, n, lo, hi) in cases {
+        let (l, h) = wilson_interval(k, n, Z95);
+        assert!((l - lo).abs() < 5e-5, "{k}/{n}: lo {l} vs {lo}");
+        assert!((h - hi).abs() < 5e-5, "{k}/{n}: hi {h} vs {hi}");
+    }
+}
+
+#[test]
+fn wilson_closed_forms_at_zero_and_all() {
+    // 0/n: [0, z^2/(n+z^2)];  n/n: [n/(n+z^2), 1].
+    let z2 = Z95 * Z95;
+    let (l, h) = wilson_interval(0, 250, Z95);
+    assert_eq!(l, 0.0);
+    assert!((h - z2 / (250.0 + z2)).abs() < 1e-12);
+    assert!((h - 0.015133).abs() < 1e-6);
+    let (l, h) = wilson_interval(250, 250, Z95);
+    assert_eq!(h, 1.0);
+    assert!((l - 250.0 / (250.0 + z2)).abs() < 1e-12);
+    assert!((l - 0.984867).abs() < 1e-6);
+    assert_eq!(wilson_interval(0, 0, Z95), (0.0, 1.0));
+}
+
+#[test]
+fn wilson_bounds_solve_the_score_equation() {
+    // The Wilson bounds are the two roots p of (phat - p)^2 = z^2 p (1 - p) / n.
+    // For 163/250, phat = 0.652; hand calculation: roots 0.591057 and 0.708343.
+    let (k, n) = (163u64, 250u64);
+    let phat = k as f64 / n as f64;
+    let (l, h) = wilson_interval(k, n, Z95);
+    for p in [l, h] {
+        let lhs = (phat - p).powi(2);
+        let rhs = Z95 * Z95 * p * (1.0 - p) / n as f64;
+        assert!((lhs - rhs).abs() < 1e-12, "p = {p}");
+    }
+    assert!(l < phat && phat < h);
+    assert!((l - 0.591057).abs() < 1e-6 && (h - 0.708343).abs() < 1e-6);
+}
+
+#[test]
+fn quantiles_match_hand_calculation() {
+    // Type 7: h = (n - 1) p, interpolate between order statistics h floor and ceil.
+    let v = [1.0, 2.0, 3.0, 4.0];
+    assert_eq!(quantile_sorted(&v, 0.25), Some(1.75)); // h = 0.75
+    assert_eq!(quantile_sorted(&v, 0.5), Some(2.5)); // h = 1.5
+    assert_eq!(quantile_sorted(&v, 1.0), Some(4.0));
+    let q = Quartiles::of(&[3.0, 1.0, 4.0, 1.0, 5.0]).unwrap(); // sorted 1 1 3 4 5
+    assert_eq!((q.q25, q.median, q.q75), (1.0, 3.0, 4.0));
+    let s = [1.0, 1.0, 3.0, 4.0, 5.0];
+    assert!((quantile_sorted(&s, 0.9).unwrap() - 4.6).abs() < 1e-12); // h = 3.6
+    assert!((quantile_sorted(&s, 0.1).unwrap() - 1.0).abs() < 1e-12); // h = 0.4
+    assert_eq!(quantile_sorted(&[], 0.5), None);
+    assert_eq!(quantile_sorted(&v, 1.5), None);
+}
+
+#[test]
+fn quantiles_treat_infinity_as_largest_value() {
+    let q = Quartiles::of(&[f64::INFINITY, 2.0, 1.0]).unwrap(); // sorted 1 2 inf
+    assert_eq!(q.q25, 1.5); // h = 0.5
+    assert_eq!(q.median, 2.0); // h = 1, exactly on the finite value
+    assert_eq!(q.q75, f64::INFINITY); // h = 1.5, towards inf
+    assert_eq!(
+        quantile_sorted(&[f64::INFINITY; 3], 0.5),
+        Some(f64::INFINITY)
+    );
+}
+
+#[test]
+fn splitmix64_matches_reference_vector() {
+    // Outputs 1..3 of Vigna's splitmix64.c from state 0.
+    assert_eq!(splitmix64(0, 0), 0xe220a8397b1dcdaf);
+    assert_eq!(splitmix64(0, 1), 0x6e789e6aa1b965f4);
+    assert_eq!(splitmix64(0, 2), 0x06c45d188009454f);
+}
+
+#[test]
+fn plan_uses_common_random_numbers_and_balances_c() {
+    let cfg = ExperimentConfig::default();
+    let specs = plan_trials(&cfg);
+    assert_eq!(specs.len(), 2500);
+    for s in &specs {
+        assert_eq!(s.seed, splitmix64(cfg.seed, s.trial_id));
+        assert_eq!(s.c_true, if s.trial_id % 2 == 0 { 0.0 } else { 1.0 });
+    }
+    for strategy in StrategyName::ALL {
+        let c0 = specs
+            .iter()
+            .filter(|s| s.strategy == strategy && s.c_true == 0.0)
+            .count();
+        assert_eq!(c0, 250);
+    }
+    let seeds: std::collections::HashSet<u64> = specs.iter().map(|s| s.seed).collect();
+    assert_eq!(seeds.len(), 500);
+    // Deterministic: same plan twice; different with another seed.
+    assert_eq!(plan_trials(&cfg), specs);
+    let other = plan_trials(&ExperimentConfig {
+        seed: 1,
+        ..cfg.clone()
+    });
+    assert_ne!(other[0].seed, specs[0].seed);
+}
+
+#[test]
+fn config_validation_names_field_value_and_range() {
+    let bad = |cfg: ExperimentConfig, field: &str| {
+        let e = cfg.validate().unwrap_err();
+        assert_eq!(e.field, field, "{e}");
+        let msg = e.to_string();
+        assert!(msg.contains(field) && msg.contains(&e.value), "{msg}");
+        msg
+    };
+    let d = ExperimentConfig::default;
+    let m = bad(ExperimentConfig { trials: 0, ..d() }, "trials");
+    assert!(m.contains("1 ..="), "{m}");
+    bad(
+        ExperimentConfig {
+            strategies: vec![StrategyName::Learned, StrategyName::Learned],
+            ..d()
+        },
+        "strategies",
+    );
+    bad(
+        ExperimentConfig {
+            strategies: vec![],
+            ..d()
+        },
+        "strategies",
+    );
+    bad(
+        ExperimentConfig {
+            c_values: vec![0.0, f64::NAN],
+            ..d()
+        },
+        "c_values",
+    );
+    bad(
+        ExperimentConfig {
+            c_values: vec![1.5],
+            ..d()
+        },
+        "c_values",
+    );
+    bad(
+        ExperimentConfig {
+            c_values: vec![0.0, 0.0],
+            ..d()
+        },
+        "c_values",
+    );
+    bad(
+        ExperimentConfig {
+            threads: Some(0),
+            ..d()
+        },
+        "threads",
+    );
+    bad(ExperimentConfig { trials: 1, ..d() }, "trials");
+    assert!(d().validate().is_ok());
+    assert!(toml::from_str::<ExperimentConfig>("strategies = [\"fixed2\"]").is_err());
+    assert!(toml::from_str::<ExperimentConfig>("trial = 3").is_err());
+}
+
+#[test]
+fn shard_parse_accepts_k_of_n_and_rejects_the_rest() {
+    assert_eq!(
+        "3/8".parse::<Shard>().unwrap(),
+        Shard { index: 3, count: 8 }
+    );
+    assert_eq!("1/1".parse::<Shard>().unwrap(), Shard::WHOLE);
+    for (text, why) in [
+        ("0/3", "K is 0"),
+        ("4/3", "larger than N"),
+        ("1/0", "N is 0"),
+        ("3", "no `/`"),
+        ("a/3", "K is not"),
+        ("1/b", "N is not"),
+        ("-1/3", "K is not"),
+        ("", "no `/`"),
+    ] {
+        let e = text.parse::<Shard>().unwrap_err().to_string();
+        assert!(
+            e.contains(why) && e.contains(&format!("`{text}`")),
+            "{text}: {e}"
+        );
+    }
+}
+
+#[test]
+fn shards_partition_the_plan() {
+    let cfg = ExperimentConfig {
+        trials: 31,
+        ..ExperimentConfig::default()
+    };
+    let specs = plan_trials(&cfg);
+    let mut seen = std::collections::HashSet::new();
+    for k in 1..=4 {
+        let shard = Shard { index: k, count: 4 };
+        let part = shard.select(&specs);
+        for s in &part {
+            assert!(seen.insert((s.strategy, s.trial_id)));
+        }
+        // Every strategy and both c values in every shard.
+        for st in StrategyName::ALL {
+            for c in [0.0, 1.0] {
+                assert!(part.iter().any(|s| s.strategy == st && s.c_true == c));
+            }
+        }
+    }
+    assert_eq!(seen.len(), specs.len());
+}
+
+fn record(
+    strategy: StrategyName,
+    id: u64,
+    hb: bool,
+    ttc: f64,
+    ttm: Option<f64>,
+    ret: f64,
+) -> TrialRecord {
+    TrialRecord {
+        strategy,
+        c_true: 0.0,
+        trial_id: id,
+        seed: id,
+        hard_brake: hb,
+        hard_brake_time: hb.then_some(5.0),
+        collision: false,
+        min_ttc: ttc,
+        time_to_merge: ttm,
+        discounted_return: ret,
+        undiscounted_return: ret,
+        max_abs_accel: 1.0,
+        max_abs_jerk: 0.5,
+        final_c_estimate: Some(0.2),
+        plan_ms_median: id as f64,
+        plan_ms_max: 10.0 * id as f64,
+        iterations_mean: 100.0,
+        steps: 50,
+    }
+}
+
+#[test]
+fn aggregate_matches_hand_calculation() {
+    use StrategyName::*;
+    let recs = vec![
+        record(Fixed1, 3, true, 1.0, Some(7.0), -10.0),
+        record(Fixed1, 1, false, f64::INFINITY, None, -20.0),
+        record(Fixed1, 2, true, 2.0, Some(8.0), -30.0),
+        record(Fixed1, 4, false, 9.0, Some(6.0), -40.0),
+        record(Sidm, 1, true, 0.5, Some(9.0), -5.0),
+    ];
+    let groups = aggregate(&recs, &[Sidm, Fixed1]);
+    assert_eq!(groups.len(), 2);
+    assert_eq!(groups[0].name, Sidm); // config order
+    let g = &groups[1];
+    assert_eq!((g.trials, g.hard_brakes), (4, 2));
+    assert_eq!(g.hard_brake_rate, 0.5);
+    let (lo, hi) = wilson_interval(2, 4, Z95);
+    assert_eq!(g.hard_brake_ci95, [lo, hi]);
+    // min TTC sorted 1 2 9 inf: q25 h=0.75 -> 1.75, median h=1.5 -> 5.5, q75 h=2.25 -> inf.
+    assert_eq!(g.min_ttc.q25, 1.75);
+    assert_eq!(g.min_ttc.median, 5.5);
+    assert_eq!(g.min_ttc.q75, f64::INFINITY);
+    assert_eq!(g.min_ttc_infinite, 1);
+    // merged: 6 7 8 -> median 7, q25 6.5, q75 7.5; one not merged.
+    let t = g.time_to_merge.unwrap();
+    assert_eq!((t.q25, t.median, t.q75), (6.5, 7.0, 7.5));
+    assert_eq!((g.merged, g.not_merged), (3, 1));
+    // returns -10 -20 -30 -40: mean -25, sample sd sqrt(500/3), se = sd / 2.
+    assert_eq!(g.mean_return, -25.0);
+    assert!((g.return_se.unwrap() - (500.0f64 / 3.0).sqrt() / 2.0).abs() < 1e-12);
+    assert!((g.final_c_mean_abs_error.unwrap() - 0.2).abs() < 1e-12);
+    // plan medians 1 2 3 4 -> 2.5; maxima 10..40, p99: h = 2.97 -> 30 + 0.97*10.
+    assert_eq!(g.plan_ms_median, 2.5);
+    assert!((g.plan_ms_p99 - 39.7).abs() < 1e-9);
+    assert_eq!(groups[0].return_se, None);
+    // The order of records does not matter.
+    let mut rev = recs.clone();
+    rev.reverse();
+    assert_eq!(aggregate(&rev, &[Sidm, Fixed1]), groups);
+}
