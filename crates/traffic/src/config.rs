@@ -220,22 +220,65 @@ impl LeadConfig {
     }
 }
 
-/// Per-trial jitter of the initial conditions (uniform, symmetric).
+/// Per-trial jitter of the initial conditions: each value is the half-width of a uniform,
+/// symmetric perturbation. T is placed *after* E's and T's speeds are jittered, so that
+/// the TTM offset keeps them on an intercept course; `trailing_position` then moves T off
+/// that course.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct JitterConfig {
-    /// Half-width of the uniform jitter of E's and T's positions, in m.
-    pub position: f64,
-    /// Half-width of the uniform jitter of E's and T's speeds, in m/s.
-    pub speed: f64,
+    /// Ego position jitter, m.
+    pub ego_position: f64,
+    /// Ego speed jitter, m/s.
+    pub ego_speed: f64,
+    /// Trailing position jitter (after placement by the TTM offset), m.
+    pub trailing_position: f64,
+    /// Trailing speed jitter, m/s.
+    pub trailing_speed: f64,
 }
 
 impl Default for JitterConfig {
     fn default() -> Self {
         Self {
-            position: 3.0,
-            speed: 1.0,
+            ego_position: 3.0,
+            ego_speed: 1.0,
+            trailing_position: 3.0,
+            trailing_speed: 1.0,
         }
+    }
+}
+
+impl JitterConfig {
+    fn validate(&self, p: &str) -> Result<(), ConfigError> {
+        check(
+            p,
+            "ego_position",
+            self.ego_position,
+            End::Closed(0.0),
+            End::Closed(100.0),
+        )?;
+        check(
+            p,
+            "ego_speed",
+            self.ego_speed,
+            End::Closed(0.0),
+            End::Closed(20.0),
+        )?;
+        check(
+            p,
+            "trailing_position",
+            self.trailing_position,
+            End::Closed(0.0),
+            End::Closed(100.0),
+        )?;
+        check(
+            p,
+            "trailing_speed",
+            self.trailing_speed,
+            End::Closed(0.0),
+            End::Closed(20.0),
+        )?;
+        Ok(())
     }
 }
 
@@ -290,20 +333,7 @@ impl ScenarioConfig {
         self.ego.validate(&join(p, "ego"))?;
         self.trailing.validate(&join(p, "trailing"))?;
         self.lead.validate(&join(p, "lead"))?;
-        check(
-            "scenario.jitter",
-            "position",
-            self.jitter.position,
-            End::Closed(0.0),
-            End::Closed(100.0),
-        )?;
-        check(
-            "scenario.jitter",
-            "speed",
-            self.jitter.speed,
-            End::Closed(0.0),
-            End::Closed(20.0),
-        )?;
+        self.jitter.validate(&join(p, "jitter"))?;
         Ok(())
     }
 }

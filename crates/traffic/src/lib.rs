@@ -7,6 +7,7 @@
 
 pub mod cidm;
 pub mod config;
+pub mod ego;
 pub mod error;
 pub mod geometry;
 pub mod idm;

@@ -139,11 +139,13 @@ pub fn draw_trailing_idm<R: Rng + ?Sized>(
     }
 }
 
-/// Samples the initial scene: E `distance_to_merge` before the merge point at its speed;
-/// T at its speed with `TTM(T) = TTM(E) + U(ttm_offset_min, ttm_offset_max)`; then E's and
-/// T's positions and speeds jittered by `U(-position, position)`, `U(-speed, speed)`
-/// (five draws in that order); L ahead of T at the configured gap (default: T's
-/// equilibrium gap under `trailing_idm` at T's speed) and speed (default T's speed).
+/// Samples the initial scene (five uniform draws, in this order): the TTM offset
+/// `u ~ U(ttm_offset_min, ttm_offset_max)`; E `distance_to_merge` before the merge point
+/// jittered by `U(-ego_position, ego_position)`, at its speed jittered by
+/// `U(-ego_speed, ego_speed)`; T at its speed jittered by `U(-trailing_speed, trailing_speed)`,
+/// placed so that `TTM(T) = TTM(E) + u` for the jittered E and speeds, then moved by
+/// `U(-trailing_position, trailing_position)`; L ahead of T at the configured gap (default:
+/// T's equilibrium gap under `trailing_idm` at T's speed) and speed (default T's speed).
 pub fn sample_initial_scene<R: Rng + ?Sized>(
     cfg: &ScenarioConfig,
     trailing_idm: &IdmParams,
@@ -154,23 +156,25 @@ pub fn sample_initial_scene<R: Rng + ?Sized>(
         + (cfg.trailing.ttm_offset_max - cfg.trailing.ttm_offset_min) * u();
     let (je, jve, jt, jvt) = (u(), u(), u(), u());
     let jit = |unit: f64, half: f64| half * (2.0 * unit - 1.0);
-    let ttm_e = cfg.ego.distance_to_merge / cfg.ego.speed;
-    if !ttm_e.is_finite() {
-        return Err(ConfigError::Inconsistent {
-            field: "scenario.ego.speed".into(),
-            value: cfg.ego.speed,
-            reason: "must be positive so that the ego's time to merge is finite".into(),
-        });
-    }
-    let s_t_nominal = -cfg.trailing.speed * (ttm_e + offset);
+    let j = &cfg.jitter;
     let ego = Lon {
-        s: -cfg.ego.distance_to_merge + jit(je, cfg.jitter.position),
-        v: (cfg.ego.speed + jit(jve, cfg.jitter.speed)).max(0.0),
+        s: -cfg.ego.distance_to_merge + jit(je, j.ego_position),
+        v: (cfg.ego.speed + jit(jve, j.ego_speed)).max(0.0),
         a: cfg.ego.accel,
     };
+    let ttm_e = crate::cidm::ttm(ego.s, ego.v);
+    if !ttm_e.is_finite() || ttm_e <= 0.0 {
+        return Err(ConfigError::Inconsistent {
+            field: "scenario.ego.speed".into(),
+            value: ego.v,
+            reason: "the (jittered) ego must start before the merge point with a positive speed"
+                .into(),
+        });
+    }
+    let v_t = (cfg.trailing.speed + jit(jvt, j.trailing_speed)).max(0.0);
     let trailing = Lon {
-        s: s_t_nominal + jit(jt, cfg.jitter.position),
-        v: (cfg.trailing.speed + jit(jvt, cfg.jitter.speed)).max(0.0),
+        s: -v_t * (ttm_e + offset) + jit(jt, j.trailing_position),
+        v: v_t,
         a: 0.0,
     };
     let gap = match cfg.lead.gap {
@@ -227,6 +231,7 @@ pub struct World {
     observation: Observation,
     recorder: MetricsRecorder,
     done: Option<Termination>,
+    pending: bool,
 }
 
 impl World {
@@ -353,6 +358,7 @@ impl World {
                 cfg.scenario.vehicle.length,
             ),
             done: None,
+            pending: false,
         };
         snap.collision = w.collision_pair(&snap);
         w.snap = snap;
@@ -518,6 +524,7 @@ impl World {
         let e_v = (prev.ego.v + prev.ego.a * dt).max(0.0);
 
         self.steps += 1;
+        self.pending = true;
         let road = &self.road;
         let ego = VehicleState::on_road(road, Lane::Merge, e_s, e_v, a_act);
         let trailing = VehicleState::on_road(road, Lane::Main, t_lon.s, t_lon.v, a_t);
@@ -540,23 +547,31 @@ impl World {
     }
 
     /// One planner step (`world.planner_dt`, i.e. [`WorldConfig::substeps`] world steps,
-    /// fewer if the trial ends inside) holding `cmd`; records the reward of the state
-    /// reached and returns the new observation. Once ended it returns the last
-    /// observation with reward 0 and records nothing.
+    /// fewer if the trial ends inside) holding `cmd`, then [`World::finish_planner_step`].
+    /// Once the trial has ended it returns the last observation with reward 0.
     pub fn step_planner(&mut self, cmd: EgoCommand) -> StepResult {
-        if self.done.is_some() {
+        for _ in 0..self.cfg.world.substeps() {
+            if self.done.is_some() {
+                break;
+            }
+            self.step(cmd);
+        }
+        self.finish_planner_step()
+    }
+
+    /// Closes a planner step made of explicit [`World::step`] calls (for callers that
+    /// record every world step): records the paper's reward of the state reached and
+    /// takes the observation. Without world steps since the last call it only returns the
+    /// last observation with reward 0.
+    pub fn finish_planner_step(&mut self) -> StepResult {
+        if !self.pending {
             return StepResult {
                 observation: self.observation,
                 reward: 0.0,
                 termination: self.done,
             };
         }
-        for _ in 0..self.cfg.world.substeps() {
-            self.step(cmd);
-            if self.done.is_some() {
-                break;
-            }
-        }
+        self.pending = false;
         let s = &self.snap;
         let reward =
             self.cfg
