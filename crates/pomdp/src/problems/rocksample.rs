@@ -464,6 +464,20 @@ impl RockSample {
         }
     }
 
+    /// True when `a` is among [`RockSample::legal_actions`] in `s`.
+    pub fn is_legal(&self, s: &RockState, a: &RockAction) -> bool {
+        match *a {
+            RockAction::North => s.y + 1 < self.n,
+            RockAction::East => true,
+            RockAction::South => s.y > 0,
+            RockAction::West => s.x > 0,
+            RockAction::Sample => self
+                .rock_at(s.x, s.y)
+                .is_some_and(|i| s.knowledge.sampled >> i & 1 == 0),
+            RockAction::Check(i) => s.knowledge.sampled >> i & 1 == 0,
+        }
+    }
+
     /// The legal actions of Silver & Veness (no off-grid west/north/south moves, sample only
     /// on an unsampled rock, checks of unsampled rocks), written into `out`; returns the count.
     pub fn legal_actions(&self, s: &RockState, out: &mut [RockAction; 5 + MAX_ROCKS]) -> usize {
@@ -592,14 +606,22 @@ impl ObservationModel for RockSample {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PreferredActions;
 
-impl Policy<RockSample> for PreferredActions {
-    fn action<R: Rng + ?Sized>(&self, m: &RockSample, s: &RockState, rng: &mut R) -> RockAction {
+impl PreferredActions {
+    /// Writes the preferred actions of steps 1-3 into `out` and returns how many there are
+    /// (0 when step 4, the legal-action fallback, applies).
+    pub fn preferred_set(
+        &self,
+        m: &RockSample,
+        s: &RockState,
+        out: &mut [RockAction; 5 + MAX_ROCKS],
+    ) -> usize {
         let kn = &s.knowledge;
         if let Some(i) = m.rock_at(s.x, s.y)
             && kn.sampled >> i & 1 == 0
             && kn.count[i] > 0
         {
-            return RockAction::Sample;
+            out[0] = RockAction::Sample;
+            return 1;
         }
         let (mut north, mut south, mut east, mut west, mut any) =
             (false, false, false, false, false);
@@ -613,12 +635,12 @@ impl Policy<RockSample> for PreferredActions {
             }
         }
         if !any {
-            return RockAction::East;
+            out[0] = RockAction::East;
+            return 1;
         }
-        let mut cand = [RockAction::East; 4 + MAX_ROCKS];
         let mut c = 0;
         let mut push = |a| {
-            cand[c] = a;
+            out[c] = a;
             c += 1;
         };
         if north && s.y + 1 < m.n {
@@ -642,12 +664,30 @@ impl Policy<RockSample> for PreferredActions {
                 push(RockAction::Check(i as u8));
             }
         }
-        if c > 0 {
-            return cand[rng.random_range(0..c)];
+        c
+    }
+
+    /// True when `a` is among the preferred actions in `s` (for a tree prior such as Silver
+    /// & Veness's: preferred actions start with 10 visits of value 1).
+    pub fn is_preferred(&self, m: &RockSample, s: &RockState, a: &RockAction) -> bool {
+        let mut buf = [RockAction::East; 5 + MAX_ROCKS];
+        let c = self.preferred_set(m, s, &mut buf);
+        buf[..c].contains(a)
+    }
+}
+
+impl Policy<RockSample> for PreferredActions {
+    fn action<R: Rng + ?Sized>(&self, m: &RockSample, s: &RockState, rng: &mut R) -> RockAction {
+        let mut buf = [RockAction::East; 5 + MAX_ROCKS];
+        let c = self.preferred_set(m, s, &mut buf);
+        match c {
+            0 => {
+                let l = m.legal_actions(s, &mut buf);
+                buf[rng.random_range(0..l)]
+            }
+            1 => buf[0],
+            _ => buf[rng.random_range(0..c)],
         }
-        let mut legal = [RockAction::East; 5 + MAX_ROCKS];
-        let l = m.legal_actions(s, &mut legal);
-        legal[rng.random_range(0..l)]
     }
 }
 
@@ -823,6 +863,21 @@ mod tests {
             .sum();
         let mean = f64::from(goods) / n as f64;
         assert!((mean - 5.5).abs() < 5.0 * (11.0f64 * 0.25 / n as f64).sqrt());
+    }
+
+    #[test]
+    fn is_legal_agrees_with_legal_actions() {
+        let rs = RockSample::rs_7_8();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let mut buf = [RockAction::East; 5 + MAX_ROCKS];
+        for _ in 0..500 {
+            let mut s = state(&rs, rng.random_range(0..7), rng.random_range(0..7), 0);
+            s.knowledge.sampled = rng.random::<u16>() & 0xff;
+            let l = rs.legal_actions(&s, &mut buf);
+            for a in rs.actions() {
+                assert_eq!(rs.is_legal(&s, a), buf[..l].contains(a), "{s:?} {a:?}");
+            }
+        }
     }
 
     #[test]
