@@ -1,0 +1,406 @@
+//! World-level checks against hand calculations: the ideal world is the planner's
+//! point-mass model, determinism and common random numbers, safety layer, actuator lag,
+//! collisions, termination and metrics.
+
+use traffic::cidm::ttm;
+use traffic::config::{TrafficConfig, WorldConfig};
+use traffic::ego::SimpleEgo;
+use traffic::idm::IdmParams;
+use traffic::metrics::Termination;
+use traffic::rng::TrialStreams;
+use traffic::scene::Scene;
+use traffic::sidm::NoiseState;
+use traffic::vehicle::{Lon, VehicleId};
+use traffic::world::{EgoCommand, World};
+
+fn ideal() -> TrafficConfig {
+    TrafficConfig {
+        world: WorldConfig::ideal(),
+        ..TrafficConfig::default()
+    }
+}
+
+/// IDM written out from model.md, independent of the crate's implementation.
+fn idm_ref(p: &IdmParams, v: f64, leader: Option<(f64, f64)>) -> f64 {
+    let free = 1.0 - (v / p.v0).powf(p.delta);
+    let a = match leader {
+        None => p.a_max * free,
+        Some((gap, _)) if gap <= 0.0 => -p.b_max,
+        Some((gap, vl)) => {
+            let s_star = p.s0
+                + (v * p.time_headway + v * (v - vl) / (2.0 * (p.a_max * p.b_comf).sqrt()))
+                    .max(0.0);
+            p.a_max * (free - (s_star / gap).powi(2))
+        }
+    };
+    a.clamp(-p.b_max, p.a_max)
+}
+
+/// One step of model.md section 3, written out by hand.
+fn model_ref(sc: &Scene, c: f64, j: f64, dt: f64, p: &IdmParams, len: f64) -> Scene {
+    let (e, t, l) = (sc.ego, sc.trailing, sc.lead);
+    // Real leader of T: L, or E once merged and ahead of T and nearer than L.
+    let mut leader = if l.s > t.s {
+        Some((l.s - t.s - len, l.v))
+    } else {
+        None
+    };
+    if e.s >= 0.0 && e.s > t.s && (l.s <= t.s || e.s < l.s) {
+        leader = Some((e.s - t.s - len, e.v));
+    }
+    let mut a_t = idm_ref(p, t.v, leader);
+    let (tte, ttt) = (-e.s / e.v, -t.s / t.v);
+    let considered = e.s < 0.0 && t.s <= 0.0 && t.v > 0.0 && ttt >= tte && e.v > 0.0;
+    if considered && tte < c * ttt {
+        a_t = a_t.min(idm_ref(p, t.v, Some((e.s - t.s - len, e.v))));
+    }
+    let tv = t.v + a_t * dt;
+    assert!(tv > 0.0, "reference has no stopping branch");
+    Scene {
+        ego: Lon {
+            s: e.s + e.v * dt,
+            v: (e.v + e.a * dt).max(0.0),
+            a: (e.a + j * dt).clamp(-8.0, 4.0),
+        },
+        trailing: Lon {
+            s: t.s + t.v * dt + 0.5 * a_t * dt * dt,
+            v: tv,
+            a: a_t,
+        },
+        lead: Lon {
+            s: l.s + l.v * dt,
+            v: l.v,
+            a: 0.0,
+        },
+    }
+}
+
+#[test]
+fn ideal_world_step_is_the_point_mass_model() {
+    let cfg = ideal();
+    let jerks = [0.6, 0.6, 0.3, 0.0, -0.3, -0.6, 0.0, 0.6];
+    for c in [0.0, 0.5, 0.97, 1.0] {
+        for seed in 0..20 {
+            let mut w = World::new(&cfg, c, seed).unwrap();
+            let model = *w.model();
+            let p = cfg.scenario.trailing.idm;
+            // Ideal world: driver parameters are the nominal ones.
+            assert_eq!(w.trailing_driver().idm, p);
+            let mut k = 0;
+            while !w.is_done() {
+                let before = w.scene();
+                let j = jerks[k % jerks.len()];
+                let r = w.step_planner(EgoCommand::Jerk(j));
+                let after = w.scene();
+                // Bit for bit the planner's model.
+                let planned = model.step(&before, c, j, cfg.world.planner_dt);
+                assert_eq!(after, planned, "c {c} seed {seed} step {k}");
+                // And the hand-written model.md formulas up to rounding.
+                let hand = model_ref(&before, c, j, cfg.world.planner_dt, &p, 4.5);
+                for (x, y) in [
+                    (after.ego, hand.ego),
+                    (after.trailing, hand.trailing),
+                    (after.lead, hand.lead),
+                ] {
+                    assert!(
+                        (x.s - y.s).abs() < 1e-9
+                            && (x.v - y.v).abs() < 1e-12
+                            && (x.a - y.a).abs() < 1e-12
+                    );
+                }
+                // Exact sensor and the paper's reward on the planner's state.
+                assert_eq!(r.observation.to_scene().ego, after.ego);
+                assert_eq!(r.observation.trailing.s, after.trailing.s);
+                let d = model.distance_et(&after);
+                assert_eq!(
+                    r.reward,
+                    cfg.reward.reward(after.ego.v, after.ego.a, d, 20.0)
+                );
+                k += 1;
+            }
+        }
+    }
+}
+
+fn run_trace(cfg: &TrafficConfig, c: f64, seed: u64, mut ego: SimpleEgo) -> Vec<u64> {
+    let mut w = World::new(cfg, c, seed).unwrap();
+    let mut rng = TrialStreams::new(seed).strategy;
+    let mut bits = Vec::new();
+    while !w.is_done() {
+        let cmd = ego.command(
+            w.observation(),
+            w.model(),
+            &cfg.scenario.ego,
+            cfg.world.planner_dt,
+            &mut rng,
+        );
+        let r = w.step_planner(cmd);
+        let s = w.snapshot();
+        for x in [
+            s.ego.s,
+            s.ego.v,
+            s.ego.a,
+            s.ego.x,
+            s.ego.y,
+            s.trailing.s,
+            s.trailing.v,
+            s.lead.s,
+        ] {
+            bits.push(x.to_bits());
+        }
+        for x in [
+            r.observation.ego.s,
+            r.observation.trailing.s,
+            r.observation.trailing.v,
+            r.reward,
+        ] {
+            bits.push(x.to_bits());
+        }
+    }
+    bits.push(w.metrics().discounted_return.to_bits());
+    bits
+}
+
+#[test]
+fn same_seed_same_trajectory_bit_for_bit() {
+    let cfg = TrafficConfig::default();
+    for seed in [0, 1, 99] {
+        let a = run_trace(&cfg, 0.0, seed, SimpleEgo::Sidm(NoiseState::default()));
+        let b = run_trace(&cfg, 0.0, seed, SimpleEgo::Sidm(NoiseState::default()));
+        assert_eq!(a, b);
+        let other = run_trace(
+            &cfg,
+            0.0,
+            seed + 1000,
+            SimpleEgo::Sidm(NoiseState::default()),
+        );
+        assert_ne!(a, other);
+    }
+}
+
+#[test]
+fn common_random_numbers_across_strategies() {
+    let cfg = TrafficConfig::default();
+    for seed in 0..10 {
+        let mut w1 = World::new(&cfg, 1.0, seed).unwrap();
+        let mut w2 = World::new(&cfg, 1.0, seed).unwrap();
+        assert_eq!(w1.scene(), w2.scene());
+        assert_eq!(w1.trailing_driver(), w2.trailing_driver());
+        // Different strategies: the sensor errors are still the same draws.
+        let mut rng = TrialStreams::new(seed).strategy;
+        let mut sidm = SimpleEgo::Sidm(NoiseState::default());
+        for _ in 0..30 {
+            let o1 = w1.step_planner(EgoCommand::Jerk(0.6)).observation;
+            let cmd = sidm.command(
+                w2.observation(),
+                w2.model(),
+                &cfg.scenario.ego,
+                0.2,
+                &mut rng,
+            );
+            let o2 = w2.step_planner(cmd).observation;
+            let e1 = o1.lead.s - w1.snapshot().lead.s;
+            let e2 = o2.lead.s - w2.snapshot().lead.s;
+            assert!((e1 - e2).abs() < 1e-9, "sensor error differs: {e1} vs {e2}");
+            let v1 = o1.ego.v - w1.snapshot().ego.v;
+            let v2 = o2.ego.v - w2.snapshot().ego.v;
+            // Same draw unless the clamp at 0 was active.
+            assert!((v1 - v2).abs() < 1e-9);
+        }
+    }
+}
+
+fn scene(e: (f64, f64), t: (f64, f64), l: (f64, f64)) -> Scene {
+    Scene {
+        ego: Lon {
+            s: e.0,
+            v: e.1,
+            a: 0.0,
+        },
+        trailing: Lon {
+            s: t.0,
+            v: t.1,
+            a: 0.0,
+        },
+        lead: Lon {
+            s: l.0,
+            v: l.1,
+            a: 0.0,
+        },
+    }
+}
+
+fn world_from(cfg: &TrafficConfig, c: f64, sc: Scene) -> World {
+    World::with_initial(cfg, c, sc, cfg.scenario.trailing.idm, TrialStreams::new(0)).unwrap()
+}
+
+#[test]
+fn safety_layer_brakes_the_vehicle_behind() {
+    let mut cfg = TrafficConfig {
+        world: WorldConfig {
+            safety: WorldConfig::default().safety,
+            dt: 0.05,
+            ..WorldConfig::ideal()
+        },
+        ..TrafficConfig::default()
+    };
+    // T 10 m behind the merged ego: distance 10 < 15, and T's own IDM brakes harder than 6.
+    let sc = scene((5.0, 20.0), (-5.0, 20.0), (100.0, 20.0));
+    let mut w = world_from(&cfg, 0.0, sc);
+    w.step(EgoCommand::Jerk(0.0));
+    let s = *w.snapshot();
+    assert_eq!(s.safety, Some(VehicleId::Trailing));
+    // T's IDM behind the ego at bumper gap 5.5 and equal speeds: s* = 32, a = 2(1 - 0.1975 - 33.85) < -6: clamp -8.
+    assert_eq!(s.trailing.a, -8.0);
+    assert_eq!(s.ego.a, 0.0);
+    // With a larger gap where IDM brakes softly the layer imposes exactly -6.
+    let sc = scene((-2.0, 30.0), (-14.0, 10.0), (100.0, 20.0));
+    let mut w = world_from(&cfg, 0.0, sc);
+    w.step(EgoCommand::Jerk(0.0));
+    assert_eq!(w.snapshot().safety, Some(VehicleId::Trailing));
+    assert_eq!(w.snapshot().trailing.a, -6.0);
+    // Ego behind in projected order: the ego brakes, its command is overridden but kept.
+    let sc = scene((-10.0, 20.0), (0.0, 20.0), (100.0, 20.0));
+    let mut w = world_from(&cfg, 0.0, sc);
+    w.step(EgoCommand::Accel(1.0));
+    let s = *w.snapshot();
+    assert_eq!(s.safety, Some(VehicleId::Ego));
+    assert_eq!((s.ego.a, s.ego_accel_cmd), (-6.0, 1.0));
+    // The ego's speed falls by 6 dt per step from the next step (explicit Euler).
+    w.step(EgoCommand::Accel(1.0));
+    assert_eq!(w.snapshot().ego.v, 20.0 - 6.0 * 0.05);
+    // Run on: the distance opens (T at 20 m/s pulls away), the event ends and is recorded.
+    for _ in 0..200 {
+        w.step(EgoCommand::Accel(0.0));
+    }
+    let m = w.metrics();
+    assert!(m.hard_brake);
+    assert_eq!(m.safety_events.len(), 1);
+    let ev = m.safety_events[0];
+    assert_eq!((ev.vehicle, ev.start), (VehicleId::Ego, 0.0));
+    let end = ev.end.expect("distance reopened");
+    assert!(end > 0.0 && ev.min_distance < 15.0);
+    // Safety off: nobody brakes, but the metric still counts the close approach.
+    cfg.world.safety.enabled = false;
+    let mut w = world_from(&cfg, 0.0, sc);
+    w.step(EgoCommand::Accel(1.0));
+    assert_eq!(w.snapshot().safety, None);
+    assert!(w.metrics().hard_brake && w.metrics().safety_events.is_empty());
+}
+
+#[test]
+fn actuator_lag_follows_first_order_step_response() {
+    let mut cfg = ideal();
+    cfg.world.dt = 0.05;
+    cfg.world.actuator_lag.enabled = true;
+    let tau = cfg.world.actuator_lag.time_constant;
+    let sc = scene((-190.0, 10.0), (-300.0, 10.0), (-200.0, 10.0));
+    let mut w = world_from(&cfg, 0.0, sc);
+    for n in 1..=40 {
+        w.step(EgoCommand::Accel(1.0));
+        let expect = 1.0 - (-(n as f64) * 0.05 / tau).exp();
+        assert!((w.snapshot().ego.a - expect).abs() < 1e-12, "n {n}");
+        assert_eq!(w.snapshot().ego_accel_cmd, 1.0);
+    }
+}
+
+#[test]
+fn collision_is_detected_and_ends_the_trial() {
+    let cfg = ideal();
+    // L stopped 6 m ahead of T (bumper gap 1.5 m) while T drives at 20 m/s: T cannot stop.
+    let sc = scene((-150.0, 20.0), (-100.0, 20.0), (-94.0, 0.0));
+    let mut w = world_from(&cfg, 0.0, sc);
+    w.step_planner(EgoCommand::Jerk(0.0));
+    let m = w.metrics();
+    let c = m.collision.expect("collision");
+    assert_eq!(
+        (c.first, c.second, c.time),
+        (VehicleId::Trailing, VehicleId::Lead, 0.2)
+    );
+    assert_eq!(w.termination(), Some(Termination::Collision));
+}
+
+#[test]
+fn termination_and_metrics_for_a_constant_speed_ego() {
+    let cfg = ideal();
+    // T and L far ahead, T accelerating away (v0 = 30): nothing interacts, TTC stays
+    // infinite. Ego 140 m before the merge at 20 m/s.
+    let sc = scene((-140.0, 20.0), (400.0, 20.0), (800.0, 20.0));
+    let mut w = world_from(&cfg, 1.0, sc);
+    let mut rewards = Vec::new();
+    while !w.is_done() {
+        rewards.push(w.step_planner(EgoCommand::Accel(0.0)).reward);
+    }
+    let m = w.metrics();
+    assert_eq!(w.termination(), Some(Termination::PastMerge));
+    // 140 m + 60 m at 20 m/s: 10 s = 50 planner steps.
+    assert_eq!(m.planner_steps, 50);
+    assert!((m.time_to_merge.unwrap() - 7.0).abs() < 1e-9);
+    assert_eq!(
+        (m.max_abs_accel, m.max_abs_jerk, m.hard_brake),
+        (0.0, 0.0, false)
+    );
+    assert!(rewards.iter().all(|&r| r == 0.0));
+    assert_eq!(m.min_ttc, f64::INFINITY);
+    // Time limit: a slow ego never gets 60 m past the merge point in 20 s.
+    let sc = scene((-140.0, 5.0), (400.0, 20.0), (800.0, 20.0));
+    let mut w = world_from(&cfg, 1.0, sc);
+    let mut n = 0;
+    let mut disc = 0.0;
+    let mut g = 1.0;
+    while !w.is_done() {
+        let r = w.step_planner(EgoCommand::Accel(0.0)).reward;
+        disc += g * r;
+        g *= 0.95;
+        n += 1;
+    }
+    assert_eq!(w.termination(), Some(Termination::TimeLimit));
+    assert_eq!(n, 100);
+    // Every step: -|5 - 20| = -15.
+    let m = w.metrics();
+    assert_eq!(m.undiscounted_return, -1500.0);
+    assert!((m.discounted_return - disc).abs() < 1e-9);
+    assert!((m.discounted_return - (-15.0 * (1.0 - 0.95f64.powi(100)) / 0.05)).abs() < 1e-9);
+}
+
+#[test]
+fn min_ttc_matches_initial_closing() {
+    let cfg = ideal();
+    // Ego ahead at -100 (20 m/s), T at -140 (25 m/s), c = 0: closing, TTC at start
+    // (40 - 4.5) / 5 = 7.1 s; it only shrinks while T closes in.
+    let sc = scene((-100.0, 20.0), (-140.0, 25.0), (300.0, 25.0));
+    let mut w = world_from(&cfg, 0.0, sc);
+    assert!((w.metrics().min_ttc - 7.1).abs() < 1e-12);
+    w.step_planner(EgoCommand::Accel(0.0));
+    assert!(w.metrics().min_ttc < 7.1);
+}
+
+#[test]
+fn initial_scene_follows_the_scenario() {
+    let cfg = TrafficConfig::default();
+    for seed in 0..200 {
+        let w = World::new(&cfg, 0.0, seed).unwrap();
+        let sc = w.scene();
+        let p = w.trailing_driver().idm;
+        assert!((sc.ego.s + 140.0).abs() <= 3.0 && (sc.ego.v - 20.0).abs() <= 1.0);
+        assert!((sc.trailing.v - 25.0).abs() <= 1.0);
+        // T: TTM(T) - TTM(E) in [0, 0.5] before its own +-3 m position jitter.
+        let dt = ttm(sc.trailing.s, sc.trailing.v) - ttm(sc.ego.s, sc.ego.v);
+        assert!(dt >= -3.0 / sc.trailing.v - 1e-12 && dt <= 0.5 + 3.0 / sc.trailing.v + 1e-12);
+        // L at T's equilibrium gap and speed.
+        let gap = sc.lead.s - sc.trailing.s - 4.5;
+        assert!((gap - p.equilibrium_gap(sc.trailing.v).unwrap()).abs() < 1e-9);
+        assert_eq!(sc.lead.v, sc.trailing.v);
+        // Parameters drawn within +-10 %.
+        let n = IdmParams::default();
+        for (x, y) in [
+            (p.v0, n.v0),
+            (p.time_headway, n.time_headway),
+            (p.a_max, n.a_max),
+            (p.b_comf, n.b_comf),
+        ] {
+            assert!(x >= 0.9 * y - 1e-12 && x <= 1.1 * y + 1e-12);
+        }
+        assert_eq!((p.s0, p.b_max, p.delta), (n.s0, n.b_max, n.delta));
+    }
+}
