@@ -653,6 +653,11 @@ fn prepare_dir(
     if opts.resume && opts.force {
         return Err(ExperimentError::ResumeAndForce);
     }
+    // Catch an unreadable configuration before anything is written.
+    toml::from_str::<toml::Table>(&opts.config_toml).map_err(|e| ExperimentError::Toml {
+        what: "the configuration to record in config.toml".into(),
+        message: e.to_string(),
+    })?;
     let non_empty = match fs::read_dir(dir) {
         Ok(mut it) => it.next().is_some(),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
@@ -861,13 +866,12 @@ where
     let (done, repaired) = prepare_dir(opts, specs)?;
     let selected = opts.shard.select(specs);
     let planned = selected.len();
-    let order: BTreeMap<StrategyName, usize> = specs
-        .iter()
-        .map(|s| s.strategy)
-        .enumerate()
-        .map(|(i, s)| (s, i))
-        .rev()
-        .collect();
+    // Rank of each strategy by first appearance in the plan (config order).
+    let mut order: BTreeMap<StrategyName, usize> = BTreeMap::new();
+    for s in specs {
+        let next = order.len();
+        order.entry(s.strategy).or_insert(next);
+    }
     let mut pending: Vec<TrialSpec> = selected
         .into_iter()
         .filter(|s| !done.contains(&(s.strategy, s.trial_id)))
@@ -880,7 +884,7 @@ where
     let failed = Mutex::new(Vec::new());
     let fatal: Mutex<Option<ExperimentError>> = Mutex::new(None);
     let completed = std::sync::atomic::AtomicUsize::new(0);
-    let bar = progress_bar(pending.len() as u64, opts.progress);
+    let bar = progress_bar(planned as u64, already_done as u64, opts.progress);
 
     let threads = opts.threads.unwrap_or(0);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -955,7 +959,9 @@ where
     })
 }
 
-fn progress_bar(len: u64, wanted: bool) -> indicatif::ProgressBar {
+/// Bar over the shard's trials, starting at those already done; the rate and ETA count only
+/// this run's trials.
+fn progress_bar(len: u64, done: u64, wanted: bool) -> indicatif::ProgressBar {
     if !wanted || !std::io::stderr().is_terminal() {
         return indicatif::ProgressBar::hidden();
     }
@@ -968,6 +974,8 @@ fn progress_bar(len: u64, wanted: bool) -> indicatif::ProgressBar {
     ) {
         bar.set_style(style.progress_chars("=> "));
     }
+    bar.set_position(done);
+    bar.reset_eta();
     bar
 }
 
