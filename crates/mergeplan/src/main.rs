@@ -1,0 +1,183 @@
+//! The `mergeplan` command: `run` one trial with a summary on screen (and its trace and
+//! estimation plot on disk), print the commented default `config`. Exit codes: 0 success,
+//! 1 runtime failure, 2 usage or configuration error.
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use mergeplan::config::Config;
+use mergeplan::record::{StrategyName, TrialSpec};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "mergeplan",
+    version,
+    about = "Uncertainty-aware online merge planning"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one trial and print its summary.
+    Run {
+        /// Strategy: learned, fixed0, fixed1, oracle or sidm.
+        #[arg(long)]
+        strategy: StrategyName,
+        /// True cooperation level of the trailing driver, in [0, 1].
+        #[arg(long)]
+        c: f64,
+        /// Trial seed (initial jitter, driver parameters, world and sensor noise).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Configuration file (TOML); absent: the defaults.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output directory for trace.csv and estimation.png / .svg.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Print the full default configuration, commented, ready to edit.
+    Config,
+}
+
+/// A usage or configuration problem (exit code 2).
+#[derive(Debug)]
+struct UsageError(anyhow::Error);
+
+fn load_config(path: Option<&Path>) -> Result<Config, UsageError> {
+    let Some(path) = path else {
+        return Ok(Config::default());
+    };
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading configuration {}", path.display()))
+        .map_err(UsageError)?;
+    Config::from_toml_str(&text)
+        .with_context(|| format!("configuration {}", path.display()))
+        .map_err(UsageError)
+}
+
+fn fmt_opt(x: Option<f64>, unit: &str) -> String {
+    x.map_or_else(|| "-".to_string(), |v| format!("{v:.2} {unit}"))
+}
+
+fn run(
+    strategy: StrategyName,
+    c: f64,
+    seed: u64,
+    config: Option<&Path>,
+    out: Option<&Path>,
+) -> Result<Result<(), anyhow::Error>, UsageError> {
+    let cfg = load_config(config)?;
+    if !(0.0..=1.0).contains(&c) {
+        return Err(UsageError(anyhow::anyhow!(
+            "--c = {c} is out of range; allowed: [0, 1]"
+        )));
+    }
+    let spec = TrialSpec {
+        strategy,
+        c_true: c,
+        trial_id: 0,
+        seed,
+    };
+    let outcome = match mergeplan::trial::run_trial(&cfg, &spec, out.is_some()) {
+        Ok(o) => o,
+        Err(mergeplan::trial::TrialError::Config(e)) => return Err(UsageError(e.into())),
+        Err(e) => return Ok(Err(e.into())),
+    };
+    let r = &outcome.record;
+    println!("strategy {strategy}, true c = {c}, seed {seed}");
+    println!(
+        "merged:          {}",
+        if r.time_to_merge.is_some() {
+            "yes"
+        } else {
+            "no"
+        }
+    );
+    println!("time to merge:   {}", fmt_opt(r.time_to_merge, "s"));
+    println!(
+        "hard brake:      {}{}",
+        if r.hard_brake { "yes" } else { "no" },
+        r.hard_brake_time
+            .map_or(String::new(), |t| format!(" (first at {t:.2} s)"))
+    );
+    println!(
+        "collision:       {}",
+        if r.collision { "yes" } else { "no" }
+    );
+    println!("minimum TTC:     {:.2} s", r.min_ttc);
+    println!(
+        "return:          {:.2} discounted, {:.2} undiscounted",
+        r.discounted_return, r.undiscounted_return
+    );
+    println!(
+        "max |a|, |j|:    {:.2} m/s^2, {:.2} m/s^3",
+        r.max_abs_accel, r.max_abs_jerk
+    );
+    if let Some(e) = outcome.estimates.last() {
+        println!(
+            "final c:         {:.3} (90 % band {:.2} .. {:.2})",
+            e.mean, e.q05, e.q95
+        );
+    }
+    println!(
+        "planning:        {:.2} ms median, {:.2} ms max per step, {:.0} tree queries per step",
+        r.plan_ms_median, r.plan_ms_max, r.iterations_mean
+    );
+    println!("steps:           {}", r.steps);
+    if let Some(dir) = out {
+        let written = (|| -> anyhow::Result<()> {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            let rows = outcome.trace.as_deref().unwrap_or(&[]);
+            mergeplan::trace::write_trace(&dir.join("trace.csv"), rows)?;
+            println!("wrote {}", dir.join("trace.csv").display());
+            if !outcome.estimates.is_empty() {
+                mergeplan::plot::estimation_single(&dir.join("estimation"), &outcome.estimates, c)
+                    .context("plotting the estimation trace")?;
+                println!("wrote {} and .svg", dir.join("estimation.png").display());
+            }
+            Ok(())
+        })();
+        return Ok(written);
+    }
+    Ok(Ok(()))
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Config => {
+            print!("{}", Config::commented_default());
+            Ok(Ok(()))
+        }
+        Command::Run {
+            strategy,
+            c,
+            seed,
+            config,
+            out,
+        } => run(strategy, c, seed, config.as_deref(), out.as_deref()),
+    };
+    match result {
+        Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Err(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+        Err(UsageError(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

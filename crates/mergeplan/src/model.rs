@@ -1,0 +1,405 @@
+//! The merge POMDP (model.md section 3; the paper, section III) as an implementation of the
+//! toolkit's generative model ([`pomdp::Pomdp`]) and observation model
+//! ([`pomdp::ObservationModel`]).
+//!
+//! As implemented:
+//! - State [`MergeState`]: the three vehicles' longitudinal states in path coordinates
+//!   ([`traffic::scene::Scene`]: signed distance to the merge point, speed, acceleration; the
+//!   ego's `a` is its commanded acceleration) plus the trailing driver's cooperation level
+//!   `c`. The paper's `(x, y, heading)` are derived from the path coordinate by the road
+//!   ([`MergePomdp::pose`]), so the state is 7 `f64` and `Copy`.
+//! - Action: the ego's jerk in m/s^3; a finite set (default {-0.6, -0.3, 0, 0.3, 0.6}) and,
+//!   for action widening, a uniform sampler on `[jerk_min, jerk_max]`.
+//! - Transition: exactly [`traffic::scene::SceneModel::step`] (C-IDM for T evaluated at the
+//!   start of the step, point mass; L at constant speed; explicit-Euler jerk step for E), the
+//!   same function the world runs with its fidelity features off. `c` does not change.
+//! - Reward `r(s, a, s')` = the paper's `R(s')` ([`traffic::config::RewardConfig::reward`])
+//!   on the state reached: `-l1 |v_E - v_ref| - l2 |a_E| - l3 1[dist(E, T) < d_safety]`,
+//!   with `a_E` the commanded acceleration and `dist` the Euclidean centre distance.
+//! - Terminal: the ego is `end_past_merge` metres past the merge point (the world's end).
+//! - Observation [`MergeObs`]: path positions and speeds of E, T, L with independent
+//!   Gaussian noise (`obs_noise`; a standard deviation of 0 draws nothing), and the ego's own
+//!   commanded acceleration, which the agent knows exactly.
+//! - Likelihood: the paper's `Z(x_T | x_T,i)`, the Gaussian density of the observed T
+//!   position given the predicted one (`likelihood.position_std`), optionally times the
+//!   density of T's observed speed (`likelihood.speed_std > 0`).
+//!
+//! ```
+//! use mergeplan::config::Config;
+//! use mergeplan::model::{MergePomdp, MergeState};
+//! use pomdp::Pomdp;
+//! use rand::SeedableRng;
+//!
+//! let cfg = Config::default();
+//! let m = MergePomdp::for_planner(&cfg).unwrap();
+//! let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
+//! let s = MergeState { c: 1.0, ..m.nominal_state() };
+//! let step = m.step(&s, &0.3, &mut rng);
+//! assert_eq!(step.state.scene.ego.a, 0.3 * 0.2);
+//! assert_eq!(step.state.c, 1.0);
+//! ```
+
+use crate::config::{Config, ConfigError};
+use pomdp::{ObservationModel, Pomdp, Step};
+use rand::{Rng, RngExt};
+use rand_distr::{Distribution, StandardNormal};
+use traffic::config::RewardConfig;
+use traffic::road::{Lane, Pose};
+use traffic::scene::{Scene, SceneModel};
+use traffic::vehicle::Lon;
+
+/// `1 / sqrt(2 pi)`.
+const INV_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
+
+/// A state of the merge POMDP: the three vehicles and T's cooperation level.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct MergeState {
+    /// Ego, trailing and lead vehicle in path coordinates.
+    pub scene: Scene,
+    /// Cooperation level of the trailing driver, in [0, 1].
+    pub c: f64,
+}
+
+/// An observation: noisy path positions (m) and speeds (m/s) of the three vehicles, and the
+/// ego's commanded acceleration (m/s^2, exact: the agent commands it).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct MergeObs {
+    /// Ego path coordinate.
+    pub ego_s: f64,
+    /// Ego speed.
+    pub ego_v: f64,
+    /// Ego commanded acceleration.
+    pub ego_a: f64,
+    /// Trailing vehicle path coordinate.
+    pub trailing_s: f64,
+    /// Trailing vehicle speed.
+    pub trailing_v: f64,
+    /// Lead vehicle path coordinate.
+    pub lead_s: f64,
+    /// Lead vehicle speed.
+    pub lead_v: f64,
+}
+
+impl From<&traffic::sensor::Observation> for MergeObs {
+    fn from(o: &traffic::sensor::Observation) -> Self {
+        MergeObs {
+            ego_s: o.ego.s,
+            ego_v: o.ego.v,
+            ego_a: o.ego_accel_cmd,
+            trailing_s: o.trailing.s,
+            trailing_v: o.trailing.v,
+            lead_s: o.lead.s,
+            lead_v: o.lead.v,
+        }
+    }
+}
+
+impl MergeObs {
+    /// The observation without noise of a scene.
+    #[inline]
+    pub fn exact(sc: &Scene) -> Self {
+        MergeObs {
+            ego_s: sc.ego.s,
+            ego_v: sc.ego.v,
+            ego_a: sc.ego.a,
+            trailing_s: sc.trailing.s,
+            trailing_v: sc.trailing.v,
+            lead_s: sc.lead.s,
+            lead_v: sc.lead.v,
+        }
+    }
+
+    /// The scene the planner assumes from this observation: observed positions and speeds
+    /// taken as true, the ego's commanded acceleration, zero acceleration for T and L (their
+    /// stored acceleration is never read by the transition: C-IDM recomputes T's, L's is 0).
+    #[inline]
+    pub fn scene(&self) -> Scene {
+        Scene {
+            ego: Lon {
+                s: self.ego_s,
+                v: self.ego_v.max(0.0),
+                a: self.ego_a,
+            },
+            trailing: Lon {
+                s: self.trailing_s,
+                v: self.trailing_v.max(0.0),
+                a: 0.0,
+            },
+            lead: Lon {
+                s: self.lead_s,
+                v: self.lead_v.max(0.0),
+                a: 0.0,
+            },
+        }
+    }
+}
+
+/// Standard deviations of Gaussian noise on positions (m) and speeds (m/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Noise {
+    /// Position standard deviation, m.
+    pub position_std: f64,
+    /// Speed standard deviation, m/s.
+    pub speed_std: f64,
+}
+
+/// Gaussian density of `x` for mean `mu` and standard deviation `sigma > 0`.
+///
+/// ```
+/// // At the mean: 1 / (sigma sqrt(2 pi)).
+/// let d = mergeplan::model::gaussian_pdf(1.0, 1.0, 0.5);
+/// assert!((d - 0.7978845608028654).abs() < 1e-15);
+/// ```
+#[inline(always)]
+pub fn gaussian_pdf(x: f64, mu: f64, sigma: f64) -> f64 {
+    let z = (x - mu) / sigma;
+    INV_SQRT_2PI / sigma * (-0.5 * z * z).exp()
+}
+
+/// The merge POMDP. Cheap to copy except for the action list; holds only numbers.
+#[derive(Clone, Debug)]
+pub struct MergePomdp {
+    /// The point-mass scene model shared with the world.
+    pub scene_model: SceneModel,
+    /// Reward weights and discount.
+    pub reward: RewardConfig,
+    /// Reference speed of the reward, m/s.
+    pub v_ref: f64,
+    /// Planner step, s.
+    pub dt: f64,
+    /// The episode ends when the ego is this far past the merge point, m.
+    pub end_past_merge: f64,
+    /// Noise of generated observations (0 = exact, no random draw).
+    pub obs_noise: Noise,
+    /// Likelihood standard deviations (position must be > 0; speed 0 = not used).
+    pub likelihood: Noise,
+    /// The nominal initial scene (used by [`Pomdp::initial_state`]).
+    pub initial_scene: Scene,
+    actions: Vec<f64>,
+    jerk_min: f64,
+    jerk_max: f64,
+}
+
+impl MergePomdp {
+    /// The planner's model: observation noise and likelihood from `[planner]`.
+    pub fn for_planner(cfg: &Config) -> Result<Self, ConfigError> {
+        Self::build(
+            cfg,
+            Noise {
+                position_std: cfg.planner.obs_position_std,
+                speed_std: cfg.planner.obs_speed_std,
+            },
+            Noise {
+                position_std: cfg.planner.likelihood_position_std,
+                speed_std: cfg.planner.likelihood_speed_std,
+            },
+        )
+    }
+
+    /// The estimator's model: no observation noise (the filter never uses generated
+    /// observations), the likelihood from `[filter]`.
+    pub fn for_filter(cfg: &Config) -> Result<Self, ConfigError> {
+        Self::build(
+            cfg,
+            Noise {
+                position_std: 0.0,
+                speed_std: 0.0,
+            },
+            Noise {
+                position_std: cfg.filter.position_std,
+                speed_std: cfg.filter.speed_std,
+            },
+        )
+    }
+
+    fn build(cfg: &Config, obs_noise: Noise, likelihood: Noise) -> Result<Self, ConfigError> {
+        let scene_model = SceneModel::from_config(&cfg.scenario)?;
+        let sc = &cfg.scenario;
+        // The nominal initial scene without jitter; T's TTM offset at the middle of its
+        // range; L at T's equilibrium gap (or the configured gap) and speed.
+        let ego = Lon {
+            s: -sc.ego.distance_to_merge,
+            v: sc.ego.speed,
+            a: sc.ego.accel,
+        };
+        let ttm_e = sc.ego.distance_to_merge / sc.ego.speed.max(1e-9);
+        let offset = 0.5 * (sc.trailing.ttm_offset_min + sc.trailing.ttm_offset_max);
+        let t_s = -(ttm_e + offset) * sc.trailing.speed;
+        let lead_v = sc.lead.speed.unwrap_or(sc.trailing.speed);
+        let gap = sc
+            .lead
+            .gap
+            .or_else(|| sc.trailing.idm.equilibrium_gap(sc.trailing.speed))
+            .unwrap_or(100.0);
+        let initial_scene = Scene {
+            ego,
+            trailing: Lon {
+                s: t_s,
+                v: sc.trailing.speed,
+                a: 0.0,
+            },
+            lead: Lon {
+                s: t_s + gap + sc.vehicle.length,
+                v: lead_v,
+                a: 0.0,
+            },
+        };
+        Ok(MergePomdp {
+            scene_model,
+            reward: cfg.reward,
+            v_ref: sc.ego.v_ref,
+            dt: cfg.world.planner_dt,
+            end_past_merge: cfg.world.end_past_merge,
+            obs_noise,
+            likelihood,
+            initial_scene,
+            actions: cfg.planner.actions.clone(),
+            jerk_min: sc.ego.jerk_min,
+            jerk_max: sc.ego.jerk_max,
+        })
+    }
+
+    /// The nominal initial state with `c = 0.5`.
+    pub fn nominal_state(&self) -> MergeState {
+        MergeState {
+            scene: self.initial_scene,
+            c: 0.5,
+        }
+    }
+
+    /// The deterministic transition of the scene under jerk `jerk` (c unchanged).
+    #[inline(always)]
+    pub fn transition(&self, s: &MergeState, jerk: f64) -> MergeState {
+        MergeState {
+            scene: self.scene_model.step(&s.scene, s.c, jerk, self.dt),
+            c: s.c,
+        }
+    }
+
+    /// The paper's reward `R(s)` of a state.
+    #[inline(always)]
+    pub fn state_reward(&self, s: &MergeState) -> f64 {
+        let sc = &s.scene;
+        let dist = self.scene_model.distance_et(sc);
+        self.reward.reward(sc.ego.v, sc.ego.a, dist, self.v_ref)
+    }
+
+    /// Whether the episode is over in `s` (the ego far enough past the merge point).
+    #[inline(always)]
+    pub fn done(&self, s: &MergeState) -> bool {
+        s.scene.ego.s >= self.end_past_merge
+    }
+
+    /// The ego's pose `(x, y, heading)` derived from its path coordinate.
+    pub fn pose(&self, s: &MergeState) -> Pose {
+        self.scene_model.road.pose(Lane::Merge, s.scene.ego.s)
+    }
+
+    /// The likelihood of the observed trailing position (and speed, if configured) given a
+    /// predicted trailing state.
+    #[inline(always)]
+    pub fn trailing_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
+        let mut l = gaussian_pdf(o.trailing_s, predicted.s, self.likelihood.position_std);
+        if self.likelihood.speed_std > 0.0 {
+            l *= gaussian_pdf(o.trailing_v, predicted.v, self.likelihood.speed_std);
+        }
+        l
+    }
+
+    /// The natural log of [`MergePomdp::trailing_likelihood`], computed from the exponent
+    /// (no underflow for far outliers).
+    #[inline]
+    pub fn trailing_log_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
+        let log_pdf = |x: f64, mu: f64, sigma: f64| {
+            let z = (x - mu) / sigma;
+            -0.5 * z * z - (sigma / INV_SQRT_2PI).ln()
+        };
+        let mut ll = log_pdf(o.trailing_s, predicted.s, self.likelihood.position_std);
+        if self.likelihood.speed_std > 0.0 {
+            ll += log_pdf(o.trailing_v, predicted.v, self.likelihood.speed_std);
+        }
+        ll
+    }
+
+    #[inline(always)]
+    fn noisy<R: Rng + ?Sized>(x: f64, std: f64, rng: &mut R) -> f64 {
+        if std > 0.0 {
+            let z: f64 = StandardNormal.sample(rng);
+            x + std * z
+        } else {
+            x
+        }
+    }
+
+    /// A generated observation of `s` (noise per `obs_noise`).
+    #[inline]
+    pub fn observe<R: Rng + ?Sized>(&self, s: &MergeState, rng: &mut R) -> MergeObs {
+        let sc = &s.scene;
+        let (p, v) = (self.obs_noise.position_std, self.obs_noise.speed_std);
+        MergeObs {
+            ego_s: Self::noisy(sc.ego.s, p, rng),
+            ego_v: Self::noisy(sc.ego.v, v, rng),
+            ego_a: sc.ego.a,
+            trailing_s: Self::noisy(sc.trailing.s, p, rng),
+            trailing_v: Self::noisy(sc.trailing.v, v, rng),
+            lead_s: Self::noisy(sc.lead.s, p, rng),
+            lead_v: Self::noisy(sc.lead.v, v, rng),
+        }
+    }
+}
+
+impl Pomdp for MergePomdp {
+    type State = MergeState;
+    type Action = f64;
+    type Obs = MergeObs;
+
+    fn discount(&self) -> f64 {
+        self.reward.discount
+    }
+
+    /// The nominal scene with `c ~ U(0, 1)` (the estimator's prior; its recovery draws
+    /// from here and then re-anchors the vehicles on the observation).
+    fn initial_state<R: Rng + ?Sized>(&self, rng: &mut R) -> MergeState {
+        MergeState {
+            scene: self.initial_scene,
+            c: rng.random::<f64>(),
+        }
+    }
+
+    #[inline]
+    fn step<R: Rng + ?Sized>(
+        &self,
+        s: &MergeState,
+        a: &f64,
+        rng: &mut R,
+    ) -> Step<MergeState, MergeObs> {
+        let next = self.transition(s, *a);
+        let reward = self.state_reward(&next);
+        let obs = self.observe(&next, rng);
+        Step {
+            state: next,
+            obs,
+            reward,
+        }
+    }
+
+    #[inline]
+    fn is_terminal(&self, s: &MergeState) -> bool {
+        self.done(s)
+    }
+
+    fn actions(&self) -> &[f64] {
+        &self.actions
+    }
+
+    fn sample_action<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        self.jerk_min + (self.jerk_max - self.jerk_min) * rng.random::<f64>()
+    }
+}
+
+impl ObservationModel for MergePomdp {
+    #[inline]
+    fn obs_likelihood(&self, _s: &MergeState, _a: &f64, sp: &MergeState, o: &MergeObs) -> f64 {
+        self.trailing_likelihood(&sp.scene.trailing, o)
+    }
+}

@@ -1,0 +1,299 @@
+//! The five ego strategies of the experiment (model.md section 5) behind one interface,
+//! [`Agent::act`]: given the newest observation it updates the estimator (if any), plans
+//! (if it plans) and returns the command for the next planner step.
+//!
+//! - `learned`: the cooperation estimator of `[filter]` plus POMCPOW; every root state takes
+//!   the vehicles from the observation and c drawn from the estimator's posterior.
+//! - `fixed0` / `fixed1`: POMCPOW with c = 0 / 1 in every root state, no estimator.
+//! - `oracle`: POMCPOW with the trial's true c.
+//! - `sidm`: the stochastic IDM ego, no planner: IDM along the merge lane (v0 = v_ref,
+//!   `[scenario.ego.idm]`) behind the first of T and L ahead of its main-lane projection,
+//!   computed from the observation at each planner step, plus the SIDM acceleration noise
+//!   of `[scenario.ego.sidm]` (Euler-Maruyama over the planner step, held as a commanded
+//!   acceleration; noise off below s0).
+//!
+//! The planner's root belief is [`RootBelief`]: the observed positions and speeds taken as
+//! the current state (optionally with extra Gaussian noise per root sample,
+//! `planner.root_position_std` / `root_speed_std`), c from a [`CSource`]. The planner and
+//! the estimator keep their buffers between steps: after the first few steps an
+//! [`Agent::act`] call allocates only the solver's small [`pomdp::PlanInfo`] root list.
+//!
+//! ```
+//! use mergeplan::config::Config;
+//! use mergeplan::model::MergeObs;
+//! use mergeplan::record::StrategyName;
+//! use mergeplan::strategy::Agent;
+//! use rand::SeedableRng;
+//!
+//! let mut cfg = Config::default();
+//! cfg.planner.max_queries = 50;
+//! let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(2);
+//! let mut agent = Agent::new(&cfg, StrategyName::Learned, 1.0).unwrap();
+//! let obs = MergeObs::exact(&agent.planner_model().initial_scene);
+//! let d = agent.act(&obs, &mut rng);
+//! assert!(d.jerk.abs() <= 0.6 && d.iterations == 50);
+//! assert!(d.estimate.is_some());
+//! ```
+
+use crate::config::{Config, ConfigError, LeafKind};
+use crate::estimator::{Estimate, Estimator};
+use crate::model::{MergeObs, MergePomdp, MergeState};
+use crate::record::StrategyName;
+use pomdp::solvers::LeafEstimator;
+use pomdp::{Belief, NoPrior, Planner, Pomcpow, Pomdp};
+use rand::{Rng, RngExt};
+use rand_distr::{Distribution, StandardNormal};
+use traffic::idm::IdmParams;
+use traffic::scene::Scene;
+use traffic::sidm::{NoiseParams, NoiseState};
+use traffic::world::EgoCommand;
+
+/// Where root states take their c from.
+#[derive(Clone, Copy, Debug)]
+pub enum CSource<'a> {
+    /// Always this value.
+    Fixed(f64),
+    /// Drawn from the estimator's posterior.
+    Estimator(&'a Estimator),
+}
+
+/// The planner's root belief: the observed scene, c from `c`, optional extra noise.
+#[derive(Clone, Copy, Debug)]
+pub struct RootBelief<'a> {
+    /// The scene taken from the last observation.
+    pub scene: Scene,
+    /// Source of c.
+    pub c: CSource<'a>,
+    /// Extra noise on T's and L's positions per root sample, m (0 = none).
+    pub position_std: f64,
+    /// Extra noise on T's and L's speeds per root sample, m/s (0 = none).
+    pub speed_std: f64,
+}
+
+impl Belief<MergeState> for RootBelief<'_> {
+    #[inline]
+    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> MergeState {
+        let c = match self.c {
+            CSource::Fixed(c) => c,
+            CSource::Estimator(e) => e.sample_c(rng),
+        };
+        let mut scene = self.scene;
+        if self.position_std > 0.0 || self.speed_std > 0.0 {
+            for l in [&mut scene.trailing, &mut scene.lead] {
+                let (zs, zv): (f64, f64) = (StandardNormal.sample(rng), StandardNormal.sample(rng));
+                l.s += self.position_std * zs;
+                l.v = (l.v + self.speed_std * zv).max(0.0);
+            }
+        }
+        MergeState { scene, c }
+    }
+}
+
+/// The planner's leaf estimate: the discounted return of a simple rollout policy run on
+/// the deterministic transition (no observations generated), to the depth cap.
+#[derive(Clone, Copy, Debug)]
+pub struct MergeLeaf {
+    /// The rollout policy.
+    pub kind: LeafKind,
+}
+
+impl MergeLeaf {
+    #[inline(always)]
+    fn jerk<R: Rng + ?Sized>(&self, m: &MergePomdp, s: &MergeState, rng: &mut R) -> f64 {
+        match self.kind {
+            LeafKind::Hold | LeafKind::Zero => 0.0,
+            LeafKind::Relax => {
+                let lim = &m.scene_model.limits;
+                (-s.scene.ego.a / m.dt).clamp(lim.jerk_min, lim.jerk_max)
+            }
+            LeafKind::Random => {
+                let acts = m.actions();
+                acts[rng.random_range(0..acts.len())]
+            }
+        }
+    }
+}
+
+impl LeafEstimator<MergePomdp> for MergeLeaf {
+    #[inline]
+    fn estimate<R: Rng + ?Sized>(
+        &mut self,
+        m: &MergePomdp,
+        s: &MergeState,
+        steps: usize,
+        rng: &mut R,
+    ) -> f64 {
+        if self.kind == LeafKind::Zero {
+            return 0.0;
+        }
+        let gamma = m.discount();
+        let mut state = *s;
+        let mut total = 0.0;
+        let mut disc = 1.0;
+        for _ in 0..steps {
+            if m.done(&state) {
+                break;
+            }
+            let j = self.jerk(m, &state, rng);
+            state = m.transition(&state, j);
+            total += disc * m.state_reward(&state);
+            disc *= gamma;
+        }
+        total
+    }
+}
+
+/// The POMCPOW planner used by the planning strategies.
+pub type MergePlanner = Pomcpow<MergePomdp, MergeLeaf, NoPrior>;
+
+/// What an agent decided for the next planner step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Decision {
+    /// The command for the world.
+    pub command: EgoCommand,
+    /// The jerk (planning strategies; NaN for `sidm`).
+    pub jerk: f64,
+    /// Wall time of the planning call, ms (0 for `sidm`).
+    pub plan_ms: f64,
+    /// Tree queries run (0 for `sidm`).
+    pub iterations: u64,
+    /// The cooperation estimate after this observation (`learned` only).
+    pub estimate: Option<Estimate>,
+}
+
+/// An ego strategy with its planner, estimator and buffers (reused across steps).
+pub struct Agent {
+    strategy: StrategyName,
+    plan_model: MergePomdp,
+    filter_model: MergePomdp,
+    planner: Option<MergePlanner>,
+    estimator: Option<Estimator>,
+    filter_cfg: crate::config::FilterSection,
+    c_fixed: f64,
+    root_position_std: f64,
+    root_speed_std: f64,
+    last_jerk: Option<f64>,
+    // SIDM ego.
+    ego_idm: IdmParams,
+    ego_noise: NoiseParams,
+    noise_state: NoiseState,
+}
+
+impl Agent {
+    /// The agent of `strategy` for a trial whose true cooperation level is `c_true` (read
+    /// only by `oracle`).
+    pub fn new(cfg: &Config, strategy: StrategyName, c_true: f64) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        let plan_model = MergePomdp::for_planner(cfg)?;
+        let filter_model = MergePomdp::for_filter(cfg)?;
+        let planner = if strategy == StrategyName::Sidm {
+            None
+        } else {
+            Some(Pomcpow::with_parts(
+                &plan_model,
+                cfg.planner.pomcpow(),
+                MergeLeaf {
+                    kind: cfg.planner.leaf,
+                },
+                NoPrior,
+            )?)
+        };
+        let c_fixed = match strategy {
+            StrategyName::Fixed0 => 0.0,
+            StrategyName::Fixed1 => 1.0,
+            _ => c_true.clamp(0.0, 1.0),
+        };
+        Ok(Agent {
+            strategy,
+            plan_model,
+            filter_model,
+            planner,
+            estimator: None,
+            filter_cfg: cfg.filter.clone(),
+            c_fixed,
+            root_position_std: cfg.planner.root_position_std,
+            root_speed_std: cfg.planner.root_speed_std,
+            last_jerk: None,
+            ego_idm: cfg.scenario.ego.idm,
+            ego_noise: cfg.scenario.ego.sidm,
+            noise_state: NoiseState::default(),
+        })
+    }
+
+    /// The strategy.
+    pub fn strategy(&self) -> StrategyName {
+        self.strategy
+    }
+
+    /// The planner's model.
+    pub fn planner_model(&self) -> &MergePomdp {
+        &self.plan_model
+    }
+
+    /// The estimator (`learned`, after the first observation).
+    pub fn estimator(&self) -> Option<&Estimator> {
+        self.estimator.as_ref()
+    }
+
+    /// Updates on `obs` (the observation at the start of the coming planner step) and
+    /// decides the command for that step.
+    pub fn act<R: Rng + ?Sized>(&mut self, obs: &MergeObs, rng: &mut R) -> Decision {
+        let scene = obs.scene();
+        if self.strategy == StrategyName::Sidm {
+            return self.act_sidm(&scene, rng);
+        }
+        let mut estimate = None;
+        if self.strategy == StrategyName::Learned {
+            match (&mut self.estimator, self.last_jerk) {
+                (Some(est), Some(j)) => est.update(&self.filter_model, j, obs, rng),
+                _ => {
+                    self.estimator = Some(
+                        Estimator::new(&self.filter_cfg, &self.filter_model, obs, rng)
+                            .expect("the filter section was validated with the configuration"),
+                    );
+                }
+            }
+            estimate = self.estimator.as_mut().map(|e| e.estimate());
+        }
+        let c = match &self.estimator {
+            Some(e) => CSource::Estimator(e),
+            None => CSource::Fixed(self.c_fixed),
+        };
+        let root = RootBelief {
+            scene,
+            c,
+            position_std: self.root_position_std,
+            speed_std: self.root_speed_std,
+        };
+        let planner = self
+            .planner
+            .as_mut()
+            .expect("planning strategies own a planner");
+        let (jerk, info) = planner.plan(&self.plan_model, &root, rng);
+        self.last_jerk = Some(jerk);
+        Decision {
+            command: EgoCommand::Jerk(jerk),
+            jerk,
+            plan_ms: info.elapsed.as_secs_f64() * 1e3,
+            iterations: info.iterations,
+            estimate,
+        }
+    }
+
+    fn act_sidm<R: Rng + ?Sized>(&mut self, scene: &Scene, rng: &mut R) -> Decision {
+        let sm = &self.plan_model.scene_model;
+        let leader = sm.ego_leader(scene);
+        let a_idm = self.ego_idm.accel(scene.ego.v, leader);
+        let active = leader.is_none_or(|l| l.gap >= self.ego_idm.s0);
+        let a =
+            self.noise_state
+                .noisy_accel(&self.ego_noise, a_idm, self.plan_model.dt, active, rng);
+        Decision {
+            command: EgoCommand::Accel(a),
+            jerk: f64::NAN,
+            plan_ms: 0.0,
+            iterations: 0,
+            estimate: None,
+        }
+    }
+}

@@ -1,0 +1,158 @@
+//! One trial end to end: build the world of a [`TrialSpec`] (its seed fixes the jitter, T's
+//! drawn parameters, the world and sensor noise: common random numbers across strategies),
+//! build the strategy's [`Agent`], then loop *observe, update, plan, act, step the world,
+//! record* until the world ends the trial (ego 60 m past the merge point, time limit or
+//! collision). The agent draws from the trial's `strategy` stream
+//! ([`traffic::rng::TrialStreams`]), never from the world's.
+//!
+//! ```
+//! use mergeplan::config::Config;
+//! use mergeplan::record::{StrategyName, TrialSpec};
+//! use mergeplan::trial::run_trial;
+//!
+//! let mut cfg = Config::default();
+//! cfg.planner.max_queries = 30;
+//! let spec = TrialSpec { strategy: StrategyName::Fixed0, c_true: 0.0, trial_id: 0, seed: 9 };
+//! let out = run_trial(&cfg, &spec, true).unwrap();
+//! assert_eq!(out.record.steps as usize, out.trace.as_ref().unwrap().len());
+//! assert!(out.estimates.is_empty()); // fixed0 has no estimator
+//! ```
+
+use crate::config::{Config, ConfigError};
+use crate::model::MergeObs;
+use crate::record::{EstimatePoint, StrategyName, TrialRecord, TrialSpec};
+use crate::strategy::Agent;
+use crate::trace::TraceRow;
+use traffic::config::TrafficConfig;
+use traffic::rng::TrialStreams;
+use traffic::world::World;
+
+/// Why a trial could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrialError {
+    /// The configuration is unusable.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The trial's parameters are unusable (e.g. a true c outside [0, 1]).
+    #[error("trial {trial_id}: {source}")]
+    Spec {
+        /// The trial.
+        trial_id: u64,
+        /// What the world rejected.
+        source: traffic::error::ConfigError,
+    },
+}
+
+/// Everything one trial produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrialOutcome {
+    /// The summary row.
+    pub record: TrialRecord,
+    /// The cooperation estimate at each planner step (`learned` only).
+    pub estimates: Vec<EstimatePoint>,
+    /// One row per planner step, when asked for.
+    pub trace: Option<Vec<TraceRow>>,
+    /// Degenerate-weight recoveries of the estimator.
+    pub filter_recoveries: u64,
+}
+
+/// The median and maximum of `xs` (0, 0 when empty); sorts `xs`.
+fn median_max(xs: &mut [f64]) -> (f64, f64) {
+    if xs.is_empty() {
+        return (0.0, 0.0);
+    }
+    xs.sort_unstable_by(f64::total_cmp);
+    let n = xs.len();
+    let med = if n % 2 == 1 {
+        xs[n / 2]
+    } else {
+        0.5 * (xs[n / 2 - 1] + xs[n / 2])
+    };
+    (med, xs[n - 1])
+}
+
+/// Runs one trial. With `want_trace` the outcome carries one [`TraceRow`] per planner
+/// step. Same configuration and spec give the same outcome bit for bit, except the
+/// planning times (wall clock) unless a time budget is set.
+pub fn run_trial(
+    cfg: &Config,
+    spec: &TrialSpec,
+    want_trace: bool,
+) -> Result<TrialOutcome, TrialError> {
+    cfg.validate()?;
+    let tc = TrafficConfig {
+        scenario: cfg.scenario,
+        world: cfg.world,
+        reward: cfg.reward,
+    };
+    let mut world = World::new(&tc, spec.c_true, spec.seed).map_err(|source| TrialError::Spec {
+        trial_id: spec.trial_id,
+        source,
+    })?;
+    let mut rng = TrialStreams::new(spec.seed).strategy;
+    let mut agent = Agent::new(cfg, spec.strategy, spec.c_true)?;
+
+    let max_steps = (cfg.world.max_time / cfg.world.planner_dt).ceil() as usize + 1;
+    let mut estimates = Vec::new();
+    let mut plan_ms = Vec::with_capacity(max_steps);
+    let mut iterations = 0u64;
+    let mut trace = want_trace.then(|| Vec::with_capacity(max_steps));
+
+    while !world.is_done() {
+        let obs_w = *world.observation();
+        let obs = MergeObs::from(&obs_w);
+        let time = obs_w.time;
+        let d = agent.act(&obs, &mut rng);
+        if let Some(e) = d.estimate {
+            estimates.push(EstimatePoint {
+                time,
+                mean: e.mean,
+                q05: e.q05,
+                q95: e.q95,
+            });
+        }
+        if spec.strategy != StrategyName::Sidm {
+            plan_ms.push(d.plan_ms);
+            iterations += d.iterations;
+        }
+        let snap = *world.snapshot();
+        world.step_planner(d.command);
+        if let Some(rows) = trace.as_mut() {
+            rows.push(TraceRow::new(&snap, &obs, &d));
+        }
+    }
+
+    let m = world.metrics();
+    let planned = plan_ms.len();
+    let (plan_ms_median, plan_ms_max) = median_max(&mut plan_ms);
+    let record = TrialRecord {
+        strategy: spec.strategy,
+        c_true: spec.c_true,
+        trial_id: spec.trial_id,
+        seed: spec.seed,
+        hard_brake: m.hard_brake,
+        hard_brake_time: m.first_hard_brake_time,
+        collision: m.collision.is_some(),
+        min_ttc: m.min_ttc,
+        time_to_merge: m.time_to_merge,
+        discounted_return: m.discounted_return,
+        undiscounted_return: m.undiscounted_return,
+        max_abs_accel: m.max_abs_accel,
+        max_abs_jerk: m.max_abs_jerk,
+        final_c_estimate: estimates.last().map(|e| e.mean),
+        plan_ms_median,
+        plan_ms_max,
+        iterations_mean: if planned > 0 {
+            iterations as f64 / planned as f64
+        } else {
+            0.0
+        },
+        steps: m.planner_steps as u32,
+    };
+    Ok(TrialOutcome {
+        record,
+        estimates,
+        trace,
+        filter_recoveries: agent.estimator().map_or(0, |e| e.recoveries()),
+    })
+}
