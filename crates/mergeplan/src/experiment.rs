@@ -863,6 +863,16 @@ where
     E: fmt::Display,
 {
     let start = Instant::now();
+    let mut keys = HashSet::with_capacity(specs.len());
+    for s in specs {
+        if !keys.insert((s.strategy, s.trial_id)) {
+            return Err(ExperimentError::DuplicateTrial {
+                strategy: s.strategy,
+                trial_id: s.trial_id,
+                where_: "the trial plan passed to run_experiment".into(),
+            });
+        }
+    }
     let (done, repaired) = prepare_dir(opts, specs)?;
     let selected = opts.shard.select(specs);
     let planned = selected.len();

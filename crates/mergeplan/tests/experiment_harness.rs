@@ -203,6 +203,16 @@ fn resume_refuses_a_different_configuration_but_ignores_threads() {
         run_experiment(&specs, synthetic_trial, &f),
         Err(ExperimentError::ResumeAndForce)
     ));
+    // A plan listing a trial twice is refused before anything runs.
+    let mut twice = specs.clone();
+    twice.push(specs[3]);
+    let twice_dir = tmp("twice");
+    let err = run_experiment(&twice, synthetic_trial, &opts(&twice_dir, 1)).unwrap_err();
+    assert!(
+        matches!(err, ExperimentError::DuplicateTrial { .. }),
+        "{err}"
+    );
+    assert!(!twice_dir.exists());
     fs::remove_dir_all(dir).unwrap();
 }
 
