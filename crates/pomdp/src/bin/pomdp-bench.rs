@@ -17,7 +17,7 @@ use pomdp::particle::{BootstrapFilter, FilterConfig, NoPostProcess, PostProcess,
 use pomdp::problems::rocksample::{
     KnowledgeSync, PreferredActions, RockAction, RockSample, RockSampleRules, RockState,
 };
-use pomdp::problems::{SimpleLightDark, Tiger};
+use pomdp::problems::{SimpleLightDark, Tiger, TigerAction};
 use pomdp::solvers::{
     LeafEstimator, PlanInfo, PolicyRollout, Pomcp, PomcpConfig, Pomcpow, PomcpowConfig,
     RandomRollout, ValueFunction, Widening,
@@ -356,9 +356,26 @@ fn derive_seed(seed: u64, episode: u64, stream: u64) -> u64 {
 
 /// Runs all episodes (in parallel over `--threads` workers); `make` builds the per-episode
 /// filter hook and planner for the episode's counted model.
+/// Where an episode's score stops. pomdp-py's benchmark plans Tiger as the continuing problem
+/// but scores an episode only up to the first door opening.
+trait Scoring: Pomdp {
+    /// True when the score ends after taking `a` (under the pomdp-py rules).
+    fn ends_score(&self, _a: &Self::Action) -> bool {
+        false
+    }
+}
+
+impl Scoring for Tiger {
+    fn ends_score(&self, a: &TigerAction) -> bool {
+        *a != TigerAction::Listen
+    }
+}
+impl Scoring for RockSample {}
+impl Scoring for SimpleLightDark {}
+
 fn run_all<M, H, P, F>(model: &M, args: &Args, set: &Settings, make: F) -> Result<Vec<Episode>>
 where
-    M: ObservationModel + Clone + Sync,
+    M: ObservationModel + Scoring + Clone + Sync,
     H: PostProcess<M>,
     P: Planner<Counted<M>, ParticleBelief<M::State>, Info = PlanInfo<M::Action>>,
     F: Fn(&Counted<M>) -> Result<(H, P)> + Sync,
@@ -404,8 +421,22 @@ where
                     &mut world,
                     &mut agent,
                 );
+                let ret = if args.rules == Rules::PomdpPy {
+                    let gamma = model.discount();
+                    let (mut ret, mut disc) = (0.0, 1.0);
+                    for st in &h.steps {
+                        ret += disc * st.reward;
+                        disc *= gamma;
+                        if model.ends_score(&st.action) {
+                            break;
+                        }
+                    }
+                    ret
+                } else {
+                    h.discounted_return
+                };
                 Episode {
-                    ret: h.discounted_return,
+                    ret,
                     steps: h.steps.len(),
                     queries: metered.queries,
                     plan_time: metered.time.as_secs_f64(),
@@ -457,7 +488,7 @@ fn with_solver<M, H, E>(
     leaf: impl Fn() -> E + Sync,
 ) -> Result<Vec<Episode>>
 where
-    M: ObservationModel + Clone + Sync,
+    M: ObservationModel + Scoring + Clone + Sync,
     M::Obs: PartialEq,
     M::Action: PartialEq,
     H: PostProcess<M>,
@@ -486,7 +517,9 @@ fn dispatch(args: &Args, set: &Settings) -> Result<Vec<Episode>> {
     let pp = args.rules == Rules::PomdpPy;
     match args.problem {
         ProblemName::Tiger => {
-            let tiger = if pp { Tiger::episodic() } else { Tiger::new() };
+            // pomdp-py plans the continuing problem and scores to the first opening (`Scoring`).
+            let tiger = Tiger::new();
+            let _ = pp;
             match set.leaf {
                 Leaf::Random => with_solver(&tiger, args, set, || NoPostProcess, || RandomRollout),
                 _ => with_solver(&tiger, args, set, || NoPostProcess, zero_leaf::<Tiger>),
