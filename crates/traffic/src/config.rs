@@ -366,15 +366,29 @@ impl Default for DriverVariation {
 pub struct TrailingNoise {
     /// Feature switch.
     pub enabled: bool,
-    /// Noise parameters.
-    pub noise: NoiseParams,
+    /// Intensity Q in m^2/s^3.
+    pub q: f64,
+    /// Correlation time in s (0: white noise).
+    pub correlation_time: f64,
 }
 
 impl Default for TrailingNoise {
     fn default() -> Self {
+        let n = NoiseParams::default();
         Self {
             enabled: true,
-            noise: NoiseParams::default(),
+            q: n.q,
+            correlation_time: n.correlation_time,
+        }
+    }
+}
+
+impl TrailingNoise {
+    /// The noise parameters.
+    pub fn noise(&self) -> NoiseParams {
+        NoiseParams {
+            q: self.q,
+            correlation_time: self.correlation_time,
         }
     }
 }
@@ -589,8 +603,8 @@ impl WorldConfig {
             dv.scale_max,
         )?;
         self.trailing_noise
-            .noise
-            .validate("world.trailing_noise.noise")?;
+            .noise()
+            .validate("world.trailing_noise")?;
         check(
             "world.actuator_lag",
             "time_constant",
@@ -838,8 +852,8 @@ mod tests {
             "world.safety.b_hard"
         );
         assert_eq!(
-            err_field("[world.trailing_noise.noise]\nq = -0.1"),
-            "world.trailing_noise.noise.q"
+            err_field("[world.trailing_noise]\nq = -0.1"),
+            "world.trailing_noise.q"
         );
         assert_eq!(
             err_field("[world.driver_variation]\nscale_min = 1.2"),

@@ -142,11 +142,12 @@ impl Road {
         }
         if s >= -self.length {
             let theta = -s / self.radius;
-            let half = (0.5 * theta).sin();
-            // 1 - cos(theta) = 2 sin^2(theta/2) avoids cancellation near the merge point.
+            // One sin_cos of theta/2 gives both sin(theta) = 2 sin cos and
+            // 1 - cos(theta) = 2 sin^2, the latter free of cancellation near the merge point.
+            let (sh, ch) = (0.5 * theta).sin_cos();
             Pose {
-                x: -self.radius * theta.sin(),
-                y: -self.radius * 2.0 * half * half,
+                x: -self.radius * 2.0 * sh * ch,
+                y: -self.radius * 2.0 * sh * sh,
                 heading: theta,
                 curvature: -1.0 / self.radius,
             }
@@ -188,7 +189,10 @@ impl Road {
     #[inline]
     pub fn merge_main_distance(&self, s_merge: f64, s_main: f64) -> f64 {
         let (x, y) = self.xy(Lane::Merge, s_merge);
-        (x - s_main).hypot(y)
+        let dx = x - s_main;
+        // Plain sqrt: hypot's overflow protection costs several times more and
+        // road-scale numbers cannot overflow.
+        (dx * dx + y * y).sqrt()
     }
 }
 

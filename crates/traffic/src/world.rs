@@ -480,7 +480,7 @@ impl World {
         if wc.trailing_noise.enabled {
             let active = leader.is_none_or(|l| l.gap >= self.driver.idm.s0);
             let dv = self.t_noise.speed_increment(
-                &wc.trailing_noise.noise,
+                &wc.trailing_noise.noise(),
                 dt,
                 active,
                 &mut self.rng_world,
