@@ -1,5 +1,6 @@
 //! The `mergeplan` command: `run` one trial with a summary on screen (and its trace and
-//! estimation plot on disk), print the commented default `config`. Exit codes: 0 success,
+//! estimation plot on disk), run the whole `experiment` (table and plots), `merge` the
+//! directories of experiment shards, print the commented default `config`. Exit codes: 0 success,
 //! 1 runtime failure, 2 usage or configuration error.
 
 use anyhow::Context;
@@ -40,6 +41,17 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run the experiment: every strategy on the same seeded trials, then the table
+    /// (summary.md, summary.json) and the plots, all in --out.
+    Experiment {
+        /// Configuration file (TOML); absent: the defaults.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[command(flatten)]
+        args: mergeplan::experiment::ExperimentArgs,
+    },
+    /// Combine the directories of `experiment --shard K/N` runs into one report.
+    Merge(mergeplan::merge_dirs::MergeArgs),
     /// Print the full default configuration, commented, ready to edit.
     Config,
 }
@@ -147,6 +159,67 @@ fn run(
     Ok(Ok(()))
 }
 
+/// Whether an experiment error is the user's to fix (exit code 2) rather than a runtime
+/// failure (exit code 1).
+fn is_usage(e: &mergeplan::experiment::ExperimentError) -> bool {
+    use mergeplan::experiment::ExperimentError as E;
+    matches!(
+        e,
+        E::Config(_)
+            | E::Toml { .. }
+            | E::ExistingDir(_)
+            | E::ResumeAndForce
+            | E::ConfigMismatch { .. }
+            | E::PlanMismatch { .. }
+            | E::DuplicateTrial { .. }
+            | E::Usage(_)
+    )
+}
+
+fn experiment(
+    config: Option<&Path>,
+    args: &mergeplan::experiment::ExperimentArgs,
+) -> Result<Result<(), anyhow::Error>, UsageError> {
+    use mergeplan::experiment::{TrialOutput, run_command};
+    let mut cfg = load_config(config)?;
+    args.apply_overrides(&mut cfg.experiment);
+    cfg.validate().map_err(|e| UsageError(e.into()))?;
+    let trial_fn = |spec: &TrialSpec| {
+        mergeplan::trial::run_trial(&cfg, spec, false).map(|o| TrialOutput {
+            record: o.record,
+            estimates: o.estimates,
+        })
+    };
+    match run_command(args, &cfg.experiment, cfg.to_toml_string(), trial_fn) {
+        Ok(outcome) => {
+            print!("{outcome}");
+            let failed = outcome.run.failed.len();
+            Ok(if failed == 0 {
+                Ok(())
+            } else {
+                Err(anyhow::anyhow!("{failed} trials failed"))
+            })
+        }
+        Err(e) if is_usage(&e) => Err(UsageError(e.into())),
+        Err(e) => Ok(Err(e.into())),
+    }
+}
+
+fn merge(args: &mergeplan::merge_dirs::MergeArgs) -> Result<Result<(), anyhow::Error>, UsageError> {
+    match mergeplan::merge_dirs::merge_command(args) {
+        Ok(report) => {
+            print!("{report}");
+            println!(
+                "wrote {}",
+                args.out.join(mergeplan::summary::SUMMARY_MD).display()
+            );
+            Ok(Ok(()))
+        }
+        Err(e) if is_usage(&e) => Err(UsageError(e.into())),
+        Err(e) => Ok(Err(e.into())),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -168,6 +241,8 @@ fn main() -> ExitCode {
             config,
             out,
         } => run(strategy, c, seed, config.as_deref(), out.as_deref()),
+        Command::Experiment { config, args } => experiment(config.as_deref(), &args),
+        Command::Merge(args) => merge(&args),
     };
     match result {
         Ok(Ok(())) => ExitCode::SUCCESS,
