@@ -28,7 +28,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(p) => TrafficConfig::from_toml_str(&std::fs::read_to_string(p)?)?,
         None => TrafficConfig::default(),
     };
-    let egos: [(&str, SimpleEgo); 5] = [
+    let egos: [(&str, SimpleEgo); 6] = [
         ("constant-speed", SimpleEgo::ConstantSpeed),
         ("idm", SimpleEgo::Idm),
         ("sidm", SimpleEgo::Sidm(NoiseState::default())),
@@ -44,6 +44,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             SimpleEgo::ConstantJerk {
                 jerk: -0.6,
                 until: 4.0,
+            },
+        ),
+        (
+            "pulse +-0.6, 3.5 s",
+            SimpleEgo::JerkPulse {
+                jerk: 0.6,
+                half: 3.5,
             },
         ),
     ];

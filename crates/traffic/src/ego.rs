@@ -45,6 +45,14 @@ pub enum SimpleEgo {
         /// End of the ramp in s.
         until: f64,
     },
+    /// Jerk `jerk` for `half` seconds, then `-jerk` for `half` (the acceleration returns
+    /// to its start value), then 0: a speed change of `jerk * half^2`.
+    JerkPulse {
+        /// Jerk of the first half in m/s^3.
+        jerk: f64,
+        /// Duration of each half in s.
+        half: f64,
+    },
     /// IDM toward the first vehicle ahead of the ego's projection.
     Idm,
     /// IDM plus acceleration noise (SIDM).
@@ -67,6 +75,13 @@ impl SimpleEgo {
             SimpleEgo::ConstantJerk { jerk, until } => {
                 EgoCommand::Jerk(if obs.time + 1e-9 < *until { *jerk } else { 0.0 })
             }
+            SimpleEgo::JerkPulse { jerk, half } => EgoCommand::Jerk(if obs.time + 1e-9 < *half {
+                *jerk
+            } else if obs.time + 1e-9 < 2.0 * *half {
+                -*jerk
+            } else {
+                0.0
+            }),
             SimpleEgo::Idm | SimpleEgo::Sidm(_) => {
                 let sc = obs.to_scene();
                 let leader = model.ego_leader(&sc);

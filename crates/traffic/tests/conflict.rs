@@ -48,22 +48,27 @@ fn idm_ego_conflicts_with_non_cooperative_trailer_only() {
     assert!(k1 <= 20, "c = 1: {k1}/{n}");
 }
 
-/// A jerk pulse: +0.6 m/s^3 for `t1`, then -0.6 for `t1` (acceleration back to 0), then 0.
-fn pulse_counts(t1: f64, c: f64, trials: u64) -> (usize, usize) {
+/// (close, collide) counts of a jerk pulse ego: +0.6 m/s^3 for `half`, then -0.6 for `half`.
+fn pulse_counts(half: f64, c: f64, trials: u64) -> (usize, usize) {
     let cfg = TrafficConfig::default();
     let (mut close, mut collide) = (0, 0);
     for seed in 0..trials {
         let mut w = World::new(&cfg, c, seed).unwrap();
+        let mut ego = SimpleEgo::JerkPulse { jerk: 0.6, half };
+        let mut rng = TrialStreams::new(seed).strategy;
         while !w.is_done() {
+            // Hand-written schedule, checked against the JerkPulse driver.
             let t = w.time();
-            let j = if t < t1 - 1e-9 {
+            let j = if t < half - 1e-9 {
                 0.6
-            } else if t < 2.0 * t1 - 1e-9 {
+            } else if t < 2.0 * half - 1e-9 {
                 -0.6
             } else {
                 0.0
             };
-            w.step_planner(traffic::world::EgoCommand::Jerk(j));
+            let cmd = ego.command(w.observation(), w.model(), &cfg.scenario.ego, 0.2, &mut rng);
+            assert_eq!(cmd, traffic::world::EgoCommand::Jerk(j));
+            w.step_planner(cmd);
         }
         close += usize::from(w.metrics().hard_brake);
         collide += usize::from(w.metrics().collision.is_some());
