@@ -390,3 +390,64 @@ fn config_errors_name_field_value_and_range() {
         SolverConfigError::OutOfRange { field: "gamma", .. }
     ));
 }
+
+#[test]
+fn excluded_actions_are_never_tried_nor_returned() {
+    // Exclude the best arm (3, exact 1.65) with q0 = -inf: the search must return the next
+    // best (1, exact 0.9) and never visit arm 3; its n0 stays and its Q stays -inf.
+    let config = PomcpConfig {
+        exploration: 20.0,
+        max_depth: Some(1),
+        max_queries: Some(5_000),
+        prior_counts_in_parent: true,
+        ..Default::default()
+    };
+    let prior = |_: &Bandit, _: &bool, a: &u8| {
+        if *a == 3 {
+            (7, f64::NEG_INFINITY)
+        } else {
+            (0, 0.0)
+        }
+    };
+    let mut p = Pomcp::new(&Bandit, config.clone())
+        .unwrap()
+        .with_prior(prior);
+    let (a, info) = p.plan(&Bandit, &Bern(0.3), &mut rng(12));
+    assert_eq!(a, 1);
+    assert_eq!((info.root[3].n, info.root[3].q), (7, f64::NEG_INFINITY));
+    // The excluded n0 is not part of N(root).
+    assert_eq!(info.root_n, 5_000);
+    assert!(info.root[..3].iter().all(|s| s.q.is_finite()));
+
+    // Everything excluded: a defined action (the first), no NaN.
+    let none = |_: &Bandit, _: &bool, _: &u8| (0, f64::NEG_INFINITY);
+    let mut p = Pomcp::new(&Bandit, config).unwrap().with_prior(none);
+    let (a, info) = p.plan(&Bandit, &Bern(0.3), &mut rng(12));
+    assert_eq!(a, 0);
+    assert!(info.root.iter().all(|s| s.q == f64::NEG_INFINITY));
+}
+
+#[test]
+fn prior_counts_enter_the_parent_only_when_asked() {
+    let prior = |_: &Tiger, _: &bool, a: &u8| if *a == LISTEN { (10, 1.0) } else { (0, 0.0) };
+    for (in_parent, expected) in [(false, 0), (true, 10)] {
+        let config = PomcpConfig {
+            max_queries: Some(0),
+            prior_counts_in_parent: in_parent,
+            ..Default::default()
+        };
+        let mut p = Pomcp::new(&Tiger, config).unwrap().with_prior(prior);
+        let (_, info) = p.plan(&Tiger, &Bern(0.5), &mut rng(13));
+        assert_eq!(info.root_n, expected);
+        assert_eq!(info.root[0].n, 10);
+    }
+    // After 100 queries N(root) = 100 (+ 10).
+    let config = PomcpConfig {
+        max_queries: Some(100),
+        ..Default::default()
+    };
+    let mut p = Pomcp::new(&Tiger, config).unwrap().with_prior(prior);
+    let (_, info) = p.plan(&Tiger, &Bern(0.5), &mut rng(13));
+    assert_eq!(info.root_n, 100);
+    assert_eq!(root_n(&info), 110);
+}

@@ -28,7 +28,12 @@
 //!   [`FinalAction`]) among the children with `n > 0`; ties go to the earlier child, which
 //!   for a fully expanded node is the earlier entry of [`Pomdp::actions`]. With no visited
 //!   child (for instance a budget of 0 queries) the first root child is returned, i.e.
-//!   `model.actions()[0]` unless an [`ActionPrior`] gave some action a count.
+//!   `model.actions()[0]` unless an [`ActionPrior`] gave some action a count (or excluded
+//!   the first).
+//! - Action priors ([`ActionPrior`]) may seed new action nodes with `(n0, q0)` or exclude
+//!   an action at a node with `q0 = -inf`. `prior_counts_in_parent` chooses whether `N(h)`
+//!   starts at the sum of the children's `n0` (POMCPOW.jl) or at 0 (Silver & Veness's
+//!   POMCP code, where priors only weigh the child's `Q`).
 
 mod pomcp;
 mod pomcpow;
@@ -123,6 +128,9 @@ pub struct PlanInfo<A> {
     pub obs_nodes: usize,
     /// Action nodes in the tree.
     pub action_nodes: usize,
+    /// The root's count `N(root)`: iterations from non-terminal root states, plus the
+    /// root children's prior counts when `prior_counts_in_parent` is set.
+    pub root_n: u32,
     /// Root statistics, one entry per root child in tree order.
     pub root: Vec<ActionStat<A>>,
 }
@@ -139,6 +147,7 @@ impl<A> PlanInfo<A> {
             && self.tree_depth == other.tree_depth
             && self.obs_nodes == other.obs_nodes
             && self.action_nodes == other.action_nodes
+            && self.root_n == other.root_n
             && self.root.len() == other.root.len()
             && self
                 .root
@@ -258,9 +267,15 @@ where
 /// `(0, 0.0)` otherwise).
 ///
 /// Called once per action node when it is created, with the state of the simulation that
-/// created it. The parent's count `N(h)` starts at the sum of its children's `n0`, so that
-/// `N(h) = sum_a N(h, a)` always holds. A non-finite `q0` is ignored (the node starts at
-/// `(0, 0)`). Closures `FnMut(&M, &M::State, &M::Action) -> (u32, f64)` implement it.
+/// created it. Whether the parent's count `N(h)` starts at the sum of the children's `n0`
+/// is the solver's `prior_counts_in_parent` setting. Special values:
+/// - `q0 = f64::NEG_INFINITY` excludes the action at that node (Silver & Veness's
+///   illegal actions): it is never selected, never counted as untried and never returned,
+///   unless every child of the node is excluded, in which case the first child is used
+///   (its value stays -inf, no NaN arises). Its `n0` is not added to `N(h)`.
+/// - any other non-finite `q0` (NaN, +inf) is ignored: the node starts at `(0, 0)`.
+///
+/// Closures `FnMut(&M, &M::State, &M::Action) -> (u32, f64)` implement it.
 pub trait ActionPrior<M: Pomdp> {
     /// `(n0, q0)` for action `a` at a new node reached with state `s`.
     fn prior(&mut self, model: &M, s: &M::State, a: &M::Action) -> (u32, f64);
@@ -288,7 +303,7 @@ where
     }
 }
 
-/// Calls the prior and drops a non-finite value.
+/// Calls the prior: keeps a finite value or -inf (exclusion), drops NaN and +inf.
 #[inline(always)]
 pub(crate) fn checked_prior<M: Pomdp, P: ActionPrior<M>>(
     prior: &mut P,
@@ -297,7 +312,30 @@ pub(crate) fn checked_prior<M: Pomdp, P: ActionPrior<M>>(
     a: &M::Action,
 ) -> (u32, f64) {
     let (n0, q0) = prior.prior(model, s, a);
-    if q0.is_finite() { (n0, q0) } else { (0, 0.0) }
+    if q0.is_finite() || q0 == f64::NEG_INFINITY {
+        (n0, q0)
+    } else {
+        (0, 0.0)
+    }
+}
+
+/// What a new child adds to its parent's count.
+#[inline(always)]
+pub(crate) fn parent_share(n0: u32, q0: f64, counts_in_parent: bool) -> u32 {
+    if counts_in_parent && q0 != f64::NEG_INFINITY {
+        n0
+    } else {
+        0
+    }
+}
+
+/// The running-mean backup of one action node (an excluded node keeps its -inf).
+#[inline(always)]
+pub(crate) fn backup(n: &mut u32, q: &mut f64, g: f64) {
+    *n = n.saturating_add(1);
+    if *q != f64::NEG_INFINITY {
+        *q += (g - *q) / *n as f64;
+    }
 }
 
 /// The depth cap implied by `eps` and `gamma`: the smallest `d >= 0` with `gamma^d <= eps`,
@@ -440,6 +478,7 @@ pub(crate) fn ucb_log(total_n: u32, offset: f64) -> f64 {
 
 /// MaxUCB over `children`, given as `(id, n, q)`: an untried child (n = 0) first, uniformly
 /// among the untried; else the largest `q + c*sqrt(ln_n/n)`, exact ties uniformly at random.
+/// Children with `q = -inf` are excluded; if all are, the first child is returned.
 /// `children` must not be empty. The iterator is walked twice when there are untried
 /// children, so that one random draw picks among them.
 #[inline(always)]
@@ -449,10 +488,17 @@ where
     R: Rng + ?Sized,
 {
     let mut untried = 0u32;
+    let mut first = NONE;
     let mut best = NONE;
     let mut best_score = f64::NEG_INFINITY;
     let mut ties = 0u32;
     for (id, n, q) in children.clone() {
+        if first == NONE {
+            first = id;
+        }
+        if q == f64::NEG_INFINITY {
+            continue;
+        }
         if n == 0 {
             untried += 1;
             continue;
@@ -478,8 +524,8 @@ where
         } else {
             rng.random_range(0..untried)
         };
-        for (id, n, _) in children {
-            if n == 0 {
+        for (id, n, q) in children {
+            if n == 0 && q != f64::NEG_INFINITY {
                 if k == 0 {
                     return id;
                 }
@@ -487,22 +533,30 @@ where
             }
         }
     }
-    best
+    if best == NONE { first } else { best }
 }
 
 /// The final action's child among `(id, n, q)`: best `q` (or most visits) among the
-/// children with `n > 0`, ties to the earlier; the first child if none was visited.
+/// children with `n > 0` that are not excluded (`q = -inf`), ties to the earlier; else the
+/// first child that is not excluded; else the first child.
 pub(crate) fn select_final<I>(children: I, rule: FinalAction) -> u32
 where
     I: Iterator<Item = (u32, u32, f64)>,
 {
     let mut first = NONE;
+    let mut first_allowed = NONE;
     let mut best = NONE;
     let mut best_q = f64::NEG_INFINITY;
     let mut best_n = 0u32;
     for (id, n, q) in children {
         if first == NONE {
             first = id;
+        }
+        if q == f64::NEG_INFINITY {
+            continue;
+        }
+        if first_allowed == NONE {
+            first_allowed = id;
         }
         if n == 0 {
             continue;
@@ -517,7 +571,13 @@ where
             best_n = n;
         }
     }
-    if best == NONE { first } else { best }
+    if best != NONE {
+        best
+    } else if first_allowed != NONE {
+        first_allowed
+    } else {
+        first
+    }
 }
 
 /// Weight of a bucket entry: a negative or non-finite likelihood counts as 0.
@@ -603,6 +663,45 @@ mod tests {
         for i in [0, 2, 3] {
             assert!((counts[i] as i64 - 1000).abs() < 130, "{counts:?}");
         }
+    }
+
+    #[test]
+    fn excluded_children_are_never_selected() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+        let ninf = f64::NEG_INFINITY;
+        // Child 0 is excluded and untried, child 2 excluded with a count; 1 and 3 tie.
+        let v = [(0, ninf), (4, 1.0), (7, ninf), (4, 1.0)];
+        let mut seen = [0u32; 4];
+        for _ in 0..200 {
+            seen[select_ucb(kids(&v), ucb_log(13, 0.0), 5.0, &mut rng) as usize] += 1;
+        }
+        assert_eq!((seen[0], seen[2]), (0, 0));
+        assert!(seen[1] > 0 && seen[3] > 0, "{seen:?}");
+        // All excluded: the first child, no panic.
+        let all = [(0, ninf), (3, ninf)];
+        assert_eq!(select_ucb(kids(&all), 0.0, 1.0, &mut rng), 0);
+        assert_eq!(select_final(kids(&all), FinalAction::BestQ), 0);
+        // Final choice skips excluded children, visited or not.
+        let f = [(9, ninf), (0, 0.0), (2, -3.0)];
+        assert_eq!(select_final(kids(&f), FinalAction::MostVisited), 2);
+        let f = [(0, ninf), (0, 0.0)];
+        assert_eq!(select_final(kids(&f), FinalAction::BestQ), 1);
+    }
+
+    #[test]
+    fn backup_is_a_running_mean_and_keeps_exclusion() {
+        let (mut n, mut q) = (0u32, 0.0);
+        for g in [3.0, 5.0, 10.0] {
+            backup(&mut n, &mut q, g);
+        }
+        assert_eq!((n, q), (3, 6.0));
+        // A prior (10, 1.0) then one return of 12: (10*1 + 12)/11 = 2.
+        let (mut n, mut q) = (10u32, 1.0);
+        backup(&mut n, &mut q, 12.0);
+        assert_eq!((n, q), (11, 2.0));
+        let (mut n, mut q) = (0u32, f64::NEG_INFINITY);
+        backup(&mut n, &mut q, 1.0);
+        assert_eq!((n, q), (1, f64::NEG_INFINITY));
     }
 
     #[test]

@@ -3,7 +3,8 @@
 
 use super::{
     ActionPrior, ActionStat, Budget, Common, FinalAction, LeafEstimator, NONE, NoPrior, PlanInfo,
-    RandomRollout, SolverConfigError, checked_prior, select_final, select_ucb, ucb_log,
+    RandomRollout, SolverConfigError, backup, checked_prior, parent_share, select_final,
+    select_ucb, ucb_log,
 };
 use crate::model::{Belief, Planner, Pomdp};
 use rand::Rng;
@@ -31,6 +32,10 @@ pub struct PomcpConfig {
     pub max_time: Option<Duration>,
     /// How the action is picked from the root (default best Q).
     pub final_action: FinalAction,
+    /// Whether a node's count `N(h)` starts at the sum of the prior counts `n0` of its
+    /// children (see [`ActionPrior`](super::ActionPrior); default false, as in Silver & Veness's POMCP code: priors only weigh the child's Q).
+    /// Irrelevant without a prior.
+    pub prior_counts_in_parent: bool,
 }
 
 impl Default for PomcpConfig {
@@ -43,6 +48,7 @@ impl Default for PomcpConfig {
             max_queries: Some(1000),
             max_time: None,
             final_action: FinalAction::BestQ,
+            prior_counts_in_parent: false,
         }
     }
 }
@@ -241,10 +247,11 @@ where
     #[inline]
     fn expand(&mut self, model: &M, h: u32, s: &M::State) {
         let first = self.anodes.len() as u32;
+        let in_parent = self.config.prior_counts_in_parent;
         let mut n_sum = 0u32;
         for a in model.actions() {
             let (n0, q0) = checked_prior(&mut self.prior, model, s, a);
-            n_sum = n_sum.saturating_add(n0);
+            n_sum = n_sum.saturating_add(parent_share(n0, q0, in_parent));
             self.anodes.push(ANode {
                 n: n0,
                 q: q0,
@@ -326,9 +333,9 @@ where
         for &(h, an, r) in self.path.iter().rev() {
             g = r + gamma * g;
             let a = &mut self.anodes[an as usize];
-            a.n += 1;
-            a.q += (g - a.q) / a.n as f64;
-            self.hnodes[h as usize].n += 1;
+            backup(&mut a.n, &mut a.q, g);
+            let node = &mut self.hnodes[h as usize];
+            node.n = node.n.saturating_add(1);
         }
     }
 }
@@ -399,6 +406,7 @@ where
             tree_depth: self.tree_depth,
             obs_nodes: self.hnodes.len(),
             action_nodes: self.anodes.len(),
+            root_n: self.hnodes[0].n,
             root,
         };
         (actions[k].clone(), info)

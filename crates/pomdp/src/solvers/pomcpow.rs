@@ -4,8 +4,8 @@
 
 use super::{
     ActionPrior, ActionStat, Budget, Common, FinalAction, LeafEstimator, NONE, NoPrior, PlanInfo,
-    RandomRollout, SolverConfigError, check_range, checked_prior, sanitize_weight, select_final,
-    select_ucb, ucb_log,
+    RandomRollout, SolverConfigError, backup, check_range, checked_prior, parent_share,
+    sanitize_weight, select_final, select_ucb, ucb_log,
 };
 use crate::model::{Belief, ObservationModel, Planner, Pomdp};
 use rand::{Rng, RngExt};
@@ -69,6 +69,10 @@ pub struct PomcpowConfig {
     pub max_time: Option<Duration>,
     /// How the action is picked from the root (default best Q).
     pub final_action: FinalAction,
+    /// Whether a node's count `N(h)` starts at the sum of the prior counts `n0` of its
+    /// children (see [`ActionPrior`](super::ActionPrior); default true, as in POMCPOW.jl).
+    /// Irrelevant without a prior.
+    pub prior_counts_in_parent: bool,
     /// Action progressive widening with new actions from [`Pomdp::sample_action`]
     /// (default `None`: every node gets all of [`Pomdp::actions`] on its first visit).
     pub action_widening: Option<Widening>,
@@ -93,6 +97,7 @@ impl Default for PomcpowConfig {
             max_queries: Some(1000),
             max_time: None,
             final_action: FinalAction::BestQ,
+            prior_counts_in_parent: true,
             action_widening: None,
             obs_widening: Widening {
                 k: 10.0,
@@ -402,7 +407,9 @@ where
         let node = &mut self.hnodes[h as usize];
         node.last_action = id;
         node.num_actions += 1;
-        node.n = node.n.saturating_add(n0);
+        node.n = node
+            .n
+            .saturating_add(parent_share(n0, q0, self.config.prior_counts_in_parent));
     }
 
     fn expand_all(&mut self, model: &M, h: u32, s: &M::State) {
@@ -548,9 +555,9 @@ where
         for &(h, an, r) in self.path.iter().rev() {
             g = r + gamma * g;
             let a = &mut self.anodes[an as usize];
-            a.n += 1;
-            a.q += (g - a.q) / a.n as f64;
-            self.hnodes[h as usize].n += 1;
+            backup(&mut a.n, &mut a.q, g);
+            let node = &mut self.hnodes[h as usize];
+            node.n = node.n.saturating_add(1);
         }
     }
 }
@@ -640,6 +647,7 @@ where
             tree_depth: self.tree_depth,
             obs_nodes: self.hnodes.len(),
             action_nodes: self.anodes.len(),
+            root_n: self.hnodes[0].n,
             root,
         };
         (action, info)
