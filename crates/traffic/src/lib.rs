@@ -5,6 +5,8 @@
 //! safety layer, collision checks) with per-trial metrics and a validated TOML
 //! configuration of the `[scenario]`, `[world]` and `[reward]` sections.
 
+#![warn(missing_docs)]
+
 pub mod cidm;
 pub mod config;
 pub mod ego;
