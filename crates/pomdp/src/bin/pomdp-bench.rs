@@ -96,8 +96,9 @@ struct Args {
     /// Leaf estimator. Default: per problem.
     #[arg(long, value_enum)]
     leaf: Option<Leaf>,
-    /// Use Silver & Veness's preferred-action tree prior (10 visits of value 1) on RockSample
-    /// (default on for RockSample under the standard rules).
+    /// RockSample (standard rules): also start Silver & Veness's preferred actions at 10
+    /// visits of value 1 in the tree (default false; actions their code does not offer always
+    /// start at 1 visit of value -100).
     #[arg(long)]
     prior: Option<bool>,
     /// Particles in the belief filter. Default: per problem.
