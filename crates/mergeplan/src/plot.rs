@@ -91,6 +91,29 @@ fn de<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
+/// `dir/.name.tmp.ext` for `dir/name.ext`: drawn there, then renamed, so a reader never
+/// sees a half-written plot (the extension stays last: the bitmap encoder goes by it).
+fn tmp_path(path: &Path) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{stem}.tmp.{ext}"))
+}
+
+fn finish(tmp: &Path, path: &Path, drawn: DrawResult) -> Result<(), PlotError> {
+    let err = |message: String| PlotError::Draw {
+        path: path.to_path_buf(),
+        message,
+    };
+    drawn.map_err(err)?;
+    std::fs::rename(tmp, path).map_err(|e| err(e.to_string()))
+}
+
 /// Renders `draw` once into `stem.png` and once into `stem.svg`.
 macro_rules! render_both {
     ($stem:expr, $size:expr, $draw:expr) => {{
@@ -103,24 +126,17 @@ macro_rules! render_both {
         {
             let _ = std::fs::create_dir_all(parent);
         }
-        {
-            let root = BitMapBackend::new(&png, $size).into_drawing_area();
-            ($draw)(&root)
-                .and_then(|_| root.present().map_err(de))
-                .map_err(|message| PlotError::Draw {
-                    path: png.clone(),
-                    message,
-                })?;
-        }
-        {
-            let root = SVGBackend::new(&svg, $size).into_drawing_area();
-            ($draw)(&root)
-                .and_then(|_| root.present().map_err(de))
-                .map_err(|message| PlotError::Draw {
-                    path: svg.clone(),
-                    message,
-                })?;
-        }
+        let (png_tmp, svg_tmp) = (tmp_path(&png), tmp_path(&svg));
+        let drawn = {
+            let root = BitMapBackend::new(&png_tmp, $size).into_drawing_area();
+            ($draw)(&root).and_then(|_| root.present().map_err(de))
+        };
+        finish(&png_tmp, &png, drawn)?;
+        let drawn = {
+            let root = SVGBackend::new(&svg_tmp, $size).into_drawing_area();
+            ($draw)(&root).and_then(|_| root.present().map_err(de))
+        };
+        finish(&svg_tmp, &svg, drawn)?;
         Ok::<(), PlotError>(())
     }};
 }

@@ -302,3 +302,85 @@ fn aggregate_matches_hand_calculation() {
     rev.reverse();
     assert_eq!(aggregate(&rev, &[Sidm, Fixed1]), groups);
 }
+
+/// `n` records of one group, the first `hard` of them with a hard brake.
+fn group(strategy: StrategyName, c: f64, n: u64, hard: u64, ttm: f64) -> Vec<TrialRecord> {
+    (0..n)
+        .map(|i| TrialRecord {
+            c_true: c,
+            ..record(
+                strategy,
+                2 * i + (c as u64),
+                i < hard,
+                5.0,
+                Some(ttm),
+                -30.0,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn markdown_report_sets_our_rates_beside_the_papers_and_flags_differences() {
+    use StrategyName::*;
+    use mergeplan::summary::{Summary, comparison_notes, render_markdown};
+    let mut recs = Vec::new();
+    recs.extend(group(Learned, 1.0, 250, 0, 7.0));
+    recs.extend(group(Learned, 0.0, 250, 0, 6.4));
+    recs.extend(group(Fixed0, 0.0, 250, 0, 6.4));
+    recs.extend(group(Fixed1, 1.0, 250, 1, 7.0));
+    // 20 % where the paper has 65.2 %: must be flagged as a difference (below).
+    recs.extend(group(Fixed1, 0.0, 250, 50, 7.2));
+    recs.extend(group(Sidm, 0.0, 250, 250, 8.5));
+    let order = [Learned, Fixed0, Fixed1, Sidm];
+    let s = Summary {
+        config: serde_json::Value::Null,
+        seed: 1,
+        wall_seconds: 0.0,
+        trials_planned: 1500,
+        trials_missing: 0,
+        strategies: aggregate(&recs, &order),
+    };
+    let md = render_markdown(&s);
+    // 50/250 = 20.0 %, Wilson [15.5, 25.4] (from the closed form, checked above).
+    let (lo, hi) = wilson_interval(50, 250, Z95);
+    let cell = format!(
+        "20.0 [{:.1}, {:.1}] (n = 250) | 65.2 |",
+        100.0 * lo,
+        100.0 * hi
+    );
+    assert!(md.contains(&cell), "{md}");
+    assert!(
+        md.contains("| SIDM | – | 4.0 | 100.0 [98.5, 100.0] (n = 250) | 100.0 |"),
+        "{md}"
+    );
+    let notes = comparison_notes(&s);
+    let differs: Vec<&String> = notes.iter().filter(|n| n.contains("**Differs**")).collect();
+    assert_eq!(differs.len(), 1, "{notes:#?}");
+    assert!(differs[0].contains("fixed1 at c_T = 0.0") && differs[0].contains("below"));
+    let claim = |needle: &str| notes.iter().find(|n| n.contains(needle)).unwrap().clone();
+    assert!(claim("assuming cooperation is unsafe").contains("holds"));
+    assert!(claim("SIDM brakes hard most often").contains("holds"));
+    assert!(claim("as safe as fixed0").contains("holds"));
+    assert!(claim("as efficient as fixed1").contains("holds"));
+    // Now make learned unsafe against c = 0: the safety claim must fail.
+    let mut worse = recs.clone();
+    for r in worse
+        .iter_mut()
+        .filter(|r| r.strategy == Learned && r.c_true == 0.0)
+    {
+        r.hard_brake = r.trial_id % 4 == 0;
+    }
+    let s2 = Summary {
+        strategies: aggregate(&worse, &order),
+        ..s
+    };
+    let notes = comparison_notes(&s2);
+    assert!(
+        notes
+            .iter()
+            .find(|n| n.contains("as safe as fixed0"))
+            .unwrap()
+            .contains("does not hold")
+    );
+}
