@@ -404,3 +404,83 @@ fn initial_scene_follows_the_scenario() {
         assert_eq!((p.s0, p.b_max, p.delta), (n.s0, n.b_max, n.delta));
     }
 }
+
+#[test]
+fn trailing_noise_increments_have_variance_q_dt_in_the_world() {
+    // One world step from a fixed state with and without T's noise: the difference of T's
+    // speed is the Euler-Maruyama increment, variance Q dt.
+    let mut noisy = ideal();
+    noisy.world.dt = 0.05;
+    noisy.world.trailing_noise.enabled = true;
+    let q = noisy.world.trailing_noise.q;
+    let mut quiet = noisy;
+    quiet.world.trailing_noise.enabled = false;
+    let sc = scene((-140.0, 20.0), (-250.0, 25.0), (-150.0, 25.0));
+    let mut base = World::with_initial(
+        &quiet,
+        0.0,
+        sc,
+        quiet.scenario.trailing.idm,
+        TrialStreams::new(0),
+    )
+    .unwrap();
+    base.step(EgoCommand::Jerk(0.0));
+    let v_det = base.snapshot().trailing.v;
+    let s_det = base.snapshot().trailing.s;
+    let n = 20_000;
+    let mut sum = 0.0;
+    let mut sum2 = 0.0;
+    for seed in 0..n {
+        let mut w = World::with_initial(
+            &noisy,
+            0.0,
+            sc,
+            noisy.scenario.trailing.idm,
+            TrialStreams::new(seed),
+        )
+        .unwrap();
+        w.step(EgoCommand::Jerk(0.0));
+        // Position is not perturbed within the step (Euler-Maruyama for dx = v dt).
+        assert_eq!(w.snapshot().trailing.s, s_det);
+        let d = w.snapshot().trailing.v - v_det;
+        sum += d;
+        sum2 += d * d;
+    }
+    let nf = n as f64;
+    let var = sum2 / nf - (sum / nf).powi(2);
+    // Relative sd of the variance estimate: sqrt(2 / 2e4) = 1 %.
+    assert!(
+        (var / (q * 0.05) - 1.0).abs() < 0.05,
+        "{var} vs {}",
+        q * 0.05
+    );
+}
+
+#[test]
+fn driver_parameter_draws_are_uniform_on_the_scale_range() {
+    let cfg = TrafficConfig::default();
+    let nominal = cfg.scenario.trailing.idm;
+    let n = 20_000;
+    let (mut mean, mut lo, mut hi) = (0.0, f64::INFINITY, f64::NEG_INFINITY);
+    for seed in 0..n {
+        let mut s = TrialStreams::new(seed);
+        let p = traffic::world::draw_trailing_idm(&nominal, &cfg.world, &mut s.params);
+        let f = p.time_headway / nominal.time_headway;
+        mean += f / n as f64;
+        lo = f64::min(lo, f);
+        hi = f64::max(hi, f);
+    }
+    // U(0.9, 1.1): mean 1, sd 0.0577; sd of the mean over 2e4 draws 4e-4.
+    assert!((mean - 1.0).abs() < 2e-3, "{mean}");
+    assert!(
+        lo >= 0.9 && lo < 0.901 && hi <= 1.1 && hi > 1.099,
+        "{lo} {hi}"
+    );
+    // The cooperation level does not touch any draw: same initial scene for c = 0 and 1.
+    for seed in 0..20 {
+        assert_eq!(
+            World::new(&cfg, 0.0, seed).unwrap().scene(),
+            World::new(&cfg, 1.0, seed).unwrap().scene()
+        );
+    }
+}
