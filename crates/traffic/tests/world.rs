@@ -473,7 +473,7 @@ fn driver_parameter_draws_are_uniform_on_the_scale_range() {
     // U(0.9, 1.1): mean 1, sd 0.0577; sd of the mean over 2e4 draws 4e-4.
     assert!((mean - 1.0).abs() < 2e-3, "{mean}");
     assert!(
-        lo >= 0.9 && lo < 0.901 && hi <= 1.1 && hi > 1.099,
+        (0.9..0.901).contains(&lo) && hi <= 1.1 && hi > 1.099,
         "{lo} {hi}"
     );
     // The cooperation level does not touch any draw: same initial scene for c = 0 and 1.
