@@ -26,7 +26,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::cidm::{Cidm, Decision};
 use crate::config::{ScenarioConfig, TrafficConfig, WorldConfig};
-use crate::error::ConfigError;
+use crate::error::{ConfigError, End, check};
 use crate::geometry::Rect;
 use crate::idm::IdmParams;
 use crate::metrics::{MetricsRecorder, Termination, TrialMetrics};
@@ -255,13 +255,7 @@ impl World {
         streams: TrialStreams,
     ) -> Result<Self, ConfigError> {
         cfg.validate()?;
-        crate::error::check(
-            "",
-            "c",
-            c,
-            crate::error::End::Closed(0.0),
-            crate::error::End::Closed(1.0),
-        )?;
+        check("", "c", c, End::Closed(0.0), End::Closed(1.0))?;
         trailing_idm.validate("trailing_idm")?;
         for (name, l) in [
             ("ego", scene.ego),
@@ -269,27 +263,9 @@ impl World {
             ("lead", scene.lead),
         ] {
             let p = format!("initial.{name}");
-            crate::error::check(
-                &p,
-                "s",
-                l.s,
-                crate::error::End::Closed(-1e5),
-                crate::error::End::Closed(1e5),
-            )?;
-            crate::error::check(
-                &p,
-                "v",
-                l.v,
-                crate::error::End::Closed(0.0),
-                crate::error::End::Closed(100.0),
-            )?;
-            crate::error::check(
-                &p,
-                "a",
-                l.a,
-                crate::error::End::Closed(-100.0),
-                crate::error::End::Closed(100.0),
-            )?;
+            check(&p, "s", l.s, End::Closed(-1e5), End::Closed(1e5))?;
+            check(&p, "v", l.v, End::Closed(0.0), End::Closed(100.0))?;
+            check(&p, "a", l.a, End::Closed(-100.0), End::Closed(100.0))?;
         }
         let road = Road::new(&cfg.scenario.road)?;
         let model = SceneModel {
