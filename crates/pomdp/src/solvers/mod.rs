@@ -163,6 +163,38 @@ impl<A> PlanInfo<A> {
 /// the discounted return `sum_{k < steps} gamma^k r_k` from `s`. It is never called on a
 /// terminal state nor at the cap. Implementations: [`RandomRollout`], [`PolicyRollout`],
 /// [`ValueFunction`].
+///
+/// # Example
+/// ```
+/// use pomdp::solvers::{LeafEstimator, PolicyRollout, ValueFunction};
+/// use pomdp::{Policy, Pomdp, Step};
+/// use rand::{Rng, SeedableRng};
+///
+/// /// Walk right (+1 per step) or stay (0), gamma 0.5.
+/// struct Walk;
+/// impl Pomdp for Walk {
+///     type State = i32;
+///     type Action = bool;
+///     type Obs = ();
+///     fn discount(&self) -> f64 { 0.5 }
+///     fn initial_state<R: Rng + ?Sized>(&self, _: &mut R) -> i32 { 0 }
+///     fn step<R: Rng + ?Sized>(&self, s: &i32, a: &bool, _: &mut R) -> Step<i32, ()> {
+///         Step { state: s + *a as i32, obs: (), reward: if *a { 1.0 } else { 0.0 } }
+///     }
+///     fn actions(&self) -> &[bool] { &[true, false] }
+/// }
+/// struct Right;
+/// impl Policy<Walk> for Right {
+///     fn action<R: Rng + ?Sized>(&self, _: &Walk, _: &i32, _: &mut R) -> bool { true }
+/// }
+///
+/// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0);
+/// // Three steps of the policy: 1 + 0.5 + 0.25.
+/// assert_eq!(PolicyRollout(Right).estimate(&Walk, &0, 3, &mut rng), 1.75);
+/// // A closed-form value: the infinite-horizon return of always walking right.
+/// let mut v = ValueFunction(|_: &Walk, _: &i32, _steps: usize| 1.0 / (1.0 - 0.5));
+/// assert_eq!(v.estimate(&Walk, &0, 3, &mut rng), 2.0);
+/// ```
 pub trait LeafEstimator<M: Pomdp> {
     /// Value estimate of `s` with `steps` steps to go.
     fn estimate<R: Rng + ?Sized>(
@@ -276,6 +308,44 @@ where
 /// - any other non-finite `q0` (NaN, +inf) is ignored: the node starts at `(0, 0)`.
 ///
 /// Closures `FnMut(&M, &M::State, &M::Action) -> (u32, f64)` implement it.
+///
+/// # Example
+/// ```
+/// use pomdp::solvers::{Pomcp, PomcpConfig};
+/// use pomdp::{Belief, Planner, Pomdp, Step};
+/// use rand::{Rng, SeedableRng};
+///
+/// /// Three arms paying 0, 1 and 2; arm 2 is "illegal" in state 0.
+/// struct Arms;
+/// impl Pomdp for Arms {
+///     type State = u8;
+///     type Action = u8;
+///     type Obs = ();
+///     fn discount(&self) -> f64 { 0.9 }
+///     fn initial_state<R: Rng + ?Sized>(&self, _: &mut R) -> u8 { 0 }
+///     fn step<R: Rng + ?Sized>(&self, s: &u8, a: &u8, _: &mut R) -> Step<u8, ()> {
+///         Step { state: *s, obs: (), reward: *a as f64 }
+///     }
+///     fn actions(&self) -> &[u8] { &[0, 1, 2] }
+/// }
+/// struct Zero;
+/// impl Belief<u8> for Zero {
+///     fn sample<R: Rng + ?Sized>(&self, _: &mut R) -> u8 { 0 }
+/// }
+///
+/// // Arm 1 is preferred (10 visits of value 1); arm 2 is excluded where s == 0.
+/// let prior = |_: &Arms, s: &u8, a: &u8| match a {
+///     1 => (10, 1.0),
+///     2 if *s == 0 => (0, f64::NEG_INFINITY),
+///     _ => (0, 0.0),
+/// };
+/// let config = PomcpConfig { max_depth: Some(1), max_queries: Some(100), ..Default::default() };
+/// let mut planner = Pomcp::new(&Arms, config).unwrap().with_prior(prior);
+/// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0);
+/// let (a, info) = planner.plan(&Arms, &Zero, &mut rng);
+/// assert_eq!(a, 1);
+/// assert_eq!(info.root[2].n, 0); // never tried
+/// ```
 pub trait ActionPrior<M: Pomdp> {
     /// `(n0, q0)` for action `a` at a new node reached with state `s`.
     fn prior(&mut self, model: &M, s: &M::State, a: &M::Action) -> (u32, f64);
