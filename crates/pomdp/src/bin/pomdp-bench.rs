@@ -710,7 +710,7 @@ fn report(args: &Args, set: &Settings, eps: &[Episode], seconds: f64) {
     }
 }
 
-fn main() -> Result<()> {
+fn run() -> Result<()> {
     let args = Args::parse();
     let set = Settings::resolve(&args)?;
     let wall = Instant::now();
@@ -718,4 +718,16 @@ fn main() -> Result<()> {
     let seconds = wall.elapsed().as_secs_f64();
     report(&args, &set, &episodes, seconds);
     Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // The message names the field, its value and the allowed range; a backtrace
+            // would only bury it.
+            eprintln!("pomdp-bench: {e:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
 }
