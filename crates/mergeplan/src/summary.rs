@@ -8,6 +8,10 @@
 //! trial) and `DIR/config.toml`, except `wall_seconds`: a single run, an interrupted and
 //! resumed run and merged shards give byte-identical reports apart from that field.
 //!
+//! The comparison with the paper judges "clearly more often" and "as safe as" by
+//! [`newcombe_difference`], the 95 % interval for the difference of two hard-brake rates
+//! (overlapping Wilson intervals alone would call 10/20 and 2/20 alike).
+//!
 //! Conventions, chosen to be reproducible with any statistics package:
 //! - quantiles are R's type 7 / NumPy's default (linear interpolation between order
 //!   statistics, `h = (n - 1) p`); an infinite minimum TTC (the cars never closed) counts as
@@ -65,6 +69,27 @@ pub fn wilson_interval(successes: u64, n: u64, z: f64) -> (f64, f64) {
     let lo = if successes == 0 { 0.0 } else { centre - half };
     let hi = if successes >= n { 1.0 } else { centre + half };
     (lo.max(0.0), hi.min(1.0))
+}
+
+/// Newcombe's hybrid score interval (Newcombe 1998, Stat. Med. 17:873, method 10) for the
+/// difference of two independent proportions k1/n1 - k2/n2, built from the two Wilson
+/// intervals. It stays inside [-1, 1] and behaves at 0 % and 100 %, where the Wald interval
+/// collapses.
+pub fn newcombe_difference(k1: u64, n1: u64, k2: u64, n2: u64, z: f64) -> (f64, f64) {
+    let p = |k: u64, n: u64| {
+        if n == 0 {
+            0.0
+        } else {
+            k.min(n) as f64 / n as f64
+        }
+    };
+    let (p1, p2) = (p(k1, n1), p(k2, n2));
+    let (l1, u1) = wilson_interval(k1, n1, z);
+    let (l2, u2) = wilson_interval(k2, n2, z);
+    let d = p1 - p2;
+    let lo = d - ((p1 - l1).powi(2) + (u2 - p2).powi(2)).sqrt();
+    let hi = d + ((u1 - p1).powi(2) + (p2 - l2).powi(2)).sqrt();
+    (lo.max(-1.0), hi.min(1.0))
 }
 
 /// Quantile `p` in [0, 1] of an ascending-sorted slice (R type 7, linear interpolation).
@@ -514,11 +539,17 @@ pub fn comparison_notes(s: &Summary) -> Vec<String> {
             inside.join(", ")
         ));
     }
-    // The paper's qualitative story, checked with non-overlapping intervals as "clearly".
-    let above =
-        |a: &StrategySummary, b: &StrategySummary| a.hard_brake_ci95[0] > b.hard_brake_ci95[1];
-    let overlap = |a: &StrategySummary, b: &StrategySummary| {
-        a.hard_brake_ci95[0] <= b.hard_brake_ci95[1] && b.hard_brake_ci95[0] <= a.hard_brake_ci95[1]
+    // The paper's qualitative story. "Clearly more" = the 95 % interval of the difference
+    // of rates (Newcombe) lies above 0; "as safe as" = it contains 0.
+    let diff = |a: &StrategySummary, b: &StrategySummary| {
+        newcombe_difference(a.hard_brakes, a.trials, b.hard_brakes, b.trials, Z95)
+    };
+    let fmt_diff = |(lo, hi): (f64, f64)| {
+        format!(
+            "difference 95 % interval [{:.1}, {:.1}] points",
+            100.0 * lo,
+            100.0 * hi
+        )
     };
     let verdict = |ok: bool| if ok { "holds" } else { "**does not hold**" };
     let use_ = StrategyName::Learned;
@@ -526,12 +557,14 @@ pub fn comparison_notes(s: &Summary) -> Vec<String> {
         find(StrategyName::Fixed1, 0.0),
         find(StrategyName::Fixed0, 0.0),
     ) {
+        let d = diff(f1, f0);
         notes.push(format!(
             "Claim \"assuming cooperation is unsafe against a non-cooperative driver\" (fixed1 \
-             brakes hard clearly more often than fixed0 at c_T = 0): {} ({} vs {}).",
-            verdict(above(f1, f0)),
+             brakes hard clearly more often than fixed0 at c_T = 0): {} ({} vs {}, {}).",
+            verdict(d.0 > 0.0),
             pct(f1.hard_brake_rate),
-            pct(f0.hard_brake_rate)
+            pct(f0.hard_brake_rate),
+            fmt_diff(d)
         ));
     }
     if let Some(sidm) = find(StrategyName::Sidm, 0.0) {
@@ -554,12 +587,14 @@ pub fn comparison_notes(s: &Summary) -> Vec<String> {
         }
     }
     if let (Some(l), Some(f0)) = (find(use_, 0.0), find(StrategyName::Fixed0, 0.0)) {
+        let d = diff(l, f0);
         notes.push(format!(
-            "Claim \"learned is as safe as fixed0 against a non-cooperative driver\" (intervals \
-             overlap): {} ({} vs {}).",
-            verdict(overlap(l, f0)),
+            "Claim \"learned is as safe as fixed0 against a non-cooperative driver\" (no \
+             significant difference in hard-brake rate): {} ({} vs {}, {}).",
+            verdict(d.0 <= 0.0 && d.1 >= 0.0),
             pct(l.hard_brake_rate),
-            pct(f0.hard_brake_rate)
+            pct(f0.hard_brake_rate),
+            fmt_diff(d)
         ));
     }
     if let (Some(l), Some(f1)) = (find(use_, 1.0), find(StrategyName::Fixed1, 1.0))
@@ -581,12 +616,12 @@ pub fn comparison_notes(s: &Summary) -> Vec<String> {
         let better: Vec<String> = s
             .strategies
             .iter()
-            .filter(|g| g.c_true == 0.0 && g.name != StrategyName::Oracle && above(o0, g))
+            .filter(|g| g.c_true == 0.0 && g.name != StrategyName::Oracle && diff(o0, g).0 > 0.0)
             .map(|g| g.name.to_string())
             .collect();
         notes.push(format!(
-            "Check \"oracle is the upper bound\" (no strategy brakes hard clearly less often \
-             than oracle at c_T = 0): {}{}.",
+            "Check \"oracle is the upper bound\" (no strategy brakes hard significantly less \
+             often than oracle at c_T = 0): {}{}.",
             verdict(better.is_empty()),
             if better.is_empty() {
                 String::new()

@@ -3,7 +3,9 @@
 
 use mergeplan::experiment::{ExperimentConfig, Shard, plan_trials, splitmix64};
 use mergeplan::record::{StrategyName, TrialRecord};
-use mergeplan::summary::{Quartiles, Z95, aggregate, quantile_sorted, wilson_interval};
+use mergeplan::summary::{
+    Quartiles, Z95, aggregate, newcombe_difference, quantile_sorted, wilson_interval,
+};
 
 #[test]
 fn z95_is_the_normal_975_quantile() {
@@ -26,6 +28,25 @@ fn wilson_matches_newcombe_1998_table() {
         let (l, h) = wilson_interval(k, n, Z95);
         assert!((l - lo).abs() < 5e-5, "{k}/{n}: lo {l} vs {lo}");
         assert!((h - hi).abs() < 5e-5, "{k}/{n}: hi {h} vs {hi}");
+    }
+}
+
+#[test]
+fn difference_interval_matches_newcombe_1998_difference_table() {
+    // Newcombe (1998), Statistics in Medicine 17:873, Table II, method 10 (score interval
+    // for the difference, no continuity correction), four decimals.
+    let cases = [
+        ((56, 70, 48, 80), (0.0524, 0.3339)),
+        ((9, 10, 3, 10), (0.1705, 0.8090)),
+        ((6, 7, 2, 7), (0.0582, 0.8062)),
+        ((5, 56, 0, 29), (-0.0381, 0.1926)),
+        ((0, 10, 0, 20), (-0.1611, 0.2775)),
+        ((0, 10, 0, 10), (-0.2775, 0.2775)),
+    ];
+    for ((k1, n1, k2, n2), (lo, hi)) in cases {
+        let (l, h) = newcombe_difference(k1, n1, k2, n2, Z95);
+        assert!((l - lo).abs() < 5e-5, "{k1}/{n1}-{k2}/{n2}: lo {l} vs {lo}");
+        assert!((h - hi).abs() < 5e-5, "{k1}/{n1}-{k2}/{n2}: hi {h} vs {hi}");
     }
 }
 
@@ -363,6 +384,23 @@ fn markdown_report_sets_our_rates_beside_the_papers_and_flags_differences() {
     assert!(claim("SIDM brakes hard most often").contains("holds"));
     assert!(claim("as safe as fixed0").contains("holds"));
     assert!(claim("as efficient as fixed1").contains("holds"));
+    // Overlapping Wilson intervals are not enough: 10/20 vs 2/20 ([29.9, 70.1] and
+    // [2.8, 30.1] overlap) differ significantly.
+    let (lo, _) = newcombe_difference(10, 20, 2, 20, Z95);
+    assert!(lo > 0.0);
+    let mut small = group(Learned, 0.0, 20, 10, 6.4);
+    small.extend(group(Fixed0, 0.0, 20, 2, 6.4));
+    let s_small = Summary {
+        strategies: aggregate(&small, &order),
+        ..s.clone()
+    };
+    assert!(
+        comparison_notes(&s_small)
+            .iter()
+            .find(|n| n.contains("as safe as fixed0"))
+            .unwrap()
+            .contains("does not hold")
+    );
     // Now make learned unsafe against c = 0: the safety claim must fail.
     let mut worse = recs.clone();
     for r in worse
