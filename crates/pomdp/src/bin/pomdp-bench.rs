@@ -186,7 +186,12 @@ impl Settings {
                 20.0,
                 Leaf::Policy,
                 false,
-                4096,
+                // About 16 initial draws per rock configuration (2^8 and 2^11 of them).
+                if a.problem == RockSample78 {
+                    4096
+                } else {
+                    32_768
+                },
                 0.0,
                 200,
                 5.0,
