@@ -65,6 +65,61 @@ fn range(field: &str, value: f64, ok: bool, allowed: &str) -> Result<(), ConfigE
     }
 }
 
+/// Adds "did you mean `key`?" to an unknown-key message of the TOML parser, naming the
+/// valid key of that table nearest to the unknown one in edit distance (a typo is the
+/// usual cause, and the parser's list of every valid key hides the one meant).
+fn suggest_key(msg: &str) -> String {
+    const MARK: &str = "unknown field `";
+    let Some(start) = msg.find(MARK).map(|i| i + MARK.len()) else {
+        return msg.to_string();
+    };
+    let rest = &msg[start..];
+    let Some(name_end) = rest.find('`') else {
+        return msg.to_string();
+    };
+    let unknown = &rest[..name_end];
+    let line_end = rest.find('\n').unwrap_or(rest.len());
+    let Some(expected) = rest[..line_end].find("expected") else {
+        return msg.to_string();
+    };
+    // The valid keys are the back-quoted words after "expected".
+    let best = rest[expected..line_end]
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .min_by_key(|k| edit_distance(unknown, k));
+    match best {
+        Some(k) => {
+            let at = start + line_end;
+            format!("{}; did you mean `{k}`?{}", &msg[..at], &msg[at..])
+        }
+        None => msg.to_string(),
+    }
+}
+
+/// Optimal-string-alignment distance: insertions, deletions, substitutions and swaps of
+/// adjacent characters each cost 1.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    let w = b.len() + 1;
+    let mut d = vec![0usize; (a.len() + 1) * w];
+    for i in 0..=a.len() {
+        for j in 0..=b.len() {
+            d[i * w + j] = if i == 0 || j == 0 {
+                i + j
+            } else {
+                let sub = d[(i - 1) * w + j - 1] + usize::from(a[i - 1] != b[j - 1]);
+                let mut v = sub.min(d[(i - 1) * w + j] + 1).min(d[i * w + j - 1] + 1);
+                if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                    v = v.min(d[(i - 2) * w + j - 2] + 1);
+                }
+                v
+            };
+        }
+    }
+    d[a.len() * w + b.len()]
+}
+
 /// The leaf value estimate of the planner.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -281,6 +336,7 @@ impl PlannerConfig {
             // Continuous observations never repeat: skip the scan.
             check_repeat_obs: false,
             check_repeat_action: true,
+            ..pomdp::PomcpowConfig::default()
         }
     }
 }
@@ -338,7 +394,7 @@ impl Default for FilterSection {
             resample_threshold: 1.0,
             recovery: RecoveryKind::Reinitialize,
             position_std: 0.45,
-            speed_std: 0.0,
+            speed_std: 0.35,
         }
     }
 }
@@ -431,7 +487,8 @@ impl Config {
 
     /// Parses TOML text (absent keys take defaults, unknown keys are errors) and validates.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let cfg: Config =
+            toml::from_str(text).map_err(|e| ConfigError::Parse(suggest_key(&e.to_string())))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -451,8 +508,437 @@ impl Config {
 
 /// Comment lines for `mergeplan config`.
 mod docs {
-    /// Inserts the comment of every key above it.
+    /// `(dotted key, comment)`: meaning, unit, allowed range.
+    pub(super) const KEYS: &[(&str, &str)] = &[
+        (
+            "scenario.road.merge_length",
+            "arc length of the merge lane, m; (0, 5000]",
+        ),
+        (
+            "scenario.road.start_heading_deg",
+            "angle of the merge lane's start to the main lane, degrees; (0, 60]",
+        ),
+        (
+            "scenario.vehicle.length",
+            "vehicle length (all three), m; (0, 30]",
+        ),
+        ("scenario.vehicle.width", "vehicle width, m; (0, 5]"),
+        (
+            "scenario.ego.distance_to_merge",
+            "ego's initial arc distance to the merge point, m; (0, 5000]",
+        ),
+        ("scenario.ego.speed", "ego's initial speed, m/s; [0, 60]"),
+        (
+            "scenario.ego.accel",
+            "ego's initial commanded acceleration, m/s^2; [accel_min, accel_max]",
+        ),
+        (
+            "scenario.ego.v_ref",
+            "reference speed of the reward (and v0 of the SIDM ego), m/s; [0, 60]",
+        ),
+        ("scenario.ego.jerk_min", "lowest jerk, m/s^3; [-50, 0]"),
+        ("scenario.ego.jerk_max", "highest jerk, m/s^3; [0, 50]"),
+        (
+            "scenario.ego.accel_min",
+            "lowest commanded acceleration, m/s^2; [-50, 0]",
+        ),
+        (
+            "scenario.ego.accel_max",
+            "highest commanded acceleration, m/s^2; [0, 50]",
+        ),
+        (
+            "scenario.ego.idm.v0",
+            "SIDM ego: desired speed, m/s; (0, 100]",
+        ),
+        (
+            "scenario.ego.idm.time_headway",
+            "SIDM ego: time headway T, s; [0, 10]",
+        ),
+        ("scenario.ego.idm.s0", "SIDM ego: jam gap s0, m; [0, 50]"),
+        (
+            "scenario.ego.idm.a_max",
+            "SIDM ego: maximum acceleration, m/s^2; (0, 20]",
+        ),
+        (
+            "scenario.ego.idm.b_comf",
+            "SIDM ego: comfortable deceleration b, m/s^2; (0, 20], <= b_max",
+        ),
+        (
+            "scenario.ego.idm.b_max",
+            "SIDM ego: hardest deceleration (output clamp), m/s^2; (0, 50]",
+        ),
+        (
+            "scenario.ego.idm.delta",
+            "SIDM ego: free-road exponent; (0, 20]",
+        ),
+        (
+            "scenario.ego.sidm.q",
+            "SIDM ego: acceleration noise intensity Q, m^2/s^3; [0, 10]",
+        ),
+        (
+            "scenario.ego.sidm.correlation_time",
+            "SIDM ego: noise correlation time, s (0 = white); [0, 100]",
+        ),
+        (
+            "scenario.trailing.speed",
+            "trailing car's initial speed, m/s; (0, 60]",
+        ),
+        (
+            "scenario.trailing.ttm_offset_min",
+            "T placed so that TTM(T) = TTM(E) + U(min, max): lower end, s; [-60, 60]",
+        ),
+        (
+            "scenario.trailing.ttm_offset_max",
+            "upper end of that offset, s; [-60, 60], >= min",
+        ),
+        (
+            "scenario.trailing.idm.v0",
+            "trailing driver: desired speed, m/s; (0, 100]",
+        ),
+        (
+            "scenario.trailing.idm.time_headway",
+            "trailing driver: time headway T, s; [0, 10]",
+        ),
+        (
+            "scenario.trailing.idm.s0",
+            "trailing driver: jam gap s0, m; [0, 50]",
+        ),
+        (
+            "scenario.trailing.idm.a_max",
+            "trailing driver: maximum acceleration, m/s^2; (0, 20]",
+        ),
+        (
+            "scenario.trailing.idm.b_comf",
+            "trailing driver: comfortable deceleration, m/s^2; (0, 20], <= b_max",
+        ),
+        (
+            "scenario.trailing.idm.b_max",
+            "trailing driver: hardest deceleration, m/s^2; (0, 50]",
+        ),
+        (
+            "scenario.trailing.idm.delta",
+            "trailing driver: free-road exponent; (0, 20]",
+        ),
+        (
+            "scenario.lead.speed",
+            "lead car's speed, m/s; [0, 60]; absent = T's initial speed",
+        ),
+        (
+            "scenario.lead.gap",
+            "lead car's bumper gap ahead of T, m; (0, 1000]; absent = T's IDM equilibrium gap",
+        ),
+        (
+            "scenario.jitter.ego_position",
+            "half-width of the uniform jitter of the ego's position, m; [0, 100]",
+        ),
+        (
+            "scenario.jitter.ego_speed",
+            "half-width of the ego's speed jitter, m/s; [0, 20]",
+        ),
+        (
+            "scenario.jitter.trailing_position",
+            "half-width of T's position jitter (after placement), m; [0, 100]",
+        ),
+        (
+            "scenario.jitter.trailing_speed",
+            "half-width of T's speed jitter, m/s; [0, 20]",
+        ),
+        (
+            "scenario.jitter.position",
+            "half-width of E's and T's position jitter, m; [0, 100]",
+        ),
+        (
+            "scenario.jitter.speed",
+            "half-width of E's and T's speed jitter, m/s; [0, 20]",
+        ),
+        ("world.dt", "world integration step, s; (0, 1]"),
+        (
+            "world.planner_dt",
+            "planner step, s; an integer multiple of dt, (0, 10]",
+        ),
+        ("world.max_time", "trial time limit, s; (0, 3600]"),
+        (
+            "world.end_past_merge",
+            "the trial ends when the ego is this far past the merge point, m; [0, 5000]",
+        ),
+        (
+            "world.terminate_on_collision",
+            "end the trial at the first collision; true/false",
+        ),
+        (
+            "world.driver_variation.enabled",
+            "draw T's v0, T, a_max, b per trial; true/false",
+        ),
+        (
+            "world.driver_variation.scale_min",
+            "each scaled by U(scale_min, scale_max): lower end; (0, 10]",
+        ),
+        (
+            "world.driver_variation.scale_max",
+            "upper end; (0, 10], >= scale_min",
+        ),
+        (
+            "world.trailing_noise.enabled",
+            "SIDM acceleration noise on T; true/false",
+        ),
+        (
+            "world.trailing_noise.q",
+            "its intensity Q, m^2/s^3; [0, 10]",
+        ),
+        (
+            "world.trailing_noise.correlation_time",
+            "its correlation time, s (0 = white); [0, 100]",
+        ),
+        (
+            "world.trailing_noise.noise.q",
+            "its intensity Q, m^2/s^3; [0, 10]",
+        ),
+        (
+            "world.trailing_noise.noise.correlation_time",
+            "its correlation time, s (0 = white); [0, 100]",
+        ),
+        (
+            "world.actuator_lag.enabled",
+            "first-order lag on the ego's acceleration; true/false",
+        ),
+        (
+            "world.actuator_lag.time_constant",
+            "its time constant, s; (0, 10]",
+        ),
+        (
+            "world.sensor.enabled",
+            "Gaussian sensor noise on observed positions and speeds; true/false",
+        ),
+        (
+            "world.sensor.position_std",
+            "position noise standard deviation, m; [0, 100]",
+        ),
+        (
+            "world.sensor.speed_std",
+            "speed noise standard deviation, m/s; [0, 100]",
+        ),
+        (
+            "world.safety.enabled",
+            "safety layer (the vehicle behind brakes when E-T < d_safety); true/false",
+        ),
+        (
+            "world.safety.d_safety",
+            "its distance threshold between centres, m; [0, 1000]; = reward.d_safety",
+        ),
+        (
+            "world.safety.b_hard",
+            "its braking deceleration, m/s^2; (0, 50]",
+        ),
+        (
+            "reward.lambda_speed",
+            "lambda_1, weight of |v_E - v_ref| per step; [0, 1e6]",
+        ),
+        (
+            "reward.lambda_accel",
+            "lambda_2, weight of |a_E| per step; [0, 1e6]",
+        ),
+        (
+            "reward.lambda_hard_brake",
+            "lambda_3, penalty per step with dist(E, T) < d_safety; [0, 1e9]",
+        ),
+        (
+            "reward.d_safety",
+            "the penalty's distance threshold, m; = world.safety.d_safety",
+        ),
+        (
+            "reward.discount",
+            "discount factor per planner step; (0, 1]",
+        ),
+        (
+            "planner.max_queries",
+            "POMCPOW tree queries per planning step (deterministic budget); 0 ..= 1e8, 0 only with a time budget. 1000 costs about 2.5 ms on one core",
+        ),
+        (
+            "planner.max_time_ms",
+            "optional wall-time budget per planning step, ms (0 = none; makes results machine-dependent); [0, 60000]",
+        ),
+        (
+            "planner.exploration",
+            "UCB exploration constant (returns span about 0 .. -300 at the default weights); [0, 1e6]",
+        ),
+        (
+            "planner.max_depth",
+            "depth cap of a simulation, planner steps (40 = 8 s, past the merge); 1 ..= 10000",
+        ),
+        (
+            "planner.eps",
+            "extra depth cap at gamma^d <= eps (0 = off); [0, 1)",
+        ),
+        ("planner.k_o", "observation widening scale k_o; [0, 1e6]"),
+        (
+            "planner.alpha_o",
+            "observation widening exponent alpha_o; [0, 1]",
+        ),
+        (
+            "planner.action_widening",
+            "continuous jerks with action progressive widening instead of the discrete set; true/false",
+        ),
+        ("planner.k_a", "action widening scale k_a; [0, 1e6]"),
+        (
+            "planner.alpha_a",
+            "action widening exponent alpha_a; [0, 1]",
+        ),
+        (
+            "planner.actions",
+            "the discrete jerk set, m/s^3; distinct values in [jerk_min, jerk_max]",
+        ),
+        (
+            "planner.leaf",
+            "leaf estimate: \"relax\" (rollout steering a to 0), \"hold\" (jerk 0), \"random\", \"zero\"",
+        ),
+        (
+            "planner.final_action",
+            "action from the root: \"best_q\" (the paper) or \"most_visited\"",
+        ),
+        (
+            "planner.obs_position_std",
+            "position noise of observations generated in the tree, m; [0, 100]",
+        ),
+        (
+            "planner.obs_speed_std",
+            "speed noise of observations generated in the tree, m/s; [0, 100]",
+        ),
+        (
+            "planner.likelihood_position_std",
+            "likelihood std of T's position in the tree's weights, m; (0, 100]",
+        ),
+        (
+            "planner.likelihood_speed_std",
+            "likelihood std of T's speed in the tree (0 = not used), m/s; [0, 100]",
+        ),
+        (
+            "planner.root_position_std",
+            "extra noise on T's and L's observed positions per root sample, m (0 = observation taken as state); [0, 100]",
+        ),
+        (
+            "planner.root_speed_std",
+            "extra noise on T's and L's observed speeds per root sample, m/s; [0, 100]",
+        ),
+        (
+            "filter.kind",
+            "estimator of c for `learned`: \"particle\" (Algorithm 1) or \"grid\" (exact Bayes)",
+        ),
+        ("filter.particles", "number of particles K; 1 ..= 1e7"),
+        (
+            "filter.grid_points",
+            "points of the grid filter, including 0 and 1; 2 ..= 10000001",
+        ),
+        (
+            "filter.dither",
+            "dithering step d: c <- clamp(c + U{-d, 0, d}, 0, 1); [0, 1], a multiple of 1/(grid_points - 1)",
+        ),
+        (
+            "filter.resample_threshold",
+            "resample when ESS < threshold * K (1 = every step, the paper; 0 = never); [0, 1]",
+        ),
+        (
+            "filter.recovery",
+            "degenerate weights: \"reinitialize\" (uniform prior) or \"keep_previous\"",
+        ),
+        (
+            "filter.position_std",
+            "likelihood std of T's observed position, m (two sensor noises of 0.3 m); (0, 100]",
+        ),
+        (
+            "filter.speed_std",
+            "likelihood std of T's observed speed, m/s (0 = position only as in the paper); [0, 100]",
+        ),
+        (
+            "experiment.strategies",
+            "strategies to run, in report order; each of learned, fixed0, fixed1, oracle, sidm at most once",
+        ),
+        (
+            "experiment.trials",
+            "trials per strategy; trial k gets c_values[k % len]; 1 ..= 1e8",
+        ),
+        (
+            "experiment.c_values",
+            "true cooperation levels, assigned to trials in turn; distinct values in [0, 1]",
+        ),
+        (
+            "experiment.seed",
+            "experiment seed; trial k's world seed is the k-th SplitMix64 output; any u64",
+        ),
+        (
+            "experiment.threads",
+            "worker threads; absent = one per core; does not change results; 1 ..= 4096",
+        ),
+    ];
+
+    /// Keys that default to absent: `(section, key, example value)`.
+    const OPTIONAL: &[(&str, &str, &str)] = &[
+        ("scenario.lead", "speed", "25.0"),
+        ("scenario.lead", "gap", "55.0"),
+        ("experiment", "threads", "2"),
+    ];
+
+    fn doc(path: &str) -> Option<&'static str> {
+        KEYS.iter().find(|(k, _)| *k == path).map(|(_, d)| *d)
+    }
+
+    fn flush_optional(section: &str, present: &[String], out: &mut String) {
+        for (sec, key, example) in OPTIONAL {
+            if *sec == section && !present.iter().any(|p| p == key) {
+                let path = format!("{sec}.{key}");
+                out.push_str(&format!(
+                    "# {}\n# {key} = {example}\n",
+                    doc(&path).unwrap_or("")
+                ));
+            }
+        }
+    }
+
+    /// Inserts the comment of every key above it; keys without a documentation entry get
+    /// `# (undocumented)` (a test checks there are none).
     pub(super) fn annotate(text: &str) -> String {
-        text.to_string()
+        let mut out = String::from(
+            "# mergeplan configuration: every key with its default. Absent keys take the\n\
+             # default, unknown keys are errors. Comment: meaning, unit, allowed range.\n\n",
+        );
+        let mut section = String::new();
+        let mut present: Vec<String> = Vec::new();
+        let mut seen_sections: Vec<String> = Vec::new();
+        for line in text.lines() {
+            let t = line.trim_start();
+            if t.starts_with('[') && !line.starts_with(' ') && t.ends_with(']') && !t.contains('=')
+            {
+                flush_optional(&section, &present, &mut out);
+                section = t.trim_matches(|c| c == '[' || c == ']').to_string();
+                seen_sections.push(section.clone());
+                present.clear();
+                out.push_str(line);
+                out.push('\n');
+                continue;
+            }
+            if !line.starts_with(' ')
+                && let Some((key, _)) = line.split_once(" = ")
+            {
+                let key = key.trim();
+                let path = if section.is_empty() {
+                    key.to_string()
+                } else {
+                    format!("{section}.{key}")
+                };
+                present.push(key.to_string());
+                out.push_str(&format!("# {}\n", doc(&path).unwrap_or("(undocumented)")));
+            }
+            out.push_str(line);
+            out.push('\n');
+        }
+        flush_optional(&section, &present, &mut out);
+        // Sections that serialise empty (all their keys optional and absent).
+        for (sec, _, _) in OPTIONAL {
+            if !seen_sections.iter().any(|s| s == sec) {
+                seen_sections.push(sec.to_string());
+                out.push_str(&format!("\n[{sec}]\n"));
+                flush_optional(sec, &[], &mut out);
+            }
+        }
+        out
     }
 }

@@ -176,10 +176,13 @@ impl ParticleEstimator {
     }
 }
 
-/// The bin of `c` among `bins` equal bins of [0, 1]; c = 1 goes to the last.
+/// The bin of `c` among `bins` equal bins of [0, 1]; c = 1 goes to the last. A value
+/// within 1e-9 below a bin edge counts as on the edge: particles dithered down from a
+/// clamped end point carry rounding (1 - 0.05 - 0.05 = 0.8999999999999999) and must land
+/// in the same bin as the grid point 0.9 they stand for.
 #[inline]
 pub fn bin_of(c: f64, bins: usize) -> usize {
-    ((c * bins as f64) as usize).min(bins - 1)
+    ((c * bins as f64 + 1e-9) as usize).min(bins - 1)
 }
 
 /// The exact Bayes filter on a grid of c (see the module documentation).

@@ -1,0 +1,184 @@
+//! The merge POMDP against hand calculations, the Gaussian density formula and the world.
+
+use mergeplan::config::Config;
+use mergeplan::model::{MergeObs, MergePomdp, MergeState, gaussian_pdf};
+use pomdp::{ObservationModel, Pomdp};
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use statrs::distribution::{Continuous, Normal};
+use traffic::config::{TrafficConfig, WorldConfig};
+use traffic::scene::Scene;
+use traffic::vehicle::Lon;
+use traffic::world::{EgoCommand, World};
+
+fn state(c: f64) -> MergeState {
+    MergeState {
+        scene: Scene {
+            ego: Lon {
+                s: -140.0,
+                v: 20.0,
+                a: 0.5,
+            },
+            trailing: Lon {
+                s: -181.25,
+                v: 25.0,
+                a: 0.0,
+            },
+            lead: Lon {
+                s: -181.25 + 4.5 + 55.0,
+                v: 25.0,
+                a: 0.0,
+            },
+        },
+        c,
+    }
+}
+
+#[test]
+fn transition_matches_hand_calculation() {
+    let m = MergePomdp::for_planner(&Config::default()).unwrap();
+    let dt = 0.2;
+    // IDM toward L (gap 55, same speed): s* = 2 + 25 * 1.5 = 39.5,
+    // a = 2 (1 - (25/30)^4 - (39.5/55)^2).
+    let free = 1.0 - (25.0f64 / 30.0).powi(4);
+    let a_lead = 2.0 * (free - (39.5f64 / 55.0).powi(2));
+    // IDM toward the ego's projection: gap -140 + 181.25 - 4.5 = 36.75, closing 5 m/s:
+    // s* = 2 + 37.5 + 25 * 5 / (2 sqrt(2 * 2)) = 70.75.
+    let a_ego = 2.0 * (free - (70.75f64 / 36.75).powi(2));
+    assert!((a_lead - 0.003_922).abs() < 1e-5 && (a_ego + 6.3771).abs() < 1e-3);
+    // TTM(E) = 7 s, TTM(T) = 7.25 s: c = 1 yields (7 < 7.25), c = 0.9 does not (7 >= 6.525).
+    for (c, a_t) in [(1.0, a_ego.min(a_lead)), (0.9, a_lead), (0.0, a_lead)] {
+        let n = m.transition(&state(c), 0.3);
+        assert_eq!(n.c, c);
+        // Ego: explicit Euler on the values at the start of the step.
+        assert!((n.scene.ego.s - (-140.0 + 20.0 * dt)).abs() < 1e-12);
+        assert!((n.scene.ego.v - (20.0 + 0.5 * dt)).abs() < 1e-12);
+        assert!((n.scene.ego.a - (0.5 + 0.3 * dt)).abs() < 1e-12);
+        // T: point mass under its C-IDM acceleration.
+        let s_t = -181.25 + 25.0 * dt + 0.5 * a_t * dt * dt;
+        assert!((n.scene.trailing.s - s_t).abs() < 1e-9, "c = {c}");
+        assert!(
+            (n.scene.trailing.v - (25.0 + a_t * dt)).abs() < 1e-9,
+            "c = {c}"
+        );
+        // L: constant speed.
+        assert!((n.scene.lead.s - (-121.75 + 5.0)).abs() < 1e-12);
+        assert_eq!(n.scene.lead.v, 25.0);
+    }
+}
+
+#[test]
+fn reward_matches_hand_calculation() {
+    let cfg = Config::default();
+    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    // Far apart: R = -|20.1 - 20| - |0.56|.
+    let step = m.step(&state(0.0), &0.3, &mut rng);
+    assert!(
+        (step.reward - (-0.1 - 0.56)).abs() < 1e-9,
+        "{}",
+        step.reward
+    );
+    // Close: the ego at s = -10 on the arc, T 5 m behind its projection. Arc radius
+    // R = 200 / (12 pi / 180); the ego's centre (x, y) = (-R sin(th), -R (1 - cos(th))).
+    let r = 200.0 / 12f64.to_radians();
+    let mut s = state(0.0);
+    s.scene.ego = Lon {
+        s: -10.0,
+        v: 22.0,
+        a: -1.0,
+    };
+    s.scene.trailing = Lon {
+        s: -15.0,
+        v: 22.0,
+        a: 0.0,
+    };
+    let th = 10.0 / r;
+    let dist = (-r * th.sin() + 15.0).hypot(-r * (1.0 - th.cos()));
+    assert!(dist < 15.0);
+    assert!((m.state_reward(&s) - (-2.0 - 1.0 - 100.0)).abs() < 1e-12);
+    // Just outside d_safety (T 15.5 m behind, the lateral offset adds to it): no penalty.
+    s.scene.trailing.s = -25.5;
+    assert!((m.state_reward(&s) - (-3.0)).abs() < 1e-12);
+    assert_eq!(m.discount(), 0.95);
+}
+
+#[test]
+fn likelihood_is_the_gaussian_density() {
+    let mut cfg = Config::default();
+    cfg.planner.likelihood_position_std = 0.7;
+    cfg.planner.likelihood_speed_std = 0.0;
+    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let sp = state(1.0);
+    let normal = Normal::new(-181.25, 0.7).unwrap();
+    for dx in [-3.0, -0.5, 0.0, 0.1, 2.0] {
+        let o = MergeObs {
+            trailing_s: -181.25 + dx,
+            trailing_v: 99.0, // ignored: speed not used
+            ..MergeObs::exact(&sp.scene)
+        };
+        let l = m.obs_likelihood(&sp, &0.0, &sp, &o);
+        let reference = normal.pdf(-181.25 + dx);
+        assert!(
+            (l - reference).abs() <= 1e-14 * reference.max(1e-300),
+            "{l} vs {reference}"
+        );
+        // Hand form exp(-dx^2 / (2 sigma^2)) / (sigma sqrt(2 pi)).
+        let hand = (-dx * dx / (2.0 * 0.49)).exp() / (0.7 * (2.0 * std::f64::consts::PI).sqrt());
+        assert!((l - hand).abs() < 1e-14);
+        assert!((m.trailing_log_likelihood(&sp.scene.trailing, &o) - hand.ln()).abs() < 1e-12);
+    }
+    // With the speed term: the product of both densities.
+    let mut cfg2 = cfg.clone();
+    cfg2.planner.likelihood_speed_std = 0.4;
+    let m2 = MergePomdp::for_planner(&cfg2).unwrap();
+    let o = MergeObs {
+        trailing_s: -181.0,
+        trailing_v: 24.5,
+        ..MergeObs::exact(&sp.scene)
+    };
+    let both = normal.pdf(-181.0) * Normal::new(25.0, 0.4).unwrap().pdf(24.5);
+    assert!((m2.obs_likelihood(&sp, &0.0, &sp, &o) - both).abs() < 1e-14);
+    assert!((gaussian_pdf(0.3, 0.0, 1.0) - Normal::new(0.0, 1.0).unwrap().pdf(0.3)).abs() < 1e-15);
+}
+
+/// With every fidelity feature off and the world stepped at the planner's dt, one world
+/// planner step equals one model transition with the true c, bit for bit, along a whole
+/// trajectory with varying jerks.
+#[test]
+fn model_transition_equals_ideal_world_step() {
+    let mut cfg = Config {
+        world: WorldConfig::ideal(),
+        ..Config::default()
+    };
+    cfg.world.safety.d_safety = cfg.reward.d_safety;
+    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let tc = TrafficConfig {
+        scenario: cfg.scenario,
+        world: cfg.world,
+        reward: cfg.reward,
+    };
+    for (c, seed) in [(0.0, 1u64), (1.0, 2), (0.97, 3), (0.5, 4)] {
+        let mut world = World::new(&tc, c, seed).unwrap();
+        let mut s = MergeState {
+            scene: world.scene(),
+            c,
+        };
+        let jerks = [0.6, 0.6, 0.3, 0.0, -0.3, -0.6, -0.6, 0.0, 0.3, 0.6];
+        let mut k = 0;
+        while !world.is_done() {
+            let j = jerks[k % jerks.len()];
+            let before = world.scene();
+            assert_eq!(before, s.scene, "c = {c}, before step {k}");
+            let r = world.step_planner(EgoCommand::Jerk(j));
+            let step = m.step(&s, &j, &mut Xoshiro256PlusPlus::seed_from_u64(0));
+            s = step.state;
+            assert_eq!(world.scene(), s.scene, "c = {c}, step {k}");
+            assert_eq!(r.reward, step.reward, "c = {c}, step {k}");
+            // The ideal sensor reports the state exactly.
+            assert_eq!(MergeObs::from(&r.observation), MergeObs::exact(&s.scene));
+            k += 1;
+        }
+        assert!(k > 30);
+    }
+}

@@ -1,0 +1,165 @@
+//! Long statistical checks of the merge planner (ignored by default; each runs a few
+//! hundred trials). Run with
+//! `cargo test --release -p mergeplan --test merge_stats -- --ignored --nocapture --test-threads 1`.
+//! They print the figures quoted in MERGE.md and fail when a target is missed.
+
+use mergeplan::config::Config;
+use mergeplan::record::{StrategyName, TrialSpec};
+use mergeplan::trial::{TrialOutcome, run_trial};
+use rayon::prelude::*;
+use traffic::metrics::wilson_interval;
+
+const SEEDS: u64 = 50;
+const Z95: f64 = 1.959964;
+
+fn seed_of(k: u64) -> u64 {
+    mergeplan::experiment::splitmix64(2026, k)
+}
+
+fn run_many(cfg: &Config, strategy: StrategyName, c: f64, trace: bool) -> Vec<TrialOutcome> {
+    (0..SEEDS)
+        .into_par_iter()
+        .map(|k| {
+            let spec = TrialSpec {
+                strategy,
+                c_true: c,
+                trial_id: k,
+                seed: seed_of(k),
+            };
+            run_trial(cfg, &spec, trace).unwrap()
+        })
+        .collect()
+}
+
+fn rate(k: usize, n: usize) -> String {
+    let (lo, hi) = wilson_interval(k, n, Z95);
+    format!(
+        "{k}/{n} = {:.1} % [{:.1}, {:.1}]",
+        100.0 * k as f64 / n as f64,
+        100.0 * lo,
+        100.0 * hi
+    )
+}
+
+/// Right side before the merge point: the last estimate taken before the ego reached the
+/// merge point is above 0.7 (c = 1) or below 0.3 (c = 0); "ever" counts any earlier step.
+#[test]
+#[ignore]
+fn estimate_moves_to_the_right_side_before_the_merge_point() {
+    let cfg = Config::default();
+    let mut worst = 1.0f64;
+    for c in [0.0, 1.0] {
+        let outs = run_many(&cfg, StrategyName::Learned, c, false);
+        let right = |m: f64| if c > 0.5 { m > 0.7 } else { m < 0.3 };
+        let (mut at_merge, mut ever, mut first_times) = (0usize, 0usize, Vec::new());
+        for o in &outs {
+            let t_merge = o.record.time_to_merge.unwrap_or(f64::INFINITY);
+            let before: Vec<_> = o.estimates.iter().filter(|e| e.time < t_merge).collect();
+            if before.last().is_some_and(|e| right(e.mean)) {
+                at_merge += 1;
+            }
+            if let Some(e) = before.iter().find(|e| right(e.mean)) {
+                ever += 1;
+                first_times.push(e.time);
+            }
+        }
+        first_times.sort_by(f64::total_cmp);
+        let med = first_times
+            .get(first_times.len() / 2)
+            .copied()
+            .unwrap_or(f64::NAN);
+        println!(
+            "c = {c}: last estimate before merge on the right side {}; at some step before merge {}; median first time {med:.1} s",
+            rate(at_merge, outs.len()),
+            rate(ever, outs.len())
+        );
+        worst = worst.min(at_merge as f64 / outs.len() as f64);
+    }
+    assert!(worst >= 0.9, "target 90 % missed: worst {worst}");
+}
+
+/// Hard-brake rates, collisions, time to merge and planning time of all five strategies.
+#[test]
+#[ignore]
+fn strategy_table() {
+    let cfg = Config::default();
+    let mut plan_ms: Vec<f64> = Vec::new();
+    let mut hb = std::collections::BTreeMap::new();
+    println!(
+        "strategy | c | hard brake (95 % Wilson) | collisions | time to merge mean (sd) | disc. return mean"
+    );
+    for strategy in StrategyName::ALL {
+        for c in [0.0, 1.0] {
+            let outs = run_many(&cfg, strategy, c, true);
+            let n = outs.len();
+            let k = outs.iter().filter(|o| o.record.hard_brake).count();
+            let coll = outs.iter().filter(|o| o.record.collision).count();
+            let ttm: Vec<f64> = outs.iter().filter_map(|o| o.record.time_to_merge).collect();
+            let mean = ttm.iter().sum::<f64>() / ttm.len() as f64;
+            let sd = (ttm.iter().map(|t| (t - mean).powi(2)).sum::<f64>()
+                / (ttm.len() as f64 - 1.0))
+                .sqrt();
+            let ret = outs.iter().map(|o| o.record.discounted_return).sum::<f64>() / n as f64;
+            println!(
+                "{strategy} | {c} | {} | {coll} | {mean:.2} s ({sd:.2}, n = {}) | {ret:.1}",
+                rate(k, n),
+                ttm.len()
+            );
+            hb.insert((strategy, c as u8), (k, n, mean));
+            if strategy != StrategyName::Sidm {
+                for o in &outs {
+                    plan_ms.extend(o.trace.as_ref().unwrap().iter().map(|r| r.plan_ms));
+                }
+            }
+        }
+    }
+    plan_ms.sort_by(f64::total_cmp);
+    let q = |p: f64| plan_ms[((plan_ms.len() - 1) as f64 * p).round() as usize];
+    println!(
+        "planning time per step over {} steps: median {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        plan_ms.len(),
+        q(0.5),
+        q(0.99),
+        q(1.0)
+    );
+    let r = |s, c| {
+        let (k, n, _): (usize, usize, f64) = hb[&(s, c)];
+        k as f64 / n as f64
+    };
+    assert!(r(StrategyName::Oracle, 0) <= 0.02, "oracle c=0");
+    assert!(r(StrategyName::Oracle, 1) <= 0.02, "oracle c=1");
+    assert!(
+        r(StrategyName::Fixed1, 0) >= r(StrategyName::Fixed0, 0) + 0.3,
+        "fixed1 vs fixed0 at c = 0"
+    );
+}
+
+/// Scenario check with open-loop egos at c = 0 and c = 1: a constant-speed ego (jerk 0)
+/// and an ego that ramps its jerk to +0.6 for the whole trial (the fastest escape ahead of
+/// a non-cooperative T). Prints the hard-brake rates; the scenario is meant to make the
+/// first conflict with c = 0 in nearly every trial while the second avoids it.
+#[test]
+#[ignore]
+fn scenario_conflict_exists() {
+    let cfg = Config::default();
+    let tc = traffic::config::TrafficConfig {
+        scenario: cfg.scenario,
+        world: cfg.world,
+        reward: cfg.reward,
+    };
+    for (name, jerk) in [("constant speed", 0.0), ("full acceleration", 0.6)] {
+        for c in [0.0, 1.0] {
+            let n = 200u64;
+            let k = (0..n)
+                .filter(|&i| {
+                    let mut w = traffic::world::World::new(&tc, c, seed_of(i)).unwrap();
+                    while !w.is_done() {
+                        w.step_planner(traffic::world::EgoCommand::Jerk(jerk));
+                    }
+                    w.metrics().hard_brake
+                })
+                .count();
+            println!("{name} ego, c = {c}: hard brake {}", rate(k, n as usize));
+        }
+    }
+}

@@ -1,0 +1,196 @@
+//! One trial end to end: determinism, records consistent with the trace, the
+//! configuration's round trips and its errors.
+
+use mergeplan::config::{Config, ConfigError};
+use mergeplan::record::{StrategyName, TrialSpec};
+use mergeplan::trial::{TrialOutcome, run_trial};
+
+fn fast() -> Config {
+    let mut cfg = Config::default();
+    cfg.planner.max_queries = 200;
+    cfg
+}
+
+/// Wall-clock fields zeroed: everything else must repeat bit for bit.
+fn without_times(mut o: TrialOutcome) -> TrialOutcome {
+    o.record.plan_ms_median = 0.0;
+    o.record.plan_ms_max = 0.0;
+    if let Some(rows) = o.trace.as_mut() {
+        for r in rows {
+            r.plan_ms = 0.0;
+        }
+    }
+    o
+}
+
+#[test]
+fn same_seed_same_trial_bit_for_bit() {
+    let cfg = fast();
+    for strategy in StrategyName::ALL {
+        let spec = TrialSpec {
+            strategy,
+            c_true: 1.0,
+            trial_id: 4,
+            seed: 77,
+        };
+        let a = without_times(run_trial(&cfg, &spec, true).unwrap());
+        let b = without_times(run_trial(&cfg, &spec, true).unwrap());
+        // NaN columns (no estimate) compare unequal with ==: compare the bits.
+        let bits = |o: &TrialOutcome| -> Vec<u64> {
+            o.trace
+                .as_ref()
+                .unwrap()
+                .iter()
+                .flat_map(|r| {
+                    [
+                        r.ego_s,
+                        r.ego_v,
+                        r.trailing_s,
+                        r.trailing_v,
+                        r.jerk,
+                        r.accel_cmd,
+                        r.c_mean,
+                        r.c_q05,
+                        r.c_q95,
+                        r.obs_trailing_s,
+                    ]
+                })
+                .map(f64::to_bits)
+                .collect()
+        };
+        assert_eq!(bits(&a), bits(&b), "{strategy}");
+        assert_eq!(a.record, b.record, "{strategy}");
+        assert_eq!(a.estimates, b.estimates, "{strategy}");
+        // A different seed gives a different trial.
+        let c = run_trial(&cfg, &TrialSpec { seed: 78, ..spec }, false).unwrap();
+        assert_ne!(c.record.discounted_return, a.record.discounted_return);
+    }
+}
+
+#[test]
+fn record_is_consistent_with_trace() {
+    let cfg = fast();
+    let spec = TrialSpec {
+        strategy: StrategyName::Learned,
+        c_true: 0.0,
+        trial_id: 0,
+        seed: 5,
+    };
+    let o = run_trial(&cfg, &spec, true).unwrap();
+    let rows = o.trace.as_ref().unwrap();
+    assert_eq!(rows.len(), o.record.steps as usize);
+    assert_eq!(o.estimates.len(), rows.len());
+    assert!(rows.iter().all(|r| r.iterations == 200));
+    assert_eq!(o.record.iterations_mean, 200.0);
+    assert_eq!(o.record.final_c_estimate, Some(rows.last().unwrap().c_mean));
+    // Time steps of the planner.
+    for (k, r) in rows.iter().enumerate() {
+        assert!((r.time - 0.2 * k as f64).abs() < 1e-9);
+        assert!(r.c_q05 <= r.c_mean && r.c_mean <= r.c_q95);
+        assert!(r.jerk.abs() <= 0.6);
+    }
+    // Median and max of the per-step planning times.
+    let mut ms: Vec<f64> = rows.iter().map(|r| r.plan_ms).collect();
+    ms.sort_by(f64::total_cmp);
+    assert_eq!(o.record.plan_ms_max, *ms.last().unwrap());
+    let n = ms.len();
+    let med = if n % 2 == 1 {
+        ms[n / 2]
+    } else {
+        0.5 * (ms[n / 2 - 1] + ms[n / 2])
+    };
+    assert_eq!(o.record.plan_ms_median, med);
+    // The ego's speed deviation dominates nothing strange: the undiscounted return is at
+    // most 0 (every reward term is a penalty).
+    assert!(o.record.undiscounted_return <= 0.0);
+}
+
+#[test]
+fn config_round_trips_and_commented_default_parses_to_default() {
+    let d = Config::default();
+    d.validate().unwrap();
+    assert_eq!(Config::from_toml_str(&d.to_toml_string()).unwrap(), d);
+    let text = Config::commented_default();
+    assert!(!text.contains("(undocumented)"), "{text}");
+    assert_eq!(Config::from_toml_str(&text).unwrap(), d);
+    // Every key line has a comment line right above it.
+    let lines: Vec<&str> = text.lines().collect();
+    for (i, l) in lines.iter().enumerate() {
+        if !l.starts_with('#') && !l.starts_with('[') && !l.starts_with(' ') && l.contains(" = ") {
+            assert!(lines[i - 1].starts_with("# "), "no comment above `{l}`");
+        }
+    }
+    // The optional keys appear commented out and parse when uncommented.
+    assert!(text.contains("# threads = 2"));
+    let uncommented = text.replace("# threads = 2", "threads = 2");
+    assert_eq!(
+        Config::from_toml_str(&uncommented)
+            .unwrap()
+            .experiment
+            .threads,
+        Some(2)
+    );
+    // A non-default value survives the round trip.
+    let mut c = d.clone();
+    c.planner.actions = vec![-0.6, 0.0, 0.6];
+    c.filter.kind = mergeplan::config::EstimatorKind::Grid;
+    assert_eq!(Config::from_toml_str(&c.to_toml_string()).unwrap(), c);
+}
+
+#[test]
+fn config_errors_name_the_field() {
+    let field = |text: &str| match Config::from_toml_str(text).unwrap_err() {
+        ConfigError::OutOfRange { field, .. } => field,
+        e => e.to_string(),
+    };
+    assert_eq!(field("[filter]\nparticles = 0"), "filter.particles");
+    assert_eq!(field("[filter]\ndither = 0.0501"), "filter.dither");
+    assert_eq!(field("[filter]\nposition_std = nan"), "filter.position_std");
+    assert_eq!(
+        field("[planner]\nexploration = -1.0"),
+        "planner.exploration"
+    );
+    assert_eq!(
+        field("[planner]\nactions = [0.0, 0.7]"),
+        "planner.actions[1]"
+    );
+    assert_eq!(
+        field("[planner]\nactions = [0.3, 0.3]"),
+        "planner.actions[1]"
+    );
+    assert_eq!(field("[planner]\nmax_depth = 0"), "planner.max_depth");
+    assert_eq!(field("[planner]\nalpha_o = 1.5"), "planner.alpha_o");
+    let msg = Config::from_toml_str("[planner]\nk_o = inf")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("planner.k_o") && msg.contains("inf"), "{msg}");
+    // Unknown keys and sections are errors; so are other sections' bad values.
+    assert!(matches!(
+        Config::from_toml_str("[filter]\nparticle = 10"),
+        Err(ConfigError::Parse(_))
+    ));
+    assert!(matches!(
+        Config::from_toml_str("[bogus]\nx = 1"),
+        Err(ConfigError::Parse(_))
+    ));
+    assert!(
+        Config::from_toml_str("[scenario.ego]\nspeed = -1.0")
+            .unwrap_err()
+            .to_string()
+            .contains("scenario.ego.speed")
+    );
+    assert!(
+        Config::from_toml_str("[experiment]\ntrials = 0")
+            .unwrap_err()
+            .to_string()
+            .contains("experiment.trials")
+    );
+    // A bad true c is a trial error, not a panic.
+    let spec = TrialSpec {
+        strategy: StrategyName::Oracle,
+        c_true: 1.5,
+        trial_id: 0,
+        seed: 1,
+    };
+    assert!(run_trial(&Config::default(), &spec, false).is_err());
+}
