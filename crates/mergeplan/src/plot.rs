@@ -1,8 +1,8 @@
 //! Plots of the experiment, each written as PNG and SVG: the cooperation estimate of one
 //! cooperative and one non-cooperative `learned` trial side by side (the paper's Fig. 3), and
 //! the distributions of minimum time-to-collision and of time to merge per strategy, one
-//! panel per true c, as box plots with every trial drawn as a point and the hard-brake rate
-//! written above each box.
+//! panel per true c, as box plots with the trials drawn as points (at most
+//! [`MAX_POINTS_PER_BOX`] per box) and the hard-brake rate written above each box.
 //!
 //! DejaVu Sans is compiled into the binary (the `dejavu` crate) and registered with plotters
 //! by [`register_fonts`] (every plotting function calls it), so text renders on a machine
@@ -36,6 +36,9 @@ pub const PLOTS_DIR: &str = "plots";
 /// Display cap of the minimum TTC, s: larger values, and the infinite ones (the cars never
 /// closed on each other), are drawn at the cap.
 pub const TTC_CAP: f64 = 20.0;
+
+/// Trials drawn as points per box at most; above this an evenly spaced subset is drawn.
+pub const MAX_POINTS_PER_BOX: usize = 400;
 
 /// Plotting errors.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -288,7 +291,7 @@ fn jitter(i: usize) -> f64 {
 }
 
 /// One distribution panel: a box per strategy (quartiles, whiskers at the most extreme
-/// points within 1.5 IQR), every trial as a faint point, hard-brake rate above each box.
+/// points within 1.5 IQR), the trials as faint points (at most [`MAX_POINTS_PER_BOX`]), hard-brake rate above each box.
 fn draw_distribution_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     metric: Metric,
@@ -360,17 +363,19 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         let x = i as f64;
         let color = strategy_color(*strategy);
         let values = metric.values(recs);
-        for v in &values {
-            let jx = x + 0.22 * jitter(point_index);
-            point_index += 1;
-            chart
-                .draw_series(std::iter::once(Circle::new(
-                    (jx, *v),
-                    2,
-                    color.mix(0.35).filled(),
-                )))
-                .map_err(de)?;
-        }
+        // Large studies: draw an evenly spaced subset (in trial order) so files stay small;
+        // the box still summarises every trial.
+        let stride = values.len().div_ceil(MAX_POINTS_PER_BOX).max(1);
+        let points: Vec<Circle<(f64, f64), i32>> = values
+            .iter()
+            .step_by(stride)
+            .map(|v| {
+                let jx = x + 0.22 * jitter(point_index);
+                point_index += 1;
+                Circle::new((jx, *v), 2, color.mix(0.35).filled())
+            })
+            .collect();
+        chart.draw_series(points).map_err(de)?;
         if let Some(q) = Quartiles::of(&values) {
             let iqr = q.q75 - q.q25;
             let lo_fence = q.q25 - 1.5 * iqr;
