@@ -16,8 +16,9 @@
 //! - Node selection is MaxUCB: a child never tried (`n = 0`) is taken first (uniformly at
 //!   random among the untried); otherwise the child maximising
 //!   `Q + c * sqrt(ln(N + log_offset) / n)` is taken, exact ties broken uniformly at random.
-//!   `log_offset = 0` is the textbook rule; `log_offset = 1` is pomdp-py's
-//!   `Q + c*sqrt(ln(N+1)/n)`. When `N + log_offset <= 1` the exploration term is 0.
+//!   `log_offset = 0` is the textbook rule; `log_offset = 1` is the
+//!   `Q + c*sqrt(ln(N+1)/n)` of pomdp-py and of Silver & Veness's code. When
+//!   `N + log_offset <= 1` the exploration term is 0.
 //! - Depth: a simulation takes at most `depth_cap` steps from the root (tree and leaf
 //!   estimate together), where the cap is the smaller of `max_depth` and
 //!   [`depth_cap`]`(eps, gamma)` = `ceil(ln eps / ln gamma)`, the first depth at which

@@ -17,7 +17,7 @@ pub struct PomcpConfig {
     /// returns (Silver & Veness use the difference between the best and worst return).
     pub exploration: f64,
     /// `offset` in the UCB term `c*sqrt(ln(N + offset)/n)` (finite, >= 0; default 0.0).
-    /// 1.0 reproduces pomdp-py's `ln(N+1)`.
+    /// 1.0 reproduces the `ln(N+1)` of pomdp-py and of Silver & Veness's POMCP code.
     pub ucb_log_offset: f64,
     /// Depth cap from discounting: simulations stop at the first depth `d` with
     /// `gamma^d <= eps` (in (0, 1); default `Some(0.01)`). `None`: only `max_depth` applies.
