@@ -1103,7 +1103,8 @@ pub struct ExperimentArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Worker threads (default: experiment.threads, else one per core). Changes no result.
-    #[arg(long)]
+    /// 1 ..= 4096: `--threads 0` is refused, not read as "one per core".
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_THREADS as u64))]
     pub threads: Option<usize>,
     /// Finish an interrupted run in --out: skip the trials already in trials.csv.
     #[arg(long, conflicts_with = "force")]
@@ -1120,7 +1121,14 @@ pub struct ExperimentArgs {
     /// Skip the plots.
     #[arg(long)]
     pub no_plots: bool,
+    /// Run the synthetic stand-in trial ([`synthetic_trial`]) instead of the simulation:
+    /// tests a study's layout, sharding, resume and merge in seconds. Marked in config.toml.
+    #[arg(long)]
+    pub dry_run: bool,
 }
+
+/// Top-level key added to `config.toml` by `--dry-run`.
+pub const DRY_RUN_KEY: &str = "dry_run";
 
 impl ExperimentArgs {
     /// Applies the command-line overrides to the `[experiment]` section; call before the
@@ -1202,7 +1210,7 @@ where
     let stored = ExperimentConfig::from_project_toml(&config_toml)?;
     if config_differences(&toml_section(&stored)?, &toml_section(exp)?)?.is_empty() {
         let specs = plan_trials(exp);
-        let opts = RunOptions {
+        let mut opts = RunOptions {
             out_dir: args.out.clone(),
             threads: args.threads.or(exp.threads),
             resume: args.resume,
@@ -1211,7 +1219,14 @@ where
             config_toml,
             progress: !args.no_progress,
         };
-        let run = run_experiment(&specs, trial_fn, &opts)?;
+        let run = if args.dry_run {
+            // Marked in config.toml, so a dry run and a real run never resume or merge into
+            // each other.
+            opts.config_toml = format!("{DRY_RUN_KEY} = true\n{}", opts.config_toml);
+            run_experiment(&specs, synthetic_trial, &opts)?
+        } else {
+            run_experiment(&specs, trial_fn, &opts)?
+        };
         let (summary, plots) = write_report(&args.out, run.wall_seconds, !args.no_plots)?;
         Ok(CommandOutcome {
             out: args.out.clone(),

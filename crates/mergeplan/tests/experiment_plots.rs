@@ -103,6 +103,35 @@ fn command_parses_overrides_and_runs_end_to_end() {
     assert_eq!(out.summary.trials_missing, 0);
     assert_eq!(out.summary.strategies.len(), 10);
     assert!(out.to_string().contains("30 run now"));
+    // A dry run never runs the real trial function, and its directory is marked so that a
+    // real run cannot resume it.
+    let dry = tmp("dry");
+    let cli_dry = Cli::try_parse_from([
+        "x",
+        "--out",
+        dry.to_str().unwrap(),
+        "--trials",
+        "6",
+        "--seed",
+        "5",
+        "--dry-run",
+        "--no-plots",
+    ])
+    .unwrap();
+    let never =
+        |_: &mergeplan::record::TrialSpec| -> Result<mergeplan::experiment::TrialOutput, String> {
+            panic!("the real trial function ran in a dry run")
+        };
+    let out_dry = run_command(&cli_dry.args, &exp, t.to_string(), never).unwrap();
+    assert_eq!(out_dry.run.completed, 30);
+    // Same records as the synthetic run above (the --threads value changes nothing).
+    assert_eq!(out_dry.summary.strategies, out.summary.strategies);
+    let mut resume_real = cli.args.clone();
+    resume_real.out = dry.clone();
+    resume_real.resume = true;
+    let err = run_command(&resume_real, &exp, t.to_string(), synthetic_trial).unwrap_err();
+    assert!(err.to_string().contains("dry_run"), "{err}");
+    fs::remove_dir_all(&dry).unwrap();
     // A configuration text that does not carry the overrides is refused.
     let stale = "[experiment]\ntrials = 500\n".to_string();
     let err = run_command(&cli.args, &exp, stale, synthetic_trial).unwrap_err();
