@@ -863,6 +863,16 @@ where
     E: fmt::Display,
 {
     let start = Instant::now();
+    if let Some(t) = opts.threads
+        && !(1..=MAX_THREADS).contains(&t)
+    {
+        return Err(ConfigError {
+            field: "threads",
+            value: t.to_string(),
+            allowed: format!("1 ..= {MAX_THREADS}"),
+        }
+        .into());
+    }
     let mut keys = HashSet::with_capacity(specs.len());
     for s in specs {
         if !keys.insert((s.strategy, s.trial_id)) {

@@ -203,6 +203,12 @@ fn resume_refuses_a_different_configuration_but_ignores_threads() {
         run_experiment(&specs, synthetic_trial, &f),
         Err(ExperimentError::ResumeAndForce)
     ));
+    // Zero threads is refused (rayon would silently take one per core).
+    let mut zero = opts(&dir, 1);
+    zero.threads = Some(0);
+    zero.resume = true;
+    let err = run_experiment(&specs, synthetic_trial, &zero).unwrap_err();
+    assert!(err.to_string().contains("experiment.threads = 0"), "{err}");
     // A plan listing a trial twice is refused before anything runs.
     let mut twice = specs.clone();
     twice.push(specs[3]);

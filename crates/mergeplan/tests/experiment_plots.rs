@@ -79,6 +79,11 @@ struct Cli {
 fn command_parses_overrides_and_runs_end_to_end() {
     assert!(Cli::try_parse_from(["x", "--out", "d", "--shard", "0/3"]).is_err());
     assert!(Cli::try_parse_from(["x", "--out", "d", "--resume", "--force"]).is_err());
+    let e = Cli::try_parse_from(["x", "--out", "d", "--threads", "0"])
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("--threads") && e.contains('0'), "{e}");
     let dir = tmp("cmd");
     let cli = Cli::try_parse_from([
         "x",
