@@ -1153,6 +1153,34 @@ impl ExperimentArgs {
     }
 }
 
+/// Command-line arguments of `mergeplan report`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ReportArgs {
+    /// Experiment directory (from `experiment` or `merge`).
+    pub dir: PathBuf,
+    /// Skip the plots.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+/// Runs `mergeplan report`: rewrites the summary and the plots of an experiment directory
+/// from its `config.toml`, `trials.csv` and `estimates.csv`, without running a trial (after a
+/// change to the report or plot code, or to look at an unfinished run). Keeps the stored
+/// `wall_seconds`.
+pub fn report_command(
+    args: &ReportArgs,
+) -> Result<(crate::summary::Summary, Vec<PathBuf>), ExperimentError> {
+    let config = args.dir.join(CONFIG_TOML);
+    if !config.is_file() {
+        return Err(ExperimentError::Usage(format!(
+            "{} is not an experiment directory (no {CONFIG_TOML})",
+            args.dir.display()
+        )));
+    }
+    let wall = crate::summary::stored_wall_seconds(&args.dir);
+    write_report(&args.dir, wall, !args.no_plots)
+}
+
 /// What `mergeplan experiment` did.
 #[derive(Clone, Debug)]
 pub struct CommandOutcome {

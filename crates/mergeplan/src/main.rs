@@ -1,6 +1,7 @@
 //! The `mergeplan` command: `run` one trial with a summary on screen (and its trace and
 //! estimation plot on disk), run the whole `experiment` (table and plots), `merge` the
-//! directories of experiment shards, print the commented default `config`. Exit codes: 0 success,
+//! directories of experiment shards, redraw the `report` of a directory, print the
+//! commented default `config`. Exit codes: 0 success,
 //! 1 runtime failure, 2 usage or configuration error.
 
 use anyhow::Context;
@@ -52,6 +53,8 @@ enum Command {
     },
     /// Combine the directories of `experiment --shard K/N` runs into one report.
     Merge(mergeplan::merge_dirs::MergeArgs),
+    /// Rewrite the summary and plots of an experiment directory from its files.
+    Report(mergeplan::experiment::ReportArgs),
     /// Print the full default configuration, commented, ready to edit.
     Config,
 }
@@ -220,6 +223,25 @@ fn merge(args: &mergeplan::merge_dirs::MergeArgs) -> Result<Result<(), anyhow::E
     }
 }
 
+fn report(
+    args: &mergeplan::experiment::ReportArgs,
+) -> Result<Result<(), anyhow::Error>, UsageError> {
+    match mergeplan::experiment::report_command(args) {
+        Ok((_, plots)) => {
+            println!(
+                "wrote {}",
+                args.dir.join(mergeplan::summary::SUMMARY_MD).display()
+            );
+            for p in plots {
+                println!("wrote {}.{{png,svg}}", p.display());
+            }
+            Ok(Ok(()))
+        }
+        Err(e) if is_usage(&e) => Err(UsageError(e.into())),
+        Err(e) => Ok(Err(e.into())),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -243,6 +265,7 @@ fn main() -> ExitCode {
         } => run(strategy, c, seed, config.as_deref(), out.as_deref()),
         Command::Experiment { config, args } => experiment(config.as_deref(), &args),
         Command::Merge(args) => merge(&args),
+        Command::Report(args) => report(&args),
     };
     match result {
         Ok(Ok(())) => ExitCode::SUCCESS,

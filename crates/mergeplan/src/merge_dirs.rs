@@ -18,7 +18,7 @@ use crate::experiment::{
     write_atomic,
 };
 use crate::record::{StrategyName, TrialRecord, TrialSpec};
-use crate::summary::{SUMMARY_JSON, Summary};
+use crate::summary::Summary;
 use std::collections::{HashMap, HashSet};
 use std::fmt;
 use std::fs;
@@ -65,14 +65,6 @@ impl fmt::Display for MergeReport {
         }
         Ok(())
     }
-}
-
-fn read_wall_seconds(dir: &Path) -> f64 {
-    fs::read_to_string(dir.join(SUMMARY_JSON))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v.get("wall_seconds").and_then(|w| w.as_f64()))
-        .unwrap_or(0.0)
 }
 
 /// Merges the experiment directories `inputs` into `out` (which must be new or empty unless
@@ -165,7 +157,7 @@ pub fn merge_dirs(
             rows.into_iter()
                 .filter(|r| here.contains(&(r.strategy, r.trial_id))),
         );
-        wall += read_wall_seconds(d);
+        wall += crate::summary::stored_wall_seconds(d);
     }
     let missing: Vec<TrialSpec> = plan
         .iter()

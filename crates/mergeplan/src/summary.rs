@@ -305,6 +305,15 @@ pub fn summarise_dir(dir: &Path, wall_seconds: f64) -> Result<Summary, Experimen
     })
 }
 
+/// The `wall_seconds` of the `summary.json` in `dir`, 0 when there is none.
+pub fn stored_wall_seconds(dir: &Path) -> f64 {
+    std::fs::read_to_string(dir.join(SUMMARY_JSON))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v.get("wall_seconds").and_then(|w| w.as_f64()))
+        .unwrap_or(0.0)
+}
+
 /// Summarises `dir` and writes `summary.json` and `summary.md` (each through a temporary
 /// file and a rename).
 pub fn write_summary(dir: &Path, wall_seconds: f64) -> Result<Summary, ExperimentError> {

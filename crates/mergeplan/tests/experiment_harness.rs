@@ -322,3 +322,41 @@ fn merge_refuses_shards_of_different_configurations() {
         let _ = fs::remove_dir_all(d);
     }
 }
+
+#[test]
+fn report_command_rebuilds_summary_and_plots_from_the_files() {
+    use mergeplan::experiment::{ReportArgs, report_command};
+    let dir = full_run("report", true);
+    let before = report(&dir);
+    let svg = fs::read(dir.join("plots").join("min_ttc.svg")).unwrap();
+    let wall = mergeplan::summary::stored_wall_seconds(&dir);
+    assert!(wall > 0.0);
+    fs::remove_file(dir.join(SUMMARY_MD)).unwrap();
+    fs::remove_dir_all(dir.join("plots")).unwrap();
+    let args = ReportArgs {
+        dir: dir.clone(),
+        no_plots: false,
+    };
+    let (summary, plots) = report_command(&args).unwrap();
+    assert_eq!(plots.len(), 3);
+    assert_eq!(summary.wall_seconds, wall);
+    assert_eq!(report(&dir), before);
+    assert_eq!(
+        fs::read(dir.join("plots").join("min_ttc.svg")).unwrap(),
+        svg
+    );
+    let not_exp = tmp("not-an-experiment");
+    fs::create_dir_all(&not_exp).unwrap();
+    let err = report_command(&ReportArgs {
+        dir: not_exp.clone(),
+        no_plots: true,
+    })
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("not an experiment directory"),
+        "{err}"
+    );
+    for d in [dir, not_exp] {
+        fs::remove_dir_all(d).unwrap();
+    }
+}
