@@ -1,0 +1,305 @@
+//! Bad command lines and files, through the built `mergeplan` binary: each gets a short
+//! error on stderr (one `error:` line, no panic message, no backtrace) and the documented
+//! exit code: 2 for usage and configuration errors, 1 for runtime failures (ROBUSTNESS.md).
+//! Also: a `trials.csv` with a torn last line is repaired by `--resume`.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_mergeplan");
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "mergeplan-robust-cli-{}-{name}",
+        std::process::id()
+    ));
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Exit code `code`, exactly one `error:` line, which contains every one of `needles`, and
+/// nothing that looks like a panic or a backtrace.
+fn assert_error(o: &Output, code: i32, needles: &[&str]) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(code), "stderr: {err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("backtrace"),
+        "{err}"
+    );
+    let error_lines: Vec<&str> = err.lines().filter(|l| l.starts_with("error")).collect();
+    assert_eq!(error_lines.len(), 1, "{err}");
+    for n in needles {
+        assert!(error_lines[0].contains(n), "`{n}` not in: {err}");
+    }
+}
+
+/// A quick configuration: 2 trials per strategy, a small planner and filter.
+const SMALL: &str =
+    "[experiment]\ntrials = 2\n[planner]\nmax_queries = 20\n[filter]\nparticles = 50\n";
+
+fn write_small(dir: &Path) -> PathBuf {
+    let p = dir.join("small.toml");
+    fs::write(&p, SMALL).unwrap();
+    p
+}
+
+#[test]
+fn missing_config_file_is_a_usage_error() {
+    let d = tmp("missing");
+    let missing = d.join("nope.toml");
+    let m = missing.to_str().unwrap();
+    let o = run(&["run", "--strategy", "fixed0", "--c", "0.5", "--config", m]);
+    assert_error(&o, 2, &["nope.toml"]);
+    let out = d.join("out");
+    let o = run(&["experiment", "--config", m, "--out", out.to_str().unwrap()]);
+    assert_error(&o, 2, &["nope.toml"]);
+    assert!(
+        !out.exists(),
+        "nothing may be written for a bad configuration"
+    );
+    fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn invalid_configuration_values_are_usage_errors_naming_the_field() {
+    let d = tmp("badcfg");
+    let cases = [
+        ("[world]\ndt = nan\n", vec!["world.dt", "NaN"]),
+        (
+            "[filter]\nparticles = 0\n",
+            vec!["filter.particles = 0", "1 ..= 10000000"],
+        ),
+        (
+            "[scenario.ego]\njerk_min = 0.7\n",
+            vec!["scenario.ego.jerk_min = 0.7"],
+        ),
+        (
+            "[experiment]\nc_values = [2.0]\n",
+            vec!["experiment.c_values", "[0, 1]"],
+        ),
+    ];
+    for (i, (text, needles)) in cases.iter().enumerate() {
+        let p = d.join(format!("c{i}.toml"));
+        fs::write(&p, text).unwrap();
+        let c = p.to_str().unwrap();
+        let o = run(&["run", "--strategy", "fixed0", "--c", "0.5", "--config", c]);
+        assert_error(&o, 2, needles);
+        let out = d.join(format!("out{i}"));
+        let o = run(&["experiment", "--config", c, "--out", out.to_str().unwrap()]);
+        assert_error(&o, 2, needles);
+        assert!(!out.exists());
+    }
+    fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn unknown_key_and_syntax_error_are_usage_errors_with_position() {
+    let d = tmp("syntax");
+    let p = d.join("typo.toml");
+    fs::write(&p, "[planner]\nmax_querys = 5\n").unwrap();
+    let o = run(&[
+        "run",
+        "--strategy",
+        "fixed0",
+        "--c",
+        "0",
+        "--config",
+        p.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("line 2, column 1"), "{err}");
+    assert!(err.contains("did you mean `max_queries`?"), "{err}");
+    assert!(!err.contains("panicked"));
+    let p = d.join("syntax.toml");
+    fs::write(&p, "[planner]\nmax_queries = = 5\n").unwrap();
+    let o = run(&[
+        "run",
+        "--strategy",
+        "fixed0",
+        "--c",
+        "0",
+        "--config",
+        p.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("line 2, column"), "{}", stderr(&o));
+    fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn bad_command_line_values_are_usage_errors() {
+    let d = tmp("args");
+    let cfg = write_small(&d);
+    let c = cfg.to_str().unwrap();
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    for (shard, why) in [
+        ("0/3", "K is 0"),
+        ("4/3", "K is larger than N"),
+        ("1/0", "N is 0"),
+        ("abc", "no `/`"),
+        ("1/x", "N is not"),
+    ] {
+        let r = run(&["experiment", "--config", c, "--out", o, "--shard", shard]);
+        assert_error(&r, 2, &[shard, why]);
+    }
+    let r = run(&["experiment", "--config", c, "--out", o, "--threads", "0"]);
+    assert_error(&r, 2, &["--threads", "0"]);
+    let r = run(&["experiment", "--config", c, "--out", o, "--threads=-2"]);
+    assert_error(&r, 2, &["--threads"]);
+    let r = run(&[
+        "experiment",
+        "--config",
+        c,
+        "--out",
+        o,
+        "--resume",
+        "--force",
+    ]);
+    assert_error(&r, 2, &["--resume"]);
+    let r = run(&["run", "--strategy", "fixed0", "--c", "1.5"]);
+    assert_error(&r, 2, &["--c = 1.5", "[0, 1]"]);
+    let r = run(&["run", "--strategy", "fixed0", "--c", "nan"]);
+    assert_error(&r, 2, &["NaN"]);
+    let r = run(&["run", "--strategy", "fixed2", "--c", "0"]);
+    assert_error(&r, 2, &["fixed2"]);
+    assert!(!out.exists(), "no run may start on a bad command line");
+    fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn existing_output_directory_needs_resume_or_force() {
+    let d = tmp("existing");
+    let cfg = write_small(&d);
+    let c = cfg.to_str().unwrap();
+    let out = d.join("out");
+    fs::create_dir_all(&out).unwrap();
+    fs::write(out.join("notes.txt"), "mine").unwrap();
+    let o = out.to_str().unwrap();
+    let r = run(&["experiment", "--config", c, "--out", o, "--no-plots"]);
+    assert_error(&r, 2, &["already exists", "--resume", "--force"]);
+    assert_eq!(fs::read_dir(&out).unwrap().count(), 1, "nothing written");
+    // --force starts over and leaves files it does not own alone.
+    let r = run(&[
+        "experiment",
+        "--config",
+        c,
+        "--out",
+        o,
+        "--no-plots",
+        "--force",
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    assert_eq!(fs::read_to_string(out.join("notes.txt")).unwrap(), "mine");
+    fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn unwritable_output_directory_is_a_runtime_error() {
+    let d = tmp("unwritable");
+    let cfg = write_small(&d);
+    let c = cfg.to_str().unwrap();
+    // A regular file where the directory should go: no directory can be made there
+    // (works as root too, unlike permission bits).
+    let blocker = d.join("file");
+    fs::write(&blocker, "x").unwrap();
+    let out = blocker.join("out");
+    let r = run(&[
+        "experiment",
+        "--config",
+        c,
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+    ]);
+    assert_error(&r, 1, &["file/out"]);
+    let r = run(&[
+        "run",
+        "--strategy",
+        "fixed0",
+        "--c",
+        "0",
+        "--config",
+        c,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_error(&r, 1, &["file/out"]);
+    fs::remove_dir_all(d).unwrap();
+}
+
+fn parse_rows(path: &Path) -> Vec<mergeplan::record::TrialRecord> {
+    let text = fs::read_to_string(path).unwrap();
+    assert!(text.is_empty() || text.ends_with('\n'), "torn last line");
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    r.deserialize()
+        .map(|row| row.expect("every row parses"))
+        .collect()
+}
+
+#[test]
+fn torn_last_line_is_repaired_on_resume() {
+    let d = tmp("torn");
+    let cfg = write_small(&d);
+    let c = cfg.to_str().unwrap();
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    let r = run(&["experiment", "--config", c, "--out", o, "--no-plots"]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let trials = out.join("trials.csv");
+    let complete = fs::read_to_string(&trials).unwrap();
+    let rows = parse_rows(&trials);
+    assert_eq!(rows.len(), 10);
+    // Keep the header and 4 rows, then half of the 5th: what a crash mid-write leaves.
+    let lines: Vec<&str> = complete.lines().collect();
+    let mut torn = lines[..5].join("\n");
+    torn.push('\n');
+    torn.push_str(&lines[5][..lines[5].len() / 2]);
+    fs::write(&trials, &torn).unwrap();
+    // Without --resume the directory is refused; with it the torn line is cut off and the
+    // missing trials are run again.
+    let r = run(&["experiment", "--config", c, "--out", o, "--no-plots"]);
+    assert_eq!(r.status.code(), Some(2));
+    let r = run(&[
+        "experiment",
+        "--config",
+        c,
+        "--out",
+        o,
+        "--no-plots",
+        "--resume",
+    ]);
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    assert!(stdout.contains("repaired a torn last line"), "{stdout}");
+    assert!(stdout.contains("4 already done, 6 run now"), "{stdout}");
+    let mut again = parse_rows(&trials);
+    let mut first = rows;
+    let key = |r: &mergeplan::record::TrialRecord| (r.strategy, r.trial_id);
+    again.sort_by_key(key);
+    first.sort_by_key(key);
+    // Same trials with the same outcomes (planning times are wall clock).
+    for (a, b) in again.iter_mut().zip(first.iter_mut()) {
+        a.plan_ms_median = 0.0;
+        a.plan_ms_max = 0.0;
+        b.plan_ms_median = 0.0;
+        b.plan_ms_max = 0.0;
+    }
+    assert_eq!(again, first);
+    fs::remove_dir_all(d).unwrap();
+}
