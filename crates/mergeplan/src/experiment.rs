@@ -1131,8 +1131,8 @@ pub struct ExperimentArgs {
     /// Skip the plots.
     #[arg(long)]
     pub no_plots: bool,
-    /// Run the synthetic stand-in trial ([`synthetic_trial`]) instead of the simulation:
-    /// tests a study's layout, sharding, resume and merge in seconds. Marked in config.toml.
+    /// Run a synthetic stand-in trial instead of the simulation (no model is run): tests a
+    /// study's layout, sharding, resume and merge in seconds. Marked in config.toml.
     #[arg(long)]
     pub dry_run: bool,
 }
