@@ -1,8 +1,14 @@
 //! `pomdp-bench`: plays episodes of a classic problem with an online solver and reports the
 //! mean discounted return and the planning speed as one JSON line.
 //!
-//! Each episode re-plans at every step (`pomdp::simulate`, a fresh tree per step) with the
-//! bootstrap particle filter as belief updater. Episode i uses its own world and agent
+//! Each episode re-plans at every step. Without tree reuse (`pomdp::simulate`) every step
+//! plans a fresh tree with the bootstrap particle filter as belief updater. With
+//! `--reuse-tree true` (POMCP only; the default under `--rules pomdp-py`, as in pomdp-py)
+//! the tree is kept after each real step (`Pomcp::advance`) and the belief is the set of
+//! particles that passed through the new root, topped up to `--particles` with copies of
+//! survivors (`ParticleSet::reinvigorate`); when the real history was never simulated
+//! (particle deprivation) the tree starts afresh and the belief is updated by rejection
+//! (each particle stepped once, kept if its observation matches; unchanged if none does). Episode i uses its own world and agent
 //! seeds derived from `--seed` and i, so results do not depend on `--threads` (episodes run
 //! in parallel with rayon). `sims_per_second` is the sum of tree queries over the sum of
 //! planning wall time, both measured inside each planning call: with `--threads 1` (the
@@ -19,8 +25,8 @@ use pomdp::problems::rocksample::{
 };
 use pomdp::problems::{SimpleLightDark, Tiger, TigerAction};
 use pomdp::solvers::{
-    LeafEstimator, PlanInfo, PolicyRollout, Pomcp, PomcpConfig, Pomcpow, PomcpowConfig,
-    RandomRollout, ValueFunction, Widening,
+    ActionPrior, LeafEstimator, ParticleSet, PlanInfo, PolicyRollout, Pomcp, PomcpConfig, Pomcpow,
+    PomcpowConfig, RandomRollout, ValueFunction, Widening,
 };
 use pomdp::{ObservationModel, ParticleBelief, Planner, Policy, Pomdp, Step, simulate};
 use rand::{Rng, SeedableRng};
@@ -113,6 +119,11 @@ struct Args {
     /// Problem and planner rules.
     #[arg(long, value_enum, default_value = "standard")]
     rules: Rules,
+    /// POMCP: keep the search tree after each real step and take the belief from the
+    /// particles in it, reinvigorated to --particles (pomdp-py's POMCP). Default: true under
+    /// --rules pomdp-py with POMCP, false otherwise.
+    #[arg(long)]
+    reuse_tree: Option<bool>,
     /// Worker threads for episodes (each episode plans single-threaded).
     #[arg(long, default_value_t = 1)]
     threads: usize,
@@ -140,6 +151,7 @@ struct Settings {
     max_steps: usize,
     k_obs: f64,
     alpha_obs: f64,
+    reuse_tree: bool,
 }
 
 impl Settings {
@@ -220,7 +232,11 @@ impl Settings {
             max_steps: a.max_steps.unwrap_or(d.6),
             k_obs: a.k_obs.unwrap_or(d.7),
             alpha_obs: a.alpha_obs.unwrap_or(d.8),
+            reuse_tree: a.reuse_tree.unwrap_or(pp && a.solver == SolverName::Pomcp),
         };
+        if s.reuse_tree && a.solver != SolverName::Pomcp {
+            bail!("--reuse-tree true is available for --solver pomcp only");
+        }
         if s.leaf == Leaf::Mdp && a.problem != Lightdark {
             bail!("--leaf mdp is available for lightdark only");
         }
@@ -348,6 +364,9 @@ struct Episode {
     model_steps: u64,
     recoveries: u64,
     resamples: u64,
+    /// Tree reuse: steps where the real history was not in the tree (or no particle
+    /// reached it).
+    deprived: u64,
 }
 
 /// SplitMix64 finaliser over (master seed, episode, stream): decorrelated per-episode seeds.
@@ -449,7 +468,90 @@ where
                     model_steps: metered.model_steps,
                     recoveries: filter.stats().recoveries,
                     resamples: filter.stats().resamples,
+                    deprived: 0,
                 }
+            })
+            .collect()
+    });
+    Ok(out)
+}
+
+/// Runs all episodes with POMCP tree reuse (see the module doc); `make` builds the planner
+/// for the episode's counted model.
+fn run_reuse<M, E, P, F>(model: &M, args: &Args, set: &Settings, make: F) -> Result<Vec<Episode>>
+where
+    M: Pomdp + Scoring + Clone + Sync,
+    M::Obs: PartialEq,
+    M::Action: PartialEq,
+    E: LeafEstimator<Counted<M>>,
+    P: ActionPrior<Counted<M>>,
+    F: Fn(&Counted<M>) -> Result<Pomcp<Counted<M>, E, P>> + Sync,
+{
+    if set.particles == 0 {
+        bail!("--particles = 0 is out of range (allowed: >= 1)");
+    }
+    let probe = Counted {
+        inner: model.clone(),
+        steps: Cell::new(0),
+    };
+    make(&probe)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()?;
+    let n = set.particles;
+    let pp = args.rules == Rules::PomdpPy;
+    let out = pool.install(|| {
+        (0..args.episodes as u64)
+            .into_par_iter()
+            .map(|i| {
+                let counted = Counted {
+                    inner: model.clone(),
+                    steps: Cell::new(0),
+                };
+                let mut planner = make(&counted).expect("validated above");
+                let mut world = Xoshiro256PlusPlus::seed_from_u64(derive_seed(args.seed, i, 1));
+                let mut agent = Xoshiro256PlusPlus::seed_from_u64(derive_seed(args.seed, i, 2));
+                let mut state = model.initial_state(&mut world);
+                let mut belief =
+                    ParticleSet::new((0..n).map(|_| model.initial_state(&mut agent)).collect())
+                        .expect("n >= 1");
+                let mut survivors = Vec::with_capacity(n);
+                let gamma = model.discount();
+                let (mut disc, mut ep) = (1.0, Episode::default());
+                for _ in 0..set.max_steps {
+                    if model.is_terminal(&state) {
+                        break;
+                    }
+                    let before = counted.steps.get();
+                    let (a, info) = planner.plan(&counted, &belief, &mut agent);
+                    ep.model_steps += counted.steps.get() - before;
+                    ep.queries += info.iterations;
+                    ep.plan_time += info.elapsed.as_secs_f64();
+                    let step = model.step(&state, &a, &mut world);
+                    ep.ret += disc * step.reward;
+                    disc *= gamma;
+                    ep.steps += 1;
+                    if pp && model.ends_score(&a) {
+                        break; // the score ends here; pomdp-py's loop stops too
+                    }
+                    state = step.state;
+                    if planner.advance(&counted, &a, &step.obs)
+                        && belief.reinvigorate(planner.root_particles(), n, &mut agent)
+                    {
+                        continue;
+                    }
+                    ep.deprived += 1;
+                    planner.reset();
+                    survivors.clear();
+                    for s in belief.particles() {
+                        let st = model.step(s, &a, &mut agent);
+                        if st.obs == step.obs {
+                            survivors.push(st.state);
+                        }
+                    }
+                    belief.reinvigorate(&survivors, n, &mut agent);
+                }
+                ep
             })
             .collect()
     });
@@ -464,6 +566,7 @@ fn pomcp_config(args: &Args, set: &Settings) -> PomcpConfig {
         max_depth: Some(set.max_depth),
         max_queries: Some(args.sims),
         max_time: None,
+        keep_particles: set.reuse_tree,
         ..PomcpConfig::default()
     }
 }
@@ -501,6 +604,9 @@ where
     E: LeafEstimator<Counted<M>>,
 {
     match args.solver {
+        SolverName::Pomcp if set.reuse_tree => run_reuse(model, args, set, |m| {
+            Ok(Pomcp::new(m, pomcp_config(args, set))?.with_estimator(leaf()))
+        }),
         SolverName::Pomcp => run_all(model, args, set, |m| {
             let p = Pomcp::new(m, pomcp_config(args, set))?.with_estimator(leaf());
             Ok((hook(), p))
@@ -595,6 +701,18 @@ fn rocksample(rs: &RockSample, args: &Args, set: &Settings) -> Result<Vec<Episod
     macro_rules! go {
         ($leaf:expr) => {
             match (args.solver, args.rules) {
+                (SolverName::Pomcp, Rules::Standard) if set.reuse_tree => {
+                    run_reuse(rs, args, set, |m| {
+                        Ok(Pomcp::new(m, pomcp_config(args, set))?
+                            .with_estimator($leaf)
+                            .with_prior(rock_prior(set.prior)))
+                    })
+                }
+                (SolverName::Pomcp, Rules::PomdpPy) if set.reuse_tree => {
+                    run_reuse(rs, args, set, |m| {
+                        Ok(Pomcp::new(m, pomcp_config(args, set))?.with_estimator($leaf))
+                    })
+                }
                 (SolverName::Pomcp, Rules::Standard) => run_all(rs, args, set, |m| {
                     let p = Pomcp::new(m, pomcp_config(args, set))?
                         .with_estimator($leaf)
@@ -640,6 +758,7 @@ fn report(args: &Args, set: &Settings, eps: &[Episode], seconds: f64) {
     let steps: usize = eps.iter().map(|e| e.steps).sum();
     let recoveries: u64 = eps.iter().map(|e| e.recoveries).sum();
     let resamples: u64 = eps.iter().map(|e| e.resamples).sum();
+    let deprived: u64 = eps.iter().map(|e| e.deprived).sum();
     let problem = args
         .problem
         .to_possible_value()
@@ -693,6 +812,8 @@ fn report(args: &Args, set: &Settings, eps: &[Episode], seconds: f64) {
         "mean_steps": steps as f64 / n,
         "filter_resamples": resamples,
         "filter_recoveries": recoveries,
+        "reuse_tree": set.reuse_tree,
+        "tree_deprivations": deprived,
     });
     if args.json {
         println!("{v}");
@@ -700,7 +821,8 @@ fn report(args: &Args, set: &Settings, eps: &[Episode], seconds: f64) {
         println!(
             "{problem} {solver} rules={rules} sims/step={} episodes={} return={mean:.3} +- {stderr:.3} (se) \
              95% [{:.3}, {:.3}] sims/s={:.0} steps/s={:.0} depth={} c={} leaf={leaf} prior={} \
-             particles={} wall={seconds:.1}s recoveries={recoveries}",
+             particles={} reuse_tree={} wall={seconds:.1}s recoveries={recoveries} \
+             deprived={deprived}",
             args.sims,
             eps.len(),
             mean - 1.96 * stderr,
@@ -711,6 +833,7 @@ fn report(args: &Args, set: &Settings, eps: &[Episode], seconds: f64) {
             set.exploration,
             set.prior,
             set.particles,
+            set.reuse_tree,
         );
     }
 }

@@ -39,7 +39,7 @@
 mod pomcp;
 mod pomcpow;
 
-pub use pomcp::{Pomcp, PomcpConfig};
+pub use pomcp::{NodeStats, ParticleSet, Pomcp, PomcpConfig};
 pub use pomcpow::{Pomcpow, PomcpowConfig, Widening};
 
 use crate::model::{Policy, Pomdp};
