@@ -129,6 +129,11 @@ pub enum LeafKind {
     /// Roll out with the jerk that brings the acceleration back to 0 as fast as the jerk
     /// limits allow, then holds it (a cruise-at-current-speed policy).
     Relax,
+    /// Commit to the current direction: full jerk in the sign of the ego's acceleration
+    /// until |a| reaches `planner.commit_accel` (while the ego has not merged), then relax.
+    /// Values a branch that starts accelerating (or braking) as if it kept at it, which
+    /// is what escaping ahead of (or dropping behind) a non-yielding T takes.
+    Commit,
     /// Roll out uniformly random jerks from the action set.
     Random,
     /// No leaf estimate (0).
@@ -175,6 +180,14 @@ pub struct PlannerConfig {
     pub actions: Vec<f64>,
     /// Leaf estimator.
     pub leaf: LeafKind,
+    /// Margin added to `reward.d_safety` in the planner's reward only, m: the planner
+    /// otherwise plans to pass exactly at d_safety, and the world's model mismatch
+    /// (drawn driver parameters, noise, actuator lag) then crosses it.
+    pub safety_margin: f64,
+    /// Acceleration magnitude the `commit` rollout ramps to, m/s^2.
+    pub commit_accel: f64,
+    /// |a| below which the `commit` rollout treats the ego as not committed, m/s^2.
+    pub commit_deadband: f64,
     /// Final action rule.
     pub final_action: FinalActionKind,
     /// Position noise of the planner's generated observations, m (0 = exact).
@@ -206,7 +219,10 @@ impl Default for PlannerConfig {
             k_a: 2.0,
             alpha_a: 0.3,
             actions: vec![-0.6, -0.3, 0.0, 0.3, 0.6],
-            leaf: LeafKind::Relax,
+            leaf: LeafKind::Commit,
+            safety_margin: 2.0,
+            commit_accel: 2.0,
+            commit_deadband: 0.05,
             final_action: FinalActionKind::BestQ,
             obs_position_std: 0.3,
             obs_speed_std: 0.2,
@@ -276,6 +292,24 @@ impl PlannerConfig {
             self.alpha_a,
             (0.0..=1.0).contains(&self.alpha_a),
             "[0, 1]",
+        )?;
+        range(
+            &p("safety_margin"),
+            self.safety_margin,
+            (0.0..=100.0).contains(&self.safety_margin),
+            "[0, 100]",
+        )?;
+        range(
+            &p("commit_accel"),
+            self.commit_accel,
+            (0.0..=50.0).contains(&self.commit_accel),
+            "[0, 50]",
+        )?;
+        range(
+            &p("commit_deadband"),
+            self.commit_deadband,
+            (0.0..=50.0).contains(&self.commit_deadband),
+            "[0, 50]",
         )?;
         if self.actions.is_empty() {
             return bad(&p("actions"), "[]", "at least one jerk");

@@ -15,7 +15,9 @@
 //!   same function the world runs with its fidelity features off. `c` does not change.
 //! - Reward `r(s, a, s')` = the paper's `R(s')` ([`traffic::config::RewardConfig::reward`])
 //!   on the state reached: `-l1 |v_E - v_ref| - l2 |a_E| - l3 1[dist(E, T) < d_safety]`,
-//!   with `a_E` the commanded acceleration and `dist` the Euclidean centre distance.
+//!   with `a_E` the commanded acceleration and `dist` the Euclidean centre distance. The
+//!   planner's instance uses `d_safety + planner.safety_margin` (default margin 2 m) so that
+//!   it does not plan to pass exactly at the world's threshold.
 //! - Terminal: the ego is `end_past_merge` metres past the merge point (the world's end).
 //! - Observation [`MergeObs`]: path positions and speeds of E, T, L with independent
 //!   Gaussian noise (`obs_noise`; a standard deviation of 0 draws nothing), and the ego's own
@@ -183,7 +185,7 @@ pub struct MergePomdp {
 impl MergePomdp {
     /// The planner's model: observation noise and likelihood from `[planner]`.
     pub fn for_planner(cfg: &Config) -> Result<Self, ConfigError> {
-        Self::build(
+        let mut m = Self::build(
             cfg,
             Noise {
                 position_std: cfg.planner.obs_position_std,
@@ -193,7 +195,9 @@ impl MergePomdp {
                 position_std: cfg.planner.likelihood_position_std,
                 speed_std: cfg.planner.likelihood_speed_std,
             },
-        )
+        )?;
+        m.reward.d_safety += cfg.planner.safety_margin;
+        Ok(m)
     }
 
     /// The estimator's model: no observation noise (the filter never uses generated

@@ -95,6 +95,10 @@ impl Belief<MergeState> for RootBelief<'_> {
 pub struct MergeLeaf {
     /// The rollout policy.
     pub kind: LeafKind,
+    /// `commit`: the acceleration magnitude to ramp to, m/s^2.
+    pub commit_accel: f64,
+    /// `commit`: |a| below which the ego is not committed, m/s^2.
+    pub commit_deadband: f64,
 }
 
 impl MergeLeaf {
@@ -105,6 +109,16 @@ impl MergeLeaf {
             LeafKind::Relax => {
                 let lim = &m.scene_model.limits;
                 (-s.scene.ego.a / m.dt).clamp(lim.jerk_min, lim.jerk_max)
+            }
+            LeafKind::Commit => {
+                let lim = &m.scene_model.limits;
+                let a = s.scene.ego.a;
+                if s.scene.ego.s < 0.0 && a.abs() > self.commit_deadband {
+                    let target = self.commit_accel.copysign(a);
+                    ((target - a) / m.dt).clamp(lim.jerk_min, lim.jerk_max)
+                } else {
+                    (-a / m.dt).clamp(lim.jerk_min, lim.jerk_max)
+                }
             }
             LeafKind::Random => {
                 let acts = m.actions();
@@ -194,6 +208,8 @@ impl Agent {
                 cfg.planner.pomcpow(),
                 MergeLeaf {
                     kind: cfg.planner.leaf,
+                    commit_accel: cfg.planner.commit_accel,
+                    commit_deadband: cfg.planner.commit_deadband,
                 },
                 NoPrior,
             )?)

@@ -9,7 +9,29 @@ use mergeplan::trial::{TrialOutcome, run_trial};
 use rayon::prelude::*;
 use traffic::metrics::wilson_interval;
 
-const SEEDS: u64 = 50;
+/// Seeds per (strategy, c); `MERGE_SEEDS` overrides (for quick tuning runs).
+fn seeds() -> u64 {
+    std::env::var("MERGE_SEEDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(50)
+}
+
+/// The configuration: defaults, or the file named by `MERGE_CONFIG`.
+fn config() -> Config {
+    match std::env::var("MERGE_CONFIG") {
+        Ok(p) => Config::from_toml_str(&std::fs::read_to_string(p).unwrap()).unwrap(),
+        Err(_) => Config::default(),
+    }
+}
+
+/// Strategies of the table; `MERGE_STRATEGIES=oracle,fixed0` restricts it.
+fn strategies() -> Vec<StrategyName> {
+    match std::env::var("MERGE_STRATEGIES") {
+        Ok(s) => s.split(',').map(|x| x.parse().unwrap()).collect(),
+        Err(_) => StrategyName::ALL.to_vec(),
+    }
+}
 const Z95: f64 = 1.959964;
 
 fn seed_of(k: u64) -> u64 {
@@ -17,7 +39,7 @@ fn seed_of(k: u64) -> u64 {
 }
 
 fn run_many(cfg: &Config, strategy: StrategyName, c: f64, trace: bool) -> Vec<TrialOutcome> {
-    (0..SEEDS)
+    (0..seeds())
         .into_par_iter()
         .map(|k| {
             let spec = TrialSpec {
@@ -46,7 +68,7 @@ fn rate(k: usize, n: usize) -> String {
 #[test]
 #[ignore]
 fn estimate_moves_to_the_right_side_before_the_merge_point() {
-    let cfg = Config::default();
+    let cfg = config();
     let mut worst = 1.0f64;
     for c in [0.0, 1.0] {
         let outs = run_many(&cfg, StrategyName::Learned, c, false);
@@ -82,13 +104,13 @@ fn estimate_moves_to_the_right_side_before_the_merge_point() {
 #[test]
 #[ignore]
 fn strategy_table() {
-    let cfg = Config::default();
+    let cfg = config();
     let mut plan_ms: Vec<f64> = Vec::new();
     let mut hb = std::collections::BTreeMap::new();
     println!(
         "strategy | c | hard brake (95 % Wilson) | collisions | time to merge mean (sd) | disc. return mean"
     );
-    for strategy in StrategyName::ALL {
+    for strategy in strategies() {
         for c in [0.0, 1.0] {
             let outs = run_many(&cfg, strategy, c, true);
             let n = outs.len();
@@ -122,6 +144,9 @@ fn strategy_table() {
         q(0.99),
         q(1.0)
     );
+    if hb.len() < 10 {
+        return;
+    }
     let r = |s, c| {
         let (k, n, _): (usize, usize, f64) = hb[&(s, c)];
         k as f64 / n as f64
@@ -141,7 +166,7 @@ fn strategy_table() {
 #[test]
 #[ignore]
 fn scenario_conflict_exists() {
-    let cfg = Config::default();
+    let cfg = config();
     let tc = traffic::config::TrafficConfig {
         scenario: cfg.scenario,
         world: cfg.world,
