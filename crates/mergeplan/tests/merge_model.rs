@@ -69,7 +69,8 @@ fn transition_matches_hand_calculation() {
 
 #[test]
 fn reward_matches_hand_calculation() {
-    let cfg = Config::default();
+    let mut cfg = Config::default();
+    cfg.planner.safety_margin = 0.0;
     let m = MergePomdp::for_planner(&cfg).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
     // Far apart: R = -|20.1 - 20| - |0.56|.
@@ -100,6 +101,12 @@ fn reward_matches_hand_calculation() {
     // Just outside d_safety (T 15.5 m behind, the lateral offset adds to it): no penalty.
     s.scene.trailing.s = -25.5;
     assert!((m.state_reward(&s) - (-3.0)).abs() < 1e-12);
+    // The planner's margin moves only the planner's threshold: 2 m more penalises it.
+    cfg.planner.safety_margin = 2.0;
+    let planner = MergePomdp::for_planner(&cfg).unwrap();
+    assert!((planner.state_reward(&s) - (-103.0)).abs() < 1e-12);
+    let filter_model = MergePomdp::for_filter(&cfg).unwrap();
+    assert!((filter_model.state_reward(&s) - (-3.0)).abs() < 1e-12);
     assert_eq!(m.discount(), 0.95);
 }
 
@@ -152,6 +159,8 @@ fn model_transition_equals_ideal_world_step() {
         ..Config::default()
     };
     cfg.world.safety.d_safety = cfg.reward.d_safety;
+    // The world's reward has no planning margin.
+    cfg.planner.safety_margin = 0.0;
     let m = MergePomdp::for_planner(&cfg).unwrap();
     let tc = TrafficConfig {
         scenario: cfg.scenario,
