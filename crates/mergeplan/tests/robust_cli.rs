@@ -227,7 +227,13 @@ fn unwritable_output_directory_is_a_runtime_error() {
         out.to_str().unwrap(),
         "--no-plots",
     ]);
-    assert_error(&r, 1, &["file/out"]);
+    assert_error(&r, 1, &["file/out: Not a directory"]);
+    assert_eq!(
+        stderr(&r).matches("Not a directory").count(),
+        1,
+        "{}",
+        stderr(&r)
+    );
     let r = run(&[
         "run",
         "--strategy",
@@ -239,7 +245,13 @@ fn unwritable_output_directory_is_a_runtime_error() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert_error(&r, 1, &["file/out"]);
+    assert_error(&r, 1, &["file/out: Not a directory"]);
+    assert_eq!(
+        stderr(&r).matches("Not a directory").count(),
+        1,
+        "{}",
+        stderr(&r)
+    );
     fs::remove_dir_all(d).unwrap();
 }
 
