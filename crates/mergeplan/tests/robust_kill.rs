@@ -161,6 +161,17 @@ fn killed_experiment_leaves_readable_rows_and_resume_completes_it() {
         done, reference,
         "resumed set differs from the uninterrupted run"
     );
+    // The estimation traces too: rows of trials that were in flight at a kill were dropped
+    // on resume and written again, once.
+    let sorted_lines = |dir: &Path| {
+        let text = fs::read_to_string(dir.join("estimates.csv")).unwrap();
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        lines.sort();
+        lines
+    };
+    let est = sorted_lines(&out);
+    assert!(est.len() > 80, "{} estimate rows", est.len());
+    assert_eq!(est, sorted_lines(&reference_dir));
     // The summary was written (atomically) and names the full set.
     let summary: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
