@@ -156,3 +156,30 @@ pub fn run_trial(
         filter_recoveries: agent.estimator().map_or(0, |e| e.recoveries()),
     })
 }
+
+impl From<TrialOutcome> for crate::experiment::TrialOutput {
+    fn from(o: TrialOutcome) -> Self {
+        crate::experiment::TrialOutput {
+            record: o.record,
+            estimates: o.estimates,
+        }
+    }
+}
+
+/// The trial function of the experiment runner: [`run_trial`] without the trace.
+///
+/// ```
+/// use mergeplan::config::Config;
+/// use mergeplan::record::{StrategyName, TrialSpec};
+/// let mut cfg = Config::default();
+/// cfg.planner.max_queries = 20;
+/// let spec = TrialSpec { strategy: StrategyName::Sidm, c_true: 0.0, trial_id: 0, seed: 1 };
+/// let out = mergeplan::trial::experiment_trial(&cfg, &spec).unwrap();
+/// assert_eq!(out.record.strategy, StrategyName::Sidm);
+/// ```
+pub fn experiment_trial(
+    cfg: &Config,
+    spec: &TrialSpec,
+) -> Result<crate::experiment::TrialOutput, TrialError> {
+    run_trial(cfg, spec, false).map(Into::into)
+}
