@@ -334,6 +334,19 @@ impl ScenarioConfig {
         self.trailing.validate(&join(p, "trailing"))?;
         self.lead.validate(&join(p, "lead"))?;
         self.jitter.validate(&join(p, "jitter"))?;
+        // A standing ego has an infinite time to merge, for which T cannot be placed on its
+        // intercept course: refuse it here rather than in some trials' initial draw.
+        if self.ego.speed <= self.jitter.ego_speed {
+            return Err(ConfigError::Inconsistent {
+                field: "scenario.ego.speed".into(),
+                value: self.ego.speed,
+                reason: format!(
+                    "must exceed scenario.jitter.ego_speed = {} so that every trial's ego \
+                     starts moving (a standing ego never reaches the merge point)",
+                    self.jitter.ego_speed
+                ),
+            });
+        }
         Ok(())
     }
 }
