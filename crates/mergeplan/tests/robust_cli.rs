@@ -91,6 +91,10 @@ fn invalid_configuration_values_are_usage_errors_naming_the_field() {
             "[experiment]\nc_values = [2.0]\n",
             vec!["experiment.c_values", "[0, 1]"],
         ),
+        (
+            "[scenario.ego]\nspeed = 0.0\n",
+            vec!["scenario.ego.speed = 0", "scenario.jitter.ego_speed"],
+        ),
     ];
     for (i, (text, needles)) in cases.iter().enumerate() {
         let p = d.join(format!("c{i}.toml"));

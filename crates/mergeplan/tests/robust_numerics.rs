@@ -6,7 +6,7 @@
 //!   next update through the propagation from that observation), the recovery runs;
 //!   `keep_previous` keeps what was learned, `reinitialize` restarts; planning goes on and
 //!   returns one of the configured jerks;
-//! - zero speeds: an ego that would start at 0 m/s is refused naming the field; a stopped
+//! - zero speeds: an ego that could start at 0 m/s is a configuration error; a stopped
 //!   lead car or an all-stopped observation plans and runs normally;
 //! - vehicles starting overlapped: the trial ends at t = 0 as a collision, with 0 steps;
 //! - a planner budget of 1 query runs 1 query per step; 0 without a time budget is a
@@ -326,13 +326,13 @@ fn zero_ego_speed_is_refused_naming_the_field() {
     cfg.scenario.jitter.ego_speed = 0.0;
     let err = run_trial(&cfg, &spec(StrategyName::Fixed0, 0.0, 1), false).unwrap_err();
     match &err {
-        TrialError::Spec {
-            source: traffic::error::ConfigError::Inconsistent { field, value, .. },
-            ..
-        } => assert_eq!((field.as_str(), *value), ("scenario.ego.speed", 0.0)),
+        TrialError::Config(mergeplan::config::ConfigError::Traffic(
+            traffic::error::ConfigError::Inconsistent { field, value, .. },
+        )) => assert_eq!((field.as_str(), *value), ("scenario.ego.speed", 0.0)),
         other => panic!("{other:?}"),
     }
     assert!(err.to_string().contains("scenario.ego.speed = 0"), "{err}");
+    assert!(Config::from_toml_str("[scenario.ego]\nspeed = 0.5").is_err());
 }
 
 #[test]

@@ -117,18 +117,29 @@ fn all_speeds_zero_never_merges_and_returns_the_closed_form() {
 
 #[test]
 fn zero_ego_speed_in_the_configuration_is_refused_by_name() {
-    // With no jitter the ego would start at 0 m/s: an infinite time to merge, for which T
-    // cannot be placed. World::new refuses it naming the field.
-    let mut cfg = TrafficConfig::default();
-    cfg.scenario.ego.speed = 0.0;
-    cfg.scenario.jitter.ego_speed = 0.0;
-    let e = World::new(&cfg, 0.5, 1).unwrap_err();
-    match &e {
-        ConfigError::Inconsistent { field, value, .. } => {
-            assert_eq!((field.as_str(), *value), ("scenario.ego.speed", 0.0))
+    // An ego that could start at 0 m/s (speed not above its jitter) would have an infinite
+    // time to merge, for which T cannot be placed: the configuration is refused, naming
+    // the field, before any trial.
+    for (speed, jitter) in [(0.0, 0.0), (0.5, 1.0), (1.0, 1.0)] {
+        let mut cfg = TrafficConfig::default();
+        cfg.scenario.ego.speed = speed;
+        cfg.scenario.jitter.ego_speed = jitter;
+        for e in [
+            cfg.validate().unwrap_err(),
+            World::new(&cfg, 0.5, 1).unwrap_err(),
+        ] {
+            match &e {
+                ConfigError::Inconsistent { field, value, .. } => {
+                    assert_eq!((field.as_str(), *value), ("scenario.ego.speed", speed))
+                }
+                other => panic!("{other:?}"),
+            }
         }
-        other => panic!("{other:?}"),
     }
+    let mut cfg = TrafficConfig::default();
+    cfg.scenario.ego.speed = 1.01;
+    cfg.scenario.jitter.ego_speed = 1.0;
+    World::new(&cfg, 0.5, 1).unwrap();
 }
 
 #[test]
