@@ -535,6 +535,9 @@ where
                         break; // the score ends here; pomdp-py's loop stops too
                     }
                     state = step.state;
+                    if model.is_terminal(&state) {
+                        break; // no tree node below a terminal state; nothing left to plan
+                    }
                     if planner.advance(&counted, &a, &step.obs)
                         && belief.reinvigorate(planner.root_particles(), n, &mut agent)
                     {

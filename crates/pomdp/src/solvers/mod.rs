@@ -6,8 +6,10 @@
 //! error ([`SolverConfigError`]).
 //!
 //! Both solvers keep their search tree in flat `Vec`s of small node structs addressed by
-//! `u32` ids. The vectors are cleared, not freed, at the start of every planning call, so
-//! once the tree has reached its working size a call allocates only its [`PlanInfo`]. Every
+//! `u32` ids. The vectors are cleared, not freed, at the start of every planning call (unless
+//! [`Pomcp::advance`] kept the subtree of the real history, copied into a second arena that
+//! is swapped in), so once the tree has reached its working size a call allocates only its
+//! [`PlanInfo`]. Every
 //! random draw comes from the `rng` handed to [`Planner::plan`](crate::Planner::plan): with
 //! a query budget (and no time budget) the same seed gives the same action and the same
 //! record, bit for bit.
