@@ -823,7 +823,19 @@ mod docs {
         ),
         (
             "planner.leaf",
-            "leaf estimate: \"relax\" (rollout steering a to 0), \"hold\" (jerk 0), \"random\", \"zero\"",
+            "leaf estimate, a rollout to the depth cap: \"commit\" (ramp the acceleration in its sign to commit_accel until merged, then relax), \"relax\" (steer a to 0), \"hold\" (jerk 0), \"random\", \"zero\"",
+        ),
+        (
+            "planner.safety_margin",
+            "added to reward.d_safety in the planner's reward only (robustness to model mismatch), m; [0, 100]",
+        ),
+        (
+            "planner.commit_accel",
+            "acceleration magnitude the commit rollout ramps to, m/s^2; [0, 50]",
+        ),
+        (
+            "planner.commit_deadband",
+            "|a| below which the commit rollout relaxes instead, m/s^2; [0, 50]",
         ),
         (
             "planner.final_action",
