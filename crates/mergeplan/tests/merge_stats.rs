@@ -34,8 +34,13 @@ fn strategies() -> Vec<StrategyName> {
 }
 const Z95: f64 = 1.959964;
 
+/// Trial k's seed: the experiment's (SplitMix64 of 2026, or of `MERGE_SEED_BASE`).
 fn seed_of(k: u64) -> u64 {
-    mergeplan::experiment::splitmix64(2026, k)
+    let base = std::env::var("MERGE_SEED_BASE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2026);
+    mergeplan::experiment::splitmix64(base, k)
 }
 
 fn run_many(cfg: &Config, strategy: StrategyName, c: f64, trace: bool) -> Vec<TrialOutcome> {
