@@ -220,3 +220,76 @@ fn same_seed_same_results_with_reuse() {
     let (_, i3, _) = episode(8, 10, 12);
     assert!(!i1[0].same_search(&i3[0]));
 }
+
+/// One action, one observation, reward 1 per step: a chain whose every simulation is
+/// countable by hand. Counts `step` calls.
+struct Chain {
+    steps: std::cell::Cell<u64>,
+}
+
+impl Pomdp for Chain {
+    type State = u32;
+    type Action = u8;
+    type Obs = ();
+    fn discount(&self) -> f64 {
+        0.5
+    }
+    fn initial_state<R: rand::Rng + ?Sized>(&self, _: &mut R) -> u32 {
+        0
+    }
+    fn step<R: rand::Rng + ?Sized>(&self, s: &u32, _: &u8, _: &mut R) -> pomdp::Step<u32, ()> {
+        self.steps.set(self.steps.get() + 1);
+        pomdp::Step {
+            state: s + 1,
+            obs: (),
+            reward: 1.0,
+        }
+    }
+    fn actions(&self) -> &[u8] {
+        &[0]
+    }
+}
+
+#[test]
+fn extra_tree_step_follows_pomdp_py_depth_convention() {
+    // Depth cap d = 3, n = 10 simulations down a chain. Simulation k (1-based) creates the
+    // node at depth k and rolls out d - k steps, so the first d simulations take d steps
+    // each; from then on every path runs through existing nodes at depths 0..=d: d + 1 steps
+    // (pomdp-py) instead of d (ours by default, where nodes stop at depth d - 1).
+    let (d, n) = (3u64, 10u64);
+    for (extra, steps, sim_return) in [
+        (false, n * d, vec![1.75; 10]),
+        (true, d * d + (n - d) * (d + 1), {
+            let mut v = vec![1.75; 3];
+            v.extend([1.875; 7]);
+            v
+        }),
+    ] {
+        let chain = Chain {
+            steps: std::cell::Cell::new(0),
+        };
+        let cfg = PomcpConfig {
+            eps: None,
+            max_depth: Some(d as usize),
+            max_queries: Some(n),
+            extra_tree_step: extra,
+            ..Default::default()
+        };
+        let mut p = Pomcp::new(&chain, cfg).unwrap();
+        let (_, info) = p.plan(
+            &chain,
+            &pomdp::solvers::ParticleSet::new(vec![0u32]).unwrap(),
+            &mut rng(1),
+        );
+        assert_eq!(chain.steps.get(), steps, "extra = {extra}");
+        assert_eq!(info.tree_depth, if extra { 3 } else { 2 });
+        // Q(root) is the mean of the returns 1 + 1/2 + 1/4 (= 1.75) and, for the paths of
+        // d + 1 steps, 1.875.
+        let mean = sim_return.iter().sum::<f64>() / n as f64;
+        assert!(
+            (info.root[0].q - mean).abs() < 1e-12,
+            "{} vs {mean}",
+            info.root[0].q
+        );
+    }
+}

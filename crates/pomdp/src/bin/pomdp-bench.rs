@@ -124,6 +124,10 @@ struct Args {
     /// --rules pomdp-py with POMCP, false otherwise.
     #[arg(long)]
     reuse_tree: Option<bool>,
+    /// POMCP: pomdp-py's depth convention, in-tree paths may take one step beyond
+    /// --max-depth (`PomcpConfig::extra_tree_step`). Default: true under --rules pomdp-py.
+    #[arg(long)]
+    extra_tree_step: Option<bool>,
     /// Worker threads for episodes (each episode plans single-threaded).
     #[arg(long, default_value_t = 1)]
     threads: usize,
@@ -152,6 +156,7 @@ struct Settings {
     k_obs: f64,
     alpha_obs: f64,
     reuse_tree: bool,
+    extra_tree_step: bool,
 }
 
 impl Settings {
@@ -233,6 +238,7 @@ impl Settings {
             k_obs: a.k_obs.unwrap_or(d.7),
             alpha_obs: a.alpha_obs.unwrap_or(d.8),
             reuse_tree: a.reuse_tree.unwrap_or(pp && a.solver == SolverName::Pomcp),
+            extra_tree_step: a.extra_tree_step.unwrap_or(pp),
         };
         if s.reuse_tree && a.solver != SolverName::Pomcp {
             bail!("--reuse-tree true is available for --solver pomcp only");
@@ -570,6 +576,7 @@ fn pomcp_config(args: &Args, set: &Settings) -> PomcpConfig {
         max_queries: Some(args.sims),
         max_time: None,
         keep_particles: set.reuse_tree,
+        extra_tree_step: set.extra_tree_step,
         ..PomcpConfig::default()
     }
 }
@@ -817,6 +824,7 @@ fn report(args: &Args, set: &Settings, eps: &[Episode], seconds: f64) {
         "filter_recoveries": recoveries,
         "reuse_tree": set.reuse_tree,
         "tree_deprivations": deprived,
+        "extra_tree_step": set.extra_tree_step,
     });
     if args.json {
         println!("{v}");

@@ -24,7 +24,8 @@
 //! - Depth: a simulation takes at most `depth_cap` steps from the root (tree and leaf
 //!   estimate together), where the cap is the smaller of `max_depth` and
 //!   [`depth_cap`]`(eps, gamma)` = `ceil(ln eps / ln gamma)`, the first depth at which
-//!   `gamma^d <= eps`.
+//!   `gamma^d <= eps`. (POMCP's `extra_tree_step` option, pomdp-py's convention, lets paths
+//!   through existing tree nodes take one step more.)
 //! - Budget: iterations stop as soon as either `max_queries` iterations have run or
 //!   `max_time` has elapsed, both checked before every iteration.
 //! - The final action is the root child with the best `Q` (or the most visits, see

@@ -45,6 +45,12 @@ pub struct PomcpConfig {
     /// are samples of the next belief by rejection (Silver & Veness 2010, as in pomdp-py);
     /// recording costs one state clone per simulation.
     pub keep_particles: bool,
+    /// pomdp-py's depth convention (default false): a simulation that stays on existing tree
+    /// nodes may take one step more than the depth cap, and nodes are created down to depth
+    /// `cap` with leaf value 0 there. pomdp-py 1.3.5.1 returns 0 only at depth `> max_depth`
+    /// and rolls out to `max_depth`, so with `max_depth = d` its in-tree paths take up to
+    /// `d + 1` steps while rollouts end at `d`. Leaf estimates still end at the cap.
+    pub extra_tree_step: bool,
 }
 
 impl Default for PomcpConfig {
@@ -59,6 +65,7 @@ impl Default for PomcpConfig {
             final_action: FinalAction::BestQ,
             prior_counts_in_parent: false,
             keep_particles: false,
+            extra_tree_step: false,
         }
     }
 }
@@ -239,7 +246,7 @@ impl<M: Pomdp, E, P> Pomcp<M, E, P> {
             hnodes: Vec::new(),
             labels: Vec::new(),
             anodes: Vec::new(),
-            path: Vec::with_capacity(depth_cap.min(4096)),
+            path: Vec::with_capacity((depth_cap + 1).min(4096)),
             tree_depth: 0,
             reuse: Reuse::new(),
         })
@@ -336,6 +343,7 @@ where
         let c = self.config.exploration;
         let offset = self.config.ucb_log_offset;
         let cap = self.depth_cap;
+        let tree_cap = cap + self.config.extra_tree_step as usize;
         self.path.clear();
 
         let mut s = s;
@@ -356,7 +364,7 @@ where
             let step = model.step(&s, &actions[k as usize], rng);
             self.path.push((h, an, step.reward));
             depth += 1;
-            if depth >= cap || model.is_terminal(&step.state) {
+            if depth >= tree_cap || model.is_terminal(&step.state) {
                 break 0.0;
             }
             // Find the observation child.
@@ -390,6 +398,9 @@ where
             }
             if depth > self.tree_depth {
                 self.tree_depth = depth;
+            }
+            if depth >= cap {
+                break 0.0; // only with `extra_tree_step`: a node at the cap, no steps left
             }
             break self
                 .estimator
