@@ -176,6 +176,8 @@ fn bad_command_line_values_are_usage_errors() {
         "--force",
     ]);
     assert_error(&r, 2, &["--resume"]);
+    let r = run(&["experiment", "--config", c, "--out", o, "--trials", "0"]);
+    assert_error(&r, 2, &["experiment.trials = 0", "1 ..= 100000000"]);
     let r = run(&["run", "--strategy", "fixed0", "--c", "1.5"]);
     assert_error(&r, 2, &["--c = 1.5", "[0, 1]"]);
     let r = run(&["run", "--strategy", "fixed0", "--c", "nan"]);
