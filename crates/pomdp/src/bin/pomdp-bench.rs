@@ -8,7 +8,9 @@
 //! particles that passed through the new root, topped up to `--particles` with copies of
 //! survivors (`ParticleSet::reinvigorate`); when the real history was never simulated
 //! (particle deprivation) the tree starts afresh and the belief is updated by rejection
-//! (each particle stepped once, kept if its observation matches; unchanged if none does). Episode i uses its own world and agent
+//! (each particle stepped once, kept if its observation matches; unchanged if none does).
+//! `--extra-tree-step` (default true under `--rules pomdp-py`) applies pomdp-py's depth
+//! convention (`PomcpConfig::extra_tree_step`). Episode i uses its own world and agent
 //! seeds derived from `--seed` and i, so results do not depend on `--threads` (episodes run
 //! in parallel with rayon). `sims_per_second` is the sum of tree queries over the sum of
 //! planning wall time, both measured inside each planning call: with `--threads 1` (the

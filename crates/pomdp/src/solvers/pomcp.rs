@@ -246,7 +246,7 @@ impl<M: Pomdp, E, P> Pomcp<M, E, P> {
             hnodes: Vec::new(),
             labels: Vec::new(),
             anodes: Vec::new(),
-            path: Vec::with_capacity((depth_cap + 1).min(4096)),
+            path: Vec::with_capacity(depth_cap.saturating_add(1).min(4096)),
             tree_depth: 0,
             reuse: Reuse::new(),
         })
@@ -343,7 +343,7 @@ where
         let c = self.config.exploration;
         let offset = self.config.ucb_log_offset;
         let cap = self.depth_cap;
-        let tree_cap = cap + self.config.extra_tree_step as usize;
+        let tree_cap = cap.saturating_add(self.config.extra_tree_step as usize);
         self.path.clear();
 
         let mut s = s;
