@@ -178,6 +178,7 @@ pub struct MergePomdp {
     /// The nominal initial scene (used by [`Pomdp::initial_state`]).
     pub initial_scene: Scene,
     actions: Vec<f64>,
+    arc_offset: f64,
     jerk_min: f64,
     jerk_max: f64,
 }
@@ -258,6 +259,11 @@ impl MergePomdp {
             likelihood,
             initial_scene,
             actions: cfg.planner.actions.clone(),
+            arc_offset: {
+                let road = &scene_model.road;
+                let th = road.start_heading();
+                road.radius() * (th - th.sin()) + 1e-6
+            },
             jerk_min: sc.ego.jerk_min,
             jerk_max: sc.ego.jerk_max,
         })
@@ -281,11 +287,30 @@ impl MergePomdp {
     }
 
     /// The paper's reward `R(s)` of a state.
+    ///
+    /// The Euclidean distance (two sines and a hypot) is only needed for the indicator, so
+    /// it is skipped when the path coordinates alone prove it above d_safety: on the arc
+    /// (and after the merge point) the ego's x differs from its path coordinate by at most
+    /// `R (theta0 - sin theta0)`, and the lateral offset only adds distance. The result is
+    /// the same as with the distance computed.
     #[inline(always)]
     pub fn state_reward(&self, s: &MergeState) -> f64 {
         let sc = &s.scene;
-        let dist = self.scene_model.distance_et(sc);
+        let far = sc.ego.s >= -self.scene_model.road.merge_length()
+            && (sc.ego.s - sc.trailing.s).abs() > self.reward.d_safety + self.arc_x_offset();
+        let dist = if far {
+            f64::INFINITY
+        } else {
+            self.scene_model.distance_et(sc)
+        };
         self.reward.reward(sc.ego.v, sc.ego.a, dist, self.v_ref)
+    }
+
+    /// Bound on `|x - s|` of the ego on the arc, `R (theta0 - sin theta0)`, plus a rounding
+    /// allowance.
+    #[inline(always)]
+    fn arc_x_offset(&self) -> f64 {
+        self.arc_offset
     }
 
     /// Whether the episode is over in `s` (the ego far enough past the merge point).

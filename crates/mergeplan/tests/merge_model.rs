@@ -191,3 +191,31 @@ fn model_transition_equals_ideal_world_step() {
         assert!(k > 30);
     }
 }
+
+/// The reward's shortcut (skipping the Euclidean distance when the path coordinates prove
+/// it large) gives exactly the reward with the distance computed, on a dense sweep of ego
+/// and trailing positions including the straight before the arc and the main lane.
+#[test]
+fn reward_shortcut_equals_full_computation() {
+    let cfg = Config::default();
+    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let mut s = state(0.0);
+    let mut penalised = 0;
+    for i in 0..=1200 {
+        let s_e = -300.0 + i as f64 * 0.3;
+        for k in 0..=400 {
+            let s_t = s_e - 40.0 + k as f64 * 0.2;
+            s.scene.ego.s = s_e;
+            s.scene.trailing.s = s_t;
+            let full = m.reward.reward(
+                s.scene.ego.v,
+                s.scene.ego.a,
+                m.scene_model.distance_et(&s.scene),
+                m.v_ref,
+            );
+            assert_eq!(m.state_reward(&s), full, "s_e {s_e}, s_t {s_t}");
+            penalised += usize::from(full < -50.0);
+        }
+    }
+    assert!(penalised > 10_000);
+}
