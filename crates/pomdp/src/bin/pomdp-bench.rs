@@ -127,7 +127,8 @@ struct Args {
     #[arg(long)]
     reuse_tree: Option<bool>,
     /// POMCP: pomdp-py's depth convention, in-tree paths may take one step beyond
-    /// --max-depth (`PomcpConfig::extra_tree_step`). Default: true under --rules pomdp-py.
+    /// --max-depth (`PomcpConfig::extra_tree_step`). Default: true under --rules pomdp-py
+    /// with POMCP, false otherwise.
     #[arg(long)]
     extra_tree_step: Option<bool>,
     /// Worker threads for episodes (each episode plans single-threaded).
@@ -240,10 +241,15 @@ impl Settings {
             k_obs: a.k_obs.unwrap_or(d.7),
             alpha_obs: a.alpha_obs.unwrap_or(d.8),
             reuse_tree: a.reuse_tree.unwrap_or(pp && a.solver == SolverName::Pomcp),
-            extra_tree_step: a.extra_tree_step.unwrap_or(pp),
+            extra_tree_step: a
+                .extra_tree_step
+                .unwrap_or(pp && a.solver == SolverName::Pomcp),
         };
         if s.reuse_tree && a.solver != SolverName::Pomcp {
             bail!("--reuse-tree true is available for --solver pomcp only");
+        }
+        if s.extra_tree_step && a.solver != SolverName::Pomcp {
+            bail!("--extra-tree-step true is available for --solver pomcp only");
         }
         if s.leaf == Leaf::Mdp && a.problem != Lightdark {
             bail!("--leaf mdp is available for lightdark only");
