@@ -577,23 +577,16 @@ pub fn comparison_notes(s: &Summary) -> Vec<String> {
         ));
     }
     if let Some(sidm) = find(StrategyName::Sidm, 0.0) {
-        let others: Vec<&StrategySummary> = s
-            .strategies
-            .iter()
-            .filter(|g| g.c_true == 0.0 && g.name != StrategyName::Sidm)
-            .collect();
-        if !others.is_empty() {
-            let ok = others
-                .iter()
-                .all(|g| sidm.hard_brake_rate >= g.hard_brake_rate);
-            notes.push(format!(
-                "Claim \"SIDM brakes hard most often against a non-cooperative driver\": {} \
-                 (SIDM {}, next highest {}).",
-                verdict(ok),
-                pct(sidm.hard_brake_rate),
-                pct(others.iter().map(|g| g.hard_brake_rate).fold(0.0, f64::max))
-            ));
-        }
+        // The paper's SIDM brakes hard in every non-cooperative trial; "nearly every" is read
+        // as: the 95 % interval's lower end is at least 90 %.
+        let lo = sidm.hard_brake_ci95[0];
+        notes.push(format!(
+            "Claim \"SIDM brakes hard in (nearly) every trial against a non-cooperative \
+             driver\" (Wilson 95 % lower bound at least 90 %): {} (SIDM {}, lower bound {}).",
+            verdict(lo >= 0.9),
+            pct(sidm.hard_brake_rate),
+            pct(lo)
+        ));
     }
     if let (Some(l), Some(f0)) = (find(use_, 0.0), find(StrategyName::Fixed0, 0.0)) {
         let d = diff(l, f0);

@@ -381,7 +381,7 @@ fn markdown_report_sets_our_rates_beside_the_papers_and_flags_differences() {
     assert!(differs[0].contains("fixed1 at c_T = 0.0") && differs[0].contains("below"));
     let claim = |needle: &str| notes.iter().find(|n| n.contains(needle)).unwrap().clone();
     assert!(claim("assuming cooperation is unsafe").contains("holds"));
-    assert!(claim("SIDM brakes hard most often").contains("holds"));
+    assert!(claim("SIDM brakes hard in (nearly) every trial").contains("holds"));
     assert!(claim("as safe as fixed0").contains("holds"));
     assert!(claim("as efficient as fixed1").contains("holds"));
     // Overlapping Wilson intervals are not enough: 10/20 vs 2/20 ([29.9, 70.1] and
