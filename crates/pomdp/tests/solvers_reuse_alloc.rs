@@ -3,6 +3,9 @@
 //! only the root statistics of each `PlanInfo`, once the arenas and particle buffers have
 //! grown to their working size.
 
+mod counting_alloc;
+use counting_alloc::*;
+
 mod solvers_common;
 
 use pomdp::solvers::{ParticleSet, Pomcp, PomcpConfig};
@@ -10,35 +13,6 @@ use pomdp::{Planner, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use solvers_common::*;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCS.with(|c| c.get())
-}
 
 /// One seeded episode of `steps` steps; returns (allocations, plan calls, kept trees).
 fn episode(
