@@ -3,6 +3,8 @@
 //! filter, the five strategies of the paper's experiment, and the experiment itself with its
 //! table and plots. Built on the generic [`pomdp`] toolkit and the [`traffic`] world.
 
+#![warn(missing_docs)]
+
 pub mod config;
 pub mod estimator;
 pub mod experiment;

@@ -5,6 +5,8 @@
 //! the classic test problems Tiger, RockSample and SimpleLightDark to check them on. It knows
 //! nothing of driving; `mergeplan` builds its merge planner on it.
 
+#![warn(missing_docs)]
+
 pub mod model;
 pub mod particle;
 pub mod problems;
