@@ -203,6 +203,12 @@ pub struct PlannerConfig {
     pub root_position_std: f64,
     /// Extra Gaussian noise on T's and L's observed speeds per root sample, m/s.
     pub root_speed_std: f64,
+    /// `learned` only: draws of c from the posterior that start every root action at the
+    /// same value (common random numbers): each root action begins with this many
+    /// pseudo-visits at the mean, over the shared draws, of its reward plus the leaf
+    /// estimate (0 = off). Without it each root action's first visit draws its own c and
+    /// under a wide posterior UCB locks onto the action that happened to draw a yielding T.
+    pub root_prior_samples: u64,
 }
 
 impl Default for PlannerConfig {
@@ -230,6 +236,7 @@ impl Default for PlannerConfig {
             likelihood_speed_std: 0.0,
             root_position_std: 0.0,
             root_speed_std: 0.0,
+            root_prior_samples: 50,
         }
     }
 }
@@ -262,6 +269,13 @@ impl PlannerConfig {
         )?;
         if self.max_depth == 0 || self.max_depth > 10_000 {
             return bad(&p("max_depth"), self.max_depth, "1 ..= 10000");
+        }
+        if self.root_prior_samples > 100_000 {
+            return bad(
+                &p("root_prior_samples"),
+                self.root_prior_samples,
+                "0 ..= 100000",
+            );
         }
         range(
             &p("eps"),
@@ -793,7 +807,7 @@ mod docs {
         ),
         (
             "planner.exploration",
-            "UCB exploration constant (returns span about 0 .. -300 at the default weights); [0, 1e6]",
+            "UCB exploration constant (root Q values span about 0 .. -1500 at the default weights, -100 per step inside the margin); [0, 1e6]",
         ),
         (
             "planner.max_depth",
@@ -864,6 +878,10 @@ mod docs {
         (
             "planner.root_speed_std",
             "extra noise on T's and L's observed speeds per root sample, m/s; [0, 100]",
+        ),
+        (
+            "planner.root_prior_samples",
+            "learned only: c draws shared by all root actions (common random numbers); each root action starts with this many pseudo-visits at its mean first-visit value over them, so UCB does not lock onto the action whose single first draw of c happened to yield (0 = off); 0 ..= 100000",
         ),
         (
             "filter.kind",

@@ -14,7 +14,11 @@
 //!
 //! The planner's root belief is [`RootBelief`]: the observed positions and speeds taken as
 //! the current state (optionally with extra Gaussian noise per root sample,
-//! `planner.root_position_std` / `root_speed_std`), c from a [`CSource`]. The planner and
+//! `planner.root_position_std` / `root_speed_std`), c from a [`CSource`]. For `learned`
+//! the root's action nodes start from a [`RootPrior`] ([`root_prior`],
+//! `planner.root_prior_samples`): the actions' first-visit values averaged over the same
+//! posterior draws of c, so that under a wide posterior the search does not lock onto the
+//! action whose single first draw happened to be a yielding T. The planner and
 //! the estimator keep their buffers between steps: after the first few steps an
 //! [`Agent::act`] call allocates only the solver's small [`pomdp::PlanInfo`] root list.
 //!
@@ -40,7 +44,7 @@ use crate::estimator::{Estimate, Estimator};
 use crate::model::{MergeObs, MergePomdp, MergeState};
 use crate::record::StrategyName;
 use pomdp::solvers::LeafEstimator;
-use pomdp::{Belief, NoPrior, Planner, Pomcpow, Pomdp};
+use pomdp::{Belief, Planner, Pomcpow, Pomdp};
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal};
 use traffic::idm::IdmParams;
@@ -157,8 +161,108 @@ impl LeafEstimator<MergePomdp> for MergeLeaf {
     }
 }
 
+/// Most discrete actions [`RootPrior`] holds values for.
+pub const ROOT_PRIOR_MAX_ACTIONS: usize = 16;
+
+/// Initial statistics of the root's action nodes: `n0` pseudo-visits at the mean of the
+/// first-visit value (reward of the action, then the leaf estimate) over `n0` values of c
+/// drawn once and shared by every action (common random numbers). Without it each root
+/// action starts from one first visit with its own draw of c, and under a wide posterior
+/// the UCB search locks onto whichever action drew a favourable c.
+#[derive(Clone, Copy, Debug)]
+pub struct RootPrior {
+    /// The ego's state at the root (the prior applies only to nodes reached with it).
+    pub ego: traffic::vehicle::Lon,
+    /// Pseudo-visits (0 = no prior).
+    pub n0: u32,
+    /// The value per action, in the order of `MergePomdp::actions`.
+    pub q: [f64; ROOT_PRIOR_MAX_ACTIONS],
+}
+
+impl Default for RootPrior {
+    fn default() -> Self {
+        RootPrior {
+            ego: traffic::vehicle::Lon::default(),
+            n0: 0,
+            q: [0.0; ROOT_PRIOR_MAX_ACTIONS],
+        }
+    }
+}
+
+impl pomdp::ActionPrior<MergePomdp> for RootPrior {
+    #[inline]
+    fn prior(&mut self, m: &MergePomdp, s: &MergeState, a: &f64) -> (u32, f64) {
+        if self.n0 == 0 || s.scene.ego != self.ego {
+            return (0, 0.0);
+        }
+        match m.actions().iter().position(|b| b == a) {
+            Some(i) if i < ROOT_PRIOR_MAX_ACTIONS => (self.n0, self.q[i]),
+            _ => (0, 0.0),
+        }
+    }
+}
+
+/// The [`RootPrior`] of `root`: `samples` root states drawn once from `root` (so their
+/// c from the posterior), and for every action the mean over them of the first-visit value
+/// of a tree query, `R(s') + gamma * leaf(s', depth_cap - 1)` with `s'` the state the
+/// action leads to (no leaf term once `s'` is terminal). `samples = 0`, or more actions than
+/// [`ROOT_PRIOR_MAX_ACTIONS`], gives the empty prior.
+///
+/// ```
+/// use mergeplan::config::{Config, LeafKind};
+/// use mergeplan::model::{MergePomdp, MergeState};
+/// use mergeplan::strategy::{root_prior, CSource, MergeLeaf, RootBelief};
+/// use pomdp::Pomdp;
+/// use rand::SeedableRng;
+///
+/// let m = MergePomdp::for_planner(&Config::default()).unwrap();
+/// let leaf = MergeLeaf { kind: LeafKind::Zero, commit_accel: 2.0, commit_deadband: 0.05 };
+/// let root = RootBelief {
+///     scene: m.initial_scene, c: CSource::Fixed(1.0), position_std: 0.0, speed_std: 0.0,
+/// };
+/// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0);
+/// let p = root_prior(&m, leaf, &root, 4, 40, &mut rng);
+/// // The zero leaf adds nothing: the value is the reward of the state reached.
+/// let s = MergeState { scene: m.initial_scene, c: 1.0 };
+/// assert_eq!(p.n0, 4);
+/// assert!((p.q[0] - m.state_reward(&m.transition(&s, m.actions()[0]))).abs() < 1e-12);
+/// ```
+pub fn root_prior<R: Rng + ?Sized>(
+    m: &MergePomdp,
+    mut leaf: MergeLeaf,
+    root: &RootBelief<'_>,
+    samples: usize,
+    depth_cap: usize,
+    rng: &mut R,
+) -> RootPrior {
+    let acts = m.actions();
+    let mut prior = RootPrior {
+        ego: root.scene.ego,
+        ..RootPrior::default()
+    };
+    if samples == 0 || acts.len() > ROOT_PRIOR_MAX_ACTIONS {
+        return prior;
+    }
+    let depth = depth_cap.saturating_sub(1);
+    let gamma = m.discount();
+    for _ in 0..samples {
+        // One draw serves every action: the actions are compared on the same c.
+        let s = root.sample(rng);
+        for (q, a) in prior.q.iter_mut().zip(acts) {
+            let s1 = m.transition(&s, *a);
+            let mut v = m.state_reward(&s1);
+            if !m.done(&s1) {
+                v += gamma * leaf.estimate(m, &s1, depth, rng);
+            }
+            *q += v / samples as f64;
+        }
+    }
+    prior.n0 = u32::try_from(samples).unwrap_or(u32::MAX);
+    prior
+}
+
 /// The POMCPOW planner used by the planning strategies.
-pub type MergePlanner = Pomcpow<MergePomdp, MergeLeaf, NoPrior>;
+pub type MergePlanner = Pomcpow<MergePomdp, MergeLeaf, RootPrior>;
 
 /// What an agent decided for the next planner step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -187,6 +291,8 @@ pub struct Agent {
     root_position_std: f64,
     root_speed_std: f64,
     last_jerk: Option<f64>,
+    root_prior_samples: usize,
+    leaf: MergeLeaf,
     // SIDM ego.
     ego_idm: IdmParams,
     ego_noise: NoiseParams,
@@ -211,7 +317,7 @@ impl Agent {
                     commit_accel: cfg.planner.commit_accel,
                     commit_deadband: cfg.planner.commit_deadband,
                 },
-                NoPrior,
+                RootPrior::default(),
             )?)
         };
         let c_fixed = match strategy {
@@ -230,6 +336,12 @@ impl Agent {
             root_position_std: cfg.planner.root_position_std,
             root_speed_std: cfg.planner.root_speed_std,
             last_jerk: None,
+            leaf: MergeLeaf {
+                kind: cfg.planner.leaf,
+                commit_accel: cfg.planner.commit_accel,
+                commit_deadband: cfg.planner.commit_deadband,
+            },
+            root_prior_samples: cfg.planner.root_prior_samples as usize,
             ego_idm: cfg.scenario.ego.idm,
             ego_noise: cfg.scenario.ego.sidm,
             noise_state: NoiseState::default(),
@@ -281,11 +393,23 @@ impl Agent {
             position_std: self.root_position_std,
             speed_std: self.root_speed_std,
         };
-        let planner = self
+        let mut planner = self
             .planner
-            .as_mut()
+            .take()
             .expect("planning strategies own a planner");
+        if self.root_prior_samples > 0 && self.estimator.is_some() {
+            let prior = root_prior(
+                &self.plan_model,
+                self.leaf,
+                &root,
+                self.root_prior_samples,
+                planner.depth_cap(),
+                rng,
+            );
+            planner = planner.with_prior(prior);
+        }
         let (jerk, info) = planner.plan(&self.plan_model, &root, rng);
+        self.planner = Some(planner);
         self.last_jerk = Some(jerk);
         Decision {
             command: EgoCommand::Jerk(jerk),

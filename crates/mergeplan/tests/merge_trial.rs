@@ -159,6 +159,10 @@ fn config_errors_name_the_field() {
         "planner.actions[1]"
     );
     assert_eq!(field("[planner]\nmax_depth = 0"), "planner.max_depth");
+    assert_eq!(
+        field("[planner]\nroot_prior_samples = 100001"),
+        "planner.root_prior_samples"
+    );
     assert_eq!(field("[planner]\nalpha_o = 1.5"), "planner.alpha_o");
     let msg = Config::from_toml_str("[planner]\nk_o = inf")
         .unwrap_err()
@@ -193,4 +197,92 @@ fn config_errors_name_the_field() {
         seed: 1,
     };
     assert!(run_trial(&Config::default(), &spec, false).is_err());
+}
+
+/// The discounted return of holding the jerk at 0 from `s` for `steps` steps, by hand on
+/// the model's transition (the `hold` leaf's definition), stopping at the terminal state.
+fn hold_return(
+    m: &mergeplan::model::MergePomdp,
+    mut s: mergeplan::model::MergeState,
+    steps: usize,
+) -> f64 {
+    use pomdp::Pomdp;
+    let (mut total, mut disc) = (0.0, 1.0);
+    for _ in 0..steps {
+        if m.done(&s) {
+            break;
+        }
+        s = m.transition(&s, 0.0);
+        total += disc * m.state_reward(&s);
+        disc *= m.discount();
+    }
+    total
+}
+
+#[test]
+fn root_prior_is_the_mean_first_visit_value_over_draws_shared_by_all_actions() {
+    use mergeplan::config::LeafKind;
+    use mergeplan::estimator::Estimator;
+    use mergeplan::model::{MergeObs, MergePomdp, MergeState};
+    use mergeplan::strategy::{CSource, MergeLeaf, RootBelief, RootPrior, root_prior};
+    use pomdp::{ActionPrior, Belief, Pomdp};
+    use rand::SeedableRng;
+    type Rng = rand_xoshiro::Xoshiro256PlusPlus;
+
+    let cfg = Config::default();
+    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let fm = MergePomdp::for_filter(&cfg).unwrap();
+    let leaf = MergeLeaf {
+        kind: LeafKind::Hold,
+        commit_accel: 2.0,
+        commit_deadband: 0.05,
+    };
+    let obs = MergeObs::exact(&m.initial_scene);
+    let est = Estimator::new(&cfg.filter, &fm, &obs, &mut Rng::seed_from_u64(5)).unwrap();
+    let root = RootBelief {
+        scene: obs.scene(),
+        c: CSource::Estimator(&est),
+        position_std: 0.0,
+        speed_std: 0.0,
+    };
+    let (n, cap) = (7, 40);
+    let p = root_prior(&m, leaf, &root, n, cap, &mut Rng::seed_from_u64(11));
+    // Reference: the same n draws (same stream, the hold leaf draws nothing), each used for
+    // every action: R(s') + gamma * (hold return from s' over cap - 1 steps).
+    let mut rng = Rng::seed_from_u64(11);
+    let draws: Vec<MergeState> = (0..n).map(|_| root.sample(&mut rng)).collect();
+    let cs: Vec<f64> = draws.iter().map(|s| s.c).collect();
+    assert!(
+        cs.iter().any(|&c| (c - cs[0]).abs() > 0.05),
+        "draws spread: {cs:?}"
+    );
+    assert_eq!(p.n0, n as u32);
+    for (i, a) in m.actions().iter().enumerate() {
+        let want: f64 = draws
+            .iter()
+            .map(|s| {
+                let s1 = m.transition(s, *a);
+                m.state_reward(&s1) + m.discount() * hold_return(&m, s1, cap - 1)
+            })
+            .sum::<f64>()
+            / n as f64;
+        assert!(
+            (p.q[i] - want).abs() < 1e-9 * want.abs().max(1.0),
+            "action {a}: {} vs {want}",
+            p.q[i]
+        );
+    }
+    // The prior answers only at the root (the observed ego state), for the listed actions.
+    let mut pr = p;
+    let at_root = MergeState {
+        scene: root.scene,
+        c: 0.3,
+    };
+    assert_eq!(pr.prior(&m, &at_root, &m.actions()[2]), (n as u32, p.q[2]));
+    let deeper = m.transition(&at_root, 0.3);
+    assert_eq!(pr.prior(&m, &deeper, &0.3), (0, 0.0));
+    assert_eq!(pr.prior(&m, &at_root, &0.123), (0, 0.0));
+    assert_eq!(RootPrior::default().prior(&m, &at_root, &0.3), (0, 0.0));
+    // No samples: the empty prior.
+    assert_eq!(root_prior(&m, leaf, &root, 0, cap, &mut rng).n0, 0);
 }
