@@ -49,27 +49,9 @@ pub const SUMMARY_JSON: &str = "summary.json";
 /// File name of the Markdown report.
 pub const SUMMARY_MD: &str = "summary.md";
 
-/// The standard normal 97.5 % quantile, for two-sided 95 % intervals.
-pub const Z95: f64 = 1.959_963_984_540_054;
-
-/// Wilson score interval (Wilson 1927; Newcombe 1998, method 3) for `successes` out of `n`
-/// at normal quantile `z`. Unlike the Wald interval it stays inside [0, 1] and is not
-/// degenerate at 0 % or 100 %. `n = 0` gives the uninformative (0, 1).
-pub fn wilson_interval(successes: u64, n: u64, z: f64) -> (f64, f64) {
-    if n == 0 {
-        return (0.0, 1.0);
-    }
-    let n_f = n as f64;
-    let p = successes.min(n) as f64 / n_f;
-    let z2 = z * z;
-    let denom = 1.0 + z2 / n_f;
-    let centre = (p + z2 / (2.0 * n_f)) / denom;
-    let half = z / denom * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt();
-    // At 0 and n the closed forms are exactly 0 and 1; rounding must not move them.
-    let lo = if successes == 0 { 0.0 } else { centre - half };
-    let hi = if successes >= n { 1.0 } else { centre + half };
-    (lo.max(0.0), hi.min(1.0))
-}
+// One Wilson interval for the whole project: the traffic crate's, used by its own conflict
+// check too.
+pub use traffic::metrics::{Z95, wilson_interval};
 
 /// Newcombe's hybrid score interval (Newcombe 1998, Stat. Med. 17:873, method 10) for the
 /// difference of two independent proportions k1/n1 - k2/n2, built from the two Wilson

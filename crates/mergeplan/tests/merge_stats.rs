@@ -7,7 +7,7 @@ use mergeplan::config::Config;
 use mergeplan::record::{StrategyName, TrialSpec};
 use mergeplan::trial::{TrialOutcome, run_trial};
 use rayon::prelude::*;
-use traffic::metrics::wilson_interval;
+use traffic::metrics::{Z95, wilson_interval};
 
 /// Seeds per (strategy, c); `MERGE_SEEDS` overrides (for quick tuning runs).
 fn seeds() -> u64 {
@@ -32,7 +32,6 @@ fn strategies() -> Vec<StrategyName> {
         Err(_) => StrategyName::ALL.to_vec(),
     }
 }
-const Z95: f64 = 1.959964;
 
 /// Trial k's seed: the experiment's (SplitMix64 of 2026, or of `MERGE_SEED_BASE`).
 fn seed_of(k: u64) -> u64 {
@@ -59,7 +58,7 @@ fn run_many(cfg: &Config, strategy: StrategyName, c: f64, trace: bool) -> Vec<Tr
 }
 
 fn rate(k: usize, n: usize) -> String {
-    let (lo, hi) = wilson_interval(k, n, Z95);
+    let (lo, hi) = wilson_interval(k as u64, n as u64, Z95);
     format!(
         "{k}/{n} = {:.1} % [{:.1}, {:.1}]",
         100.0 * k as f64 / n as f64,

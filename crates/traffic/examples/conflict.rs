@@ -7,7 +7,7 @@
 use clap::Parser;
 use traffic::config::TrafficConfig;
 use traffic::ego::SimpleEgo;
-use traffic::metrics::wilson_interval;
+use traffic::metrics::{Z95, wilson_interval};
 use traffic::rng::TrialStreams;
 use traffic::sidm::NoiseState;
 use traffic::world::World;
@@ -90,7 +90,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 );
             }
             let n = args.trials as usize;
-            let (lo, hi) = wilson_interval(close, n, 1.959964);
+            let (lo, hi) = wilson_interval(close as u64, n as u64, Z95);
             let pct = |k: usize| 100.0 * k as f64 / n as f64;
             println!(
                 "{:<20} {:>4} {:>8.1} {:>8.1} - {:>6.1} {:>10.1} {:>10.1} {:>9.1}",

@@ -54,27 +54,34 @@ pub fn projected_ttc(s_e: f64, v_e: f64, s_t: f64, v_t: f64, length: f64) -> f64
     }
 }
 
-/// Wilson score interval for `k` successes in `n` trials at normal quantile `z`
-/// (1.959964 for 95 %). Returns `(0, 1)` for `n = 0`.
+/// The standard normal 97.5 % quantile, for two-sided 95 % intervals.
+pub const Z95: f64 = 1.959_963_984_540_054;
+
+/// Wilson score interval (Wilson 1927; Newcombe 1998, method 3) for `k` successes in `n`
+/// trials at normal quantile `z` ([`Z95`] for 95 %). Unlike the Wald interval it stays inside
+/// [0, 1] and is not degenerate at 0 % or 100 %; `n = 0` gives the uninformative (0, 1).
 ///
 /// # Example
 /// ```
-/// use traffic::metrics::wilson_interval;
-/// let (lo, hi) = wilson_interval(0, 200, 1.959964);
+/// use traffic::metrics::{Z95, wilson_interval};
+/// let (lo, hi) = wilson_interval(0, 200, Z95);
 /// assert_eq!(lo, 0.0);
 /// assert!((hi - 0.01884).abs() < 1e-4);
 /// ```
-pub fn wilson_interval(k: usize, n: usize, z: f64) -> (f64, f64) {
+pub fn wilson_interval(k: u64, n: u64, z: f64) -> (f64, f64) {
     if n == 0 {
         return (0.0, 1.0);
     }
     let n_f = n as f64;
-    let p = k as f64 / n_f;
+    let p = k.min(n) as f64 / n_f;
     let z2 = z * z;
     let denom = 1.0 + z2 / n_f;
     let centre = (p + z2 / (2.0 * n_f)) / denom;
-    let half = z * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt() / denom;
-    ((centre - half).max(0.0), (centre + half).min(1.0))
+    let half = z / denom * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt();
+    // At 0 and n the closed forms are exactly 0 and 1; rounding must not move them.
+    let lo = if k == 0 { 0.0 } else { centre - half };
+    let hi = if k >= n { 1.0 } else { centre + half };
+    (lo.max(0.0), hi.min(1.0))
 }
 
 /// One firing of the safety layer.
