@@ -1,4 +1,4 @@
-//! The merge POMDP (model.md section 3; the paper, section III) as an implementation of the
+//! The merge POMDP (docs/model.md section 3; the paper, section III) as an implementation of the
 //! toolkit's generative model ([`pomdp::Pomdp`]) and observation model
 //! ([`pomdp::ObservationModel`]).
 //!

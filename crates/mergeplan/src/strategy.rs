@@ -1,4 +1,4 @@
-//! The five ego strategies of the experiment (model.md section 5) behind one interface,
+//! The five ego strategies of the experiment (docs/model.md section 5) behind one interface,
 //! [`Agent::act`]: given the newest observation it updates the estimator (if any), plans
 //! (if it plans) and returns the command for the next planner step.
 //!

@@ -2,7 +2,7 @@
 //! on the main lane follows IDM, and yields to the merging ego E by also treating E's
 //! projection on the main lane as a leader when `TTM(E) < c * TTM(T)`.
 //!
-//! As implemented (model.md section 1), in path coordinates of [`crate::road`] (merge point
+//! As implemented (docs/model.md section 1), in path coordinates of [`crate::road`] (merge point
 //! at `s = 0`, projection = identity):
 //! - `TTM(V) = -s / v`; infinite when `v = 0` and `-s > 0`; negative once past.
 //! - E is considered only while E has not merged (`s_E < 0`), T has not passed the merge

@@ -1,5 +1,5 @@
 //! The `[scenario]`, `[world]` and `[reward]` sections of the project's configuration file
-//! (serde, TOML). `Default` gives the values of model.md (or the documented tuned values);
+//! (serde, TOML). `Default` gives the values of docs/model.md (or the documented tuned values);
 //! every numeric field is validated with an error naming its dotted path, value and range.
 //!
 //! The full project file also holds sections owned by other crates, so each section is its

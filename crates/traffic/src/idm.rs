@@ -1,7 +1,7 @@
 //! The Intelligent Driver Model (Treiber, Hennecke, Helbing 2000): the longitudinal
 //! acceleration of a driver who wants speed `v0` and keeps a safe gap to its leader.
 //!
-//! As implemented (model.md section 1):
+//! As implemented (docs/model.md section 1):
 //! `a = a_max (1 - (v/v0)^delta - (s*/s)^2)`,
 //! `s* = s0 + max(0, v T + v dv / (2 sqrt(a_max b)))` with `dv = v - v_leader`,
 //! clamped to `[-b_max, a_max]`; with no leader only the free-road term; a gap `s <= 0`
@@ -21,7 +21,7 @@ pub struct Leader {
     pub v: f64,
 }
 
-/// IDM parameters. `Default` gives the main-lane driver of model.md.
+/// IDM parameters. `Default` gives the main-lane driver of docs/model.md.
 ///
 /// # Example
 /// ```

@@ -1,4 +1,4 @@
-//! The planner's point-mass model of the merge (model.md section 3) as cheap pure
+//! The planner's point-mass model of the merge (docs/model.md section 3) as cheap pure
 //! functions: a [`Scene`] of three longitudinal states and a [`SceneModel`] that steps it.
 //! The world with every fidelity feature off reproduces [`SceneModel::step`] exactly, so a
 //! planner built on this model plans in the same dynamics as the ideal world.

@@ -1,5 +1,5 @@
 //! The merge world: ego E on the merge lane, trailing T and lead L on the main lane,
-//! stepped at the world dt, with the fidelity features of model.md section 2 (per-trial
+//! stepped at the world dt, with the fidelity features of docs/model.md section 2 (per-trial
 //! driver parameters, acceleration noise on T, actuator lag on E, sensor noise), the
 //! safety layer, collision checks, termination and a metrics recorder.
 //!

@@ -20,7 +20,7 @@ fn ideal() -> TrafficConfig {
     }
 }
 
-/// IDM written out from model.md, independent of the crate's implementation.
+/// IDM written out from docs/model.md, independent of the crate's implementation.
 fn idm_ref(p: &IdmParams, v: f64, leader: Option<(f64, f64)>) -> f64 {
     let free = 1.0 - (v / p.v0).powf(p.delta);
     let a = match leader {
@@ -36,7 +36,7 @@ fn idm_ref(p: &IdmParams, v: f64, leader: Option<(f64, f64)>) -> f64 {
     a.clamp(-p.b_max, p.a_max)
 }
 
-/// One step of model.md section 3, written out by hand.
+/// One step of docs/model.md section 3, written out by hand.
 fn model_ref(sc: &Scene, c: f64, j: f64, dt: f64, p: &IdmParams, len: f64) -> Scene {
     let (e, t, l) = (sc.ego, sc.trailing, sc.lead);
     // Real leader of T: L, or E once merged and ahead of T and nearer than L.
@@ -95,7 +95,7 @@ fn ideal_world_step_is_the_point_mass_model() {
                 // Bit for bit the planner's model.
                 let planned = model.step(&before, c, j, cfg.world.planner_dt);
                 assert_eq!(after, planned, "c {c} seed {seed} step {k}");
-                // And the hand-written model.md formulas up to rounding.
+                // And the hand-written docs/model.md formulas up to rounding.
                 let hand = model_ref(&before, c, j, cfg.world.planner_dt, &p, 4.5);
                 for (x, y) in [
                     (after.ego, hand.ego),

@@ -57,7 +57,7 @@ enum SolverName {
 enum Rules {
     /// The textbook problems (continuing Tiger, RockSample with -100 for illegal moves).
     Standard,
-    /// pomdp-py 1.3.5.1's versions and planner settings (see /work/shared/bench/README.md).
+    /// pomdp-py 1.3.5.1's versions and planner settings (see bench/pomdp-py/README.md).
     #[value(name = "pomdp-py")]
     PomdpPy,
 }
