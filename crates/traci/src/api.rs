@@ -4,9 +4,10 @@
 //! Getters read the state of the *last completed* step; setters take effect in the next
 //! [`Sumo::step`].
 
+use crate::error::WireError;
 use crate::error::{Error, Result};
 use crate::process::Sumo;
-use crate::wire::{SubscriptionResult, Value};
+use crate::wire::{Reader, SubscriptionResult, Value, tag};
 
 /// Command identifiers per domain (get; set = get + 0x20; subscribe = get + 0x30).
 mod domain {
@@ -739,48 +740,56 @@ impl Simulation<'_> {
 
     /// The collisions of the last step.
     pub fn collisions(&mut self) -> Result<Vec<Collision>> {
-        let v = self.0.get(SIM, var::COLLISIONS, "", None)?;
-        decode_collisions(v).map_err(|detail| Error::Protocol {
-            what: "get simulation collisions".into(),
-            detail,
+        self.0.checked(|s| {
+            s.conn
+                .get_with(SIM, var::COLLISIONS, "", None, read_collisions)
         })
     }
 }
 
-/// The collision list: a compound holding the count, then 9 typed fields per collision.
-fn decode_collisions(v: Value) -> std::result::Result<Vec<Collision>, String> {
-    fn string(it: &mut impl Iterator<Item = Value>) -> std::result::Result<String, String> {
-        match it.next() {
-            Some(Value::String(s)) => Ok(s),
-            other => Err(format!("expected a string, got {other:?}")),
+/// The collision list. SUMO 1.28 sends a compound tag and a member count that does not count
+/// the members (5 for one collision of 10 fields), so the count is skipped: then a typed
+/// integer n and n collisions of 9 typed fields each.
+fn read_collisions(r: &mut Reader<'_>) -> std::result::Result<Vec<Collision>, WireError> {
+    fn string(r: &mut Reader<'_>) -> std::result::Result<String, WireError> {
+        match Value::decode(r)? {
+            Value::String(s) => Ok(s),
+            _ => Err(WireError::UnexpectedType { expected: "string" }),
         }
     }
-    fn double(it: &mut impl Iterator<Item = Value>) -> std::result::Result<f64, String> {
-        match it.next() {
-            Some(Value::Double(d)) => Ok(d),
-            other => Err(format!("expected a double, got {other:?}")),
+    fn double(r: &mut Reader<'_>) -> std::result::Result<f64, WireError> {
+        match Value::decode(r)? {
+            Value::Double(d) => Ok(d),
+            _ => Err(WireError::UnexpectedType { expected: "double" }),
         }
     }
-    let Value::Compound(m) = v else {
-        return Err(format!("expected a compound, got a {}", v.type_name()));
+    if r.u8()? != tag::COMPOUND {
+        return Err(WireError::UnexpectedType {
+            expected: "compound",
+        });
+    }
+    let _unreliable_count = r.i32()?;
+    let n = match Value::decode(r)? {
+        Value::Int(n) => usize::try_from(n).map_err(|_| WireError::NegativeLength(n))?,
+        _ => {
+            return Err(WireError::UnexpectedType {
+                expected: "integer",
+            });
+        }
     };
-    let mut it = m.into_iter();
-    let n = match it.next() {
-        Some(Value::Int(n)) if n >= 0 => n as usize,
-        other => return Err(format!("expected a non-negative count, got {other:?}")),
-    };
-    let mut out = Vec::with_capacity(n.min(it.len() / 9));
+    // Each collision takes well over 9 bytes: a cap that a corrupt count cannot blow.
+    let mut out = Vec::with_capacity(n.min(r.remaining() / 9));
     for _ in 0..n {
         out.push(Collision {
-            collider: string(&mut it)?,
-            victim: string(&mut it)?,
-            collider_type: string(&mut it)?,
-            victim_type: string(&mut it)?,
-            collider_speed: double(&mut it)?,
-            victim_speed: double(&mut it)?,
-            kind: string(&mut it)?,
-            lane: string(&mut it)?,
-            pos: double(&mut it)?,
+            collider: string(r)?,
+            victim: string(r)?,
+            collider_type: string(r)?,
+            victim_type: string(r)?,
+            collider_speed: double(r)?,
+            victim_speed: double(r)?,
+            kind: string(r)?,
+            lane: string(r)?,
+            pos: double(r)?,
         });
     }
     Ok(out)
@@ -848,29 +857,30 @@ mod tests {
 
     #[test]
     fn collisions_decode() {
-        let s = |x: &str| Value::String(x.into());
-        let v = Value::Compound(vec![
-            Value::Int(1),
-            s("a"),
-            s("b"),
-            s("t1"),
-            s("t2"),
-            Value::Double(10.0),
-            Value::Double(5.0),
-            s("collision"),
-            s("e_0"),
-            Value::Double(42.5),
-        ]);
-        let c = decode_collisions(v).unwrap();
+        // As SUMO 1.28 sends one collision: compound tag 0f, a count of 5 (sic), typed int 1,
+        // then the 9 typed fields.
+        let mut bytes = vec![0x0f, 0, 0, 0, 5];
+        Value::Int(1).encode(&mut bytes);
+        for s in ["b", "a", "car", "car"] {
+            Value::String(s.into()).encode(&mut bytes);
+        }
+        Value::Double(15.0).encode(&mut bytes);
+        Value::Double(0.0).encode(&mut bytes);
+        Value::String("collision".into()).encode(&mut bytes);
+        Value::String("e_0".into()).encode(&mut bytes);
+        Value::Double(42.5).encode(&mut bytes);
+        let mut r = Reader::new(&bytes);
+        let c = read_collisions(&mut r).unwrap();
+        assert_eq!(r.remaining(), 0);
         assert_eq!(c.len(), 1);
-        assert_eq!(c[0].collider, "a");
-        assert_eq!(c[0].victim_speed, 5.0);
+        assert_eq!(c[0].collider, "b");
+        assert_eq!(c[0].victim, "a");
+        assert_eq!(c[0].collider_speed, 15.0);
+        assert_eq!(c[0].kind, "collision");
         assert_eq!(c[0].pos, 42.5);
-        assert!(decode_collisions(Value::Compound(vec![Value::Int(1), s("a")])).is_err());
-        assert!(
-            decode_collisions(Value::Compound(vec![Value::Int(0)]))
-                .unwrap()
-                .is_empty()
-        );
+        // Cut short: an error, not a panic.
+        assert!(read_collisions(&mut Reader::new(&bytes[..bytes.len() - 3])).is_err());
+        let none = [0x0f, 0, 0, 0, 1, 0x09, 0, 0, 0, 0];
+        assert!(read_collisions(&mut Reader::new(&none)).unwrap().is_empty());
     }
 }

@@ -5,7 +5,7 @@ use std::io::{self, Read, Write};
 use std::net::TcpStream;
 use std::time::Duration;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, WireError};
 use crate::wire::{
     self, INVALID_DOUBLE, Reader, StatusCode, SubscriptionResult, Value, put_command, put_f64,
     put_string,
@@ -170,7 +170,7 @@ impl Connection {
         let parsed = (|| {
             let (id, mut c) = r.command()?;
             if id != cmd::GET_VERSION {
-                return Err(crate::error::WireError::UnexpectedCommand {
+                return Err(WireError::UnexpectedCommand {
                     expected: cmd::GET_VERSION,
                     found: id,
                 });
@@ -186,6 +186,19 @@ impl Connection {
     /// Value retrieval: command `get` (0xa0..0xaf), variable `var` of `object`, with the
     /// optional typed parameter some variables take.
     pub fn get(&mut self, get: u8, var: u8, object: &str, param: Option<&Value>) -> Result<Value> {
+        self.get_with(get, var, object, param, Value::decode)
+    }
+
+    /// Value retrieval with a parser of its own for the typed value, for the variables whose
+    /// layout the generic [`Value::decode`] cannot read.
+    pub fn get_with<T>(
+        &mut self,
+        get: u8,
+        var: u8,
+        object: &str,
+        param: Option<&Value>,
+        parse: impl FnOnce(&mut Reader<'_>) -> std::result::Result<T, WireError>,
+    ) -> Result<T> {
         let what = || describe(get, var, object);
         self.content.clear();
         self.content.push(var);
@@ -198,14 +211,14 @@ impl Connection {
         let parsed = (|| {
             let (id, mut c) = r.command()?;
             if id != get + 0x10 {
-                return Err(crate::error::WireError::UnexpectedCommand {
+                return Err(WireError::UnexpectedCommand {
                     expected: get + 0x10,
                     found: id,
                 });
             }
             let v = c.u8()?;
             let o = c.string()?;
-            Ok((v, o, Value::decode(&mut c)?))
+            Ok((v, o, parse(&mut c)?))
         })();
         let (v, o, value) = parsed.map_err(|source| Error::Wire {
             what: what(),

@@ -30,6 +30,12 @@ pub enum WireError {
     /// A command length too small to hold its own header.
     #[error("command length {0} is shorter than its header")]
     BadCommandLength(usize),
+    /// A value of another type than the field calls for.
+    #[error("expected a {expected}")]
+    UnexpectedType {
+        /// The type the field calls for.
+        expected: &'static str,
+    },
     /// A command identifier other than the expected one.
     #[error("expected command {expected:#04x}, found {found:#04x}")]
     UnexpectedCommand {

@@ -34,7 +34,7 @@
 mod api;
 mod connection;
 pub mod error;
-// pub mod onramp;
+pub mod onramp;
 mod process;
 pub mod routes;
 pub mod wire;

@@ -21,8 +21,20 @@ const STDERR_KEEP: usize = 4096;
 
 /// Finds a SUMO program (`sumo`, `netconvert`): `$SUMO_HOME/bin/<name>` first, then `PATH`.
 pub fn find_program(name: &'static str) -> Result<PathBuf> {
+    find_program_in(
+        name,
+        std::env::var_os("SUMO_HOME"),
+        std::env::var_os("PATH"),
+    )
+}
+
+fn find_program_in(
+    name: &'static str,
+    sumo_home: Option<std::ffi::OsString>,
+    path: Option<std::ffi::OsString>,
+) -> Result<PathBuf> {
     let mut looked = Vec::new();
-    if let Some(home) = std::env::var_os("SUMO_HOME").filter(|h| !h.is_empty()) {
+    if let Some(home) = sumo_home.filter(|h| !h.is_empty()) {
         let p = Path::new(&home).join("bin").join(name);
         if p.is_file() {
             return Ok(p);
@@ -31,7 +43,7 @@ pub fn find_program(name: &'static str) -> Result<PathBuf> {
     } else {
         looked.push("SUMO_HOME is not set".to_string());
     }
-    if let Some(path) = std::env::var_os("PATH") {
+    if let Some(path) = path {
         for dir in std::env::split_paths(&path) {
             let p = dir.join(name);
             if p.is_file() {
@@ -254,10 +266,46 @@ impl Sumo {
                 return Err(e);
             }
         };
-        sumo.version = sumo.checked(|s| s.conn.version())?;
-        let (api, ident) = &sumo.version;
+        sumo.check_version(config.accept_untested_version)?;
+        Ok(sumo)
+    }
+
+    /// Connects to a SUMO started elsewhere (`sumo --remote-port PORT ...`) and checks its
+    /// version as [`Sumo::start`] does. Dropping the result does not stop that SUMO;
+    /// [`Sumo::close`] does.
+    pub fn connect(
+        addr: SocketAddr,
+        io_timeout: Duration,
+        accept_untested_version: bool,
+    ) -> Result<Sumo> {
+        let stream =
+            TcpStream::connect_timeout(&addr, io_timeout).map_err(|source| Error::Connection {
+                what: format!("connect to {addr}"),
+                source,
+            })?;
+        let conn = Connection::new(stream, io_timeout).map_err(|source| Error::Connection {
+            what: "connect".into(),
+            source,
+        })?;
+        let mut sumo = Sumo {
+            conn,
+            child: None,
+            stderr: Arc::new(Mutex::new(Vec::new())),
+            port: addr.port(),
+            version: (0, String::new()),
+            step_length: f64::NAN,
+        };
+        sumo.check_version(accept_untested_version)?;
+        // Unknown until asked: the step length of a SUMO someone else started.
+        sumo.step_length = sumo.simulation().delta_t()?;
+        Ok(sumo)
+    }
+
+    fn check_version(&mut self, accept_untested: bool) -> Result<()> {
+        self.version = self.checked(|s| s.conn.version())?;
+        let (api, ident) = &self.version;
         let tested = *api == TESTED_API && ident.split_whitespace().any(|w| w == TESTED_SUMO);
-        if !tested && !config.accept_untested_version {
+        if !tested && !accept_untested {
             return Err(Error::VersionMismatch {
                 found_sumo: ident.clone(),
                 found_api: *api,
@@ -265,7 +313,7 @@ impl Sumo {
                 tested_api: TESTED_API,
             });
         }
-        Ok(sumo)
+        Ok(())
     }
 
     fn connect_child(
@@ -412,5 +460,62 @@ impl Drop for Sumo {
             let _ = child.kill();
             let _ = child.wait();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn missing_program_names_the_places_and_the_install() {
+        let e = find_program_in("sumo", None, Some("/nonexistent-dir".into())).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("SUMO_HOME is not set"), "{msg}");
+        assert!(msg.contains("no sumo on PATH"), "{msg}");
+        assert!(msg.contains("scripts/install-sumo.sh"), "{msg}");
+        let e = find_program_in("sumo", Some("/nonexistent-home".into()), None).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("/nonexistent-home/bin/sumo does not exist")
+        );
+    }
+
+    #[test]
+    fn sumo_home_comes_before_path() {
+        let dir = std::env::temp_dir().join(format!("traci-find-{}", std::process::id()));
+        let home_bin = dir.join("home").join("bin");
+        let path_dir = dir.join("path");
+        std::fs::create_dir_all(&home_bin).unwrap();
+        std::fs::create_dir_all(&path_dir).unwrap();
+        std::fs::write(home_bin.join("sumo"), "").unwrap();
+        std::fs::write(path_dir.join("sumo"), "").unwrap();
+        let found = find_program_in(
+            "sumo",
+            Some(dir.join("home").into()),
+            Some(path_dir.clone().into()),
+        )
+        .unwrap();
+        assert_eq!(found, home_bin.join("sumo"));
+        let found = find_program_in("sumo", None, Some(path_dir.clone().into())).unwrap();
+        assert_eq!(found, path_dir.join("sumo"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn setup_args() {
+        let mut s = SimulationSetup::new("a.net.xml");
+        s.route_files = vec!["r1.xml".into(), "r2.xml".into()];
+        s.seed = 9;
+        s.step_length = 0.05;
+        let a = s.args();
+        let pos = |k: &str| a.iter().position(|x| x == k).unwrap();
+        assert_eq!(a[pos("--net-file") + 1], "a.net.xml");
+        assert_eq!(a[pos("--route-files") + 1], "r1.xml,r2.xml");
+        assert_eq!(a[pos("--seed") + 1], "9");
+        assert_eq!(a[pos("--step-length") + 1], "0.05");
+        assert!(!a.contains(&"--additional-files".to_string()));
+        s.step_length = 0.0;
+        assert!(s.check().is_err());
     }
 }
