@@ -109,18 +109,20 @@ fn run(
     // (netconvert's junction), so the ramp position of a front d m before x = 0 is
     // ramp_length - d up to that 1.5 m, which the arc's geometry keeps (see the README).
     let t_pos = ramp.upstream - s.t_dist;
-    sumo.vehicle()
-        .add(
-            &NewVehicle::new("T", "main", t_type)
-                .pos(t_pos)
-                .speed(s.t_speed),
-        )
-        .unwrap();
     let l_pos = t_pos + idm.equilibrium_gap(s.t_speed) + LENGTH;
+    // SUMO inserts in the order of adding, and a car behind one already there fits where one
+    // in front of it may be refused: L first.
     sumo.vehicle()
         .add(
             &NewVehicle::new("L", "main", "ego")
                 .pos(l_pos)
+                .speed(s.t_speed),
+        )
+        .unwrap();
+    sumo.vehicle()
+        .add(
+            &NewVehicle::new("T", "main", t_type)
+                .pos(t_pos)
                 .speed(s.t_speed),
         )
         .unwrap();
@@ -139,9 +141,13 @@ fn run(
     };
     let mut ego_set = false;
     let mut lead_set = false;
-    for _ in 0..400 {
+    for step in 0..400 {
         sumo.step().unwrap();
         let ids = sumo.vehicle().ids().unwrap();
+        if step == 0 {
+            let want = if with_ego { 3 } else { 2 };
+            assert_eq!(ids.len(), want, "not every car was inserted: {ids:?}");
+        }
         if !lead_set && ids.iter().any(|v| v == "L") {
             sumo.vehicle()
                 .set_speed_mode("L", SpeedMode::UNCHECKED)
