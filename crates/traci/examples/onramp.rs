@@ -53,6 +53,9 @@ fn main() -> Result<(), traci::Error> {
     } else {
         let files = ramp.write_plain(&a.out, "onramp")?;
         println!("{}\n{}", files.nodes.display(), files.edges.display());
+        if let Some(c) = &files.connections {
+            println!("{}", c.display());
+        }
     }
     Ok(())
 }

@@ -18,7 +18,8 @@ pub struct Tools {
 pub const SKIP_LINE: &str = "skipped: SUMO not found (install: scripts/install-sumo.sh)";
 
 /// SUMO through `SUMO_HOME` or `PATH`, else the repository's `.venv-sumo` that
-/// `scripts/install-sumo.sh` makes. Without SUMO: prints [`SKIP_LINE`] and returns `None`,
+/// `scripts/install-sumo.sh` makes. Without SUMO: prints [`SKIP_LINE`] (once per test
+/// binary, uncaptured) and returns `None`,
 /// unless `SUMO_REQUIRED=1`, which turns the skip into a failure.
 pub fn tools() -> Option<Tools> {
     let venv_bin = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv-sumo/sumo-home/bin");
@@ -33,7 +34,13 @@ pub fn tools() -> Option<Tools> {
             if std::env::var("SUMO_REQUIRED").is_ok_and(|v| v == "1") {
                 panic!("SUMO_REQUIRED=1 but SUMO was not found (install: scripts/install-sumo.sh)");
             }
-            eprintln!("{SKIP_LINE}");
+            // Straight to the stderr stream: libtest captures `eprintln!` of passing tests,
+            // which would hide the skip. Once per test binary is enough.
+            static ONCE: std::sync::Once = std::sync::Once::new();
+            ONCE.call_once(|| {
+                use std::io::Write;
+                let _ = writeln!(std::io::stderr(), "{SKIP_LINE}");
+            });
             None
         }
     }
