@@ -93,8 +93,6 @@ pub mod var {
     pub const COLLIDING_IDS: u8 = 0x81;
     /// Simulation: collisions of the last step with their details (compound).
     pub const COLLISIONS: u8 = 0x23;
-    /// Speed the vehicle would drive without TraCI's speed commands (double).
-    pub const SPEED_WITHOUT_TRACI: u8 = 0xb1;
     /// Speed mode bitset (integer); see [`SpeedMode`](crate::SpeedMode).
     pub const SPEED_MODE: u8 = 0xb3;
     /// Lateral offset from the lane's centre line in m, positive to the left (double).
@@ -481,11 +479,6 @@ impl Vehicles<'_> {
     /// Speed in m/s.
     pub fn speed(&mut self, id: &str) -> Result<f64> {
         self.0.get_f64(V, var::SPEED, id)
-    }
-
-    /// Speed in m/s the vehicle would drive in this step without TraCI speed commands.
-    pub fn speed_without_traci(&mut self, id: &str) -> Result<f64> {
-        self.0.get_f64(V, var::SPEED_WITHOUT_TRACI, id)
     }
 
     /// Acceleration of the last step in m/s^2.

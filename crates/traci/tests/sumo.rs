@@ -374,3 +374,58 @@ fn a_hung_sumo_times_out() {
     drop(sumo);
     assert!(!std::path::Path::new(&format!("/proc/{pid}")).exists());
 }
+
+#[test]
+fn move_to_xy_leader_routes_and_removal() {
+    let tools = require_sumo!();
+    let mut sumo = start(&tools, "misc", &[]);
+    // A route added over TraCI, then a leader and a follower on it.
+    sumo.route().add("r2", &["e"]).unwrap();
+    assert!(sumo.route().ids().unwrap().contains(&"r2".to_string()));
+    insert(
+        &mut sumo,
+        &NewVehicle::new("lead", "r2", "car").pos(200.0).speed(10.0),
+    );
+    insert(
+        &mut sumo,
+        &NewVehicle::new("f", "r2", "car").pos(100.0).speed(10.0),
+    );
+    // Gap: the leader's back minus the follower's front and its minGap (SUMO default 2.5 m).
+    let gap = {
+        let mut v = sumo.vehicle();
+        v.lane_position("lead").unwrap() - 5.0 - v.lane_position("f").unwrap() - 2.5
+    };
+    let leader = sumo.vehicle().leader("f", 200.0).unwrap().unwrap();
+    assert_eq!(leader.id, "lead");
+    assert_abs_diff_eq!(leader.gap, gap, epsilon = 1e-9);
+    assert_eq!(sumo.vehicle().leader("lead", 100.0).unwrap(), None);
+    assert_abs_diff_eq!(sumo.vehicle().lateral_lane_position("f").unwrap(), 0.0);
+    assert_abs_diff_eq!(sumo.lane().width("e_0").unwrap(), LANE_WIDTH);
+
+    // moveToXY takes effect after this step's movement: the front is where it was put.
+    sumo.vehicle()
+        .move_to_xy("f", "e", 0, 700.0, -1.5 * LANE_WIDTH, 90.0, 1)
+        .unwrap();
+    sumo.step().unwrap();
+    let (x, y) = sumo.vehicle().position("f").unwrap();
+    assert_abs_diff_eq!(x, 700.0, epsilon = 1e-6);
+    assert_abs_diff_eq!(y, -1.5 * LANE_WIDTH, epsilon = 1e-6);
+
+    // slowDown: 1.5 m/s less over 1 s, linearly (1.5 m/s^2, within the type's decel of 3,
+    // which the default checks would impose), reached when step_to has advanced 1 s.
+    let target = sumo.vehicle().speed("lead").unwrap() - 1.5;
+    sumo.vehicle().slow_down("lead", target, 1.0).unwrap();
+    let t0 = sumo.simulation().time().unwrap();
+    sumo.step_to(t0 + 1.0).unwrap();
+    assert_abs_diff_eq!(sumo.simulation().time().unwrap(), t0 + 1.0, epsilon = 1e-9);
+    assert_abs_diff_eq!(
+        sumo.vehicle().speed("lead").unwrap(),
+        target,
+        epsilon = 1e-6
+    );
+    sumo.vehicle().remove("f").unwrap();
+    sumo.step().unwrap();
+    assert_eq!(sumo.vehicle().ids().unwrap(), vec!["lead".to_string()]);
+    assert!(sumo.simulation().min_expected_number().unwrap() >= 1);
+    sumo.close().unwrap();
+}
