@@ -79,8 +79,11 @@ pub mod var {
     pub const DEPARTED_IDS: u8 = 0x74;
     /// Simulation: ids of the vehicles that arrived in the last step (string list).
     pub const ARRIVED_IDS: u8 = 0x7a;
-    /// Emergency deceleration in m/s^2 (double); simulation: step length in s.
+    /// Emergency deceleration in m/s^2 (double).
     pub const EMERGENCY_DECEL: u8 = 0x7b;
+    /// Simulation: step length in s (double; the same id as [`EMERGENCY_DECEL`] in another
+    /// domain).
+    pub const DELTA_T: u8 = 0x7b;
     /// Apparent deceleration in m/s^2, what followers assume (double).
     pub const APPARENT_DECEL: u8 = 0x7c;
     /// Simulation: vehicles still loaded or running (integer).
@@ -708,7 +711,7 @@ impl Simulation<'_> {
 
     /// Step length in s.
     pub fn delta_t(&mut self) -> Result<f64> {
-        self.0.get_f64(SIM, var::EMERGENCY_DECEL, "")
+        self.0.get_f64(SIM, var::DELTA_T, "")
     }
 
     /// Vehicles loaded or in the network that have not arrived yet.

@@ -1,5 +1,5 @@
 //! Errors of this crate. Every failure of SUMO (missing, wrong version, died, hung, refused a
-//! command) is an [`Error`] value naming what was asked; nothing panics or blocks forever.
+//! command) is an [`Error`](enum@Error) value naming what was asked; nothing panics or blocks forever.
 
 use std::io;
 use std::path::PathBuf;

@@ -356,29 +356,25 @@ impl Sumo {
     /// Runs a request; when it fails because the connection broke or timed out and the
     /// process has ended, reports that (with SUMO's last words) instead.
     pub(crate) fn checked<T>(&mut self, f: impl FnOnce(&mut Self) -> Result<T>) -> Result<T> {
-        match f(self) {
-            Err(e @ (Error::Connection { .. } | Error::Timeout { .. })) => {
-                let what = match &e {
-                    Error::Connection { what, .. } | Error::Timeout { what, .. } => what.clone(),
-                    _ => unreachable!("matched above"),
-                };
-                if let Some(child) = self.child.as_mut() {
-                    // A SUMO that died mid-request may need a moment to be reaped.
-                    for _ in 0..20 {
-                        if let Ok(Some(status)) = child.try_wait() {
-                            return Err(Error::Exited {
-                                status: status.to_string(),
-                                when: format!("during {what}"),
-                                stderr: stderr_text(&self.stderr),
-                            });
-                        }
-                        thread::sleep(Duration::from_millis(5));
-                    }
+        let result = f(self);
+        let what = match &result {
+            Err(Error::Connection { what, .. } | Error::Timeout { what, .. }) => what.clone(),
+            _ => return result,
+        };
+        if let Some(child) = self.child.as_mut() {
+            // A SUMO that died mid-request may need a moment to be reaped.
+            for _ in 0..20 {
+                if let Ok(Some(status)) = child.try_wait() {
+                    return Err(Error::Exited {
+                        status: status.to_string(),
+                        when: format!("during {what}"),
+                        stderr: stderr_text(&self.stderr),
+                    });
                 }
-                Err(e)
+                thread::sleep(Duration::from_millis(5));
             }
-            other => other,
         }
+        result
     }
 
     /// The TraCI port SUMO listens on.
