@@ -29,7 +29,7 @@ pub enum ConfigError {
     Parse(String),
     /// A `[scenario]`, `[world]` or `[reward]` value (the message names the field).
     #[error(transparent)]
-    Traffic(#[from] traffic::error::ConfigError),
+    Traffic(#[from] traffic::error::TrafficConfigError),
     /// An `[experiment]` value.
     #[error(transparent)]
     Experiment(#[from] crate::experiment::ConfigError),

@@ -26,7 +26,7 @@ use crate::model::MergeObs;
 use crate::strategy::Decision;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use traffic::world::{EgoCommand, Snapshot};
+use traffic::{snapshot::Snapshot, world::EgoCommand};
 
 /// Writing or reading a trace failed.
 #[derive(Debug, thiserror::Error)]

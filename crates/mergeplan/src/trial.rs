@@ -39,7 +39,7 @@ pub enum TrialError {
         /// The trial.
         trial_id: u64,
         /// What the world rejected.
-        source: traffic::error::ConfigError,
+        source: traffic::error::TrafficConfigError,
     },
 }
 

@@ -152,13 +152,13 @@ fn ranges_named_in_the_issue() {
     let err = |text: &str| Config::from_toml_str(text).unwrap_err().to_string();
     assert_eq!(
         err("[world]\ndt = 0.0"),
-        "world.dt = 0 is out of range; allowed: finite, in (0, 1]"
+        "world.dt = 0 is out of range; allowed: (0, 1]"
     );
     // Jerk limits are ordered through their ranges (jerk_min <= 0 <= jerk_max); pairs
     // that can be on either side of each other have an order check.
     assert_eq!(
         err("[scenario.ego]\njerk_min = 0.6\njerk_max = 0.5"),
-        "scenario.ego.jerk_min = 0.6 is out of range; allowed: finite, in [-50, 0]"
+        "scenario.ego.jerk_min = 0.6 is out of range; allowed: [-50, 0]"
     );
     assert_eq!(
         err("[scenario.trailing]\nttm_offset_min = 0.6\nttm_offset_max = 0.5"),

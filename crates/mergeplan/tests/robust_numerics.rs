@@ -327,7 +327,7 @@ fn zero_ego_speed_is_refused_naming_the_field() {
     let err = run_trial(&cfg, &spec(StrategyName::Fixed0, 0.0, 1), false).unwrap_err();
     match &err {
         TrialError::Config(mergeplan::config::ConfigError::Traffic(
-            traffic::error::ConfigError::Inconsistent { field, value, .. },
+            traffic::error::TrafficConfigError::Inconsistent { field, value, .. },
         )) => assert_eq!((field.as_str(), *value), ("scenario.ego.speed", 0.0)),
         other => panic!("{other:?}"),
     }

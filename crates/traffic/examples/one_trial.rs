@@ -65,7 +65,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         EgoKind::Sidm => SimpleEgo::Sidm(NoiseState::default()),
     };
     let mut out = BufWriter::new(File::create(&args.out)?);
-    writeln!(out, "{}", traffic::world::Snapshot::CSV_HEADER)?;
+    writeln!(out, "{}", traffic::snapshot::Snapshot::CSV_HEADER)?;
     writeln!(out, "{}", world.snapshot().csv_row())?;
     let h = cfg.world.planner_dt;
     while !world.is_done() {

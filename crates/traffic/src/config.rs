@@ -5,9 +5,10 @@
 //! The full project file also holds sections owned by other crates, so each section is its
 //! own struct; [`TrafficConfig`] bundles the three for tools that need only these.
 
+use bounds::{Interval, check_in, check_order, join};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ConfigError, End, check, check_order, join};
+use crate::error::TrafficConfigError;
 use crate::idm::IdmParams;
 use crate::road::RoadConfig;
 use crate::sidm::NoiseParams;
@@ -90,52 +91,36 @@ impl EgoConfig {
         }
     }
 
-    fn validate(&self, p: &str) -> Result<(), ConfigError> {
-        check(
+    fn validate(&self, p: &str) -> Result<(), TrafficConfigError> {
+        check_in(
             p,
             "distance_to_merge",
             self.distance_to_merge,
-            End::Open(0.0),
-            End::Closed(5000.0),
+            Interval::open_closed(0.0, 5000.0),
         )?;
-        check(p, "speed", self.speed, End::Closed(0.0), End::Closed(60.0))?;
-        check(p, "v_ref", self.v_ref, End::Closed(0.0), End::Closed(60.0))?;
-        check(
-            p,
-            "jerk_min",
+        check_in(p, "speed", self.speed, Interval::closed(0.0, 60.0))?;
+        check_in(p, "v_ref", self.v_ref, Interval::closed(0.0, 60.0))?;
+        check_in(p, "jerk_min", self.jerk_min, Interval::closed(-50.0, 0.0))?;
+        check_in(p, "jerk_max", self.jerk_max, Interval::closed(0.0, 50.0))?;
+        check_order(
+            &join(p, "jerk_min"),
             self.jerk_min,
-            End::Closed(-50.0),
-            End::Closed(0.0),
-        )?;
-        check(
-            p,
-            "jerk_max",
+            &join(p, "jerk_max"),
             self.jerk_max,
-            End::Closed(0.0),
-            End::Closed(50.0),
         )?;
-        check_order(p, "jerk_min", self.jerk_min, "jerk_max", self.jerk_max)?;
-        check(
-            p,
-            "accel_min",
+        check_in(p, "accel_min", self.accel_min, Interval::closed(-50.0, 0.0))?;
+        check_in(p, "accel_max", self.accel_max, Interval::closed(0.0, 50.0))?;
+        check_order(
+            &join(p, "accel_min"),
             self.accel_min,
-            End::Closed(-50.0),
-            End::Closed(0.0),
-        )?;
-        check(
-            p,
-            "accel_max",
+            &join(p, "accel_max"),
             self.accel_max,
-            End::Closed(0.0),
-            End::Closed(50.0),
         )?;
-        check_order(p, "accel_min", self.accel_min, "accel_max", self.accel_max)?;
-        check(
+        check_in(
             p,
             "accel",
             self.accel,
-            End::Closed(self.accel_min),
-            End::Closed(self.accel_max),
+            Interval::closed(self.accel_min, self.accel_max),
         )?;
         self.idm.validate(&join(p, "idm"))?;
         self.sidm.validate(&join(p, "sidm"))?;
@@ -170,27 +155,24 @@ impl Default for TrailingConfig {
 }
 
 impl TrailingConfig {
-    fn validate(&self, p: &str) -> Result<(), ConfigError> {
-        check(p, "speed", self.speed, End::Open(0.0), End::Closed(60.0))?;
-        check(
+    fn validate(&self, p: &str) -> Result<(), TrafficConfigError> {
+        check_in(p, "speed", self.speed, Interval::open_closed(0.0, 60.0))?;
+        check_in(
             p,
             "ttm_offset_min",
             self.ttm_offset_min,
-            End::Closed(-60.0),
-            End::Closed(60.0),
+            Interval::closed(-60.0, 60.0),
         )?;
-        check(
+        check_in(
             p,
             "ttm_offset_max",
             self.ttm_offset_max,
-            End::Closed(-60.0),
-            End::Closed(60.0),
+            Interval::closed(-60.0, 60.0),
         )?;
         check_order(
-            p,
-            "ttm_offset_min",
+            &join(p, "ttm_offset_min"),
             self.ttm_offset_min,
-            "ttm_offset_max",
+            &join(p, "ttm_offset_max"),
             self.ttm_offset_max,
         )?;
         self.idm.validate(&join(p, "idm"))
@@ -209,12 +191,12 @@ pub struct LeadConfig {
 }
 
 impl LeadConfig {
-    fn validate(&self, p: &str) -> Result<(), ConfigError> {
+    fn validate(&self, p: &str) -> Result<(), TrafficConfigError> {
         if let Some(v) = self.speed {
-            check(p, "speed", v, End::Closed(0.0), End::Closed(60.0))?;
+            check_in(p, "speed", v, Interval::closed(0.0, 60.0))?;
         }
         if let Some(g) = self.gap {
-            check(p, "gap", g, End::Open(0.0), End::Closed(1000.0))?;
+            check_in(p, "gap", g, Interval::open_closed(0.0, 1000.0))?;
         }
         Ok(())
     }
@@ -249,34 +231,25 @@ impl Default for JitterConfig {
 }
 
 impl JitterConfig {
-    fn validate(&self, p: &str) -> Result<(), ConfigError> {
-        check(
+    fn validate(&self, p: &str) -> Result<(), TrafficConfigError> {
+        check_in(
             p,
             "ego_position",
             self.ego_position,
-            End::Closed(0.0),
-            End::Closed(100.0),
+            Interval::closed(0.0, 100.0),
         )?;
-        check(
-            p,
-            "ego_speed",
-            self.ego_speed,
-            End::Closed(0.0),
-            End::Closed(20.0),
-        )?;
-        check(
+        check_in(p, "ego_speed", self.ego_speed, Interval::closed(0.0, 20.0))?;
+        check_in(
             p,
             "trailing_position",
             self.trailing_position,
-            End::Closed(0.0),
-            End::Closed(100.0),
+            Interval::closed(0.0, 100.0),
         )?;
-        check(
+        check_in(
             p,
             "trailing_speed",
             self.trailing_speed,
-            End::Closed(0.0),
-            End::Closed(20.0),
+            Interval::closed(0.0, 20.0),
         )?;
         Ok(())
     }
@@ -313,22 +286,20 @@ pub struct ScenarioConfig {
 
 impl ScenarioConfig {
     /// Checks every field (paths start with `scenario.`).
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), TrafficConfigError> {
         let p = "scenario";
         self.road.validate(&join(p, "road"))?;
-        check(
+        check_in(
             "scenario.vehicle",
             "length",
             self.vehicle.length,
-            End::Open(0.0),
-            End::Closed(30.0),
+            Interval::open_closed(0.0, 30.0),
         )?;
-        check(
+        check_in(
             "scenario.vehicle",
             "width",
             self.vehicle.width,
-            End::Open(0.0),
-            End::Closed(5.0),
+            Interval::open_closed(0.0, 5.0),
         )?;
         self.ego.validate(&join(p, "ego"))?;
         self.trailing.validate(&join(p, "trailing"))?;
@@ -337,7 +308,7 @@ impl ScenarioConfig {
         // A standing ego has an infinite time to merge, for which T cannot be placed on its
         // intercept course: refuse it here rather than in some trials' initial draw.
         if self.ego.speed <= self.jitter.ego_speed {
-            return Err(ConfigError::Inconsistent {
+            return Err(TrafficConfigError::Inconsistent {
                 field: "scenario.ego.speed".into(),
                 value: self.ego.speed,
                 reason: format!(
@@ -558,19 +529,18 @@ impl WorldConfig {
     }
 
     /// Checks every field (paths start with `world.`).
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), TrafficConfigError> {
         let p = "world";
-        check(p, "dt", self.dt, End::Open(0.0), End::Closed(1.0))?;
-        check(
+        check_in(p, "dt", self.dt, Interval::open_closed(0.0, 1.0))?;
+        check_in(
             p,
             "planner_dt",
             self.planner_dt,
-            End::Open(0.0),
-            End::Closed(10.0),
+            Interval::open_closed(0.0, 10.0),
         )?;
         let ratio = self.planner_dt / self.dt;
         if (ratio - ratio.round()).abs() > 1e-9 * ratio || ratio.round() < 1.0 {
-            return Err(ConfigError::Inconsistent {
+            return Err(TrafficConfigError::Inconsistent {
                 field: "world.planner_dt".into(),
                 value: self.planner_dt,
                 reason: format!(
@@ -579,79 +549,69 @@ impl WorldConfig {
                 ),
             });
         }
-        check(
+        check_in(
             p,
             "max_time",
             self.max_time,
-            End::Open(0.0),
-            End::Closed(3600.0),
+            Interval::open_closed(0.0, 3600.0),
         )?;
-        check(
+        check_in(
             p,
             "end_past_merge",
             self.end_past_merge,
-            End::Closed(0.0),
-            End::Closed(5000.0),
+            Interval::closed(0.0, 5000.0),
         )?;
         let dv = &self.driver_variation;
-        check(
+        check_in(
             "world.driver_variation",
             "scale_min",
             dv.scale_min,
-            End::Open(0.0),
-            End::Closed(10.0),
+            Interval::open_closed(0.0, 10.0),
         )?;
-        check(
+        check_in(
             "world.driver_variation",
             "scale_max",
             dv.scale_max,
-            End::Open(0.0),
-            End::Closed(10.0),
+            Interval::open_closed(0.0, 10.0),
         )?;
         check_order(
-            "world.driver_variation",
-            "scale_min",
+            "world.driver_variation.scale_min",
             dv.scale_min,
-            "scale_max",
+            "world.driver_variation.scale_max",
             dv.scale_max,
         )?;
         self.trailing_noise
             .noise()
             .validate("world.trailing_noise")?;
-        check(
+        check_in(
             "world.actuator_lag",
             "time_constant",
             self.actuator_lag.time_constant,
-            End::Open(0.0),
-            End::Closed(10.0),
+            Interval::open_closed(0.0, 10.0),
         )?;
-        check(
+        check_in(
             "world.sensor",
             "position_std",
             self.sensor.position_std,
-            End::Closed(0.0),
-            End::Closed(100.0),
+            Interval::closed(0.0, 100.0),
         )?;
-        check(
+        check_in(
             "world.sensor",
             "speed_std",
             self.sensor.speed_std,
-            End::Closed(0.0),
-            End::Closed(100.0),
+            Interval::closed(0.0, 100.0),
         )?;
-        check(
+        check_in(
             "world.safety",
             "d_safety",
             self.safety.d_safety,
-            End::Closed(0.0),
-            End::Closed(1000.0),
+            Interval::closed(0.0, 1000.0),
         )?;
-        check(
+        check_in(
             "world.safety",
             "b_hard",
             self.safety.b_hard,
-            End::Open(0.0),
-            End::Closed(50.0),
+            Interval::open_closed(0.0, 50.0),
         )?;
         Ok(())
     }
@@ -709,42 +669,32 @@ impl RewardConfig {
     }
 
     /// Checks every field (paths start with `reward.`).
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), TrafficConfigError> {
         let p = "reward";
-        check(
+        check_in(
             p,
             "lambda_speed",
             self.lambda_speed,
-            End::Closed(0.0),
-            End::Closed(1e6),
+            Interval::closed(0.0, 1e6),
         )?;
-        check(
+        check_in(
             p,
             "lambda_accel",
             self.lambda_accel,
-            End::Closed(0.0),
-            End::Closed(1e6),
+            Interval::closed(0.0, 1e6),
         )?;
-        check(
+        check_in(
             p,
             "lambda_hard_brake",
             self.lambda_hard_brake,
-            End::Closed(0.0),
-            End::Closed(1e9),
+            Interval::closed(0.0, 1e9),
         )?;
-        check(
-            p,
-            "d_safety",
-            self.d_safety,
-            End::Closed(0.0),
-            End::Closed(1000.0),
-        )?;
-        check(
+        check_in(p, "d_safety", self.d_safety, Interval::closed(0.0, 1000.0))?;
+        check_in(
             p,
             "discount",
             self.discount,
-            End::Open(0.0),
-            End::Closed(1.0),
+            Interval::open_closed(0.0, 1.0),
         )?;
         Ok(())
     }
@@ -776,12 +726,12 @@ impl TrafficConfig {
     /// Validates each section and their consistency (`reward.d_safety` must equal
     /// `world.safety.d_safety`: the planner's penalty and the world's layer use one
     /// threshold).
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), TrafficConfigError> {
         self.scenario.validate()?;
         self.world.validate()?;
         self.reward.validate()?;
         if self.reward.d_safety != self.world.safety.d_safety {
-            return Err(ConfigError::Inconsistent {
+            return Err(TrafficConfigError::Inconsistent {
                 field: "reward.d_safety".into(),
                 value: self.reward.d_safety,
                 reason: format!(
@@ -794,8 +744,9 @@ impl TrafficConfig {
     }
 
     /// Parses TOML text and validates it.
-    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let cfg: Self = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+    pub fn from_toml_str(text: &str) -> Result<Self, TrafficConfigError> {
+        let cfg: Self =
+            toml::from_str(text).map_err(|e| TrafficConfigError::Parse(e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -822,10 +773,10 @@ mod tests {
 
     fn err_field(text: &str) -> String {
         match TrafficConfig::from_toml_str(text).unwrap_err() {
-            ConfigError::OutOfRange { field, .. } => field,
-            ConfigError::Misordered { low_field, .. } => low_field,
-            ConfigError::Inconsistent { field, .. } => field,
-            ConfigError::Parse(m) => format!("parse: {m}"),
+            TrafficConfigError::OutOfRange(e) => e.field,
+            TrafficConfigError::Misordered(e) => e.low_field,
+            TrafficConfigError::Inconsistent { field, .. } => field,
+            TrafficConfigError::Parse(m) => format!("parse: {m}"),
         }
     }
 
@@ -880,7 +831,7 @@ mod tests {
             .to_string();
         assert_eq!(
             msg,
-            "scenario.ego.speed = 100 is out of range; allowed: finite, in [0, 60]"
+            "scenario.ego.speed = 100 is out of range; allowed: [0, 60]"
         );
     }
 }

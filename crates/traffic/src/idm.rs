@@ -8,9 +8,10 @@
 //! gives the hardest braking `-b_max`. Speeds are kept non-negative by the integrators
 //! ([`crate::vehicle`]), not here.
 
+use bounds::{Interval, check_in, check_order, join};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ConfigError, End, check, check_order};
+use crate::error::TrafficConfigError;
 
 /// The vehicle ahead as the follower sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,27 +70,30 @@ impl Default for IdmParams {
 impl IdmParams {
     /// Checks every field; `path` is the dotted prefix used in the error (e.g.
     /// `scenario.trailing.idm`).
-    pub fn validate(&self, path: &str) -> Result<(), ConfigError> {
-        check(path, "v0", self.v0, End::Open(0.0), End::Closed(100.0))?;
-        check(
+    pub fn validate(&self, path: &str) -> Result<(), TrafficConfigError> {
+        check_in(path, "v0", self.v0, Interval::open_closed(0.0, 100.0))?;
+        check_in(
             path,
             "time_headway",
             self.time_headway,
-            End::Closed(0.0),
-            End::Closed(10.0),
+            Interval::closed(0.0, 10.0),
         )?;
-        check(path, "s0", self.s0, End::Closed(0.0), End::Closed(50.0))?;
-        check(path, "a_max", self.a_max, End::Open(0.0), End::Closed(20.0))?;
-        check(
+        check_in(path, "s0", self.s0, Interval::closed(0.0, 50.0))?;
+        check_in(path, "a_max", self.a_max, Interval::open_closed(0.0, 20.0))?;
+        check_in(
             path,
             "b_comf",
             self.b_comf,
-            End::Open(0.0),
-            End::Closed(20.0),
+            Interval::open_closed(0.0, 20.0),
         )?;
-        check(path, "b_max", self.b_max, End::Open(0.0), End::Closed(50.0))?;
-        check_order(path, "b_comf", self.b_comf, "b_max", self.b_max)?;
-        check(path, "delta", self.delta, End::Open(0.0), End::Closed(20.0))?;
+        check_in(path, "b_max", self.b_max, Interval::open_closed(0.0, 50.0))?;
+        check_order(
+            &join(path, "b_comf"),
+            self.b_comf,
+            &join(path, "b_max"),
+            self.b_max,
+        )?;
+        check_in(path, "delta", self.delta, Interval::open_closed(0.0, 20.0))?;
         Ok(())
     }
 
@@ -257,15 +261,15 @@ mod tests {
         };
         assert!(matches!(
             p.validate("x"),
-            Err(ConfigError::Misordered { .. })
+            Err(TrafficConfigError::Misordered(_))
         ));
         let p = IdmParams {
             v0: f64::NAN,
             ..IdmParams::default()
         };
         match p.validate("scenario.trailing.idm") {
-            Err(ConfigError::OutOfRange { field, .. }) => {
-                assert_eq!(field, "scenario.trailing.idm.v0")
+            Err(TrafficConfigError::OutOfRange(e)) => {
+                assert_eq!(e.field, "scenario.trailing.idm.v0")
             }
             other => panic!("{other:?}"),
         }

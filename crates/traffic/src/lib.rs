@@ -1,9 +1,13 @@
-//! Driver models (IDM, Cooperative IDM, stochastic IDM, constant speed), the merge road
-//! (straight main lane, arc-length-parameterised merge curve, projection onto the main
-//! lane), the planner's point-mass model of the merge as cheap pure functions, and a more
-//! faithful merge world simulator (driver-parameter draws, noise, actuator lag, sensor,
-//! safety layer, collision checks) with per-trial metrics and a validated TOML
-//! configuration of the `[scenario]`, `[world]` and `[reward]` sections.
+//! The traffic side of the merge: driver models (IDM, Cooperative IDM, stochastic IDM,
+//! constant speed), the merge road, the planner's point-mass model of the merge as cheap pure
+//! functions ([`scene`]), and a more faithful merge world ([`world`]: per-trial driver
+//! parameters, noise, actuator lag, sensor, safety layer, collisions) that reports what it
+//! looks like at each instant ([`snapshot`]) and what a trial measured ([`metrics`]), all
+//! configured by the validated `[scenario]`, `[world]` and `[reward]` sections ([`config`]).
+//!
+//! What this crate must not know about: planners, beliefs and the POMDP toolkit (it depends on
+//! neither `pomdp` nor `mergeplan`), files, and the command line (configuration comes in as
+//! TOML text or structs; traces are returned as strings).
 
 #![warn(missing_docs)]
 
@@ -19,9 +23,10 @@ pub mod road;
 pub mod scene;
 pub mod sensor;
 pub mod sidm;
+pub mod snapshot;
 pub mod vehicle;
 pub mod world;
 
 pub use config::{RewardConfig, ScenarioConfig, TrafficConfig, WorldConfig};
-pub use error::ConfigError;
+pub use error::TrafficConfigError;
 pub use world::{EgoCommand, World};

@@ -18,8 +18,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::snapshot::Snapshot;
 use crate::vehicle::VehicleId;
-use crate::world::Snapshot;
 
 /// Time to collision from a bumper gap and two speeds: `gap / (v_behind - v_front)` while
 /// closing, infinite otherwise; 0 when `gap <= 0`.

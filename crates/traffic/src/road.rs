@@ -14,9 +14,10 @@
 //! `y = -R (1 - cos(theta))`. Before the start of the merge lane (`s < -L`) the path
 //! continues straight along the start heading.
 
+use bounds::{Interval, check_in};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ConfigError, End, check};
+use crate::error::TrafficConfigError;
 
 /// Which path a vehicle follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -61,20 +62,18 @@ impl Default for RoadConfig {
 
 impl RoadConfig {
     /// Checks the fields; `path` is the dotted prefix (e.g. `scenario.road`).
-    pub fn validate(&self, path: &str) -> Result<(), ConfigError> {
-        check(
+    pub fn validate(&self, path: &str) -> Result<(), TrafficConfigError> {
+        check_in(
             path,
             "merge_length",
             self.merge_length,
-            End::Open(0.0),
-            End::Closed(5000.0),
+            Interval::open_closed(0.0, 5000.0),
         )?;
-        check(
+        check_in(
             path,
             "start_heading_deg",
             self.start_heading_deg,
-            End::Open(0.0),
-            End::Closed(60.0),
+            Interval::open_closed(0.0, 60.0),
         )?;
         Ok(())
     }
@@ -101,7 +100,7 @@ pub struct Road {
 
 impl Road {
     /// Builds the road after validating its configuration.
-    pub fn new(cfg: &RoadConfig) -> Result<Self, ConfigError> {
+    pub fn new(cfg: &RoadConfig) -> Result<Self, TrafficConfigError> {
         cfg.validate("scenario.road")?;
         let theta0 = cfg.start_heading_deg.to_radians();
         Ok(Self {

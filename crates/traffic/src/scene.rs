@@ -10,7 +10,7 @@
 
 use crate::cidm::{Cidm, Decision, decide};
 use crate::config::ScenarioConfig;
-use crate::error::ConfigError;
+use crate::error::TrafficConfigError;
 use crate::idm::{IdmParams, Leader};
 use crate::road::Road;
 use crate::vehicle::{EgoLimits, Lon, ego_jerk_step, point_mass_step};
@@ -59,7 +59,7 @@ pub struct SceneModel {
 
 impl SceneModel {
     /// The nominal model of a scenario (T's nominal IDM parameters).
-    pub fn from_config(cfg: &ScenarioConfig) -> Result<Self, ConfigError> {
+    pub fn from_config(cfg: &ScenarioConfig) -> Result<Self, TrafficConfigError> {
         cfg.validate()?;
         Ok(Self {
             road: Road::new(&cfg.road)?,

@@ -11,11 +11,12 @@
 //! exact OU transition `eta <- eta e^(-dt/tau) + sqrt(Q/(2 tau) (1 - e^(-2 dt/tau))) xi`
 //! and added to the acceleration: `v <- v + (a_IDM + eta) dt`.
 
+use bounds::{Interval, check_in};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ConfigError, End, check};
+use crate::error::TrafficConfigError;
 
 /// Acceleration-noise parameters of SIDM.
 ///
@@ -50,14 +51,13 @@ impl Default for NoiseParams {
 
 impl NoiseParams {
     /// Checks the fields; `path` is the dotted prefix.
-    pub fn validate(&self, path: &str) -> Result<(), ConfigError> {
-        check(path, "q", self.q, End::Closed(0.0), End::Closed(10.0))?;
-        check(
+    pub fn validate(&self, path: &str) -> Result<(), TrafficConfigError> {
+        check_in(path, "q", self.q, Interval::closed(0.0, 10.0))?;
+        check_in(
             path,
             "correlation_time",
             self.correlation_time,
-            End::Closed(0.0),
-            End::Closed(100.0),
+            Interval::closed(0.0, 100.0),
         )?;
         Ok(())
     }

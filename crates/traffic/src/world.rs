@@ -20,13 +20,14 @@
 //! With every feature off ([`WorldConfig::ideal`]) a step is exactly
 //! [`crate::scene::SceneModel::step`].
 
+use bounds::{Interval, check, check_in};
 use rand::Rng;
 use rand::RngExt;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::cidm::{Cidm, Decision};
+use crate::cidm::Cidm;
 use crate::config::{ScenarioConfig, TrafficConfig, WorldConfig};
-use crate::error::{ConfigError, End, check};
+use crate::error::TrafficConfigError;
 use crate::geometry::Rect;
 use crate::idm::IdmParams;
 use crate::metrics::{MetricsRecorder, Termination, TrialMetrics};
@@ -35,6 +36,7 @@ use crate::road::{Lane, Road};
 use crate::scene::{Scene, SceneModel};
 use crate::sensor::{Observation, Sensor};
 use crate::sidm::NoiseState;
+use crate::snapshot::Snapshot;
 use crate::vehicle::{Lon, VehicleId, VehicleState, point_mass_step};
 
 /// What the ego strategy commands for the next step(s). A NaN command is treated as zero
@@ -46,65 +48,6 @@ pub enum EgoCommand {
     /// Commanded acceleration in m/s^2 (clamped to the ego's acceleration limits), for
     /// drivers such as the SIDM ego.
     Accel(f64),
-}
-
-/// Everything about the world at one instant (cheap to copy).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Snapshot {
-    /// Time in s.
-    pub time: f64,
-    /// The ego (its `a` is the actual acceleration).
-    pub ego: VehicleState,
-    /// The ego's commanded acceleration.
-    pub ego_accel_cmd: f64,
-    /// The trailing vehicle.
-    pub trailing: VehicleState,
-    /// The lead vehicle.
-    pub lead: VehicleState,
-    /// E-T centre distance in m.
-    pub distance_et: f64,
-    /// The vehicle the safety layer braked during the step that led here.
-    pub safety: Option<VehicleId>,
-    /// T's C-IDM decision during the step that led here (at the initial state: for it).
-    pub decision: Decision,
-    /// A colliding pair at this instant, if any.
-    pub collision: Option<(VehicleId, VehicleId)>,
-}
-
-impl Snapshot {
-    /// Header of [`Snapshot::csv_row`].
-    pub const CSV_HEADER: &'static str = "t,ego_s,ego_x,ego_y,ego_heading,ego_v,ego_a,ego_a_cmd,\
-trailing_s,trailing_x,trailing_v,trailing_a,lead_s,lead_x,lead_v,distance_et,safety,yielding,collision";
-
-    /// The snapshot as one CSV line (no newline), columns as in [`Snapshot::CSV_HEADER`].
-    pub fn csv_row(&self) -> String {
-        let safety = self.safety.map_or("", VehicleId::name);
-        let coll = self
-            .collision
-            .map_or(String::new(), |(a, b)| format!("{}-{}", a.name(), b.name()));
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            self.time,
-            self.ego.s,
-            self.ego.x,
-            self.ego.y,
-            self.ego.heading,
-            self.ego.v,
-            self.ego.a,
-            self.ego_accel_cmd,
-            self.trailing.s,
-            self.trailing.x,
-            self.trailing.v,
-            self.trailing.a,
-            self.lead.s,
-            self.lead.x,
-            self.lead.v,
-            self.distance_et,
-            safety,
-            u8::from(self.decision.yields()),
-            coll
-        )
-    }
 }
 
 /// Result of one planner step.
@@ -150,7 +93,7 @@ pub fn sample_initial_scene<R: Rng + ?Sized>(
     cfg: &ScenarioConfig,
     trailing_idm: &IdmParams,
     rng: &mut R,
-) -> Result<Scene, ConfigError> {
+) -> Result<Scene, TrafficConfigError> {
     let mut u = || rng.random::<f64>();
     let offset = cfg.trailing.ttm_offset_min
         + (cfg.trailing.ttm_offset_max - cfg.trailing.ttm_offset_min) * u();
@@ -164,7 +107,7 @@ pub fn sample_initial_scene<R: Rng + ?Sized>(
     };
     let ttm_e = crate::cidm::ttm(ego.s, ego.v);
     if !ttm_e.is_finite() || ttm_e <= 0.0 {
-        return Err(ConfigError::Inconsistent {
+        return Err(TrafficConfigError::Inconsistent {
             field: "scenario.ego.speed".into(),
             value: ego.v,
             reason: "the (jittered) ego must start before the merge point with a positive speed"
@@ -179,7 +122,7 @@ pub fn sample_initial_scene<R: Rng + ?Sized>(
     };
     let gap = match cfg.lead.gap {
         Some(g) => g,
-        None => trailing_idm.equilibrium_gap(trailing.v).ok_or_else(|| ConfigError::Inconsistent {
+        None => trailing_idm.equilibrium_gap(trailing.v).ok_or_else(|| TrafficConfigError::Inconsistent {
             field: "scenario.trailing.speed".into(),
             value: trailing.v,
             reason: format!(
@@ -237,7 +180,7 @@ pub struct World {
 impl World {
     /// A trial with true cooperation level `c` from trial seed `seed` (streams of
     /// [`TrialStreams`]): draws T's parameters and the initial scene, then starts.
-    pub fn new(cfg: &TrafficConfig, c: f64, seed: u64) -> Result<Self, ConfigError> {
+    pub fn new(cfg: &TrafficConfig, c: f64, seed: u64) -> Result<Self, TrafficConfigError> {
         cfg.validate()?;
         let mut streams = TrialStreams::new(seed);
         let idm = draw_trailing_idm(&cfg.scenario.trailing.idm, &cfg.world, &mut streams.params);
@@ -253,9 +196,9 @@ impl World {
         scene: Scene,
         trailing_idm: IdmParams,
         streams: TrialStreams,
-    ) -> Result<Self, ConfigError> {
+    ) -> Result<Self, TrafficConfigError> {
         cfg.validate()?;
-        check("", "c", c, End::Closed(0.0), End::Closed(1.0))?;
+        check("c", c, Interval::closed(0.0, 1.0))?;
         trailing_idm.validate("trailing_idm")?;
         for (name, l) in [
             ("ego", scene.ego),
@@ -263,9 +206,9 @@ impl World {
             ("lead", scene.lead),
         ] {
             let p = format!("initial.{name}");
-            check(&p, "s", l.s, End::Closed(-1e5), End::Closed(1e5))?;
-            check(&p, "v", l.v, End::Closed(0.0), End::Closed(100.0))?;
-            check(&p, "a", l.a, End::Closed(-100.0), End::Closed(100.0))?;
+            check_in(&p, "s", l.s, Interval::closed(-1e5, 1e5))?;
+            check_in(&p, "v", l.v, Interval::closed(0.0, 100.0))?;
+            check_in(&p, "a", l.a, Interval::closed(-100.0, 100.0))?;
         }
         let road = Road::new(&cfg.scenario.road)?;
         let model = SceneModel {

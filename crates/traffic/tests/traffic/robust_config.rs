@@ -5,7 +5,7 @@
 //! the value, and says what is allowed.
 
 use traffic::config::TrafficConfig;
-use traffic::error::ConfigError;
+use traffic::error::TrafficConfigError;
 
 /// Dotted paths of every numeric leaf of `t`.
 fn numeric_leaves(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
@@ -49,17 +49,12 @@ fn full_default() -> toml::Table {
 }
 
 /// The field(s) an error names.
-fn named_fields(e: &ConfigError) -> Vec<String> {
+fn named_fields(e: &TrafficConfigError) -> Vec<String> {
     match e {
-        ConfigError::OutOfRange { field, .. } | ConfigError::Inconsistent { field, .. } => {
-            vec![field.clone()]
-        }
-        ConfigError::Misordered {
-            low_field,
-            high_field,
-            ..
-        } => vec![low_field.clone(), high_field.clone()],
-        ConfigError::Parse(m) => vec![format!("parse error: {m}")],
+        TrafficConfigError::OutOfRange(r) => vec![r.field.clone()],
+        TrafficConfigError::Inconsistent { field, .. } => vec![field.clone()],
+        TrafficConfigError::Misordered(o) => vec![o.low_field.clone(), o.high_field.clone()],
+        TrafficConfigError::Parse(m) => vec![format!("parse error: {m}")],
     }
 }
 
@@ -98,14 +93,9 @@ fn every_numeric_field_rejects_non_finite_and_absurd_values_by_name() {
                 Err(e) => {
                     let fields = named_fields(&e);
                     let msg = e.to_string();
-                    // The value may show as 1e300 or 1000000...; a NaN as NaN.
-                    let value_shown = if bad.is_nan() {
-                        msg.contains("NaN")
-                    } else if bad.is_infinite() {
-                        msg.contains("inf")
-                    } else {
-                        msg.contains(&format!("{bad}"))
-                    };
+                    // Every kind of error writes `FIELD = VALUE`; look for that pair, since
+                    // the allowed range alone may already contain `inf`.
+                    let value_shown = msg.contains(&format!("{leaf} = {bad}"));
                     // A bad value may legitimately trip a consistency check that names the
                     // other field (e.g. planner_dt / dt), but it must still name this one
                     // unless the other field's message names this one's value.
@@ -126,15 +116,15 @@ fn out_of_range_message_names_field_value_and_allowed_range() {
     let e = TrafficConfig::from_toml_str("[world]\ndt = -0.05").unwrap_err();
     assert_eq!(
         e,
-        ConfigError::OutOfRange {
+        TrafficConfigError::OutOfRange(bounds::RangeError {
             field: "world.dt".into(),
-            value: -0.05,
-            allowed: "finite, in (0, 1]".into()
-        }
+            value: "-0.05".into(),
+            allowed: "(0, 1]".into()
+        })
     );
     assert_eq!(
         e.to_string(),
-        "world.dt = -0.05 is out of range; allowed: finite, in (0, 1]"
+        "world.dt = -0.05 is out of range; allowed: (0, 1]"
     );
 }
 
@@ -161,12 +151,12 @@ fn physical_ranges_of_the_issue() {
     .unwrap_err();
     assert_eq!(
         e,
-        ConfigError::Misordered {
+        TrafficConfigError::Misordered(bounds::OrderError {
             low_field: "scenario.trailing.ttm_offset_min".into(),
             low: 1.0,
             high_field: "scenario.trailing.ttm_offset_max".into(),
             high: 0.5
-        }
+        })
     );
     // Discount in (0, 1].
     for d in ["0.0", "1.0000001"] {
@@ -179,12 +169,12 @@ fn physical_ranges_of_the_issue() {
 #[test]
 fn wrong_types_and_syntax_errors_are_parse_errors_with_a_position() {
     let e = TrafficConfig::from_toml_str("[world]\ndt = \"fast\"").unwrap_err();
-    let ConfigError::Parse(m) = &e else {
+    let TrafficConfigError::Parse(m) = &e else {
         panic!("{e:?}")
     };
     assert!(m.contains("line 2"), "{m}");
     let e = TrafficConfig::from_toml_str("[world]\n\ndt = = 0.05").unwrap_err();
-    let ConfigError::Parse(m) = &e else {
+    let TrafficConfigError::Parse(m) = &e else {
         panic!("{e:?}")
     };
     assert!(m.contains("line 3, column"), "{m}");

@@ -5,12 +5,13 @@
 
 use proptest::prelude::*;
 use traffic::config::{TrafficConfig, WorldConfig};
-use traffic::error::ConfigError;
+use traffic::error::TrafficConfigError;
 use traffic::metrics::Termination;
 use traffic::rng::TrialStreams;
 use traffic::scene::Scene;
+use traffic::snapshot::Snapshot;
 use traffic::vehicle::{Lon, VehicleId};
-use traffic::world::{EgoCommand, Snapshot, World};
+use traffic::world::{EgoCommand, World};
 
 fn ideal() -> TrafficConfig {
     TrafficConfig {
@@ -23,7 +24,7 @@ fn lon(s: f64, v: f64, a: f64) -> Lon {
     Lon { s, v, a }
 }
 
-fn world(cfg: &TrafficConfig, c: f64, scene: Scene) -> Result<World, ConfigError> {
+fn world(cfg: &TrafficConfig, c: f64, scene: Scene) -> Result<World, TrafficConfigError> {
     World::with_initial(
         cfg,
         c,
@@ -129,7 +130,7 @@ fn zero_ego_speed_in_the_configuration_is_refused_by_name() {
             World::new(&cfg, 0.5, 1).unwrap_err(),
         ] {
             match &e {
-                ConfigError::Inconsistent { field, value, .. } => {
+                TrafficConfigError::Inconsistent { field, value, .. } => {
                     assert_eq!((field.as_str(), *value), ("scenario.ego.speed", speed))
                 }
                 other => panic!("{other:?}"),
@@ -254,8 +255,8 @@ fn non_finite_initial_states_and_c_are_refused_by_name() {
         trailing: lon(-180.0, 25.0, 0.0),
         lead: lon(-120.0, 25.0, 0.0),
     };
-    let field = |e: ConfigError| match e {
-        ConfigError::OutOfRange { field, .. } => field,
+    let field = |e: TrafficConfigError| match e {
+        TrafficConfigError::OutOfRange(r) => r.field,
         other => panic!("{other:?}"),
     };
     let mut s = good;
