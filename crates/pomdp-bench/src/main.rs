@@ -17,7 +17,8 @@
 //! default) it is single-threaded planning speed; with more threads it is the per-thread
 //! rate. `model_steps_per_second` counts generative-model calls made during planning.
 //!
-//! Defaults per problem are in `Settings::resolve`; the crate README explains them.
+//! Defaults per problem are in `Settings::resolve`; `crates/pomdp/README.md` ("Benchmarks")
+//! explains them.
 
 use anyhow::{Result, bail};
 use clap::{Parser, ValueEnum};
