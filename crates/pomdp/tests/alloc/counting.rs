@@ -1,6 +1,6 @@
 //! A counting global allocator for the allocation tests. Counts are per thread, so tests
 //! running in parallel do not see each other's allocations. A test binary that declares
-//! `mod counting_alloc;` gets it as its global allocator.
+//! `mod counting;` gets it as its global allocator.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

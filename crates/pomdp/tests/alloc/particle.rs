@@ -2,8 +2,7 @@
 //! thread, so parallel tests do not interfere) checks updates with and without resampling
 //! and through the recovery path.
 
-mod counting_alloc;
-use counting_alloc::*;
+use crate::counting::*;
 
 use pomdp::Updater;
 use pomdp::particle::{BootstrapFilter, FilterConfig, Recovery};

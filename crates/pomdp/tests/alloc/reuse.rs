@@ -3,16 +3,13 @@
 //! only the root statistics of each `PlanInfo`, once the arenas and particle buffers have
 //! grown to their working size.
 
-mod counting_alloc;
-use counting_alloc::*;
+use crate::counting::*;
 
-mod solvers_common;
-
+use crate::common::*;
 use pomdp::solvers::{ParticleSet, Pomcp, PomcpConfig};
 use pomdp::{Planner, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use solvers_common::*;
 
 /// One seeded episode of `steps` steps; returns (allocations, plan calls, kept trees).
 fn episode(

@@ -2,16 +2,13 @@
 //! allocator checks that a repeated call (same seed, so the same tree) allocates only the
 //! root statistics of its `PlanInfo`.
 
-mod counting_alloc;
-use counting_alloc::*;
+use crate::counting::*;
 
-mod solvers_common;
-
+use crate::common::*;
 use pomdp::Planner;
 use pomdp::solvers::{Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, Widening};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use solvers_common::*;
 
 #[test]
 fn warmed_up_planning_calls_allocate_only_the_info() {

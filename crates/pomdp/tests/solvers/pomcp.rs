@@ -1,7 +1,6 @@
 //! POMCP against closed forms, hand calculations and exact counts.
 
-mod solvers_common;
-
+use crate::common::*;
 use pomdp::solvers::{
     ActionStat, FinalAction, PlanInfo, PolicyRollout, Pomcp, PomcpConfig, SolverConfigError,
     StopReason, ValueFunction,
@@ -9,7 +8,6 @@ use pomdp::solvers::{
 use pomdp::{Planner, Policy, Pomdp};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use solvers_common::*;
 use std::time::Duration;
 
 fn rng(seed: u64) -> Xoshiro256PlusPlus {

@@ -1,12 +1,10 @@
 //! POMCPOW against closed forms, hand calculations and exact counts.
 
-mod solvers_common;
-
+use crate::common::*;
 use pomdp::solvers::{PlanInfo, Pomcpow, PomcpowConfig, SolverConfigError, StopReason, Widening};
 use pomdp::{Belief, ObservationModel, Planner, Pomdp, Step};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use solvers_common::*;
 use std::time::Duration;
 
 fn rng(seed: u64) -> Xoshiro256PlusPlus {

@@ -1,13 +1,11 @@
 //! Randomised configurations (seeded, so reproducible): planning never panics, runs the
 //! requested number of iterations and keeps the root statistics consistent and finite.
 
-mod solvers_common;
-
+use crate::common::*;
 use pomdp::Planner;
 use pomdp::solvers::{FinalAction, Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, Widening};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use solvers_common::*;
 
 fn pick<T: Copy>(rng: &mut Xoshiro256PlusPlus, xs: &[T]) -> T {
     xs[rng.random_range(0..xs.len())]

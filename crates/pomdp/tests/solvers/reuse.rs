@@ -2,14 +2,12 @@
 //! was never simulated gives a fresh tree, the particles handed over are posterior samples
 //! (checked against Bayes' rule), and the same seed gives the same results.
 
-mod solvers_common;
-
+use crate::common::*;
 use pomdp::particle::FilterError;
 use pomdp::solvers::{NodeStats, ParticleSet, Pomcp, PomcpConfig};
 use pomdp::{Planner, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use solvers_common::*;
 
 fn rng(seed: u64) -> Xoshiro256PlusPlus {
     Xoshiro256PlusPlus::seed_from_u64(seed)
