@@ -362,16 +362,18 @@ impl PlannerConfig {
     /// The solver's configuration.
     pub fn pomcpow(&self) -> pomdp::PomcpowConfig {
         pomdp::PomcpowConfig {
-            exploration: self.exploration,
-            ucb_log_offset: 0.0,
-            eps: (self.eps > 0.0).then_some(self.eps),
-            max_depth: Some(self.max_depth as usize),
-            max_queries: (self.max_queries > 0).then_some(self.max_queries),
-            max_time: (self.max_time_ms > 0.0)
-                .then(|| Duration::from_secs_f64(self.max_time_ms / 1000.0)),
-            final_action: match self.final_action {
-                FinalActionKind::BestQ => pomdp::FinalAction::BestQ,
-                FinalActionKind::MostVisited => pomdp::FinalAction::MostVisited,
+            search: pomdp::SearchConfig {
+                exploration: self.exploration,
+                ucb_log_offset: 0.0,
+                eps: (self.eps > 0.0).then_some(self.eps),
+                max_depth: Some(self.max_depth as usize),
+                max_queries: (self.max_queries > 0).then_some(self.max_queries),
+                max_time: (self.max_time_ms > 0.0)
+                    .then(|| Duration::from_secs_f64(self.max_time_ms / 1000.0)),
+                final_action: match self.final_action {
+                    FinalActionKind::BestQ => pomdp::FinalAction::BestQ,
+                    FinalActionKind::MostVisited => pomdp::FinalAction::MostVisited,
+                },
             },
             action_widening: self.action_widening.then_some(pomdp::Widening {
                 k: self.k_a,

@@ -22,14 +22,16 @@
 
 use anyhow::{Result, bail};
 use clap::{Parser, ValueEnum};
-use pomdp::particle::{BootstrapFilter, FilterConfig, NoPostProcess, PostProcess, Recovery};
+use pomdp::particle::{
+    BootstrapFilter, FilterConfig, NoPostProcess, ParticleSet, PostProcess, Recovery,
+};
 use pomdp::problems::rocksample::{
     KnowledgeSync, PreferredActions, RockAction, RockSample, RockSampleRules, RockState,
 };
 use pomdp::problems::{SimpleLightDark, Tiger, TigerAction};
 use pomdp::solvers::{
-    ActionPrior, LeafEstimator, ParticleSet, PlanInfo, PolicyRollout, Pomcp, PomcpConfig, Pomcpow,
-    PomcpowConfig, RandomRollout, ValueFunction, Widening,
+    ActionPrior, FinalAction, LeafEstimator, PlanInfo, PolicyRollout, Pomcp, PomcpConfig, Pomcpow,
+    PomcpowConfig, RandomRollout, SearchConfig, ValueFunction, Widening,
 };
 use pomdp::{ObservationModel, ParticleBelief, Planner, Policy, Pomdp, Step, simulate};
 use rand::{Rng, SeedableRng};
@@ -149,9 +151,10 @@ struct Args {
 /// Resolved settings of a run.
 #[derive(Clone, Debug)]
 struct Settings {
+    /// The search settings every planner of the run is built from (both solvers).
+    search: SearchConfig,
+    /// The depth cap, `search.max_depth` (always set here: the bench has no eps cap).
     max_depth: usize,
-    exploration: f64,
-    ucb_log_offset: f64,
     leaf: Leaf,
     prior: bool,
     particles: usize,
@@ -230,10 +233,18 @@ impl Settings {
                 1.0 / 15.0,
             ),
         };
+        let max_depth = a.max_depth.unwrap_or(d.0);
         let s = Settings {
-            max_depth: a.max_depth.unwrap_or(d.0),
-            exploration: a.exploration.unwrap_or(d.1),
-            ucb_log_offset: if pp { 1.0 } else { 0.0 },
+            search: SearchConfig {
+                exploration: a.exploration.unwrap_or(d.1),
+                ucb_log_offset: if pp { 1.0 } else { 0.0 },
+                eps: None,
+                max_depth: Some(max_depth),
+                max_queries: Some(a.sims),
+                max_time: None,
+                final_action: FinalAction::BestQ,
+            },
+            max_depth,
             leaf: a.leaf.unwrap_or(d.2),
             prior: a.prior.unwrap_or(d.3),
             particles: a.particles.unwrap_or(d.4),
@@ -576,28 +587,18 @@ where
     Ok(out)
 }
 
-fn pomcp_config(args: &Args, set: &Settings) -> PomcpConfig {
+fn pomcp_config(set: &Settings) -> PomcpConfig {
     PomcpConfig {
-        exploration: set.exploration,
-        ucb_log_offset: set.ucb_log_offset,
-        eps: None,
-        max_depth: Some(set.max_depth),
-        max_queries: Some(args.sims),
-        max_time: None,
+        search: set.search.clone(),
         keep_particles: set.reuse_tree,
         extra_tree_step: set.extra_tree_step,
         ..PomcpConfig::default()
     }
 }
 
-fn pomcpow_config(args: &Args, set: &Settings) -> PomcpowConfig {
+fn pomcpow_config(set: &Settings) -> PomcpowConfig {
     PomcpowConfig {
-        exploration: set.exploration,
-        ucb_log_offset: set.ucb_log_offset,
-        eps: None,
-        max_depth: Some(set.max_depth),
-        max_queries: Some(args.sims),
-        max_time: None,
+        search: set.search.clone(),
         action_widening: None,
         obs_widening: Widening {
             k: set.k_obs,
@@ -624,14 +625,14 @@ where
 {
     match args.solver {
         SolverName::Pomcp if set.reuse_tree => run_reuse(model, args, set, |m| {
-            Ok(Pomcp::new(m, pomcp_config(args, set))?.with_estimator(leaf()))
+            Ok(Pomcp::new(m, pomcp_config(set))?.with_estimator(leaf()))
         }),
         SolverName::Pomcp => run_all(model, args, set, |m| {
-            let p = Pomcp::new(m, pomcp_config(args, set))?.with_estimator(leaf());
+            let p = Pomcp::new(m, pomcp_config(set))?.with_estimator(leaf());
             Ok((hook(), p))
         }),
         SolverName::Pomcpow => run_all(model, args, set, |m| {
-            let p = Pomcpow::new(m, pomcpow_config(args, set))?.with_estimator(leaf());
+            let p = Pomcpow::new(m, pomcpow_config(set))?.with_estimator(leaf());
             Ok((hook(), p))
         }),
     }
@@ -722,34 +723,34 @@ fn rocksample(rs: &RockSample, args: &Args, set: &Settings) -> Result<Vec<Episod
             match (args.solver, args.rules) {
                 (SolverName::Pomcp, Rules::Standard) if set.reuse_tree => {
                     run_reuse(rs, args, set, |m| {
-                        Ok(Pomcp::new(m, pomcp_config(args, set))?
+                        Ok(Pomcp::new(m, pomcp_config(set))?
                             .with_estimator($leaf)
                             .with_prior(rock_prior(set.prior)))
                     })
                 }
                 (SolverName::Pomcp, Rules::PomdpPy) if set.reuse_tree => {
                     run_reuse(rs, args, set, |m| {
-                        Ok(Pomcp::new(m, pomcp_config(args, set))?.with_estimator($leaf))
+                        Ok(Pomcp::new(m, pomcp_config(set))?.with_estimator($leaf))
                     })
                 }
                 (SolverName::Pomcp, Rules::Standard) => run_all(rs, args, set, |m| {
-                    let p = Pomcp::new(m, pomcp_config(args, set))?
+                    let p = Pomcp::new(m, pomcp_config(set))?
                         .with_estimator($leaf)
                         .with_prior(rock_prior(set.prior));
                     Ok((KnowledgeSync::default(), p))
                 }),
                 (SolverName::Pomcp, Rules::PomdpPy) => run_all(rs, args, set, |m| {
-                    let p = Pomcp::new(m, pomcp_config(args, set))?.with_estimator($leaf);
+                    let p = Pomcp::new(m, pomcp_config(set))?.with_estimator($leaf);
                     Ok((KnowledgeSync::default(), p))
                 }),
                 (SolverName::Pomcpow, Rules::Standard) => run_all(rs, args, set, |m| {
-                    let p = Pomcpow::new(m, pomcpow_config(args, set))?
+                    let p = Pomcpow::new(m, pomcpow_config(set))?
                         .with_estimator($leaf)
                         .with_prior(rock_prior(set.prior));
                     Ok((KnowledgeSync::default(), p))
                 }),
                 (SolverName::Pomcpow, Rules::PomdpPy) => run_all(rs, args, set, |m| {
-                    let p = Pomcpow::new(m, pomcpow_config(args, set))?.with_estimator($leaf);
+                    let p = Pomcpow::new(m, pomcpow_config(set))?.with_estimator($leaf);
                     Ok((KnowledgeSync::default(), p))
                 }),
             }
@@ -819,8 +820,8 @@ fn report(args: &Args, set: &Settings, eps: &[Episode], seconds: f64) {
         "planning_seconds": plan_time,
         "threads": args.threads,
         "max_depth": set.max_depth,
-        "exploration": set.exploration,
-        "ucb_log_offset": set.ucb_log_offset,
+        "exploration": set.search.exploration,
+        "ucb_log_offset": set.search.ucb_log_offset,
         "leaf": leaf,
         "preferred_prior": set.prior,
         "particles": set.particles,
@@ -850,7 +851,7 @@ fn report(args: &Args, set: &Settings, eps: &[Episode], seconds: f64) {
             queries as f64 / plan_time,
             model_steps as f64 / plan_time,
             set.max_depth,
-            set.exploration,
+            set.search.exploration,
             set.prior,
             set.particles,
             set.reuse_tree,

@@ -8,7 +8,9 @@ use pomdp::particle::ParticleBelief;
 use pomdp::problems::lightdark::SimpleLightDark;
 use pomdp::problems::rocksample::{PreferredActions, RockSample};
 use pomdp::problems::tiger::{Tiger, TigerExactBelief};
-use pomdp::solvers::{PolicyRollout, Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, Widening};
+use pomdp::solvers::{
+    PolicyRollout, Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, SearchConfig, Widening,
+};
 use pomdp::{Belief, Planner, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -59,11 +61,14 @@ fn main() {
         done: false,
     };
     let config = PomcpConfig {
-        exploration: 110.0,
-        ucb_log_offset: 1.0,
-        eps: None,
-        max_depth: Some(3),
-        max_queries: Some(200_000),
+        search: SearchConfig {
+            exploration: 110.0,
+            ucb_log_offset: 1.0,
+            eps: None,
+            max_depth: Some(3),
+            max_queries: Some(200_000),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&tiger, config.clone()).unwrap();
@@ -89,11 +94,14 @@ fn main() {
     let rs = RockSample::rs_7_8();
     let rb = prior_particles(&rs, 1000);
     let config = PomcpConfig {
-        exploration: 20.0,
-        ucb_log_offset: 1.0,
-        eps: None,
-        max_depth: Some(30),
-        max_queries: Some(20_000),
+        search: SearchConfig {
+            exploration: 20.0,
+            ucb_log_offset: 1.0,
+            eps: None,
+            max_depth: Some(30),
+            max_queries: Some(20_000),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&rs, config.clone()).unwrap();
@@ -121,9 +129,12 @@ fn main() {
     let ld = SimpleLightDark::new();
     let lb = prior_particles(&ld, 1000);
     let config = PomcpowConfig {
-        exploration: 90.0,
-        eps: Some(0.01),
-        max_queries: Some(20_000),
+        search: SearchConfig {
+            exploration: 90.0,
+            eps: Some(0.01),
+            max_queries: Some(20_000),
+            ..Default::default()
+        },
         obs_widening: Widening {
             k: 5.0,
             alpha: 1.0 / 15.0,

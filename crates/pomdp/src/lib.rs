@@ -19,11 +19,11 @@ pub use simulate::{History, HistoryStep, simulate};
 // Particle filters and classic problems.
 pub use particle::{
     BootstrapFilter, FilterConfig, FilterError, FilterStats, NoPostProcess, ParticleBelief,
-    PostProcess, Recovery,
+    ParticleSet, PostProcess, Recovery,
 };
 // Online solvers.
 pub use solvers::{
     ActionPrior, ActionStat, FinalAction, LeafEstimator, NoPrior, PlanInfo, PolicyRollout, Pomcp,
-    PomcpConfig, Pomcpow, PomcpowConfig, RandomRollout, SolverConfigError, StopReason,
-    ValueFunction, Widening,
+    PomcpConfig, Pomcpow, PomcpowConfig, RandomRollout, SearchConfig, SolverConfigError,
+    StopReason, ValueFunction, Widening,
 };

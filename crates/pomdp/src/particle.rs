@@ -1,6 +1,7 @@
 //! Particle beliefs and the bootstrap particle filter.
 //!
-//! [`ParticleBelief`] is a weighted set of states (weights normalised to sum to one) that
+//! [`ParticleSet`] is an unweighted set of states, the belief POMCP carries across tree
+//! reuse. [`ParticleBelief`] is a weighted set of states (weights normalised to sum to one) that
 //! planners sample root states from, with helpers for scalar projections (mean, variance,
 //! quantiles) and the effective sample size. [`BootstrapFilter`] updates it: each particle is
 //! propagated through the generative model and its weight is **multiplied** by the
@@ -12,17 +13,16 @@
 //! grown to the particle count, an update allocates nothing.
 
 use crate::model::{Belief, ObservationModel, Pomdp, Updater};
+use bounds::{Interval, RangeError, check, check_int};
 use rand::{Rng, RngExt};
 
 /// Invalid filter configuration or particle set.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FilterError {
-    /// `n_particles` must be at least 1.
-    #[error("n_particles = {0} is out of range (allowed: >= 1)")]
-    ParticleCount(usize),
-    /// `resample_threshold` must lie in [0, 1].
-    #[error("resample_threshold = {0} is out of range (allowed: [0, 1])")]
-    ResampleThreshold(f64),
+    /// A setting out of range: `n_particles` must be at least 1, `resample_threshold` in
+    /// [0, 1].
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// A belief needs at least one particle.
     #[error("a particle belief needs at least one particle")]
     Empty,
@@ -327,12 +327,12 @@ impl Default for FilterConfig {
 impl FilterConfig {
     /// Checks the ranges of the fields.
     pub fn validate(&self) -> Result<(), FilterError> {
-        if self.n_particles < 1 {
-            return Err(FilterError::ParticleCount(self.n_particles));
-        }
-        if !(0.0..=1.0).contains(&self.resample_threshold) {
-            return Err(FilterError::ResampleThreshold(self.resample_threshold));
-        }
+        check_int("n_particles", self.n_particles, 1, usize::MAX)?;
+        check(
+            "resample_threshold",
+            self.resample_threshold,
+            Interval::closed(0.0, 1.0),
+        )?;
         Ok(())
     }
 }
@@ -523,6 +523,92 @@ where
         }
 
         self.hook.post_process(model, belief, a, o, rng);
+    }
+}
+
+/// An unweighted particle belief: uniform over a list of states, duplicates allowed.
+///
+/// This is the belief POMCP carries from its tree (Silver & Veness 2010; pomdp-py's
+/// `Particles`): after a real step the states of the simulations that passed through the new
+/// root ([`Pomcp::root_particles`](crate::solvers::Pomcp::root_particles)) are samples of
+/// the posterior by rejection, and [`ParticleSet::reinvigorate`] tops them up to the wanted
+/// count with copies of uniformly drawn survivors.
+///
+/// # Example
+/// ```
+/// use pomdp::particle::ParticleSet;
+/// use pomdp::Belief;
+/// use rand::SeedableRng;
+///
+/// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0);
+/// let mut b = ParticleSet::new(vec![0u8; 10]).unwrap();
+/// assert!(b.reinvigorate(&[1, 2], 5, &mut rng));
+/// assert_eq!(b.len(), 5);
+/// assert_eq!(&b.particles()[..2], &[1, 2]);
+/// assert!(b.particles().iter().all(|&s| s == 1 || s == 2));
+/// assert!(!b.reinvigorate(&[], 5, &mut rng)); // nothing survived: unchanged
+/// assert_eq!(b.len(), 5);
+/// let s = b.sample(&mut rng);
+/// assert!(s == 1 || s == 2);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParticleSet<S> {
+    particles: Vec<S>,
+}
+
+impl<S: Clone> ParticleSet<S> {
+    /// A belief uniform over `particles`. Errors if `particles` is empty.
+    pub fn new(particles: Vec<S>) -> Result<Self, FilterError> {
+        if particles.is_empty() {
+            return Err(FilterError::Empty);
+        }
+        Ok(ParticleSet { particles })
+    }
+
+    /// The particles.
+    pub fn particles(&self) -> &[S] {
+        &self.particles
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.particles.len()
+    }
+
+    /// Always false: a set is created non-empty and [`ParticleSet::reinvigorate`] never
+    /// empties it.
+    pub fn is_empty(&self) -> bool {
+        self.particles.is_empty()
+    }
+
+    /// Replaces the particles with `survivors` and, while there are fewer than `n`, adds
+    /// copies of survivors drawn uniformly (pomdp-py's `particle_reinvigoration` without a
+    /// state transform; more than `n` survivors are all kept). Returns false and leaves the
+    /// belief unchanged when `survivors` is empty (particle deprivation). Reuses the
+    /// buffer: no allocation once its capacity suffices.
+    pub fn reinvigorate<R: Rng + ?Sized>(
+        &mut self,
+        survivors: &[S],
+        n: usize,
+        rng: &mut R,
+    ) -> bool {
+        if survivors.is_empty() {
+            return false;
+        }
+        self.particles.clear();
+        self.particles.extend_from_slice(survivors);
+        while self.particles.len() < n {
+            let i = rng.random_range(0..survivors.len());
+            self.particles.push(survivors[i].clone());
+        }
+        true
+    }
+}
+
+impl<S: Clone> Belief<S> for ParticleSet<S> {
+    /// A uniformly drawn particle.
+    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> S {
+        self.particles[rng.random_range(0..self.particles.len())].clone()
     }
 }
 
@@ -886,18 +972,18 @@ mod tests {
             ..FilterConfig::default()
         };
         assert_eq!(
-            BootstrapFilter::<f64>::new(bad_n).unwrap_err(),
-            FilterError::ParticleCount(0)
+            BootstrapFilter::<f64>::new(bad_n).unwrap_err().to_string(),
+            "n_particles = 0 is out of range; allowed: 1 ..= 18446744073709551615"
         );
-        for t in [-0.1, 1.5, f64::NAN] {
+        for (t, shown) in [(-0.1, "-0.1"), (1.5, "1.5"), (f64::NAN, "NaN")] {
             let cfg = FilterConfig {
                 resample_threshold: t,
                 ..FilterConfig::default()
             };
-            assert!(matches!(
-                BootstrapFilter::<f64>::new(cfg),
-                Err(FilterError::ResampleThreshold(_))
-            ));
+            assert_eq!(
+                BootstrapFilter::<f64>::new(cfg).unwrap_err().to_string(),
+                format!("resample_threshold = {shown} is out of range; allowed: [0, 1]")
+            );
         }
         assert!(ParticleBelief::<f64>::new(vec![]).is_err());
         assert!(ParticleBelief::from_weighted(vec![1.0], vec![f64::NAN]).is_err());

@@ -2,17 +2,21 @@
 //! discrete observation sets and [`Pomcpow`] (Sunberg & Kochenderfer 2018) for continuous
 //! observations, plus the pieces they share: the leaf estimators ([`LeafEstimator`]:
 //! [`RandomRollout`], [`PolicyRollout`], [`ValueFunction`]), the action priors
-//! ([`ActionPrior`], [`NoPrior`]), the planning record ([`PlanInfo`]) and the configuration
-//! error ([`SolverConfigError`]).
+//! ([`ActionPrior`], [`NoPrior`]), the planning record ([`PlanInfo`]), the search settings
+//! ([`SearchConfig`], embedded in [`PomcpConfig`] and [`PomcpowConfig`] and validated in one
+//! place, [`SearchConfig::validate`]) and the configuration error ([`SolverConfigError`]).
 //!
-//! Both solvers keep their search tree in flat `Vec`s of small node structs addressed by
-//! `u32` ids. The vectors are cleared, not freed, at the start of every planning call (unless
-//! [`Pomcp::advance`] kept the subtree of the real history, copied into a second arena that
-//! is swapped in), so once the tree has reached its working size a call allocates only its
-//! [`PlanInfo`]. Every
-//! random draw comes from the `rng` handed to [`Planner::plan`](crate::Planner::plan): with
-//! a query budget (and no time budget) the same seed gives the same action and the same
-//! record, bit for bit.
+//! A planner is a few parts: its configuration, the depth cap derived from it, its search
+//! tree, its leaf estimator and its action prior; [`Pomcp::with_estimator`] and
+//! [`Pomcp::with_prior`] (and POMCPOW's) replace one hook and move the rest. Each solver's
+//! tree is a type of its own (`pomcp/tree.rs`, `pomcpow/tree.rs`, as POMCPOW.jl's
+//! `tree.jl`; the node layouts differ): flat `Vec`s of small node structs addressed by `u32`
+//! ids, cleared, not freed, at the start of every planning call (unless [`Pomcp::advance`]
+//! kept the subtree of the real history, copied into a second tree of the same type that is
+//! swapped in), so once the tree has reached its working size a call allocates only its
+//! [`PlanInfo`]. Every random draw comes from the `rng` handed to
+//! [`Planner::plan`](crate::Planner::plan): with a query budget (and no time budget) the
+//! same seed gives the same action and the same record, bit for bit.
 //!
 //! Shared conventions:
 //! - Node selection is MaxUCB: a child never tried (`n = 0`) is taken first (uniformly at
@@ -39,61 +43,25 @@
 //!   starts at the sum of the children's `n0` (POMCPOW.jl) or at 0 (Silver & Veness's
 //!   POMCP code, where priors only weigh the child's `Q`).
 
+mod config;
 mod pomcp;
 mod pomcpow;
 
-pub use pomcp::{NodeStats, ParticleSet, Pomcp, PomcpConfig};
+/// POMCP's belief across tree reuse, kept here for the code that found it here; it lives in
+/// [`particle`](crate::particle).
+pub use crate::particle::ParticleSet;
+pub use config::{FinalAction, SearchConfig, SolverConfigError, depth_cap};
+pub use pomcp::{NodeStats, Pomcp, PomcpConfig};
 pub use pomcpow::{Pomcpow, PomcpowConfig, Widening};
+
+pub(crate) use config::Budget;
 
 use crate::model::{Policy, Pomdp};
 use rand::{Rng, RngExt};
-use std::time::{Duration, Instant};
-use thiserror::Error;
+use std::time::Duration;
 
 /// Marks "no node" in the `u32` links of the flat trees.
 pub(crate) const NONE: u32 = u32::MAX;
-
-/// A configuration value outside its allowed range.
-#[derive(Clone, Debug, PartialEq, Error)]
-pub enum SolverConfigError {
-    /// A numeric field is out of range (or NaN).
-    #[error("solver config: {field} = {value} is out of range (allowed: {allowed})")]
-    OutOfRange {
-        /// Name of the offending field.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// The allowed range.
-        allowed: &'static str,
-    },
-    /// Neither a query budget nor a time budget was given, so planning would never stop.
-    #[error("solver config: no budget (set max_queries and/or max_time)")]
-    NoBudget,
-    /// Neither `eps` nor `max_depth` bounds the depth (or `eps` cannot, because gamma = 1).
-    #[error("solver config: no depth cap (eps = {eps:?}, gamma = {gamma}): set max_depth")]
-    NoDepthCap {
-        /// The configured eps.
-        eps: Option<f64>,
-        /// The model's discount.
-        gamma: f64,
-    },
-    /// The model has no actions, or more than `u32::MAX - 1`.
-    #[error("solver config: the model has {count} actions (allowed: 1..=4294967294)")]
-    ActionCount {
-        /// `model.actions().len()`.
-        count: usize,
-    },
-}
-
-/// How the action is chosen from the root once the search has stopped.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum FinalAction {
-    /// Highest `Q` among the visited root children (the paper's choice).
-    #[default]
-    BestQ,
-    /// Most visits among the root children.
-    MostVisited,
-}
 
 /// Why a planning call stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -315,7 +283,7 @@ where
 ///
 /// # Example
 /// ```
-/// use pomdp::solvers::{Pomcp, PomcpConfig};
+/// use pomdp::solvers::{Pomcp, PomcpConfig, SearchConfig};
 /// use pomdp::{Belief, Planner, Pomdp, Step};
 /// use rand::{Rng, SeedableRng};
 ///
@@ -343,7 +311,8 @@ where
 ///     2 if *s == 0 => (0, f64::NEG_INFINITY),
 ///     _ => (0, 0.0),
 /// };
-/// let config = PomcpConfig { max_depth: Some(1), max_queries: Some(100), ..Default::default() };
+/// let search = SearchConfig { max_depth: Some(1), max_queries: Some(100), ..Default::default() };
+/// let config = PomcpConfig { search, ..Default::default() };
 /// let mut planner = Pomcp::new(&Arms, config).unwrap().with_prior(prior);
 /// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0);
 /// let (a, info) = planner.plan(&Arms, &Zero, &mut rng);
@@ -409,137 +378,6 @@ pub(crate) fn backup(n: &mut u32, q: &mut f64, g: f64) {
     *n = n.saturating_add(1);
     if *q != f64::NEG_INFINITY {
         *q += (g - *q) / *n as f64;
-    }
-}
-
-/// The depth cap implied by `eps` and `gamma`: the smallest `d >= 0` with `gamma^d <= eps`,
-/// i.e. `ceil(ln eps / ln gamma)` (with a 1e-9 tolerance so that exact powers such as
-/// `eps = 0.25, gamma = 0.5` give 2, not 3).
-///
-/// Errors when `eps` is not in (0, 1), `gamma` not in (0, 1], or `gamma = 1` (no finite cap).
-///
-/// ```
-/// assert_eq!(pomdp::solvers::depth_cap(0.01, 0.95).unwrap(), 90);
-/// ```
-pub fn depth_cap(eps: f64, gamma: f64) -> Result<usize, SolverConfigError> {
-    check_range("eps", eps, eps > 0.0 && eps < 1.0, "(0, 1)")?;
-    check_range("gamma", gamma, gamma > 0.0 && gamma <= 1.0, "(0, 1]")?;
-    if gamma == 1.0 {
-        return Err(SolverConfigError::NoDepthCap {
-            eps: Some(eps),
-            gamma,
-        });
-    }
-    let d = (eps.ln() / gamma.ln() - 1e-9).ceil().max(0.0);
-    if d >= u32::MAX as f64 {
-        return Err(SolverConfigError::NoDepthCap {
-            eps: Some(eps),
-            gamma,
-        });
-    }
-    Ok(d as usize)
-}
-
-pub(crate) fn check_range(
-    field: &'static str,
-    value: f64,
-    ok: bool,
-    allowed: &'static str,
-) -> Result<(), SolverConfigError> {
-    // `ok` is computed with comparisons that are false for NaN, so NaN always fails.
-    if ok {
-        Ok(())
-    } else {
-        Err(SolverConfigError::OutOfRange {
-            field,
-            value,
-            allowed,
-        })
-    }
-}
-
-/// The fields both solvers share, validated together.
-pub(crate) struct Common {
-    pub exploration: f64,
-    pub ucb_log_offset: f64,
-    pub eps: Option<f64>,
-    pub max_depth: Option<usize>,
-    pub max_queries: Option<u64>,
-    pub max_time: Option<Duration>,
-}
-
-impl Common {
-    /// Validates and returns the depth cap for a model with discount `gamma` and
-    /// `num_actions` actions.
-    pub fn validate(&self, gamma: f64, num_actions: usize) -> Result<usize, SolverConfigError> {
-        check_range(
-            "exploration",
-            self.exploration,
-            self.exploration >= 0.0 && self.exploration.is_finite(),
-            "finite, >= 0",
-        )?;
-        check_range(
-            "ucb_log_offset",
-            self.ucb_log_offset,
-            self.ucb_log_offset >= 0.0 && self.ucb_log_offset.is_finite(),
-            "finite, >= 0",
-        )?;
-        check_range("gamma", gamma, gamma > 0.0 && gamma <= 1.0, "(0, 1]")?;
-        if let Some(d) = self.max_depth {
-            check_range("max_depth", d as f64, d >= 1, ">= 1")?;
-        }
-        if self.max_queries.is_none() && self.max_time.is_none() {
-            return Err(SolverConfigError::NoBudget);
-        }
-        if num_actions == 0 || num_actions >= NONE as usize {
-            return Err(SolverConfigError::ActionCount { count: num_actions });
-        }
-        let from_eps = match self.eps {
-            Some(eps) if gamma < 1.0 => Some(depth_cap(eps, gamma)?),
-            Some(eps) => {
-                check_range("eps", eps, eps > 0.0 && eps < 1.0, "(0, 1)")?;
-                None
-            }
-            None => None,
-        };
-        match (from_eps, self.max_depth) {
-            (Some(a), Some(b)) => Ok(a.min(b)),
-            (Some(a), None) => Ok(a),
-            (None, Some(b)) => Ok(b),
-            (None, None) => Err(SolverConfigError::NoDepthCap {
-                eps: self.eps,
-                gamma,
-            }),
-        }
-    }
-}
-
-/// Tracks the query and time budget of one planning call.
-pub(crate) struct Budget {
-    start: Instant,
-    max_queries: u64,
-    max_time: Option<Duration>,
-}
-
-impl Budget {
-    pub fn new(start: Instant, max_queries: Option<u64>, max_time: Option<Duration>) -> Self {
-        Budget {
-            start,
-            max_queries: max_queries.unwrap_or(u64::MAX),
-            max_time,
-        }
-    }
-
-    /// `Some(reason)` once the budget is used up after `done` iterations.
-    #[inline]
-    pub fn exhausted(&self, done: u64) -> Option<StopReason> {
-        if done >= self.max_queries {
-            return Some(StopReason::Queries);
-        }
-        match self.max_time {
-            Some(t) if self.start.elapsed() >= t => Some(StopReason::Time),
-            _ => None,
-        }
     }
 }
 
@@ -799,13 +637,13 @@ mod tests {
             depth_cap(0.01, 1.0),
             Err(SolverConfigError::NoDepthCap { .. })
         ));
-        assert!(matches!(
-            depth_cap(f64::NAN, 0.9),
-            Err(SolverConfigError::OutOfRange { field: "eps", .. })
-        ));
-        assert!(matches!(
-            depth_cap(0.1, 0.0),
-            Err(SolverConfigError::OutOfRange { field: "gamma", .. })
-        ));
+        assert_eq!(
+            depth_cap(f64::NAN, 0.9).unwrap_err().to_string(),
+            "solver config: eps = NaN is out of range; allowed: (0, 1)"
+        );
+        assert_eq!(
+            depth_cap(0.1, 0.0).unwrap_err().to_string(),
+            "solver config: gamma = 0 is out of range; allowed: (0, 1]"
+        );
     }
 }

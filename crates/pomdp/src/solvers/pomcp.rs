@@ -1,43 +1,39 @@
 //! POMCP (Silver & Veness 2010): UCT over action-observation histories, with root states
 //! drawn from the belief, for problems with a small discrete observation set; optionally the
 //! search tree is kept from one real step to the next ([`Pomcp::advance`]) together with the
-//! particles that reached the new root ([`ParticleSet`], Silver & Veness's belief).
+//! particles that reached the new root (for a [`ParticleSet`](crate::particle::ParticleSet),
+//! Silver & Veness's belief).
+
+mod tree;
 
 use super::{
-    ActionPrior, ActionStat, Budget, Common, FinalAction, LeafEstimator, NONE, NoPrior, PlanInfo,
-    RandomRollout, SolverConfigError, backup, checked_prior, parent_share, select_final,
-    select_ucb, ucb_log,
+    ActionPrior, ActionStat, Budget, LeafEstimator, NoPrior, PlanInfo, RandomRollout, SearchConfig,
+    SolverConfigError, checked_prior, select_final, select_ucb, ucb_log,
 };
 use crate::model::{Belief, Planner, Pomdp};
-use crate::particle::FilterError;
-use rand::{Rng, RngExt};
-use std::time::{Duration, Instant};
+use rand::Rng;
+use std::time::Instant;
+use tree::{CopyStack, Tree};
 
-/// Settings of [`Pomcp`]. Build with struct update syntax from [`Default`].
-#[derive(Clone, Debug, PartialEq)]
+/// Settings of [`Pomcp`]: the shared [`SearchConfig`] and POMCP's own. Build with struct
+/// update syntax from [`Default`].
+///
+/// ```
+/// use pomdp::solvers::{PomcpConfig, SearchConfig};
+/// let config = PomcpConfig {
+///     search: SearchConfig { exploration: 110.0, max_depth: Some(3), ..Default::default() },
+///     keep_particles: true,
+///     ..Default::default()
+/// };
+/// assert_eq!(config.search.max_queries, Some(1000));
+/// ```
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct PomcpConfig {
-    /// UCB exploration constant `c` (finite, >= 0; default 1.0). Scale it with the range of
-    /// returns (Silver & Veness use the difference between the best and worst return).
-    pub exploration: f64,
-    /// `offset` in the UCB term `c*sqrt(ln(N + offset)/n)` (finite, >= 0; default 0.0).
-    /// 1.0 reproduces the `ln(N+1)` of pomdp-py and of Silver & Veness's POMCP code.
-    pub ucb_log_offset: f64,
-    /// Depth cap from discounting: simulations stop at the first depth `d` with
-    /// `gamma^d <= eps` (in (0, 1); default `Some(0.01)`). `None`: only `max_depth` applies.
-    pub eps: Option<f64>,
-    /// Depth cap in steps from the root (>= 1; default `None`). With `eps` too, the smaller
-    /// cap applies. At least one of the two must give a finite cap.
-    pub max_depth: Option<usize>,
-    /// Budget in tree queries (simulations) per planning call (default `Some(1000)`).
-    pub max_queries: Option<u64>,
-    /// Budget in wall-clock time per planning call (default `None`). With both budgets the
-    /// search stops at whichever runs out first; at least one must be set.
-    pub max_time: Option<Duration>,
-    /// How the action is picked from the root (default best Q).
-    pub final_action: FinalAction,
+    /// UCB constants, depth cap, budget and final-action rule.
+    pub search: SearchConfig,
     /// Whether a node's count `N(h)` starts at the sum of the prior counts `n0` of its
-    /// children (see [`ActionPrior`](super::ActionPrior); default false, as in Silver & Veness's POMCP code: priors only weigh the child's Q).
-    /// Irrelevant without a prior.
+    /// children (see [`ActionPrior`](super::ActionPrior); default false, as in Silver &
+    /// Veness's POMCP code: priors only weigh the child's Q). Irrelevant without a prior.
     pub prior_counts_in_parent: bool,
     /// Whether the search records the state of every simulation that reaches a child of the
     /// root (a history one real step ahead), so that after [`Pomcp::advance`] the particles
@@ -53,61 +49,13 @@ pub struct PomcpConfig {
     pub extra_tree_step: bool,
 }
 
-impl Default for PomcpConfig {
-    fn default() -> Self {
-        PomcpConfig {
-            exploration: 1.0,
-            ucb_log_offset: 0.0,
-            eps: Some(0.01),
-            max_depth: None,
-            max_queries: Some(1000),
-            max_time: None,
-            final_action: FinalAction::BestQ,
-            prior_counts_in_parent: false,
-            keep_particles: false,
-            extra_tree_step: false,
-        }
-    }
-}
-
 impl PomcpConfig {
-    fn common(&self) -> Common {
-        Common {
-            exploration: self.exploration,
-            ucb_log_offset: self.ucb_log_offset,
-            eps: self.eps,
-            max_depth: self.max_depth,
-            max_queries: self.max_queries,
-            max_time: self.max_time,
-        }
-    }
-
     /// Checks every field against `model` (its discount and action count) and returns the
     /// depth cap.
     pub fn validate<M: Pomdp>(&self, model: &M) -> Result<usize, SolverConfigError> {
-        self.common()
+        self.search
             .validate(model.discount(), model.actions().len())
     }
-}
-
-/// A history node: reached by an observation from its parent action node.
-#[derive(Clone, Copy, Debug)]
-struct HNode {
-    /// Visits `N(h)`.
-    n: u32,
-    /// Id of the first of its `|A|` consecutive action nodes.
-    first_action: u32,
-    /// Next observation child of the same action node.
-    next_sibling: u32,
-}
-
-/// An action node `(h, a)`.
-#[derive(Clone, Copy, Debug)]
-struct ANode {
-    n: u32,
-    q: f64,
-    /// Head of the list of observation children.
-    first_child: u32,
 }
 
 /// POMCP, the partially observable UCT of Silver & Veness (2010).
@@ -126,13 +74,14 @@ struct ANode {
 /// By default the tree is rebuilt from scratch each call. After a real step,
 /// [`Pomcp::advance`] keeps the subtree under the action taken and the observation received
 /// (with all its counts and values) and the next [`plan`](Planner::plan) call continues
-/// searching it; if that history was never simulated the next call starts afresh. The arena
-/// keeps its capacity (re-rooting copies the subtree into a second arena that is then
-/// swapped in), so warmed-up calls do not allocate in the search loop.
+/// searching it; if that history was never simulated the next call starts afresh. Re-rooting
+/// copies the subtree into a second tree of the same type that is then swapped in, the old
+/// one becoming the next spare, so both keep their capacity and warmed-up calls do not
+/// allocate in the search loop.
 ///
 /// # Example
 /// ```
-/// use pomdp::solvers::{Pomcp, PomcpConfig};
+/// use pomdp::solvers::{Pomcp, PomcpConfig, SearchConfig};
 /// use pomdp::{Belief, Planner, Pomdp, Step};
 /// use rand::{Rng, RngExt, SeedableRng};
 ///
@@ -158,31 +107,33 @@ struct ANode {
 ///     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> bool { rng.random_bool(0.5) }
 /// }
 ///
-/// let config = PomcpConfig { max_depth: Some(2), max_queries: Some(5000), ..Default::default() };
-/// let mut planner = Pomcp::new(&Peek, config).unwrap();
+/// let search = SearchConfig { max_depth: Some(2), max_queries: Some(5000), ..Default::default() };
+/// let mut planner = Pomcp::new(&Peek, PomcpConfig { search, ..Default::default() }).unwrap();
 /// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
 /// let (action, info) = planner.plan(&Peek, &Uniform, &mut rng);
 /// assert_eq!(action, 0); // peeking (-0.1 + 0.9) beats guessing blind (0)
 /// assert_eq!(info.iterations, 5000);
 /// ```
 pub struct Pomcp<M: Pomdp, E = RandomRollout, P = NoPrior> {
-    config: PomcpConfig,
-    depth_cap: usize,
+    /// Everything but the two hooks, so that replacing a hook moves one part.
+    core: Core<M>,
     estimator: E,
     prior: P,
-    hnodes: Vec<HNode>,
-    /// Observation label of history node `h`, at index `h - 1` (the root has none).
-    labels: Vec<M::Obs>,
-    anodes: Vec<ANode>,
-    /// Simulation path: (history node, action node, reward).
+}
+
+/// The planner without its leaf estimator and action prior.
+struct Core<M: Pomdp> {
+    config: PomcpConfig,
+    /// Derived from `config` and the model when the planner is built.
+    depth_cap: usize,
+    tree: Tree<M::Obs>,
+    /// Path of the current simulation: (history node, action node, reward).
     path: Vec<(u32, u32, f64)>,
-    tree_depth: usize,
-    /// Buffers of the tree state kept between calls (see [`Reuse`]).
     reuse: Reuse<M>,
 }
 
-/// What tree reuse needs besides the arena: the re-rooting flag, the particles recorded at the
-/// root's children, and the second arena the kept subtree is copied into.
+/// What tree reuse needs besides the tree: the re-rooting flag, the particles recorded at the
+/// root's children, and the spare tree the kept subtree is copied into.
 struct Reuse<M: Pomdp> {
     /// Set by a successful [`Pomcp::advance`]: the next `plan` continues the tree.
     rerooted: bool,
@@ -191,25 +142,8 @@ struct Reuse<M: Pomdp> {
     particles: Vec<(u32, M::State)>,
     /// The particles of the current root, filled by [`Pomcp::advance`].
     root_particles: Vec<M::State>,
-    hnodes: Vec<HNode>,
-    labels: Vec<M::Obs>,
-    anodes: Vec<ANode>,
-    /// Copy work list: (old history node, new history node, depth below the new root).
-    stack: Vec<(u32, u32, usize)>,
-}
-
-impl<M: Pomdp> Reuse<M> {
-    fn new() -> Self {
-        Reuse {
-            rerooted: false,
-            particles: Vec::new(),
-            root_particles: Vec::new(),
-            hnodes: Vec::new(),
-            labels: Vec::new(),
-            anodes: Vec::new(),
-            stack: Vec::new(),
-        }
-    }
+    spare: Tree<M::Obs>,
+    stack: CopyStack,
 }
 
 /// Statistics of one history node of a [`Pomcp`] tree (see [`Pomcp::node_stats`]).
@@ -239,68 +173,57 @@ impl<M: Pomdp, E, P> Pomcp<M, E, P> {
     ) -> Result<Self, SolverConfigError> {
         let depth_cap = config.validate(model)?;
         Ok(Pomcp {
-            config,
-            depth_cap,
+            core: Core {
+                config,
+                depth_cap,
+                tree: Tree::new(),
+                path: Vec::with_capacity(depth_cap.saturating_add(1).min(4096)),
+                reuse: Reuse {
+                    rerooted: false,
+                    particles: Vec::new(),
+                    root_particles: Vec::new(),
+                    spare: Tree::new(),
+                    stack: Vec::new(),
+                },
+            },
             estimator,
             prior,
-            hnodes: Vec::new(),
-            labels: Vec::new(),
-            anodes: Vec::new(),
-            path: Vec::with_capacity(depth_cap.saturating_add(1).min(4096)),
-            tree_depth: 0,
-            reuse: Reuse::new(),
         })
     }
 
-    /// Replaces the leaf estimator.
+    /// Replaces the leaf estimator (a kept tree stays kept).
     pub fn with_estimator<E2>(self, estimator: E2) -> Pomcp<M, E2, P> {
         Pomcp {
-            config: self.config,
-            depth_cap: self.depth_cap,
+            core: self.core,
             estimator,
             prior: self.prior,
-            hnodes: self.hnodes,
-            labels: self.labels,
-            anodes: self.anodes,
-            path: self.path,
-            tree_depth: self.tree_depth,
-            reuse: self.reuse,
         }
     }
 
-    /// Replaces the action prior.
+    /// Replaces the action prior (a kept tree stays kept).
     pub fn with_prior<P2>(self, prior: P2) -> Pomcp<M, E, P2> {
         Pomcp {
-            config: self.config,
-            depth_cap: self.depth_cap,
+            core: self.core,
             estimator: self.estimator,
             prior,
-            hnodes: self.hnodes,
-            labels: self.labels,
-            anodes: self.anodes,
-            path: self.path,
-            tree_depth: self.tree_depth,
-            reuse: self.reuse,
         }
     }
 
     /// The configuration.
     pub fn config(&self) -> &PomcpConfig {
-        &self.config
+        &self.core.config
     }
 
     /// The depth cap in force (steps per simulation).
     pub fn depth_cap(&self) -> usize {
-        self.depth_cap
+        self.core.depth_cap
     }
 
+    /// Drops the tree and the particles recorded by the last search.
     fn clear(&mut self) {
-        self.hnodes.clear();
-        self.labels.clear();
-        self.anodes.clear();
-        self.tree_depth = 0;
-        self.reuse.rerooted = false;
-        self.reuse.particles.clear();
+        self.core.tree.clear();
+        self.core.reuse.rerooted = false;
+        self.core.reuse.particles.clear();
     }
 }
 
@@ -314,21 +237,14 @@ where
     /// Creates the action nodes of history node `h`, asking the prior with state `s`.
     #[inline]
     fn expand(&mut self, model: &M, h: u32, s: &M::State) {
-        let first = self.anodes.len() as u32;
-        let in_parent = self.config.prior_counts_in_parent;
-        let mut n_sum = 0u32;
-        for a in model.actions() {
-            let (n0, q0) = checked_prior(&mut self.prior, model, s, a);
-            n_sum = n_sum.saturating_add(parent_share(n0, q0, in_parent));
-            self.anodes.push(ANode {
-                n: n0,
-                q: q0,
-                first_child: NONE,
-            });
-        }
-        let node = &mut self.hnodes[h as usize];
-        node.first_action = first;
-        node.n = n_sum;
+        let prior = &mut self.prior;
+        let priors = model
+            .actions()
+            .iter()
+            .map(|a| checked_prior(prior, model, s, a));
+        self.core
+            .tree
+            .expand(h, priors, self.core.config.prior_counts_in_parent);
     }
 
     /// One simulation from the root with root state `s`.
@@ -340,64 +256,49 @@ where
         let actions = model.actions();
         let na = actions.len() as u32;
         let gamma = model.discount();
-        let c = self.config.exploration;
-        let offset = self.config.ucb_log_offset;
-        let cap = self.depth_cap;
-        let tree_cap = cap.saturating_add(self.config.extra_tree_step as usize);
-        self.path.clear();
+        let config = &self.core.config;
+        let (c, offset) = (config.search.exploration, config.search.ucb_log_offset);
+        let keep_particles = config.keep_particles;
+        let cap = self.core.depth_cap;
+        let tree_cap = cap.saturating_add(config.extra_tree_step as usize);
+        self.core.path.clear();
 
         let mut s = s;
-        let mut h = 0u32;
+        let mut h = Tree::<M::Obs>::ROOT;
         let mut depth = 0usize;
         let leaf = loop {
-            let node = self.hnodes[h as usize];
-            let first = node.first_action;
-            let kids = &self.anodes[first as usize..(first + na) as usize];
-            let ln_n = ucb_log(node.n, offset);
+            let tree = &self.core.tree;
+            let first = tree.node(h).first_action;
+            let ln_n = ucb_log(tree.node(h).n, offset);
             let k = select_ucb(
-                kids.iter().enumerate().map(|(i, a)| (i as u32, a.n, a.q)),
+                tree.actions(h, na)
+                    .iter()
+                    .enumerate()
+                    .map(|(i, a)| (i as u32, a.n, a.q)),
                 ln_n,
                 c,
                 rng,
             );
             let an = first + k;
             let step = model.step(&s, &actions[k as usize], rng);
-            self.path.push((h, an, step.reward));
+            self.core.path.push((h, an, step.reward));
             depth += 1;
             if depth >= tree_cap || model.is_terminal(&step.state) {
                 break 0.0;
             }
-            // Find the observation child.
-            let mut child = self.anodes[an as usize].first_child;
-            while child != NONE {
-                if self.labels[child as usize - 1] == step.obs {
-                    break;
-                }
-                child = self.hnodes[child as usize].next_sibling;
-            }
-            if child != NONE {
-                if depth == 1 && self.config.keep_particles {
-                    self.reuse.particles.push((child, step.state.clone()));
+            if let Some(child) = self.core.tree.find_child(an, &step.obs) {
+                if depth == 1 && keep_particles {
+                    self.core.reuse.particles.push((child, step.state.clone()));
                 }
                 h = child;
                 s = step.state;
                 continue;
             }
             // New history node: expand it and estimate its value.
-            let new = self.hnodes.len() as u32;
-            self.hnodes.push(HNode {
-                n: 0,
-                first_action: NONE,
-                next_sibling: self.anodes[an as usize].first_child,
-            });
-            self.labels.push(step.obs);
-            self.anodes[an as usize].first_child = new;
+            let new = self.core.tree.add_child(an, step.obs, depth);
             self.expand(model, new, &step.state);
-            if depth == 1 && self.config.keep_particles {
-                self.reuse.particles.push((new, step.state.clone()));
-            }
-            if depth > self.tree_depth {
-                self.tree_depth = depth;
+            if depth == 1 && keep_particles {
+                self.core.reuse.particles.push((new, step.state.clone()));
             }
             if depth >= cap {
                 break 0.0; // only with `extra_tree_step`: a node at the cap, no steps left
@@ -406,15 +307,7 @@ where
                 .estimator
                 .estimate(model, &step.state, cap - depth, rng);
         };
-
-        let mut g = leaf;
-        for &(h, an, r) in self.path.iter().rev() {
-            g = r + gamma * g;
-            let a = &mut self.anodes[an as usize];
-            backup(&mut a.n, &mut a.q, g);
-            let node = &mut self.hnodes[h as usize];
-            node.n = node.n.saturating_add(1);
-        }
+        self.core.tree.backup(&self.core.path, leaf, gamma);
     }
 }
 
@@ -424,21 +317,10 @@ where
     M::Action: PartialEq,
     M::Obs: PartialEq,
 {
-    /// The history node reached from the root by `action` then `obs`, if it is in the tree.
+    /// The history node reached from `h` by `action` then `obs`, if it is in the tree.
     fn child(&self, model: &M, h: u32, action: &M::Action, obs: &M::Obs) -> Option<u32> {
-        let node = self.hnodes.get(h as usize)?;
-        if node.first_action == NONE {
-            return None;
-        }
         let k = model.actions().iter().position(|a| a == action)? as u32;
-        let mut child = self.anodes[(node.first_action + k) as usize].first_child;
-        while child != NONE {
-            if self.labels[child as usize - 1] == *obs {
-                return Some(child);
-            }
-            child = self.hnodes[child as usize].next_sibling;
-        }
-        None
+        self.core.tree.child(h, k, obs)
     }
 
     /// Re-roots the tree after a real step: keeps the subtree of the history reached from the
@@ -453,15 +335,15 @@ where
     ///
     /// # Example
     /// ```
+    /// use pomdp::particle::ParticleSet;
     /// use pomdp::problems::{Tiger, TigerAction, TigerObs, TigerState};
-    /// use pomdp::solvers::{ParticleSet, Pomcp, PomcpConfig};
+    /// use pomdp::solvers::{Pomcp, PomcpConfig, SearchConfig};
     /// use pomdp::Planner;
     /// use rand::SeedableRng;
     ///
     /// let tiger = Tiger::new();
     /// let config = PomcpConfig {
-    ///     exploration: 110.0,
-    ///     max_depth: Some(3),
+    ///     search: SearchConfig { exploration: 110.0, max_depth: Some(3), ..Default::default() },
     ///     keep_particles: true,
     ///     ..Default::default()
     /// };
@@ -479,108 +361,50 @@ where
     /// assert!(info.root_n > 1000); // the kept statistics plus 1000 new simulations
     /// ```
     pub fn advance(&mut self, model: &M, action: &M::Action, obs: &M::Obs) -> bool {
-        let Some(child) = self.child(model, 0, action, obs) else {
-            self.clear();
-            self.reuse.root_particles.clear();
+        let Some(child) = self.child(model, Tree::<M::Obs>::ROOT, action, obs) else {
+            self.reset();
             return false;
         };
-        let r = &mut self.reuse;
-        r.root_particles.clear();
-        for (h, s) in r.particles.drain(..) {
+        let Core { tree, reuse, .. } = &mut self.core;
+        reuse.root_particles.clear();
+        for (h, s) in reuse.particles.drain(..) {
             if h == child {
-                r.root_particles.push(s);
+                reuse.root_particles.push(s);
             }
         }
-        self.reroot(child, model.actions().len() as u32);
-        self.reuse.rerooted = true;
+        let na = model.actions().len() as u32;
+        tree.copy_subtree(child, na, &mut reuse.spare, &mut reuse.stack);
+        std::mem::swap(tree, &mut reuse.spare);
+        reuse.rerooted = true;
         true
-    }
-
-    /// Copies the subtree under history node `top` into the spare arena (with `top` as its
-    /// root, id 0) and swaps it in. Children lists keep their order.
-    fn reroot(&mut self, top: u32, na: u32) {
-        let r = &mut self.reuse;
-        r.hnodes.clear();
-        r.labels.clear();
-        r.anodes.clear();
-        r.stack.clear();
-        r.hnodes.push(HNode {
-            n: self.hnodes[top as usize].n,
-            first_action: NONE,
-            next_sibling: NONE,
-        });
-        r.stack.push((top, 0, 0));
-        let mut deepest = 0;
-        while let Some((old, new, depth)) = r.stack.pop() {
-            deepest = deepest.max(depth);
-            let of = self.hnodes[old as usize].first_action;
-            if of == NONE {
-                continue;
-            }
-            let nf = r.anodes.len() as u32;
-            r.hnodes[new as usize].first_action = nf;
-            for a in &self.anodes[of as usize..(of + na) as usize] {
-                r.anodes.push(ANode {
-                    n: a.n,
-                    q: a.q,
-                    first_child: NONE,
-                });
-            }
-            for k in 0..na {
-                let mut c = self.anodes[(of + k) as usize].first_child;
-                let mut tail = NONE;
-                while c != NONE {
-                    let id = r.hnodes.len() as u32;
-                    let old_child = self.hnodes[c as usize];
-                    r.hnodes.push(HNode {
-                        n: old_child.n,
-                        first_action: NONE,
-                        next_sibling: NONE,
-                    });
-                    r.labels.push(self.labels[c as usize - 1].clone());
-                    if tail == NONE {
-                        r.anodes[(nf + k) as usize].first_child = id;
-                    } else {
-                        r.hnodes[tail as usize].next_sibling = id;
-                    }
-                    tail = id;
-                    r.stack.push((c, id, depth + 1));
-                    c = old_child.next_sibling;
-                }
-            }
-        }
-        std::mem::swap(&mut self.hnodes, &mut r.hnodes);
-        std::mem::swap(&mut self.labels, &mut r.labels);
-        std::mem::swap(&mut self.anodes, &mut r.anodes);
-        self.tree_depth = deepest;
-        r.particles.clear();
     }
 
     /// Drops the tree and the particles (for instance at the start of a new episode): the
     /// next [`plan`](Planner::plan) call starts afresh. Buffers keep their capacity.
     pub fn reset(&mut self) {
         self.clear();
-        self.reuse.root_particles.clear();
+        self.core.reuse.root_particles.clear();
     }
 
     /// History and action nodes in the tree now (root included; 0 before the first plan and
     /// after a failed [`Pomcp::advance`] or [`Pomcp::reset`]).
     pub fn node_counts(&self) -> (usize, usize) {
-        (self.hnodes.len(), self.anodes.len())
+        self.core.tree.counts()
     }
 
     /// Whether the next [`plan`](Planner::plan) call continues a tree kept by
     /// [`Pomcp::advance`].
     pub fn has_kept_tree(&self) -> bool {
-        self.reuse.rerooted
+        self.core.reuse.rerooted
     }
 
     /// The states of the last search's simulations that passed through the current root,
     /// moved there by [`Pomcp::advance`] (empty unless [`PomcpConfig::keep_particles`] is
-    /// set, and after a fresh start). Feed them to [`ParticleSet::reinvigorate`] for the
+    /// set, and after a fresh start). Feed them to
+    /// [`ParticleSet::reinvigorate`](crate::particle::ParticleSet::reinvigorate) for the
     /// next belief.
     pub fn root_particles(&self) -> &[M::State] {
-        &self.reuse.root_particles
+        &self.core.reuse.root_particles
     }
 
     /// Statistics of the history node reached from the root by `history`
@@ -590,115 +414,33 @@ where
         model: &M,
         history: &[(M::Action, M::Obs)],
     ) -> Option<NodeStats<M::Action>> {
-        let mut h = 0u32;
-        if self.hnodes.is_empty() {
+        let tree = &self.core.tree;
+        if tree.is_empty() {
             return None;
         }
+        let mut h = Tree::<M::Obs>::ROOT;
         for (a, o) in history {
             h = self.child(model, h, a, o)?;
         }
-        let node = self.hnodes[h as usize];
-        let first = node.first_action as usize;
         let actions = model.actions();
         Some(NodeStats {
-            n: node.n,
-            actions: self.anodes[first..first + actions.len()]
-                .iter()
-                .zip(actions)
-                .map(|(a, act)| ActionStat {
-                    action: act.clone(),
-                    n: a.n,
-                    q: a.q,
-                })
-                .collect(),
+            n: tree.node(h).n,
+            actions: root_stats(tree, h, actions),
         })
     }
 }
 
-/// An unweighted particle belief: uniform over a list of states, duplicates allowed.
-///
-/// This is the belief POMCP carries from its tree (Silver & Veness 2010; pomdp-py's
-/// `Particles`): after a real step the states of the simulations that passed through the new
-/// root ([`Pomcp::root_particles`]) are samples of the posterior by rejection, and
-/// [`ParticleSet::reinvigorate`] tops them up to the wanted count with copies of uniformly
-/// drawn survivors.
-///
-/// # Example
-/// ```
-/// use pomdp::solvers::ParticleSet;
-/// use pomdp::Belief;
-/// use rand::SeedableRng;
-///
-/// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0);
-/// let mut b = ParticleSet::new(vec![0u8; 10]).unwrap();
-/// assert!(b.reinvigorate(&[1, 2], 5, &mut rng));
-/// assert_eq!(b.len(), 5);
-/// assert_eq!(&b.particles()[..2], &[1, 2]);
-/// assert!(b.particles().iter().all(|&s| s == 1 || s == 2));
-/// assert!(!b.reinvigorate(&[], 5, &mut rng)); // nothing survived: unchanged
-/// assert_eq!(b.len(), 5);
-/// let s = b.sample(&mut rng);
-/// assert!(s == 1 || s == 2);
-/// ```
-#[derive(Clone, Debug, PartialEq)]
-pub struct ParticleSet<S> {
-    particles: Vec<S>,
-}
-
-impl<S: Clone> ParticleSet<S> {
-    /// A belief uniform over `particles`. Errors if `particles` is empty.
-    pub fn new(particles: Vec<S>) -> Result<Self, FilterError> {
-        if particles.is_empty() {
-            return Err(FilterError::Empty);
-        }
-        Ok(ParticleSet { particles })
-    }
-
-    /// The particles.
-    pub fn particles(&self) -> &[S] {
-        &self.particles
-    }
-
-    /// Number of particles.
-    pub fn len(&self) -> usize {
-        self.particles.len()
-    }
-
-    /// Always false: a set is created non-empty and [`ParticleSet::reinvigorate`] never
-    /// empties it.
-    pub fn is_empty(&self) -> bool {
-        self.particles.is_empty()
-    }
-
-    /// Replaces the particles with `survivors` and, while there are fewer than `n`, adds
-    /// copies of survivors drawn uniformly (pomdp-py's `particle_reinvigoration` without a
-    /// state transform; more than `n` survivors are all kept). Returns false and leaves the
-    /// belief unchanged when `survivors` is empty (particle deprivation). Reuses the
-    /// buffer: no allocation once its capacity suffices.
-    pub fn reinvigorate<R: Rng + ?Sized>(
-        &mut self,
-        survivors: &[S],
-        n: usize,
-        rng: &mut R,
-    ) -> bool {
-        if survivors.is_empty() {
-            return false;
-        }
-        self.particles.clear();
-        self.particles.extend_from_slice(survivors);
-        while self.particles.len() < n {
-            let i = rng.random_range(0..survivors.len());
-            self.particles.push(survivors[i].clone());
-        }
-        true
-    }
-}
-
-impl<S: Clone> Belief<S> for ParticleSet<S> {
-    /// A uniformly drawn particle.
-    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> S {
-        self.particles[rng.random_range(0..self.particles.len())].clone()
-    }
+/// `(action, N(h, a), Q(h, a))` of every action of the expanded node `h`.
+fn root_stats<O, A: Clone>(tree: &Tree<O>, h: u32, actions: &[A]) -> Vec<ActionStat<A>> {
+    tree.actions(h, actions.len() as u32)
+        .iter()
+        .zip(actions)
+        .map(|(a, act)| ActionStat {
+            action: act.clone(),
+            n: a.n,
+            q: a.q,
+        })
+        .collect()
 }
 
 impl<M, B, E, P> Planner<M, B> for Pomcp<M, E, P>
@@ -724,20 +466,17 @@ where
         rng: &mut R,
     ) -> (M::Action, Self::Info) {
         let start = Instant::now();
-        let budget = Budget::new(start, self.config.max_queries, self.config.max_time);
-        if self.reuse.rerooted {
+        let budget = Budget::new(start, &self.core.config.search);
+        let root = Tree::<M::Obs>::ROOT;
+        if self.core.reuse.rerooted {
             // Continue the subtree kept by `advance`: its root is already expanded.
-            self.reuse.rerooted = false;
-            self.reuse.particles.clear();
+            self.core.reuse.rerooted = false;
+            self.core.reuse.particles.clear();
         } else {
             self.clear();
-            self.hnodes.push(HNode {
-                n: 0,
-                first_action: NONE,
-                next_sibling: NONE,
-            });
+            self.core.tree.reset_to_root();
             let s0 = belief.sample(rng);
-            self.expand(model, 0, &s0);
+            self.expand(model, root, &s0);
             drop(s0);
         }
 
@@ -752,31 +491,25 @@ where
         };
 
         let actions = model.actions();
-        let first = self.hnodes[0].first_action as usize;
-        let kids = &self.anodes[first..first + actions.len()];
+        let tree = &self.core.tree;
         let k = select_final(
-            kids.iter().enumerate().map(|(i, a)| (i as u32, a.n, a.q)),
-            self.config.final_action,
+            tree.actions(root, actions.len() as u32)
+                .iter()
+                .enumerate()
+                .map(|(i, a)| (i as u32, a.n, a.q)),
+            self.core.config.search.final_action,
         ) as usize;
-        let root = kids
-            .iter()
-            .zip(actions)
-            .map(|(a, act)| ActionStat {
-                action: act.clone(),
-                n: a.n,
-                q: a.q,
-            })
-            .collect();
+        let (obs_nodes, action_nodes) = tree.counts();
         let info = PlanInfo {
             iterations,
             elapsed: start.elapsed(),
             stopped_by,
-            depth_cap: self.depth_cap,
-            tree_depth: self.tree_depth,
-            obs_nodes: self.hnodes.len(),
-            action_nodes: self.anodes.len(),
-            root_n: self.hnodes[0].n,
-            root,
+            depth_cap: self.core.depth_cap,
+            tree_depth: tree.depth(),
+            obs_nodes,
+            action_nodes,
+            root_n: tree.node(root).n,
+            root: root_stats(tree, root, actions),
         };
         (actions[k].clone(), info)
     }

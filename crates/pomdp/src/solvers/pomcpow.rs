@@ -2,14 +2,18 @@
 //! progressive widening and weighted state buckets, for continuous (or large) observation
 //! spaces, with optional action progressive widening.
 
+mod tree;
+
 use super::{
-    ActionPrior, ActionStat, Budget, Common, FinalAction, LeafEstimator, NONE, NoPrior, PlanInfo,
-    RandomRollout, SolverConfigError, backup, check_range, checked_prior, parent_share,
-    sanitize_weight, select_final, select_ucb, ucb_log,
+    ActionPrior, ActionStat, Budget, LeafEstimator, NONE, NoPrior, PlanInfo, RandomRollout,
+    SearchConfig, SolverConfigError, checked_prior, sanitize_weight, select_final, select_ucb,
+    ucb_log,
 };
 use crate::model::{Belief, ObservationModel, Planner, Pomdp};
-use rand::{Rng, RngExt};
-use std::time::{Duration, Instant};
+use bounds::{Interval, check};
+use rand::Rng;
+use std::time::Instant;
+use tree::Tree;
 
 /// Progressive widening: a node with `N` visits and `|C|` children gets a new child
 /// whenever `|C| <= k * N^alpha` (so always on its first visit).
@@ -23,23 +27,10 @@ pub struct Widening {
 }
 
 impl Widening {
-    fn validate(
-        &self,
-        k_field: &'static str,
-        a_field: &'static str,
-    ) -> Result<(), SolverConfigError> {
-        check_range(
-            k_field,
-            self.k,
-            self.k >= 0.0 && self.k.is_finite(),
-            "finite, >= 0",
-        )?;
-        check_range(
-            a_field,
-            self.alpha,
-            (0.0..=1.0).contains(&self.alpha),
-            "[0, 1]",
-        )
+    fn validate(&self, k_field: &str, a_field: &str) -> Result<(), SolverConfigError> {
+        check(k_field, self.k, Interval::at_least(0.0))?;
+        check(a_field, self.alpha, Interval::closed(0.0, 1.0))?;
+        Ok(())
     }
 
     #[inline(always)]
@@ -48,27 +39,12 @@ impl Widening {
     }
 }
 
-/// Settings of [`Pomcpow`]. Build with struct update syntax from [`Default`].
+/// Settings of [`Pomcpow`]: the shared [`SearchConfig`] and POMCPOW's own. Build with
+/// struct update syntax from [`Default`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct PomcpowConfig {
-    /// UCB exploration constant `c` (finite, >= 0; default 1.0). Scale it with the range of
-    /// returns (the paper uses 17 to 110 on its problems).
-    pub exploration: f64,
-    /// `offset` in the UCB term `c*sqrt(ln(N + offset)/n)` (finite, >= 0; default 0.0).
-    pub ucb_log_offset: f64,
-    /// Depth cap from discounting: simulations stop at the first depth `d` with
-    /// `gamma^d <= eps` (in (0, 1); default `Some(0.01)`). `None`: only `max_depth` applies.
-    pub eps: Option<f64>,
-    /// Depth cap in steps from the root (>= 1; default `None`). With `eps` too, the smaller
-    /// cap applies. At least one of the two must give a finite cap.
-    pub max_depth: Option<usize>,
-    /// Budget in tree queries (simulations) per planning call (default `Some(1000)`).
-    pub max_queries: Option<u64>,
-    /// Budget in wall-clock time per planning call (default `None`). With both budgets the
-    /// search stops at whichever runs out first; at least one must be set.
-    pub max_time: Option<Duration>,
-    /// How the action is picked from the root (default best Q).
-    pub final_action: FinalAction,
+    /// UCB constants, depth cap, budget and final-action rule.
+    pub search: SearchConfig,
     /// Whether a node's count `N(h)` starts at the sum of the prior counts `n0` of its
     /// children (see [`ActionPrior`](super::ActionPrior); default true, as in POMCPOW.jl).
     /// Irrelevant without a prior.
@@ -90,13 +66,7 @@ pub struct PomcpowConfig {
 impl Default for PomcpowConfig {
     fn default() -> Self {
         PomcpowConfig {
-            exploration: 1.0,
-            ucb_log_offset: 0.0,
-            eps: Some(0.01),
-            max_depth: None,
-            max_queries: Some(1000),
-            max_time: None,
-            final_action: FinalAction::BestQ,
+            search: SearchConfig::default(),
             prior_counts_in_parent: true,
             action_widening: None,
             obs_widening: Widening {
@@ -118,72 +88,8 @@ impl PomcpowConfig {
         }
         self.obs_widening
             .validate("obs_widening.k", "obs_widening.alpha")?;
-        Common {
-            exploration: self.exploration,
-            ucb_log_offset: self.ucb_log_offset,
-            eps: self.eps,
-            max_depth: self.max_depth,
-            max_queries: self.max_queries,
-            max_time: self.max_time,
-        }
-        .validate(model.discount(), model.actions().len())
-    }
-}
-
-/// An observation node `hao` (or the root).
-#[derive(Clone, Copy, Debug)]
-struct HNode {
-    /// Visits `N(h)`.
-    n: u32,
-    /// Action children, a linked list in insertion order.
-    first_action: u32,
-    last_action: u32,
-    num_actions: u32,
-    /// `M(hao)`: how often widening produced this observation (selection weight).
-    m: u32,
-    /// Next observation child of the same action node.
-    next_sibling: u32,
-}
-
-/// An action node `ha`.
-#[derive(Clone, Copy, Debug)]
-struct ANode {
-    n: u32,
-    q: f64,
-    next_sibling: u32,
-    /// Observation children, a linked list (newest first).
-    first_child: u32,
-    num_children: u32,
-    /// Sum of the children's `m`.
-    m_total: u32,
-}
-
-/// The weighted (state, reward) bucket `B(hao), W(hao)` of an observation node, with
-/// cumulative weights for sampling by bisection.
-struct Bucket<S> {
-    entries: Vec<(S, f64)>,
-    cum: Vec<f64>,
-}
-
-impl<S: Clone> Bucket<S> {
-    #[inline]
-    fn push(&mut self, s: S, r: f64, w: f64) {
-        let total = self.cum.last().copied().unwrap_or(0.0);
-        self.entries.push((s, r));
-        self.cum.push(total + w);
-    }
-
-    /// Index of an entry drawn with probability proportional to its weight; the last entry
-    /// when all weights are zero.
-    #[inline]
-    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> usize {
-        let last = self.entries.len() - 1;
-        let total = self.cum[last];
-        if !(total > 0.0 && total.is_finite()) {
-            return last;
-        }
-        let u = rng.random::<f64>() * total;
-        self.cum.partition_point(|&c| c <= u).min(last)
+        self.search
+            .validate(model.discount(), model.actions().len())
     }
 }
 
@@ -204,7 +110,7 @@ impl<S: Clone> Bucket<S> {
 ///
 /// # Example
 /// ```
-/// use pomdp::solvers::{Pomcpow, PomcpowConfig, Widening};
+/// use pomdp::solvers::{Pomcpow, PomcpowConfig, SearchConfig, Widening};
 /// use pomdp::{Belief, ObservationModel, Planner, Pomdp, Step};
 /// use rand::{Rng, RngExt, SeedableRng};
 ///
@@ -244,8 +150,7 @@ impl<S: Clone> Bucket<S> {
 /// }
 ///
 /// let config = PomcpowConfig {
-///     max_depth: Some(2),
-///     max_queries: Some(20_000),
+///     search: SearchConfig { max_depth: Some(2), max_queries: Some(20_000), ..Default::default() },
 ///     obs_widening: Widening { k: 4.0, alpha: 0.5 },
 ///     ..Default::default()
 /// };
@@ -257,19 +162,20 @@ impl<S: Clone> Bucket<S> {
 /// assert_eq!(info.iterations, 20_000);
 /// ```
 pub struct Pomcpow<M: Pomdp, E = RandomRollout, P = NoPrior> {
-    config: PomcpowConfig,
-    depth_cap: usize,
+    /// Everything but the two hooks, so that replacing a hook moves one part.
+    core: Core<M>,
     estimator: E,
     prior: P,
-    hnodes: Vec<HNode>,
-    /// Observation label of node `h` at index `h - 1` (the root has none).
-    labels: Vec<M::Obs>,
-    /// Bucket of node `h` at index `h - 1`; kept (with capacity) between calls.
-    buckets: Vec<Bucket<M::State>>,
-    anodes: Vec<ANode>,
-    actions: Vec<M::Action>,
+}
+
+/// The planner without its leaf estimator and action prior.
+struct Core<M: Pomdp> {
+    config: PomcpowConfig,
+    /// Derived from `config` and the model when the planner is built.
+    depth_cap: usize,
+    tree: Tree<M::State, M::Action, M::Obs>,
+    /// Path of the current simulation: (observation node, action node, reward).
     path: Vec<(u32, u32, f64)>,
-    tree_depth: usize,
 }
 
 impl<M: Pomdp> Pomcpow<M, RandomRollout, NoPrior> {
@@ -290,62 +196,43 @@ impl<M: Pomdp, E, P> Pomcpow<M, E, P> {
     ) -> Result<Self, SolverConfigError> {
         let depth_cap = config.validate(model)?;
         Ok(Pomcpow {
-            config,
-            depth_cap,
+            core: Core {
+                config,
+                depth_cap,
+                tree: Tree::new(),
+                path: Vec::with_capacity(depth_cap.min(4096)),
+            },
             estimator,
             prior,
-            hnodes: Vec::new(),
-            labels: Vec::new(),
-            buckets: Vec::new(),
-            anodes: Vec::new(),
-            actions: Vec::new(),
-            path: Vec::with_capacity(depth_cap.min(4096)),
-            tree_depth: 0,
         })
     }
 
     /// Replaces the leaf estimator.
     pub fn with_estimator<E2>(self, estimator: E2) -> Pomcpow<M, E2, P> {
         Pomcpow {
-            config: self.config,
-            depth_cap: self.depth_cap,
+            core: self.core,
             estimator,
             prior: self.prior,
-            hnodes: self.hnodes,
-            labels: self.labels,
-            buckets: self.buckets,
-            anodes: self.anodes,
-            actions: self.actions,
-            path: self.path,
-            tree_depth: 0,
         }
     }
 
     /// Replaces the action prior.
     pub fn with_prior<P2>(self, prior: P2) -> Pomcpow<M, E, P2> {
         Pomcpow {
-            config: self.config,
-            depth_cap: self.depth_cap,
+            core: self.core,
             estimator: self.estimator,
             prior,
-            hnodes: self.hnodes,
-            labels: self.labels,
-            buckets: self.buckets,
-            anodes: self.anodes,
-            actions: self.actions,
-            path: self.path,
-            tree_depth: 0,
         }
     }
 
     /// The configuration.
     pub fn config(&self) -> &PomcpowConfig {
-        &self.config
+        &self.core.config
     }
 
     /// The depth cap in force (steps per simulation).
     pub fn depth_cap(&self) -> usize {
-        self.depth_cap
+        self.core.depth_cap
     }
 }
 
@@ -357,59 +244,12 @@ where
     E: LeafEstimator<M>,
     P: ActionPrior<M>,
 {
-    fn clear(&mut self) {
-        let used = self.hnodes.len().saturating_sub(1);
-        for b in &mut self.buckets[..used] {
-            b.entries.clear();
-            b.cum.clear();
-        }
-        self.hnodes.clear();
-        self.labels.clear();
-        self.anodes.clear();
-        self.actions.clear();
-        self.tree_depth = 0;
-    }
-
-    fn new_hnode(&mut self) -> u32 {
-        let id = self.hnodes.len() as u32;
-        self.hnodes.push(HNode {
-            n: 0,
-            first_action: NONE,
-            last_action: NONE,
-            num_actions: 0,
-            m: 0,
-            next_sibling: NONE,
-        });
-        id
-    }
-
     /// Appends action `a` to node `h`, with the prior asked at state `s`.
     #[inline]
     fn add_action(&mut self, model: &M, h: u32, a: M::Action, s: &M::State) {
-        let (n0, q0) = checked_prior(&mut self.prior, model, s, &a);
-        let id = self.anodes.len() as u32;
-        self.anodes.push(ANode {
-            n: n0,
-            q: q0,
-            next_sibling: NONE,
-            first_child: NONE,
-            num_children: 0,
-            m_total: 0,
-        });
-        self.actions.push(a);
-        let node = &mut self.hnodes[h as usize];
-        if node.last_action == NONE {
-            node.first_action = id;
-        } else {
-            let last = node.last_action;
-            self.anodes[last as usize].next_sibling = id;
-        }
-        let node = &mut self.hnodes[h as usize];
-        node.last_action = id;
-        node.num_actions += 1;
-        node.n = node
-            .n
-            .saturating_add(parent_share(n0, q0, self.config.prior_counts_in_parent));
+        let prior = checked_prior(&mut self.prior, model, s, &a);
+        let in_parent = self.core.config.prior_counts_in_parent;
+        self.core.tree.add_action(h, a, prior, in_parent);
     }
 
     fn expand_all(&mut self, model: &M, h: u32, s: &M::State) {
@@ -418,169 +258,96 @@ where
         }
     }
 
-    /// Action children of `h` as `(id, n, q)`.
-    #[inline(always)]
-    fn children(&self, h: u32) -> ActionIter<'_> {
-        ActionIter {
-            anodes: &self.anodes,
-            next: self.hnodes[h as usize].first_action,
-        }
-    }
-
     /// One simulation from the root with root state `s`.
     #[inline]
     fn simulate<R: Rng + ?Sized>(&mut self, model: &M, s: M::State, rng: &mut R) {
         let gamma = model.discount();
-        let c = self.config.exploration;
-        let offset = self.config.ucb_log_offset;
-        let cap = self.depth_cap;
-        let ow = self.config.obs_widening;
-        self.path.clear();
+        let config = &self.core.config;
+        let (c, offset) = (config.search.exploration, config.search.ucb_log_offset);
+        let (aw, ow) = (config.action_widening, config.obs_widening);
+        let (repeat_obs, repeat_action) = (config.check_repeat_obs, config.check_repeat_action);
+        let cap = self.core.depth_cap;
+        self.core.path.clear();
 
         let mut s = s;
-        let mut h = 0u32;
+        let mut h = Tree::<M::State, M::Action, M::Obs>::ROOT;
         let mut depth = 0usize;
         let leaf = loop {
             if depth >= cap || model.is_terminal(&s) {
                 break 0.0;
             }
             // Actions.
-            match self.config.action_widening {
+            match aw {
                 Some(aw) => {
-                    let node = self.hnodes[h as usize];
+                    let node = self.core.tree.node(h);
                     if aw.allows(node.num_actions, node.n) {
                         let a = model.sample_action(rng);
-                        let repeat = self.config.check_repeat_action
-                            && self
-                                .children(h)
-                                .any(|(id, _, _)| self.actions[id as usize] == a);
+                        let tree = &self.core.tree;
+                        let repeat = repeat_action
+                            && tree.children(h).any(|(id, _, _)| *tree.action(id) == a);
                         if !repeat {
                             self.add_action(model, h, a, &s);
                         }
                     }
                 }
                 None => {
-                    if self.hnodes[h as usize].first_action == NONE {
+                    if self.core.tree.node(h).first_action == NONE {
                         self.expand_all(model, h, &s);
                     }
                 }
             }
-            let ln_n = ucb_log(self.hnodes[h as usize].n, offset);
-            let an = select_ucb(self.children(h), ln_n, c, rng);
-            let step = model.step(&s, &self.actions[an as usize], rng);
+            let tree = &mut self.core.tree;
+            let ln_n = ucb_log(tree.node(h).n, offset);
+            let an = select_ucb(tree.children(h), ln_n, c, rng);
+            let step = model.step(&s, tree.action(an), rng);
 
-            // Observations.
-            let anode = self.anodes[an as usize];
-            let mut child = NONE;
+            // Observations: a new child while widening allows, else a drawn one.
+            let anode = tree.anode(an);
             let mut new = false;
-            if ow.allows(anode.num_children, anode.n) {
-                if self.config.check_repeat_obs {
-                    let mut k = anode.first_child;
-                    while k != NONE {
-                        if self.labels[k as usize - 1] == step.obs {
-                            child = k;
-                            break;
-                        }
-                        k = self.hnodes[k as usize].next_sibling;
-                    }
-                }
-                if child == NONE {
-                    child = self.new_hnode();
+            let child = if ow.allows(anode.num_children, anode.n) {
+                let found = if repeat_obs {
+                    tree.find_child(an, &step.obs)
+                } else {
+                    None
+                };
+                let child = found.unwrap_or_else(|| {
                     new = true;
-                    self.hnodes[child as usize].next_sibling = anode.first_child;
-                    let a = &mut self.anodes[an as usize];
-                    a.first_child = child;
-                    a.num_children += 1;
-                }
-                self.hnodes[child as usize].m += 1;
-                self.anodes[an as usize].m_total += 1;
+                    tree.add_child(an)
+                });
+                tree.count_draw(an, child);
+                child
             } else {
-                let mut u = rng.random_range(0..anode.m_total);
-                let mut k = anode.first_child;
-                loop {
-                    let m = self.hnodes[k as usize].m;
-                    if u < m {
-                        break;
-                    }
-                    u -= m;
-                    k = self.hnodes[k as usize].next_sibling;
-                }
-                child = k;
-            }
-
-            let a = &self.actions[an as usize];
-            let w = if new {
-                sanitize_weight(model.obs_likelihood(&s, a, &step.state, &step.obs))
-            } else {
-                sanitize_weight(model.obs_likelihood(
-                    &s,
-                    a,
-                    &step.state,
-                    &self.labels[child as usize - 1],
-                ))
+                tree.draw_child(an, rng)
             };
-            let bi = child as usize - 1;
+
+            let a = tree.action(an);
+            let o = if new { &step.obs } else { tree.label(child) };
+            let w = sanitize_weight(model.obs_likelihood(&s, a, &step.state, o));
             if new {
-                self.labels.push(step.obs);
-                if self.buckets.len() <= bi {
-                    self.buckets.push(Bucket {
-                        entries: Vec::new(),
-                        cum: Vec::new(),
-                    });
-                }
-                if depth + 1 > self.tree_depth {
-                    self.tree_depth = depth + 1;
-                }
-                self.path.push((h, an, step.reward));
+                tree.label_new(child, step.obs, depth + 1);
+                self.core.path.push((h, an, step.reward));
                 let remaining = cap - (depth + 1);
                 let v = if remaining > 0 && !model.is_terminal(&step.state) {
                     self.estimator.estimate(model, &step.state, remaining, rng)
                 } else {
                     0.0
                 };
-                self.buckets[bi].push(step.state, step.reward, w);
+                self.core
+                    .tree
+                    .bucket_mut(child)
+                    .push(step.state, step.reward, w);
                 break v;
             }
-            let bucket = &mut self.buckets[bi];
+            let bucket = tree.bucket_mut(child);
             bucket.push(step.state, step.reward, w);
             let i = bucket.sample(rng);
             let (sp, r) = &bucket.entries[i];
-            self.path.push((h, an, *r));
+            self.core.path.push((h, an, *r));
             s = sp.clone();
             h = child;
             depth += 1;
         };
-
-        let mut g = leaf;
-        for &(h, an, r) in self.path.iter().rev() {
-            g = r + gamma * g;
-            let a = &mut self.anodes[an as usize];
-            backup(&mut a.n, &mut a.q, g);
-            let node = &mut self.hnodes[h as usize];
-            node.n = node.n.saturating_add(1);
-        }
-    }
-}
-
-/// Walks an action-children linked list.
-#[derive(Clone)]
-struct ActionIter<'a> {
-    anodes: &'a [ANode],
-    next: u32,
-}
-
-impl Iterator for ActionIter<'_> {
-    type Item = (u32, u32, f64);
-
-    #[inline(always)]
-    fn next(&mut self) -> Option<Self::Item> {
-        if self.next == NONE {
-            return None;
-        }
-        let id = self.next;
-        let a = &self.anodes[id as usize];
-        self.next = a.next_sibling;
-        Some((id, a.n, a.q))
+        self.core.tree.backup(&self.core.path, leaf, gamma);
     }
 }
 
@@ -607,12 +374,12 @@ where
         rng: &mut R,
     ) -> (M::Action, Self::Info) {
         let start = Instant::now();
-        let budget = Budget::new(start, self.config.max_queries, self.config.max_time);
-        self.clear();
-        self.new_hnode();
-        if self.config.action_widening.is_none() {
+        let budget = Budget::new(start, &self.core.config.search);
+        let root = Tree::<M::State, M::Action, M::Obs>::ROOT;
+        self.core.tree.reset_to_root();
+        if self.core.config.action_widening.is_none() {
             let s0 = belief.sample(rng);
-            self.expand_all(model, 0, &s0);
+            self.expand_all(model, root, &s0);
         }
 
         let mut iterations = 0u64;
@@ -625,30 +392,32 @@ where
             iterations += 1;
         };
 
-        let action = if self.hnodes[0].first_action == NONE {
+        let tree = &self.core.tree;
+        let action = if tree.node(root).first_action == NONE {
             model.actions()[0].clone()
         } else {
-            let id = select_final(self.children(0), self.config.final_action);
-            self.actions[id as usize].clone()
+            let id = select_final(tree.children(root), self.core.config.search.final_action);
+            tree.action(id).clone()
         };
-        let root = self
-            .children(0)
+        let root_stats = tree
+            .children(root)
             .map(|(id, n, q)| ActionStat {
-                action: self.actions[id as usize].clone(),
+                action: tree.action(id).clone(),
                 n,
                 q,
             })
             .collect();
+        let (obs_nodes, action_nodes) = tree.counts();
         let info = PlanInfo {
             iterations,
             elapsed: start.elapsed(),
             stopped_by,
-            depth_cap: self.depth_cap,
-            tree_depth: self.tree_depth,
-            obs_nodes: self.hnodes.len(),
-            action_nodes: self.anodes.len(),
-            root_n: self.hnodes[0].n,
-            root,
+            depth_cap: self.core.depth_cap,
+            tree_depth: tree.depth(),
+            obs_nodes,
+            action_nodes,
+            root_n: tree.node(root).n,
+            root: root_stats,
         };
         (action, info)
     }
@@ -658,8 +427,10 @@ where
 mod tests {
     use super::*;
     use crate::model::Step;
+    use rand::RngExt;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
+    use tree::Bucket;
 
     /// s = +-1 uniformly; action 0 measures (o = s + z, z ~ N(0, 1)), 1 guesses +, 2
     /// guesses - (reward +1 if right, -1 if wrong). Posterior mean E[s | o] = tanh(o).
@@ -720,9 +491,12 @@ mod tests {
         // The weighted mean must be the exact posterior mean tanh(o1) (unweighted: 0), and
         // the child's guess values +-tanh(o1).
         let config = PomcpowConfig {
-            exploration: 2.0,
-            max_depth: Some(2),
-            max_queries: Some(20_000),
+            search: SearchConfig {
+                exploration: 2.0,
+                max_depth: Some(2),
+                max_queries: Some(20_000),
+                ..Default::default()
+            },
             obs_widening: Widening { k: 0.0, alpha: 0.5 },
             ..Default::default()
         };
@@ -731,19 +505,20 @@ mod tests {
             let mut p = Pomcpow::new(&Sign, config.clone()).unwrap();
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
             p.plan(&Sign, &Prior, &mut rng);
-            let measure = p
+            let tree = &p.core.tree;
+            let measure = tree
                 .children(0)
-                .find(|&(id, _, _)| p.actions[id as usize] == 0)
+                .find(|&(id, _, _)| *tree.action(id) == 0)
                 .unwrap()
                 .0;
-            let child = p.anodes[measure as usize].first_child;
-            assert_eq!(p.anodes[measure as usize].num_children, 1);
-            let o1 = p.labels[child as usize - 1];
+            let child = tree.anode(measure).first_child;
+            assert_eq!(tree.anode(measure).num_children, 1);
+            let o1 = *tree.label(child);
             let t = o1.tanh();
             if t.abs() < 0.4 {
                 continue; // too close to the unweighted mean 0 to tell them apart
             }
-            let b = &p.buckets[child as usize - 1];
+            let b = tree.bucket(child);
             let (mut sw, mut sw2, mut sws) = (0.0, 0.0, 0.0);
             let mut prev = 0.0;
             for (i, (s, _)) in b.entries.iter().enumerate() {
@@ -764,8 +539,8 @@ mod tests {
             assert!(n_eff > 100.0);
             // Values of guessing at the child: E[r | o1] = +-tanh(o1), up to the bucket
             // resampling (variance about 3 (1 - t^2) / n).
-            for (id, n, q) in p.children(child) {
-                let exact = match p.actions[id as usize] {
+            for (id, n, q) in tree.children(child) {
+                let exact = match *tree.action(id) {
                     1 => t,
                     2 => -t,
                     _ => continue,
@@ -789,10 +564,7 @@ mod tests {
     #[test]
     fn bucket_sampling_follows_the_weights() {
         // Weights 1, 0, 3: entry 1 never drawn, entries 0 and 2 in ratio 1:3.
-        let mut b = Bucket {
-            entries: Vec::new(),
-            cum: Vec::new(),
-        };
+        let mut b = Bucket::new();
         b.push(0u8, 0.0, 1.0);
         b.push(1u8, 0.0, 0.0);
         b.push(2u8, 0.0, 3.0);
@@ -805,10 +577,7 @@ mod tests {
         // Binomial(40000, 1/4): sd 86.6; 5 sd.
         assert!((counts[0] as f64 - 10_000.0).abs() < 433.0, "{counts:?}");
         // All-zero weights fall back to the newest entry.
-        let mut z = Bucket {
-            entries: Vec::new(),
-            cum: Vec::new(),
-        };
+        let mut z = Bucket::new();
         z.push(0u8, 0.0, 0.0);
         z.push(1u8, 0.0, sanitize_weight(f64::NAN));
         assert_eq!(z.sample(&mut rng), 1);

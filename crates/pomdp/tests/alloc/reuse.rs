@@ -6,7 +6,8 @@
 use crate::counting::*;
 
 use crate::common::*;
-use pomdp::solvers::{ParticleSet, Pomcp, PomcpConfig};
+use pomdp::particle::ParticleSet;
+use pomdp::solvers::{Pomcp, PomcpConfig, SearchConfig};
 use pomdp::{Planner, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -41,11 +42,14 @@ fn episode(
 #[test]
 fn warmed_up_reuse_allocates_only_the_info() {
     let config = PomcpConfig {
-        exploration: 110.0,
-        ucb_log_offset: 1.0,
-        eps: None,
-        max_depth: Some(6),
-        max_queries: Some(5000),
+        search: SearchConfig {
+            exploration: 110.0,
+            ucb_log_offset: 1.0,
+            eps: None,
+            max_depth: Some(6),
+            max_queries: Some(5000),
+            ..Default::default()
+        },
         keep_particles: true,
         ..Default::default()
     };

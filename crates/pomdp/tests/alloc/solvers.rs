@@ -6,16 +6,19 @@ use crate::counting::*;
 
 use crate::common::*;
 use pomdp::Planner;
-use pomdp::solvers::{Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, Widening};
+use pomdp::solvers::{Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, SearchConfig, Widening};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 #[test]
 fn warmed_up_planning_calls_allocate_only_the_info() {
     let config = PomcpConfig {
-        exploration: 100.0,
-        max_queries: Some(20_000),
-        max_depth: Some(10),
+        search: SearchConfig {
+            exploration: 100.0,
+            max_queries: Some(20_000),
+            max_depth: Some(10),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&Tiger, config).unwrap();
@@ -31,9 +34,12 @@ fn warmed_up_planning_calls_allocate_only_the_info() {
     assert_eq!(second, 1, "POMCP");
 
     let config = PomcpowConfig {
-        exploration: 100.0,
-        max_queries: Some(20_000),
-        max_depth: Some(10),
+        search: SearchConfig {
+            exploration: 100.0,
+            max_queries: Some(20_000),
+            max_depth: Some(10),
+            ..Default::default()
+        },
         obs_widening: Widening { k: 4.0, alpha: 0.3 },
         ..Default::default()
     };

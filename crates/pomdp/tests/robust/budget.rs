@@ -6,8 +6,8 @@
 
 use pomdp::problems::tiger::{Tiger, TigerAction, TigerExactBelief};
 use pomdp::{
-    Planner, Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, Pomdp, SolverConfigError, StopReason,
-    Widening,
+    Planner, Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, Pomdp, SearchConfig, SolverConfigError,
+    StopReason, Widening,
 };
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -24,9 +24,12 @@ fn pomcp(q: Option<u64>, t: Option<Duration>) -> Result<Pomcp<Tiger>, SolverConf
     Pomcp::new(
         &Tiger::new(),
         PomcpConfig {
-            max_queries: q,
-            max_time: t,
-            exploration: 100.0,
+            search: SearchConfig {
+                max_queries: q,
+                max_time: t,
+                exploration: 100.0,
+                ..Default::default()
+            },
             ..PomcpConfig::default()
         },
     )
@@ -39,8 +42,11 @@ fn pomcpow(
     Pomcpow::new(
         &Tiger::new(),
         PomcpowConfig {
-            max_queries: q,
-            exploration: 100.0,
+            search: SearchConfig {
+                max_queries: q,
+                exploration: 100.0,
+                ..Default::default()
+            },
             action_widening: widening,
             ..PomcpowConfig::default()
         },
@@ -135,7 +141,10 @@ fn non_finite_solver_parameters_are_refused_by_name() {
         let e = Pomcp::new(
             &tiger,
             PomcpConfig {
-                exploration: x,
+                search: SearchConfig {
+                    exploration: x,
+                    ..Default::default()
+                },
                 ..PomcpConfig::default()
             },
         )
@@ -144,24 +153,24 @@ fn non_finite_solver_parameters_are_refused_by_name() {
         assert!(
             matches!(
                 e,
-                SolverConfigError::OutOfRange {
-                    field: "exploration",
-                    ..
-                }
+                SolverConfigError::OutOfRange(ref r) if r.field == "exploration"
             ),
             "{e}"
         );
         let e = Pomcpow::new(
             &tiger,
             PomcpowConfig {
-                eps: Some(x),
+                search: SearchConfig {
+                    eps: Some(x),
+                    ..Default::default()
+                },
                 ..PomcpowConfig::default()
             },
         )
         .err()
         .unwrap();
         assert!(
-            matches!(e, SolverConfigError::OutOfRange { field: "eps", .. }),
+            matches!(e, SolverConfigError::OutOfRange(ref r) if r.field == "eps"),
             "{e}"
         );
     }

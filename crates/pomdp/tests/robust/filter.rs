@@ -130,7 +130,7 @@ fn invalid_settings_and_beliefs_are_refused() {
             n_particles: 0,
             ..FilterConfig::default()
         }),
-        Err(FilterError::ParticleCount(0))
+        Err(FilterError::OutOfRange(e)) if e.field == "n_particles" && e.value == "0"
     ));
     for t in [f64::NAN, -0.1, 1.5, f64::INFINITY] {
         let r = BootstrapFilter::<f64>::new(FilterConfig {

@@ -2,8 +2,8 @@
 
 use crate::common::*;
 use pomdp::solvers::{
-    ActionStat, FinalAction, PlanInfo, PolicyRollout, Pomcp, PomcpConfig, SolverConfigError,
-    StopReason, ValueFunction,
+    ActionStat, FinalAction, PlanInfo, PolicyRollout, Pomcp, PomcpConfig, SearchConfig,
+    SolverConfigError, StopReason, ValueFunction,
 };
 use pomdp::{Planner, Policy, Pomdp};
 use rand::{Rng, SeedableRng};
@@ -23,9 +23,12 @@ fn query_budget_runs_exactly_n_iterations() {
     for n in [1u64, 7, 500] {
         let model = Counting::new(0.9);
         let config = PomcpConfig {
-            max_queries: Some(n),
-            max_time: Some(Duration::from_secs(3600)),
-            max_depth: Some(4),
+            search: SearchConfig {
+                max_queries: Some(n),
+                max_time: Some(Duration::from_secs(3600)),
+                max_depth: Some(4),
+                ..Default::default()
+            },
             ..Default::default()
         };
         let mut p = Pomcp::new(&model, config).unwrap();
@@ -42,7 +45,10 @@ fn query_budget_runs_exactly_n_iterations() {
 #[test]
 fn zero_queries_returns_first_action_without_panicking() {
     let config = PomcpConfig {
-        max_queries: Some(0),
+        search: SearchConfig {
+            max_queries: Some(0),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&Tiger, config).unwrap();
@@ -58,7 +64,10 @@ fn zero_queries_returns_first_action_without_panicking() {
 #[test]
 fn zero_queries_with_prior_returns_best_prior_action() {
     let config = PomcpConfig {
-        max_queries: Some(0),
+        search: SearchConfig {
+            max_queries: Some(0),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let prior = |_: &Tiger, _: &bool, a: &u8| {
@@ -86,8 +95,11 @@ fn depth_cap_from_eps_and_gamma_bounds_every_simulation() {
     // ln 0.1 / ln 0.5 = 3.32 -> cap 4.
     let model = Counting::new(0.5);
     let config = PomcpConfig {
-        eps: Some(0.1),
-        max_queries: Some(300),
+        search: SearchConfig {
+            eps: Some(0.1),
+            max_queries: Some(300),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&model, config).unwrap();
@@ -103,9 +115,12 @@ fn depth_cap_from_eps_and_gamma_bounds_every_simulation() {
     // max_depth below the eps cap wins.
     let model = Counting::new(0.95);
     let config = PomcpConfig {
-        eps: Some(0.01),
-        max_depth: Some(6),
-        max_queries: Some(200),
+        search: SearchConfig {
+            eps: Some(0.01),
+            max_depth: Some(6),
+            max_queries: Some(200),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&model, config).unwrap();
@@ -123,9 +138,12 @@ fn time_budget_stops_the_search() {
     model.spin = Duration::from_micros(100);
     let budget = Duration::from_millis(50);
     let config = PomcpConfig {
-        max_queries: None,
-        max_time: Some(budget),
-        max_depth: Some(3),
+        search: SearchConfig {
+            max_queries: None,
+            max_time: Some(budget),
+            max_depth: Some(3),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&model, config).unwrap();
@@ -170,9 +188,12 @@ fn tiger_choices_match_exact_expectimax() {
     // Depth 3 as in pomdp-py's Tiger example; c = 200 covers the spread of random-rollout
     // returns (about +-100), and 100k queries make the depth-3 tree converge.
     let config = PomcpConfig {
-        exploration: 200.0,
-        max_queries: Some(100_000),
-        max_depth: Some(3),
+        search: SearchConfig {
+            exploration: 200.0,
+            max_queries: Some(100_000),
+            max_depth: Some(3),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&Tiger, config).unwrap();
@@ -190,9 +211,12 @@ fn bandit_root_values_converge_to_exact_expectations() {
     // One step (max_depth 1): Q(root, a) is the sample mean of the rewards of a.
     // Per-pull sd of the reward: sqrt(0.21 (HIGH-LOW)^2 + 1/12).
     let config = PomcpConfig {
-        exploration: 20.0,
-        max_depth: Some(1),
-        max_queries: Some(40_000),
+        search: SearchConfig {
+            exploration: 20.0,
+            max_depth: Some(1),
+            max_queries: Some(40_000),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&Bandit, config).unwrap();
@@ -219,9 +243,12 @@ fn value_function_leaf_gives_hand_calculated_root_values() {
     // tried once (untried first); each creates a depth-1 node valued by the leaf:
     // Q(0) = 1 + 0.5 * 8 = 5, Q(1) = 0 + 0.5 * 8 = 4.
     let config = PomcpConfig {
-        eps: None,
-        max_depth: Some(3),
-        max_queries: Some(2),
+        search: SearchConfig {
+            eps: None,
+            max_depth: Some(3),
+            max_queries: Some(2),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let calls = std::cell::Cell::new(0usize);
@@ -250,9 +277,12 @@ fn policy_rollout_leaf_gives_hand_calculated_root_values() {
     // Cap 4: the rollout from depth 1 takes 3 steps of action 0: 1 + 0.5 + 0.25 = 1.75.
     // Q(0) = 1 + 0.5 * 1.75 = 1.875, Q(1) = 0.875.
     let config = PomcpConfig {
-        eps: None,
-        max_depth: Some(4),
-        max_queries: Some(2),
+        search: SearchConfig {
+            eps: None,
+            max_depth: Some(4),
+            max_queries: Some(2),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&Chain, config)
@@ -266,10 +296,13 @@ fn policy_rollout_leaf_gives_hand_calculated_root_values() {
 #[test]
 fn most_visited_final_action_option() {
     let config = PomcpConfig {
-        exploration: 20.0,
-        max_depth: Some(1),
-        max_queries: Some(5_000),
-        final_action: FinalAction::MostVisited,
+        search: SearchConfig {
+            exploration: 20.0,
+            max_depth: Some(1),
+            max_queries: Some(5_000),
+            final_action: FinalAction::MostVisited,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&Bandit, config).unwrap();
@@ -287,8 +320,11 @@ fn most_visited_final_action_option() {
 #[test]
 fn same_seed_same_action_and_info() {
     let config = PomcpConfig {
-        exploration: 50.0,
-        max_queries: Some(3_000),
+        search: SearchConfig {
+            exploration: 50.0,
+            max_queries: Some(3_000),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p1 = Pomcp::new(&Tiger, config.clone()).unwrap();
@@ -308,57 +344,74 @@ fn same_seed_same_action_and_info() {
 fn config_errors_name_field_value_and_range() {
     let bad = |c: PomcpConfig| Pomcp::new(&Tiger, c).err().unwrap();
     let e = bad(PomcpConfig {
-        exploration: f64::NAN,
+        search: SearchConfig {
+            exploration: f64::NAN,
+            ..Default::default()
+        },
         ..Default::default()
     });
     assert!(
-        matches!(e, SolverConfigError::OutOfRange { field: "exploration", value, .. } if value.is_nan())
+        matches!(e, SolverConfigError::OutOfRange(ref r) if r.field == "exploration" && r.value == "NaN")
     );
     assert!(e.to_string().contains("exploration"));
     let e = bad(PomcpConfig {
-        exploration: -1.0,
+        search: SearchConfig {
+            exploration: -1.0,
+            ..Default::default()
+        },
         ..Default::default()
     });
     assert_eq!(
         e.to_string(),
-        "solver config: exploration = -1 is out of range (allowed: finite, >= 0)"
+        "solver config: exploration = -1 is out of range; allowed: [0, inf)"
     );
     let e = bad(PomcpConfig {
-        eps: Some(1.5),
+        search: SearchConfig {
+            eps: Some(1.5),
+            ..Default::default()
+        },
         ..Default::default()
     });
-    assert!(matches!(e, SolverConfigError::OutOfRange { field: "eps", value, .. } if value == 1.5));
+    assert!(
+        matches!(e, SolverConfigError::OutOfRange(ref r) if r.field == "eps" && r.value == "1.5")
+    );
     let e = bad(PomcpConfig {
-        ucb_log_offset: f64::INFINITY,
-        ..Default::default()
-    });
-    assert!(matches!(
-        e,
-        SolverConfigError::OutOfRange {
-            field: "ucb_log_offset",
-            ..
-        }
-    ));
-    let e = bad(PomcpConfig {
-        max_depth: Some(0),
+        search: SearchConfig {
+            ucb_log_offset: f64::INFINITY,
+            ..Default::default()
+        },
         ..Default::default()
     });
     assert!(matches!(
         e,
-        SolverConfigError::OutOfRange {
-            field: "max_depth",
-            ..
-        }
+        SolverConfigError::OutOfRange(ref r) if r.field == "ucb_log_offset"
     ));
     let e = bad(PomcpConfig {
-        max_queries: None,
-        max_time: None,
+        search: SearchConfig {
+            max_depth: Some(0),
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    assert!(matches!(
+        e,
+        SolverConfigError::OutOfRange(ref r) if r.field == "max_depth"
+    ));
+    let e = bad(PomcpConfig {
+        search: SearchConfig {
+            max_queries: None,
+            max_time: None,
+            ..Default::default()
+        },
         ..Default::default()
     });
     assert_eq!(e, SolverConfigError::NoBudget);
     let e = bad(PomcpConfig {
-        eps: None,
-        max_depth: None,
+        search: SearchConfig {
+            eps: None,
+            max_depth: None,
+            ..Default::default()
+        },
         ..Default::default()
     });
     assert!(matches!(e, SolverConfigError::NoDepthCap { .. }));
@@ -374,7 +427,10 @@ fn config_errors_name_field_value_and_range() {
     let p = Pomcp::new(
         &undiscounted,
         PomcpConfig {
-            max_depth: Some(5),
+            search: SearchConfig {
+                max_depth: Some(5),
+                ..Default::default()
+            },
             ..Default::default()
         },
     )
@@ -385,7 +441,7 @@ fn config_errors_name_field_value_and_range() {
         Pomcp::new(&bad_gamma, PomcpConfig::default())
             .err()
             .unwrap(),
-        SolverConfigError::OutOfRange { field: "gamma", .. }
+        SolverConfigError::OutOfRange(ref r) if r.field == "gamma"
     ));
 }
 
@@ -394,9 +450,12 @@ fn excluded_actions_are_never_tried_nor_returned() {
     // Exclude the best arm (3, exact 1.65) with q0 = -inf: the search must return the next
     // best (1, exact 0.9) and never visit arm 3; its n0 stays and its Q stays -inf.
     let config = PomcpConfig {
-        exploration: 20.0,
-        max_depth: Some(1),
-        max_queries: Some(5_000),
+        search: SearchConfig {
+            exploration: 20.0,
+            max_depth: Some(1),
+            max_queries: Some(5_000),
+            ..Default::default()
+        },
         prior_counts_in_parent: true,
         ..Default::default()
     };
@@ -430,7 +489,10 @@ fn prior_counts_enter_the_parent_only_when_asked() {
     let prior = |_: &Tiger, _: &bool, a: &u8| if *a == LISTEN { (10, 1.0) } else { (0, 0.0) };
     for (in_parent, expected) in [(false, 0), (true, 10)] {
         let config = PomcpConfig {
-            max_queries: Some(0),
+            search: SearchConfig {
+                max_queries: Some(0),
+                ..Default::default()
+            },
             prior_counts_in_parent: in_parent,
             ..Default::default()
         };
@@ -441,7 +503,10 @@ fn prior_counts_enter_the_parent_only_when_asked() {
     }
     // After 100 queries N(root) = 100 (+ 10).
     let config = PomcpConfig {
-        max_queries: Some(100),
+        search: SearchConfig {
+            max_queries: Some(100),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcp::new(&Tiger, config).unwrap().with_prior(prior);

@@ -1,7 +1,9 @@
 //! POMCPOW against closed forms, hand calculations and exact counts.
 
 use crate::common::*;
-use pomdp::solvers::{PlanInfo, Pomcpow, PomcpowConfig, SolverConfigError, StopReason, Widening};
+use pomdp::solvers::{
+    PlanInfo, Pomcpow, PomcpowConfig, SearchConfig, SolverConfigError, StopReason, Widening,
+};
 use pomdp::{Belief, ObservationModel, Planner, Pomdp, Step};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -97,9 +99,12 @@ fn query_budget_runs_exactly_n_iterations() {
     for n in [1u64, 9, 400] {
         let model = Counting::new(0.9);
         let config = PomcpowConfig {
-            max_queries: Some(n),
-            max_time: Some(Duration::from_secs(3600)),
-            max_depth: Some(5),
+            search: SearchConfig {
+                max_queries: Some(n),
+                max_time: Some(Duration::from_secs(3600)),
+                max_depth: Some(5),
+                ..Default::default()
+            },
             ..Default::default()
         };
         let mut p = Pomcpow::new(&model, config).unwrap();
@@ -115,7 +120,10 @@ fn query_budget_runs_exactly_n_iterations() {
 #[test]
 fn zero_queries_return_first_action() {
     let config = PomcpowConfig {
-        max_queries: Some(0),
+        search: SearchConfig {
+            max_queries: Some(0),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcpow::new(&Tiger, config.clone()).unwrap();
@@ -139,8 +147,11 @@ fn depth_cap_bounds_every_simulation() {
     // ln 0.05 / ln 0.8 = 13.43 -> cap 14.
     let model = Counting::new(0.8);
     let config = PomcpowConfig {
-        eps: Some(0.05),
-        max_queries: Some(300),
+        search: SearchConfig {
+            eps: Some(0.05),
+            max_queries: Some(300),
+            ..Default::default()
+        },
         obs_widening: Widening { k: 2.0, alpha: 0.3 },
         ..Default::default()
     };
@@ -158,9 +169,12 @@ fn time_budget_stops_the_search() {
     model.spin = Duration::from_micros(100);
     let budget = Duration::from_millis(50);
     let config = PomcpowConfig {
-        max_queries: None,
-        max_time: Some(budget),
-        max_depth: Some(3),
+        search: SearchConfig {
+            max_queries: None,
+            max_time: Some(budget),
+            max_depth: Some(3),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcpow::new(&model, config).unwrap();
@@ -195,8 +209,11 @@ fn observation_widening_child_counts_follow_k_n_alpha() {
         (Widening { k: 0.0, alpha: 0.7 }, 1),
     ] {
         let config = PomcpowConfig {
-            max_depth: Some(1),
-            max_queries: Some(1000),
+            search: SearchConfig {
+                max_depth: Some(1),
+                max_queries: Some(1000),
+                ..Default::default()
+            },
             obs_widening: w,
             ..Default::default()
         };
@@ -212,8 +229,11 @@ fn repeated_discrete_observations_share_a_node() {
     // most 3 observation children however wide the widening allows.
     let model = Counting::new(0.9);
     let config = PomcpowConfig {
-        max_depth: Some(1),
-        max_queries: Some(500),
+        search: SearchConfig {
+            max_depth: Some(1),
+            max_queries: Some(500),
+            ..Default::default()
+        },
         obs_widening: Widening {
             k: 100.0,
             alpha: 1.0,
@@ -238,8 +258,11 @@ fn action_widening_child_counts_follow_k_n_alpha() {
     // Continuous actions never repeat: k = 1, alpha = 1/2 over 100 root visits gives
     // floor(sqrt(99)) + 1 = 10 root actions.
     let config = PomcpowConfig {
-        max_depth: Some(2),
-        max_queries: Some(100),
+        search: SearchConfig {
+            max_depth: Some(2),
+            max_queries: Some(100),
+            ..Default::default()
+        },
         action_widening: Some(Widening { k: 1.0, alpha: 0.5 }),
         ..Default::default()
     };
@@ -250,8 +273,11 @@ fn action_widening_child_counts_follow_k_n_alpha() {
     assert!((-1.0..=1.0).contains(&a));
     // The repeat check keeps a discrete action set to its size: Tiger has 3 actions.
     let config = PomcpowConfig {
-        max_depth: Some(2),
-        max_queries: Some(2000),
+        search: SearchConfig {
+            max_depth: Some(2),
+            max_queries: Some(2000),
+            ..Default::default()
+        },
         action_widening: Some(Widening { k: 5.0, alpha: 0.5 }),
         ..Default::default()
     };
@@ -268,9 +294,12 @@ fn one_step_continuous_observation_root_values_match_exact_expectation() {
     // bucket draws a sample of r: sd about sqrt(Var r / (30 sqrt n) + Var r / n), with
     // Var r = Var s + 0.25 = 0.96 + 0.25 = 1.21. Allow 4 sd.
     let config = PomcpowConfig {
-        exploration: 30.0,
-        max_depth: Some(1),
-        max_queries: Some(30_000),
+        search: SearchConfig {
+            exploration: 30.0,
+            max_depth: Some(1),
+            max_queries: Some(30_000),
+            ..Default::default()
+        },
         obs_widening: Widening {
             k: 30.0,
             alpha: 0.5,
@@ -299,9 +328,12 @@ fn one_step_continuous_observation_root_values_match_exact_expectation() {
 #[test]
 fn tiger_choices_match_exact_expectimax() {
     let config = PomcpowConfig {
-        exploration: 200.0,
-        max_queries: Some(100_000),
-        max_depth: Some(3),
+        search: SearchConfig {
+            exploration: 200.0,
+            max_queries: Some(100_000),
+            max_depth: Some(3),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let mut p = Pomcpow::new(&Tiger, config).unwrap();
@@ -317,9 +349,12 @@ fn tiger_choices_match_exact_expectimax() {
 #[test]
 fn same_seed_same_action_and_info() {
     let config = PomcpowConfig {
-        exploration: 3.0,
-        max_queries: Some(3_000),
-        max_depth: Some(4),
+        search: SearchConfig {
+            exploration: 3.0,
+            max_queries: Some(3_000),
+            max_depth: Some(4),
+            ..Default::default()
+        },
         action_widening: Some(Widening { k: 2.0, alpha: 0.5 }),
         ..Default::default()
     };
@@ -346,14 +381,14 @@ fn config_errors_name_field_value_and_range() {
     });
     assert_eq!(
         e.to_string(),
-        "solver config: obs_widening.k = -1 is out of range (allowed: finite, >= 0)"
+        "solver config: obs_widening.k = -1 is out of range; allowed: [0, inf)"
     );
     let e = bad(PomcpowConfig {
         obs_widening: Widening { k: 1.0, alpha: 1.5 },
         ..Default::default()
     });
     assert!(
-        matches!(e, SolverConfigError::OutOfRange { field: "obs_widening.alpha", value, .. } if value == 1.5)
+        matches!(e, SolverConfigError::OutOfRange(ref r) if r.field == "obs_widening.alpha" && r.value == "1.5")
     );
     let e = bad(PomcpowConfig {
         action_widening: Some(Widening {
@@ -364,24 +399,24 @@ fn config_errors_name_field_value_and_range() {
     });
     assert!(matches!(
         e,
-        SolverConfigError::OutOfRange {
-            field: "action_widening.alpha",
-            ..
-        }
+        SolverConfigError::OutOfRange(ref r) if r.field == "action_widening.alpha"
     ));
     let e = bad(PomcpowConfig {
-        exploration: f64::INFINITY,
+        search: SearchConfig {
+            exploration: f64::INFINITY,
+            ..Default::default()
+        },
         ..Default::default()
     });
     assert!(matches!(
         e,
-        SolverConfigError::OutOfRange {
-            field: "exploration",
-            ..
-        }
+        SolverConfigError::OutOfRange(ref r) if r.field == "exploration"
     ));
     let e = bad(PomcpowConfig {
-        max_queries: None,
+        search: SearchConfig {
+            max_queries: None,
+            ..Default::default()
+        },
         ..Default::default()
     });
     assert_eq!(e, SolverConfigError::NoBudget);

@@ -3,7 +3,9 @@
 
 use crate::common::*;
 use pomdp::Planner;
-use pomdp::solvers::{FinalAction, Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, Widening};
+use pomdp::solvers::{
+    FinalAction, Pomcp, PomcpConfig, Pomcpow, PomcpowConfig, SearchConfig, Widening,
+};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -17,15 +19,18 @@ fn random_pomcp_configs_are_consistent() {
     for case in 0..150 {
         let queries = pick(&mut cfg_rng, &[0u64, 1, 2, 17, 200]);
         let config = PomcpConfig {
-            exploration: pick(&mut cfg_rng, &[0.0, 0.5, 10.0, 1e6]),
-            ucb_log_offset: pick(&mut cfg_rng, &[0.0, 1.0, 3.5]),
-            eps: pick(&mut cfg_rng, &[None, Some(0.5), Some(0.01)]),
-            max_depth: pick(&mut cfg_rng, &[None, Some(1), Some(4)]).or(Some(30)),
-            max_queries: Some(queries),
-            final_action: pick(
-                &mut cfg_rng,
-                &[FinalAction::BestQ, FinalAction::MostVisited],
-            ),
+            search: SearchConfig {
+                exploration: pick(&mut cfg_rng, &[0.0, 0.5, 10.0, 1e6]),
+                ucb_log_offset: pick(&mut cfg_rng, &[0.0, 1.0, 3.5]),
+                eps: pick(&mut cfg_rng, &[None, Some(0.5), Some(0.01)]),
+                max_depth: pick(&mut cfg_rng, &[None, Some(1), Some(4)]).or(Some(30)),
+                max_queries: Some(queries),
+                final_action: pick(
+                    &mut cfg_rng,
+                    &[FinalAction::BestQ, FinalAction::MostVisited],
+                ),
+                ..Default::default()
+            },
             prior_counts_in_parent: cfg_rng.random_bool(0.5),
             ..Default::default()
         };
@@ -80,15 +85,18 @@ fn random_pomcpow_configs_are_consistent() {
             alpha: pick(r, &[0.0, 0.1, 0.5, 1.0]),
         };
         let config = PomcpowConfig {
-            exploration: pick(&mut cfg_rng, &[0.0, 0.5, 10.0, 1e6]),
-            ucb_log_offset: pick(&mut cfg_rng, &[0.0, 1.0]),
-            eps: pick(&mut cfg_rng, &[None, Some(0.5), Some(0.01)]),
-            max_depth: pick(&mut cfg_rng, &[None, Some(1), Some(4)]).or(Some(30)),
-            max_queries: Some(queries),
-            final_action: pick(
-                &mut cfg_rng,
-                &[FinalAction::BestQ, FinalAction::MostVisited],
-            ),
+            search: SearchConfig {
+                exploration: pick(&mut cfg_rng, &[0.0, 0.5, 10.0, 1e6]),
+                ucb_log_offset: pick(&mut cfg_rng, &[0.0, 1.0]),
+                eps: pick(&mut cfg_rng, &[None, Some(0.5), Some(0.01)]),
+                max_depth: pick(&mut cfg_rng, &[None, Some(1), Some(4)]).or(Some(30)),
+                max_queries: Some(queries),
+                final_action: pick(
+                    &mut cfg_rng,
+                    &[FinalAction::BestQ, FinalAction::MostVisited],
+                ),
+                max_time: None,
+            },
             action_widening: if cfg_rng.random_bool(0.5) {
                 Some(w(&mut cfg_rng))
             } else {
@@ -98,7 +106,6 @@ fn random_pomcpow_configs_are_consistent() {
             check_repeat_obs: cfg_rng.random_bool(0.5),
             check_repeat_action: cfg_rng.random_bool(0.5),
             prior_counts_in_parent: cfg_rng.random_bool(0.5),
-            max_time: None,
         };
         let mut p = Pomcpow::new(&Tiger, config.clone()).unwrap();
         let b = pick(&mut cfg_rng, &[0.0, 0.3, 1.0]);

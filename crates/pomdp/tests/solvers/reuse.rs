@@ -4,7 +4,8 @@
 
 use crate::common::*;
 use pomdp::particle::FilterError;
-use pomdp::solvers::{NodeStats, ParticleSet, Pomcp, PomcpConfig};
+use pomdp::particle::ParticleSet;
+use pomdp::solvers::{NodeStats, Pomcp, PomcpConfig, SearchConfig};
 use pomdp::{Planner, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -15,11 +16,14 @@ fn rng(seed: u64) -> Xoshiro256PlusPlus {
 
 fn config(queries: u64, depth: usize, keep: bool) -> PomcpConfig {
     PomcpConfig {
-        exploration: 110.0,
-        ucb_log_offset: 1.0,
-        eps: None,
-        max_depth: Some(depth),
-        max_queries: Some(queries),
+        search: SearchConfig {
+            exploration: 110.0,
+            ucb_log_offset: 1.0,
+            eps: None,
+            max_depth: Some(depth),
+            max_queries: Some(queries),
+            ..Default::default()
+        },
         keep_particles: keep,
         ..Default::default()
     }
@@ -267,9 +271,12 @@ fn extra_tree_step_follows_pomdp_py_depth_convention() {
             steps: std::cell::Cell::new(0),
         };
         let cfg = PomcpConfig {
-            eps: None,
-            max_depth: Some(d as usize),
-            max_queries: Some(n),
+            search: SearchConfig {
+                eps: None,
+                max_depth: Some(d as usize),
+                max_queries: Some(n),
+                ..Default::default()
+            },
             extra_tree_step: extra,
             ..Default::default()
         };
