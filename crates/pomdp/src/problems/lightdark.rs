@@ -12,6 +12,7 @@
 
 use super::ProblemError;
 use crate::model::{ObservationModel, Pomdp, Step};
+use bounds::{Interval, check, check_int};
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
@@ -67,27 +68,9 @@ impl SimpleLightDark {
     /// Custom radius (>= 1), light position (within the radius) and discount (in (0, 1)).
     /// s0 is uniform on -radius/2..=radius/2.
     pub fn with_params(radius: i32, light: i32, discount: f64) -> Result<Self, ProblemError> {
-        if !(1..=100_000).contains(&radius) {
-            return Err(ProblemError::OutOfRange {
-                field: "radius",
-                value: f64::from(radius),
-                range: "1..=100000",
-            });
-        }
-        if light.abs() > radius {
-            return Err(ProblemError::OutOfRange {
-                field: "light",
-                value: f64::from(light),
-                range: "-radius..=radius",
-            });
-        }
-        if !(discount > 0.0 && discount < 1.0) {
-            return Err(ProblemError::OutOfRange {
-                field: "discount",
-                value: discount,
-                range: "(0, 1)",
-            });
-        }
+        check_int("radius", radius, 1, 100_000)?;
+        check_int("light", light, -radius, radius).map_err(|e| e.note("within the radius"))?;
+        check("discount", discount, Interval::open(0.0, 1.0))?;
         let mut ld = Self {
             radius,
             light,

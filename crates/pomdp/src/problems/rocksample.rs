@@ -31,6 +31,7 @@
 use super::ProblemError;
 use crate::model::{ObservationModel, Policy, Pomdp, Step};
 use crate::particle::{ParticleBelief, PostProcess};
+use bounds::{Interval, check, check_int};
 use rand::{Rng, RngExt};
 
 /// Largest number of rocks (bitmask width).
@@ -163,20 +164,8 @@ impl RockSample {
     /// A RockSample instance on an `n` x `n` grid with the given rock cells and start cell,
     /// gamma 0.95, half-efficiency distance 20, standard rules.
     pub fn new(n: u8, rocks: &[(u8, u8)], start: (u8, u8)) -> Result<Self, ProblemError> {
-        if n == 0 || n as usize > 100 {
-            return Err(ProblemError::OutOfRange {
-                field: "n",
-                value: f64::from(n),
-                range: "1..=100",
-            });
-        }
-        if rocks.len() > MAX_ROCKS {
-            return Err(ProblemError::OutOfRange {
-                field: "k",
-                value: rocks.len() as f64,
-                range: "0..=16",
-            });
-        }
+        check_int("n", n, 1, 100)?;
+        check_int("k", rocks.len(), 0, MAX_ROCKS)?;
         if start.0 >= n || start.1 >= n {
             return Err(ProblemError::Layout(format!(
                 "start {start:?} outside the {n}x{n} grid"
@@ -269,13 +258,10 @@ impl RockSample {
 
     /// RockSample(n, k) with rocks on k distinct random cells (not the start (0, n/2)).
     pub fn generate<R: Rng + ?Sized>(n: u8, k: usize, rng: &mut R) -> Result<Self, ProblemError> {
-        if n == 0 || k + 1 > n as usize * n as usize {
-            return Err(ProblemError::OutOfRange {
-                field: "k",
-                value: k as f64,
-                range: "0..n*n (cells other than the start)",
-            });
-        }
+        check_int("n", n, 1, 100)?;
+        let cells = n as usize * n as usize;
+        check_int("k", k, 0, (cells - 1).min(MAX_ROCKS))
+            .map_err(|e| e.note("at most 16 rocks, on cells other than the start"))?;
         let start = (0, n / 2);
         let mut rocks: Vec<(u8, u8)> = Vec::with_capacity(k);
         while rocks.len() < k {
@@ -295,26 +281,14 @@ impl RockSample {
 
     /// The same problem with another discount (in (0, 1]).
     pub fn with_discount(mut self, discount: f64) -> Result<Self, ProblemError> {
-        if !(discount > 0.0 && discount <= 1.0) {
-            return Err(ProblemError::OutOfRange {
-                field: "discount",
-                value: discount,
-                range: "(0, 1]",
-            });
-        }
+        check("discount", discount, Interval::open_closed(0.0, 1.0))?;
         self.discount = discount;
         Ok(self)
     }
 
     /// The same problem with another half-efficiency distance (> 0, finite).
     pub fn with_half_efficiency_distance(mut self, d: f64) -> Result<Self, ProblemError> {
-        if !(d > 0.0 && d.is_finite()) {
-            return Err(ProblemError::OutOfRange {
-                field: "half_efficiency_distance",
-                value: d,
-                range: "(0, inf)",
-            });
-        }
+        check("half_efficiency_distance", d, Interval::above(0.0))?;
         self.half_efficiency_distance = d;
         self.fill_accuracy();
         Ok(self)

@@ -17,6 +17,7 @@
 
 use super::ProblemError;
 use crate::model::{Belief, ObservationModel, Pomdp, Step, Updater};
+use bounds::{Interval, check};
 use rand::{Rng, RngExt};
 
 /// Where the tiger is (or, in the episodic form, that the episode is over).
@@ -114,20 +115,12 @@ impl Tiger {
         listen_accuracy: f64,
         episodic: bool,
     ) -> Result<Self, ProblemError> {
-        if !(discount > 0.0 && discount <= 1.0) {
-            return Err(ProblemError::OutOfRange {
-                field: "discount",
-                value: discount,
-                range: "(0, 1]",
-            });
-        }
-        if !(0.0..=1.0).contains(&listen_accuracy) {
-            return Err(ProblemError::OutOfRange {
-                field: "listen_accuracy",
-                value: listen_accuracy,
-                range: "[0, 1]",
-            });
-        }
+        check("discount", discount, Interval::open_closed(0.0, 1.0))?;
+        check(
+            "listen_accuracy",
+            listen_accuracy,
+            Interval::closed(0.0, 1.0),
+        )?;
         Ok(Self {
             discount,
             listen_accuracy,
