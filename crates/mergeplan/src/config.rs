@@ -9,7 +9,7 @@
 //! ```
 //! use mergeplan::config::Config;
 //! let cfg = Config::from_toml_str("[planner]\nmax_queries = 500\n[filter]\nparticles = 200").unwrap();
-//! assert_eq!(cfg.planner.max_queries, 500);
+//! assert_eq!(cfg.planner.search.max_queries, Some(500));
 //! assert_eq!(cfg.filter.particles, 200);
 //! assert!(Config::from_toml_str("[planner]\nmax_querys = 5").is_err());
 //! let err = Config::from_toml_str("[filter]\nparticles = 0").unwrap_err();
@@ -17,8 +17,12 @@
 //! ```
 
 use crate::experiment::ExperimentConfig;
+use bounds::{Interval, RangeError, check_in, check_int};
+use pomdp::{FinalAction, SearchConfig};
+use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, Visitor};
+use serde::ser::{SerializeStruct, Serializer};
 use serde::{Deserialize, Serialize};
-use std::time::Duration;
+use std::sync::LazyLock;
 use traffic::config::{RewardConfig, ScenarioConfig, TrafficConfig, WorldConfig};
 
 /// A configuration that cannot be used.
@@ -33,36 +37,13 @@ pub enum ConfigError {
     /// An `[experiment]` value.
     #[error(transparent)]
     Experiment(#[from] crate::experiment::ConfigError),
-    /// A `[planner]` or `[filter]` value out of range.
-    #[error("{field} = {value} is out of range; allowed: {allowed}")]
-    OutOfRange {
-        /// Dotted path of the field.
-        field: String,
-        /// The value found.
-        value: String,
-        /// What would have been accepted.
-        allowed: String,
-    },
+    /// A `[planner]` or `[filter]` value out of range (the message names the field, the
+    /// value and the allowed range).
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// The solver rejected the planner settings.
     #[error("planner: {0}")]
     Solver(#[from] pomdp::SolverConfigError),
-}
-
-fn bad<T>(field: &str, value: impl ToString, allowed: &str) -> Result<T, ConfigError> {
-    Err(ConfigError::OutOfRange {
-        field: field.to_string(),
-        value: value.to_string(),
-        allowed: allowed.to_string(),
-    })
-}
-
-/// `ok` must be computed so that NaN fails.
-fn range(field: &str, value: f64, ok: bool, allowed: &str) -> Result<(), ConfigError> {
-    if ok && value.is_finite() {
-        Ok(())
-    } else {
-        bad(field, value, allowed)
-    }
 }
 
 /// Adds "did you mean `key`?" to an unknown-key message of the TOML parser, naming the
@@ -140,32 +121,19 @@ pub enum LeafKind {
     Zero,
 }
 
-/// How the action is taken from the root.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FinalActionKind {
-    /// Best Q (the paper).
-    BestQ,
-    /// Most visits.
-    MostVisited,
-}
-
 /// `[planner]`: POMCPOW budget and parameters, the action set and the planner's
 /// observation model.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+///
+/// The search settings are the solver's own [`SearchConfig`] (field `search`), whose keys
+/// sit in the same table as the others, as they always have: `max_queries` (0 = none, only
+/// with a time budget), `max_time_ms` (0 = none), `exploration`, `max_depth`, `eps` (0 =
+/// off), `final_action` and the optional `ucb_log_offset` (absent = 0). The table is read
+/// and written by hand (see the `Deserialize` impl) because serde's `flatten` cannot share
+/// a table with `deny_unknown_fields`.
+#[derive(Clone, Debug, PartialEq)]
 pub struct PlannerConfig {
-    /// Tree queries per planning step (the deterministic budget).
-    pub max_queries: u64,
-    /// Optional wall-time budget per planning step in ms (0 = none). Makes results depend
-    /// on the machine's speed.
-    pub max_time_ms: f64,
-    /// UCB exploration constant.
-    pub exploration: f64,
-    /// Depth cap in planner steps (tree plus leaf estimate).
-    pub max_depth: u64,
-    /// Discount depth cap: stop at gamma^d <= eps (0 = off; then only max_depth).
-    pub eps: f64,
+    /// Budget, UCB constants, depth cap and final-action rule of the search.
+    pub search: SearchConfig,
     /// Observation widening scale k_o.
     pub k_o: f64,
     /// Observation widening exponent alpha_o.
@@ -188,8 +156,6 @@ pub struct PlannerConfig {
     pub commit_accel: f64,
     /// |a| below which the `commit` rollout treats the ego as not committed, m/s^2.
     pub commit_deadband: f64,
-    /// Final action rule.
-    pub final_action: FinalActionKind,
     /// Position noise of the planner's generated observations, m (0 = exact).
     pub obs_position_std: f64,
     /// Speed noise of the planner's generated observations, m/s (0 = exact).
@@ -214,11 +180,15 @@ pub struct PlannerConfig {
 impl Default for PlannerConfig {
     fn default() -> Self {
         PlannerConfig {
-            max_queries: 1000,
-            max_time_ms: 0.0,
-            exploration: 20.0,
-            max_depth: 40,
-            eps: 0.0,
+            search: SearchConfig {
+                max_queries: Some(1000),
+                max_time: None,
+                exploration: 20.0,
+                ucb_log_offset: 0.0,
+                max_depth: Some(40),
+                eps: None,
+                final_action: FinalAction::BestQ,
+            },
             k_o: 2.0,
             alpha_o: 0.1,
             action_widening: false,
@@ -229,7 +199,6 @@ impl Default for PlannerConfig {
             safety_margin: 2.0,
             commit_accel: 2.0,
             commit_deadband: 0.05,
-            final_action: FinalActionKind::BestQ,
             obs_position_std: 0.3,
             obs_speed_std: 0.2,
             likelihood_position_std: 0.45,
@@ -242,105 +211,72 @@ impl Default for PlannerConfig {
 }
 
 impl PlannerConfig {
-    /// Checks the fields (the solver re-checks its own when it is built).
+    /// Checks the fields against the project's limits (tighter than the solver's, to catch
+    /// absurd values); the solver checks the search settings again against the model when
+    /// the planner is built.
     pub fn validate(&self, scenario: &ScenarioConfig) -> Result<(), ConfigError> {
-        let p = |f: &str| format!("planner.{f}");
-        if self.max_queries == 0 && self.max_time_ms == 0.0 {
-            return bad(
-                &p("max_queries"),
-                0,
-                ">= 1 (or a time budget max_time_ms > 0)",
-            );
+        const P: &str = "planner";
+        let s = &self.search;
+        let queries = s.max_queries.unwrap_or(0);
+        if s.max_time.is_some() {
+            check_int("planner.max_queries", queries, 0, 100_000_000)
+                .map_err(|e| e.note("0 = none"))?;
+        } else {
+            check_int("planner.max_queries", queries, 1, 100_000_000)
+                .map_err(|e| e.note("0 only with a time budget max_time_ms > 0"))?;
         }
-        if self.max_queries > 100_000_000 {
-            return bad(&p("max_queries"), self.max_queries, "0 ..= 100000000");
-        }
-        range(
-            &p("max_time_ms"),
-            self.max_time_ms,
-            (0.0..=60_000.0).contains(&self.max_time_ms),
-            "[0, 60000]",
+        let time_ms = s.max_time.map_or(0.0, |d| d.as_nanos() as f64 / 1e6);
+        check_in(P, "max_time_ms", time_ms, Interval::closed(0.0, 60_000.0))
+            .map_err(|e| e.note("0 = none"))?;
+        check_in(P, "exploration", s.exploration, Interval::closed(0.0, 1e6))?;
+        check_in(
+            P,
+            "ucb_log_offset",
+            s.ucb_log_offset,
+            Interval::closed(0.0, 1e6),
         )?;
-        range(
-            &p("exploration"),
-            self.exploration,
-            (0.0..=1e6).contains(&self.exploration),
-            "[0, 1e6]",
+        check_int("planner.max_depth", s.max_depth.unwrap_or(0), 1, 10_000)?;
+        check_int(
+            "planner.root_prior_samples",
+            self.root_prior_samples,
+            0,
+            100_000,
         )?;
-        if self.max_depth == 0 || self.max_depth > 10_000 {
-            return bad(&p("max_depth"), self.max_depth, "1 ..= 10000");
-        }
-        if self.root_prior_samples > 100_000 {
-            return bad(
-                &p("root_prior_samples"),
-                self.root_prior_samples,
-                "0 ..= 100000",
-            );
-        }
-        range(
-            &p("eps"),
-            self.eps,
-            (0.0..1.0).contains(&self.eps),
-            "[0, 1) (0 = off)",
-        )?;
-        range(
-            &p("k_o"),
-            self.k_o,
-            (0.0..=1e6).contains(&self.k_o),
-            "[0, 1e6]",
-        )?;
-        range(
-            &p("alpha_o"),
-            self.alpha_o,
-            (0.0..=1.0).contains(&self.alpha_o),
-            "[0, 1]",
-        )?;
-        range(
-            &p("k_a"),
-            self.k_a,
-            (0.0..=1e6).contains(&self.k_a),
-            "[0, 1e6]",
-        )?;
-        range(
-            &p("alpha_a"),
-            self.alpha_a,
-            (0.0..=1.0).contains(&self.alpha_a),
-            "[0, 1]",
-        )?;
-        range(
-            &p("safety_margin"),
+        check_in(
+            P,
+            "eps",
+            s.eps.unwrap_or(0.0),
+            Interval::closed_open(0.0, 1.0),
+        )
+        .map_err(|e| e.note("0 = off"))?;
+        let widening = Interval::closed(0.0, 1e6);
+        let exponent = Interval::closed(0.0, 1.0);
+        check_in(P, "k_o", self.k_o, widening)?;
+        check_in(P, "alpha_o", self.alpha_o, exponent)?;
+        check_in(P, "k_a", self.k_a, widening)?;
+        check_in(P, "alpha_a", self.alpha_a, exponent)?;
+        check_in(
+            P,
+            "safety_margin",
             self.safety_margin,
-            (0.0..=100.0).contains(&self.safety_margin),
-            "[0, 100]",
+            Interval::closed(0.0, 100.0),
         )?;
-        range(
-            &p("commit_accel"),
-            self.commit_accel,
-            (0.0..=50.0).contains(&self.commit_accel),
-            "[0, 50]",
-        )?;
-        range(
-            &p("commit_deadband"),
-            self.commit_deadband,
-            (0.0..=50.0).contains(&self.commit_deadband),
-            "[0, 50]",
-        )?;
+        let accel = Interval::closed(0.0, 50.0);
+        check_in(P, "commit_accel", self.commit_accel, accel)?;
+        check_in(P, "commit_deadband", self.commit_deadband, accel)?;
         if self.actions.is_empty() {
-            return bad(&p("actions"), "[]", "at least one jerk");
+            return Err(RangeError::new("planner.actions", "[]", "at least one jerk").into());
         }
         let (lo, hi) = (scenario.ego.jerk_min, scenario.ego.jerk_max);
         for (i, &j) in self.actions.iter().enumerate() {
-            if !(j.is_finite() && j >= lo && j <= hi) {
-                return bad(
-                    &format!("planner.actions[{i}]"),
-                    j,
-                    &format!("[{lo}, {hi}] (scenario.ego.jerk_min ..= jerk_max)"),
-                );
-            }
+            let field = format!("planner.actions[{i}]");
+            bounds::check(&field, j, Interval::closed(lo, hi))
+                .map_err(|e| e.note("scenario.ego.jerk_min ..= jerk_max"))?;
             if self.actions[..i].contains(&j) {
-                return bad(&format!("planner.actions[{i}]"), j, "distinct values");
+                return Err(RangeError::new(field, j, "distinct values").into());
             }
         }
+        let std = Interval::closed(0.0, 100.0);
         for (name, v) in [
             ("obs_position_std", self.obs_position_std),
             ("obs_speed_std", self.obs_speed_std),
@@ -348,13 +284,13 @@ impl PlannerConfig {
             ("root_position_std", self.root_position_std),
             ("root_speed_std", self.root_speed_std),
         ] {
-            range(&p(name), v, (0.0..=100.0).contains(&v), "[0, 100]")?;
+            check_in(P, name, v, std)?;
         }
-        range(
-            &p("likelihood_position_std"),
+        check_in(
+            P,
+            "likelihood_position_std",
             self.likelihood_position_std,
-            self.likelihood_position_std > 0.0 && self.likelihood_position_std <= 100.0,
-            "(0, 100]",
+            Interval::open_closed(0.0, 100.0),
         )?;
         Ok(())
     }
@@ -362,19 +298,7 @@ impl PlannerConfig {
     /// The solver's configuration.
     pub fn pomcpow(&self) -> pomdp::PomcpowConfig {
         pomdp::PomcpowConfig {
-            search: pomdp::SearchConfig {
-                exploration: self.exploration,
-                ucb_log_offset: 0.0,
-                eps: (self.eps > 0.0).then_some(self.eps),
-                max_depth: Some(self.max_depth as usize),
-                max_queries: (self.max_queries > 0).then_some(self.max_queries),
-                max_time: (self.max_time_ms > 0.0)
-                    .then(|| Duration::from_secs_f64(self.max_time_ms / 1000.0)),
-                final_action: match self.final_action {
-                    FinalActionKind::BestQ => pomdp::FinalAction::BestQ,
-                    FinalActionKind::MostVisited => pomdp::FinalAction::MostVisited,
-                },
-            },
+            search: self.search.clone(),
             action_widening: self.action_widening.then_some(pomdp::Widening {
                 k: self.k_a,
                 alpha: self.alpha_a,
@@ -388,6 +312,117 @@ impl PlannerConfig {
             check_repeat_action: true,
             ..pomdp::PomcpowConfig::default()
         }
+    }
+}
+
+/// Declares `[planner]`'s own keys (those besides [`SearchConfig::FIELDS`]) once, for
+/// reading, writing and the unknown-key check, so the three cannot drift apart.
+macro_rules! planner_own_keys {
+    ($($key:ident),+ $(,)?) => {
+        impl PlannerConfig {
+            /// The keys of the fields outside `search`, in the order they are written.
+            const OWN_KEYS: &'static [&'static str] = &[$(stringify!($key)),+];
+
+            /// Reads `key`'s value into its field; false if `key` is not one of `OWN_KEYS`.
+            fn deserialize_own<'de, A: MapAccess<'de>>(
+                &mut self,
+                key: &str,
+                map: &mut A,
+            ) -> Result<bool, A::Error> {
+                match key {
+                    $(stringify!($key) => self.$key = map.next_value()?,)+
+                    _ => return Ok(false),
+                }
+                Ok(true)
+            }
+
+            fn serialize_own<S: SerializeStruct>(&self, s: &mut S) -> Result<(), S::Error> {
+                $(s.serialize_field(stringify!($key), &self.$key)?;)+
+                Ok(())
+            }
+        }
+    };
+}
+
+planner_own_keys!(
+    k_o,
+    alpha_o,
+    action_widening,
+    k_a,
+    alpha_a,
+    actions,
+    leaf,
+    safety_margin,
+    commit_accel,
+    commit_deadband,
+    obs_position_std,
+    obs_speed_std,
+    likelihood_position_std,
+    likelihood_speed_std,
+    root_position_std,
+    root_speed_std,
+    root_prior_samples,
+);
+
+/// Every key of `[planner]`: the search's, then the planner's own.
+static PLANNER_KEYS: LazyLock<Vec<&'static str>> = LazyLock::new(|| {
+    SearchConfig::FIELDS
+        .iter()
+        .chain(PlannerConfig::OWN_KEYS)
+        .copied()
+        .collect()
+});
+
+/// A key of a table with the known keys `.0`, checked while it is read: the TOML parser then
+/// reports an unknown key at its line and column, with the list of valid keys that
+/// [`suggest_key`] picks the nearest from (the same message a derived `deny_unknown_fields`
+/// gives).
+struct KnownKey(&'static [&'static str]);
+
+impl<'de> DeserializeSeed<'de> for KnownKey {
+    type Value = String;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<String, D::Error> {
+        let key = String::deserialize(d)?;
+        if self.0.contains(&key.as_str()) {
+            Ok(key)
+        } else {
+            Err(de::Error::unknown_field(&key, self.0))
+        }
+    }
+}
+
+impl Serialize for PlannerConfig {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let len = self.search.serialized_len() + Self::OWN_KEYS.len();
+        let mut s = serializer.serialize_struct("PlannerConfig", len)?;
+        self.search.serialize_fields(&mut s)?;
+        self.serialize_own(&mut s)?;
+        s.end()
+    }
+}
+
+/// Reads the table key by key: an unknown key is an error at its position, a search key goes
+/// to [`SearchConfig::deserialize_field`], the others to their fields; absent keys keep
+/// [`PlannerConfig::default`].
+impl<'de> Deserialize<'de> for PlannerConfig {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Table;
+        impl<'de> Visitor<'de> for Table {
+            type Value = PlannerConfig;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("the [planner] table")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<PlannerConfig, A::Error> {
+                let mut cfg = PlannerConfig::default();
+                while let Some(key) = map.next_key_seed(KnownKey(&PLANNER_KEYS))? {
+                    if !cfg.search.deserialize_field(&key, &mut map)? {
+                        cfg.deserialize_own(&key, &mut map)?;
+                    }
+                }
+                Ok(cfg)
+            }
+        }
+        d.deserialize_struct("PlannerConfig", &PLANNER_KEYS, Table)
     }
 }
 
@@ -452,47 +487,26 @@ impl Default for FilterSection {
 impl FilterSection {
     /// Checks the fields; the grid spacing must divide the dithering step.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if !(1..=10_000_000).contains(&self.particles) {
-            return bad("filter.particles", self.particles, "1 ..= 10000000");
-        }
-        if !(2..=10_000_001).contains(&self.grid_points) {
-            return bad("filter.grid_points", self.grid_points, "2 ..= 10000001");
-        }
-        range(
-            "filter.dither",
-            self.dither,
-            (0.0..=1.0).contains(&self.dither),
-            "[0, 1]",
-        )?;
+        const F: &str = "filter";
+        check_int("filter.particles", self.particles, 1, 10_000_000)?;
+        check_int("filter.grid_points", self.grid_points, 2, 10_000_001)?;
+        check_in(F, "dither", self.dither, Interval::closed(0.0, 1.0))?;
         let cells = self.dither * (self.grid_points - 1) as f64;
         if (cells - cells.round()).abs() > 1e-6 {
-            return bad(
+            let spacing = 1.0 / (self.grid_points - 1) as f64;
+            return Err(RangeError::new(
                 "filter.dither",
                 self.dither,
-                &format!(
-                    "a multiple of the grid spacing 1/(grid_points - 1) = {}",
-                    1.0 / (self.grid_points - 1) as f64
-                ),
-            );
+                format!("a multiple of the grid spacing 1/(grid_points - 1) = {spacing}"),
+            )
+            .into());
         }
-        range(
-            "filter.resample_threshold",
-            self.resample_threshold,
-            (0.0..=1.0).contains(&self.resample_threshold),
-            "[0, 1]",
-        )?;
-        range(
-            "filter.position_std",
-            self.position_std,
-            self.position_std > 0.0 && self.position_std <= 100.0,
-            "(0, 100]",
-        )?;
-        range(
-            "filter.speed_std",
-            self.speed_std,
-            (0.0..=100.0).contains(&self.speed_std),
-            "[0, 100] (0 = not used)",
-        )?;
+        let fraction = Interval::closed(0.0, 1.0);
+        check_in(F, "resample_threshold", self.resample_threshold, fraction)?;
+        let std = Interval::open_closed(0.0, 100.0);
+        check_in(F, "position_std", self.position_std, std)?;
+        check_in(F, "speed_std", self.speed_std, Interval::closed(0.0, 100.0))
+            .map_err(|e| e.note("0 = not used"))?;
         Ok(())
     }
 
@@ -812,6 +826,10 @@ mod docs {
             "UCB exploration constant (root Q values span about 0 .. -1500 at the default weights, -100 per step inside the margin); [0, 1e6]",
         ),
         (
+            "planner.ucb_log_offset",
+            "offset in the UCB term c*sqrt(ln(N + offset)/n) (absent = 0, the textbook rule; 1 = pomdp-py's); [0, 1e6]",
+        ),
+        (
             "planner.max_depth",
             "depth cap of a simulation, planner steps (40 = 8 s, past the merge); 1 ..= 10000",
         ),
@@ -940,6 +958,7 @@ mod docs {
     const OPTIONAL: &[(&str, &str, &str)] = &[
         ("scenario.lead", "speed", "25.0"),
         ("scenario.lead", "gap", "55.0"),
+        ("planner", "ucb_log_offset", "1.0"),
         ("experiment", "threads", "2"),
     ];
 
@@ -1006,5 +1025,131 @@ mod docs {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    /// `[planner]` as files were written before its search settings became the solver's
+    /// [`SearchConfig`]: the same keys with the same values and TOML types, so that an
+    /// experiment's `config.toml` (and the configuration `summary.json` repeats) is as it
+    /// was.
+    #[test]
+    fn default_planner_table_is_the_one_written_before() {
+        let written: toml::Table = toml::from_str(&Config::default().to_toml_string()).unwrap();
+        let before: toml::Table = toml::from_str(
+            r#"
+            max_queries = 1000
+            max_time_ms = 0.0
+            exploration = 20.0
+            max_depth = 40
+            eps = 0.0
+            k_o = 2.0
+            alpha_o = 0.1
+            action_widening = false
+            k_a = 2.0
+            alpha_a = 0.3
+            actions = [-0.6, -0.3, 0.0, 0.3, 0.6]
+            leaf = "commit"
+            safety_margin = 2.0
+            commit_accel = 2.0
+            commit_deadband = 0.05
+            final_action = "best_q"
+            obs_position_std = 0.3
+            obs_speed_std = 0.2
+            likelihood_position_std = 0.45
+            likelihood_speed_std = 0.0
+            root_position_std = 0.0
+            root_speed_std = 0.0
+            root_prior_samples = 50
+            "#,
+        )
+        .unwrap();
+        assert_eq!(written["planner"].as_table(), Some(&before));
+        let keys: Vec<&str> = PLANNER_KEYS
+            .iter()
+            .copied()
+            .filter(|k| *k != "ucb_log_offset")
+            .collect();
+        let mut listed: Vec<&str> = before.keys().map(String::as_str).collect();
+        listed.sort_unstable();
+        let mut known = keys.clone();
+        known.sort_unstable();
+        assert_eq!(known, listed, "the key list of the unknown-key check");
+    }
+
+    #[test]
+    fn search_keys_share_the_planner_table() {
+        let cfg = Config::from_toml_str(
+            "[planner]\nmax_queries = 0\nmax_time_ms = 2.5\nucb_log_offset = 1.0\neps = 0.05\n\
+             final_action = \"most_visited\"\nk_o = 3.0\n",
+        )
+        .unwrap();
+        assert_eq!(
+            cfg.planner.search,
+            SearchConfig {
+                max_queries: None,
+                max_time: Some(Duration::from_micros(2500)),
+                exploration: 20.0,
+                ucb_log_offset: 1.0,
+                max_depth: Some(40),
+                eps: Some(0.05),
+                final_action: FinalAction::MostVisited,
+            }
+        );
+        assert_eq!(cfg.planner.k_o, 3.0);
+        assert_eq!(Config::from_toml_str(&cfg.to_toml_string()).unwrap(), cfg);
+        assert_eq!(cfg.planner.pomcpow().search, cfg.planner.search);
+        let err = |text: &str| Config::from_toml_str(text).unwrap_err().to_string();
+        let e = err("[planner]\nucb_log_ofset = 1.0");
+        assert!(e.contains("did you mean `ucb_log_offset`?"), "{e}");
+        // Messages derived from the checked bounds, with the notes on special values.
+        for (text, msg) in [
+            (
+                "[planner]\neps = 1.0",
+                "planner.eps = 1 is out of range; allowed: [0, 1) (0 = off)",
+            ),
+            (
+                "[planner]\nmax_queries = 0",
+                "planner.max_queries = 0 is out of range; allowed: 1 ..= 100000000 \
+                 (0 only with a time budget max_time_ms > 0)",
+            ),
+            (
+                "[planner]\nmax_queries = 100000001\nmax_time_ms = 5.0",
+                "planner.max_queries = 100000001 is out of range; allowed: 0 ..= 100000000 \
+                 (0 = none)",
+            ),
+            (
+                "[planner]\nmax_time_ms = 60000.5",
+                "planner.max_time_ms = 60000.5 is out of range; allowed: [0, 60000] (0 = none)",
+            ),
+            (
+                "[planner]\nucb_log_offset = -1.0",
+                "planner.ucb_log_offset = -1 is out of range; allowed: [0, 1000000]",
+            ),
+            (
+                "[planner]\nmax_depth = 0",
+                "planner.max_depth = 0 is out of range; allowed: 1 ..= 10000",
+            ),
+            (
+                "[planner]\nactions = [0.0, 0.7]",
+                "planner.actions[1] = 0.7 is out of range; allowed: [-0.6, 0.6] \
+                 (scenario.ego.jerk_min ..= jerk_max)",
+            ),
+            (
+                "[filter]\nspeed_std = -1.0",
+                "filter.speed_std = -1 is out of range; allowed: [0, 100] (0 = not used)",
+            ),
+            (
+                "[filter]\ngrid_points = 11\ndither = 0.05",
+                "filter.dither = 0.05 is out of range; allowed: a multiple of the grid spacing \
+                 1/(grid_points - 1) = 0.1",
+            ),
+        ] {
+            assert_eq!(err(text), msg);
+        }
     }
 }

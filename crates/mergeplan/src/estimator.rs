@@ -116,10 +116,12 @@ impl ParticleEstimator {
             },
         };
         let filter = BootstrapFilter::with_post_process(fc, DitherHook { step: cfg.dither })
-            .map_err(|e| ConfigError::OutOfRange {
-                field: "filter".into(),
-                value: e.to_string(),
-                allowed: "a valid particle filter".into(),
+            .map_err(|e| {
+                ConfigError::OutOfRange(bounds::RangeError::new(
+                    "filter",
+                    e,
+                    "a valid particle filter",
+                ))
             })?;
         let scene = first.scene();
         let particles = (0..cfg.particles)

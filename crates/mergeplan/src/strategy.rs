@@ -30,7 +30,7 @@
 //! use rand::SeedableRng;
 //!
 //! let mut cfg = Config::default();
-//! cfg.planner.max_queries = 50;
+//! cfg.planner.search.max_queries = Some(50);
 //! let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(2);
 //! let mut agent = Agent::new(&cfg, StrategyName::Learned, 1.0).unwrap();
 //! let obs = MergeObs::exact(&agent.planner_model().initial_scene);

@@ -10,7 +10,7 @@
 //! use mergeplan::trace::{read_trace, write_trace};
 //!
 //! let mut cfg = Config::default();
-//! cfg.planner.max_queries = 20;
+//! cfg.planner.search.max_queries = Some(20);
 //! let spec = TrialSpec { strategy: StrategyName::Learned, c_true: 1.0, trial_id: 0, seed: 3 };
 //! let rows = mergeplan::trial::run_trial(&cfg, &spec, true).unwrap().trace.unwrap();
 //! let dir = std::env::temp_dir().join("mergeplan-trace-doctest");

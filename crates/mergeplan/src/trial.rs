@@ -11,7 +11,7 @@
 //! use mergeplan::trial::run_trial;
 //!
 //! let mut cfg = Config::default();
-//! cfg.planner.max_queries = 30;
+//! cfg.planner.search.max_queries = Some(30);
 //! let spec = TrialSpec { strategy: StrategyName::Fixed0, c_true: 0.0, trial_id: 0, seed: 9 };
 //! let out = run_trial(&cfg, &spec, true).unwrap();
 //! assert_eq!(out.record.steps as usize, out.trace.as_ref().unwrap().len());
@@ -172,7 +172,7 @@ impl From<TrialOutcome> for crate::experiment::TrialOutput {
 /// use mergeplan::config::Config;
 /// use mergeplan::record::{StrategyName, TrialSpec};
 /// let mut cfg = Config::default();
-/// cfg.planner.max_queries = 20;
+/// cfg.planner.search.max_queries = Some(20);
 /// let spec = TrialSpec { strategy: StrategyName::Sidm, c_true: 0.0, trial_id: 0, seed: 1 };
 /// let out = mergeplan::trial::experiment_trial(&cfg, &spec).unwrap();
 /// assert_eq!(out.record.strategy, StrategyName::Sidm);

@@ -67,7 +67,7 @@ fn brute_force(
 #[test]
 fn grid_filter_equals_brute_force_bayes_on_a_small_grid() {
     let mut cfg = Config::default();
-    cfg.planner.max_queries = 100;
+    cfg.planner.search.max_queries = Some(100);
     // 11 points, dither 0.2 = 2 cells, a likelihood sharp enough to discriminate.
     cfg.filter = FilterSection {
         kind: EstimatorKind::Grid,

@@ -7,7 +7,7 @@ use mergeplan::trial::{TrialOutcome, run_trial};
 
 fn fast() -> Config {
     let mut cfg = Config::default();
-    cfg.planner.max_queries = 200;
+    cfg.planner.search.max_queries = Some(200);
     cfg
 }
 
@@ -140,7 +140,7 @@ fn config_round_trips_and_commented_default_parses_to_default() {
 #[test]
 fn config_errors_name_the_field() {
     let field = |text: &str| match Config::from_toml_str(text).unwrap_err() {
-        ConfigError::OutOfRange { field, .. } => field,
+        ConfigError::OutOfRange(e) => e.field,
         e => e.to_string(),
     };
     assert_eq!(field("[filter]\nparticles = 0"), "filter.particles");

@@ -29,7 +29,7 @@ fn rng(seed: u64) -> Xoshiro256PlusPlus {
 
 fn quick() -> Config {
     let mut cfg = Config::default();
-    cfg.planner.max_queries = 20;
+    cfg.planner.search.max_queries = Some(20);
     cfg.filter.particles = 200;
     cfg
 }
@@ -407,7 +407,7 @@ fn vehicles_starting_overlapped_end_the_trial_at_once_as_a_collision() {
 #[test]
 fn planner_budget_of_one_query_and_of_none() {
     let mut cfg = quick();
-    cfg.planner.max_queries = 1;
+    cfg.planner.search.max_queries = Some(1);
     for strategy in [
         StrategyName::Learned,
         StrategyName::Fixed1,
@@ -419,7 +419,7 @@ fn planner_budget_of_one_query_and_of_none() {
         assert!(out.record.steps > 0);
     }
     // 0 queries and no time budget: planning would never start.
-    cfg.planner.max_queries = 0;
+    cfg.planner.search.max_queries = None;
     let err = run_trial(&cfg, &spec(StrategyName::Fixed0, 0.0, 8), false).unwrap_err();
     assert!(
         err.to_string()
@@ -427,7 +427,7 @@ fn planner_budget_of_one_query_and_of_none() {
         "{err}"
     );
     // 0 queries with a time budget is valid; whatever the clock allows, nothing is NaN.
-    cfg.planner.max_time_ms = 0.05;
+    cfg.planner.search.max_time = Some(std::time::Duration::from_micros(50));
     let out = run_trial(&cfg, &spec(StrategyName::Fixed0, 0.0, 8), false).unwrap();
     record_sane(&out.record);
 }

@@ -118,8 +118,8 @@ fn obs(n: &mut Numbers) -> MergeObs {
 
 fn small_config(kind: EstimatorKind) -> Config {
     let mut cfg = Config::default();
-    cfg.planner.max_queries = 3;
-    cfg.planner.max_depth = 8;
+    cfg.planner.search.max_queries = Some(3);
+    cfg.planner.search.max_depth = Some(8);
     cfg.filter.kind = kind;
     cfg.filter.particles = 16;
     cfg.filter.grid_points = 21;
@@ -225,7 +225,7 @@ pub fn step_numbers(data: &[u8]) {
                 "jerk {} not an action",
                 d.jerk
             );
-            assert_eq!(d.iterations, full.planner.max_queries);
+            assert_eq!(Some(d.iterations), full.planner.search.max_queries);
         }
         if let Some(e) = d.estimate {
             for x in [e.mean, e.q05, e.q95] {

@@ -53,12 +53,12 @@ pub enum FinalAction {
 /// struct update syntax from [`Default`].
 ///
 /// With the `serde` feature it has a flat file form (for a TOML table, say) whose keys are
-/// [`SearchConfig::FIELDS`]: `max_queries` (0 = none), `max_time_ms` (milliseconds, 0 =
+/// `SearchConfig::FIELDS`: `max_queries` (0 = none), `max_time_ms` (milliseconds, 0 =
 /// none), `exploration`, `ucb_log_offset` (written only when not 0), `max_depth` (0 =
 /// none), `eps` (0 = off) and `final_action` (`"best_q"` or `"most_visited"`). Every key is
 /// optional (absent: the [`Default`]) and an unknown key is an error. A struct that shares
-/// its table with these keys reads them with [`SearchConfig::deserialize_field`] and writes
-/// them with [`SearchConfig::serialize_fields`].
+/// its table with these keys reads them with `SearchConfig::deserialize_field` and writes
+/// them with `SearchConfig::serialize_fields` (`mergeplan`'s `[planner]` does).
 ///
 /// # Example
 /// ```
@@ -382,6 +382,82 @@ mod file_form {
                 }
             }
             d.deserialize_struct("SearchConfig", SearchConfig::FIELDS, V)
+        }
+    }
+}
+
+#[cfg(all(test, feature = "serde"))]
+mod file_form_tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<SearchConfig, String> {
+        toml::from_str(text).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn zero_means_none_and_milliseconds_are_a_duration() {
+        let s = parse(
+            "max_queries = 0\nmax_time_ms = 2.5\nexploration = 20.0\nmax_depth = 0\neps = 0.0\n\
+             final_action = \"most_visited\"\nucb_log_offset = 1.0\n",
+        )
+        .unwrap();
+        assert_eq!(
+            s,
+            SearchConfig {
+                exploration: 20.0,
+                ucb_log_offset: 1.0,
+                eps: None,
+                max_depth: None,
+                max_queries: None,
+                max_time: Some(Duration::from_micros(2500)),
+                final_action: FinalAction::MostVisited,
+            }
+        );
+        // Absent keys keep the default.
+        assert_eq!(parse("").unwrap(), SearchConfig::default());
+        let s = parse("max_depth = 7\neps = 0.05\nmax_time_ms = 0.0").unwrap();
+        assert_eq!(
+            (s.max_depth, s.eps, s.max_time),
+            (Some(7), Some(0.05), None)
+        );
+    }
+
+    #[test]
+    fn round_trip_writes_every_key_and_the_offset_only_when_set() {
+        let d = SearchConfig::default();
+        let text = toml::to_string(&d).unwrap();
+        assert_eq!(
+            text,
+            "max_queries = 1000\nmax_time_ms = 0.0\nexploration = 1.0\nmax_depth = 0\n\
+             eps = 0.01\nfinal_action = \"best_q\"\n"
+        );
+        assert_eq!(parse(&text).unwrap(), d);
+        let s = SearchConfig {
+            ucb_log_offset: 1.0,
+            max_time: Some(Duration::from_micros(50)),
+            max_depth: Some(3),
+            ..d
+        };
+        let text = toml::to_string(&s).unwrap();
+        assert!(text.contains("ucb_log_offset = 1.0") && text.contains("max_time_ms = 0.05"));
+        assert_eq!(parse(&text).unwrap(), s);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_time_budgets_are_errors_at_their_line() {
+        let e = parse("exploration = 2.0\nmax_querys = 5\n").unwrap_err();
+        assert!(e.contains("line 2, column 1"), "{e}");
+        assert!(
+            e.contains("unknown field `max_querys`, expected one of `max_queries`"),
+            "{e}"
+        );
+        for (v, shown) in [("nan", "NaN"), ("-1.0", "-1"), ("1e300", "1000000000")] {
+            let e = parse(&format!("max_time_ms = {v}")).unwrap_err();
+            assert!(e.contains("line 1, column 15"), "{e}");
+            assert!(
+                e.contains(&format!("max_time_ms = {shown}")) && e.contains("(0 = none)"),
+                "{e}"
+            );
         }
     }
 }
