@@ -966,7 +966,11 @@ mod docs {
         KEYS.iter().find(|(k, _)| *k == path).map(|(_, d)| *d)
     }
 
+    /// Appends the section's absent optional keys, commented out, to its last key (before
+    /// the blank line that separates it from the next section).
     fn flush_optional(section: &str, present: &[String], out: &mut String) {
+        let body = out.trim_end_matches('\n').len() + 1;
+        let gap = out.split_off(body.min(out.len()));
         for (sec, key, example) in OPTIONAL {
             if *sec == section && !present.iter().any(|p| p == key) {
                 let path = format!("{sec}.{key}");
@@ -976,6 +980,7 @@ mod docs {
                 ));
             }
         }
+        out.push_str(&gap);
     }
 
     /// Inserts the comment of every key above it; keys without a documentation entry get

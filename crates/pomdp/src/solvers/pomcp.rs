@@ -61,7 +61,7 @@ impl PomcpConfig {
 /// POMCP, the partially observable UCT of Silver & Veness (2010).
 ///
 /// Every node is expanded with all of [`Pomdp::actions`] when it is created (action nodes
-/// of a node are consecutive in the arena, so UCB scans a contiguous slice); a new node's
+/// of a node are consecutive in the tree, so UCB scans a contiguous slice); a new node's
 /// value comes from the [`LeafEstimator`] `E` (default [`RandomRollout`]) and its action
 /// nodes may start from the counts and values of an [`ActionPrior`] `P` (default
 /// [`NoPrior`]).
