@@ -3,16 +3,14 @@
 //! only the root statistics of each `PlanInfo`, once the arenas and particle buffers have
 //! grown to their working size.
 
-mod counting_alloc;
-use counting_alloc::*;
+use crate::counting::*;
 
-mod solvers_common;
-
-use pomdp::solvers::{ParticleSet, Pomcp, PomcpConfig};
+use crate::common::*;
+use pomdp::particle::ParticleSet;
+use pomdp::solvers::{Pomcp, PomcpConfig, SearchConfig};
 use pomdp::{Planner, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use solvers_common::*;
 
 /// One seeded episode of `steps` steps; returns (allocations, plan calls, kept trees).
 fn episode(
@@ -44,11 +42,14 @@ fn episode(
 #[test]
 fn warmed_up_reuse_allocates_only_the_info() {
     let config = PomcpConfig {
-        exploration: 110.0,
-        ucb_log_offset: 1.0,
-        eps: None,
-        max_depth: Some(6),
-        max_queries: Some(5000),
+        search: SearchConfig {
+            exploration: 110.0,
+            ucb_log_offset: 1.0,
+            eps: None,
+            max_depth: Some(6),
+            max_queries: Some(5000),
+            ..Default::default()
+        },
         keep_particles: true,
         ..Default::default()
     };

@@ -2,14 +2,13 @@
 //! was never simulated gives a fresh tree, the particles handed over are posterior samples
 //! (checked against Bayes' rule), and the same seed gives the same results.
 
-mod solvers_common;
-
+use crate::common::*;
 use pomdp::particle::FilterError;
-use pomdp::solvers::{NodeStats, ParticleSet, Pomcp, PomcpConfig};
+use pomdp::particle::ParticleSet;
+use pomdp::solvers::{NodeStats, Pomcp, PomcpConfig, SearchConfig};
 use pomdp::{Planner, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use solvers_common::*;
 
 fn rng(seed: u64) -> Xoshiro256PlusPlus {
     Xoshiro256PlusPlus::seed_from_u64(seed)
@@ -17,11 +16,14 @@ fn rng(seed: u64) -> Xoshiro256PlusPlus {
 
 fn config(queries: u64, depth: usize, keep: bool) -> PomcpConfig {
     PomcpConfig {
-        exploration: 110.0,
-        ucb_log_offset: 1.0,
-        eps: None,
-        max_depth: Some(depth),
-        max_queries: Some(queries),
+        search: SearchConfig {
+            exploration: 110.0,
+            ucb_log_offset: 1.0,
+            eps: None,
+            max_depth: Some(depth),
+            max_queries: Some(queries),
+            ..Default::default()
+        },
         keep_particles: keep,
         ..Default::default()
     }
@@ -269,9 +271,12 @@ fn extra_tree_step_follows_pomdp_py_depth_convention() {
             steps: std::cell::Cell::new(0),
         };
         let cfg = PomcpConfig {
-            eps: None,
-            max_depth: Some(d as usize),
-            max_queries: Some(n),
+            search: SearchConfig {
+                eps: None,
+                max_depth: Some(d as usize),
+                max_queries: Some(n),
+                ..Default::default()
+            },
             extra_tree_step: extra,
             ..Default::default()
         };
