@@ -1,7 +1,7 @@
 //! The project configuration: one TOML file with every number, in sections `[scenario]`,
 //! `[world]`, `[reward]` (from [`traffic::config`]), `[planner]` ([`PlannerConfig`]),
 //! `[filter]` ([`FilterSection`]) and `[experiment]`
-//! ([`crate::experiment::ExperimentConfig`]). A key left out takes its default; an unknown
+//! ([`crate::plan::ExperimentConfig`]). A key left out takes its default; an unknown
 //! key is an error. [`Config::validate`] runs every section's checks, and
 //! [`Config::commented_default`] is the text `mergeplan config` prints: the full default
 //! configuration with a comment line (meaning, unit, allowed range) above every key.
@@ -16,7 +16,7 @@
 //! assert!(err.to_string().contains("filter.particles"));
 //! ```
 
-use crate::experiment::ExperimentConfig;
+use crate::plan::ExperimentConfig;
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 use traffic::config::{RewardConfig, ScenarioConfig, TrafficConfig, WorldConfig};
@@ -32,7 +32,7 @@ pub enum ConfigError {
     Traffic(#[from] traffic::error::ConfigError),
     /// An `[experiment]` value.
     #[error(transparent)]
-    Experiment(#[from] crate::experiment::ConfigError),
+    Experiment(#[from] crate::plan::ExperimentConfigError),
     /// A `[planner]` or `[filter]` value out of range.
     #[error("{field} = {value} is out of range; allowed: {allowed}")]
     OutOfRange {

@@ -17,11 +17,8 @@
 //! mergeplan::plot::estimation_single(std::path::Path::new("/tmp/estimate"), &trace, 1.0).unwrap();
 //! ```
 
-use crate::experiment::{
-    CONFIG_TOML, ESTIMATES_CSV, ExperimentConfig, ExperimentError, TRIALS_CSV, io_err,
-    read_estimates, read_trials,
-};
-use crate::record::{EstimatePoint, StrategyName, TrialRecord};
+use crate::plan::splitmix64;
+use crate::record::{EstimatePoint, EstimateRow, StrategyName, TrialRecord};
 use crate::summary::{Quartiles, Z95, wilson_interval};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -29,9 +26,6 @@ use plotters::style::FontStyle;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-
-/// Sub-directory of an experiment directory that holds the plots.
-pub const PLOTS_DIR: &str = "plots";
 
 /// Display cap of the minimum TTC, s: larger values, and the infinite ones (the cars never
 /// closed on each other), are drawn at the cap.
@@ -286,7 +280,7 @@ impl Metric {
 
 /// Small deterministic jitter in [-1, 1] so overlapping points spread horizontally.
 fn jitter(i: usize) -> f64 {
-    let h = crate::experiment::splitmix64(0x5eed, i as u64);
+    let h = splitmix64(0x5eed, i as u64);
     (h >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
 }
 
@@ -552,18 +546,17 @@ pub fn distributions(
     })
 }
 
-/// All plots of an experiment directory into `DIR/plots/`: `estimation`, `min_ttc`,
-/// `time_to_merge` (each `.png` and `.svg`). The estimation plot uses the lowest-numbered
-/// `learned` trial of each true c that has a trace; it is skipped when there is none.
-/// Returns the stems written.
-pub fn plot_experiment(dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
-    let config_path = dir.join(CONFIG_TOML);
-    let text = std::fs::read_to_string(&config_path).map_err(io_err(&config_path))?;
-    let exp = ExperimentConfig::from_project_toml(&text)?;
-    let (records, _) = read_trials(&dir.join(TRIALS_CSV))?;
-    let (rows, _) = read_estimates(&dir.join(ESTIMATES_CSV))?;
-    let out = dir.join(PLOTS_DIR);
-    std::fs::create_dir_all(&out).map_err(io_err(&out))?;
+/// All plots of an experiment into the existing directory `out`: `estimation`, `min_ttc`,
+/// `time_to_merge` (each `.png` and `.svg`), from its trial `records`, the estimate `rows`
+/// and the report order of the strategies. The estimation plot uses the lowest-numbered
+/// `learned` trial of each true c that has a trace and a trial record; it is skipped when
+/// there is none, the distributions when there are no records. Returns the stems written.
+pub fn experiment_plots(
+    out: &Path,
+    records: &[TrialRecord],
+    rows: &[EstimateRow],
+    strategies: &[StrategyName],
+) -> Result<Vec<PathBuf>, PlotError> {
     let mut written = Vec::new();
 
     // Only traces of trials that are complete (have their line in trials.csv).
@@ -612,7 +605,7 @@ pub fn plot_experiment(dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
             ("time_to_merge", Metric::TimeToMerge),
         ] {
             let stem = out.join(name);
-            distributions(&stem, metric, &records, &exp.strategies)?;
+            distributions(&stem, metric, records, strategies)?;
             written.push(stem);
         }
     }

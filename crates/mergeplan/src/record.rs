@@ -1,5 +1,8 @@
-//! The records one trial produces: a per-trial summary row (one line of `trials.csv`) and the
-//! per-step trace (`trace.csv`). Trials produce these; aggregation and reports consume them.
+//! The records one trial produces: what identifies a trial ([`TrialSpec`]), its summary row
+//! (one line of `trials.csv`, [`TrialRecord`]) and its cooperation estimates (lines of
+//! `estimates.csv`, [`EstimateRow`]). Trials produce these; the results directory
+//! ([`crate::store`]), the aggregate ([`crate::summary`]) and the report consume them. This
+//! module knows nothing of any other module of the crate.
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -135,6 +138,69 @@ pub struct EstimatePoint {
     pub q05: f64,
     /// 95 % quantile.
     pub q95: f64,
+}
+
+/// Identifies a trial within an experiment: strategy and trial index.
+pub type TrialKey = (StrategyName, u64);
+
+/// What a trial function returns: the summary row and the estimation trace (empty for
+/// strategies without an estimator).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrialOutput {
+    /// The row for `trials.csv`.
+    pub record: TrialRecord,
+    /// The cooperation estimate per planner step, for `estimates.csv`.
+    pub estimates: Vec<EstimatePoint>,
+}
+
+impl TrialOutput {
+    /// The rows of `estimates.csv` for this trial, in time order.
+    pub fn estimate_rows(&self) -> Vec<EstimateRow> {
+        let r = &self.record;
+        self.estimates
+            .iter()
+            .map(|p| EstimateRow {
+                strategy: r.strategy,
+                c_true: r.c_true,
+                trial_id: r.trial_id,
+                time: p.time,
+                mean: p.mean,
+                q05: p.q05,
+                q95: p.q95,
+            })
+            .collect()
+    }
+}
+
+/// One line of `estimates.csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EstimateRow {
+    /// Strategy of the trial.
+    pub strategy: StrategyName,
+    /// True c of the trial.
+    pub c_true: f64,
+    /// Trial index.
+    pub trial_id: u64,
+    /// Simulation time, s.
+    pub time: f64,
+    /// Posterior mean of c.
+    pub mean: f64,
+    /// 5 % quantile of c.
+    pub q05: f64,
+    /// 95 % quantile of c.
+    pub q95: f64,
+}
+
+impl EstimateRow {
+    /// The estimate point of this row.
+    pub fn point(&self) -> EstimatePoint {
+        EstimatePoint {
+            time: self.time,
+            mean: self.mean,
+            q05: self.q05,
+            q95: self.q95,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -1,12 +1,14 @@
-//! Aggregation of an experiment directory into its report: per (strategy, true c) the
-//! hard-brake rate with a Wilson 95 % interval, collisions, quartiles of minimum TTC and of
-//! time to merge, mean return with its standard error and planning-time figures, written as
-//! `DIR/summary.json` and `DIR/summary.md` (the paper's Table II beside ours, the other
-//! metrics, and a generated account of where our figures differ from the paper's).
+//! Aggregation of trial records: per (strategy, true c) the hard-brake rate with a Wilson
+//! 95 % interval, collisions, quartiles of minimum TTC and of time to merge, mean return with
+//! its standard error and planning-time figures ([`Summary`], the content of
+//! `DIR/summary.json`), and its Markdown rendering ([`render_markdown`], `DIR/summary.md`:
+//! the paper's Table II beside ours, the other metrics, and a generated account of where our
+//! figures differ from the paper's). Pure functions of the records and the plan: the files
+//! are read and written by [`crate::report`].
 //!
-//! The report is a pure function of `DIR/trials.csv` (read back and sorted by strategy and
-//! trial) and `DIR/config.toml`, except `wall_seconds`: a single run, an interrupted and
-//! resumed run and merged shards give byte-identical reports apart from that field.
+//! The summary does not depend on the order of the records (they are sorted by strategy and
+//! trial), so a single run, an interrupted and resumed run and merged shards give
+//! byte-identical reports apart from `wall_seconds`.
 //!
 //! The comparison with the paper judges "clearly more often" and "as safe as" by
 //! [`newcombe_difference`], the 95 % interval for the difference of two hard-brake rates
@@ -34,20 +36,11 @@
 //! assert_eq!(quantile_sorted(&[1.0, 2.0, 4.0, f64::INFINITY], 0.5), Some(3.0));
 //! ```
 
-use crate::experiment::{
-    CONFIG_TOML, ExperimentConfig, ExperimentError, TRIALS_CSV, io_err, plan_trials, read_trials,
-    write_atomic,
-};
-use crate::record::{StrategyName, TrialRecord};
+use crate::plan::{ExperimentConfig, plan_trials};
+use crate::record::{StrategyName, TrialKey, TrialRecord};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};
 use std::fmt::Write as _;
-use std::path::Path;
-
-/// File name of the JSON summary.
-pub const SUMMARY_JSON: &str = "summary.json";
-/// File name of the Markdown report.
-pub const SUMMARY_MD: &str = "summary.md";
 
 // One Wilson interval for the whole project: the traffic crate's, used by its own conflict
 // check too.
@@ -251,61 +244,29 @@ fn summarise_group(g: &[&TrialRecord]) -> StrategySummary {
     }
 }
 
-/// Builds the summary of an experiment directory from its `config.toml` and `trials.csv`.
-pub fn summarise_dir(dir: &Path, wall_seconds: f64) -> Result<Summary, ExperimentError> {
-    let config_path = dir.join(CONFIG_TOML);
-    let config_text = std::fs::read_to_string(&config_path).map_err(io_err(&config_path))?;
-    let exp = ExperimentConfig::from_project_toml(&config_text)?;
-    let table: toml::Table = toml::from_str(&config_text).map_err(|e| ExperimentError::Toml {
-        what: config_path.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let config = serde_json::to_value(&table).map_err(|e| ExperimentError::Json(e.to_string()))?;
-    let trials_path = dir.join(TRIALS_CSV);
-    let (records, _) = read_trials(&trials_path)?;
-    let plan = plan_trials(&exp);
-    let planned: HashSet<(StrategyName, u64)> =
-        plan.iter().map(|s| (s.strategy, s.trial_id)).collect();
-    let mut seen = HashSet::new();
-    for r in &records {
-        if !seen.insert((r.strategy, r.trial_id)) {
-            return Err(ExperimentError::DuplicateTrial {
-                strategy: r.strategy,
-                trial_id: r.trial_id,
-                where_: trials_path.display().to_string(),
-            });
-        }
-    }
-    let present = seen.intersection(&planned).count() as u64;
-    Ok(Summary {
+/// The summary of `records` (each trial at most once) from an experiment of `exp`, whose
+/// whole configuration is `config` (the parsed `config.toml`, as JSON). Trials outside the
+/// plan are aggregated but do not count as present.
+pub fn summarise(
+    exp: &ExperimentConfig,
+    config: serde_json::Value,
+    records: &[TrialRecord],
+    wall_seconds: f64,
+) -> Summary {
+    let plan = plan_trials(exp);
+    let planned: HashSet<TrialKey> = plan.iter().map(|s| (s.strategy, s.trial_id)).collect();
+    let present = records
+        .iter()
+        .filter(|r| planned.contains(&(r.strategy, r.trial_id)))
+        .count() as u64;
+    Summary {
         config,
         seed: exp.seed,
         wall_seconds,
         trials_planned: plan.len() as u64,
         trials_missing: plan.len() as u64 - present,
-        strategies: aggregate(&records, &exp.strategies),
-    })
-}
-
-/// The `wall_seconds` of the `summary.json` in `dir`, 0 when there is none.
-pub fn stored_wall_seconds(dir: &Path) -> f64 {
-    std::fs::read_to_string(dir.join(SUMMARY_JSON))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v.get("wall_seconds").and_then(|w| w.as_f64()))
-        .unwrap_or(0.0)
-}
-
-/// Summarises `dir` and writes `summary.json` and `summary.md` (each through a temporary
-/// file and a rename).
-pub fn write_summary(dir: &Path, wall_seconds: f64) -> Result<Summary, ExperimentError> {
-    let summary = summarise_dir(dir, wall_seconds)?;
-    let mut json =
-        serde_json::to_string_pretty(&summary).map_err(|e| ExperimentError::Json(e.to_string()))?;
-    json.push('\n');
-    write_atomic(&dir.join(SUMMARY_JSON), json.as_bytes())?;
-    write_atomic(&dir.join(SUMMARY_MD), render_markdown(&summary).as_bytes())?;
-    Ok(summary)
+        strategies: aggregate(records, &exp.strategies),
+    }
 }
 
 /// The paper's Table II: hard-brake rate in %, (c_T = 1, c_T = 0).

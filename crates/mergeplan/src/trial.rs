@@ -20,7 +20,7 @@
 
 use crate::config::{Config, ConfigError};
 use crate::model::MergeObs;
-use crate::record::{EstimatePoint, StrategyName, TrialRecord, TrialSpec};
+use crate::record::{EstimatePoint, StrategyName, TrialOutput, TrialRecord, TrialSpec};
 use crate::strategy::Agent;
 use crate::trace::TraceRow;
 use traffic::config::TrafficConfig;
@@ -157,9 +157,9 @@ pub fn run_trial(
     })
 }
 
-impl From<TrialOutcome> for crate::experiment::TrialOutput {
+impl From<TrialOutcome> for TrialOutput {
     fn from(o: TrialOutcome) -> Self {
-        crate::experiment::TrialOutput {
+        TrialOutput {
             record: o.record,
             estimates: o.estimates,
         }
@@ -177,9 +177,6 @@ impl From<TrialOutcome> for crate::experiment::TrialOutput {
 /// let out = mergeplan::trial::experiment_trial(&cfg, &spec).unwrap();
 /// assert_eq!(out.record.strategy, StrategyName::Sidm);
 /// ```
-pub fn experiment_trial(
-    cfg: &Config,
-    spec: &TrialSpec,
-) -> Result<crate::experiment::TrialOutput, TrialError> {
+pub fn experiment_trial(cfg: &Config, spec: &TrialSpec) -> Result<TrialOutput, TrialError> {
     run_trial(cfg, spec, false).map(Into::into)
 }

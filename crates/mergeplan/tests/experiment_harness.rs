@@ -2,13 +2,14 @@
 //! independence, resume after a kill (torn line, traces of in-flight trials), existing
 //! directories, configuration checks, failing trials, and shards merged into one report.
 
-use mergeplan::experiment::{
-    ESTIMATES_CSV, ExperimentConfig, ExperimentError, RunOptions, Shard, TRIALS_CSV, TrialOutput,
-    plan_trials, read_estimates, read_trials, run_experiment, synthetic_trial, write_report,
+use mergeplan::experiment::{ExperimentError, RunOptions, run_experiment, synthetic_trial};
+use mergeplan::plan::{ExperimentConfig, Shard, plan_trials};
+use mergeplan::record::{TrialOutput, TrialRecord, TrialSpec};
+use mergeplan::report::write_report;
+use mergeplan::shards::{ShardsError, combine_shards};
+use mergeplan::store::{
+    ESTIMATES_CSV, SUMMARY_JSON, SUMMARY_MD, StoreError, TRIALS_CSV, read_estimates, read_trials,
 };
-use mergeplan::merge_dirs::merge_dirs;
-use mergeplan::record::{TrialRecord, TrialSpec};
-use mergeplan::summary::{SUMMARY_JSON, SUMMARY_MD};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -146,7 +147,10 @@ fn resume_after_kill_repairs_torn_line_and_matches_uninterrupted_run() {
     fs::write(dir.join(ESTIMATES_CSV), est).unwrap();
     // Without --resume the directory is refused.
     let err = run_experiment(&specs, synthetic_trial, &opts(&dir, 2)).unwrap_err();
-    assert!(matches!(err, ExperimentError::ExistingDir(_)), "{err}");
+    assert!(
+        matches!(err, ExperimentError::Store(StoreError::ExistingDir(_))),
+        "{err}"
+    );
     assert!(err.to_string().contains("--resume"));
     let mut o = opts(&dir, 1);
     o.resume = true;
@@ -182,7 +186,10 @@ fn resume_refuses_a_different_configuration_but_ignores_threads() {
     let err = run_experiment(&plan_trials(&other), synthetic_trial, &o).unwrap_err();
     let msg = err.to_string();
     assert!(
-        matches!(err, ExperimentError::ConfigMismatch { .. }),
+        matches!(
+            err,
+            ExperimentError::Store(StoreError::ConfigMismatch { .. })
+        ),
         "{msg}"
     );
     assert!(msg.contains("experiment.seed"), "{msg}");
@@ -214,10 +221,7 @@ fn resume_refuses_a_different_configuration_but_ignores_threads() {
     twice.push(specs[3]);
     let twice_dir = tmp("twice");
     let err = run_experiment(&twice, synthetic_trial, &opts(&twice_dir, 1)).unwrap_err();
-    assert!(
-        matches!(err, ExperimentError::DuplicateTrial { .. }),
-        "{err}"
-    );
+    assert!(matches!(err, ExperimentError::PlanRepeats { .. }), "{err}");
     assert!(!twice_dir.exists());
     fs::remove_dir_all(dir).unwrap();
 }
@@ -259,7 +263,7 @@ fn three_shards_merged_equal_a_single_run() {
         shard_dirs.push(d);
     }
     let out = tmp("merged");
-    let m = merge_dirs(&shard_dirs, &out, false, true).unwrap();
+    let m = combine_shards(&shard_dirs, &out, false, true).unwrap();
     assert!(m.missing.is_empty());
     assert_eq!(m.trials, specs.len());
     assert_eq!(sorted_trials(&out), sorted_trials(&single));
@@ -271,18 +275,18 @@ fn three_shards_merged_equal_a_single_run() {
     }
     // Merging again into the same directory needs --force.
     assert!(matches!(
-        merge_dirs(&shard_dirs, &out, false, false),
-        Err(ExperimentError::ExistingDir(_))
+        combine_shards(&shard_dirs, &out, false, false),
+        Err(ShardsError::Store(StoreError::ExistingDir(_)))
     ));
     // Two shards of three: the third's trials are reported missing.
     let partial = tmp("merged-partial");
-    let m = merge_dirs(&shard_dirs[..2], &partial, false, false).unwrap();
+    let m = combine_shards(&shard_dirs[..2], &partial, false, false).unwrap();
     assert_eq!(m.missing.len(), specs.len() / 3);
     assert!(m.missing.iter().all(|s| (s.trial_id / 2) % 3 == 2));
     assert_eq!(m.summary.trials_missing, (specs.len() / 3) as u64);
     // The same shard twice: duplicate trials.
     let dup = tmp("merged-dup");
-    let err = merge_dirs(
+    let err = combine_shards(
         &[shard_dirs[0].clone(), shard_dirs[0].clone()],
         &dup,
         false,
@@ -290,7 +294,7 @@ fn three_shards_merged_equal_a_single_run() {
     )
     .unwrap_err();
     assert!(
-        matches!(err, ExperimentError::DuplicateTrial { .. }),
+        matches!(err, ShardsError::Store(StoreError::DuplicateTrial { .. })),
         "{err}"
     );
     for d in shard_dirs.into_iter().chain([single, out, partial, dup]) {
@@ -312,9 +316,9 @@ fn merge_refuses_shards_of_different_configurations() {
     o.shard = Shard { index: 2, count: 2 };
     run_experiment(&plan_trials(&other), synthetic_trial, &o).unwrap();
     let out = tmp("mix-out");
-    let err = merge_dirs(&[a.clone(), b.clone()], &out, false, false).unwrap_err();
+    let err = combine_shards(&[a.clone(), b.clone()], &out, false, false).unwrap_err();
     assert!(
-        matches!(err, ExperimentError::ConfigMismatch { .. }),
+        matches!(err, ShardsError::Store(StoreError::ConfigMismatch { .. })),
         "{err}"
     );
     assert!(err.to_string().contains("experiment.trials"), "{err}");
@@ -324,20 +328,16 @@ fn merge_refuses_shards_of_different_configurations() {
 }
 
 #[test]
-fn report_command_rebuilds_summary_and_plots_from_the_files() {
-    use mergeplan::experiment::{ReportArgs, report_command};
+fn rewrite_report_rebuilds_summary_and_plots_from_the_files() {
+    use mergeplan::report::rewrite_report;
     let dir = full_run("report", true);
     let before = report(&dir);
     let svg = fs::read(dir.join("plots").join("min_ttc.svg")).unwrap();
-    let wall = mergeplan::summary::stored_wall_seconds(&dir);
+    let wall = mergeplan::store::stored_wall_seconds(&dir);
     assert!(wall > 0.0);
     fs::remove_file(dir.join(SUMMARY_MD)).unwrap();
     fs::remove_dir_all(dir.join("plots")).unwrap();
-    let args = ReportArgs {
-        dir: dir.clone(),
-        no_plots: false,
-    };
-    let (summary, plots) = report_command(&args).unwrap();
+    let (summary, plots) = rewrite_report(&dir, true).unwrap();
     assert_eq!(plots.len(), 3);
     assert_eq!(summary.wall_seconds, wall);
     assert_eq!(report(&dir), before);
@@ -347,11 +347,7 @@ fn report_command_rebuilds_summary_and_plots_from_the_files() {
     );
     let not_exp = tmp("not-an-experiment");
     fs::create_dir_all(&not_exp).unwrap();
-    let err = report_command(&ReportArgs {
-        dir: not_exp.clone(),
-        no_plots: true,
-    })
-    .unwrap_err();
+    let err = rewrite_report(&not_exp, false).unwrap_err();
     assert!(
         err.to_string().contains("not an experiment directory"),
         "{err}"

@@ -1,10 +1,8 @@
-//! Plots render with the embedded font (no system fonts needed), and the command-line glue
-//! of `mergeplan experiment` parses, overrides and runs end to end.
+//! Plots render with the embedded font (no system fonts needed), and a study (the library
+//! side of `mergeplan experiment`) runs end to end.
 
-use clap::Parser;
-use mergeplan::experiment::{
-    ExperimentArgs, ExperimentConfig, ExperimentError, run_command, synthetic_trial,
-};
+use mergeplan::experiment::{ExperimentError, StudyOptions, run_study, synthetic_trial};
+use mergeplan::plan::ExperimentConfig;
 use mergeplan::plot::{Metric, PlotError, distributions, estimation_single, register_fonts};
 use mergeplan::record::EstimatePoint;
 use plotters::style::{FontDesc, FontFamily, FontStyle};
@@ -69,77 +67,69 @@ fn single_estimation_plot_writes_png_and_svg() {
     fs::remove_dir_all(dir).unwrap();
 }
 
-#[derive(Parser)]
-struct Cli {
-    #[command(flatten)]
-    args: ExperimentArgs,
-}
-
 #[test]
-fn command_parses_overrides_and_runs_end_to_end() {
-    assert!(Cli::try_parse_from(["x", "--out", "d", "--shard", "0/3"]).is_err());
-    assert!(Cli::try_parse_from(["x", "--out", "d", "--resume", "--force"]).is_err());
-    let e = Cli::try_parse_from(["x", "--out", "d", "--threads", "0"])
-        .err()
-        .unwrap()
-        .to_string();
-    assert!(e.contains("--threads") && e.contains('0'), "{e}");
+fn study_runs_end_to_end_and_a_dry_run_is_kept_apart() {
     let dir = tmp("cmd");
-    let cli = Cli::try_parse_from([
-        "x",
-        "--out",
-        dir.to_str().unwrap(),
-        "--trials",
-        "6",
-        "--seed",
-        "5",
-        "--threads",
-        "2",
-        "--no-plots",
-    ])
-    .unwrap();
-    let mut exp = ExperimentConfig::default();
-    cli.args.apply_overrides(&mut exp);
-    assert_eq!((exp.trials, exp.seed), (6, 5));
+    let exp = ExperimentConfig {
+        trials: 6,
+        seed: 5,
+        ..ExperimentConfig::default()
+    };
     let mut t = toml::Table::new();
     t.insert("experiment".into(), toml::Value::try_from(&exp).unwrap());
-    let out = run_command(&cli.args, &exp, t.to_string(), synthetic_trial).unwrap();
+    let opts = StudyOptions {
+        threads: Some(2),
+        plots: false,
+        ..StudyOptions::new(&dir)
+    };
+    let out = run_study(&opts, &exp, t.to_string(), synthetic_trial).unwrap();
     assert_eq!(out.run.completed, 30);
     assert_eq!(out.summary.trials_missing, 0);
     assert_eq!(out.summary.strategies.len(), 10);
-    assert!(out.to_string().contains("30 run now"));
+    assert!(out.plots.is_empty());
     // A dry run never runs the real trial function, and its directory is marked so that a
     // real run cannot resume it.
     let dry = tmp("dry");
-    let cli_dry = Cli::try_parse_from([
-        "x",
-        "--out",
-        dry.to_str().unwrap(),
-        "--trials",
-        "6",
-        "--seed",
-        "5",
-        "--dry-run",
-        "--no-plots",
-    ])
-    .unwrap();
+    let dry_opts = StudyOptions {
+        dry_run: true,
+        plots: false,
+        ..StudyOptions::new(&dry)
+    };
     let never =
-        |_: &mergeplan::record::TrialSpec| -> Result<mergeplan::experiment::TrialOutput, String> {
+        |_: &mergeplan::record::TrialSpec| -> Result<mergeplan::record::TrialOutput, String> {
             panic!("the real trial function ran in a dry run")
         };
-    let out_dry = run_command(&cli_dry.args, &exp, t.to_string(), never).unwrap();
+    let out_dry = run_study(&dry_opts, &exp, t.to_string(), never).unwrap();
     assert_eq!(out_dry.run.completed, 30);
-    // Same records as the synthetic run above (the --threads value changes nothing).
+    // Same records as the synthetic run above (the thread count changes nothing).
     assert_eq!(out_dry.summary.strategies, out.summary.strategies);
-    let mut resume_real = cli.args.clone();
-    resume_real.out = dry.clone();
-    resume_real.resume = true;
-    let err = run_command(&resume_real, &exp, t.to_string(), synthetic_trial).unwrap_err();
+    let resume_real = StudyOptions {
+        out_dir: dry.clone(),
+        resume: true,
+        ..opts.clone()
+    };
+    let err = run_study(&resume_real, &exp, t.to_string(), synthetic_trial).unwrap_err();
     assert!(err.to_string().contains("dry_run"), "{err}");
     fs::remove_dir_all(&dry).unwrap();
-    // A configuration text that does not carry the overrides is refused.
+    // A configuration text that does not carry the overrides is refused, but one that
+    // differs only in the thread count is not.
     let stale = "[experiment]\ntrials = 500\n".to_string();
-    let err = run_command(&cli.args, &exp, stale, synthetic_trial).unwrap_err();
-    assert!(matches!(err, ExperimentError::Usage(_)), "{err}");
+    let err = run_study(&opts, &exp, stale, synthetic_trial).unwrap_err();
+    assert!(matches!(err, ExperimentError::ConfigTextMismatch), "{err}");
+    let threads = ExperimentConfig {
+        threads: Some(3),
+        ..exp.clone()
+    };
+    let mut t3 = toml::Table::new();
+    t3.insert(
+        "experiment".into(),
+        toml::Value::try_from(&threads).unwrap(),
+    );
+    let resume = StudyOptions {
+        resume: true,
+        ..opts.clone()
+    };
+    let again = run_study(&resume, &exp, t3.to_string(), synthetic_trial).unwrap();
+    assert_eq!((again.run.already_done, again.run.completed), (30, 0));
     fs::remove_dir_all(dir).unwrap();
 }

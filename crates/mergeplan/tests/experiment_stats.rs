@@ -1,7 +1,7 @@
 //! Statistics, seeds, configuration and shard parsing of the experiment harness, each
 //! against an independent reference (published values, closed forms, hand calculations).
 
-use mergeplan::experiment::{ExperimentConfig, Shard, plan_trials, splitmix64};
+use mergeplan::plan::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials, splitmix64};
 use mergeplan::record::{StrategyName, TrialRecord};
 use mergeplan::summary::{
     Quartiles, Z95, aggregate, newcombe_difference, quantile_sorted, wilson_interval,
@@ -146,59 +146,76 @@ fn plan_uses_common_random_numbers_and_balances_c() {
 
 #[test]
 fn config_validation_names_field_value_and_range() {
-    let bad = |cfg: ExperimentConfig, field: &str| {
-        let e = cfg.validate().unwrap_err();
+    // The whole message, worded by the bounds crate: field, value as given, allowed set.
+    let bad = |cfg: ExperimentConfig, field: &str, message: &str| {
+        let ExperimentConfigError::Range(e) = cfg.validate().unwrap_err() else {
+            panic!("not a range error")
+        };
         assert_eq!(e.field, field, "{e}");
-        let msg = e.to_string();
-        assert!(msg.contains(field) && msg.contains(&e.value), "{msg}");
-        msg
+        assert_eq!(e.to_string(), message);
     };
     let d = ExperimentConfig::default;
-    let m = bad(ExperimentConfig { trials: 0, ..d() }, "trials");
-    assert!(m.contains("1 ..="), "{m}");
+    bad(
+        ExperimentConfig { trials: 0, ..d() },
+        "experiment.trials",
+        "experiment.trials = 0 is out of range; allowed: 1 ..= 100000000",
+    );
     bad(
         ExperimentConfig {
             strategies: vec![StrategyName::Learned, StrategyName::Learned],
             ..d()
         },
-        "strategies",
+        "experiment.strategies",
+        "experiment.strategies = [Learned, Learned] is out of range; allowed: each strategy \
+         at most once (`learned` is repeated)",
     );
     bad(
         ExperimentConfig {
             strategies: vec![],
             ..d()
         },
-        "strategies",
+        "experiment.strategies",
+        "experiment.strategies = [] is out of range; allowed: at least one strategy",
     );
     bad(
         ExperimentConfig {
             c_values: vec![0.0, f64::NAN],
             ..d()
         },
-        "c_values",
+        "experiment.c_values",
+        "experiment.c_values = NaN (entry 1) is out of range; allowed: [0, 1]",
     );
     bad(
         ExperimentConfig {
             c_values: vec![1.5],
             ..d()
         },
-        "c_values",
+        "experiment.c_values",
+        "experiment.c_values = 1.5 (entry 0) is out of range; allowed: [0, 1]",
     );
     bad(
         ExperimentConfig {
             c_values: vec![0.0, 0.0],
             ..d()
         },
-        "c_values",
+        "experiment.c_values",
+        "experiment.c_values = [0.0, 0.0] is out of range; allowed: distinct values (`0` is \
+         repeated)",
     );
     bad(
         ExperimentConfig {
             threads: Some(0),
             ..d()
         },
-        "threads",
+        "experiment.threads",
+        "experiment.threads = 0 is out of range; allowed: 1 ..= 4096",
     );
-    bad(ExperimentConfig { trials: 1, ..d() }, "trials");
+    bad(
+        ExperimentConfig { trials: 1, ..d() },
+        "experiment.trials",
+        "experiment.trials = 1 is out of range; allowed: at least one trial per true c value \
+         (2 values)",
+    );
     assert!(d().validate().is_ok());
     assert!(toml::from_str::<ExperimentConfig>("strategies = [\"fixed2\"]").is_err());
     assert!(toml::from_str::<ExperimentConfig>("trial = 3").is_err());

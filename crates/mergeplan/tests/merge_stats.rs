@@ -39,7 +39,7 @@ fn seed_of(k: u64) -> u64 {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(2026);
-    mergeplan::experiment::splitmix64(base, k)
+    mergeplan::plan::splitmix64(base, k)
 }
 
 fn run_many(cfg: &Config, strategy: StrategyName, c: f64, trace: bool) -> Vec<TrialOutcome> {

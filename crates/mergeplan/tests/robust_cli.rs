@@ -321,3 +321,142 @@ fn torn_last_line_is_repaired_on_resume() {
     assert_eq!(again, first);
     fs::remove_dir_all(d).unwrap();
 }
+
+/// Until `lock` names `pid` (the process has taken the directory), while it runs.
+fn wait_for_lock(lock: &Path, child: &mut std::process::Child) {
+    let want = format!("pid {}\n", child.id());
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while !fs::read_to_string(lock).is_ok_and(|t| t.starts_with(&want)) {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the first run ended before it was seen holding its lock"
+        );
+        assert!(std::time::Instant::now() < deadline, "no lock after 60 s");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn a_directory_in_use_is_refused_and_a_killed_runs_lock_is_taken_over() {
+    let d = tmp("in-use");
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    // A dry run of 500,000 trials: seconds of work, killed long before it ends.
+    let mut first = Command::new(BIN)
+        .args([
+            "experiment",
+            "--dry-run",
+            "--trials",
+            "100000",
+            "--threads",
+            "1",
+        ])
+        .args(["--no-plots", "--no-progress", "--out", o])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let lock = out.join("mergeplan.lock");
+    wait_for_lock(&lock, &mut first);
+    let holder = format!("pid {}", first.id());
+    let other = d.join("other");
+    for args in [
+        vec!["experiment", "--dry-run", "--trials", "100000", "--resume"],
+        vec!["experiment", "--dry-run", "--trials", "3"],
+        vec!["merge", "no-such-shard"],
+    ] {
+        let mut args = args;
+        args.extend(["--no-plots", "--out", o]);
+        let r = run(&args);
+        assert_error(&r, 2, &["is in use by", &holder, "mergeplan.lock"]);
+    }
+    // Combining a shard that is still being written is refused too.
+    let r = run(&["merge", o, "--out", other.to_str().unwrap()]);
+    assert_error(&r, 2, &["still being written", &holder]);
+    assert!(!other.exists());
+    assert!(
+        first.try_wait().unwrap().is_none(),
+        "the first run must still hold the directory for these checks to mean anything"
+    );
+    // SIGKILL leaves the lock file behind; the kernel has released the lock itself.
+    first.kill().unwrap();
+    first.wait().unwrap();
+    assert!(
+        fs::read_to_string(&lock)
+            .unwrap()
+            .starts_with(&format!("{holder}\n"))
+    );
+    let r = run(&[
+        "experiment",
+        "--dry-run",
+        "--trials",
+        "3",
+        "--force",
+        "--no-plots",
+        "--out",
+        o,
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let notes: Vec<String> = stderr(&r)
+        .lines()
+        .filter(|l| l.contains("taking over the stale lock"))
+        .map(String::from)
+        .collect();
+    assert_eq!(notes.len(), 1, "{}", stderr(&r));
+    assert!(notes[0].contains(&holder), "{}", notes[0]);
+    assert!(!lock.exists(), "a finished run leaves no lock");
+    assert!(String::from_utf8_lossy(&r.stdout).contains("15 run now"));
+    fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn a_stale_lock_file_of_a_process_that_is_not_running_is_taken_over() {
+    let d = tmp("stale");
+    // A pid that is certainly not running: a child that has exited and been reaped.
+    let mut gone = Command::new("true").spawn().unwrap();
+    let pid = gone.id();
+    gone.wait().unwrap();
+    let out = d.join("out");
+    fs::create_dir_all(&out).unwrap();
+    let lock = out.join("mergeplan.lock");
+    fs::write(&lock, format!("pid {pid}\nhost some-node\n")).unwrap();
+    let o = out.to_str().unwrap();
+    // A directory holding only a lock file is empty: no --resume needed.
+    let r = run(&[
+        "experiment",
+        "--dry-run",
+        "--trials",
+        "4",
+        "--no-plots",
+        "--out",
+        o,
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let err = stderr(&r);
+    assert_eq!(
+        err.lines().filter(|l| !l.trim().is_empty()).count(),
+        1,
+        "one line: {err}"
+    );
+    assert!(
+        err.contains(&format!("taking over the stale lock {}", lock.display()))
+            && err.contains(&format!("pid {pid} on host some-node")),
+        "{err}"
+    );
+    assert!(!lock.exists());
+    assert_eq!(parse_rows(&out.join("trials.csv")).len(), 20);
+    // The same for `merge` into a directory left locked by a dead process.
+    let merged = d.join("merged");
+    fs::create_dir_all(&merged).unwrap();
+    fs::write(merged.join("mergeplan.lock"), format!("pid {pid}\n")).unwrap();
+    let r = run(&["merge", o, "--no-plots", "--out", merged.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains(&format!("of pid {pid}:")),
+        "{}",
+        stderr(&r)
+    );
+    assert!(!merged.join("mergeplan.lock").exists());
+    assert_eq!(parse_rows(&merged.join("trials.csv")).len(), 20);
+    fs::remove_dir_all(d).unwrap();
+}

@@ -1,0 +1,97 @@
+//! The dry-run trial: a stand-in for the simulation that tests the harness and a study's
+//! layout (sharding, resume, combining shards) in seconds.
+
+use crate::plan::splitmix64;
+use crate::record::{EstimatePoint, StrategyName, TrialOutput, TrialRecord, TrialSpec};
+use rand::RngExt;
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// Top-level key added to `config.toml` by a dry run, so that a dry run and a real run never
+/// resume or combine into each other (their configurations differ at this key).
+pub const DRY_RUN_KEY: &str = "dry_run";
+
+/// A stand-in trial function for testing the harness and dry-running a study layout: it
+/// runs no simulation, but returns values of the right kind and rough size, deterministic in
+/// the spec (shaped after the paper: `fixed1` and `sidm` brake hard against c = 0, `learned`
+/// returns an estimation trace that converges towards the true c).
+pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::Infallible> {
+    let strategy_index = StrategyName::ALL
+        .iter()
+        .position(|s| *s == spec.strategy)
+        .unwrap_or(0) as u64;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(splitmix64(spec.seed, strategy_index));
+    let coop = spec.c_true >= 0.5;
+    let p_brake = match (spec.strategy, coop) {
+        (StrategyName::Fixed1, false) => 0.652,
+        (StrategyName::Fixed1, true) => 0.004,
+        (StrategyName::Sidm, false) => 1.0,
+        (StrategyName::Sidm, true) => 0.04,
+        _ => 0.0,
+    };
+    let hard_brake = rng.random_bool(p_brake);
+    let hard_brake_time = hard_brake.then(|| rng.random_range(4.0..8.0));
+    let min_ttc = if hard_brake {
+        rng.random_range(0.5..3.0)
+    } else if rng.random_bool(0.25) {
+        f64::INFINITY
+    } else {
+        rng.random_range(4.0..30.0)
+    };
+    let base_ttm = match (spec.strategy, coop) {
+        (StrategyName::Sidm, _) => 8.5,
+        (StrategyName::Fixed0, _) | (_, false) => 6.4,
+        _ => 7.0,
+    };
+    let time_to_merge = (!rng.random_bool(0.02)).then(|| base_ttm + rng.random_range(-0.6..0.6));
+    let steps = 80u32;
+    let estimates = if spec.strategy == StrategyName::Learned {
+        let target = if coop { 0.85 } else { 0.12 };
+        (0..=steps / 2)
+            .map(|i| {
+                let t = i as f64 * 0.2;
+                let w = (-t / 1.5).exp();
+                let mean = target + (0.5 - target) * w + rng.random_range(-0.02..0.02);
+                let half = 0.05 + 0.4 * w;
+                EstimatePoint {
+                    time: t,
+                    mean: mean.clamp(0.0, 1.0),
+                    q05: (mean - half).clamp(0.0, 1.0),
+                    q95: (mean + half).clamp(0.0, 1.0),
+                }
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let plan_ms_median = if spec.strategy == StrategyName::Sidm {
+        0.01
+    } else {
+        rng.random_range(40.0..60.0)
+    };
+    let record = TrialRecord {
+        strategy: spec.strategy,
+        c_true: spec.c_true,
+        trial_id: spec.trial_id,
+        seed: spec.seed,
+        hard_brake,
+        hard_brake_time,
+        collision: hard_brake && rng.random_bool(0.01),
+        min_ttc,
+        time_to_merge,
+        discounted_return: -rng.random_range(20.0..60.0) - if hard_brake { 100.0 } else { 0.0 },
+        undiscounted_return: -rng.random_range(60.0..120.0),
+        max_abs_accel: rng.random_range(0.5..3.0),
+        max_abs_jerk: rng.random_range(0.3..0.6),
+        final_c_estimate: estimates.last().map(|p| p.mean),
+        plan_ms_median,
+        plan_ms_max: plan_ms_median * rng.random_range(1.2..2.5),
+        iterations_mean: if spec.strategy == StrategyName::Sidm {
+            0.0
+        } else {
+            1000.0
+        },
+        steps,
+    };
+    Ok(TrialOutput { record, estimates })
+}

@@ -1,0 +1,119 @@
+//! The report of an experiment directory: reads `config.toml`, `trials.csv` and
+//! `estimates.csv` through [`crate::store`], aggregates them ([`crate::summary`]) and writes
+//! `summary.json`, `summary.md` and the plots ([`crate::plot`]). A pure function of those
+//! files except `wall_seconds`, so a single run, a resumed run and combined shards
+//! ([`crate::shards`]) give the same report, and `mergeplan report` ([`rewrite_report`])
+//! can redraw it at any time without running a trial.
+
+use crate::plan::{ExperimentConfig, ExperimentConfigError};
+use crate::plot::{PlotError, experiment_plots};
+use crate::record::TrialRecord;
+use crate::store::{
+    self, CONFIG_TOML, ESTIMATES_CSV, PLOTS_DIR, SUMMARY_JSON, SUMMARY_MD, StoreError, TRIALS_CSV,
+    io_err, read_estimates, read_trials, write_atomic,
+};
+use crate::summary::{Summary, render_markdown, summarise};
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+
+/// Why the report of a directory could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// Reading or writing the directory failed, or its files are inconsistent.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// The stored configuration is unusable.
+    #[error(transparent)]
+    Config(#[from] ExperimentConfigError),
+    /// JSON serialisation failure.
+    #[error("cannot write JSON: {0}")]
+    Json(String),
+    /// Plotting failure.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// The directory has no `config.toml`.
+    #[error("{0} is not an experiment directory (no {CONFIG_TOML})")]
+    NotExperimentDir(PathBuf),
+}
+
+/// The stored configuration of `dir`: its text and its `[experiment]` section.
+fn read_config(dir: &Path) -> Result<(String, ExperimentConfig), ReportError> {
+    let text = store::read_text(&dir.join(CONFIG_TOML))?;
+    let exp = ExperimentConfig::from_project_toml(&text)?;
+    Ok((text, exp))
+}
+
+/// The complete trial records of `dir`; a trial appearing twice is an error.
+fn read_unique_trials(dir: &Path) -> Result<Vec<TrialRecord>, ReportError> {
+    let trials_path = dir.join(TRIALS_CSV);
+    let (records, _) = read_trials(&trials_path)?;
+    let mut seen = HashSet::new();
+    for r in &records {
+        if !seen.insert((r.strategy, r.trial_id)) {
+            return Err(StoreError::DuplicateTrial {
+                strategy: r.strategy,
+                trial_id: r.trial_id,
+                where_: trials_path.display().to_string(),
+            }
+            .into());
+        }
+    }
+    Ok(records)
+}
+
+/// Builds the summary of an experiment directory from its `config.toml` and `trials.csv`.
+pub fn summarise_dir(dir: &Path, wall_seconds: f64) -> Result<Summary, ReportError> {
+    let (text, exp) = read_config(dir)?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| StoreError::Toml {
+        what: dir.join(CONFIG_TOML).display().to_string(),
+        message: e.to_string(),
+    })?;
+    let config = serde_json::to_value(&table).map_err(|e| ReportError::Json(e.to_string()))?;
+    let records = read_unique_trials(dir)?;
+    Ok(summarise(&exp, config, &records, wall_seconds))
+}
+
+/// Summarises `dir` and writes `summary.json` and `summary.md` (each through a temporary
+/// file and a rename).
+pub fn write_summary(dir: &Path, wall_seconds: f64) -> Result<Summary, ReportError> {
+    let summary = summarise_dir(dir, wall_seconds)?;
+    let mut json =
+        serde_json::to_string_pretty(&summary).map_err(|e| ReportError::Json(e.to_string()))?;
+    json.push('\n');
+    write_atomic(&dir.join(SUMMARY_JSON), json.as_bytes())?;
+    write_atomic(&dir.join(SUMMARY_MD), render_markdown(&summary).as_bytes())?;
+    Ok(summary)
+}
+
+/// Draws every plot of `dir` into `DIR/plots/` ([`experiment_plots`]); returns the stems.
+pub fn write_plots(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+    let (_, exp) = read_config(dir)?;
+    let (records, _) = read_trials(&dir.join(TRIALS_CSV))?;
+    let (rows, _) = read_estimates(&dir.join(ESTIMATES_CSV))?;
+    let out = dir.join(PLOTS_DIR);
+    std::fs::create_dir_all(&out).map_err(io_err(&out))?;
+    Ok(experiment_plots(&out, &records, &rows, &exp.strategies)?)
+}
+
+/// Writes the report of an experiment directory from its files: `summary.json`,
+/// `summary.md` and (if `plots`) the plots. Returns the summary and the plot stems.
+pub fn write_report(
+    dir: &Path,
+    wall_seconds: f64,
+    plots: bool,
+) -> Result<(Summary, Vec<PathBuf>), ReportError> {
+    let summary = write_summary(dir, wall_seconds)?;
+    let stems = if plots { write_plots(dir)? } else { Vec::new() };
+    Ok((summary, stems))
+}
+
+/// Rewrites the summary and (if `plots`) the plots of the experiment directory `dir` from
+/// its `config.toml`, `trials.csv` and `estimates.csv`, without running a trial (after a
+/// change to the report or plot code, or to look at an unfinished run: it takes no lock).
+/// Keeps the stored `wall_seconds`.
+pub fn rewrite_report(dir: &Path, plots: bool) -> Result<(Summary, Vec<PathBuf>), ReportError> {
+    if !dir.join(CONFIG_TOML).is_file() {
+        return Err(ReportError::NotExperimentDir(dir.to_path_buf()));
+    }
+    write_report(dir, store::stored_wall_seconds(dir), plots)
+}
