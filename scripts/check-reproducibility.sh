@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Reproducibility check on real trials (issue 5's done-when): the same experiment at 1 and 2
-# threads, killed with SIGKILL and resumed, and run as 3 shards merged must give the same
-# trials.csv (sorted, planning-time columns aside) and summary.json (wall time and planning
-# times aside: both are wall-clock measurements). Usage: scripts/check-reproducibility.sh [TRIALS]
+# threads, killed with SIGKILL and resumed (taking over the killed run's lock), and run as 3
+# shards merged must give the same trials.csv (sorted, planning-time columns aside) and
+# summary.json (wall time and planning times aside: both are wall-clock measurements).
+# Usage: scripts/check-reproducibility.sh [TRIALS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 trials="${1:-40}"
@@ -24,6 +25,12 @@ rows_in() { if [ -f "$1" ]; then wc -l < "$1"; else echo 0; fi; }
 while [ "$(rows_in "$work/killed/trials.csv")" -lt $((5 * trials / 2)) ]; do sleep 0.05; done
 kill -9 "$pid"; wait "$pid" 2>/dev/null || true
 echo "rows when killed: $(($(wc -l < "$work/killed/trials.csv") - 1)) of $((5 * trials))"
-run --out "$work/killed" --resume
+# The killed run's lock file stays behind, naming it; --resume takes it over (one stderr line)
+# and removes it when done.
+grep -qx "pid $pid" "$work/killed/mergeplan.lock"
+note="$("$bin" experiment --trials "$trials" --no-progress --no-plots --out "$work/killed" \
+  --resume 2>&1 >/dev/null)"
+grep -q "taking over the stale lock .* of pid $pid" <<<"$note"
+[ ! -e "$work/killed/mergeplan.lock" ]
 python3 scripts/compare_runs.py "$work/t2" "$work/killed"
 rm -rf "$work"

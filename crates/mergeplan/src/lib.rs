@@ -6,27 +6,43 @@
 //!
 //! # Layering
 //!
-//! Data flows one way, and the modules import only along it (checked against the `use`
-//! lines; no module imports one that imports it back):
+//! Data flows one way: *scenario config -> world -> sensor -> belief -> planner -> action*
+//! within a trial, then *trial records -> aggregate -> report* across trials. The modules
+//! import only along that flow. Each module (`name:`) may import the modules listed after it
+//! and nothing else of the crate; each row names only modules of the rows above it, so there
+//! is no import circle (`tests/layering.rs` checks the `crate::` paths of every source file
+//! against this table):
 //!
 //! ```text
-//! config -> model -> estimator -> strategy -> trace -> trial        (one trial)
-//! record                                                            (what a trial yields)
-//! record -> plan, store -> summary -> plot -> report                (records -> aggregate -> report)
-//! plan, store, report -> experiment (run, synthetic), shards        (the harness)
+//! record:                                   # the trial spec and the rows a trial yields
+//! plan: record                              # the [experiment] section, seeds, shards
+//! store: record                             # the results directory: files, formats, lock
+//! summary: plan record                      # the aggregate of trial records
+//! plot: plan record summary                 # images of records and aggregates
+//! report: plan plot record store summary    # a directory's summary files and plots
+//! experiment: plan record report store summary  # the runner (run, synthetic)
+//! shards: plan record report store summary  # combining shard directories
+//! config: plan                              # the project configuration
+//! model: config                             # the merge POMDP
+//! estimator: config model                   # the cooperation filters
+//! strategy: config estimator model record   # the five strategies
+//! trace: model strategy                     # the per-step trace of one trial
+//! trial: config model record strategy trace # one trial end to end
 //! ```
 //!
-//! - [`record`] is a leaf: the trial spec and the rows a trial produces, no behaviour.
+//! The rules behind the table:
+//!
+//! - [`record`] is a leaf: data only, no behaviour beyond parsing names.
 //! - [`store`] is the only module that knows the results directory's file names and formats
-//!   (and its lock); it knows nothing of the plan, the runner or the report.
-//! - [`plan`] (the `[experiment]` section, seeds, shards) is pure: no files, no threads.
-//! - [`summary`] and [`plot`] are pure functions of records: they read and write no
-//!   experiment files (plot writes the images it is asked for); [`report`] reads the
-//!   directory through [`store`] and writes the report with them.
-//! - Nothing below [`experiment`] and [`shards`] imports them; [`trial`] builds
-//!   [`record::TrialOutput`] and knows nothing of the harness, which in turn never looks
-//!   inside a trial (it takes the trial function as a parameter).
-//! - [`config`] imports only [`plan`] of the harness (for the `[experiment]` section).
+//!   and its lock; it knows nothing of the plan, the runner or the report.
+//! - [`plan`], [`summary`] and [`plot`] touch no experiment file ([`plot`] writes only the
+//!   images it is asked for); [`report`] reads a directory through [`store`] and writes the
+//!   report with them.
+//! - Nothing imports [`experiment`] or [`shards`]. The harness never looks inside a trial (it
+//!   takes the trial function as a parameter); [`trial`] knows nothing of the harness and
+//!   builds a [`record::TrialOutput`].
+//! - No module knows the command line: argument parsing, printing and exit codes live in the
+//!   binary (`src/bin/mergeplan/`), and the library returns typed errors.
 
 #![warn(missing_docs)]
 
