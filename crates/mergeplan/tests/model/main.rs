@@ -1,0 +1,7 @@
+//! One trial's pipeline against independent references: the merge POMDP (`pomdp`), the
+//! cooperation filters (`filter`) and whole trials of every strategy (`trial`). One test
+//! binary for the group: linking one binary instead of one per file.
+
+mod filter;
+mod pomdp;
+mod trial;
