@@ -10,7 +10,7 @@
 //! within a trial, then *trial records -> aggregate -> report* across trials. The modules
 //! import only along that flow. Each module (`name:`) may import the modules listed after it
 //! and nothing else of the crate; each row names only modules of the rows above it, so there
-//! is no import circle (`tests/layering.rs` checks the `crate::` paths of every source file
+//! is no import circle (`tests/experiment/layering.rs` checks the `crate::` paths of every source file
 //! against this table):
 //!
 //! ```text

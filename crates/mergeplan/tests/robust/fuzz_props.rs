@@ -1,4 +1,4 @@
-//! The fuzz targets' cores (`tests/robust_fuzz_core`) as proptest properties, so that the
+//! The fuzz targets' cores (`robust_fuzz_core`, beside this file) as proptest properties, so that the
 //! ordinary test suite (and CI, which has no cargo-fuzz) runs them on every change. The
 //! long fuzz runs are `cargo fuzz run config_parse` / `model_step` (see ROBUSTNESS.md).
 

@@ -1,5 +1,5 @@
 //! The cores of the `cargo fuzz` targets (fuzz/fuzz_targets/*.rs include this file), also
-//! run as proptest properties by `tests/robust_fuzz_props.rs` so that the ordinary test
+//! run as proptest properties by `tests/robust/fuzz_props.rs` so that the ordinary test
 //! suite exercises them. Each takes arbitrary bytes and panics only on a violated property.
 //!
 //! - [`config_bytes`]: the bytes as a configuration file. Either [`Config::from_toml_str`]
