@@ -75,7 +75,8 @@ pub struct ShardsReport {
 /// `force`), writes its `trials.csv` and `estimates.csv` sorted by strategy and trial, its
 /// `config.toml`, the summary and (if `plots`) the plots. `wall_seconds` of the result is
 /// the sum of the inputs' (from their `summary.json`, 0 where absent). Holds the lock of
-/// `out` from the start (if it exists) and refuses inputs that a live run still holds.
+/// `out` from the start (if it exists; a killed process's lock is taken over with one line
+/// on stderr) and refuses inputs that a live run still holds.
 pub fn combine_shards(
     inputs: &[PathBuf],
     out: &Path,

@@ -81,7 +81,8 @@ pub struct RunReport {
 /// `DIR/trials.csv`, in parallel on `opts.threads` threads, appending each result as it
 /// finishes. A trial returning `Err` (or panicking) is listed in the report and loses no
 /// other result; running again with `resume` retries it. File errors stop the run. The
-/// directory is locked for the run ([`DirLock`]): a second process on it fails at once.
+/// directory is locked for the run ([`DirLock`]): a second process on it fails at once, and
+/// the lock file of a killed run is taken over with one line on stderr.
 ///
 /// ```
 /// use mergeplan::experiment::{run_experiment, synthetic_trial, RunOptions};
