@@ -10,8 +10,8 @@
 //! within a trial, then *trial records -> aggregate -> report* across trials. The modules
 //! import only along that flow. Each module (`name:`) may import the modules listed after it
 //! and nothing else of the crate; each row names only modules of the rows above it, so there
-//! is no import circle (`tests/experiment/layering.rs` checks the `crate::` paths of every source file
-//! against this table):
+//! is no import circle (`cargo test -p tidy` checks the `crate::` paths of every source
+//! file against this table):
 //!
 //! ```text
 //! record:                                   # the trial spec and the rows a trial yields

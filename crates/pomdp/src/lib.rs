@@ -4,6 +4,18 @@
 //! loop ([`simulate()`]), with particle filters, the online solvers POMCP and POMCPOW, and
 //! the classic test problems Tiger, RockSample and SimpleLightDark to check them on. It knows
 //! nothing of driving; `mergeplan` builds its merge planner on it.
+//!
+//! # Layering
+//!
+//! Each module imports only the modules after its colon (checked by `cargo test -p tidy`):
+//!
+//! ```text
+//! model:                     # the interfaces: problem, belief, updater, planner, policy
+//! particle: model            # particle beliefs and filters
+//! simulate: model            # the simulation loop
+//! problems: model particle   # Tiger, RockSample, SimpleLightDark
+//! solvers: model particle    # search configuration, trees, POMCP, POMCPOW
+//! ```
 
 #![warn(missing_docs)]
 

@@ -28,6 +28,20 @@
 //! sumo.close()?;
 //! # Ok::<(), traci::Error>(())
 //! ```
+//!
+//! # Layering
+//!
+//! Each module imports only the modules after its colon (checked by `cargo test -p tidy`):
+//!
+//! ```text
+//! error:
+//! wire: error                    # the byte format
+//! connection: error wire         # one TCP connection, requests and replies
+//! process: connection error wire # finding, starting and stopping SUMO
+//! api: error process wire        # typed commands
+//! onramp: error                  # network files
+//! routes: error                  # route files
+//! ```
 
 #![warn(missing_docs)]
 

@@ -8,6 +8,30 @@
 //! What this crate must not know about: planners, beliefs and the POMDP toolkit (it depends on
 //! neither `pomdp` nor `mergeplan`), files, and the command line (configuration comes in as
 //! TOML text or structs; traces are returned as strings).
+//!
+//! # Layering
+//!
+//! Each module imports only the modules after its colon (checked by `cargo test -p tidy`);
+//! `scene` (the planner's model) is pure, and `snapshot` / `metrics` know nothing of the world,
+//! so another world that fills in snapshots is measured by the same code:
+//!
+//! ```text
+//! error:
+//! geometry:
+//! rng:
+//! idm: error
+//! sidm: error
+//! road: error
+//! cidm: idm
+//! vehicle: road
+//! config: error idm road sidm vehicle
+//! scene: cidm config error idm road vehicle             # the planner's point-mass model
+//! sensor: config road scene vehicle
+//! snapshot: cidm vehicle                                # one instant of any world
+//! metrics: snapshot vehicle                             # fed snapshots and rewards only
+//! world: cidm config error geometry idm metrics rng road scene sensor sidm snapshot vehicle
+//! ego: config scene sensor sidm world
+//! ```
 
 #![warn(missing_docs)]
 

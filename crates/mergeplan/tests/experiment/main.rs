@@ -1,9 +1,8 @@
 //! The experiment harness and its report: statistics and seeds (`stats`), the runner,
 //! resume and shards with the synthetic trial (`harness`), plots and a whole study
-//! (`plots`), and the crate's layering rules checked against its `use` lines (`layering`).
-//! One test binary for the group.
+//! (`plots`). One test binary for the group. (The crate's layering table is checked by
+//! `cargo test -p tidy`.)
 
 mod harness;
-mod layering;
 mod plots;
 mod stats;
