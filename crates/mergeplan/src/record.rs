@@ -77,8 +77,9 @@ pub struct TrialSpec {
     pub c_true: f64,
     /// Index of the trial within the experiment.
     pub trial_id: u64,
-    /// Seed of the world (jitter, driver parameters, noise); the agent's own stream is derived
-    /// from it and the strategy.
+    /// Seed of the trial: the world's streams (jitter, driver parameters, noise) and the
+    /// agent's stream are all derived from it (`traffic::rng::TrialStreams`), the same for
+    /// every strategy (common random numbers).
     pub seed: u64,
 }
 

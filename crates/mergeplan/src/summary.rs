@@ -441,7 +441,7 @@ pub fn render_markdown(s: &Summary) -> String {
         "\nStructural reasons for differences in level (not in ordering): our world is a \
          simplified simulator, not the Applied Intuition engine the paper used (driver \
          parameters, sensor noise, actuator lag and initial conditions are our choices, see \
-         the model notes); a hard brake here is defined by our safety layer (ego and trailing \
+         docs/model.md section 2); a hard brake here is defined by our safety layer (ego and trailing \
          car closer than d_safety between centres, or the layer firing), which need not match \
          the paper's detector; and the paper reports no intervals, so a paper figure outside \
          our 95 % interval is a real difference only if their sample was like ours."
