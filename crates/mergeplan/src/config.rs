@@ -175,6 +175,20 @@ pub struct PlannerConfig {
     /// estimate (0 = off). Without it each root action's first visit draws its own c and
     /// under a wide posterior UCB locks onto the action that happened to draw a yielding T.
     pub root_prior_samples: u64,
+    /// The likelihood that weights the tree's belief: `planner` (its own
+    /// `likelihood_position_std` / `likelihood_speed_std`, Gaussian) or `filter` (the
+    /// `[filter]` likelihood: the same standard deviations and noise model as the filter).
+    pub tree_likelihood: TreeLikelihood,
+}
+
+/// Which likelihood weights the planner's tree.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TreeLikelihood {
+    /// `planner.likelihood_position_std` / `likelihood_speed_std`, Gaussian.
+    Planner,
+    /// The `[filter]` likelihood.
+    Filter,
 }
 
 impl Default for PlannerConfig {
@@ -206,6 +220,7 @@ impl Default for PlannerConfig {
             root_position_std: 0.0,
             root_speed_std: 0.0,
             root_prior_samples: 50,
+            tree_likelihood: TreeLikelihood::Planner,
         }
     }
 }
@@ -369,6 +384,7 @@ static PLANNER_KEYS: LazyLock<Vec<&'static str>> = LazyLock::new(|| {
     SearchConfig::FIELDS
         .iter()
         .chain(PlannerConfig::OWN_KEYS)
+        .chain(&["tree_likelihood"])
         .copied()
         .collect()
 });
@@ -397,6 +413,10 @@ impl Serialize for PlannerConfig {
         let mut s = serializer.serialize_struct("PlannerConfig", len)?;
         self.search.serialize_fields(&mut s)?;
         self.serialize_own(&mut s)?;
+        // Written only when set, so that the default table is the one written before.
+        if self.tree_likelihood != TreeLikelihood::Planner {
+            s.serialize_field("tree_likelihood", &self.tree_likelihood)?;
+        }
         s.end()
     }
 }
@@ -415,7 +435,9 @@ impl<'de> Deserialize<'de> for PlannerConfig {
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<PlannerConfig, A::Error> {
                 let mut cfg = PlannerConfig::default();
                 while let Some(key) = map.next_key_seed(KnownKey(&PLANNER_KEYS))? {
-                    if !cfg.search.deserialize_field(&key, &mut map)? {
+                    if key == "tree_likelihood" {
+                        cfg.tree_likelihood = map.next_value()?;
+                    } else if !cfg.search.deserialize_field(&key, &mut map)? {
                         cfg.deserialize_own(&key, &mut map)?;
                     }
                 }
@@ -467,6 +489,40 @@ pub struct FilterSection {
     /// Likelihood standard deviation of T's observed speed, m/s (0 = position only, the
     /// paper).
     pub speed_std: f64,
+    // The keys below are written only when they differ from their defaults, so that the
+    // paper's configuration writes the `config.toml` (and `summary.json`) it wrote before
+    // they existed.
+    /// Shape of the likelihood of each residual (position, speed).
+    #[serde(skip_serializing_if = "FilterSection::is_default_noise_model")]
+    pub noise_model: NoiseModel,
+    /// `student_t`: degrees of freedom nu.
+    #[serde(skip_serializing_if = "FilterSection::is_default_student_nu")]
+    pub student_nu: f64,
+    /// `mixture`: weight of the broad outlier component.
+    #[serde(skip_serializing_if = "FilterSection::is_default_outlier_weight")]
+    pub outlier_weight: f64,
+    /// `mixture`: standard deviation of the outlier component, as a multiple of the
+    /// residual's standard deviation.
+    #[serde(skip_serializing_if = "FilterSection::is_default_outlier_scale")]
+    pub outlier_scale: f64,
+    /// Grid filter with `[driver] learn = true`: points of the grid of the one learned
+    /// driver parameter (its prior range, end points included).
+    #[serde(skip_serializing_if = "FilterSection::is_default_grid_theta_points")]
+    pub grid_theta_points: usize,
+}
+
+/// The shape of the likelihood of a residual `x - mu` with scale `sigma`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseModel {
+    /// Gaussian (the paper).
+    Gaussian,
+    /// Student-t with `filter.student_nu` degrees of freedom and scale sigma: heavy tails,
+    /// so one residual the model cannot explain does not decide the posterior.
+    StudentT,
+    /// `(1 - w) N(0, sigma^2) + w N(0, (k sigma)^2)`, `w = filter.outlier_weight`,
+    /// `k = filter.outlier_scale`: an explicit outlier component.
+    Mixture,
 }
 
 impl Default for FilterSection {
@@ -480,6 +536,11 @@ impl Default for FilterSection {
             recovery: RecoveryKind::Reinitialize,
             position_std: 0.45,
             speed_std: 0.35,
+            noise_model: NoiseModel::Gaussian,
+            student_nu: 4.0,
+            outlier_weight: 0.05,
+            outlier_scale: 10.0,
+            grid_theta_points: 21,
         }
     }
 }
@@ -507,12 +568,246 @@ impl FilterSection {
         check_in(F, "position_std", self.position_std, std)?;
         check_in(F, "speed_std", self.speed_std, Interval::closed(0.0, 100.0))
             .map_err(|e| e.note("0 = not used"))?;
+        check_in(F, "student_nu", self.student_nu, Interval::closed(0.1, 1e6))?;
+        check_in(
+            F,
+            "outlier_weight",
+            self.outlier_weight,
+            Interval::closed(0.0, 1.0),
+        )?;
+        check_in(
+            F,
+            "outlier_scale",
+            self.outlier_scale,
+            Interval::closed(1.0, 1e6),
+        )?;
+        check_int(
+            "filter.grid_theta_points",
+            self.grid_theta_points,
+            2,
+            100_001,
+        )?;
         Ok(())
+    }
+
+    fn is_default_noise_model(x: &NoiseModel) -> bool {
+        *x == Self::default().noise_model
+    }
+
+    fn is_default_student_nu(x: &f64) -> bool {
+        *x == Self::default().student_nu
+    }
+
+    fn is_default_outlier_weight(x: &f64) -> bool {
+        *x == Self::default().outlier_weight
+    }
+
+    fn is_default_outlier_scale(x: &f64) -> bool {
+        *x == Self::default().outlier_scale
+    }
+
+    fn is_default_grid_theta_points(x: &usize) -> bool {
+        *x == Self::default().grid_theta_points
     }
 
     /// The dithering step in grid cells.
     pub fn dither_cells(&self) -> usize {
         (self.dither * (self.grid_points - 1) as f64).round() as usize
+    }
+}
+
+/// How the filter and the planner model the trailing driver's yield reaction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum YieldModelKind {
+    /// The paper's C-IDM: react from the first moment, brake as IDM toward the ego says.
+    Cidm,
+    /// React only once the gap to the ego's projection is below `onset_gap`, brake at most
+    /// `strength * b_comf` for the ego (`traffic::cidm::YieldShape`).
+    Shaped,
+}
+
+/// The shape of a parameter's prior on `[min, max]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PriorShape {
+    /// Uniform on `[min, max]`.
+    Uniform,
+    /// Uniform in `ln` on `[ln min, ln max]` (scale parameters; `min > 0`).
+    LogUniform,
+}
+
+/// The prior of one driver parameter. `min == max` fixes the parameter at that value.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamPrior {
+    /// Lower end.
+    pub min: f64,
+    /// Upper end.
+    pub max: f64,
+    /// Shape.
+    pub shape: PriorShape,
+}
+
+impl ParamPrior {
+    const fn log(min: f64, max: f64) -> Self {
+        ParamPrior {
+            min,
+            max,
+            shape: PriorShape::LogUniform,
+        }
+    }
+
+    /// True when the range is a single value (the parameter is not learned).
+    pub fn is_fixed(&self) -> bool {
+        self.min == self.max
+    }
+}
+
+/// How the particles' driver parameters move after each resampling.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ThetaMove {
+    /// No move (the particles keep the values drawn from the prior).
+    None,
+    /// Liu and West's shrinkage kernel: towards the cloud's mean by `a`, plus Gaussian noise
+    /// of variance `(1 - a^2)` times the cloud's, in the prior's coordinates; mean and
+    /// variance of the cloud are kept, so an uninformative stretch does not drift.
+    LiuWest,
+    /// `U{-d, 0, +d}` in the prior's coordinates scaled to [0, 1] (`d =
+    /// driver.dither_fraction`), clamped at the ends: the exact grid filter's kernel.
+    Dither,
+}
+
+/// `[driver]`: which of the trailing driver's parameters the filter learns with c, their
+/// priors, the yield model, and the move step that keeps the particles diverse.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DriverSection {
+    /// Learn the driver's parameters jointly with c (false: c only with the nominal
+    /// `scenario.trailing.idm`, the paper's filter; the priors are then unused).
+    pub learn: bool,
+    /// The yield model of the filter and the planner (`shaped` needs `learn = true`; fix a
+    /// quantity with `min = max`).
+    pub yield_model: YieldModelKind,
+    /// Desired speed v0, m/s.
+    pub v0: ParamPrior,
+    /// Desired time headway, s.
+    pub time_headway: ParamPrior,
+    /// Maximum acceleration, m/s^2.
+    pub a_max: ParamPrior,
+    /// Comfortable deceleration, m/s^2.
+    pub b_comf: ParamPrior,
+    /// `shaped`: largest gap to the ego's projection at which T reacts, m.
+    pub onset_gap: ParamPrior,
+    /// `shaped`: bound on the yielding deceleration as a multiple of b_comf.
+    pub strength: ParamPrior,
+    /// The move step after resampling.
+    pub theta_move: ThetaMove,
+    /// `liu_west`: the discount delta in (0, 1]; shrinkage `a = (3 delta - 1) / (2 delta)`.
+    pub liu_west_delta: f64,
+    /// `dither`: the step as a fraction of the prior's range (a multiple of the grid
+    /// spacing `1 / (filter.grid_theta_points - 1)` for the grid filter).
+    pub dither_fraction: f64,
+}
+
+impl Default for DriverSection {
+    fn default() -> Self {
+        DriverSection {
+            learn: false,
+            yield_model: YieldModelKind::Cidm,
+            v0: ParamPrior::log(20.0, 45.0),
+            time_headway: ParamPrior::log(0.5, 2.5),
+            a_max: ParamPrior::log(0.8, 4.0),
+            b_comf: ParamPrior::log(0.8, 5.0),
+            onset_gap: ParamPrior::log(5.0, 80.0),
+            strength: ParamPrior::log(0.3, 3.0),
+            theta_move: ThetaMove::LiuWest,
+            liu_west_delta: 0.98,
+            dither_fraction: 0.05,
+        }
+    }
+}
+
+impl DriverSection {
+    /// True for [`DriverSection::default`].
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The six priors with their keys, in the order of [`crate::driver::Theta`].
+    pub fn priors(&self) -> [(&'static str, ParamPrior); 6] {
+        [
+            ("v0", self.v0),
+            ("time_headway", self.time_headway),
+            ("a_max", self.a_max),
+            ("b_comf", self.b_comf),
+            ("onset_gap", self.onset_gap),
+            ("strength", self.strength),
+        ]
+    }
+
+    /// Checks the fields against each other and against T's fixed IDM parameters.
+    pub fn validate(&self, scenario: &ScenarioConfig) -> Result<(), ConfigError> {
+        let limits = [
+            Interval::closed(0.1, 100.0),
+            Interval::closed(0.0, 10.0),
+            Interval::closed(0.01, 20.0),
+            Interval::closed(0.01, 20.0),
+            Interval::closed(0.0, 1000.0),
+            Interval::closed(0.01, 100.0),
+        ];
+        for ((name, p), lim) in self.priors().into_iter().zip(limits) {
+            let path = format!("driver.{name}");
+            check_in(&path, "min", p.min, lim)?;
+            check_in(&path, "max", p.max, lim)?;
+            if p.max < p.min {
+                return Err(RangeError::new(
+                    format!("{path}.max"),
+                    p.max,
+                    format!("at least {path}.min = {}", p.min),
+                )
+                .into());
+            }
+            if p.shape == PriorShape::LogUniform && p.min <= 0.0 {
+                return Err(RangeError::new(
+                    format!("{path}.min"),
+                    p.min,
+                    "> 0 for a log_uniform prior",
+                )
+                .into());
+            }
+        }
+        let b_max = scenario.trailing.idm.b_max;
+        if self.learn && self.b_comf.max > b_max {
+            return Err(RangeError::new(
+                "driver.b_comf.max",
+                self.b_comf.max,
+                format!("at most scenario.trailing.idm.b_max = {b_max}"),
+            )
+            .into());
+        }
+        if !self.learn && self.yield_model == YieldModelKind::Shaped {
+            return Err(RangeError::new(
+                "driver.yield_model",
+                "\"shaped\"",
+                "\"cidm\" unless driver.learn = true (fix a quantity with min = max)",
+            )
+            .into());
+        }
+        check_in(
+            "driver",
+            "liu_west_delta",
+            self.liu_west_delta,
+            Interval::open_closed(0.0, 1.0),
+        )?;
+        check_in(
+            "driver",
+            "dither_fraction",
+            self.dither_fraction,
+            Interval::closed(0.0, 1.0),
+        )?;
+        Ok(())
     }
 }
 
@@ -530,6 +825,11 @@ pub struct Config {
     pub planner: PlannerConfig,
     /// The cooperation estimator.
     pub filter: FilterSection,
+    /// The trailing driver's parameters the estimator learns (written only when not the
+    /// default, so that the paper's configuration writes the `config.toml` it wrote before
+    /// the section existed).
+    #[serde(skip_serializing_if = "DriverSection::is_default")]
+    pub driver: DriverSection,
     /// The experiment.
     pub experiment: ExperimentConfig,
 }
@@ -545,6 +845,44 @@ impl Config {
         .validate()?;
         self.planner.validate(&self.scenario)?;
         self.filter.validate()?;
+        self.driver.validate(&self.scenario)?;
+        if self.driver.learn && self.filter.kind == EstimatorKind::Grid {
+            let learned = self
+                .driver
+                .priors()
+                .iter()
+                .filter(|p| !p.1.is_fixed())
+                .count();
+            let yield_fixed = self.driver.yield_model == YieldModelKind::Cidm
+                || (self.driver.onset_gap.is_fixed() && self.driver.strength.is_fixed());
+            if learned > 1 || !yield_fixed {
+                return Err(RangeError::new(
+                    "driver",
+                    format!("{learned} learned parameters"),
+                    "at most one parameter with min < max for filter.kind = \"grid\" \
+                     (the exact grid is c x one driver parameter)",
+                )
+                .into());
+            }
+            let cells = self.driver.dither_fraction * (self.filter.grid_theta_points - 1) as f64;
+            if self.driver.theta_move == ThetaMove::Dither && (cells - cells.round()).abs() > 1e-6 {
+                return Err(RangeError::new(
+                    "driver.dither_fraction",
+                    self.driver.dither_fraction,
+                    "a multiple of 1/(filter.grid_theta_points - 1)",
+                )
+                .into());
+            }
+            if self.driver.theta_move == ThetaMove::LiuWest {
+                return Err(RangeError::new(
+                    "driver.theta_move",
+                    "\"liu_west\"",
+                    "\"dither\" or \"none\" for filter.kind = \"grid\" (Liu and West's \
+                     kernel depends on the particle cloud)",
+                )
+                .into());
+            }
+        }
         self.experiment.validate()?;
         Ok(())
     }
@@ -742,6 +1080,22 @@ mod docs {
             "upper end; (0, 10], >= scale_min",
         ),
         (
+            "world.driver_variation.v0_scale",
+            "v0's own scale range [lo, hi] (absent: [scale_min, scale_max]); lo x v0 must exceed T's fastest start",
+        ),
+        (
+            "world.driver_variation.time_headway_scale",
+            "the time headway's own scale range [lo, hi] (absent: [scale_min, scale_max])",
+        ),
+        (
+            "world.driver_variation.a_max_scale",
+            "a_max's own scale range [lo, hi] (absent: [scale_min, scale_max])",
+        ),
+        (
+            "world.driver_variation.b_comf_scale",
+            "b_comf's own scale range [lo, hi] (absent: [scale_min, scale_max]); hi x b_comf <= b_max",
+        ),
+        (
             "world.trailing_noise.enabled",
             "SIDM acceleration noise on T; true/false",
         ),
@@ -900,6 +1254,10 @@ mod docs {
             "extra noise on T's and L's observed speeds per root sample, m/s; [0, 100]",
         ),
         (
+            "planner.tree_likelihood",
+            "likelihood weighting the tree's belief: \"planner\" (likelihood_position_std / likelihood_speed_std, Gaussian; absent = this) or \"filter\" (the [filter] likelihood, as the estimator)",
+        ),
+        (
             "planner.root_prior_samples",
             "learned only: c draws shared by all root actions (common random numbers); each root action starts with this many pseudo-visits at its mean first-visit value over them, so UCB does not lock onto the action whose single first draw of c happened to yield (0 = off); 0 ..= 100000",
         ),
@@ -933,6 +1291,124 @@ mod docs {
             "likelihood std of T's observed speed, m/s (0 = position only as in the paper); [0, 100]",
         ),
         (
+            "filter.noise_model",
+            "shape of each residual's likelihood: \"gaussian\" (the paper), \"student_t\" (heavy tails, student_nu) or \"mixture\" (outlier component)",
+        ),
+        (
+            "filter.student_nu",
+            "student_t: degrees of freedom; [0.1, 1e6]",
+        ),
+        (
+            "filter.outlier_weight",
+            "mixture: weight of the outlier component; [0, 1]",
+        ),
+        (
+            "filter.outlier_scale",
+            "mixture: the outlier component's std as a multiple of the residual's; [1, 1e6]",
+        ),
+        (
+            "filter.grid_theta_points",
+            "grid filter with driver.learn: grid points of the one learned driver parameter; 2 ..= 100001",
+        ),
+        (
+            "driver.learn",
+            "learn T's driver parameters jointly with c (false: c only, nominal scenario.trailing.idm, the paper); true/false",
+        ),
+        (
+            "driver.yield_model",
+            "yield model of filter and planner: \"cidm\" (the paper) or \"shaped\" (onset_gap, strength; needs learn = true)",
+        ),
+        (
+            "driver.theta_move",
+            "move of the driver parameters after resampling: \"liu_west\" (shrinkage kernel, no drift), \"dither\" (the grid's kernel) or \"none\"",
+        ),
+        (
+            "driver.liu_west_delta",
+            "liu_west: discount delta, shrinkage a = (3 delta - 1) / (2 delta); (0, 1]",
+        ),
+        (
+            "driver.dither_fraction",
+            "dither: step as a fraction of the prior range (a multiple of 1/(filter.grid_theta_points - 1) for the grid); [0, 1]",
+        ),
+        (
+            "driver.v0",
+            "prior of the desired speed v0, m/s; min in [0.1, 100]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
+        ),
+        (
+            "driver.time_headway",
+            "prior of the desired time headway, s; min in [0, 10]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
+        ),
+        (
+            "driver.a_max",
+            "prior of the maximum acceleration, m/s^2; in [0.01, 20]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
+        ),
+        (
+            "driver.b_comf",
+            "prior of the comfortable deceleration, m/s^2; in [0.01, 20], max <= scenario.trailing.idm.b_max: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
+        ),
+        (
+            "driver.onset_gap",
+            "prior of shaped: the gap to the ego's projection below which T reacts, m; in [0, 1000]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
+        ),
+        (
+            "driver.strength",
+            "prior of shaped: the bound on the yielding braking, multiple of b_comf; in [0.01, 100]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
+        ),
+        (
+            "driver.v0.min",
+            "prior of the desired speed v0, m/s: lower end (min = max fixes it); [0.1, 100]",
+        ),
+        ("driver.v0.max", "upper end, >= min"),
+        (
+            "driver.v0.shape",
+            "\"uniform\" or \"log_uniform\" (min > 0)",
+        ),
+        (
+            "driver.time_headway.min",
+            "prior of the desired time headway, s: lower end (min = max fixes it); [0, 10]",
+        ),
+        ("driver.time_headway.max", "upper end, >= min"),
+        (
+            "driver.time_headway.shape",
+            "\"uniform\" or \"log_uniform\" (min > 0)",
+        ),
+        (
+            "driver.a_max.min",
+            "prior of the maximum acceleration, m/s^2: lower end (min = max fixes it); [0.01, 20]",
+        ),
+        ("driver.a_max.max", "upper end, >= min"),
+        (
+            "driver.a_max.shape",
+            "\"uniform\" or \"log_uniform\" (min > 0)",
+        ),
+        (
+            "driver.b_comf.min",
+            "prior of the comfortable deceleration, m/s^2: lower end (min = max fixes it); [0.01, 20], max <= scenario.trailing.idm.b_max",
+        ),
+        ("driver.b_comf.max", "upper end, >= min"),
+        (
+            "driver.b_comf.shape",
+            "\"uniform\" or \"log_uniform\" (min > 0)",
+        ),
+        (
+            "driver.onset_gap.min",
+            "prior of the shaped: gap to the ego's projection below which T reacts, m: lower end (min = max fixes it); [0, 1000]",
+        ),
+        ("driver.onset_gap.max", "upper end, >= min"),
+        (
+            "driver.onset_gap.shape",
+            "\"uniform\" or \"log_uniform\" (min > 0)",
+        ),
+        (
+            "driver.strength.min",
+            "prior of the shaped: bound on the yielding braking, multiple of b_comf, -: lower end (min = max fixes it); [0.01, 100]",
+        ),
+        ("driver.strength.max", "upper end, >= min"),
+        (
+            "driver.strength.shape",
+            "\"uniform\" or \"log_uniform\" (min > 0)",
+        ),
+        (
             "experiment.strategies",
             "strategies to run, in report order; each of learned, fixed0, fixed1, oracle, sidm at most once",
         ),
@@ -959,6 +1435,51 @@ mod docs {
         ("scenario.lead", "speed", "25.0"),
         ("scenario.lead", "gap", "55.0"),
         ("planner", "ucb_log_offset", "1.0"),
+        ("planner", "tree_likelihood", "\"filter\""),
+        ("filter", "noise_model", "\"gaussian\""),
+        ("filter", "student_nu", "4.0"),
+        ("filter", "outlier_weight", "0.05"),
+        ("filter", "outlier_scale", "10.0"),
+        ("filter", "grid_theta_points", "21"),
+        ("driver", "learn", "true"),
+        ("driver", "yield_model", "\"cidm\""),
+        ("driver", "theta_move", "\"liu_west\""),
+        ("driver", "liu_west_delta", "0.98"),
+        ("driver", "dither_fraction", "0.05"),
+        (
+            "driver",
+            "v0",
+            "{ min = 20.0, max = 45.0, shape = \"log_uniform\" }",
+        ),
+        (
+            "driver",
+            "time_headway",
+            "{ min = 0.5, max = 2.5, shape = \"log_uniform\" }",
+        ),
+        (
+            "driver",
+            "a_max",
+            "{ min = 0.8, max = 4.0, shape = \"log_uniform\" }",
+        ),
+        (
+            "driver",
+            "b_comf",
+            "{ min = 0.8, max = 5.0, shape = \"log_uniform\" }",
+        ),
+        (
+            "driver",
+            "onset_gap",
+            "{ min = 5.0, max = 80.0, shape = \"log_uniform\" }",
+        ),
+        (
+            "driver",
+            "strength",
+            "{ min = 0.3, max = 3.0, shape = \"log_uniform\" }",
+        ),
+        ("world.driver_variation", "v0_scale", "[0.9, 1.4]"),
+        ("world.driver_variation", "time_headway_scale", "[0.6, 1.4]"),
+        ("world.driver_variation", "a_max_scale", "[0.6, 1.4]"),
+        ("world.driver_variation", "b_comf_scale", "[0.6, 1.4]"),
         ("experiment", "threads", "2"),
     ];
 
@@ -1077,7 +1598,7 @@ mod tests {
         let keys: Vec<&str> = PLANNER_KEYS
             .iter()
             .copied()
-            .filter(|k| *k != "ucb_log_offset")
+            .filter(|k| *k != "ucb_log_offset" && *k != "tree_likelihood")
             .collect();
         let mut listed: Vec<&str> = before.keys().map(String::as_str).collect();
         listed.sort_unstable();

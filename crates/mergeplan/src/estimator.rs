@@ -37,11 +37,17 @@
 //! assert!((e.mean - 0.5).abs() < 0.1); // uniform prior
 //! ```
 
-use crate::config::{ConfigError, EstimatorKind, FilterSection, RecoveryKind};
+use crate::config::{ConfigError, EstimatorKind, FilterSection, RecoveryKind, ThetaMove};
+use crate::driver::{DriverPrior, N_THETA, Theta};
 use crate::model::{MergeObs, MergePomdp, MergeState};
 use pomdp::particle::{BootstrapFilter, FilterConfig, ParticleBelief, PostProcess, Recovery};
 use pomdp::{Belief, Updater};
 use rand::{Rng, RngExt};
+use traffic::scene::Scene;
+
+/// Per driver parameter (the order of [`Theta::NAMES`]) its posterior mean and 90 % band,
+/// `None` where the parameter is not learned.
+pub type DriverEstimate = [Option<Estimate>; N_THETA];
 
 /// Posterior mean of c and its 90 % band.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,11 +73,26 @@ pub fn dither<R: Rng + ?Sized>(c: f64, d: f64, rng: &mut R) -> f64 {
 }
 
 /// The post-processing of Algorithm 1: re-anchor every particle's vehicles on the newest
-/// observation, then dither c.
-#[derive(Clone, Copy, Debug)]
+/// observation, then dither c; with a driver prior, then the move step of the driver
+/// parameters ([`DriverPrior::apply_move`]) in a second pass over the particles.
+#[derive(Clone, Debug)]
 pub struct DitherHook {
     /// Dithering step d.
     pub step: f64,
+    /// The learned driver parameters' prior and move (`None`: c only, the paper).
+    pub prior: Option<DriverPrior>,
+    weights: Vec<f64>,
+}
+
+impl DitherHook {
+    /// The hook with dithering step `step` and an optional driver prior.
+    pub fn new(step: f64, prior: Option<DriverPrior>) -> Self {
+        DitherHook {
+            step,
+            prior,
+            weights: Vec::new(),
+        }
+    }
 }
 
 impl PostProcess<MergePomdp> for DitherHook {
@@ -88,10 +109,16 @@ impl PostProcess<MergePomdp> for DitherHook {
             p.scene = scene;
             p.c = dither(p.c, self.step, rng);
         }
+        if let Some(prior) = self.prior.as_mut() {
+            self.weights.clear();
+            self.weights.extend_from_slice(belief.weights());
+            prior.apply_move(belief.particles_mut(), &self.weights, |p| &mut p.theta, rng);
+        }
     }
 }
 
-/// The particle filter of Algorithm 1 (see the module documentation).
+/// The particle filter of Algorithm 1 (see the module documentation), optionally over
+/// (c, theta).
 #[derive(Clone, Debug)]
 pub struct ParticleEstimator {
     filter: BootstrapFilter<MergeState, DitherHook>,
@@ -100,11 +127,44 @@ pub struct ParticleEstimator {
 }
 
 impl ParticleEstimator {
-    /// K particles with c ~ U(0, 1) anchored on the first observation.
+    /// K particles with c ~ U(0, 1) anchored on the first observation (the paper's filter;
+    /// the particles carry the default driver, which a model that does not learn the driver
+    /// never reads, see [`MergePomdp::driver_from_state`]).
     pub fn new<R: Rng + ?Sized>(
         cfg: &FilterSection,
         first: &MergeObs,
         rng: &mut R,
+    ) -> Result<Self, ConfigError> {
+        Self::with_prior(cfg, None, first, Theta::default(), rng)
+    }
+
+    /// K particles anchored on the first observation: c ~ U(0, 1), then (with a driver
+    /// prior) theta from the prior, per particle; without a prior every particle has
+    /// `theta`.
+    pub fn with_prior<R: Rng + ?Sized>(
+        cfg: &FilterSection,
+        prior: Option<DriverPrior>,
+        first: &MergeObs,
+        theta: Theta,
+        rng: &mut R,
+    ) -> Result<Self, ConfigError> {
+        let scene = first.scene();
+        let particles = (0..cfg.particles)
+            .map(|_| {
+                let c = rng.random::<f64>();
+                let theta = prior.as_ref().map_or(theta, |p| p.sample(rng));
+                MergeState { scene, c, theta }
+            })
+            .collect();
+        Self::from_particles(cfg, prior, particles)
+    }
+
+    /// The filter from given particles (equal weights), e.g. a prior on a grid of theta
+    /// for the comparison with [`JointGridEstimator`]. `particles` must not be empty.
+    pub fn from_particles(
+        cfg: &FilterSection,
+        prior: Option<DriverPrior>,
+        particles: Vec<MergeState>,
     ) -> Result<Self, ConfigError> {
         cfg.validate()?;
         let fc = FilterConfig {
@@ -115,7 +175,8 @@ impl ParticleEstimator {
                 RecoveryKind::KeepPrevious => Recovery::KeepPrevious,
             },
         };
-        let filter = BootstrapFilter::with_post_process(fc, DitherHook { step: cfg.dither })
+        let n = particles.len();
+        let filter = BootstrapFilter::with_post_process(fc, DitherHook::new(cfg.dither, prior))
             .map_err(|e| {
                 ConfigError::OutOfRange(bounds::RangeError::new(
                     "filter",
@@ -123,22 +184,23 @@ impl ParticleEstimator {
                     "a valid particle filter",
                 ))
             })?;
-        let scene = first.scene();
-        let particles = (0..cfg.particles)
-            .map(|_| MergeState {
-                scene,
-                c: rng.random::<f64>(),
-            })
-            .collect();
-        let belief = ParticleBelief::new(particles).expect("particles >= 1 is validated");
+        let belief = ParticleBelief::new(particles).map_err(|e| {
+            ConfigError::OutOfRange(bounds::RangeError::new(
+                "filter.particles",
+                e,
+                "at least one particle",
+            ))
+        })?;
         Ok(ParticleEstimator {
             filter,
             belief,
-            scratch: Vec::with_capacity(cfg.particles),
+            scratch: Vec::with_capacity(n),
         })
     }
 
-    /// Conditions on having applied `jerk` and then observed `obs`.
+    /// Conditions on having applied `jerk` and then observed `obs`. A recovery from
+    /// degenerate weights restarts c from its prior (the toolkit's `Reinitialize`), and
+    /// with a driver prior also draws theta afresh from it.
     pub fn update<R: Rng + ?Sized>(
         &mut self,
         model: &MergePomdp,
@@ -146,15 +208,40 @@ impl ParticleEstimator {
         obs: &MergeObs,
         rng: &mut R,
     ) {
+        let before = self.filter.stats().recoveries;
         self.filter.update(model, &mut self.belief, &jerk, obs, rng);
+        let reinit = self.filter.config().recovery == Recovery::Reinitialize;
+        if reinit
+            && self.filter.stats().recoveries > before
+            && let Some(prior) = self.filter.hook().prior.clone()
+        {
+            for p in self.belief.particles_mut() {
+                p.theta = prior.sample(rng);
+            }
+        }
     }
 
     /// Mean and 5 % / 95 % quantiles of c.
     pub fn estimate(&mut self) -> Estimate {
-        let mean = self.belief.mean(|s| s.c);
-        let q05 = self.belief.quantile_with(|s| s.c, 0.05, &mut self.scratch);
-        let q95 = self.belief.quantile_with(|s| s.c, 0.95, &mut self.scratch);
+        self.estimate_of(|s| s.c)
+    }
+
+    fn estimate_of<F: Fn(&MergeState) -> f64 + Copy>(&mut self, f: F) -> Estimate {
+        let mean = self.belief.mean(f);
+        let q05 = self.belief.quantile_with(f, 0.05, &mut self.scratch);
+        let q95 = self.belief.quantile_with(f, 0.95, &mut self.scratch);
         Estimate { mean, q05, q95 }
+    }
+
+    /// Mean and 90 % band of each learned driver parameter (`None` for the fixed ones, and
+    /// `None` overall without a driver prior).
+    pub fn driver_estimate(&mut self) -> Option<DriverEstimate> {
+        let dims = self.filter.hook().prior.as_ref()?.dims().to_vec();
+        let mut out = [None; N_THETA];
+        for d in dims {
+            out[d.index] = Some(self.estimate_of(move |s| s.theta.get(d.index)));
+        }
+        Some(out)
     }
 
     /// The particle belief (all particles share the last observed scene).
@@ -198,7 +285,7 @@ pub struct GridEstimator {
     buf: Vec<f64>,
     /// Cumulative probabilities (for quantiles and sampling).
     cum: Vec<f64>,
-    scene: traffic::scene::Scene,
+    scene: Scene,
     recoveries: u64,
 }
 
@@ -252,6 +339,7 @@ impl GridEstimator {
             let s = MergeState {
                 scene: self.scene,
                 c: self.point(i),
+                theta: model.nominal_theta,
             };
             let next = model.transition(&s, jerk);
             // Log space: the grid is the exact reference and must not underflow where the
@@ -340,28 +428,296 @@ impl GridEstimator {
     }
 }
 
-/// The estimator selected by `[filter] kind`.
+/// The exact Bayes filter on the joint grid of c (`filter.grid_points`) and the one learned
+/// driver parameter (`filter.grid_theta_points` points `u_j = j / (n - 1)` in its prior's
+/// unit coordinates; with no learned parameter a single point at the fixed values). The
+/// prior is uniform on the grid; each update weights every grid point by the likelihood of
+/// the observation after the transition under its own (c, theta) from the same observed
+/// scene (log space), then applies the c-dithering kernel of [`GridEstimator`] and, with
+/// `driver.theta_move = "dither"`, the same kernel on the theta index (`dither_fraction`
+/// in cells); `none` keeps theta static.
+#[derive(Clone, Debug)]
+pub struct JointGridEstimator {
+    n_c: usize,
+    n_t: usize,
+    c_cells: usize,
+    t_cells: usize,
+    recovery: RecoveryKind,
+    thetas: Vec<Theta>,
+    dim: Option<usize>,
+    /// Probabilities, index `i * n_t + j` for c_i and theta_j.
+    p: Vec<f64>,
+    buf: Vec<f64>,
+    cum: Vec<f64>,
+    scene: Scene,
+    recoveries: u64,
+}
+
+impl JointGridEstimator {
+    /// The uniform prior on the joint grid, anchored on the first observation. Assumes a
+    /// validated configuration (`prior` has at most one learned parameter).
+    pub fn new(
+        cfg: &FilterSection,
+        prior: &DriverPrior,
+        first: &MergeObs,
+    ) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        let (thetas, dim, t_cells) = match prior.dims().first() {
+            Some(d) => {
+                let n = cfg.grid_theta_points;
+                let thetas = (0..n)
+                    .map(|j| {
+                        let mut th = prior.fixed();
+                        th.set(d.index, d.from_unit(j as f64 / (n - 1) as f64));
+                        th
+                    })
+                    .collect();
+                let cells = match prior.theta_move() {
+                    ThetaMove::Dither => prior.dither_fraction_cells(n),
+                    _ => 0,
+                };
+                (thetas, Some(d.index), cells)
+            }
+            None => (vec![prior.fixed()], None, 0),
+        };
+        let (n_c, n_t) = (cfg.grid_points, thetas.len());
+        let total = n_c * n_t;
+        let mut g = JointGridEstimator {
+            n_c,
+            n_t,
+            c_cells: cfg.dither_cells(),
+            t_cells,
+            recovery: cfg.recovery,
+            thetas,
+            dim,
+            p: vec![1.0 / total as f64; total],
+            buf: vec![0.0; total],
+            cum: vec![0.0; total],
+            scene: first.scene(),
+            recoveries: 0,
+        };
+        g.rebuild_cum();
+        Ok(g)
+    }
+
+    /// The grid value of c of index `i`.
+    #[inline]
+    pub fn c_point(&self, i: usize) -> f64 {
+        i as f64 / (self.n_c - 1) as f64
+    }
+
+    /// The driver parameters of theta index `j`.
+    pub fn theta_point(&self, j: usize) -> Theta {
+        self.thetas[j]
+    }
+
+    /// The joint probabilities, index `i * n_theta + j`.
+    pub fn probabilities(&self) -> &[f64] {
+        &self.p
+    }
+
+    /// Degenerate updates so far.
+    pub fn recoveries(&self) -> u64 {
+        self.recoveries
+    }
+
+    fn rebuild_cum(&mut self) {
+        let mut acc = 0.0;
+        for (c, &p) in self.cum.iter_mut().zip(&self.p) {
+            acc += p;
+            *c = acc;
+        }
+    }
+
+    /// Bayes update with the likelihood of `obs`, then the transition kernels.
+    pub fn update(&mut self, model: &MergePomdp, jerk: f64, obs: &MergeObs) {
+        let (n_c, n_t) = (self.n_c, self.n_t);
+        let mut max_ll = f64::NEG_INFINITY;
+        for i in 0..n_c {
+            for j in 0..n_t {
+                let k = i * n_t + j;
+                let ll = if self.p[k] > 0.0 {
+                    let s = MergeState {
+                        scene: self.scene,
+                        c: self.c_point(i),
+                        theta: self.thetas[j],
+                    };
+                    let next = model.transition(&s, jerk);
+                    self.p[k].ln() + model.trailing_log_likelihood(&next.scene.trailing, obs)
+                } else {
+                    f64::NEG_INFINITY
+                };
+                self.buf[k] = ll;
+                max_ll = max_ll.max(ll);
+            }
+        }
+        let mut total = 0.0;
+        if max_ll.is_finite() {
+            for v in self.buf.iter_mut() {
+                *v = (*v - max_ll).exp();
+                total += *v;
+            }
+        }
+        if total > 0.0 && total.is_finite() {
+            for (p, v) in self.p.iter_mut().zip(&self.buf) {
+                *p = v / total;
+            }
+        } else {
+            self.recoveries += 1;
+            if self.recovery == RecoveryKind::Reinitialize {
+                self.p.fill(1.0 / (n_c * n_t) as f64);
+            }
+        }
+        // c kernel along i, then theta kernel along j: 1/3 stays, 1/3 to each side.
+        let m = self.c_cells;
+        if m > 0 {
+            self.buf.fill(0.0);
+            for i in 0..n_c {
+                for j in 0..n_t {
+                    let third = self.p[i * n_t + j] / 3.0;
+                    self.buf[i * n_t + j] += third;
+                    self.buf[i.saturating_sub(m) * n_t + j] += third;
+                    self.buf[(i + m).min(n_c - 1) * n_t + j] += third;
+                }
+            }
+            std::mem::swap(&mut self.p, &mut self.buf);
+        }
+        let m = self.t_cells;
+        if m > 0 {
+            self.buf.fill(0.0);
+            for i in 0..n_c {
+                for j in 0..n_t {
+                    let third = self.p[i * n_t + j] / 3.0;
+                    self.buf[i * n_t + j] += third;
+                    self.buf[i * n_t + j.saturating_sub(m)] += third;
+                    self.buf[i * n_t + (j + m).min(n_t - 1)] += third;
+                }
+            }
+            std::mem::swap(&mut self.p, &mut self.buf);
+        }
+        self.scene = obs.scene();
+        self.rebuild_cum();
+    }
+
+    /// The marginal of c on its grid, written into `out`.
+    pub fn c_marginal(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(self.p.chunks(self.n_t).map(|row| row.iter().sum::<f64>()));
+    }
+
+    /// The marginal of theta on its grid, written into `out`.
+    pub fn theta_marginal(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.resize(self.n_t, 0.0);
+        for row in self.p.chunks(self.n_t) {
+            for (o, &p) in out.iter_mut().zip(row) {
+                *o += p;
+            }
+        }
+    }
+
+    fn estimate_on(values: impl Iterator<Item = f64>, probs: &[f64]) -> Estimate {
+        let vals: Vec<f64> = values.collect();
+        let mean = vals.iter().zip(probs).map(|(v, p)| v * p).sum();
+        let quantile = |q: f64| {
+            let target = q * (1.0 - 1e-12);
+            let mut acc = 0.0;
+            for (v, p) in vals.iter().zip(probs) {
+                acc += p;
+                if acc >= target {
+                    return *v;
+                }
+            }
+            *vals.last().expect("a grid has points")
+        };
+        Estimate {
+            mean,
+            q05: quantile(0.05),
+            q95: quantile(0.95),
+        }
+    }
+
+    /// Mean and 90 % band of c.
+    pub fn estimate(&self) -> Estimate {
+        let mut m = Vec::with_capacity(self.n_c);
+        self.c_marginal(&mut m);
+        Self::estimate_on((0..self.n_c).map(|i| self.c_point(i)), &m)
+    }
+
+    /// Mean and 90 % band of the learned driver parameter.
+    pub fn driver_estimate(&self) -> Option<DriverEstimate> {
+        let d = self.dim?;
+        let mut m = Vec::with_capacity(self.n_t);
+        self.theta_marginal(&mut m);
+        let mut out = [None; N_THETA];
+        out[d] = Some(Self::estimate_on(self.thetas.iter().map(|t| t.get(d)), &m));
+        Some(out)
+    }
+
+    /// Histogram of c on `bins` equal bins of [0, 1] ([`bin_of`]), written into `out`.
+    pub fn histogram(&self, bins: usize, out: &mut Vec<f64>) {
+        let mut m = Vec::with_capacity(self.n_c);
+        self.c_marginal(&mut m);
+        out.clear();
+        out.resize(bins, 0.0);
+        for (i, &p) in m.iter().enumerate() {
+            out[bin_of(self.c_point(i), bins)] += p;
+        }
+    }
+
+    /// Draws (c, theta) from the posterior (inverse CDF).
+    #[inline]
+    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> (f64, Theta) {
+        let u = rng.random::<f64>() * self.cum[self.cum.len() - 1];
+        let k = self.cum.partition_point(|&c| c <= u).min(self.p.len() - 1);
+        (self.c_point(k / self.n_t), self.thetas[k % self.n_t])
+    }
+}
+
+/// The estimator selected by `[filter] kind` and `[driver] learn`.
 #[derive(Clone, Debug)]
 pub enum Estimator {
-    /// The particle filter.
+    /// The particle filter (over c, or over (c, theta) with a driver prior).
     Particle(ParticleEstimator),
-    /// The grid filter.
+    /// The grid filter over c.
     Grid(GridEstimator),
+    /// The grid filter over c and one driver parameter.
+    JointGrid(JointGridEstimator),
 }
 
 impl Estimator {
-    /// The configured estimator, with the uniform prior, anchored on the first observation.
+    /// The configured estimator of c alone (the paper's), with the uniform prior, anchored
+    /// on the first observation.
     pub fn new<R: Rng + ?Sized>(
         cfg: &FilterSection,
-        _model: &MergePomdp,
+        model: &MergePomdp,
         first: &MergeObs,
         rng: &mut R,
     ) -> Result<Self, ConfigError> {
-        Ok(match cfg.kind {
-            EstimatorKind::Particle => {
-                Estimator::Particle(ParticleEstimator::new(cfg, first, rng)?)
+        Self::with_driver(cfg, None, model, first, rng)
+    }
+
+    /// The configured estimator; with a driver prior (`[driver] learn = true`) over
+    /// (c, theta).
+    pub fn with_driver<R: Rng + ?Sized>(
+        cfg: &FilterSection,
+        prior: Option<DriverPrior>,
+        model: &MergePomdp,
+        first: &MergeObs,
+        rng: &mut R,
+    ) -> Result<Self, ConfigError> {
+        Ok(match (cfg.kind, prior) {
+            (EstimatorKind::Particle, prior) => Estimator::Particle(ParticleEstimator::with_prior(
+                cfg,
+                prior,
+                first,
+                model.nominal_theta,
+                rng,
+            )?),
+            (EstimatorKind::Grid, None) => Estimator::Grid(GridEstimator::new(cfg, first)?),
+            (EstimatorKind::Grid, Some(p)) => {
+                Estimator::JointGrid(JointGridEstimator::new(cfg, &p, first)?)
             }
-            EstimatorKind::Grid => Estimator::Grid(GridEstimator::new(cfg, first)?),
         })
     }
 
@@ -376,6 +732,7 @@ impl Estimator {
         match self {
             Estimator::Particle(p) => p.update(model, jerk, obs, rng),
             Estimator::Grid(g) => g.update(model, jerk, obs),
+            Estimator::JointGrid(g) => g.update(model, jerk, obs),
         }
     }
 
@@ -384,6 +741,35 @@ impl Estimator {
         match self {
             Estimator::Particle(p) => p.estimate(),
             Estimator::Grid(g) => g.estimate(),
+            Estimator::JointGrid(g) => g.estimate(),
+        }
+    }
+
+    /// Mean and 90 % band of each learned driver parameter (`None` without learning).
+    pub fn driver_estimate(&mut self) -> Option<DriverEstimate> {
+        match self {
+            Estimator::Particle(p) => p.driver_estimate(),
+            Estimator::Grid(_) => None,
+            Estimator::JointGrid(g) => g.driver_estimate(),
+        }
+    }
+
+    /// Draws (c, theta) from the current posterior; theta is `None` where the estimator
+    /// does not learn it (the caller's nominal driver applies). One draw of the stream for
+    /// the particle filter and the grids, as [`Estimator::sample_c`].
+    #[inline]
+    pub fn sample_driver<R: Rng + ?Sized>(&self, rng: &mut R) -> (f64, Option<Theta>) {
+        match self {
+            Estimator::Particle(p) => {
+                let s = p.belief.sample(rng);
+                let learned = p.filter.hook().prior.is_some();
+                (s.c, learned.then_some(s.theta))
+            }
+            Estimator::Grid(g) => (g.sample(rng), None),
+            Estimator::JointGrid(g) => {
+                let (c, th) = g.sample(rng);
+                (c, Some(th))
+            }
         }
     }
 
@@ -393,6 +779,7 @@ impl Estimator {
         match self {
             Estimator::Particle(p) => p.belief.sample(rng).c,
             Estimator::Grid(g) => g.sample(rng),
+            Estimator::JointGrid(g) => g.sample(rng).0,
         }
     }
 
@@ -401,6 +788,7 @@ impl Estimator {
         match self {
             Estimator::Particle(p) => p.stats().recoveries,
             Estimator::Grid(g) => g.recoveries(),
+            Estimator::JointGrid(g) => g.recoveries(),
         }
     }
 }

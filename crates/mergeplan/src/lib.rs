@@ -18,16 +18,18 @@
 //! plan: record                              # the [experiment] section, seeds, shards
 //! store: record                             # the results directory: files, formats, lock
 //! summary: plan record                      # the aggregate of trial records
+//! estimation: record summary                # the estimation benchmark of trial records
 //! plot: plan record summary                 # images of records and aggregates
-//! report: plan plot record store summary    # a directory's summary files and plots
+//! report: estimation plan plot record store summary  # a directory's summary files and plots
 //! experiment: plan record report store summary  # the runner (run, synthetic)
 //! shards: plan record report store summary  # combining shard directories
 //! config: plan                              # the project configuration
-//! model: config                             # the merge POMDP
-//! estimator: config model                   # the cooperation filters
-//! strategy: config estimator model record   # the five strategies
+//! driver: config                            # the driver parameters theta, prior, moves
+//! model: config driver                      # the merge POMDP
+//! estimator: config driver model            # the cooperation filters
+//! strategy: config driver estimator model record  # the strategies
 //! trace: model strategy                     # the per-step trace of one trial
-//! trial: config model record strategy trace # one trial end to end
+//! trial: config driver model record strategy trace  # one trial end to end
 //! ```
 //!
 //! The rules behind the table:
@@ -47,6 +49,8 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod driver;
+pub mod estimation;
 pub mod estimator;
 pub mod experiment;
 pub mod model;

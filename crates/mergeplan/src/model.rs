@@ -41,7 +41,8 @@
 //! assert_eq!(step.state.c, 1.0);
 //! ```
 
-use crate::config::{Config, ConfigError};
+use crate::config::{Config, ConfigError, NoiseModel, TreeLikelihood};
+use crate::driver::Theta;
 use pomdp::{ObservationModel, Pomdp, Step};
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal};
@@ -53,13 +54,17 @@ use traffic::vehicle::Lon;
 /// `1 / sqrt(2 pi)`.
 const INV_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
 
-/// A state of the merge POMDP: the three vehicles and T's cooperation level.
+/// A state of the merge POMDP: the three vehicles, T's cooperation level and T's driver
+/// parameters (the nominal ones, [`MergePomdp::nominal_theta`], unless the estimator learns
+/// them).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct MergeState {
     /// Ego, trailing and lead vehicle in path coordinates.
     pub scene: Scene,
     /// Cooperation level of the trailing driver, in [0, 1].
     pub c: f64,
+    /// The trailing driver's IDM parameters and yield reaction.
+    pub theta: Theta,
 }
 
 /// An observation: noisy path positions (m) and speeds (m/s) of the three vehicles, and the
@@ -145,6 +150,91 @@ pub struct Noise {
     pub speed_std: f64,
 }
 
+/// The shape of the likelihood of one residual (`[filter] noise_model` and its
+/// parameters), with the normalising constants computed once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResidualModel {
+    /// The shape.
+    pub kind: NoiseModel,
+    /// Student-t degrees of freedom.
+    pub nu: f64,
+    /// Mixture: weight of the outlier component.
+    pub outlier_weight: f64,
+    /// Mixture: the outlier component's scale, multiple of sigma.
+    pub outlier_scale: f64,
+    /// `ln` of the Student-t normalising constant `Gamma((nu+1)/2) / (Gamma(nu/2) sqrt(nu pi))`.
+    ln_t_const: f64,
+}
+
+impl ResidualModel {
+    /// The Gaussian of the paper.
+    pub const GAUSSIAN: ResidualModel = ResidualModel {
+        kind: NoiseModel::Gaussian,
+        nu: 0.0,
+        outlier_weight: 0.0,
+        outlier_scale: 1.0,
+        ln_t_const: 0.0,
+    };
+
+    /// A residual model of the given shape and parameters.
+    pub fn new(kind: NoiseModel, nu: f64, outlier_weight: f64, outlier_scale: f64) -> Self {
+        use statrs::function::gamma::ln_gamma;
+        ResidualModel {
+            kind,
+            nu,
+            outlier_weight,
+            outlier_scale,
+            ln_t_const: ln_gamma(0.5 * (nu + 1.0))
+                - ln_gamma(0.5 * nu)
+                - 0.5 * (nu * std::f64::consts::PI).ln(),
+        }
+    }
+
+    /// The log-density of residual `x - mu` at scale `sigma > 0`.
+    ///
+    /// ```
+    /// use mergeplan::config::NoiseModel;
+    /// use mergeplan::model::ResidualModel;
+    /// // nu = 1 is the Cauchy density 1 / (pi sigma (1 + z^2)).
+    /// let t = ResidualModel::new(NoiseModel::StudentT, 1.0, 0.0, 1.0);
+    /// let hand = (1.0 / (std::f64::consts::PI * 2.0 * (1.0 + 0.25))).ln();
+    /// assert!((t.log_density(1.0, 0.0, 2.0) - hand).abs() < 1e-12);
+    /// ```
+    #[inline]
+    pub fn log_density(&self, x: f64, mu: f64, sigma: f64) -> f64 {
+        let z = (x - mu) / sigma;
+        match self.kind {
+            NoiseModel::Gaussian => -0.5 * z * z - (sigma / INV_SQRT_2PI).ln(),
+            NoiseModel::StudentT => {
+                self.ln_t_const - sigma.ln() - 0.5 * (self.nu + 1.0) * (z * z / self.nu).ln_1p()
+            }
+            NoiseModel::Mixture => {
+                let (w, k) = (self.outlier_weight, self.outlier_scale);
+                let zk = z / k;
+                // log((1 - w) phi(z) + (w / k) phi(z / k)) by log-sum-exp.
+                let a = (1.0 - w).ln() - 0.5 * z * z;
+                let b = (w / k).ln() - 0.5 * zk * zk;
+                let m = a.max(b);
+                let lse = if m == f64::NEG_INFINITY {
+                    m
+                } else {
+                    m + ((a - m).exp() + (b - m).exp()).ln()
+                };
+                lse - (sigma / INV_SQRT_2PI).ln()
+            }
+        }
+    }
+
+    /// The density of residual `x - mu` at scale `sigma`.
+    #[inline]
+    pub fn density(&self, x: f64, mu: f64, sigma: f64) -> f64 {
+        match self.kind {
+            NoiseModel::Gaussian => gaussian_pdf(x, mu, sigma),
+            _ => self.log_density(x, mu, sigma).exp(),
+        }
+    }
+}
+
 /// Gaussian density of `x` for mean `mu` and standard deviation `sigma > 0`.
 ///
 /// ```
@@ -175,6 +265,15 @@ pub struct MergePomdp {
     pub obs_noise: Noise,
     /// Likelihood standard deviations (position must be > 0; speed 0 = not used).
     pub likelihood: Noise,
+    /// The likelihood's shape per residual (Gaussian unless `[filter] noise_model` says
+    /// otherwise).
+    pub residual: ResidualModel,
+    /// T's nominal driver: `scenario.trailing.idm`, C-IDM.
+    pub nominal_theta: Theta,
+    /// Whether T drives by each state's own `theta` (`[driver] learn`, and the planner of
+    /// `oracle_full`); otherwise by the scene model's nominal driver, and `theta` is not
+    /// read (the paper's model, computed exactly as before the driver was learnable).
+    pub driver_from_state: bool,
     /// The nominal initial scene (used by [`Pomdp::initial_state`]).
     pub initial_scene: Scene,
     actions: Vec<f64>,
@@ -186,17 +285,25 @@ pub struct MergePomdp {
 impl MergePomdp {
     /// The planner's model: observation noise and likelihood from `[planner]`.
     pub fn for_planner(cfg: &Config) -> Result<Self, ConfigError> {
-        let mut m = Self::build(
-            cfg,
-            Noise {
-                position_std: cfg.planner.obs_position_std,
-                speed_std: cfg.planner.obs_speed_std,
-            },
-            Noise {
-                position_std: cfg.planner.likelihood_position_std,
-                speed_std: cfg.planner.likelihood_speed_std,
-            },
-        )?;
+        let obs_noise = Noise {
+            position_std: cfg.planner.obs_position_std,
+            speed_std: cfg.planner.obs_speed_std,
+        };
+        let mut m = match cfg.planner.tree_likelihood {
+            TreeLikelihood::Planner => Self::build(
+                cfg,
+                obs_noise,
+                Noise {
+                    position_std: cfg.planner.likelihood_position_std,
+                    speed_std: cfg.planner.likelihood_speed_std,
+                },
+            )?,
+            TreeLikelihood::Filter => {
+                let mut m = Self::build(cfg, obs_noise, Self::filter_noise(cfg))?;
+                m.residual = Self::filter_residual(cfg);
+                m
+            }
+        };
         m.reward.d_safety += cfg.planner.safety_margin;
         Ok(m)
     }
@@ -204,17 +311,31 @@ impl MergePomdp {
     /// The estimator's model: no observation noise (the filter never uses generated
     /// observations), the likelihood from `[filter]`.
     pub fn for_filter(cfg: &Config) -> Result<Self, ConfigError> {
-        Self::build(
+        let mut m = Self::build(
             cfg,
             Noise {
                 position_std: 0.0,
                 speed_std: 0.0,
             },
-            Noise {
-                position_std: cfg.filter.position_std,
-                speed_std: cfg.filter.speed_std,
-            },
-        )
+            Self::filter_noise(cfg),
+        )?;
+        m.residual = Self::filter_residual(cfg);
+        Ok(m)
+    }
+
+    fn filter_noise(cfg: &Config) -> Noise {
+        Noise {
+            position_std: cfg.filter.position_std,
+            speed_std: cfg.filter.speed_std,
+        }
+    }
+
+    fn filter_residual(cfg: &Config) -> ResidualModel {
+        let f = &cfg.filter;
+        match f.noise_model {
+            NoiseModel::Gaussian => ResidualModel::GAUSSIAN,
+            k => ResidualModel::new(k, f.student_nu, f.outlier_weight, f.outlier_scale),
+        }
     }
 
     fn build(cfg: &Config, obs_noise: Noise, likelihood: Noise) -> Result<Self, ConfigError> {
@@ -257,6 +378,9 @@ impl MergePomdp {
             end_past_merge: cfg.world.end_past_merge,
             obs_noise,
             likelihood,
+            residual: ResidualModel::GAUSSIAN,
+            nominal_theta: Theta::nominal(&sc.trailing.idm),
+            driver_from_state: cfg.driver.learn,
             initial_scene,
             actions: cfg.planner.actions.clone(),
             arc_offset: {
@@ -269,20 +393,32 @@ impl MergePomdp {
         })
     }
 
-    /// The nominal initial state with `c = 0.5`.
+    /// The nominal initial state with `c = 0.5` and the nominal driver.
     pub fn nominal_state(&self) -> MergeState {
         MergeState {
             scene: self.initial_scene,
             c: 0.5,
+            theta: self.nominal_theta,
         }
     }
 
-    /// The deterministic transition of the scene under jerk `jerk` (c unchanged).
+    /// The deterministic transition of the scene under jerk `jerk` (c and theta unchanged):
+    /// [`SceneModel::step`], or with [`MergePomdp::driver_from_state`] T driven by the
+    /// state's own parameters ([`SceneModel::step_with`]; with the nominal ones the same
+    /// numbers).
     #[inline(always)]
     pub fn transition(&self, s: &MergeState, jerk: f64) -> MergeState {
+        let scene = if self.driver_from_state {
+            let idm = s.theta.idm(&self.scene_model.trailing_idm);
+            self.scene_model
+                .step_with(&s.scene, s.c, &idm, &s.theta.shape(), jerk, self.dt)
+        } else {
+            self.scene_model.step(&s.scene, s.c, jerk, self.dt)
+        };
         MergeState {
-            scene: self.scene_model.step(&s.scene, s.c, jerk, self.dt),
+            scene,
             c: s.c,
+            theta: s.theta,
         }
     }
 
@@ -328,6 +464,9 @@ impl MergePomdp {
     /// predicted trailing state.
     #[inline(always)]
     pub fn trailing_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
+        if self.residual.kind != NoiseModel::Gaussian {
+            return self.trailing_log_likelihood(predicted, o).exp();
+        }
         let mut l = gaussian_pdf(o.trailing_s, predicted.s, self.likelihood.position_std);
         if self.likelihood.speed_std > 0.0 {
             l *= gaussian_pdf(o.trailing_v, predicted.v, self.likelihood.speed_std);
@@ -339,10 +478,7 @@ impl MergePomdp {
     /// (no underflow for far outliers).
     #[inline]
     pub fn trailing_log_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
-        let log_pdf = |x: f64, mu: f64, sigma: f64| {
-            let z = (x - mu) / sigma;
-            -0.5 * z * z - (sigma / INV_SQRT_2PI).ln()
-        };
+        let log_pdf = |x: f64, mu: f64, sigma: f64| self.residual.log_density(x, mu, sigma);
         let mut ll = log_pdf(o.trailing_s, predicted.s, self.likelihood.position_std);
         if self.likelihood.speed_std > 0.0 {
             ll += log_pdf(o.trailing_v, predicted.v, self.likelihood.speed_std);
@@ -392,6 +528,7 @@ impl Pomdp for MergePomdp {
         MergeState {
             scene: self.initial_scene,
             c: rng.random::<f64>(),
+            theta: self.nominal_theta,
         }
     }
 

@@ -1,5 +1,7 @@
 //! Plots of the experiment, each written as PNG and SVG: the cooperation estimate of one
-//! cooperative and one non-cooperative `learned` trial side by side (the paper's Fig. 3), and
+//! cooperative and one non-cooperative `learned` trial side by side (the paper's Fig. 3), one
+//! trial's estimate (with a learned driver also each learned parameter's mean, 90 % band and
+//! true value, [`estimation_single`]), and
 //! the distributions of minimum time-to-collision and of time to merge per strategy, one
 //! panel per true c, as box plots with the trials drawn as points (at most
 //! [`MAX_POINTS_PER_BOX`] per box) and the hard-brake rate written above each box.
@@ -11,14 +13,14 @@
 //! ```no_run
 //! use mergeplan::record::EstimatePoint;
 //! let trace: Vec<EstimatePoint> = (0..40)
-//!     .map(|i| EstimatePoint { time: i as f64 * 0.2, mean: 0.8, q05: 0.6, q95: 0.95 })
+//!     .map(|i| EstimatePoint { time: i as f64 * 0.2, mean: 0.8, q05: 0.6, q95: 0.95, driver: None })
 //!     .collect();
 //! // Writes /tmp/estimate.png and /tmp/estimate.svg.
 //! mergeplan::plot::estimation_single(std::path::Path::new("/tmp/estimate"), &trace, 1.0).unwrap();
 //! ```
 
 use crate::plan::splitmix64;
-use crate::record::{EstimatePoint, EstimateRow, StrategyName, TrialRecord};
+use crate::record::{DRIVER_PARAM_NAMES, EstimatePoint, EstimateRow, StrategyName, TrialRecord};
 use crate::summary::{Quartiles, Z95, wilson_interval};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -79,6 +81,7 @@ pub fn strategy_color(s: StrategyName) -> RGBColor {
         StrategyName::Fixed1 => RGBColor(255, 127, 14),
         StrategyName::Oracle => RGBColor(148, 103, 189),
         StrategyName::Sidm => RGBColor(140, 86, 75),
+        StrategyName::OracleFull => RGBColor(227, 119, 194),
     }
 }
 
@@ -215,7 +218,9 @@ fn draw_estimation_panel<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Plots one trial's estimation trace to `path_stem.png` and `path_stem.svg`.
+/// Plots one trial's estimation trace to `path_stem.png` and `path_stem.svg`; when the
+/// points carry learned driver parameters, one panel per parameter below the panel of c
+/// (mean, 90 % band, true value in red where the world knows it).
 pub fn estimation_single(
     path_stem: &Path,
     points: &[EstimatePoint],
@@ -225,10 +230,110 @@ pub fn estimation_single(
         return Err(PlotError::NoData("empty estimation trace".into()));
     }
     let title = format!("Cooperation estimate, true c = {c_true}");
-    render_both!(path_stem, (900, 480), |root: &DrawingArea<_, Shift>| {
+    let learned = learned_params(points);
+    if learned.is_empty() {
+        return render_both!(path_stem, (900, 480), |root: &DrawingArea<_, Shift>| {
+            root.fill(&WHITE).map_err(de)?;
+            draw_estimation_panel(root, points, c_true, &title)
+        });
+    }
+    // c on top, then the learned driver parameters two to a row.
+    let rows = learned.len().div_ceil(2) as u32;
+    render_both!(path_stem, (900, 480 + 300 * rows), |root: &DrawingArea<
+        _,
+        Shift,
+    >| {
         root.fill(&WHITE).map_err(de)?;
-        draw_estimation_panel(root, points, c_true, &title)
+        let (top, rest) = root.split_vertically(480);
+        draw_estimation_panel(&top, points, c_true, &title)?;
+        let cells = rest.split_evenly((rows as usize, 2));
+        for (cell, &i) in cells.iter().zip(&learned) {
+            draw_param_panel(cell, points, i)?;
+        }
+        Ok(())
     })
+}
+
+/// The indices of the driver parameters estimated somewhere in `points`.
+fn learned_params(points: &[EstimatePoint]) -> Vec<usize> {
+    (0..DRIVER_PARAM_NAMES.len())
+        .filter(|&i| {
+            points
+                .iter()
+                .any(|p| p.driver.is_some_and(|d| d.mean[i].is_finite()))
+        })
+        .collect()
+}
+
+/// One driver parameter's estimate: mean line, 90 % band, the true value where known.
+fn draw_param_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    points: &[EstimatePoint],
+    i: usize,
+) -> DrawResult {
+    let pts: Vec<(f64, f64, f64, f64, f64)> = points
+        .iter()
+        .filter_map(|p| {
+            let d = p.driver?;
+            d.mean[i]
+                .is_finite()
+                .then_some((p.time, d.mean[i], d.q05[i], d.q95[i], d.truth[i]))
+        })
+        .collect();
+    let t_max = pts.iter().map(|p| p.0).fold(0.0f64, f64::max).max(1.0);
+    let truth = pts.iter().map(|p| p.4).find(|t| t.is_finite());
+    let (mut lo, mut hi) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.2), hi.max(p.3))
+        });
+    if let Some(t) = truth {
+        (lo, hi) = (lo.min(t), hi.max(t));
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-6);
+    let mut chart = ChartBuilder::on(area)
+        .caption(DRIVER_PARAM_NAMES[i], (FONT, 18))
+        .margin(10)
+        .x_label_area_size(36)
+        .y_label_area_size(58)
+        .build_cartesian_2d(0.0..t_max, (lo - pad)..(hi + pad))
+        .map_err(de)?;
+    chart
+        .configure_mesh()
+        .x_desc("simulation time (s)")
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 14))
+        .light_line_style(RGBColor(238, 238, 238))
+        .x_max_light_lines(1)
+        .y_max_light_lines(1)
+        .draw()
+        .map_err(de)?;
+    let band: Vec<(f64, f64)> = pts
+        .iter()
+        .map(|p| (p.0, p.3))
+        .chain(pts.iter().rev().map(|p| (p.0, p.2)))
+        .collect();
+    chart
+        .draw_series(std::iter::once(Polygon::new(
+            band,
+            LIGHT_BLUE.mix(0.45).filled(),
+        )))
+        .map_err(de)?;
+    chart
+        .draw_series(LineSeries::new(
+            pts.iter().map(|p| (p.0, p.1)),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(de)?;
+    if let Some(t) = truth {
+        chart
+            .draw_series(LineSeries::new(
+                [(0.0, t), (t_max, t)],
+                TRUE_RED.stroke_width(2),
+            ))
+            .map_err(de)?;
+    }
+    Ok(())
 }
 
 /// A trial's trace to plot: its id, true c and points.

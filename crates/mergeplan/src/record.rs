@@ -22,6 +22,10 @@ pub enum StrategyName {
     Oracle,
     /// Stochastic IDM ego, no planner.
     Sidm,
+    /// POMCPOW knowing the true c and T's true driver parameters (not one of the paper's
+    /// five, so not in [`StrategyName::ALL`]).
+    #[serde(rename = "oracle_full")]
+    OracleFull,
 }
 
 impl StrategyName {
@@ -34,9 +38,20 @@ impl StrategyName {
         StrategyName::Sidm,
     ];
 
+    /// Every strategy: the paper's five, then `oracle_full`.
+    pub const EVERY: [StrategyName; 6] = [
+        StrategyName::Learned,
+        StrategyName::Fixed0,
+        StrategyName::Fixed1,
+        StrategyName::Oracle,
+        StrategyName::Sidm,
+        StrategyName::OracleFull,
+    ];
+
     /// The lowercase name used on the command line and in files.
     pub fn as_str(self) -> &'static str {
         match self {
+            StrategyName::OracleFull => "oracle_full",
             StrategyName::Learned => "learned",
             StrategyName::Fixed0 => "fixed0",
             StrategyName::Fixed1 => "fixed1",
@@ -54,13 +69,15 @@ impl fmt::Display for StrategyName {
 
 /// Error for an unknown strategy name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown strategy `{0}`: expected one of learned, fixed0, fixed1, oracle, sidm")]
+#[error(
+    "unknown strategy `{0}`: expected one of learned, fixed0, fixed1, oracle, sidm, oracle_full"
+)]
 pub struct UnknownStrategy(pub String);
 
 impl FromStr for StrategyName {
     type Err = UnknownStrategy;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        StrategyName::ALL
+        StrategyName::EVERY
             .into_iter()
             .find(|n| n.as_str() == s)
             .ok_or_else(|| UnknownStrategy(s.to_string()))
@@ -128,8 +145,50 @@ pub struct TrialRecord {
     pub steps: u32,
 }
 
-/// The cooperation estimate at one step: posterior mean and the 90 % band.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// Number of driver parameters a [`DriverPoint`] holds.
+pub const DRIVER_PARAMS: usize = 6;
+
+/// The trailing driver's parameter names, in the order of [`DriverPoint`]'s arrays (the
+/// column prefixes of `estimates.csv` and `trace.csv`).
+pub const DRIVER_PARAM_NAMES: [&str; DRIVER_PARAMS] = [
+    "v0",
+    "time_headway",
+    "a_max",
+    "b_comf",
+    "onset_gap",
+    "strength",
+];
+
+/// The estimates of the trailing driver's parameters at one step and their true values:
+/// per parameter (order of [`DRIVER_PARAM_NAMES`]) posterior mean, 5 % and 95 % quantile
+/// (NaN where the parameter is not learned) and the truth (NaN where the world does not know
+/// it, e.g. C-IDM's infinite onset).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriverPoint {
+    /// Posterior means.
+    pub mean: [f64; DRIVER_PARAMS],
+    /// 5 % quantiles.
+    pub q05: [f64; DRIVER_PARAMS],
+    /// 95 % quantiles.
+    pub q95: [f64; DRIVER_PARAMS],
+    /// True values.
+    pub truth: [f64; DRIVER_PARAMS],
+}
+
+impl Default for DriverPoint {
+    fn default() -> Self {
+        DriverPoint {
+            mean: [f64::NAN; DRIVER_PARAMS],
+            q05: [f64::NAN; DRIVER_PARAMS],
+            q95: [f64::NAN; DRIVER_PARAMS],
+            truth: [f64::NAN; DRIVER_PARAMS],
+        }
+    }
+}
+
+/// The cooperation estimate at one step: posterior mean and the 90 % band; with a learned
+/// driver also its parameters' estimates.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EstimatePoint {
     /// Simulation time, s.
     pub time: f64,
@@ -139,6 +198,13 @@ pub struct EstimatePoint {
     pub q05: f64,
     /// 95 % quantile.
     pub q95: f64,
+    /// The driver parameters' estimates and truth (`None`: c only).
+    pub driver: Option<DriverPoint>,
+}
+
+/// `Some(x)` unless `x` is NaN.
+fn finite_or_none(x: f64) -> Option<f64> {
+    (!x.is_nan()).then_some(x)
 }
 
 /// Identifies a trial within an experiment: strategy and trial index.
@@ -160,14 +226,41 @@ impl TrialOutput {
         let r = &self.record;
         self.estimates
             .iter()
-            .map(|p| EstimateRow {
-                strategy: r.strategy,
-                c_true: r.c_true,
-                trial_id: r.trial_id,
-                time: p.time,
-                mean: p.mean,
-                q05: p.q05,
-                q95: p.q95,
+            .map(|p| {
+                let d = p.driver.unwrap_or_default();
+                EstimateRow {
+                    strategy: r.strategy,
+                    c_true: r.c_true,
+                    trial_id: r.trial_id,
+                    time: p.time,
+                    mean: p.mean,
+                    q05: p.q05,
+                    q95: p.q95,
+                    v0_mean: finite_or_none(d.mean[0]),
+                    v0_q05: finite_or_none(d.q05[0]),
+                    v0_q95: finite_or_none(d.q95[0]),
+                    v0_true: finite_or_none(d.truth[0]),
+                    time_headway_mean: finite_or_none(d.mean[1]),
+                    time_headway_q05: finite_or_none(d.q05[1]),
+                    time_headway_q95: finite_or_none(d.q95[1]),
+                    time_headway_true: finite_or_none(d.truth[1]),
+                    a_max_mean: finite_or_none(d.mean[2]),
+                    a_max_q05: finite_or_none(d.q05[2]),
+                    a_max_q95: finite_or_none(d.q95[2]),
+                    a_max_true: finite_or_none(d.truth[2]),
+                    b_comf_mean: finite_or_none(d.mean[3]),
+                    b_comf_q05: finite_or_none(d.q05[3]),
+                    b_comf_q95: finite_or_none(d.q95[3]),
+                    b_comf_true: finite_or_none(d.truth[3]),
+                    onset_gap_mean: finite_or_none(d.mean[4]),
+                    onset_gap_q05: finite_or_none(d.q05[4]),
+                    onset_gap_q95: finite_or_none(d.q95[4]),
+                    onset_gap_true: finite_or_none(d.truth[4]),
+                    strength_mean: finite_or_none(d.mean[5]),
+                    strength_q05: finite_or_none(d.q05[5]),
+                    strength_q95: finite_or_none(d.q95[5]),
+                    strength_true: finite_or_none(d.truth[5]),
+                }
             })
             .collect()
     }
@@ -190,16 +283,128 @@ pub struct EstimateRow {
     pub q05: f64,
     /// 95 % quantile of c.
     pub q95: f64,
+    /// `v0`: posterior mean (empty unless learned).
+    #[serde(default)]
+    pub v0_mean: Option<f64>,
+    /// `v0`: 5 % quantile (empty unless learned).
+    #[serde(default)]
+    pub v0_q05: Option<f64>,
+    /// `v0`: 95 % quantile (empty unless learned).
+    #[serde(default)]
+    pub v0_q95: Option<f64>,
+    /// `v0`: true value (empty unless learned / known).
+    #[serde(default)]
+    pub v0_true: Option<f64>,
+    /// `time_headway`: posterior mean (empty unless learned).
+    #[serde(default)]
+    pub time_headway_mean: Option<f64>,
+    /// `time_headway`: 5 % quantile (empty unless learned).
+    #[serde(default)]
+    pub time_headway_q05: Option<f64>,
+    /// `time_headway`: 95 % quantile (empty unless learned).
+    #[serde(default)]
+    pub time_headway_q95: Option<f64>,
+    /// `time_headway`: true value (empty unless learned / known).
+    #[serde(default)]
+    pub time_headway_true: Option<f64>,
+    /// `a_max`: posterior mean (empty unless learned).
+    #[serde(default)]
+    pub a_max_mean: Option<f64>,
+    /// `a_max`: 5 % quantile (empty unless learned).
+    #[serde(default)]
+    pub a_max_q05: Option<f64>,
+    /// `a_max`: 95 % quantile (empty unless learned).
+    #[serde(default)]
+    pub a_max_q95: Option<f64>,
+    /// `a_max`: true value (empty unless learned / known).
+    #[serde(default)]
+    pub a_max_true: Option<f64>,
+    /// `b_comf`: posterior mean (empty unless learned).
+    #[serde(default)]
+    pub b_comf_mean: Option<f64>,
+    /// `b_comf`: 5 % quantile (empty unless learned).
+    #[serde(default)]
+    pub b_comf_q05: Option<f64>,
+    /// `b_comf`: 95 % quantile (empty unless learned).
+    #[serde(default)]
+    pub b_comf_q95: Option<f64>,
+    /// `b_comf`: true value (empty unless learned / known).
+    #[serde(default)]
+    pub b_comf_true: Option<f64>,
+    /// `onset_gap`: posterior mean (empty unless learned).
+    #[serde(default)]
+    pub onset_gap_mean: Option<f64>,
+    /// `onset_gap`: 5 % quantile (empty unless learned).
+    #[serde(default)]
+    pub onset_gap_q05: Option<f64>,
+    /// `onset_gap`: 95 % quantile (empty unless learned).
+    #[serde(default)]
+    pub onset_gap_q95: Option<f64>,
+    /// `onset_gap`: true value (empty unless learned / known).
+    #[serde(default)]
+    pub onset_gap_true: Option<f64>,
+    /// `strength`: posterior mean (empty unless learned).
+    #[serde(default)]
+    pub strength_mean: Option<f64>,
+    /// `strength`: 5 % quantile (empty unless learned).
+    #[serde(default)]
+    pub strength_q05: Option<f64>,
+    /// `strength`: 95 % quantile (empty unless learned).
+    #[serde(default)]
+    pub strength_q95: Option<f64>,
+    /// `strength`: true value (empty unless learned / known).
+    #[serde(default)]
+    pub strength_true: Option<f64>,
 }
 
 impl EstimateRow {
     /// The estimate point of this row.
     pub fn point(&self) -> EstimatePoint {
+        let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
+        let means = [
+            self.v0_mean,
+            self.time_headway_mean,
+            self.a_max_mean,
+            self.b_comf_mean,
+            self.onset_gap_mean,
+            self.strength_mean,
+        ];
+        let driver = means.iter().any(Option::is_some).then(|| DriverPoint {
+            mean: means.map(nan),
+            q05: [
+                self.v0_q05,
+                self.time_headway_q05,
+                self.a_max_q05,
+                self.b_comf_q05,
+                self.onset_gap_q05,
+                self.strength_q05,
+            ]
+            .map(nan),
+            q95: [
+                self.v0_q95,
+                self.time_headway_q95,
+                self.a_max_q95,
+                self.b_comf_q95,
+                self.onset_gap_q95,
+                self.strength_q95,
+            ]
+            .map(nan),
+            truth: [
+                self.v0_true,
+                self.time_headway_true,
+                self.a_max_true,
+                self.b_comf_true,
+                self.onset_gap_true,
+                self.strength_true,
+            ]
+            .map(nan),
+        });
         EstimatePoint {
             time: self.time,
             mean: self.mean,
             q05: self.q05,
             q95: self.q95,
+            driver,
         }
     }
 }
@@ -210,8 +415,10 @@ mod tests {
 
     #[test]
     fn strategy_names_round_trip_and_reject_unknown() {
-        for s in StrategyName::ALL {
+        for s in StrategyName::EVERY {
             assert_eq!(s.as_str().parse::<StrategyName>().unwrap(), s);
+            let json = serde_json::to_string(&s).unwrap();
+            assert_eq!(json, format!("\"{}\"", s.as_str()));
         }
         let err = "fixed2".parse::<StrategyName>().unwrap_err();
         assert!(err.to_string().contains("fixed2"));

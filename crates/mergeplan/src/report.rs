@@ -5,9 +5,10 @@
 //! ([`crate::shards`]) give the same report, and `mergeplan report` ([`rewrite_report`])
 //! can redraw it at any time without running a trial.
 
+use crate::estimation::{EstimationReport, evaluate};
 use crate::plan::{ExperimentConfig, ExperimentConfigError};
 use crate::plot::{PlotError, experiment_plots};
-use crate::record::TrialRecord;
+use crate::record::{StrategyName, TrialRecord};
 use crate::store::{
     self, CONFIG_TOML, ESTIMATES_CSV, PLOTS_DIR, SUMMARY_JSON, SUMMARY_MD, StoreError, TRIALS_CSV,
     io_err, read_estimates, read_trials, write_atomic,
@@ -116,4 +117,20 @@ pub fn rewrite_report(dir: &Path, plots: bool) -> Result<(Summary, Vec<PathBuf>)
         return Err(ReportError::NotExperimentDir(dir.to_path_buf()));
     }
     write_report(dir, store::stored_wall_seconds(dir), plots)
+}
+
+/// The estimation benchmark ([`crate::estimation::evaluate`]) of `strategy` in the
+/// experiment directory `dir`, at `times` (s) and at the merge point, from its `trials.csv`
+/// and `estimates.csv`.
+pub fn estimation_dir(
+    dir: &Path,
+    strategy: StrategyName,
+    times: &[f64],
+) -> Result<EstimationReport, ReportError> {
+    if !dir.join(CONFIG_TOML).is_file() {
+        return Err(ReportError::NotExperimentDir(dir.to_path_buf()));
+    }
+    let records = read_unique_trials(dir)?;
+    let (rows, _) = read_estimates(&dir.join(ESTIMATES_CSV))?;
+    Ok(evaluate(&records, &rows, strategy, times))
 }

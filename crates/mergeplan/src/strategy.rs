@@ -5,7 +5,11 @@
 //! - `learned`: the cooperation estimator of `[filter]` plus POMCPOW; every root state takes
 //!   the vehicles from the observation and c drawn from the estimator's posterior.
 //! - `fixed0` / `fixed1`: POMCPOW with c = 0 / 1 in every root state, no estimator.
-//! - `oracle`: POMCPOW with the trial's true c.
+//! - `oracle`: POMCPOW with the trial's true c (and T's nominal driver parameters).
+//! - `oracle_full`: POMCPOW with the trial's true c and T's true driver parameters (not
+//!   one of the paper's five; the reference for a learned driver).
+//! - With `[driver] learn = true`, `learned`'s root states take (c, theta) jointly from the
+//!   posterior: the plan reflects what was learned about the driver, not only c.
 //! - `sidm`: the stochastic IDM ego, no planner: IDM along the merge lane (v0 = v_ref,
 //!   `[scenario.ego.idm]`) behind the first of T and L ahead of its main-lane projection,
 //!   computed from the observation at each planner step, plus the SIDM acceleration noise
@@ -40,9 +44,10 @@
 //! ```
 
 use crate::config::{Config, ConfigError, LeafKind};
-use crate::estimator::{Estimate, Estimator};
+use crate::driver::{DriverPrior, Theta};
+use crate::estimator::{DriverEstimate, Estimate, Estimator};
 use crate::model::{MergeObs, MergePomdp, MergeState};
-use crate::record::StrategyName;
+use crate::record::{DriverPoint, StrategyName};
 use pomdp::solvers::LeafEstimator;
 use pomdp::{Belief, Planner, Pomcpow, Pomdp};
 use rand::{Rng, RngExt};
@@ -61,13 +66,17 @@ pub enum CSource<'a> {
     Estimator(&'a Estimator),
 }
 
-/// The planner's root belief: the observed scene, c from `c`, optional extra noise.
+/// The planner's root belief: the observed scene, c (and, from a learning estimator, the
+/// driver parameters) from `c`, optional extra noise.
 #[derive(Clone, Copy, Debug)]
 pub struct RootBelief<'a> {
     /// The scene taken from the last observation.
     pub scene: Scene,
-    /// Source of c.
+    /// Source of c; an estimator that learns the driver also gives theta, drawn jointly.
     pub c: CSource<'a>,
+    /// The driver parameters where the source does not give them (the planner's nominal
+    /// driver, or the true one for `oracle_full`).
+    pub theta: Theta,
     /// Extra noise on T's and L's positions per root sample, m (0 = none).
     pub position_std: f64,
     /// Extra noise on T's and L's speeds per root sample, m/s (0 = none).
@@ -77,9 +86,12 @@ pub struct RootBelief<'a> {
 impl Belief<MergeState> for RootBelief<'_> {
     #[inline]
     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> MergeState {
-        let c = match self.c {
-            CSource::Fixed(c) => c,
-            CSource::Estimator(e) => e.sample_c(rng),
+        let (c, theta) = match self.c {
+            CSource::Fixed(c) => (c, self.theta),
+            CSource::Estimator(e) => {
+                let (c, th) = e.sample_driver(rng);
+                (c, th.unwrap_or(self.theta))
+            }
         };
         let mut scene = self.scene;
         if self.position_std > 0.0 || self.speed_std > 0.0 {
@@ -89,7 +101,7 @@ impl Belief<MergeState> for RootBelief<'_> {
                 l.v = (l.v + self.speed_std * zv).max(0.0);
             }
         }
-        MergeState { scene, c }
+        MergeState { scene, c, theta }
     }
 }
 
@@ -218,12 +230,13 @@ impl pomdp::ActionPrior<MergePomdp> for RootPrior {
 /// let m = MergePomdp::for_planner(&Config::default()).unwrap();
 /// let leaf = MergeLeaf { kind: LeafKind::Zero, commit_accel: 2.0, commit_deadband: 0.05 };
 /// let root = RootBelief {
-///     scene: m.initial_scene, c: CSource::Fixed(1.0), position_std: 0.0, speed_std: 0.0,
+///     scene: m.initial_scene, c: CSource::Fixed(1.0), theta: m.nominal_theta,
+///     position_std: 0.0, speed_std: 0.0,
 /// };
 /// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0);
 /// let p = root_prior(&m, leaf, &root, 4, 40, &mut rng);
 /// // The zero leaf adds nothing: the value is the reward of the state reached.
-/// let s = MergeState { scene: m.initial_scene, c: 1.0 };
+/// let s = MergeState { scene: m.initial_scene, c: 1.0, theta: m.nominal_theta };
 /// assert_eq!(p.n0, 4);
 /// assert!((p.q[0] - m.state_reward(&m.transition(&s, m.actions()[0]))).abs() < 1e-12);
 /// ```
@@ -277,6 +290,22 @@ pub struct Decision {
     pub iterations: u64,
     /// The cooperation estimate after this observation (`learned` only).
     pub estimate: Option<Estimate>,
+    /// The learned driver parameters' estimates (`learned` with `[driver] learn`; truth
+    /// NaN, the trial fills it in).
+    pub driver: Option<DriverPoint>,
+}
+
+/// The driver parameters' estimates as a record (NaN where not learned; truth NaN).
+pub fn driver_point(d: &DriverEstimate) -> DriverPoint {
+    let mut p = DriverPoint::default();
+    for (i, e) in d.iter().enumerate() {
+        if let Some(e) = e {
+            p.mean[i] = e.mean;
+            p.q05[i] = e.q05;
+            p.q95[i] = e.q95;
+        }
+    }
+    p
 }
 
 /// An ego strategy with its planner, estimator and buffers (reused across steps).
@@ -287,7 +316,9 @@ pub struct Agent {
     planner: Option<MergePlanner>,
     estimator: Option<Estimator>,
     filter_cfg: crate::config::FilterSection,
+    driver_prior: Option<DriverPrior>,
     c_fixed: f64,
+    theta_root: Theta,
     root_position_std: f64,
     root_speed_std: f64,
     last_jerk: Option<f64>,
@@ -301,8 +332,20 @@ pub struct Agent {
 
 impl Agent {
     /// The agent of `strategy` for a trial whose true cooperation level is `c_true` (read
-    /// only by `oracle`).
+    /// only by `oracle` and `oracle_full`); `oracle_full` plans with T's nominal parameters
+    /// here, see [`Agent::with_truth`].
     pub fn new(cfg: &Config, strategy: StrategyName, c_true: f64) -> Result<Self, ConfigError> {
+        Self::with_truth(cfg, strategy, c_true, None)
+    }
+
+    /// [`Agent::new`] with T's true driver parameters, which `oracle_full` plans with (the
+    /// other strategies ignore them).
+    pub fn with_truth(
+        cfg: &Config,
+        strategy: StrategyName,
+        c_true: f64,
+        theta_true: Option<Theta>,
+    ) -> Result<Self, ConfigError> {
         cfg.validate()?;
         let plan_model = MergePomdp::for_planner(cfg)?;
         let filter_model = MergePomdp::for_filter(cfg)?;
@@ -325,6 +368,14 @@ impl Agent {
             StrategyName::Fixed1 => 1.0,
             _ => c_true.clamp(0.0, 1.0),
         };
+        let theta_root = match (strategy, theta_true) {
+            (StrategyName::OracleFull, Some(t)) => t,
+            _ => plan_model.nominal_theta,
+        };
+        let mut plan_model = plan_model;
+        if strategy == StrategyName::OracleFull {
+            plan_model.driver_from_state = true;
+        }
         Ok(Agent {
             strategy,
             plan_model,
@@ -332,7 +383,9 @@ impl Agent {
             planner,
             estimator: None,
             filter_cfg: cfg.filter.clone(),
+            driver_prior: DriverPrior::new(&cfg.driver, &cfg.scenario.trailing.idm),
             c_fixed,
+            theta_root,
             root_position_std: cfg.planner.root_position_std,
             root_speed_std: cfg.planner.root_speed_std,
             last_jerk: None,
@@ -371,17 +424,29 @@ impl Agent {
             return self.act_sidm(&scene, rng);
         }
         let mut estimate = None;
+        let mut driver = None;
         if self.strategy == StrategyName::Learned {
             match (&mut self.estimator, self.last_jerk) {
                 (Some(est), Some(j)) => est.update(&self.filter_model, j, obs, rng),
                 _ => {
                     self.estimator = Some(
-                        Estimator::new(&self.filter_cfg, &self.filter_model, obs, rng)
-                            .expect("the filter section was validated with the configuration"),
+                        Estimator::with_driver(
+                            &self.filter_cfg,
+                            self.driver_prior.clone(),
+                            &self.filter_model,
+                            obs,
+                            rng,
+                        )
+                        .expect("the filter section was validated with the configuration"),
                     );
                 }
             }
             estimate = self.estimator.as_mut().map(|e| e.estimate());
+            driver = self
+                .estimator
+                .as_mut()
+                .and_then(|e| e.driver_estimate())
+                .map(|d| driver_point(&d));
         }
         let c = match &self.estimator {
             Some(e) => CSource::Estimator(e),
@@ -390,6 +455,7 @@ impl Agent {
         let root = RootBelief {
             scene,
             c,
+            theta: self.theta_root,
             position_std: self.root_position_std,
             speed_std: self.root_speed_std,
         };
@@ -417,6 +483,7 @@ impl Agent {
             plan_ms: info.elapsed.as_secs_f64() * 1e3,
             iterations: info.iterations,
             estimate,
+            driver,
         }
     }
 
@@ -434,6 +501,7 @@ impl Agent {
             plan_ms: 0.0,
             iterations: 0,
             estimate: None,
+            driver: None,
         }
     }
 }

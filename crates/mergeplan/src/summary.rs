@@ -301,6 +301,7 @@ pub fn paper_label(s: StrategyName) -> &'static str {
         StrategyName::Fixed1 => "Fixed c = 1.0",
         StrategyName::Oracle => "Oracle (true c)",
         StrategyName::Sidm => "SIDM",
+        StrategyName::OracleFull => "Oracle (true c and driver)",
     }
 }
 
@@ -573,6 +574,35 @@ pub fn comparison_notes(s: &Summary) -> Vec<String> {
             } else {
                 format!(" ({} do better)", better.join(", "))
             }
+        ));
+    }
+    // Against the oracle that knows c and the driver's parameters (issue 11's targets).
+    let full = StrategyName::OracleFull;
+    if let (Some(l), Some(o)) = (find(use_, 0.0), find(full, 0.0)) {
+        let d = diff(l, o);
+        let ok = d.0 <= 0.0 && (l.hard_brake_rate <= 0.05 || o.hard_brake_rate > 0.05);
+        notes.push(format!(
+            "Check \"learned is as safe as oracle_full against a non-cooperative driver\" (the \
+             difference's 95 % interval reaches 0 or below, and learned's rate is at most 5 % \
+             unless oracle_full's is above): {} ({} vs {}, {}).",
+            verdict(ok),
+            pct(l.hard_brake_rate),
+            pct(o.hard_brake_rate),
+            fmt_diff(d)
+        ));
+    }
+    if let (Some(l), Some(o)) = (find(use_, 1.0), find(full, 1.0))
+        && let (Some(tl), Some(to)) = (l.time_to_merge, o.time_to_merge)
+    {
+        let ratio = tl.median / to.median;
+        notes.push(format!(
+            "Check \"learned is as efficient as oracle_full with a cooperative driver\" \
+             (learned's median time to merge within 2 % of oracle_full's): {} ({} s vs {} s, \
+             {:+.1} %).",
+            verdict((ratio - 1.0).abs() <= 0.02),
+            fmt_s(tl.median),
+            fmt_s(to.median),
+            100.0 * (ratio - 1.0)
         ));
     }
     if notes.is_empty() {

@@ -2,7 +2,10 @@
 //! state of the three vehicles at the start of the step, what the agent observed, what it
 //! commanded, its cooperation estimate and its planning effort. The observation and the
 //! jerk columns are enough to replay the estimator offline (the particle-vs-grid check does
-//! exactly that, see [`TraceRow::observation`]).
+//! exactly that, see [`TraceRow::observation`]). With `[driver] learn = true` the last
+//! columns hold each driver parameter's estimate (`NAME_mean`, `NAME_q05`, `NAME_q95`) and
+//! the world's true value (`NAME_true`), NAME in `v0`, `time_headway`, `a_max`, `b_comf`,
+//! `onset_gap`, `strength`; NaN where not learned.
 //!
 //! ```
 //! use mergeplan::config::Config;
@@ -109,11 +112,88 @@ pub struct TraceRow {
     pub plan_ms: f64,
     /// Tree queries run.
     pub iterations: u64,
+    /// Driver parameter `v0`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub v0_mean: f64,
+    /// Driver parameter `v0`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub v0_q05: f64,
+    /// Driver parameter `v0`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub v0_q95: f64,
+    /// Driver parameter `v0`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub v0_true: f64,
+    /// Driver parameter `time_headway`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub time_headway_mean: f64,
+    /// Driver parameter `time_headway`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub time_headway_q05: f64,
+    /// Driver parameter `time_headway`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub time_headway_q95: f64,
+    /// Driver parameter `time_headway`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub time_headway_true: f64,
+    /// Driver parameter `a_max`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub a_max_mean: f64,
+    /// Driver parameter `a_max`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub a_max_q05: f64,
+    /// Driver parameter `a_max`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub a_max_q95: f64,
+    /// Driver parameter `a_max`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub a_max_true: f64,
+    /// Driver parameter `b_comf`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub b_comf_mean: f64,
+    /// Driver parameter `b_comf`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub b_comf_q05: f64,
+    /// Driver parameter `b_comf`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub b_comf_q95: f64,
+    /// Driver parameter `b_comf`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub b_comf_true: f64,
+    /// Driver parameter `onset_gap`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub onset_gap_mean: f64,
+    /// Driver parameter `onset_gap`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub onset_gap_q05: f64,
+    /// Driver parameter `onset_gap`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub onset_gap_q95: f64,
+    /// Driver parameter `onset_gap`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub onset_gap_true: f64,
+    /// Driver parameter `strength`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub strength_mean: f64,
+    /// Driver parameter `strength`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub strength_q05: f64,
+    /// Driver parameter `strength`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub strength_q95: f64,
+    /// Driver parameter `strength`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub strength_true: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 impl TraceRow {
     /// The row of a step that started in `snap`, observed `obs` and decided `d`.
     pub fn new(snap: &Snapshot, obs: &MergeObs, d: &Decision) -> Self {
+        let drv = d.driver.unwrap_or_default();
         let (c_mean, c_q05, c_q95) = match d.estimate {
             Some(e) => (e.mean, e.q05, e.q95),
             None => (f64::NAN, f64::NAN, f64::NAN),
@@ -150,6 +230,30 @@ impl TraceRow {
             c_q95,
             plan_ms: d.plan_ms,
             iterations: d.iterations,
+            v0_mean: drv.mean[0],
+            v0_q05: drv.q05[0],
+            v0_q95: drv.q95[0],
+            v0_true: drv.truth[0],
+            time_headway_mean: drv.mean[1],
+            time_headway_q05: drv.q05[1],
+            time_headway_q95: drv.q95[1],
+            time_headway_true: drv.truth[1],
+            a_max_mean: drv.mean[2],
+            a_max_q05: drv.q05[2],
+            a_max_q95: drv.q95[2],
+            a_max_true: drv.truth[2],
+            b_comf_mean: drv.mean[3],
+            b_comf_q05: drv.q05[3],
+            b_comf_q95: drv.q95[3],
+            b_comf_true: drv.truth[3],
+            onset_gap_mean: drv.mean[4],
+            onset_gap_q05: drv.q05[4],
+            onset_gap_q95: drv.q95[4],
+            onset_gap_true: drv.truth[4],
+            strength_mean: drv.mean[5],
+            strength_q05: drv.q05[5],
+            strength_q95: drv.q95[5],
+            strength_true: drv.truth[5],
         }
     }
 

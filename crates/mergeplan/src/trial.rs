@@ -19,6 +19,7 @@
 //! ```
 
 use crate::config::{Config, ConfigError};
+use crate::driver::Theta;
 use crate::model::MergeObs;
 use crate::record::{EstimatePoint, StrategyName, TrialOutput, TrialRecord, TrialSpec};
 use crate::strategy::Agent;
@@ -90,7 +91,22 @@ pub fn run_trial(
         source,
     })?;
     let mut rng = TrialStreams::new(spec.seed).strategy;
-    let mut agent = Agent::new(cfg, spec.strategy, spec.c_true)?;
+    let truth = world.trailing_driver().idm;
+    let mut agent = Agent::with_truth(
+        cfg,
+        spec.strategy,
+        spec.c_true,
+        Some(Theta::nominal(&truth)),
+    )?;
+    // The world's driver is C-IDM: its onset and strength are infinite.
+    let truth = [
+        truth.v0,
+        truth.time_headway,
+        truth.a_max,
+        truth.b_comf,
+        f64::INFINITY,
+        f64::INFINITY,
+    ];
 
     let max_steps = (cfg.world.max_time / cfg.world.planner_dt).ceil() as usize + 1;
     let mut estimates = Vec::new();
@@ -102,13 +118,17 @@ pub fn run_trial(
         let obs_w = *world.observation();
         let obs = MergeObs::from(&obs_w);
         let time = obs_w.time;
-        let d = agent.act(&obs, &mut rng);
+        let mut d = agent.act(&obs, &mut rng);
+        if let Some(p) = d.driver.as_mut() {
+            p.truth = truth;
+        }
         if let Some(e) = d.estimate {
             estimates.push(EstimatePoint {
                 time,
                 mean: e.mean,
                 q05: e.q05,
                 q95: e.q95,
+                driver: d.driver,
             });
         }
         if spec.strategy != StrategyName::Sidm {

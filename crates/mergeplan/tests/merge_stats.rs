@@ -192,3 +192,74 @@ fn scenario_conflict_exists() {
         }
     }
 }
+
+/// A configuration shipped in `crates/mergeplan/configs/`.
+fn shipped(name: &str) -> Config {
+    let path = format!("{}/configs/{name}", env!("CARGO_MANIFEST_DIR"));
+    Config::from_toml_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Median and 99th percentile of `xs`.
+fn median_p99(xs: &mut [f64]) -> (f64, f64) {
+    xs.sort_by(f64::total_cmp);
+    let q = |p: f64| mergeplan::summary::quantile_sorted(xs, p).unwrap();
+    (q(0.5), q(0.99))
+}
+
+/// The cost of the joint model against today's, side by side, on the world of
+/// `configs/wide-drivers.toml`: `learned` trials with today's estimator (c only) and with the
+/// joint one (c and four driver parameters), `MERGE_SEEDS` (default 50, at most 20 used
+/// here) trials per c in {0, 1}, one thread. Per planning step: the planner's time (trace
+/// column `plan_ms`); per filter update: the time of replaying each trial's observations
+/// through a fresh estimator of the same configuration. Prints median and p99 of both.
+#[test]
+#[ignore]
+fn cost_of_the_joint_model_side_by_side() {
+    use mergeplan::driver::DriverPrior;
+    use mergeplan::estimator::Estimator;
+    use mergeplan::model::MergePomdp;
+    use rand::SeedableRng;
+    use std::time::Instant;
+    let n = seeds().min(20);
+    for (label, file) in [
+        ("today (c only)", "wide-drivers-today.toml"),
+        ("joint (c, v0, T, a_max, b_comf)", "wide-drivers.toml"),
+    ] {
+        let cfg = shipped(file);
+        let model = MergePomdp::for_filter(&cfg).unwrap();
+        let prior = DriverPrior::new(&cfg.driver, &cfg.scenario.trailing.idm);
+        let (mut plan_ms, mut update_us) = (Vec::new(), Vec::new());
+        for k in 0..n {
+            for c in [0.0, 1.0] {
+                let spec = TrialSpec {
+                    strategy: StrategyName::Learned,
+                    c_true: c,
+                    trial_id: k,
+                    seed: seed_of(k),
+                };
+                let rows = run_trial(&cfg, &spec, true).unwrap().trace.unwrap();
+                plan_ms.extend(rows.iter().map(|r| r.plan_ms));
+                let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(k);
+                let first = rows[0].observation();
+                let mut est =
+                    Estimator::with_driver(&cfg.filter, prior.clone(), &model, &first, &mut rng)
+                        .unwrap();
+                for t in 1..rows.len() {
+                    let o = rows[t].observation();
+                    let start = Instant::now();
+                    est.update(&model, rows[t - 1].jerk, &o, &mut rng);
+                    update_us.push(start.elapsed().as_secs_f64() * 1e6);
+                }
+            }
+        }
+        let (pm, pp) = median_p99(&mut plan_ms);
+        let (um, up) = median_p99(&mut update_us);
+        println!(
+            "{label}: planning step median {pm:.2} ms, p99 {pp:.2} ms over {} steps; \
+             filter update ({} particles) median {um:.0} us, p99 {up:.0} us over {} updates",
+            plan_ms.len(),
+            cfg.filter.particles,
+            update_us.len()
+        );
+    }
+}

@@ -163,6 +163,99 @@ impl Cidm {
     }
 }
 
+/// How a yielding driver gives way, beyond the C-IDM decision: when the reaction starts and
+/// how hard it may be. [`YieldShape::CIDM`] (both infinite) is the paper's C-IDM exactly.
+///
+/// - `onset_gap`: T reacts to the ego only while the bumper gap from T to the ego's
+///   projection, `s_E - s_T - length`, is below this (m). Real drivers give way once the
+///   merging car is a near neighbour, not 140 m out; infinite: from the first moment.
+/// - `strength`: the braking toward the ego's projection is bounded by `strength * b_comf`
+///   (the driver's own comfortable deceleration times this factor); infinite: unbounded
+///   (C-IDM, down to `-b_max`). The real leader's IDM is never bounded.
+///
+/// # Example
+/// ```
+/// use traffic::cidm::{Cidm, YieldShape};
+/// use traffic::idm::{IdmParams, Leader};
+/// let t = Cidm { idm: IdmParams::default(), c: 1.0 };
+/// let lead = Some(Leader { gap: 55.0, v: 25.0 });
+/// let args = (-181.25, 25.0, -140.0, 20.0, lead, 4.5);
+/// // The special case: C-IDM.
+/// assert_eq!(
+///     t.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &YieldShape::CIDM),
+///     t.accel(args.0, args.1, args.2, args.3, args.4, args.5)
+/// );
+/// // Braking bounded by one comfortable deceleration (2 m/s^2).
+/// let soft = YieldShape { onset_gap: f64::INFINITY, strength: 1.0 };
+/// assert_eq!(t.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &soft), -2.0);
+/// // The ego's projection is 36.75 m ahead: no reaction with a 30 m onset.
+/// let late = YieldShape { onset_gap: 30.0, strength: f64::INFINITY };
+/// assert_eq!(
+///     t.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &late),
+///     t.idm.accel(25.0, lead)
+/// );
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct YieldShape {
+    /// Largest bumper gap to the ego's projection at which T reacts, m (infinite: always).
+    pub onset_gap: f64,
+    /// Bound on the yielding deceleration as a multiple of `b_comf` (infinite: none).
+    pub strength: f64,
+}
+
+impl YieldShape {
+    /// The paper's C-IDM: no onset gate, no bound on the yielding deceleration.
+    pub const CIDM: YieldShape = YieldShape {
+        onset_gap: f64::INFINITY,
+        strength: f64::INFINITY,
+    };
+
+    /// True for [`YieldShape::CIDM`].
+    #[inline]
+    pub fn is_cidm(&self) -> bool {
+        self.onset_gap == f64::INFINITY && self.strength == f64::INFINITY
+    }
+}
+
+impl Default for YieldShape {
+    fn default() -> Self {
+        Self::CIDM
+    }
+}
+
+impl Cidm {
+    /// T's acceleration under the C-IDM decision with the yield reaction shaped by `shape`:
+    /// yield iff [`decide`] says so *and* the gap to the ego's projection is below
+    /// `shape.onset_gap`; the yielding term is `max(IDM toward the projection,
+    /// -strength * b_comf)`, then the minimum with the real leader's IDM as in
+    /// [`Cidm::accel`]. With [`YieldShape::CIDM`] this is [`Cidm::accel`] bit for bit
+    /// (`gap < inf` holds and `max(x, -inf) = x`).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn accel_shaped(
+        &self,
+        s_t: f64,
+        v_t: f64,
+        s_e: f64,
+        v_e: f64,
+        leader: Option<Leader>,
+        length: f64,
+        shape: &YieldShape,
+    ) -> f64 {
+        let base = self.idm.accel(v_t, leader);
+        let gap = s_e - s_t - length;
+        if self.decide(s_t, v_t, s_e, v_e).yields() && gap < shape.onset_gap {
+            let toward_ego = self
+                .idm
+                .accel(v_t, Some(Leader { gap, v: v_e }))
+                .max(-shape.strength * self.idm.b_comf);
+            base.min(toward_ego)
+        } else {
+            base
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -228,6 +321,68 @@ mod tests {
         );
         // T exactly at the merge point: TTM(T) = 0, ego cannot arrive before.
         assert!(!decide(1.0, -1.0, 30.0, 0.0, 25.0).yields());
+    }
+
+    #[test]
+    fn shaped_yield_special_case_onset_and_bound() {
+        let lead = Some(Leader { gap: 80.0, v: 25.0 });
+        for c in [0.0, 0.5, 0.97, 1.0] {
+            let d = Cidm {
+                idm: IdmParams::default(),
+                c,
+            };
+            for i in 0..40 {
+                let s_t = -200.0 + 4.0 * i as f64;
+                for s_e in [-150.0, -100.0, -60.0, -10.0, 3.0] {
+                    let a = d.accel(s_t, 25.0, s_e, 20.0, lead, 4.5);
+                    let b = d.accel_shaped(s_t, 25.0, s_e, 20.0, lead, 4.5, &YieldShape::CIDM);
+                    assert_eq!(a.to_bits(), b.to_bits(), "c {c} s_t {s_t} s_e {s_e}");
+                }
+            }
+        }
+        let d = Cidm {
+            idm: IdmParams::default(),
+            c: 1.0,
+        };
+        // Gap 36.75 m (see the test below): C-IDM brakes at the hand value -5.41 m/s^2.
+        let free = d.idm.accel(25.0, lead);
+        let hard = d.accel(-181.25, 25.0, -140.0, 20.0, lead, 4.5);
+        assert!(hard < -5.0);
+        let gate = |onset: f64| YieldShape {
+            onset_gap: onset,
+            strength: f64::INFINITY,
+        };
+        // Onset strictly above the gap reacts, at or below it does not.
+        assert_eq!(
+            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, lead, 4.5, &gate(36.76)),
+            hard
+        );
+        assert_eq!(
+            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, lead, 4.5, &gate(36.75)),
+            free
+        );
+        // Strength 0.5: at most 0.5 * b_comf = 1 m/s^2 of braking for the ego.
+        let half = YieldShape {
+            onset_gap: f64::INFINITY,
+            strength: 0.5,
+        };
+        assert_eq!(
+            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, lead, 4.5, &half),
+            -1.0
+        );
+        // The bound never softens the real leader: a tight leader still wins.
+        let tight = Some(Leader { gap: 5.0, v: 10.0 });
+        assert_eq!(
+            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, tight, 4.5, &half),
+            -8.0
+        );
+        // A mild yield above the bound is unchanged.
+        let far = d.accel(-181.25, 25.0, -100.0, 24.0, lead, 4.5);
+        assert!(far > -1.0 && far < free, "{far}");
+        assert_eq!(
+            d.accel_shaped(-181.25, 25.0, -100.0, 24.0, lead, 4.5, &half),
+            far
+        );
     }
 
     #[test]

@@ -323,6 +323,12 @@ impl ScenarioConfig {
 }
 
 /// Per-trial draw of T's driver parameters around the nominal ones.
+///
+/// Each parameter's scale range defaults to `[scale_min, scale_max]`; a parameter's own
+/// range (`v0_scale = [lo, hi]`, ...) replaces it for that parameter only, so wide draws of
+/// headway, acceleration and deceleration can keep the desired speed above the starting
+/// speed (a trial's lead car sits at T's equilibrium gap, which exists only below v0; the
+/// configuration check refuses ranges that could draw v0 at or below T's fastest start).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DriverVariation {
@@ -332,6 +338,18 @@ pub struct DriverVariation {
     pub scale_min: f64,
     /// Upper end of the scale factor.
     pub scale_max: f64,
+    /// v0's own scale range `[lo, hi]` (absent: `[scale_min, scale_max]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub v0_scale: Option<[f64; 2]>,
+    /// The time headway's own scale range.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_headway_scale: Option<[f64; 2]>,
+    /// a_max's own scale range.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub a_max_scale: Option<[f64; 2]>,
+    /// b_comf's own scale range.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub b_comf_scale: Option<[f64; 2]>,
 }
 
 impl Default for DriverVariation {
@@ -340,7 +358,27 @@ impl Default for DriverVariation {
             enabled: true,
             scale_min: 0.9,
             scale_max: 1.1,
+            v0_scale: None,
+            time_headway_scale: None,
+            a_max_scale: None,
+            b_comf_scale: None,
         }
+    }
+}
+
+impl DriverVariation {
+    /// The scale ranges of v0, T, a_max and b_comf, in the order they are drawn.
+    pub fn ranges(&self) -> [(&'static str, [f64; 2]); 4] {
+        let common = [self.scale_min, self.scale_max];
+        [
+            ("v0_scale", self.v0_scale.unwrap_or(common)),
+            (
+                "time_headway_scale",
+                self.time_headway_scale.unwrap_or(common),
+            ),
+            ("a_max_scale", self.a_max_scale.unwrap_or(common)),
+            ("b_comf_scale", self.b_comf_scale.unwrap_or(common)),
+        ]
     }
 }
 
@@ -580,6 +618,12 @@ impl WorldConfig {
             "world.driver_variation.scale_max",
             dv.scale_max,
         )?;
+        for (name, [lo, hi]) in dv.ranges() {
+            let field = format!("world.driver_variation.{name}");
+            check_in(&field, "0", lo, Interval::open_closed(0.0, 10.0))?;
+            check_in(&field, "1", hi, Interval::open_closed(0.0, 10.0))?;
+            check_order(&format!("{field}[0]"), lo, &format!("{field}[1]"), hi)?;
+        }
         self.trailing_noise
             .noise()
             .validate("world.trailing_noise")?;
@@ -730,6 +774,37 @@ impl TrafficConfig {
         self.scenario.validate()?;
         self.world.validate()?;
         self.reward.validate()?;
+        let dv = &self.world.driver_variation;
+        let t = &self.scenario.trailing;
+        if dv.enabled {
+            let ranges = dv.ranges();
+            let (v0_lo, b_hi) = (ranges[0].1[0], ranges[3].1[1]);
+            let fastest = t.speed + self.scenario.jitter.trailing_speed;
+            if self.scenario.lead.gap.is_none() && t.idm.v0 * v0_lo <= fastest {
+                return Err(TrafficConfigError::Inconsistent {
+                    field: "world.driver_variation.v0_scale".into(),
+                    value: v0_lo,
+                    reason: format!(
+                        "the lowest drawn v0 = {} x {} must exceed the trailing car's fastest \
+                         start {fastest} m/s (its lead car sits at the equilibrium gap, which \
+                         exists only below v0): raise v0_scale's lower end (or scale_min) or \
+                         set scenario.lead.gap",
+                        v0_lo, t.idm.v0
+                    ),
+                });
+            }
+            if t.idm.b_comf * b_hi > t.idm.b_max {
+                return Err(TrafficConfigError::Inconsistent {
+                    field: "world.driver_variation.b_comf_scale".into(),
+                    value: b_hi,
+                    reason: format!(
+                        "the highest drawn b_comf = {} x {} must not exceed \
+                         scenario.trailing.idm.b_max = {}",
+                        b_hi, t.idm.b_comf, t.idm.b_max
+                    ),
+                });
+            }
+        }
         if self.reward.d_safety != self.world.safety.d_safety {
             return Err(TrafficConfigError::Inconsistent {
                 field: "reward.d_safety".into(),
@@ -822,6 +897,18 @@ mod tests {
         assert_eq!(
             err_field("[world.driver_variation]\nscale_min = 1.2"),
             "world.driver_variation.scale_min"
+        );
+        // Wide draws that could put v0 below T's start are refused, one v0 range fixes it.
+        let wide = "[world.driver_variation]\nscale_min = 0.6\nscale_max = 1.4\n";
+        assert_eq!(err_field(wide), "world.driver_variation.v0_scale");
+        TrafficConfig::from_toml_str(&format!("{wide}v0_scale = [0.9, 1.4]")).unwrap();
+        assert_eq!(
+            err_field(&format!("{wide}v0_scale = [1.4, 0.9]")),
+            "world.driver_variation.v0_scale[0]"
+        );
+        assert_eq!(
+            err_field("[world.driver_variation]\nb_comf_scale = [1.0, 4.5]"),
+            "world.driver_variation.b_comf_scale"
         );
         assert_eq!(err_field("[reward]\ndiscount = 1.5"), "reward.discount");
         assert_eq!(err_field("[reward]\nd_safety = 10.0"), "reward.d_safety");

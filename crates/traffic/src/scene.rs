@@ -8,7 +8,7 @@
 //! vehicle ahead of T, i.e. L, or E once it has merged ahead of T), then point mass;
 //! L at constant speed; E by the explicit-Euler jerk step ([`crate::vehicle`]).
 
-use crate::cidm::{Cidm, Decision, decide};
+use crate::cidm::{Cidm, Decision, YieldShape, decide};
 use crate::config::ScenarioConfig;
 use crate::error::TrafficConfigError;
 use crate::idm::{IdmParams, Leader};
@@ -126,10 +126,55 @@ impl SceneModel {
         )
     }
 
+    /// T's acceleration with cooperation level `c`, T's IDM parameters `idm` (instead of the
+    /// model's) and the yield reaction `shape` ([`Cidm::accel_shaped`]). With
+    /// `idm == self.trailing_idm` and [`YieldShape::CIDM`] it equals
+    /// [`SceneModel::trailing_accel`] bit for bit.
+    #[inline]
+    pub fn trailing_accel_with(
+        &self,
+        sc: &Scene,
+        c: f64,
+        idm: &IdmParams,
+        shape: &YieldShape,
+    ) -> f64 {
+        Cidm { idm: *idm, c }.accel_shaped(
+            sc.trailing.s,
+            sc.trailing.v,
+            sc.ego.s,
+            sc.ego.v,
+            self.trailing_leader(sc),
+            self.length,
+            shape,
+        )
+    }
+
     /// One step of the point-mass model with jerk `jerk` over `dt`.
     #[inline]
     pub fn step(&self, sc: &Scene, c: f64, jerk: f64, dt: f64) -> Scene {
         let a_t = self.trailing_accel(sc, c);
+        self.step_given(sc, a_t, jerk, dt)
+    }
+
+    /// [`SceneModel::step`] with T driven by `idm` and `shape`
+    /// ([`SceneModel::trailing_accel_with`]): a driver whose parameters differ from the
+    /// model's nominal ones.
+    #[inline]
+    pub fn step_with(
+        &self,
+        sc: &Scene,
+        c: f64,
+        idm: &IdmParams,
+        shape: &YieldShape,
+        jerk: f64,
+        dt: f64,
+    ) -> Scene {
+        let a_t = self.trailing_accel_with(sc, c, idm, shape);
+        self.step_given(sc, a_t, jerk, dt)
+    }
+
+    #[inline(always)]
+    fn step_given(&self, sc: &Scene, a_t: f64, jerk: f64, dt: f64) -> Scene {
         Scene {
             ego: ego_jerk_step(sc.ego, jerk, dt, &self.limits),
             trailing: point_mass_step(sc.trailing, a_t, dt),
@@ -253,6 +298,42 @@ mod tests {
                     a: 0.5 - 0.3 * dt
                 }
             );
+        }
+    }
+
+    #[test]
+    fn step_with_nominal_driver_is_step() {
+        let m = model();
+        let idm = m.trailing_idm;
+        for i in 0..30 {
+            for k in 0..30 {
+                let sc = Scene {
+                    ego: Lon {
+                        s: -150.0 + 5.0 * i as f64,
+                        v: 18.0 + 0.1 * k as f64,
+                        a: 0.3,
+                    },
+                    trailing: Lon {
+                        s: -190.0 + 6.0 * k as f64,
+                        v: 25.0,
+                        a: 0.0,
+                    },
+                    lead: Lon {
+                        s: -120.0 + 6.0 * k as f64,
+                        v: 25.0,
+                        a: 0.0,
+                    },
+                };
+                for c in [0.0, 0.4, 1.0] {
+                    let a = m.step(&sc, c, 0.3, 0.2);
+                    let b = m.step_with(&sc, c, &idm, &YieldShape::CIDM, 0.3, 0.2);
+                    assert_eq!(a, b);
+                    // A different driver changes T only.
+                    let soft = IdmParams { b_comf: 1.0, ..idm };
+                    let d = m.step_with(&sc, c, &soft, &YieldShape::CIDM, 0.3, 0.2);
+                    assert_eq!((d.ego, d.lead), (a.ego, a.lead));
+                }
+            }
         }
     }
 }

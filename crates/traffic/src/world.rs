@@ -61,8 +61,9 @@ pub struct StepResult {
     pub termination: Option<Termination>,
 }
 
-/// Draws T's per-trial IDM parameters: v0, T, a_max and b each times
-/// `U(scale_min, scale_max)` (four draws, in that order) when enabled.
+/// Draws T's per-trial IDM parameters: v0, T, a_max and b each times a uniform scale factor
+/// on its range ([`crate::config::DriverVariation::ranges`]; four draws, in that order) when
+/// enabled.
 pub fn draw_trailing_idm<R: Rng + ?Sized>(
     nominal: &IdmParams,
     world: &WorldConfig,
@@ -72,12 +73,13 @@ pub fn draw_trailing_idm<R: Rng + ?Sized>(
     if !dv.enabled {
         return *nominal;
     }
-    let mut scale = || dv.scale_min + (dv.scale_max - dv.scale_min) * rng.random::<f64>();
+    let [v0, th, am, bc] = dv.ranges().map(|r| r.1);
+    let mut scale = |[lo, hi]: [f64; 2]| lo + (hi - lo) * rng.random::<f64>();
     IdmParams {
-        v0: nominal.v0 * scale(),
-        time_headway: nominal.time_headway * scale(),
-        a_max: nominal.a_max * scale(),
-        b_comf: nominal.b_comf * scale(),
+        v0: nominal.v0 * scale(v0),
+        time_headway: nominal.time_headway * scale(th),
+        a_max: nominal.a_max * scale(am),
+        b_comf: nominal.b_comf * scale(bc),
         ..*nominal
     }
 }

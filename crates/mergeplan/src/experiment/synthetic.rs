@@ -16,7 +16,7 @@ pub const DRY_RUN_KEY: &str = "dry_run";
 /// the spec (shaped after the paper: `fixed1` and `sidm` brake hard against c = 0, `learned`
 /// returns an estimation trace that converges towards the true c).
 pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::Infallible> {
-    let strategy_index = StrategyName::ALL
+    let strategy_index = StrategyName::EVERY
         .iter()
         .position(|s| *s == spec.strategy)
         .unwrap_or(0) as u64;
@@ -58,6 +58,7 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
                     mean: mean.clamp(0.0, 1.0),
                     q05: (mean - half).clamp(0.0, 1.0),
                     q95: (mean + half).clamp(0.0, 1.0),
+                    driver: None,
                 }
             })
             .collect()

@@ -4,7 +4,7 @@
 use mergeplan::experiment::{ExperimentError, StudyOptions, run_study, synthetic_trial};
 use mergeplan::plan::ExperimentConfig;
 use mergeplan::plot::{Metric, PlotError, distributions, estimation_single, register_fonts};
-use mergeplan::record::EstimatePoint;
+use mergeplan::record::{DriverPoint, EstimatePoint};
 use plotters::style::{FontDesc, FontFamily, FontStyle};
 use std::fs;
 
@@ -46,6 +46,7 @@ fn single_estimation_plot_writes_png_and_svg() {
                 mean: m,
                 q05: m - 0.1,
                 q95: (m + 0.1).min(1.0),
+                driver: None,
             }
         })
         .collect();
@@ -60,6 +61,31 @@ fn single_estimation_plot_writes_png_and_svg() {
         estimation_single(&stem, &[], 1.0),
         Err(PlotError::NoData(_))
     ));
+    // Three learned driver parameters: two rows of panels below c, each titled by its name.
+    let learned: Vec<EstimatePoint> = pts
+        .iter()
+        .map(|p| {
+            let mut d = DriverPoint::default();
+            for (i, v) in [(1usize, 1.5), (2, 0.8), (3, 2.0)] {
+                d.mean[i] = v + 0.01 * p.time;
+                d.q05[i] = v - 0.2;
+                d.q95[i] = v + 0.3;
+                d.truth[i] = v + 0.1;
+            }
+            EstimatePoint {
+                driver: Some(d),
+                ..*p
+            }
+        })
+        .collect();
+    estimation_single(&stem, &learned, 1.0).unwrap();
+    let png = fs::read(stem.with_extension("png")).unwrap();
+    assert_eq!(png_size(&png), (900, 480 + 2 * 300));
+    let svg = fs::read_to_string(stem.with_extension("svg")).unwrap();
+    for text in ["time_headway", "a_max", "b_comf"] {
+        assert!(svg.contains(text), "svg lacks {text}");
+    }
+    assert!(!svg.contains("onset_gap"));
     assert!(matches!(
         distributions(&dir.join("d"), Metric::MinTtc, &[], &[]),
         Err(PlotError::NoData(_))

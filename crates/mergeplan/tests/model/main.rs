@@ -3,5 +3,6 @@
 //! binary for the group: linking one binary instead of one per file.
 
 mod filter;
+mod joint;
 mod pomdp;
 mod trial;

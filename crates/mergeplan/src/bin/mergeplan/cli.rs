@@ -38,12 +38,32 @@ pub enum Command {
     Report(ReportArgs),
     /// Print the full default configuration, commented, ready to edit.
     Config,
+    /// The estimation benchmark of an experiment directory: the AUC between cooperative and
+    /// non-cooperative drivers, the 90 % band's coverage of the true c and the errors of the
+    /// learned driver parameters, at fixed times and when the ego reaches the merge point.
+    Estimation(EstimationArgs),
+}
+
+/// Arguments of `mergeplan estimation`.
+#[derive(Args, Debug, Clone)]
+pub struct EstimationArgs {
+    /// Experiment directory (from `experiment` or `merge`).
+    pub dir: PathBuf,
+    /// The strategy whose estimates are evaluated.
+    #[arg(long, default_value = "learned")]
+    pub strategy: StrategyName,
+    /// Times (s) at which to read the estimates, besides the merge point.
+    #[arg(long, value_delimiter = ',', default_values_t = [2.0, 4.0, 6.0])]
+    pub at: Vec<f64>,
+    /// Print JSON instead of Markdown.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `mergeplan run`.
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
-    /// Strategy: learned, fixed0, fixed1, oracle or sidm.
+    /// Strategy: learned, fixed0, fixed1, oracle, sidm or oracle_full.
     #[arg(long)]
     pub strategy: StrategyName,
     /// True cooperation level of the trailing driver, in [0, 1].

@@ -1,6 +1,6 @@
 //! The commands: each loads what it needs, calls the library and prints what it did.
 
-use crate::cli::{ExperimentArgs, MergeArgs, ReportArgs, RunArgs};
+use crate::cli::{EstimationArgs, ExperimentArgs, MergeArgs, ReportArgs, RunArgs};
 use crate::error::CliError;
 use anyhow::Context;
 use mergeplan::config::Config;
@@ -193,6 +193,25 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
     println!("wrote {}", args.dir.join(SUMMARY_MD).display());
     for p in plots {
         println!("wrote {}.{{png,svg}}", p.display());
+    }
+    Ok(())
+}
+
+/// `mergeplan estimation`: the estimation benchmark of a directory, on stdout.
+pub fn estimation(args: &EstimationArgs) -> Result<(), CliError> {
+    if let Some(t) = args.at.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+        return Err(CliError::usage(anyhow::anyhow!(
+            "--at = {t} is out of range; allowed: finite times >= 0 s"
+        )));
+    }
+    let r = mergeplan::report::estimation_dir(&args.dir, args.strategy, &args.at)?;
+    if args.json {
+        let json = serde_json::to_string_pretty(&r)
+            .context("writing JSON")
+            .map_err(CliError::runtime)?;
+        println!("{json}");
+    } else {
+        print!("{}", mergeplan::estimation::render_markdown(&r));
     }
     Ok(())
 }

@@ -177,7 +177,11 @@ pub fn step_numbers(data: &[u8]) {
     let full = small_config(kind);
     let model = MergePomdp::for_planner(&full).expect("the default model builds");
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(u64::from(selector));
-    let state = MergeState { scene, c };
+    let state = MergeState {
+        scene,
+        c,
+        theta: model.nominal_theta,
+    };
     let step = model.step(&state, &jerk, &mut rng);
     let o = obs(&mut n);
     let lik = model.obs_likelihood(&state, &jerk, &step.state, &o);

@@ -1,0 +1,478 @@
+//! The estimation benchmark: how well one strategy's estimates (its `estimates.csv` rows)
+//! tell cooperative from non-cooperative drivers and how close its learned driver parameters
+//! come to the truth, at fixed times and when the ego reaches the merge point
+//! ([`evaluate`], rendered by [`render_markdown`]; `mergeplan estimation DIR`). A pure
+//! function of the trial records and the estimation rows.
+//!
+//! Per instant ("at t" = the last estimate at or before t, in trials whose trace reaches t;
+//! "at merge" = the last estimate at or before the trial's time to merge, or its last
+//! estimate when the ego never reached the merge point):
+//!
+//! - the AUC between the estimates of c of the cooperative (true c > 1/2) and the
+//!   non-cooperative (true c < 1/2) trials: the Mann-Whitney probability that a cooperative
+//!   trial's estimate is above a non-cooperative one's, ties counting one half, with Hanley
+//!   and McNeil's (1982) 95 % interval (clipped to [0, 1]; it collapses to a point at AUC 1);
+//! - the two groups' median estimates;
+//! - the coverage of the true c by the 90 % band (`q05 <= c <= q95`) over all trials, with
+//!   its Wilson 95 % interval;
+//! - per learned driver parameter (where the row has both an estimate and the truth): the
+//!   mean error `mean - truth` and the mean absolute and relative absolute error, each with
+//!   a normal 95 % interval of the mean, and the band's coverage of the truth.
+//!
+//! ```
+//! use mergeplan::estimation::{auc, auc_interval};
+//! // 3 x 2 pairs: (0.9 > 0.2), (0.9 > 0.5), (0.5 = 0.5) counts 1/2, (0.4 > 0.2), (0.4 < 0.5).
+//! let a = auc(&[0.9, 0.5, 0.4], &[0.2, 0.5]);
+//! assert!((a - 4.5 / 6.0).abs() < 1e-12);
+//! let (lo, hi) = auc_interval(1.0, 10, 10);
+//! assert_eq!((lo, hi), (1.0, 1.0));
+//! ```
+
+use crate::record::{DRIVER_PARAM_NAMES, EstimatePoint, EstimateRow, StrategyName, TrialRecord};
+use crate::summary::{Z95, quantile_sorted, wilson_interval};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+/// Slack for comparing an estimate's time with a requested time (planner steps are 0.2 s).
+const TIME_EPS: f64 = 1e-9;
+
+/// The Mann-Whitney AUC: the probability that an element of `pos` exceeds one of `neg`,
+/// ties counting one half. NaN when either is empty.
+pub fn auc(pos: &[f64], neg: &[f64]) -> f64 {
+    if pos.is_empty() || neg.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = 0.0;
+    for &p in pos {
+        for &n in neg {
+            s += if p > n {
+                1.0
+            } else if p == n {
+                0.5
+            } else {
+                0.0
+            };
+        }
+    }
+    s / (pos.len() * neg.len()) as f64
+}
+
+/// Hanley and McNeil's (1982) 95 % interval of an AUC `a` from `n_pos` and `n_neg`
+/// observations: `a +- 1.96 se`, `se^2 = (a (1 - a) + (n_pos - 1) (Q1 - a^2) + (n_neg - 1)
+/// (Q2 - a^2)) / (n_pos n_neg)`, `Q1 = a / (2 - a)`, `Q2 = 2 a^2 / (1 + a)`, clipped to
+/// [0, 1].
+pub fn auc_interval(a: f64, n_pos: usize, n_neg: usize) -> (f64, f64) {
+    if n_pos == 0 || n_neg == 0 || a.is_nan() {
+        return (f64::NAN, f64::NAN);
+    }
+    let (n1, n2) = (n_pos as f64, n_neg as f64);
+    let q1 = a / (2.0 - a);
+    let q2 = 2.0 * a * a / (1.0 + a);
+    let var = (a * (1.0 - a) + (n1 - 1.0) * (q1 - a * a) + (n2 - 1.0) * (q2 - a * a)) / (n1 * n2);
+    let se = var.max(0.0).sqrt();
+    ((a - Z95 * se).max(0.0), (a + Z95 * se).min(1.0))
+}
+
+/// Mean of `xs` and the half-width of its normal 95 % interval (`1.96 s / sqrt(n)`, NaN for
+/// fewer than two values).
+pub fn mean_ci(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let m = xs.iter().sum::<f64>() / n;
+    if xs.len() < 2 {
+        return (m, f64::NAN);
+    }
+    let var = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0);
+    (m, Z95 * (var / n).sqrt())
+}
+
+/// A mean with the half-width of its 95 % interval.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct MeanCi {
+    /// The mean.
+    pub mean: f64,
+    /// Half-width of the 95 % interval.
+    pub half: f64,
+}
+
+impl MeanCi {
+    fn of(xs: &[f64]) -> Self {
+        let (mean, half) = mean_ci(xs);
+        MeanCi { mean, half }
+    }
+}
+
+/// A count with its Wilson 95 % interval.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Rate {
+    /// Successes.
+    pub k: u64,
+    /// Trials.
+    pub n: u64,
+    /// Wilson 95 % interval of `k / n`.
+    pub ci95: [f64; 2],
+}
+
+impl Rate {
+    fn of(k: u64, n: u64) -> Self {
+        let (lo, hi) = wilson_interval(k, n, Z95);
+        Rate {
+            k,
+            n,
+            ci95: [lo, hi],
+        }
+    }
+
+    /// `k / n` (NaN for `n = 0`).
+    pub fn value(&self) -> f64 {
+        self.k as f64 / self.n as f64
+    }
+}
+
+/// The figures of one learned driver parameter at one instant.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ParamFigures {
+    /// The parameter's name ([`DRIVER_PARAM_NAMES`]).
+    pub name: &'static str,
+    /// Trials with an estimate and a known truth.
+    pub n: usize,
+    /// Mean of `estimate - truth`.
+    pub error: MeanCi,
+    /// Mean of `|estimate - truth|`.
+    pub abs_error: MeanCi,
+    /// Mean of `|estimate - truth| / truth`.
+    pub rel_abs_error: MeanCi,
+    /// The 90 % band's coverage of the truth.
+    pub coverage: Rate,
+}
+
+/// The figures at one instant.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct InstantFigures {
+    /// `t = 2.0 s` or `merge`.
+    pub when: String,
+    /// Cooperative trials (true c > 1/2) with an estimate at this instant.
+    pub n_coop: usize,
+    /// Non-cooperative trials (true c < 1/2).
+    pub n_non: usize,
+    /// AUC of the estimate of c between the two groups.
+    pub auc: f64,
+    /// Hanley-McNeil 95 % interval of the AUC.
+    pub auc_ci95: [f64; 2],
+    /// Median estimate of the cooperative trials.
+    pub median_coop: f64,
+    /// Median estimate of the non-cooperative trials.
+    pub median_non: f64,
+    /// The 90 % band's coverage of the true c, over all trials with an estimate.
+    pub coverage: Rate,
+    /// The learned driver parameters.
+    pub params: Vec<ParamFigures>,
+}
+
+/// The benchmark of one strategy of an experiment.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EstimationReport {
+    /// The strategy evaluated.
+    pub strategy: StrategyName,
+    /// Trials with an estimation trace.
+    pub trials: usize,
+    /// Of those, trials whose ego never reached the merge point ("at merge" is their last
+    /// estimate).
+    pub not_merged: usize,
+    /// One entry per requested time, then `merge`.
+    pub instants: Vec<InstantFigures>,
+}
+
+fn median(xs: &[f64]) -> f64 {
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    quantile_sorted(&v, 0.5).unwrap_or(f64::NAN)
+}
+
+/// The last point at or before `t` of a time-ordered trace.
+fn at_time(points: &[EstimatePoint], t: f64) -> Option<&EstimatePoint> {
+    points.iter().rev().find(|p| p.time <= t + TIME_EPS)
+}
+
+fn instant(when: String, picked: &[(f64, EstimatePoint)]) -> InstantFigures {
+    let coop: Vec<f64> = picked
+        .iter()
+        .filter(|(c, _)| *c > 0.5)
+        .map(|(_, p)| p.mean)
+        .collect();
+    let non: Vec<f64> = picked
+        .iter()
+        .filter(|(c, _)| *c < 0.5)
+        .map(|(_, p)| p.mean)
+        .collect();
+    let a = auc(&coop, &non);
+    let (lo, hi) = auc_interval(a, coop.len(), non.len());
+    let covered = picked
+        .iter()
+        .filter(|(c, p)| p.q05 <= *c && *c <= p.q95)
+        .count() as u64;
+    let mut params = Vec::new();
+    for (i, name) in DRIVER_PARAM_NAMES.iter().enumerate() {
+        let (mut err, mut abs, mut rel, mut cov) = (Vec::new(), Vec::new(), Vec::new(), 0u64);
+        for (_, p) in picked {
+            let Some(d) = p.driver else { continue };
+            let (m, truth) = (d.mean[i], d.truth[i]);
+            if !m.is_finite() || !truth.is_finite() {
+                continue;
+            }
+            err.push(m - truth);
+            abs.push((m - truth).abs());
+            rel.push((m - truth).abs() / truth.abs());
+            cov += u64::from(d.q05[i] <= truth && truth <= d.q95[i]);
+        }
+        if !err.is_empty() {
+            params.push(ParamFigures {
+                name,
+                n: err.len(),
+                error: MeanCi::of(&err),
+                abs_error: MeanCi::of(&abs),
+                rel_abs_error: MeanCi::of(&rel),
+                coverage: Rate::of(cov, err.len() as u64),
+            });
+        }
+    }
+    InstantFigures {
+        when,
+        n_coop: coop.len(),
+        n_non: non.len(),
+        auc: a,
+        auc_ci95: [lo, hi],
+        median_coop: median(&coop),
+        median_non: median(&non),
+        coverage: Rate::of(covered, picked.len() as u64),
+        params,
+    }
+}
+
+/// The benchmark of `strategy` over `records` and their estimation `rows` at `times` (s) and
+/// at the merge point. Rows of other strategies are ignored; a trial without a record is
+/// skipped.
+pub fn evaluate(
+    records: &[TrialRecord],
+    rows: &[EstimateRow],
+    strategy: StrategyName,
+    times: &[f64],
+) -> EstimationReport {
+    let merge: BTreeMap<u64, (f64, Option<f64>)> = records
+        .iter()
+        .filter(|r| r.strategy == strategy)
+        .map(|r| (r.trial_id, (r.c_true, r.time_to_merge)))
+        .collect();
+    let mut traces: BTreeMap<u64, Vec<EstimatePoint>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.strategy == strategy) {
+        if merge.contains_key(&r.trial_id) {
+            traces.entry(r.trial_id).or_default().push(r.point());
+        }
+    }
+    for t in traces.values_mut() {
+        t.sort_by(|a, b| a.time.total_cmp(&b.time));
+    }
+    let mut instants = Vec::new();
+    for &t in times {
+        let picked: Vec<(f64, EstimatePoint)> = traces
+            .iter()
+            .filter(|(_, pts)| pts.last().is_some_and(|p| p.time >= t - TIME_EPS))
+            .filter_map(|(id, pts)| at_time(pts, t).map(|p| (merge[id].0, *p)))
+            .collect();
+        instants.push(instant(format!("t = {t:.1} s"), &picked));
+    }
+    let mut not_merged = 0;
+    let picked: Vec<(f64, EstimatePoint)> = traces
+        .iter()
+        .filter_map(|(id, pts)| {
+            let (c, ttm) = merge[id];
+            let p = match ttm {
+                Some(t) => at_time(pts, t),
+                None => {
+                    not_merged += 1;
+                    pts.last()
+                }
+            };
+            p.map(|p| (c, *p))
+        })
+        .collect();
+    instants.push(instant("merge".into(), &picked));
+    EstimationReport {
+        strategy,
+        trials: traces.len(),
+        not_merged,
+        instants,
+    }
+}
+
+/// The report as Markdown: one table for c, one for the driver parameters.
+pub fn render_markdown(r: &EstimationReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Estimation: {} ({} trials, {} never reached the merge point)\n",
+        r.strategy, r.trials, r.not_merged
+    );
+    let _ = writeln!(
+        s,
+        "| when | n (c=1 / c=0) | AUC [95 %] | median c est. (c=1 / c=0) | 90 % band covers c [95 %] |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    for i in &r.instants {
+        let _ = writeln!(
+            s,
+            "| {} | {} / {} | {:.3} [{:.3}, {:.3}] | {:.3} / {:.3} | {:.1} % [{:.1}, {:.1}] ({}/{}) |",
+            i.when,
+            i.n_coop,
+            i.n_non,
+            i.auc,
+            i.auc_ci95[0],
+            i.auc_ci95[1],
+            i.median_coop,
+            i.median_non,
+            100.0 * i.coverage.value(),
+            100.0 * i.coverage.ci95[0],
+            100.0 * i.coverage.ci95[1],
+            i.coverage.k,
+            i.coverage.n
+        );
+    }
+    if r.instants.iter().any(|i| !i.params.is_empty()) {
+        let _ = writeln!(
+            s,
+            "\n| when | parameter | n | mean error +- 95 % | mean abs. error +- 95 % | mean rel. abs. error +- 95 % | 90 % band covers truth [95 %] |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        for i in &r.instants {
+            for p in &i.params {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {:.3} +- {:.3} | {:.3} +- {:.3} | {:.1} % +- {:.1} | {:.1} % [{:.1}, {:.1}] |",
+                    i.when,
+                    p.name,
+                    p.n,
+                    p.error.mean,
+                    p.error.half,
+                    p.abs_error.mean,
+                    p.abs_error.half,
+                    100.0 * p.rel_abs_error.mean,
+                    100.0 * p.rel_abs_error.half,
+                    100.0 * p.coverage.value(),
+                    100.0 * p.coverage.ci95[0],
+                    100.0 * p.coverage.ci95[1],
+                );
+            }
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{DriverPoint, TrialOutput};
+
+    /// Hanley and McNeil's standard error by hand for A = 0.8 with 50 and 50 cases:
+    /// Q1 = 0.8 / 1.2 = 0.6667, Q2 = 1.28 / 1.8 = 0.7111, se^2 = (0.16 + 49 x 0.02667 +
+    /// 49 x 0.07111) / 2500 = 0.001981, se = 0.0445.
+    #[test]
+    fn hanley_mcneil_against_hand_calculation() {
+        let a = 0.8f64;
+        let (q1, q2) = (a / (2.0 - a), 2.0 * a * a / (1.0 + a));
+        let hand = ((a * (1.0 - a) + 49.0 * (q1 - a * a) + 49.0 * (q2 - a * a)) / 2500.0).sqrt();
+        assert!((hand - 0.0445).abs() < 1e-4, "{hand}");
+        let (lo, hi) = auc_interval(a, 50, 50);
+        assert!((lo - (a - 1.959_964 * hand)).abs() < 1e-5);
+        assert!((hi - (a + 1.959_964 * hand)).abs() < 1e-5);
+        assert!(auc(&[], &[1.0]).is_nan());
+        assert_eq!(auc(&[1.0, 2.0], &[0.0]), 1.0);
+        assert_eq!(auc(&[0.0], &[1.0, 2.0]), 0.0);
+    }
+
+    fn record(trial_id: u64, c: f64, ttm: Option<f64>) -> TrialRecord {
+        TrialRecord {
+            strategy: StrategyName::Learned,
+            c_true: c,
+            trial_id,
+            seed: trial_id,
+            hard_brake: false,
+            hard_brake_time: None,
+            collision: false,
+            min_ttc: f64::INFINITY,
+            time_to_merge: ttm,
+            discounted_return: 0.0,
+            undiscounted_return: 0.0,
+            max_abs_accel: 0.0,
+            max_abs_jerk: 0.0,
+            final_c_estimate: None,
+            plan_ms_median: 0.0,
+            plan_ms_max: 0.0,
+            iterations_mean: 0.0,
+            steps: 0,
+        }
+    }
+
+    /// Four trials by hand: estimates linear in time, picked at t = 1 and at merge; one
+    /// cooperative trial never merges (its last estimate counts).
+    #[test]
+    fn picks_instants_and_counts_by_hand() {
+        let mk = |id: u64, c: f64, ttm: Option<f64>, slope: f64| {
+            let estimates = (0..=10)
+                .map(|k| {
+                    let t = 0.5 * k as f64;
+                    let mean = 0.5 + slope * t;
+                    let mut d = DriverPoint::default();
+                    d.mean[1] = 1.5 + 0.1 * t;
+                    d.q05[1] = 1.0;
+                    d.q95[1] = 2.0;
+                    d.truth[1] = 1.7;
+                    EstimatePoint {
+                        time: t,
+                        mean,
+                        q05: mean - 0.2,
+                        q95: mean + 0.2,
+                        driver: Some(d),
+                    }
+                })
+                .collect();
+            TrialOutput {
+                record: record(id, c, ttm),
+                estimates,
+            }
+        };
+        let outs = [
+            // Slopes of few binary digits, so that the tie below is exact.
+            mk(0, 1.0, Some(4.0), 0.125),       // at merge 1.0: covers 1
+            mk(1, 1.0, None, 0.015_625),        // last (t = 5) 0.578125: does not cover
+            mk(2, 0.0, Some(3.0), -0.125),      // at merge 0.125: covers 0
+            mk(3, 0.0, Some(2.2), 0.039_062_5), // at t = 2.0: 0.578125: does not cover
+        ];
+        let records: Vec<TrialRecord> = outs.iter().map(|o| o.record.clone()).collect();
+        let rows: Vec<EstimateRow> = outs.iter().flat_map(|o| o.estimate_rows()).collect();
+        let r = evaluate(&records, &rows, StrategyName::Learned, &[1.0, 9.0]);
+        assert_eq!((r.trials, r.not_merged), (4, 1));
+        // t = 1: coop 0.625, 0.515625; non 0.375, 0.5390625: 0.625 > both, 0.515625 > 0.375
+        // only: 3/4.
+        let i = &r.instants[0];
+        assert_eq!((i.n_coop, i.n_non), (2, 2));
+        assert!((i.auc - 0.75).abs() < 1e-12);
+        assert_eq!(i.median_coop, 0.570_312_5);
+        // No trace reaches t = 9.
+        assert_eq!(r.instants[1].coverage.n, 0);
+        let m = &r.instants[2];
+        assert_eq!(m.when, "merge");
+        assert_eq!((m.coverage.k, m.coverage.n), (2, 4));
+        // Merge: coop 1, 0.578125; non 0.125, 0.578125: 1 > both, 0.578125 > 0.125 and a
+        // tie: 3.5/4.
+        assert!((m.auc - 0.875).abs() < 1e-12);
+        // Headway at merge: 1.9, 2.0, 1.8, 1.7 against 1.7; all bands [1, 2] cover 1.7.
+        let p = &m.params[0];
+        assert_eq!((p.name, p.n), ("time_headway", 4));
+        assert!((p.error.mean - 0.15).abs() < 1e-12);
+        assert!((p.rel_abs_error.mean - 0.15 / 1.7).abs() < 1e-12);
+        assert_eq!(p.coverage.k, 4);
+        let md = render_markdown(&r);
+        assert!(md.contains("| merge | 2 / 2 | 0.875"), "{md}");
+        assert!(md.contains("time_headway"));
+    }
+}
