@@ -19,6 +19,7 @@
 //! store: record                             # the results directory: files, formats, lock
 //! summary: plan record                      # the aggregate of trial records
 //! plot: plan record summary                 # images of records and aggregates
+//! replay: plot                              # replays of vehicles per frame (GIF, HTML)
 //! report: plan plot record store summary    # a directory's summary files and plots
 //! experiment: plan record report store summary  # the runner (run, synthetic)
 //! shards: plan record report store summary  # combining shard directories
@@ -28,10 +29,13 @@
 //! strategy: config estimator model record   # the five strategies
 //! trace: model strategy                     # the per-step trace of one trial
 //! trial: config model record strategy trace # one trial end to end
+//! playback: config plan plot record replay store trace trial  # a trial's replay files
 //! ```
 //!
 //! The rules behind the table:
 //!
+//! - [`replay`] draws plain data (lanes, vehicles per frame) and knows no world or trial, so
+//!   any world that lists its vehicles can be replayed; [`playback`] turns a trial into one.
 //! - [`record`] is a leaf: data only, no behaviour beyond parsing names.
 //! - [`store`] is the only module that knows the results directory's file names and formats
 //!   and its lock; it knows nothing of the plan, the runner or the report.
@@ -51,8 +55,10 @@ pub mod estimator;
 pub mod experiment;
 pub mod model;
 pub mod plan;
+pub mod playback;
 pub mod plot;
 pub mod record;
+pub mod replay;
 pub mod report;
 pub mod shards;
 pub mod store;

@@ -138,21 +138,165 @@ macro_rules! render_both {
     }};
 }
 
-/// One estimation panel: mean line, shaded 90 % band, true c as a red line.
+/// Moments of one trial marked on its plots (vertical lines, named in the legend).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TrialMarks {
+    /// When the ego reached the merge point, s.
+    pub merge_time: Option<f64>,
+    /// When the first hard brake happened, s.
+    pub hard_brake_time: Option<f64>,
+}
+
+const MERGE_MARK: RGBColor = RGBColor(40, 40, 40);
+const BRAKE_MARK: RGBColor = RGBColor(148, 103, 189);
+
+/// One legend entry drawn by [`draw_legend_row`]: its swatch and its text.
+enum Swatch {
+    Line(RGBColor, u32),
+    Dashed(RGBColor, u32),
+    Box(RGBAColor),
+}
+
+/// A legend as one row of entries in `area` (above a chart, so it never covers a curve).
+fn draw_legend_row<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(Swatch, String)],
+    x0: i32,
+) -> DrawResult {
+    let y = area.dim_in_pixel().1 as i32 / 2;
+    let mut x = x0;
+    let font = (FONT, 15)
+        .into_font()
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    for (swatch, text) in entries {
+        match swatch {
+            Swatch::Line(c, w) => area
+                .draw(&PathElement::new(
+                    vec![(x, y), (x + 24, y)],
+                    c.stroke_width(*w),
+                ))
+                .map_err(de)?,
+            Swatch::Dashed(c, w) => {
+                for k in 0..3 {
+                    let a = x + 9 * k;
+                    area.draw(&PathElement::new(
+                        vec![(a, y), (a + 5, y)],
+                        c.stroke_width(*w),
+                    ))
+                    .map_err(de)?;
+                }
+            }
+            Swatch::Box(c) => area
+                .draw(&Rectangle::new([(x, y - 6), (x + 24, y + 6)], c.filled()))
+                .map_err(de)?,
+        }
+        area.draw(&Text::new(text.clone(), (x + 30, y), font.clone()))
+            .map_err(de)?;
+        let (w, _) = area.estimate_text_size(text, &font).map_err(de)?;
+        x += 30 + w as i32 + 22;
+    }
+    Ok(())
+}
+
+/// The legend entries of the trial marks that are set.
+fn mark_entries(marks: &TrialMarks) -> Vec<(Swatch, String)> {
+    let mut out = Vec::new();
+    if let Some(t) = marks.merge_time {
+        out.push((Swatch::Dashed(MERGE_MARK, 2), format!("merge ({t:.2} s)")));
+    }
+    if let Some(t) = marks.hard_brake_time {
+        out.push((
+            Swatch::Line(BRAKE_MARK, 3),
+            format!("hard brake ({t:.2} s)"),
+        ));
+    }
+    out
+}
+
+/// Draws the set marks as vertical lines across `y_range` of `chart`.
+fn draw_marks<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    marks: &TrialMarks,
+    y_range: (f64, f64),
+) -> DrawResult {
+    if let Some(t) = marks.merge_time {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(t, y_range.0), (t, y_range.1)],
+                7,
+                6,
+                MERGE_MARK.stroke_width(2),
+            ))
+            .map_err(de)?;
+    }
+    if let Some(t) = marks.hard_brake_time {
+        chart
+            .draw_series(LineSeries::new(
+                [(t, y_range.0), (t, y_range.1)],
+                BRAKE_MARK.stroke_width(3),
+            ))
+            .map_err(de)?;
+    }
+    Ok(())
+}
+
+/// A drawing area in pixel coordinates.
+type Area<DB> = DrawingArea<DB, Shift>;
+
+/// Splits `area` into a title line, a legend row and the chart below them.
+fn titled<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<(Area<DB>, Area<DB>), String> {
+    let (head, body) = area.split_vertically(66);
+    let (title_area, legend) = head.split_vertically(34);
+    let (w, _) = title_area.dim_in_pixel();
+    title_area
+        .draw(&Text::new(
+            title.to_string(),
+            (w as i32 / 2, 20),
+            (FONT, 22)
+                .into_font()
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Center, VPos::Center)),
+        ))
+        .map_err(de)?;
+    Ok((legend, body))
+}
+
+/// One estimation panel: mean line, shaded 90 % band, true c as a red line, the trial's
+/// marks as vertical lines; the legend in a row above the chart.
 fn draw_estimation_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     points: &[EstimatePoint],
     c_true: f64,
     title: &str,
+    marks: &TrialMarks,
 ) -> DrawResult {
     let t_max = points
         .iter()
         .map(|p| p.time)
+        .chain(marks.merge_time)
+        .chain(marks.hard_brake_time)
         .fold(0.0f64, f64::max)
         .max(1.0);
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT, 22))
+    let (legend, body) = titled(area, title)?;
+    let band_color = LIGHT_BLUE.mix(0.45);
+    let mut entries = vec![
+        (Swatch::Box(band_color), "90 % band".to_string()),
+        (Swatch::Line(BLUE, 3), "estimate ĉ".to_string()),
+        (Swatch::Line(TRUE_RED, 3), format!("true c = {c_true}")),
+    ];
+    entries.extend(mark_entries(marks));
+    draw_legend_row(&legend, &entries, 70)?;
+    let mut chart = ChartBuilder::on(&body)
         .margin(12)
+        .margin_top(4)
         .x_label_area_size(48)
         .y_label_area_size(58)
         .build_cartesian_2d(0.0..t_max, 0.0..1.0)
@@ -174,44 +318,21 @@ fn draw_estimation_panel<DB: DrawingBackend>(
         .chain(points.iter().rev().map(|p| (p.time, p.q05)))
         .collect();
     chart
-        .draw_series(std::iter::once(Polygon::new(
-            band,
-            LIGHT_BLUE.mix(0.45).filled(),
-        )))
-        .map_err(de)?
-        .label("90 % band (q05–q95)")
-        .legend(|(x, y)| {
-            Rectangle::new([(x, y - 6), (x + 20, y + 6)], LIGHT_BLUE.mix(0.45).filled())
-        });
+        .draw_series(std::iter::once(Polygon::new(band, band_color.filled())))
+        .map_err(de)?;
     chart
         .draw_series(LineSeries::new(
             points.iter().map(|p| (p.time, p.mean)),
             BLUE.stroke_width(3),
         ))
-        .map_err(de)?
-        .label("estimate ĉ (posterior mean)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(3)));
+        .map_err(de)?;
     chart
         .draw_series(LineSeries::new(
             [(0.0, c_true), (t_max, c_true)],
             TRUE_RED.stroke_width(3),
         ))
-        .map_err(de)?
-        .label(format!("true c = {c_true}"))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], TRUE_RED.stroke_width(3)));
-    let pos = if c_true >= 0.5 {
-        SeriesLabelPosition::LowerRight
-    } else {
-        SeriesLabelPosition::UpperRight
-    };
-    chart
-        .configure_series_labels()
-        .position(pos)
-        .label_font((FONT, 16))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.5))
-        .draw()
         .map_err(de)?;
+    draw_marks(&mut chart, marks, (0.0, 1.0))?;
     Ok(())
 }
 
@@ -221,13 +342,23 @@ pub fn estimation_single(
     points: &[EstimatePoint],
     c_true: f64,
 ) -> Result<(), PlotError> {
+    estimation_marked(path_stem, points, c_true, &TrialMarks::default())
+}
+
+/// [`estimation_single`] with the trial's merge and hard brake marked.
+pub fn estimation_marked(
+    path_stem: &Path,
+    points: &[EstimatePoint],
+    c_true: f64,
+    marks: &TrialMarks,
+) -> Result<(), PlotError> {
     if points.is_empty() {
         return Err(PlotError::NoData("empty estimation trace".into()));
     }
     let title = format!("Cooperation estimate, true c = {c_true}");
-    render_both!(path_stem, (900, 480), |root: &DrawingArea<_, Shift>| {
+    render_both!(path_stem, (900, 500), |root: &DrawingArea<_, Shift>| {
         root.fill(&WHITE).map_err(de)?;
-        draw_estimation_panel(root, points, c_true, &title)
+        draw_estimation_panel(root, points, c_true, &title, marks)
     })
 }
 
@@ -237,24 +368,35 @@ pub type Trace<'a> = (u64, f64, &'a [EstimatePoint]);
 /// The paper's Fig. 3: two estimation panels side by side (a cooperative and a
 /// non-cooperative trial), into `path_stem.png` and `path_stem.svg`.
 pub fn estimation_pair(path_stem: &Path, traces: &[Trace<'_>]) -> Result<(), PlotError> {
+    estimation_pair_marked(path_stem, traces, &[])
+}
+
+/// [`estimation_pair`] with each trial's merge and hard brake marked (`marks[i]` for
+/// `traces[i]`; missing entries mark nothing).
+pub fn estimation_pair_marked(
+    path_stem: &Path,
+    traces: &[Trace<'_>],
+    marks: &[TrialMarks],
+) -> Result<(), PlotError> {
     if traces.is_empty() {
         return Err(PlotError::NoData("no estimation trace".into()));
     }
     let n = traces.len();
-    render_both!(path_stem, (760 * n as u32, 500), |root: &DrawingArea<
+    render_both!(path_stem, (820 * n as u32, 520), |root: &DrawingArea<
         _,
         Shift,
     >| {
         root.fill(&WHITE).map_err(de)?;
         let panels = root.split_evenly((1, n));
-        for (panel, &(id, c, pts)) in panels.iter().zip(traces) {
+        for (k, (panel, &(id, c, pts))) in panels.iter().zip(traces).enumerate() {
             let kind = if c >= 0.5 {
                 "cooperative"
             } else {
                 "non-cooperative"
             };
             let title = format!("learned, {kind} driver (c = {c}), trial #{id}");
-            draw_estimation_panel(panel, pts, c, &title)?;
+            let m = marks.get(k).copied().unwrap_or_default();
+            draw_estimation_panel(panel, pts, c, &title, &m)?;
         }
         Ok(())
     })
@@ -595,8 +737,20 @@ pub fn experiment_plots(
             .iter()
             .map(|(i, c, p)| (*i, *c, p.as_slice()))
             .collect();
+        let marks: Vec<TrialMarks> = picks
+            .iter()
+            .map(|(id, _, _)| {
+                records
+                    .iter()
+                    .find(|r| r.strategy == StrategyName::Learned && r.trial_id == *id)
+                    .map_or_else(TrialMarks::default, |r| TrialMarks {
+                        merge_time: r.time_to_merge,
+                        hard_brake_time: r.hard_brake_time,
+                    })
+            })
+            .collect();
         let stem = out.join("estimation");
-        estimation_pair(&stem, &traces)?;
+        estimation_pair_marked(&stem, &traces, &marks)?;
         written.push(stem);
     }
     if !records.is_empty() {
@@ -610,4 +764,162 @@ pub fn experiment_plots(
         }
     }
     Ok(written)
+}
+
+/// One planner step of a trial for [`trajectory`]: positions along the road (path
+/// coordinates, the merge point at 0) and the E-T centre distance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrajectoryPoint {
+    /// Simulation time, s.
+    pub time: f64,
+    /// Ego path coordinate, m.
+    pub ego_s: f64,
+    /// Trailing path coordinate, m.
+    pub trailing_s: f64,
+    /// Lead path coordinate, m.
+    pub lead_s: f64,
+    /// E-T centre distance, m.
+    pub distance_et: f64,
+}
+
+const EGO_LINE: RGBColor = RGBColor(31, 119, 180);
+const TRAILING_LINE: RGBColor = RGBColor(255, 127, 14);
+const LEAD_LINE: RGBColor = RGBColor(44, 160, 44);
+
+/// The trajectory plot of one trial into `path_stem.png` and `.svg`: the positions of E, T
+/// and L along the road against time (merge point at 0), and the E-T distance against time
+/// with the safety distance `d_safety`; the merge and the first hard brake marked in both.
+pub fn trajectory(
+    path_stem: &Path,
+    points: &[TrajectoryPoint],
+    d_safety: f64,
+    marks: &TrialMarks,
+    title: &str,
+) -> Result<(), PlotError> {
+    if points.is_empty() {
+        return Err(PlotError::NoData("empty trajectory".into()));
+    }
+    let t_max = points
+        .iter()
+        .map(|p| p.time)
+        .fold(0.0f64, f64::max)
+        .max(1.0);
+    let s_vals = points
+        .iter()
+        .flat_map(|p| [p.ego_s, p.trailing_s, p.lead_s]);
+    let (s_lo, s_hi) = s_vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+        (l.min(v), h.max(v))
+    });
+    let pad = 0.04 * (s_hi - s_lo).max(1.0);
+    let (s_lo, s_hi) = (s_lo - pad, s_hi + pad);
+    let d_hi = points
+        .iter()
+        .map(|p| p.distance_et)
+        .fold(d_safety, f64::max)
+        * 1.08;
+    render_both!(path_stem, (1000, 900), |root: &DrawingArea<_, Shift>| {
+        root.fill(&WHITE).map_err(de)?;
+        let (top, bottom) = root.split_vertically(470);
+        let (legend, body) = titled(&top, title)?;
+        let mut entries = vec![
+            (Swatch::Line(EGO_LINE, 3), "ego E".to_string()),
+            (Swatch::Line(TRAILING_LINE, 3), "trailing T".to_string()),
+            (Swatch::Line(LEAD_LINE, 3), "lead L".to_string()),
+        ];
+        entries.extend(mark_entries(marks));
+        draw_legend_row(&legend, &entries, 80)?;
+        let mut chart = ChartBuilder::on(&body)
+            .margin(12)
+            .margin_top(4)
+            .x_label_area_size(44)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t_max, s_lo..s_hi)
+            .map_err(de)?;
+        chart
+            .configure_mesh()
+            .x_desc("simulation time (s)")
+            .y_desc("position along the road (m, merge point at 0)")
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 16))
+            .light_line_style(RGBColor(238, 238, 238))
+            .x_max_light_lines(1)
+            .y_max_light_lines(1)
+            .draw()
+            .map_err(de)?;
+        if s_lo < 0.0 && s_hi > 0.0 {
+            chart
+                .draw_series(LineSeries::new(
+                    [(0.0, 0.0), (t_max, 0.0)],
+                    BLACK.mix(0.35).stroke_width(1),
+                ))
+                .map_err(de)?;
+        }
+        for (color, f) in [
+            (
+                EGO_LINE,
+                (|p: &TrajectoryPoint| p.ego_s) as fn(&TrajectoryPoint) -> f64,
+            ),
+            (TRAILING_LINE, |p| p.trailing_s),
+            (LEAD_LINE, |p| p.lead_s),
+        ] {
+            chart
+                .draw_series(LineSeries::new(
+                    points.iter().map(|p| (p.time, f(p))),
+                    color.stroke_width(3),
+                ))
+                .map_err(de)?;
+        }
+        draw_marks(&mut chart, marks, (s_lo, s_hi))?;
+
+        let (legend, body) = titled(&bottom, "Distance between ego and trailing car")?;
+        let mut entries = vec![
+            (Swatch::Line(BLACK, 3), "E-T centre distance".to_string()),
+            (
+                Swatch::Dashed(TRUE_RED, 3),
+                format!("d_safety = {d_safety} m"),
+            ),
+        ];
+        entries.extend(mark_entries(marks));
+        draw_legend_row(&legend, &entries, 80)?;
+        let mut chart = ChartBuilder::on(&body)
+            .margin(12)
+            .margin_top(4)
+            .x_label_area_size(44)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t_max, 0.0..d_hi)
+            .map_err(de)?;
+        chart
+            .configure_mesh()
+            .x_desc("simulation time (s)")
+            .y_desc("E-T distance (m)")
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 16))
+            .light_line_style(RGBColor(238, 238, 238))
+            .x_max_light_lines(1)
+            .y_max_light_lines(1)
+            .draw()
+            .map_err(de)?;
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(0.0, 0.0), (t_max, d_safety)],
+                TRUE_RED.mix(0.08).filled(),
+            )))
+            .map_err(de)?;
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, d_safety), (t_max, d_safety)],
+                8,
+                6,
+                TRUE_RED.stroke_width(3),
+            ))
+            .map_err(de)?;
+        chart
+            .draw_series(LineSeries::new(
+                points.iter().map(|p| (p.time, p.distance_et)),
+                BLACK.stroke_width(3),
+            ))
+            .map_err(de)?;
+        draw_marks(&mut chart, marks, (0.0, d_hi))?;
+        Ok(())
+    })
 }

@@ -1,8 +1,16 @@
 //! The per-step trace of one trial (`trace.csv`): one row per planner step with the true
-//! state of the three vehicles at the start of the step, what the agent observed, what it
-//! commanded, its cooperation estimate and its planning effort. The observation and the
-//! jerk columns are enough to replay the estimator offline (the particle-vs-grid check does
-//! exactly that, see [`TraceRow::observation`]).
+//! state of the three vehicles at the start of the step (path coordinate, x, y, heading,
+//! speed, acceleration), what the agent observed, what it commanded, its cooperation
+//! estimate, its planning effort, the trailing driver's yield decision, the safety layer's
+//! state and the reward of the step. The observation and the jerk columns are enough to
+//! replay the estimator offline (the particle-vs-grid check does exactly that, see
+//! [`TraceRow::observation`]).
+//!
+//! Columns are read by name: new columns are added at the end, existing ones keep their
+//! names and order. The decision and safety columns describe the last world step that led to
+//! the row's state (at t = 0: the decision for the initial state, no braking), like
+//! `trailing_a`; the reward is that of the state the step reached (the paper's reward, the
+//! one [`crate::trial`] sums into the returns).
 //!
 //! ```
 //! use mergeplan::config::Config;
@@ -26,6 +34,8 @@ use crate::model::MergeObs;
 use crate::strategy::Decision;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use traffic::cidm::{Decision as CidmDecision, IgnoreReason};
+use traffic::vehicle::VehicleId;
 use traffic::{snapshot::Snapshot, world::EgoCommand};
 
 /// Writing or reading a trace failed.
@@ -49,8 +59,81 @@ pub enum TraceError {
     },
 }
 
-/// One planner step of a trial. Units: s, m, m/s, m/s^2, m/s^3, ms. Estimate columns are
-/// NaN for strategies without an estimator; `jerk` is NaN for `sidm`.
+/// The trailing driver's C-IDM decision (`trailing_decision` column).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum YieldDecision {
+    /// T yields: it also follows the ego's projection.
+    Yield,
+    /// T considers the ego but does not yield (`TTM(E) >= c TTM(T)`).
+    NoYield,
+    /// The ego is at or past the merge point: an ordinary main-lane vehicle.
+    EgoMerged,
+    /// T is past the merge point.
+    TrailingPassed,
+    /// T is stopped short of the merge point.
+    TrailingStopped,
+    /// The ego would arrive after T.
+    EgoArrivesLater,
+}
+
+impl From<CidmDecision> for YieldDecision {
+    fn from(d: CidmDecision) -> Self {
+        match d {
+            CidmDecision::Yield => YieldDecision::Yield,
+            CidmDecision::NoYield => YieldDecision::NoYield,
+            CidmDecision::Ignored(IgnoreReason::EgoMerged) => YieldDecision::EgoMerged,
+            CidmDecision::Ignored(IgnoreReason::TrailingPassed) => YieldDecision::TrailingPassed,
+            CidmDecision::Ignored(IgnoreReason::TrailingStopped) => YieldDecision::TrailingStopped,
+            CidmDecision::Ignored(IgnoreReason::EgoArrivesLater) => YieldDecision::EgoArrivesLater,
+        }
+    }
+}
+
+impl YieldDecision {
+    /// The column's text (`yield`, `no_yield`, `ego_merged`, ...).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            YieldDecision::Yield => "yield",
+            YieldDecision::NoYield => "no_yield",
+            YieldDecision::EgoMerged => "ego_merged",
+            YieldDecision::TrailingPassed => "trailing_passed",
+            YieldDecision::TrailingStopped => "trailing_stopped",
+            YieldDecision::EgoArrivesLater => "ego_arrives_later",
+        }
+    }
+}
+
+/// What the safety layer did (`safety` column): nothing, or which vehicle it braked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SafetyState {
+    /// The layer did not brake (off, or the E-T distance at or above d_safety).
+    Idle,
+    /// It braked the ego (the ego was behind in projected order).
+    BrakingEgo,
+    /// It braked the trailing car.
+    BrakingTrailing,
+}
+
+impl SafetyState {
+    fn of(v: Option<VehicleId>) -> Self {
+        match v {
+            None => SafetyState::Idle,
+            Some(VehicleId::Ego) => SafetyState::BrakingEgo,
+            // The layer brakes the vehicle behind of E and T; the lead is never behind.
+            Some(VehicleId::Trailing | VehicleId::Lead) => SafetyState::BrakingTrailing,
+        }
+    }
+
+    /// True while the layer brakes a vehicle.
+    pub fn braking(self) -> bool {
+        self != SafetyState::Idle
+    }
+}
+
+/// One planner step of a trial. Units: s, m, m/s, m/s^2, m/s^3, ms, rad. Estimate columns
+/// are NaN for strategies without an estimator; `jerk` is NaN for `sidm`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TraceRow {
     /// Simulation time at the start of the step.
@@ -109,11 +192,34 @@ pub struct TraceRow {
     pub plan_ms: f64,
     /// Tree queries run.
     pub iterations: u64,
+    /// Trailing x (= its path coordinate on the straight main lane).
+    pub trailing_x: f64,
+    /// Trailing y.
+    pub trailing_y: f64,
+    /// Trailing heading, rad.
+    pub trailing_heading: f64,
+    /// Lead x.
+    pub lead_x: f64,
+    /// Lead y.
+    pub lead_y: f64,
+    /// Lead heading, rad.
+    pub lead_heading: f64,
+    /// The trailing driver yields to the ego (C-IDM), in the world step that led here.
+    pub trailing_yields: bool,
+    /// The trailing driver's decision in detail (why it does not yield).
+    pub trailing_decision: YieldDecision,
+    /// The safety layer in the world step that led here.
+    pub safety: SafetyState,
+    /// The vehicles' footprints overlap at the start of the step.
+    pub collision: bool,
+    /// The paper's reward of the state this step reached.
+    pub reward: f64,
 }
 
 impl TraceRow {
-    /// The row of a step that started in `snap`, observed `obs` and decided `d`.
-    pub fn new(snap: &Snapshot, obs: &MergeObs, d: &Decision) -> Self {
+    /// The row of a step that started in `snap`, observed `obs`, decided `d` and earned
+    /// `reward`.
+    pub fn new(snap: &Snapshot, obs: &MergeObs, d: &Decision, reward: f64) -> Self {
         let (c_mean, c_q05, c_q95) = match d.estimate {
             Some(e) => (e.mean, e.q05, e.q95),
             None => (f64::NAN, f64::NAN, f64::NAN),
@@ -150,6 +256,17 @@ impl TraceRow {
             c_q95,
             plan_ms: d.plan_ms,
             iterations: d.iterations,
+            trailing_x: snap.trailing.x,
+            trailing_y: snap.trailing.y,
+            trailing_heading: snap.trailing.heading,
+            lead_x: snap.lead.x,
+            lead_y: snap.lead.y,
+            lead_heading: snap.lead.heading,
+            trailing_yields: snap.decision.yields(),
+            trailing_decision: snap.decision.into(),
+            safety: SafetyState::of(snap.safety),
+            collision: snap.collision.is_some(),
+            reward,
         }
     }
 

@@ -24,6 +24,7 @@ use crate::record::{EstimatePoint, StrategyName, TrialOutput, TrialRecord, Trial
 use crate::strategy::Agent;
 use crate::trace::TraceRow;
 use traffic::config::TrafficConfig;
+use traffic::metrics::Termination;
 use traffic::rng::TrialStreams;
 use traffic::world::World;
 
@@ -54,6 +55,10 @@ pub struct TrialOutcome {
     pub trace: Option<Vec<TraceRow>>,
     /// Degenerate-weight recoveries of the estimator.
     pub filter_recoveries: u64,
+    /// Why the trial ended.
+    pub termination: Option<Termination>,
+    /// Simulated time at the end of the trial, s.
+    pub end_time: f64,
 }
 
 /// The median and maximum of `xs` (0, 0 when empty); sorts `xs`.
@@ -116,9 +121,9 @@ pub fn run_trial(
             iterations += d.iterations;
         }
         let snap = *world.snapshot();
-        world.step_planner(d.command);
+        let step = world.step_planner(d.command);
         if let Some(rows) = trace.as_mut() {
-            rows.push(TraceRow::new(&snap, &obs, &d));
+            rows.push(TraceRow::new(&snap, &obs, &d, step.reward));
         }
     }
 
@@ -154,6 +159,8 @@ pub fn run_trial(
         estimates,
         trace,
         filter_recoveries: agent.estimator().map_or(0, |e| e.recoveries()),
+        termination: world.termination(),
+        end_time: world.time(),
     })
 }
 

@@ -3,7 +3,10 @@
 
 use mergeplan::experiment::{ExperimentError, StudyOptions, run_study, synthetic_trial};
 use mergeplan::plan::ExperimentConfig;
-use mergeplan::plot::{Metric, PlotError, distributions, estimation_single, register_fonts};
+use mergeplan::plot::{
+    Metric, PlotError, TrajectoryPoint, TrialMarks, distributions, estimation_marked,
+    estimation_single, register_fonts, trajectory,
+};
 use mergeplan::record::EstimatePoint;
 use plotters::style::{FontDesc, FontFamily, FontStyle};
 use std::fs;
@@ -51,7 +54,7 @@ fn single_estimation_plot_writes_png_and_svg() {
         .collect();
     estimation_single(&stem, &pts, 1.0).unwrap();
     let png = fs::read(stem.with_extension("png")).unwrap();
-    assert_eq!(png_size(&png), (900, 480));
+    assert_eq!(png_size(&png), (900, 500));
     let svg = fs::read_to_string(stem.with_extension("svg")).unwrap();
     for text in ["true c = 1", "simulation time (s)", "90 % band"] {
         assert!(svg.contains(text), "svg lacks {text}");
@@ -131,5 +134,196 @@ fn study_runs_end_to_end_and_a_dry_run_is_kept_apart() {
     };
     let again = run_study(&resume, &exp, t3.to_string(), synthetic_trial).unwrap();
     assert_eq!((again.run.already_done, again.run.completed), (30, 0));
+    fs::remove_dir_all(dir).unwrap();
+}
+
+/// The polylines of an SVG drawn in `stroke` (e.g. `#9467BD`), as pixel points.
+fn polylines(svg: &str, stroke: &str) -> Vec<Vec<(f64, f64)>> {
+    svg.split("<polyline")
+        .skip(1)
+        .map(|el| &el[..el.find("/>").unwrap()])
+        .filter(|el| attr(el, "stroke").is_some_and(|c| c.eq_ignore_ascii_case(stroke)))
+        .map(|el| {
+            attr(el, "points")
+                .unwrap()
+                .split_whitespace()
+                .map(|p| {
+                    let (x, y) = p.split_once(',').unwrap();
+                    (x.parse().unwrap(), y.parse().unwrap())
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The value of attribute `name` in an element's text.
+fn attr<'a>(el: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!(" {name}=\"");
+    let start = el.find(&key)? + key.len();
+    Some(&el[start..start + el[start..].find('"')?])
+}
+
+/// The y of every `<text>` whose content is `text`.
+fn text_ys(svg: &str, text: &str) -> Vec<f64> {
+    svg.split("<text")
+        .skip(1)
+        .filter(|el| el[el.find('>').unwrap() + 1..el.find("</text>").unwrap()].trim() == text)
+        .map(|el| attr(el, "y").unwrap().parse().unwrap())
+        .collect()
+}
+
+/// Vertical lines among `lines` (both ends at one x): their x.
+fn verticals(lines: &[Vec<(f64, f64)>]) -> Vec<f64> {
+    lines
+        .iter()
+        .filter(|l| {
+            l.len() >= 2
+                && l.iter().all(|p| (p.0 - l[0].0).abs() < 0.01)
+                && (l[0].1 - l[1].1).abs() > 0.5
+        })
+        .map(|l| l[0].0)
+        .collect()
+}
+
+const MERGE_MARK: &str = "#282828";
+const BRAKE_MARK: &str = "#9467BD";
+
+#[test]
+fn trajectory_plot_marks_the_merge_the_hard_brake_and_the_safety_distance_where_they_are() {
+    let dir = tmp("trajectory");
+    let stem = dir.join("trajectory");
+    // 8 s of a merge: E-T distance falling 30 -> 6.6 m through d_safety = 15 m at 5 s.
+    let pts: Vec<TrajectoryPoint> = (0..40)
+        .map(|i| {
+            let t = 0.2 * i as f64;
+            TrajectoryPoint {
+                time: t,
+                ego_s: -100.0 + 20.0 * t,
+                trailing_s: -90.0 + 22.0 * t,
+                lead_s: -60.0 + 22.0 * t,
+                distance_et: 30.0 - 3.0 * t,
+            }
+        })
+        .collect();
+    let marks = TrialMarks {
+        merge_time: Some(5.0),
+        hard_brake_time: Some(5.4),
+    };
+    trajectory(&stem, &pts, 15.0, &marks, "a constructed merge").unwrap();
+    let svg = fs::read_to_string(stem.with_extension("svg")).unwrap();
+    // The E-T distance is the only black curve of the lower chart: its first and last points
+    // give the chart's time and distance axes in pixels.
+    let black = polylines(&svg, "#000000");
+    let curve = black
+        .iter()
+        .find(|l| l.len() == pts.len())
+        .expect("the E-T curve");
+    let (a, b) = (curve[0], curve[pts.len() - 1]);
+    let (t_end, d_end) = (pts[pts.len() - 1].time, pts[pts.len() - 1].distance_et);
+    let x_of = |t: f64| a.0 + t / t_end * (b.0 - a.0);
+    let y_of = |d: f64| a.1 + (d - 30.0) / (d_end - 30.0) * (b.1 - a.1);
+    // Brake: one vertical line per chart at x(5.4); merge: dashes at x(5.0), both charts.
+    let brake = verticals(&polylines(&svg, BRAKE_MARK));
+    assert_eq!(brake.len(), 2, "{brake:?}");
+    assert!(
+        brake.iter().all(|x| (x - x_of(5.4)).abs() < 1.5),
+        "{brake:?} vs {}",
+        x_of(5.4)
+    );
+    let merge = verticals(&polylines(&svg, MERGE_MARK));
+    assert!(merge.len() >= 4, "{merge:?}");
+    assert!(
+        merge.iter().all(|x| (x - x_of(5.0)).abs() < 1.5),
+        "{merge:?} vs {}",
+        x_of(5.0)
+    );
+    // d_safety: red dashes along y(15).
+    let red: Vec<(f64, f64)> = polylines(&svg, "#D62728").into_iter().flatten().collect();
+    assert!(red.len() > 4);
+    let on_line = red
+        .iter()
+        .filter(|p| (p.1 - y_of(15.0)).abs() < 1.5)
+        .count();
+    assert!(
+        on_line * 2 > red.len(),
+        "{on_line} of {} red points at y(15) = {}",
+        red.len(),
+        y_of(15.0)
+    );
+    // Legends name the marks and sit above their chart's curves, never on them.
+    let brake_text = text_ys(&svg, "hard brake (5.40 s)");
+    let merge_text = text_ys(&svg, "merge (5.00 s)");
+    assert_eq!((brake_text.len(), merge_text.len()), (2, 2));
+    let ego = polylines(&svg, "#1F77B4");
+    let ego_curve = ego.iter().find(|l| l.len() == pts.len()).unwrap();
+    let top_of = |l: &[(f64, f64)]| l.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    let bottom_of = |l: &[(f64, f64)]| l.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+    assert!(brake_text[0] < top_of(ego_curve) - 8.0);
+    assert!(brake_text[1] < top_of(curve) - 8.0 && brake_text[1] > bottom_of(ego_curve));
+    // No marks, no mark lines.
+    trajectory(&stem, &pts, 15.0, &TrialMarks::default(), "no marks").unwrap();
+    let svg = fs::read_to_string(stem.with_extension("svg")).unwrap();
+    assert!(polylines(&svg, BRAKE_MARK).is_empty() && polylines(&svg, MERGE_MARK).is_empty());
+    assert!(matches!(
+        trajectory(&stem, &[], 15.0, &marks, "empty"),
+        Err(PlotError::NoData(_))
+    ));
+    fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn estimation_plot_marks_the_merge_and_the_hard_brake_with_the_legend_off_the_curve() {
+    let dir = tmp("estimation-marks");
+    let stem = dir.join("estimation");
+    // The estimate rises to 1 near the top of the chart, where a legend inside would sit.
+    let pts: Vec<EstimatePoint> = (0..50)
+        .map(|i| {
+            let t = 0.2 * i as f64;
+            let m = 1.0 - 0.6 * (-t).exp();
+            EstimatePoint {
+                time: t,
+                mean: m,
+                q05: (m - 0.1).max(0.0),
+                q95: m,
+            }
+        })
+        .collect();
+    let marks = TrialMarks {
+        merge_time: Some(6.0),
+        hard_brake_time: Some(3.0),
+    };
+    estimation_marked(&stem, &pts, 1.0, &marks).unwrap();
+    let svg = fs::read_to_string(stem.with_extension("svg")).unwrap();
+    let mean = polylines(&svg, "#1F77B4");
+    let curve = mean
+        .iter()
+        .find(|l| l.len() == pts.len())
+        .expect("the mean curve");
+    let t_end = pts[pts.len() - 1].time;
+    let x_of = |t: f64| curve[0].0 + t / t_end * (curve[pts.len() - 1].0 - curve[0].0);
+    let brake = verticals(&polylines(&svg, BRAKE_MARK));
+    assert_eq!(brake.len(), 1);
+    assert!(
+        (brake[0] - x_of(3.0)).abs() < 1.5,
+        "{brake:?} vs {}",
+        x_of(3.0)
+    );
+    let merge = verticals(&polylines(&svg, MERGE_MARK));
+    assert!(!merge.is_empty() && merge.iter().all(|x| (x - x_of(6.0)).abs() < 1.5));
+    let top = curve.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    for text in [
+        "estimate ĉ",
+        "true c = 1",
+        "merge (6.00 s)",
+        "hard brake (3.00 s)",
+    ] {
+        let ys = text_ys(&svg, text);
+        assert_eq!(ys.len(), 1, "{text}");
+        assert!(
+            ys[0] < top - 8.0,
+            "legend entry {text} at y {} is not above the curve (top {top})",
+            ys[0]
+        );
+    }
     fs::remove_dir_all(dir).unwrap();
 }

@@ -36,6 +36,9 @@ pub enum Command {
     Merge(MergeArgs),
     /// Rewrite the summary and plots of an experiment directory from its files.
     Report(ReportArgs),
+    /// Write a trial's replay (replay.gif, replay.html) and plots: from a `run --out`
+    /// directory's files, or re-run from an experiment directory (--trial, --strategy).
+    Replay(ReplayArgs),
     /// Print the full default configuration, commented, ready to edit.
     Config,
 }
@@ -55,9 +58,32 @@ pub struct RunArgs {
     /// Configuration file (TOML); absent: the defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Output directory for trace.csv and estimation.png / .svg.
+    /// Output directory: trace.csv, config.toml, trial.json, the estimation and trajectory
+    /// plots (.png, .svg), replay.gif and replay.html.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replay speed relative to real time (frame rate of replay.gif and replay.html).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+}
+
+/// Arguments of `mergeplan replay`.
+#[derive(Args, Debug, Clone)]
+pub struct ReplayArgs {
+    /// A `run --out` directory, or an experiment directory with --trial and --strategy.
+    pub dir: PathBuf,
+    /// Trial index in the experiment.
+    #[arg(long, requires = "strategy")]
+    pub trial: Option<u64>,
+    /// Strategy of the trial in the experiment.
+    #[arg(long, requires = "trial")]
+    pub strategy: Option<StrategyName>,
+    /// Output directory for an experiment's trial (default DIR/replays/STRATEGY-K).
+    #[arg(long, requires = "trial")]
+    pub out: Option<PathBuf>,
+    /// Replay speed relative to real time.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
 }
 
 /// Arguments of `mergeplan experiment` (besides `--config`).
@@ -207,6 +233,40 @@ mod tests {
             .unwrap()
             .apply_overrides(&mut exp2);
         assert_eq!(exp2, ExperimentConfig::default());
+    }
+
+    #[test]
+    fn replay_takes_a_directory_and_optionally_one_trial() {
+        match parse(&["replay", "d"]).unwrap().command {
+            Command::Replay(r) => {
+                assert_eq!(r.dir, PathBuf::from("d"));
+                assert!(r.trial.is_none() && r.strategy.is_none() && r.speed == 1.0);
+            }
+            _ => panic!("not the replay command"),
+        }
+        match parse(&[
+            "replay",
+            "d",
+            "--trial",
+            "3",
+            "--strategy",
+            "fixed1",
+            "--speed",
+            "2",
+        ])
+        .unwrap()
+        .command
+        {
+            Command::Replay(r) => {
+                assert_eq!((r.trial, r.strategy), (Some(3), Some(StrategyName::Fixed1)));
+                assert_eq!(r.speed, 2.0);
+            }
+            _ => panic!("not the replay command"),
+        }
+        assert!(
+            parse(&["replay", "d", "--trial", "3"]).is_err(),
+            "--trial needs --strategy"
+        );
     }
 
     #[test]

@@ -1,11 +1,13 @@
 //! The commands: each loads what it needs, calls the library and prints what it did.
 
-use crate::cli::{ExperimentArgs, MergeArgs, ReportArgs, RunArgs};
+use crate::cli::{ExperimentArgs, MergeArgs, ReplayArgs, ReportArgs, RunArgs};
 use crate::error::CliError;
 use anyhow::Context;
 use mergeplan::config::Config;
 use mergeplan::experiment::{StudyOutcome, run_study};
+use mergeplan::playback;
 use mergeplan::record::TrialSpec;
+use mergeplan::replay::ReplayOptions;
 use mergeplan::shards::{ShardsReport, combine_shards};
 use mergeplan::store::SUMMARY_MD;
 use mergeplan::trial::{experiment_trial, run_trial};
@@ -43,6 +45,11 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             "--c = {c} is out of range; allowed: [0, 1]"
         )));
     }
+    let replay = ReplayOptions {
+        speed: args.speed,
+        ..ReplayOptions::default()
+    };
+    replay.validate().map_err(replay_usage)?;
     let (strategy, seed) = (args.strategy, args.seed);
     let spec = TrialSpec {
         strategy,
@@ -92,21 +99,62 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         r.plan_ms_median, r.plan_ms_max, r.iterations_mean
     );
     println!("steps:           {}", r.steps);
+    println!(
+        "ended:           {} at {:.2} s",
+        playback::termination_text(
+            outcome.termination,
+            cfg.world.end_past_merge,
+            cfg.world.max_time
+        ),
+        outcome.end_time
+    );
     if let Some(dir) = args.out.as_deref() {
-        let written = || -> anyhow::Result<()> {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            let rows = outcome.trace.as_deref().unwrap_or(&[]);
-            mergeplan::trace::write_trace(&dir.join("trace.csv"), rows)?;
-            println!("wrote {}", dir.join("trace.csv").display());
-            if !outcome.estimates.is_empty() {
-                mergeplan::plot::estimation_single(&dir.join("estimation"), &outcome.estimates, c)
-                    .context("plotting the estimation trace")?;
-                println!("wrote {} and .svg", dir.join("estimation.png").display());
-            }
-            Ok(())
-        };
-        written().map_err(CliError::runtime)?;
+        let files = playback::write_run_dir(dir, &cfg, &spec, &outcome, &replay)?;
+        print_written(&files);
     }
+    Ok(())
+}
+
+/// A replay option out of range, worded as the command-line flag (`--speed = 0 ...`).
+fn replay_usage(e: mergeplan::replay::ReplayError) -> CliError {
+    CliError::usage(anyhow::anyhow!("--{e}"))
+}
+
+fn print_written(files: &[std::path::PathBuf]) {
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+}
+
+/// `mergeplan replay`: a run directory's replay redrawn from its files, or an experiment
+/// trial re-run (and checked against its stored row) into its own run directory.
+pub fn replay(args: &ReplayArgs) -> Result<(), CliError> {
+    let opts = ReplayOptions {
+        speed: args.speed,
+        ..ReplayOptions::default()
+    };
+    opts.validate().map_err(replay_usage)?;
+    let files = match (args.trial, args.strategy) {
+        (Some(trial), Some(strategy)) => {
+            let r = playback::replay_experiment_trial(
+                &args.dir,
+                strategy,
+                trial,
+                args.out.as_deref(),
+                &opts,
+            )?;
+            println!(
+                "re-ran {} #{} (c {}, seed {}): its record equals the stored row",
+                r.spec.strategy, r.spec.trial_id, r.spec.c_true, r.spec.seed
+            );
+            r.files
+        }
+        _ if playback::is_experiment_dir(&args.dir) && !playback::is_run_dir(&args.dir) => {
+            return Err(playback::PlaybackError::NeedTrial(args.dir.clone()).into());
+        }
+        _ => playback::rewrite_run_dir(&args.dir, &opts)?,
+    };
+    print_written(&files);
     Ok(())
 }
 

@@ -5,6 +5,7 @@
 
 use mergeplan::config::ConfigError;
 use mergeplan::experiment::ExperimentError;
+use mergeplan::playback::PlaybackError;
 use mergeplan::report::ReportError;
 use mergeplan::shards::ShardsError;
 use mergeplan::store::StoreError;
@@ -140,11 +141,36 @@ impl From<ConfigError> for CliError {
     }
 }
 
+fn trial_kind(e: &TrialError) -> Kind {
+    match e {
+        TrialError::Config(_) => Kind::Usage,
+        TrialError::Spec { .. } => Kind::Runtime,
+    }
+}
+
 impl From<TrialError> for CliError {
     fn from(e: TrialError) -> Self {
+        CliError::of(trial_kind(&e), e)
+    }
+}
+
+impl From<PlaybackError> for CliError {
+    fn from(e: PlaybackError) -> Self {
         let kind = match &e {
-            TrialError::Config(_) => Kind::Usage,
-            TrialError::Spec { .. } => Kind::Runtime,
+            PlaybackError::Config(_)
+            | PlaybackError::Json { .. }
+            | PlaybackError::NotATrialDir(_)
+            | PlaybackError::NeedTrial(_)
+            | PlaybackError::NoSuchTrial { .. }
+            | PlaybackError::NotRun { .. }
+            | PlaybackError::DryRun(_) => Kind::Usage,
+            PlaybackError::Trial(t) => trial_kind(t),
+            PlaybackError::Store(s) => store_kind(s),
+            PlaybackError::Trace(_)
+            | PlaybackError::Plot(_)
+            | PlaybackError::Replay(_)
+            | PlaybackError::Io { .. }
+            | PlaybackError::NotReproduced { .. } => Kind::Runtime,
         };
         CliError::of(kind, e)
     }

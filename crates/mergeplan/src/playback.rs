@@ -1,0 +1,641 @@
+//! A trial's replay files: the files of a `mergeplan run --out DIR` directory (the trace, the
+//! configuration and the trial's record, the estimation and trajectory plots, the replays),
+//! redrawing them from those files (`mergeplan replay DIR`), and replaying any trial of an
+//! experiment directory by re-running it from its seed and the stored `config.toml`
+//! (`mergeplan replay EXPDIR --trial K --strategy NAME`), checked against its stored row.
+//!
+//! [`scene`] turns a trial's trace into the renderer's [`Scene`]: the road sampled from its
+//! geometry (main lane, merge lane with its curve, the merge point), the three vehicles at
+//! their traced x, y and heading with their real size, the trailing car's estimate, the
+//! planner's jerk, the safety layer's alerts and the trailing driver's decision.
+//!
+//! ```
+//! use mergeplan::config::Config;
+//! use mergeplan::playback::scene;
+//! use mergeplan::record::{StrategyName, TrialSpec};
+//! let mut cfg = Config::default();
+//! cfg.planner.search.max_queries = Some(20);
+//! let spec = TrialSpec { strategy: StrategyName::Learned, c_true: 0.0, trial_id: 0, seed: 3 };
+//! let out = mergeplan::trial::run_trial(&cfg, &spec, true).unwrap();
+//! let rows = out.trace.as_ref().unwrap();
+//! let s = scene(&cfg, &spec, &out.record, rows);
+//! assert_eq!(s.frames.len(), rows.len());
+//! let ego = s.frames[5].vehicles.iter().find(|v| v.ego).unwrap();
+//! assert_eq!((ego.x, ego.y), (rows[5].ego_x, rows[5].ego_y));
+//! ```
+
+use crate::config::{Config, ConfigError};
+use crate::plan::plan_trials;
+use crate::plot::{
+    PlotError, TrajectoryPoint, TrialMarks, estimation_marked, register_fonts, trajectory,
+};
+use crate::record::{EstimatePoint, StrategyName, TrialRecord, TrialSpec};
+use crate::replay::{
+    self, Band, Command, Event, Frame, Landmark, Lane, ReplayError, ReplayOptions, Scene, Vehicle,
+};
+use crate::store::{CONFIG_TOML, StoreError, TRIALS_CSV, read_text, read_trials};
+use crate::trace::{SafetyState, TraceError, TraceRow, YieldDecision, read_trace, write_trace};
+use crate::trial::{TrialError, TrialOutcome, run_trial};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use traffic::metrics::Termination;
+use traffic::road::{Lane as RoadLane, Road};
+
+/// The trace of a run directory.
+pub const TRACE_CSV: &str = "trace.csv";
+/// The trial's spec, record and ending in a run directory.
+pub const TRIAL_JSON: &str = "trial.json";
+/// The animated replay.
+pub const REPLAY_GIF: &str = "replay.gif";
+/// The replay page.
+pub const REPLAY_HTML: &str = "replay.html";
+/// Stem of the trajectory plot (`.png`, `.svg`).
+pub const TRAJECTORY: &str = "trajectory";
+/// Stem of the estimation plot (`.png`, `.svg`).
+pub const ESTIMATION: &str = "estimation";
+/// Where replays of an experiment's trials go by default: `EXPDIR/replays/STRATEGY-K/`.
+pub const REPLAYS_DIR: &str = "replays";
+/// Lane width drawn in replays, m (the model has no lateral dynamics; a common lane width).
+pub const LANE_WIDTH: f64 = 3.5;
+
+/// `trial.json`: what identifies the trial, its summary row and how it ended.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialFile {
+    /// The trial.
+    pub spec: TrialSpec,
+    /// Its summary row.
+    pub record: TrialRecord,
+    /// Why it ended.
+    pub termination: Option<Termination>,
+    /// Simulated time at its end, s.
+    pub end_time: f64,
+}
+
+/// Why a replay could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum PlaybackError {
+    /// The configuration is unusable.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The trial could not run.
+    #[error(transparent)]
+    Trial(#[from] TrialError),
+    /// The trace could not be read or written.
+    #[error(transparent)]
+    Trace(#[from] TraceError),
+    /// An experiment file could not be read.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// A plot could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// The replay could not be drawn or written.
+    #[error(transparent)]
+    Replay(#[from] ReplayError),
+    /// `trial.json` is unreadable.
+    #[error("{path}: {message}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message.
+        message: String,
+    },
+    /// A file system error.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// The directory is neither a run directory nor an experiment directory.
+    #[error(
+        "{0} is not a trial's directory (no {TRACE_CSV} and {TRIAL_JSON} from `mergeplan run --out`) \
+         nor an experiment directory (no {TRIALS_CSV}); for an experiment pass --trial K --strategy NAME"
+    )]
+    NotATrialDir(PathBuf),
+    /// An experiment directory without `--trial` and `--strategy`.
+    #[error(
+        "{0} is an experiment directory: pass --trial K --strategy NAME to replay one of its trials"
+    )]
+    NeedTrial(PathBuf),
+    /// The experiment has no such trial.
+    #[error(
+        "--trial = {trial_id} with --strategy {strategy} is not in the experiment's plan; allowed: --trial 0 ..= {last} and --strategy one of {strategies}"
+    )]
+    NoSuchTrial {
+        /// The strategy asked for.
+        strategy: StrategyName,
+        /// The trial asked for.
+        trial_id: u64,
+        /// The last trial of the plan.
+        last: u64,
+        /// The plan's strategies.
+        strategies: String,
+    },
+    /// The trial is planned but has no row in `trials.csv` yet.
+    #[error(
+        "trial {strategy} #{trial_id} has no row in {path} yet (unfinished run?): nothing to check the re-run against"
+    )]
+    NotRun {
+        /// The strategy.
+        strategy: StrategyName,
+        /// The trial.
+        trial_id: u64,
+        /// The trials file.
+        path: PathBuf,
+    },
+    /// The re-run's record differs from the stored row.
+    #[error("re-running {strategy} #{trial_id} did not reproduce its stored row ({fields}){hint}")]
+    NotReproduced {
+        /// The strategy.
+        strategy: StrategyName,
+        /// The trial.
+        trial_id: u64,
+        /// The fields that differ, with both values.
+        fields: String,
+        /// Why, when known.
+        hint: String,
+    },
+    /// A dry-run directory has no real trials to replay.
+    #[error("{0} holds a dry run (synthetic trials): there is no simulation to replay")]
+    DryRun(PathBuf),
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> PlaybackError + '_ {
+    move |source| PlaybackError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// The merge and first hard brake of a trial.
+pub fn marks(record: &TrialRecord) -> TrialMarks {
+    TrialMarks {
+        merge_time: record.time_to_merge,
+        hard_brake_time: record.hard_brake_time,
+    }
+}
+
+/// The trajectory plot's points of a trace.
+pub fn trajectory_points(rows: &[TraceRow]) -> Vec<TrajectoryPoint> {
+    rows.iter()
+        .map(|r| TrajectoryPoint {
+            time: r.time,
+            ego_s: r.ego_s,
+            trailing_s: r.trailing_s,
+            lead_s: r.lead_s,
+            distance_et: r.distance_et,
+        })
+        .collect()
+}
+
+/// The cooperation estimates of a trace (the rows that have one).
+pub fn estimates(rows: &[TraceRow]) -> Vec<EstimatePoint> {
+    rows.iter()
+        .filter(|r| r.c_mean.is_finite())
+        .map(|r| EstimatePoint {
+            time: r.time,
+            mean: r.c_mean,
+            q05: r.c_q05,
+            q95: r.c_q95,
+        })
+        .collect()
+}
+
+/// Why a trial ended, in words, e.g. `merged and cleared (ego 60 m past the merge point)`.
+pub fn termination_text(t: Option<Termination>, end_past_merge: f64, max_time: f64) -> String {
+    match t {
+        Some(Termination::PastMerge) => {
+            format!("merged and cleared (ego {end_past_merge} m past the merge point)")
+        }
+        Some(Termination::TimeLimit) => format!("time limit ({max_time} s)"),
+        Some(Termination::Collision) => "collision".to_string(),
+        None => "not ended".to_string(),
+    }
+}
+
+fn decision_note(d: YieldDecision) -> &'static str {
+    match d {
+        YieldDecision::Yield => "trailing car yields to the ego",
+        YieldDecision::NoYield => "trailing car does not yield",
+        YieldDecision::EgoMerged => "ego merged: the trailing car follows it",
+        YieldDecision::TrailingPassed => "trailing car passed the merge point",
+        YieldDecision::TrailingStopped => "trailing car stopped",
+        YieldDecision::EgoArrivesLater => "trailing car ignores the ego (it arrives later)",
+    }
+}
+
+/// The road of `cfg` as the renderer's lanes, over x from `x_lo` to `x_hi` (m) and the merge
+/// lane back to path coordinate `s_lo`: centre lines sampled every metre.
+fn lanes(road: &Road, x_lo: f64, x_hi: f64, s_lo: f64) -> Vec<Lane> {
+    let main = (x_lo.floor() as i64..=x_hi.ceil() as i64)
+        .map(|x| (x as f64, 0.0))
+        .collect();
+    let merge = (s_lo.floor() as i64..=0)
+        .map(|s| road.xy(RoadLane::Merge, s as f64))
+        .collect();
+    vec![
+        Lane {
+            name: "main".into(),
+            centre: main,
+            width: LANE_WIDTH,
+        },
+        Lane {
+            name: "merge".into(),
+            centre: merge,
+            width: LANE_WIDTH,
+        },
+    ]
+}
+
+/// The replay scene of a trial from its trace: one frame per planner step.
+pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[TraceRow]) -> Scene {
+    let size = cfg.scenario.vehicle;
+    let (mut x_lo, mut x_hi, mut s_lo) = (0.0f64, 0.0f64, 0.0f64);
+    for r in rows {
+        x_lo = x_lo.min(r.ego_x).min(r.trailing_x).min(r.lead_x);
+        x_hi = x_hi.max(r.ego_x).max(r.trailing_x).max(r.lead_x);
+        s_lo = s_lo.min(r.ego_s);
+    }
+    // The road reaches past the view on both sides at every frame.
+    let margin = 200.0;
+    let road = Road::new(&cfg.scenario.road).ok();
+    let lanes = road.map_or_else(Vec::new, |road| {
+        lanes(&road, x_lo - margin, x_hi + margin, s_lo - margin)
+    });
+    let sidm = spec.strategy == StrategyName::Sidm;
+    let ego_cfg = &cfg.scenario.ego;
+    let command_max = if sidm {
+        ego_cfg.idm.a_max
+    } else {
+        ego_cfg.jerk_max.max(-ego_cfg.jerk_min)
+    };
+    let frames = rows
+        .iter()
+        .map(|r| {
+            let car = |id: &str, label: &str, x, y, heading, v, a| Vehicle {
+                id: id.into(),
+                label: label.into(),
+                ego: id == "ego",
+                x,
+                y,
+                heading,
+                length: size.length,
+                width: size.width,
+                v,
+                a,
+                estimate: None,
+                c_true: None,
+                info: Vec::new(),
+            };
+            let mut ego = car(
+                "ego",
+                "E",
+                r.ego_x,
+                r.ego_y,
+                r.ego_heading,
+                r.ego_v,
+                r.ego_a,
+            );
+            ego.info = vec![
+                ("s".into(), format!("{:.2} m", r.ego_s)),
+                ("a_cmd".into(), format!("{:.2} m/s²", r.ego_a_cmd)),
+                ("reward".into(), format!("{:.2}", r.reward)),
+            ];
+            let mut t = car(
+                "trailing",
+                "T",
+                r.trailing_x,
+                r.trailing_y,
+                r.trailing_heading,
+                r.trailing_v,
+                r.trailing_a,
+            );
+            t.estimate = r.c_mean.is_finite().then_some(Band {
+                mean: r.c_mean,
+                q05: r.c_q05,
+                q95: r.c_q95,
+            });
+            t.c_true = Some(spec.c_true);
+            t.info = vec![
+                ("s".into(), format!("{:.2} m", r.trailing_s)),
+                ("decision".into(), r.trailing_decision.as_str().into()),
+            ];
+            // The lead drives at constant speed.
+            let mut l = car(
+                "lead",
+                "L",
+                r.lead_x,
+                r.lead_y,
+                r.lead_heading,
+                r.lead_v,
+                0.0,
+            );
+            l.info = vec![("s".into(), format!("{:.2} m", r.lead_s))];
+            let command = if r.jerk.is_finite() {
+                Some(Command {
+                    symbol: "j".into(),
+                    value: r.jerk,
+                    unit: "m/s³".into(),
+                })
+            } else {
+                r.accel_cmd.is_finite().then(|| Command {
+                    symbol: "a_cmd".into(),
+                    value: r.accel_cmd,
+                    unit: "m/s²".into(),
+                })
+            };
+            let alert = if r.collision {
+                Some("COLLISION".to_string())
+            } else {
+                match r.safety {
+                    SafetyState::Idle => None,
+                    SafetyState::BrakingEgo => Some("safety layer brakes the ego".to_string()),
+                    SafetyState::BrakingTrailing => {
+                        Some("safety layer brakes the trailing car".to_string())
+                    }
+                }
+            };
+            Frame {
+                time: r.time,
+                vehicles: vec![t, l, ego],
+                command,
+                alert,
+                notes: vec![decision_note(r.trailing_decision).to_string()],
+            }
+        })
+        .collect();
+    let mut events = Vec::new();
+    if let Some(t) = record.time_to_merge {
+        events.push(Event {
+            time: t,
+            label: "merged".into(),
+        });
+    }
+    if let Some(t) = record.hard_brake_time {
+        events.push(Event {
+            time: t,
+            label: "hard brake".into(),
+        });
+    }
+    Scene {
+        title: format!(
+            "{}, true c = {}, seed {}, trial #{}",
+            spec.strategy, spec.c_true, spec.seed, spec.trial_id
+        ),
+        frame_dt: cfg.world.planner_dt,
+        d_safety: cfg.world.safety.d_safety,
+        command_max,
+        lanes,
+        landmarks: vec![Landmark {
+            label: "merge point".into(),
+            x: 0.0,
+            y: 0.0,
+        }],
+        events,
+        frames,
+    }
+}
+
+/// Writes the plots and replays of a trial into `dir`: `estimation` (when the strategy
+/// estimates), `trajectory`, `replay.gif`, `replay.html`. Returns the files written.
+pub fn write_views(
+    dir: &Path,
+    cfg: &Config,
+    spec: &TrialSpec,
+    record: &TrialRecord,
+    rows: &[TraceRow],
+    opts: &ReplayOptions,
+) -> Result<Vec<PathBuf>, PlaybackError> {
+    opts.validate()?;
+    register_fonts()?;
+    let mut written = Vec::new();
+    let m = marks(record);
+    let est = estimates(rows);
+    if !est.is_empty() {
+        let stem = dir.join(ESTIMATION);
+        estimation_marked(&stem, &est, spec.c_true, &m)?;
+        written.extend([stem.with_extension("png"), stem.with_extension("svg")]);
+    }
+    if !rows.is_empty() {
+        let stem = dir.join(TRAJECTORY);
+        let title = format!(
+            "Trajectory: {}, true c = {}, seed {}",
+            spec.strategy, spec.c_true, spec.seed
+        );
+        trajectory(
+            &stem,
+            &trajectory_points(rows),
+            cfg.world.safety.d_safety,
+            &m,
+            &title,
+        )?;
+        written.extend([stem.with_extension("png"), stem.with_extension("svg")]);
+        let sc = scene(cfg, spec, record, rows);
+        let gif = dir.join(REPLAY_GIF);
+        replay::write_file(&gif, &replay::gif_bytes(&sc, opts)?)?;
+        let html = dir.join(REPLAY_HTML);
+        replay::write_file(&html, replay::html_page(&sc, opts)?.as_bytes())?;
+        written.extend([gif, html]);
+    }
+    Ok(written)
+}
+
+/// Writes a run directory: `trace.csv`, `config.toml` (the configuration the trial ran
+/// with), `trial.json`, then the plots and replays ([`write_views`]). Returns the files.
+pub fn write_run_dir(
+    dir: &Path,
+    cfg: &Config,
+    spec: &TrialSpec,
+    outcome: &TrialOutcome,
+    opts: &ReplayOptions,
+) -> Result<Vec<PathBuf>, PlaybackError> {
+    opts.validate()?;
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let rows = outcome.trace.as_deref().unwrap_or(&[]);
+    let trace = dir.join(TRACE_CSV);
+    write_trace(&trace, rows)?;
+    let config = dir.join(CONFIG_TOML);
+    replay::write_file(&config, cfg.to_toml_string().as_bytes())?;
+    let file = TrialFile {
+        spec: *spec,
+        record: outcome.record.clone(),
+        termination: outcome.termination,
+        end_time: outcome.end_time,
+    };
+    let json = dir.join(TRIAL_JSON);
+    let text = serde_json::to_string_pretty(&file).map_err(|e| PlaybackError::Json {
+        path: json.clone(),
+        message: e.to_string(),
+    })?;
+    replay::write_file(&json, text.as_bytes())?;
+    let mut written = vec![trace, config, json];
+    written.extend(write_views(dir, cfg, spec, &outcome.record, rows, opts)?);
+    Ok(written)
+}
+
+/// True when `dir` holds a run directory's files.
+pub fn is_run_dir(dir: &Path) -> bool {
+    dir.join(TRACE_CSV).is_file() && dir.join(TRIAL_JSON).is_file()
+}
+
+/// True when `dir` holds an experiment's files.
+pub fn is_experiment_dir(dir: &Path) -> bool {
+    dir.join(TRIALS_CSV).is_file() && dir.join(CONFIG_TOML).is_file()
+}
+
+/// The configuration stored in `path`; a dry run's is refused by name.
+fn stored_config(dir: &Path) -> Result<Config, PlaybackError> {
+    let path = dir.join(CONFIG_TOML);
+    let text = read_text(&path)?;
+    // The dry-run marker key (see `experiment::DRY_RUN_KEY`, which this module may not
+    // import): a dry run's config.toml is not a project configuration.
+    if toml::from_str::<toml::Table>(&text).is_ok_and(|t| t.contains_key("dry_run")) {
+        return Err(PlaybackError::DryRun(dir.to_path_buf()));
+    }
+    Config::from_toml_str(&text)
+        .map_err(|e| match e {
+            ConfigError::Parse(m) => ConfigError::Parse(format!("{}: {m}", path.display())),
+            other => other,
+        })
+        .map_err(Into::into)
+}
+
+/// The `trial.json` of a run directory.
+pub fn read_trial_file(dir: &Path) -> Result<TrialFile, PlaybackError> {
+    let json = dir.join(TRIAL_JSON);
+    let text = std::fs::read_to_string(&json).map_err(io_err(&json))?;
+    serde_json::from_str(&text).map_err(|e| PlaybackError::Json {
+        path: json.clone(),
+        message: e.to_string(),
+    })
+}
+
+/// `mergeplan replay DIR` for a run directory: redraws the plots and replays from its
+/// `trace.csv`, `config.toml` and `trial.json`.
+pub fn rewrite_run_dir(dir: &Path, opts: &ReplayOptions) -> Result<Vec<PathBuf>, PlaybackError> {
+    if !is_run_dir(dir) {
+        return Err(PlaybackError::NotATrialDir(dir.to_path_buf()));
+    }
+    let cfg = stored_config(dir)?;
+    let file = read_trial_file(dir)?;
+    let rows = read_trace(&dir.join(TRACE_CSV))?;
+    write_views(dir, &cfg, &file.spec, &file.record, &rows, opts)
+}
+
+/// The fields in which a trial's `stored` record and its `rerun` differ (`name: stored X,
+/// re-run Y`), wall-clock planning times aside (they are measured, not computed).
+pub fn record_differences(stored: &TrialRecord, rerun: &TrialRecord) -> Vec<String> {
+    let strip = |r: &TrialRecord| TrialRecord {
+        plan_ms_median: 0.0,
+        plan_ms_max: 0.0,
+        ..r.clone()
+    };
+    let (a, b) = (strip(stored), strip(rerun));
+    if a == b {
+        return Vec::new();
+    }
+    let (ja, jb) = (
+        serde_json::to_value(&a).unwrap_or_default(),
+        serde_json::to_value(&b).unwrap_or_default(),
+    );
+    match (ja.as_object(), jb.as_object()) {
+        (Some(oa), Some(ob)) => oa
+            .iter()
+            .filter(|(k, v)| ob.get(*k) != Some(v))
+            .map(|(k, v)| {
+                format!(
+                    "{k}: stored {v}, re-run {}",
+                    ob.get(k).cloned().unwrap_or_default()
+                )
+            })
+            .collect(),
+        _ => vec!["the records".into()],
+    }
+}
+
+/// What [`replay_experiment_trial`] did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExperimentReplay {
+    /// The trial replayed.
+    pub spec: TrialSpec,
+    /// The directory written.
+    pub dir: PathBuf,
+    /// The files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// `mergeplan replay EXPDIR --trial K --strategy NAME`: re-runs trial `trial_id` of
+/// `strategy` from the experiment's `config.toml` and the trial's seed, checks that the
+/// re-run's record equals the stored row of `trials.csv` (wall-clock times aside), and
+/// writes it as a run directory into `out` (default `EXPDIR/replays/STRATEGY-K/`).
+pub fn replay_experiment_trial(
+    exp_dir: &Path,
+    strategy: StrategyName,
+    trial_id: u64,
+    out: Option<&Path>,
+    opts: &ReplayOptions,
+) -> Result<ExperimentReplay, PlaybackError> {
+    opts.validate()?;
+    if !is_experiment_dir(exp_dir) {
+        return Err(PlaybackError::NotATrialDir(exp_dir.to_path_buf()));
+    }
+    let cfg = stored_config(exp_dir)?;
+    let plan = plan_trials(&cfg.experiment);
+    let Some(spec) = plan
+        .iter()
+        .find(|s| s.strategy == strategy && s.trial_id == trial_id)
+        .copied()
+    else {
+        let names: Vec<&str> = cfg
+            .experiment
+            .strategies
+            .iter()
+            .map(|s| s.as_str())
+            .collect();
+        return Err(PlaybackError::NoSuchTrial {
+            strategy,
+            trial_id,
+            last: cfg.experiment.trials.saturating_sub(1),
+            strategies: names.join(", "),
+        });
+    };
+    let trials = exp_dir.join(TRIALS_CSV);
+    let (records, _) = read_trials(&trials)?;
+    let Some(stored) = records
+        .iter()
+        .find(|r| r.strategy == strategy && r.trial_id == trial_id)
+    else {
+        return Err(PlaybackError::NotRun {
+            strategy,
+            trial_id,
+            path: trials,
+        });
+    };
+    let outcome = run_trial(&cfg, &spec, true)?;
+    let diff = record_differences(stored, &outcome.record);
+    if !diff.is_empty() {
+        let hint = if cfg.planner.search.max_time.is_some() {
+            ": the configuration sets a planning time budget (planner.max_time_ms), which makes trials depend on the machine".to_string()
+        } else {
+            String::new()
+        };
+        return Err(PlaybackError::NotReproduced {
+            strategy,
+            trial_id,
+            fields: diff.join("; "),
+            hint,
+        });
+    }
+    let dir = out.map_or_else(
+        || {
+            exp_dir
+                .join(REPLAYS_DIR)
+                .join(format!("{strategy}-{trial_id}"))
+        },
+        Path::to_path_buf,
+    );
+    let files = write_run_dir(&dir, &cfg, &spec, &outcome, opts)?;
+    Ok(ExperimentReplay { spec, dir, files })
+}
