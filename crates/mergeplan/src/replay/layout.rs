@@ -569,18 +569,16 @@ pub(crate) fn frame_layers(scene: &Scene, geo: &Geometry, i: usize, speed: f64) 
                 ARROW,
             ));
         }
+        // The value on a white box behind the arrow's tail, so lane lines never run
+        // through it.
         let text = format!("{} {:+.2} {}", cmd.symbol, cmd.value, cmd.unit);
-        let anchor_x = if len >= 0.0 {
-            base.0 - 4.0
+        let half = 0.5 * (text_width(&text, 11.0) + 6.0);
+        let centre_x = if len >= 0.0 {
+            base.0 - 4.0 - half
         } else {
-            base.0 + 4.0
+            base.0 + 4.0 + half
         };
-        let anchor = if len >= 0.0 {
-            Anchor::Right
-        } else {
-            Anchor::Left
-        };
-        road.push(Prim::text((anchor_x, base.1), text, 11.0, ARROW, anchor));
+        label_box(&mut road, (centre_x, base.1), text, 11.0, ARROW);
     }
 
     let w = geo.width as f64;
