@@ -35,7 +35,8 @@ pub const C_SHADES: u32 = 16;
 /// use mergeplan::replay::{Rgb, c_color};
 /// assert_eq!(c_color(0.0), Rgb(215, 48, 39));
 /// assert_eq!(c_color(1.0), Rgb(26, 152, 80));
-/// assert_eq!(c_color(0.49), c_color(0.5)); // one shade
+/// assert_eq!(c_color(0.52), c_color(0.5)); // one shade: 15 steps of 1/15
+/// assert_ne!(c_color(0.45), c_color(0.5));
 /// ```
 pub fn c_color(c: f64) -> Rgb {
     const STOPS: [(f64, f64, f64); 3] = [
