@@ -9,6 +9,9 @@
 //! - `DIR/estimates.csv`: the estimation trace ([`EstimateRow`]) of every trial that returned
 //!   one (the `learned` strategy), written *before* its trial line, so a line in `trials.csv`
 //!   marks its trace complete;
+//! - `DIR/shard.txt`: which slice of the plan the directory holds (`K/N`, `1/1` for a whole
+//!   run), so that a resume with another `--shard` is refused instead of mixing shards; the
+//!   store keeps it as an opaque label ([`read_shard_record`]), the plan gives it meaning;
 //! - `DIR/summary.json`, `DIR/summary.md`, `DIR/plots/`: the report;
 //! - `DIR/mergeplan.lock`: present while a process writes to `DIR` ([`DirLock`]).
 //!
@@ -51,13 +54,16 @@ pub const SUMMARY_MD: &str = "summary.md";
 pub const PLOTS_DIR: &str = "plots";
 /// Name of the lock file held while a process writes to the directory.
 pub const LOCK_FILE: &str = "mergeplan.lock";
+/// Name of the shard record: the `K/N` label of the slice of the plan the directory holds.
+pub const SHARD_TXT: &str = "shard.txt";
 
 /// Files the harness and the report own inside an experiment directory (removed by
 /// `--force`, with [`PLOTS_DIR`]; nothing else is touched).
-pub const OWNED_FILES: [&str; 5] = [
+pub const OWNED_FILES: [&str; 6] = [
     TRIALS_CSV,
     ESTIMATES_CSV,
     CONFIG_TOML,
+    SHARD_TXT,
     SUMMARY_JSON,
     SUMMARY_MD,
 ];
@@ -111,6 +117,20 @@ pub enum StoreError {
         path: PathBuf,
         /// What does not match.
         message: String,
+    },
+    /// A resume asked for another shard than the one the directory holds.
+    #[error(
+        "{dir} holds shard {stored} (recorded in {record}), not shard {requested}: resume it with --shard {stored}, or give shard {requested} a directory of its own"
+    )]
+    ShardMismatch {
+        /// The directory.
+        dir: PathBuf,
+        /// Its shard record file.
+        record: PathBuf,
+        /// The shard it holds.
+        stored: String,
+        /// The shard asked for.
+        requested: String,
     },
     /// The same trial appears twice.
     #[error("trial {strategy} #{trial_id} appears more than once ({where_})")]
@@ -331,14 +351,20 @@ pub struct Prepared {
     pub repaired: Vec<PathBuf>,
 }
 
-/// Prepares the existing directory `dir` (held with a [`DirLock`]) for a run of `plan` with
-/// the configuration `config_toml`: refuses a directory with files unless `resume` or
-/// `force`; with `force` removes the owned files; with `resume` checks the stored
-/// configuration and trials against this run's, repairs torn tails and drops the trace rows
-/// of trials that have no trial line. Finally writes `config.toml`.
+/// Prepares the existing directory `dir` (held with a [`DirLock`]) for a run of `plan` (the
+/// trials of the shard labelled `shard`, e.g. `"2/4"`) with the configuration
+/// `config_toml`: refuses a directory with files unless `resume` or `force`; with `force`
+/// removes the owned files; with `resume` checks the stored configuration, the shard record
+/// and the stored trials against this run's, repairs torn tails and drops the trace rows of
+/// trials that have no trial line. Finally writes `config.toml` and the shard record.
+/// Nothing is written when a check fails.
+///
+/// A directory without a shard record (written before the record existed) is resumed when
+/// every trial it holds belongs to `plan`.
 pub fn prepare_run_dir(
     dir: &Path,
     config_toml: &str,
+    shard: &str,
     resume: bool,
     force: bool,
     plan: &[TrialSpec],
@@ -351,6 +377,17 @@ pub fn prepare_run_dir(
     }
     if force {
         remove_owned(dir)?;
+    }
+    if resume
+        && let Some(stored) = read_shard_record(dir)?
+        && stored != shard.trim()
+    {
+        return Err(StoreError::ShardMismatch {
+            dir: dir.to_path_buf(),
+            record: dir.join(SHARD_TXT),
+            stored,
+            requested: shard.trim().to_string(),
+        });
     }
     let mut prepared = Prepared::default();
     if resume && config_path.exists() {
@@ -387,8 +424,13 @@ pub fn prepare_run_dir(
                     return Err(StoreError::PlanMismatch {
                         path: trials_path.clone(),
                         message: format!(
-                            "trial {} #{} (seed {}, c {}) is not in the plan of this configuration",
-                            r.strategy, r.trial_id, r.seed, r.c_true
+                            "trial {} #{} (seed {}, c {}) is not in the plan of this \
+                             configuration and shard {}",
+                            r.strategy,
+                            r.trial_id,
+                            r.seed,
+                            r.c_true,
+                            shard.trim()
                         ),
                     });
                 }
@@ -415,7 +457,36 @@ pub fn prepare_run_dir(
         }
     }
     write_atomic(&config_path, config_toml.as_bytes())?;
+    write_shard_record(dir, shard)?;
     Ok(prepared)
+}
+
+/// The shard label recorded in `dir` (`DIR/shard.txt`, trimmed), `None` when there is none.
+///
+/// ```
+/// use mergeplan::store::{read_shard_record, write_shard_record};
+/// let dir = std::env::temp_dir().join(format!("mergeplan-shard-doc-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// assert_eq!(read_shard_record(&dir).unwrap(), None);
+/// write_shard_record(&dir, "2/4").unwrap();
+/// assert_eq!(read_shard_record(&dir).unwrap().as_deref(), Some("2/4"));
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// ```
+pub fn read_shard_record(dir: &Path) -> Result<Option<String>, StoreError> {
+    let path = dir.join(SHARD_TXT);
+    match fs::read_to_string(&path) {
+        Ok(text) => Ok(Some(text.trim().to_string())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(io_err(&path)(e)),
+    }
+}
+
+/// Records the shard label `shard` in `dir` (atomically, one line).
+pub fn write_shard_record(dir: &Path, shard: &str) -> Result<(), StoreError> {
+    write_atomic(
+        &dir.join(SHARD_TXT),
+        format!("{}\n", shard.trim()).as_bytes(),
+    )
 }
 
 /// Appends whole trials to `trials.csv` and `estimates.csv`: each trial's rows are

@@ -162,15 +162,18 @@ where
     F: Fn(&TrialSpec) -> Result<TrialOutput, E> + Sync,
     E: fmt::Display,
 {
+    let selected = opts.shard.select(specs);
+    // The shard's trials, not the whole plan: a resume that finds another shard's trials
+    // refuses instead of mixing them in.
     let prepared = prepare_run_dir(
         &opts.out_dir,
         &opts.config_toml,
+        &opts.shard.to_string(),
         opts.resume,
         opts.force,
-        specs,
+        &selected,
     )?;
     let done = prepared.done;
-    let selected = opts.shard.select(specs);
     let planned = selected.len();
     // Rank of each strategy by first appearance in the plan (config order).
     let mut order: BTreeMap<StrategyName, usize> = BTreeMap::new();

@@ -6,7 +6,7 @@ use mergeplan::experiment::{ExperimentError, RunOptions, run_experiment, synthet
 use mergeplan::plan::{ExperimentConfig, Shard, plan_trials};
 use mergeplan::record::{TrialOutput, TrialRecord, TrialSpec};
 use mergeplan::report::write_report;
-use mergeplan::shards::{ShardsError, combine_shards};
+use mergeplan::shards::{MergeOptions, ShardsError, combine_shards};
 use mergeplan::store::{
     ESTIMATES_CSV, SUMMARY_JSON, SUMMARY_MD, StoreError, TRIALS_CSV, read_estimates, read_trials,
 };
@@ -20,6 +20,12 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 const TRIALS: u64 = 24;
+
+const NO_PLOTS: MergeOptions = MergeOptions {
+    force: false,
+    plots: false,
+    require_complete: false,
+};
 
 fn cfg() -> ExperimentConfig {
     ExperimentConfig {
@@ -263,7 +269,7 @@ fn three_shards_merged_equal_a_single_run() {
         shard_dirs.push(d);
     }
     let out = tmp("merged");
-    let m = combine_shards(&shard_dirs, &out, false, true).unwrap();
+    let m = combine_shards(&shard_dirs, &out, &MergeOptions::default()).unwrap();
     assert!(m.missing.is_empty());
     assert_eq!(m.trials, specs.len());
     assert_eq!(sorted_trials(&out), sorted_trials(&single));
@@ -275,24 +281,23 @@ fn three_shards_merged_equal_a_single_run() {
     }
     // Merging again into the same directory needs --force.
     assert!(matches!(
-        combine_shards(&shard_dirs, &out, false, false),
-        Err(ShardsError::Store(StoreError::ExistingDir(_)))
+        combine_shards(&shard_dirs, &out, &NO_PLOTS),
+        Err(ShardsError::ExistingOutput(_))
     ));
     // Two shards of three: the third's trials are reported missing.
     let partial = tmp("merged-partial");
-    let m = combine_shards(&shard_dirs[..2], &partial, false, false).unwrap();
+    let m = combine_shards(&shard_dirs[..2], &partial, &NO_PLOTS).unwrap();
     assert_eq!(m.missing.len(), specs.len() / 3);
     assert!(m.missing.iter().all(|s| (s.trial_id / 2) % 3 == 2));
     assert_eq!(m.summary.trials_missing, (specs.len() / 3) as u64);
-    // The same shard twice: duplicate trials.
+    // The same shard twice: refused by its shard record, and without the record (a
+    // directory of an older version) by its duplicate trials.
     let dup = tmp("merged-dup");
-    let err = combine_shards(
-        &[shard_dirs[0].clone(), shard_dirs[0].clone()],
-        &dup,
-        false,
-        false,
-    )
-    .unwrap_err();
+    let twice = [shard_dirs[0].clone(), shard_dirs[0].clone()];
+    let err = combine_shards(&twice, &dup, &NO_PLOTS).unwrap_err();
+    assert!(matches!(err, ShardsError::ShardTwice { .. }), "{err}");
+    fs::remove_file(shard_dirs[0].join(mergeplan::store::SHARD_TXT)).unwrap();
+    let err = combine_shards(&twice, &dup, &NO_PLOTS).unwrap_err();
     assert!(
         matches!(err, ShardsError::Store(StoreError::DuplicateTrial { .. })),
         "{err}"
@@ -316,7 +321,7 @@ fn merge_refuses_shards_of_different_configurations() {
     o.shard = Shard { index: 2, count: 2 };
     run_experiment(&plan_trials(&other), synthetic_trial, &o).unwrap();
     let out = tmp("mix-out");
-    let err = combine_shards(&[a.clone(), b.clone()], &out, false, false).unwrap_err();
+    let err = combine_shards(&[a.clone(), b.clone()], &out, &NO_PLOTS).unwrap_err();
     assert!(
         matches!(err, ShardsError::Store(StoreError::ConfigMismatch { .. })),
         "{err}"

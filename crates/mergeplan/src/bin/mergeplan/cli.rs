@@ -5,6 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use mergeplan::experiment::StudyOptions;
 use mergeplan::plan::{ExperimentConfig, MAX_THREADS, Shard};
 use mergeplan::record::StrategyName;
+use mergeplan::shards::MergeOptions;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -139,6 +140,21 @@ pub struct MergeArgs {
     /// Skip the plots.
     #[arg(long)]
     pub no_plots: bool,
+    /// Fail (exit 1, nothing written) when a planned trial is missing, naming the shards it
+    /// belongs to: for job chains, which must tell a complete study from an incomplete one.
+    #[arg(long)]
+    pub require_complete: bool,
+}
+
+impl MergeArgs {
+    /// The library's options of this merge.
+    pub fn merge_options(&self) -> MergeOptions {
+        MergeOptions {
+            force: self.force,
+            plots: !self.no_plots,
+            require_complete: self.require_complete,
+        }
+    }
 }
 
 /// Arguments of `mergeplan report`.
@@ -223,6 +239,32 @@ mod tests {
         assert!(
             parse(&["merge", "--out", "c"]).is_err(),
             "inputs are required"
+        );
+        let Command::Merge(m) = parse(&["merge", "a", "--out", "c"]).unwrap().command else {
+            panic!("not the merge command")
+        };
+        assert_eq!(m.merge_options(), MergeOptions::default());
+        let Command::Merge(m) = parse(&[
+            "merge",
+            "a",
+            "--out",
+            "c",
+            "--require-complete",
+            "--force",
+            "--no-plots",
+        ])
+        .unwrap()
+        .command
+        else {
+            panic!("not the merge command")
+        };
+        assert_eq!(
+            m.merge_options(),
+            MergeOptions {
+                force: true,
+                plots: false,
+                require_complete: true
+            }
         );
     }
 }

@@ -160,7 +160,7 @@ fn print_study(o: &StudyOutcome) {
 
 /// `mergeplan merge` (alias `combine`): shard directories into one.
 pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
-    let report = combine_shards(&args.inputs, &args.out, args.force, !args.no_plots)?;
+    let report = combine_shards(&args.inputs, &args.out, &args.merge_options())?;
     print_shards(&report);
     println!("wrote {}", args.out.join(SUMMARY_MD).display());
     Ok(())
@@ -175,6 +175,9 @@ fn print_shards(r: &ShardsReport) {
     );
     for p in &r.torn {
         println!("  ignored a torn last line in {}", p.display());
+    }
+    for s in &r.incomplete {
+        println!("  missing from {s}");
     }
     for s in r.missing.iter().take(20) {
         println!(

@@ -81,6 +81,7 @@ fn store_kind(e: &StoreError) -> Kind {
         | StoreError::ConfigMismatch { .. }
         | StoreError::PlanMismatch { .. }
         | StoreError::DuplicateTrial { .. }
+        | StoreError::ShardMismatch { .. }
         | StoreError::Locked { .. } => Kind::Usage,
     }
 }
@@ -128,7 +129,13 @@ impl From<ShardsError> for CliError {
             ShardsError::NoInputs
             | ShardsError::OutputIsInput(_)
             | ShardsError::InputInUse { .. }
+            | ShardsError::ExistingOutput(_)
+            | ShardsError::BadShardRecord { .. }
+            | ShardsError::ShardTwice { .. }
             | ShardsError::Config(_) => Kind::Usage,
+            // The study lacks trials (a shard failed, was cancelled or never ran): a runtime
+            // failure upstream, not a mistake in this command line.
+            ShardsError::Incomplete { .. } => Kind::Runtime,
         };
         CliError::of(kind, e)
     }
