@@ -23,7 +23,10 @@
 #  6. a real study of 3 shards x 90 trials whose shard 2 is cancelled mid-run: the merge job
 #     must be cancelled by Slurm (not left pending), `merge --require-complete` on the
 #     shards must fail naming shard 2/3, `slurm-study.sh --rerun 2` must resume it (the log
-#     appended to), and the merged result must equal a one-machine run.
+#     appended to), and the merged result must equal a one-machine run;
+#  7. the 3 x 20 study again with 2 CPUs per task (one task at a time), its shard 3 cancelled
+#     while still pending and rerun at once, while shard 1 runs: the new merge must wait for
+#     the old tasks too (afterany), then equal the one-machine run.
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 bin="" keep=0
@@ -164,6 +167,7 @@ last_job() { awk -v k="$2" '$1 == k { j = $2 } END { print j }' "$1/slurm-jobs.t
 expect_states() { # what, expected state, states...
     local what=$1 want=$2
     shift 2
+    [ $# -gt 0 ] || fail "$what: no job state"
     for s in "$@"; do [ "$s" = "$want" ] || fail "$what: state $s, expected $want (states: $*)"; done
     log "$what: $* "
 }
@@ -246,4 +250,27 @@ grep -q "trials in this shard: $done2 already done" "$c/logs/task-1.out" ||
     fail "the rerun did not resume shard 2's $done2 trials: $(cat "$c/logs/task-1.out")"
 python3 "$compare" "$c/all" "$work/one-cancel" ||
     fail "cancel: the cluster run differs from the one-machine run"
+
+# ---- 7. a pending task cancelled and rerun while the study still runs ----
+log "real study: 3 shards x 20 trials, $cpus CPUs per task, shard 3 cancelled while pending and rerun at once"
+run_study pending 20 --cpus "$cpus"
+p="$work/pending"
+jid="$(last_job "$p" array)"
+t=0
+until [ "$(squeue -h -j "${jid}_0" -o '%T' 2>/dev/null)" = RUNNING ]; do
+    t=$((t + 1))
+    [ "$t" -le 600 ] || fail "task ${jid}_0 not running after 120 s: $(squeue -j "$jid")"
+    sleep 0.2
+done
+[ "$(squeue -h -j "${jid}_2" -o '%T' 2>/dev/null)" = PENDING ] ||
+    fail "task ${jid}_2 is not pending: $(squeue -r -j "$jid")"
+scancel "${jid}_2"
+msg="$("$study" --out "$p" --rerun 3)"
+echo "$msg"
+grep -q "afterok:[0-9]*,afterany:$jid" <<<"$msg" || fail "the rerun's merge does not wait for job $jid"
+expect_states "first attempt's tasks" COMPLETED $(wait_job "$jid" | grep -vx CANCELLED)
+expect_states "rerun of shard 3" COMPLETED $(wait_job "$(last_job "$p" array)")
+expect_states "merge after the rerun" COMPLETED $(wait_job "$(last_job "$p" merge)")
+python3 "$compare" "$p/all" "$work/one-real" ||
+    fail "pending: the cluster run differs from the one-machine run"
 log "all checks passed"

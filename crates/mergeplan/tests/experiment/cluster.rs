@@ -409,3 +409,266 @@ fn cli_resume_with_another_shard_is_refused_in_one_line() {
     assert!(dry_shard(&d, "2/4", &["--resume"]).status.success());
     fs::remove_dir_all(root).unwrap();
 }
+
+// ---- scripts/slurm-study.sh: the job scripts it writes, run as Slurm would run them ----
+
+fn repo_file(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(rel)
+}
+
+fn slurm_study(args: &[&str], path_env: Option<&str>, fake: Option<&Path>) -> Output {
+    let mut c = Command::new("bash");
+    c.arg(repo_file("scripts/slurm-study.sh")).args(args);
+    if let Some(p) = path_env {
+        c.env("PATH", p);
+    }
+    if let Some(f) = fake {
+        c.env("FAKE_SLURM", f);
+    }
+    c.output().expect("bash runs")
+}
+
+#[test]
+fn the_documented_slurm_job_scripts_are_what_the_script_writes() {
+    let printed = slurm_study(
+        &[
+            "--print",
+            "--out",
+            "/scratch/me/study",
+            "--shards",
+            "16",
+            "--trials",
+            "5000",
+            "--cpus",
+            "4",
+            "--bin",
+            "/home/me/.cargo/bin/mergeplan",
+        ],
+        None,
+        None,
+    );
+    assert!(
+        printed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&printed.stderr)
+    );
+    let printed = String::from_utf8(printed.stdout).unwrap();
+    let doc =
+        fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("EXPERIMENT.md")).unwrap();
+    let start = doc
+        .find("```bash\n# ---- /scratch/me/study/study.sbatch\n")
+        .expect("EXPERIMENT.md shows the job scripts")
+        + "```bash\n".len();
+    let len = doc[start..].find("```\n").unwrap();
+    assert_eq!(&doc[start..start + len], printed);
+    // The settings that the literal recipe lacked are in them.
+    for needle in [
+        "#SBATCH --open-mode=append",
+        "#SBATCH --output=/scratch/me/study/logs/task-%a.out",
+        "#SBATCH --cpus-per-task=4",
+        "\nN=16\n",
+        "--threads \"${SLURM_CPUS_PER_TASK:-1}\" --resume",
+        "merge /scratch/me/study/shard-* --out /scratch/me/study/all --require-complete",
+    ] {
+        assert!(printed.contains(needle), "`{needle}` not in:\n{printed}");
+    }
+}
+
+/// Stand-ins for sinfo, sbatch, squeue and scancel: each call is logged to
+/// `$FAKE_SLURM/calls`; sbatch answers job ids 100, 101, ...; `squeue -j J` prints
+/// `$FAKE_SLURM/tasks-J` (with `-o %K`: the array indices still queued or running) or
+/// `$FAKE_SLURM/state-J` (with `-o %T`).
+fn fake_slurm(dir: &Path) -> String {
+    let bin = dir.join("bin");
+    fs::create_dir_all(&bin).unwrap();
+    let tools = [
+        (
+            "sinfo",
+            "echo \"sinfo $*\" >>\"$FAKE_SLURM/calls\"\necho 2\necho 1\n",
+        ),
+        (
+            "sbatch",
+            "echo \"sbatch $*\" >>\"$FAKE_SLURM/calls\"\n\
+             n=$(cat \"$FAKE_SLURM/next\" 2>/dev/null || echo 100)\n\
+             echo $((n + 1)) >\"$FAKE_SLURM/next\"\necho \"$n;cluster\"\n",
+        ),
+        (
+            "squeue",
+            "j=\"\"; o=\"\"\nwhile [ $# -gt 0 ]; do case \"$1\" in -j) j=$2; shift 2;; \
+             -o) o=$2; shift 2;; *) shift;; esac; done\n\
+             case \"$o\" in %K) f=tasks;; *) f=state;; esac\n\
+             cat \"$FAKE_SLURM/$f-$j\" 2>/dev/null || true\n",
+        ),
+        ("scancel", "echo \"scancel $*\" >>\"$FAKE_SLURM/calls\"\n"),
+    ];
+    for (name, body) in tools {
+        let p = bin.join(name);
+        fs::write(&p, format!("#!/bin/bash\n{body}")).unwrap();
+        use std::os::unix::fs::PermissionsExt;
+        fs::set_permissions(&p, fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    )
+}
+
+/// Runs a job script as slurmd would: bash, with the job's environment.
+fn run_job(script: &Path, array_index: Option<u64>) -> Output {
+    let mut c = Command::new("bash");
+    c.arg(script)
+        .env("SLURM_JOB_ID", "7")
+        .env("SLURM_CPUS_PER_TASK", "1")
+        .env_remove("RUST_BACKTRACE");
+    if let Some(i) = array_index {
+        c.env("SLURM_ARRAY_TASK_ID", i.to_string());
+    }
+    c.output().expect("bash runs")
+}
+
+fn calls(fake: &Path) -> Vec<String> {
+    let text = fs::read_to_string(fake.join("calls")).unwrap_or_default();
+    let lines = text
+        .lines()
+        .filter(|l| !l.starts_with("sinfo"))
+        .map(String::from);
+    let v = lines.collect();
+    fs::remove_file(fake.join("calls")).ok();
+    v
+}
+
+#[test]
+fn slurm_study_submits_the_chain_and_reruns_a_shard_with_one_command() {
+    let root = tmp("slurm-study");
+    let fake = root.join("fake");
+    fs::create_dir_all(&fake).unwrap();
+    let path = fake_slurm(&fake);
+    let cfg_file = root.join("my-study.toml");
+    fs::write(&cfg_file, "[experiment]\ntrials = 6\n").unwrap();
+    let out = root.join("study");
+    let (o, c) = (out.to_str().unwrap(), cfg_file.to_str().unwrap());
+    let new_study = |extra: &[&str]| {
+        let mut a = vec![
+            "--out",
+            o,
+            "--shards",
+            "3",
+            "--config",
+            c,
+            "--bin",
+            BIN,
+            "--dry-run",
+        ];
+        a.extend_from_slice(extra);
+        slurm_study(&a, Some(&path), Some(&fake))
+    };
+    // More CPUs than the largest node (2): refused before anything is written.
+    let r = new_study(&["--cpus", "3"]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("--cpus 3: the largest node has 2 CPUs") && err.contains("at most 2"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    assert!(calls(&fake).is_empty());
+    // The study: logs/ made, the configuration copied, the array and the merge submitted.
+    let r = new_study(&[]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(out.join("logs").is_dir());
+    assert_eq!(
+        fs::read_to_string(out.join("study.toml")).unwrap(),
+        "[experiment]\ntrials = 6\n"
+    );
+    let sbatch = fs::read_to_string(out.join("study.sbatch")).unwrap();
+    assert!(sbatch.contains("#SBATCH --cpus-per-task=2\n"), "{sbatch}");
+    assert_eq!(
+        calls(&fake),
+        [
+            format!("sbatch --parsable {o}/study.sbatch"),
+            format!(
+                "sbatch --parsable --dependency=afterok:100 --kill-on-invalid-dep=yes {o}/merge.sbatch"
+            ),
+        ]
+    );
+    let jobs = fs::read_to_string(out.join("slurm-jobs.txt")).unwrap();
+    assert!(
+        jobs.starts_with("array 100 ") && jobs.contains("\nmerge 101 "),
+        "{jobs}"
+    );
+    // A second submission into the same directory is refused.
+    let r = new_study(&[]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--rerun K"));
+    // Tasks 0 and 1 run (shards 1/3 and 2/3); task 2 was cancelled before it started.
+    for i in 0..2 {
+        let r = run_job(&out.join("study.sbatch"), Some(i));
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let log = String::from_utf8_lossy(&r.stdout);
+        assert!(
+            log.starts_with(&format!("== shard {}/3: job 7 (array task {i})", i + 1)),
+            "{log}"
+        );
+    }
+    // Its merge (had Slurm not cancelled it) fails, naming the shard that never ran.
+    let r = run_job(&out.join("merge.sbatch"), None);
+    assert_eq!(r.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("shard 3/3: 10 of 10 trials, no input directory"),
+        "{err}"
+    );
+    assert!(!out.join("all").exists());
+    // --rerun: shard numbers checked; a shard still queued or running refused.
+    fs::write(fake.join("tasks-100"), "1\n").unwrap();
+    for (k, why) in [
+        ("4", "shards are 1 ..= 3"),
+        ("0", "shards are 1 ..= 3"),
+        ("2", "still queued or running"),
+    ] {
+        let r = slurm_study(&["--out", o, "--rerun", k], Some(&path), Some(&fake));
+        assert_eq!(r.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains(why), "--rerun {k}: {err}");
+    }
+    assert!(calls(&fake).is_empty());
+    // Shard 3 while task 1 still runs: the new merge waits for it too; the old pending merge
+    // is cancelled.
+    fs::write(fake.join("state-101"), "PENDING\n").unwrap();
+    let r = slurm_study(&["--out", o, "--rerun", "3"], Some(&path), Some(&fake));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(
+        calls(&fake),
+        [
+            "scancel 101".to_string(),
+            format!("sbatch --parsable --array=2 {o}/study.sbatch"),
+            format!(
+                "sbatch --parsable --dependency=afterok:102,afterany:100 --kill-on-invalid-dep=yes {o}/merge.sbatch"
+            ),
+        ]
+    );
+    // The rerun task (array index 2 = shard 3) and the merge, as Slurm would run them.
+    let r = run_job(&out.join("study.sbatch"), Some(2));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = run_job(&out.join("merge.sbatch"), None);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("30 trials, 0 of the plan missing"));
+    // Equal to the same study on one machine.
+    let one = root.join("one");
+    let r = mergeplan(&[
+        "experiment",
+        "--config",
+        c,
+        "--dry-run",
+        "--no-plots",
+        "--no-progress",
+        "--out",
+        one.to_str().unwrap(),
+    ]);
+    assert!(r.status.success());
+    assert_eq!(sorted_trials(&out.join("all")), sorted_trials(&one));
+    fs::remove_dir_all(root).unwrap();
+}
