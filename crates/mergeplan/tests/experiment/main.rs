@@ -1,11 +1,11 @@
 //! The experiment harness and its report: statistics and seeds (`stats`), the runner,
 //! resume and shards with the synthetic trial (`harness`), studies run as cluster tasks
 //! (`cluster`: shard records, `merge --require-complete`, through the library and the
-//! binary), plots and a whole study (`plots`), and the crate's layering rules checked
-//! against its `use` lines (`layering`). One test binary for the group.
+//! binary, and `scripts/slurm-study.sh` against stand-in Slurm tools), plots and a whole
+//! study (`plots`). One test binary for the group. (The crate's layering table is checked
+//! by `cargo test -p tidy`.)
 
 mod cluster;
 mod harness;
-mod layering;
 mod plots;
 mod stats;
