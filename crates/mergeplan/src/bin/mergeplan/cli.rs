@@ -5,6 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use mergeplan::experiment::StudyOptions;
 use mergeplan::plan::{ExperimentConfig, MAX_THREADS, Shard};
 use mergeplan::record::StrategyName;
+use mergeplan::shards::MergeOptions;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -36,6 +37,9 @@ pub enum Command {
     Merge(MergeArgs),
     /// Rewrite the summary and plots of an experiment directory from its files.
     Report(ReportArgs),
+    /// Write a trial's replay (replay.gif, replay.html) and plots: from a `run --out`
+    /// directory's files, or re-run from an experiment directory (--trial, --strategy).
+    Replay(ReplayArgs),
     /// Print the full default configuration, commented, ready to edit.
     Config,
     /// The estimation benchmark of an experiment directory: the AUC between cooperative and
@@ -75,9 +79,32 @@ pub struct RunArgs {
     /// Configuration file (TOML); absent: the defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Output directory for trace.csv and estimation.png / .svg.
+    /// Output directory: trace.csv, config.toml, trial.json, the estimation and trajectory
+    /// plots (.png, .svg), replay.gif and replay.html.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replay speed relative to real time (frame rate of replay.gif and replay.html).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+}
+
+/// Arguments of `mergeplan replay`.
+#[derive(Args, Debug, Clone)]
+pub struct ReplayArgs {
+    /// A `run --out` directory, or an experiment directory with --trial and --strategy.
+    pub dir: PathBuf,
+    /// Trial index in the experiment.
+    #[arg(long, requires = "strategy")]
+    pub trial: Option<u64>,
+    /// Strategy of the trial in the experiment.
+    #[arg(long, requires = "trial")]
+    pub strategy: Option<StrategyName>,
+    /// Output directory for an experiment's trial (default DIR/replays/STRATEGY-K).
+    #[arg(long, requires = "trial")]
+    pub out: Option<PathBuf>,
+    /// Replay speed relative to real time.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
 }
 
 /// Arguments of `mergeplan experiment` (besides `--config`).
@@ -159,6 +186,21 @@ pub struct MergeArgs {
     /// Skip the plots.
     #[arg(long)]
     pub no_plots: bool,
+    /// Fail (exit 1, nothing written) when a planned trial is missing, naming the shards it
+    /// belongs to: for job chains, which must tell a complete study from an incomplete one.
+    #[arg(long)]
+    pub require_complete: bool,
+}
+
+impl MergeArgs {
+    /// The library's options of this merge.
+    pub fn merge_options(&self) -> MergeOptions {
+        MergeOptions {
+            force: self.force,
+            plots: !self.no_plots,
+            require_complete: self.require_complete,
+        }
+    }
 }
 
 /// Arguments of `mergeplan report`.
@@ -230,6 +272,40 @@ mod tests {
     }
 
     #[test]
+    fn replay_takes_a_directory_and_optionally_one_trial() {
+        match parse(&["replay", "d"]).unwrap().command {
+            Command::Replay(r) => {
+                assert_eq!(r.dir, PathBuf::from("d"));
+                assert!(r.trial.is_none() && r.strategy.is_none() && r.speed == 1.0);
+            }
+            _ => panic!("not the replay command"),
+        }
+        match parse(&[
+            "replay",
+            "d",
+            "--trial",
+            "3",
+            "--strategy",
+            "fixed1",
+            "--speed",
+            "2",
+        ])
+        .unwrap()
+        .command
+        {
+            Command::Replay(r) => {
+                assert_eq!((r.trial, r.strategy), (Some(3), Some(StrategyName::Fixed1)));
+                assert_eq!(r.speed, 2.0);
+            }
+            _ => panic!("not the replay command"),
+        }
+        assert!(
+            parse(&["replay", "d", "--trial", "3"]).is_err(),
+            "--trial needs --strategy"
+        );
+    }
+
+    #[test]
     fn merge_is_also_called_combine() {
         for name in ["merge", "combine"] {
             match parse(&[name, "a", "b", "--out", "c"]).unwrap().command {
@@ -243,6 +319,32 @@ mod tests {
         assert!(
             parse(&["merge", "--out", "c"]).is_err(),
             "inputs are required"
+        );
+        let Command::Merge(m) = parse(&["merge", "a", "--out", "c"]).unwrap().command else {
+            panic!("not the merge command")
+        };
+        assert_eq!(m.merge_options(), MergeOptions::default());
+        let Command::Merge(m) = parse(&[
+            "merge",
+            "a",
+            "--out",
+            "c",
+            "--require-complete",
+            "--force",
+            "--no-plots",
+        ])
+        .unwrap()
+        .command
+        else {
+            panic!("not the merge command")
+        };
+        assert_eq!(
+            m.merge_options(),
+            MergeOptions {
+                force: true,
+                plots: false,
+                require_complete: true
+            }
         );
     }
 }

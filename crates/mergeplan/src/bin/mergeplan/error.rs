@@ -5,6 +5,7 @@
 
 use mergeplan::config::ConfigError;
 use mergeplan::experiment::ExperimentError;
+use mergeplan::playback::PlaybackError;
 use mergeplan::report::ReportError;
 use mergeplan::shards::ShardsError;
 use mergeplan::store::StoreError;
@@ -81,6 +82,7 @@ fn store_kind(e: &StoreError) -> Kind {
         | StoreError::ConfigMismatch { .. }
         | StoreError::PlanMismatch { .. }
         | StoreError::DuplicateTrial { .. }
+        | StoreError::ShardMismatch { .. }
         | StoreError::Locked { .. } => Kind::Usage,
     }
 }
@@ -128,7 +130,13 @@ impl From<ShardsError> for CliError {
             ShardsError::NoInputs
             | ShardsError::OutputIsInput(_)
             | ShardsError::InputInUse { .. }
+            | ShardsError::ExistingOutput(_)
+            | ShardsError::BadShardRecord { .. }
+            | ShardsError::ShardTwice { .. }
             | ShardsError::Config(_) => Kind::Usage,
+            // The study lacks trials (a shard failed, was cancelled or never ran): a runtime
+            // failure upstream, not a mistake in this command line.
+            ShardsError::Incomplete { .. } => Kind::Runtime,
         };
         CliError::of(kind, e)
     }
@@ -140,11 +148,36 @@ impl From<ConfigError> for CliError {
     }
 }
 
+fn trial_kind(e: &TrialError) -> Kind {
+    match e {
+        TrialError::Config(_) => Kind::Usage,
+        TrialError::Spec { .. } => Kind::Runtime,
+    }
+}
+
 impl From<TrialError> for CliError {
     fn from(e: TrialError) -> Self {
+        CliError::of(trial_kind(&e), e)
+    }
+}
+
+impl From<PlaybackError> for CliError {
+    fn from(e: PlaybackError) -> Self {
         let kind = match &e {
-            TrialError::Config(_) => Kind::Usage,
-            TrialError::Spec { .. } => Kind::Runtime,
+            PlaybackError::Config(_)
+            | PlaybackError::Json { .. }
+            | PlaybackError::NotATrialDir(_)
+            | PlaybackError::NeedTrial(_)
+            | PlaybackError::NoSuchTrial { .. }
+            | PlaybackError::NotRun { .. }
+            | PlaybackError::DryRun(_) => Kind::Usage,
+            PlaybackError::Trial(t) => trial_kind(t),
+            PlaybackError::Store(s) => store_kind(s),
+            PlaybackError::Trace(_)
+            | PlaybackError::Plot(_)
+            | PlaybackError::Replay(_)
+            | PlaybackError::Io { .. }
+            | PlaybackError::NotReproduced { .. } => Kind::Runtime,
         };
         CliError::of(kind, e)
     }
