@@ -266,7 +266,9 @@ impl TrialOutput {
     }
 }
 
-/// One line of `estimates.csv`.
+/// One line of `estimates.csv`. The driver parameters' columns are written only where they
+/// hold a value (a learned parameter), so the paper's configuration writes the seven columns
+/// it always wrote and a run directory of an older binary can be resumed.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EstimateRow {
     /// Strategy of the trial.
@@ -284,76 +286,76 @@ pub struct EstimateRow {
     /// 95 % quantile of c.
     pub q95: f64,
     /// `v0`: posterior mean (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub v0_mean: Option<f64>,
     /// `v0`: 5 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub v0_q05: Option<f64>,
     /// `v0`: 95 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub v0_q95: Option<f64>,
     /// `v0`: true value (empty unless learned / known).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub v0_true: Option<f64>,
     /// `time_headway`: posterior mean (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_headway_mean: Option<f64>,
     /// `time_headway`: 5 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_headway_q05: Option<f64>,
     /// `time_headway`: 95 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_headway_q95: Option<f64>,
     /// `time_headway`: true value (empty unless learned / known).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_headway_true: Option<f64>,
     /// `a_max`: posterior mean (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub a_max_mean: Option<f64>,
     /// `a_max`: 5 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub a_max_q05: Option<f64>,
     /// `a_max`: 95 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub a_max_q95: Option<f64>,
     /// `a_max`: true value (empty unless learned / known).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub a_max_true: Option<f64>,
     /// `b_comf`: posterior mean (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub b_comf_mean: Option<f64>,
     /// `b_comf`: 5 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub b_comf_q05: Option<f64>,
     /// `b_comf`: 95 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub b_comf_q95: Option<f64>,
     /// `b_comf`: true value (empty unless learned / known).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub b_comf_true: Option<f64>,
     /// `onset_gap`: posterior mean (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub onset_gap_mean: Option<f64>,
     /// `onset_gap`: 5 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub onset_gap_q05: Option<f64>,
     /// `onset_gap`: 95 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub onset_gap_q95: Option<f64>,
     /// `onset_gap`: true value (empty unless learned / known).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub onset_gap_true: Option<f64>,
     /// `strength`: posterior mean (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strength_mean: Option<f64>,
     /// `strength`: 5 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strength_q05: Option<f64>,
     /// `strength`: 95 % quantile (empty unless learned).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strength_q95: Option<f64>,
     /// `strength`: true value (empty unless learned / known).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strength_true: Option<f64>,
 }
 
