@@ -28,6 +28,7 @@
 //! strategy: config estimator model record   # the five strategies
 //! trace: model strategy                     # the per-step trace of one trial
 //! trial: config model record strategy trace # one trial end to end
+//! bench: config estimator model plan record strategy  # the planning benchmark
 //! ```
 //!
 //! The rules behind the table:
@@ -46,6 +47,7 @@
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod config;
 pub mod estimator;
 pub mod experiment;

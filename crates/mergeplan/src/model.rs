@@ -158,6 +158,29 @@ pub fn gaussian_pdf(x: f64, mu: f64, sigma: f64) -> f64 {
     INV_SQRT_2PI / sigma * (-0.5 * z * z).exp()
 }
 
+/// Allowance for the rounding of [`TrailingReach`]'s bounds against the computed positions
+/// (their errors are of order 1e-12 m over a rollout).
+const REACH_SLACK: f64 = 1e-6;
+
+/// Where the trailing car T can be some planner steps after a known state, whatever the
+/// ego and the lead car do (T's acceleration stays in `[-b_max, a_max]`, its speed at or
+/// above 0 and, under the conditions of [`MergePomdp::trailing_reach`], at or below
+/// `v_cap`): the positions of braking at `b_max` and of accelerating at `a_max`. The leaf
+/// rollout uses it to skip simulating T while the reward cannot depend on where T is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrailingReach {
+    /// Lowest possible path coordinate, m.
+    pub lo_s: f64,
+    /// Lowest possible speed, m/s.
+    pub lo_v: f64,
+    /// Highest possible path coordinate, m.
+    pub hi_s: f64,
+    /// Highest possible speed, m/s.
+    pub hi_v: f64,
+    /// Speed T cannot exceed, m/s (infinite when the IDM parameters do not guarantee one).
+    pub v_cap: f64,
+}
+
 /// The merge POMDP. Cheap to copy except for the action list; holds only numbers.
 #[derive(Clone, Debug)]
 pub struct MergePomdp {
@@ -311,6 +334,58 @@ impl MergePomdp {
     #[inline(always)]
     fn arc_x_offset(&self) -> f64 {
         self.arc_offset
+    }
+
+    /// The [`TrailingReach`] of a trailing car known to be at `t`, zero steps ahead.
+    #[inline]
+    pub fn trailing_reach(&self, t: &Lon) -> TrailingReach {
+        let idm = &self.scene_model.trailing_idm;
+        // Above v0 the IDM brakes, and below it one step cannot overshoot v0 when
+        // `v + dt a_max (1 - (v/v0)^delta)` increases in v, i.e. for delta >= 1 and
+        // dt a_max delta <= v0; otherwise only the acceleration bound holds. The allowance
+        // covers the rounding of a computed step.
+        let v_cap = if idm.delta >= 1.0 && self.dt * idm.a_max * idm.delta <= idm.v0 {
+            t.v.max(idm.v0) + 1e-9
+        } else {
+            f64::INFINITY
+        };
+        TrailingReach {
+            lo_s: t.s,
+            lo_v: t.v,
+            hi_s: t.s,
+            hi_v: t.v,
+            v_cap,
+        }
+    }
+
+    /// Advances `r` by one planner step: T's acceleration is always within
+    /// `[-b_max, a_max]` (the IDM's clamp, which C-IDM's minimum keeps), so the range is
+    /// that of braking at `b_max` and of accelerating at `a_max` up to the speed cap.
+    #[inline(always)]
+    pub fn advance_reach(&self, r: &mut TrailingReach) {
+        let (dt, idm) = (self.dt, &self.scene_model.trailing_idm);
+        let hi_v = (r.hi_v + idm.a_max * dt).min(r.v_cap);
+        r.hi_s += 0.5 * dt * (r.hi_v + hi_v);
+        r.hi_v = hi_v;
+        let lo_v = r.lo_v - idm.b_max * dt;
+        if lo_v >= 0.0 {
+            r.lo_s += 0.5 * dt * (r.lo_v + lo_v);
+            r.lo_v = lo_v;
+        } else {
+            r.lo_s += r.lo_v * r.lo_v / (2.0 * idm.b_max);
+            r.lo_v = 0.0;
+        }
+    }
+
+    /// Whether an ego at path coordinate `ego_s` is surely at least the reward's d_safety
+    /// from a trailing car anywhere in `r`, so that the hard-brake indicator is 0 whatever
+    /// T's exact position (the path-coordinate argument of [`MergePomdp::state_reward`],
+    /// with a margin for the rounding of the bounds).
+    #[inline(always)]
+    pub fn surely_apart(&self, ego_s: f64, r: &TrailingReach) -> bool {
+        let thr = self.reward.d_safety + self.arc_x_offset() + REACH_SLACK;
+        ego_s >= -self.scene_model.road.merge_length()
+            && (ego_s - r.hi_s > thr || r.lo_s - ego_s > thr)
     }
 
     /// Whether the episode is over in `s` (the ego far enough past the merge point).

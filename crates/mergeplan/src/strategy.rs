@@ -50,6 +50,7 @@ use rand_distr::{Distribution, StandardNormal};
 use traffic::idm::IdmParams;
 use traffic::scene::Scene;
 use traffic::sidm::{NoiseParams, NoiseState};
+use traffic::vehicle::{Lon, ego_jerk_step};
 use traffic::world::EgoCommand;
 
 /// Where root states take their c from.
@@ -106,18 +107,29 @@ pub struct MergeLeaf {
 }
 
 impl MergeLeaf {
+    /// The leaf estimator of `[planner]`.
+    pub fn from_config(cfg: &crate::config::PlannerConfig) -> Self {
+        MergeLeaf {
+            kind: cfg.leaf,
+            commit_accel: cfg.commit_accel,
+            commit_deadband: cfg.commit_deadband,
+        }
+    }
+
+    /// The rollout policy's jerk for an ego in state `ego` (every policy looks at the ego
+    /// alone, which is what lets [`MergeLeaf::rollout`] leave T and L behind).
     #[inline(always)]
-    fn jerk<R: Rng + ?Sized>(&self, m: &MergePomdp, s: &MergeState, rng: &mut R) -> f64 {
+    fn jerk<R: Rng + ?Sized>(&self, m: &MergePomdp, ego: &Lon, rng: &mut R) -> f64 {
         match self.kind {
             LeafKind::Hold | LeafKind::Zero => 0.0,
             LeafKind::Relax => {
                 let lim = &m.scene_model.limits;
-                (-s.scene.ego.a / m.dt).clamp(lim.jerk_min, lim.jerk_max)
+                (-ego.a / m.dt).clamp(lim.jerk_min, lim.jerk_max)
             }
             LeafKind::Commit => {
                 let lim = &m.scene_model.limits;
-                let a = s.scene.ego.a;
-                if s.scene.ego.s < 0.0 && a.abs() > self.commit_deadband {
+                let a = ego.a;
+                if ego.s < 0.0 && a.abs() > self.commit_deadband {
                     let target = self.commit_accel.copysign(a);
                     ((target - a) / m.dt).clamp(lim.jerk_min, lim.jerk_max)
                 } else {
@@ -130,8 +142,125 @@ impl MergeLeaf {
             }
         }
     }
+
+    /// The leaf estimate by its definition: the policy run on the full transition for at
+    /// most `steps` steps (fewer when the episode ends first), the discounted sum of the
+    /// rewards of the states reached; and the number of steps taken (0 for `zero`).
+    /// [`MergeLeaf::rollout`] computes the same value, bit for bit, with less work.
+    pub fn rollout_reference<R: Rng + ?Sized>(
+        &self,
+        m: &MergePomdp,
+        s: &MergeState,
+        steps: usize,
+        rng: &mut R,
+    ) -> (f64, usize) {
+        if self.kind == LeafKind::Zero {
+            return (0.0, 0);
+        }
+        let gamma = m.discount();
+        let mut state = *s;
+        let mut total = 0.0;
+        let mut disc = 1.0;
+        for k in 0..steps {
+            if m.done(&state) {
+                return (total, k);
+            }
+            let j = self.jerk(m, &state.scene.ego, rng);
+            state = m.transition(&state, j);
+            total += disc * m.state_reward(&state);
+            disc *= gamma;
+        }
+        (total, steps)
+    }
+
+    /// [`MergeLeaf::rollout_reference`]'s value and steps with T and L simulated lazily.
+    ///
+    /// Neither the rollout policy nor the end of the episode looks at T or L, and the
+    /// reward looks at them only through the hard-brake indicator. So the ego runs alone
+    /// while [`MergePomdp::surely_apart`] proves the indicator 0 for every position T can
+    /// have reached ([`TrailingReach`](crate::model::TrailingReach) from T's last exactly computed state); its states are
+    /// kept in `hist`, and when the proof fails T and L catch up through exactly the steps
+    /// the full transition would have taken (the same function on the same ego states), so
+    /// every number equals the reference's. `hist` is a scratch buffer (cleared here; kept
+    /// by the caller for its capacity).
+    #[inline]
+    pub fn rollout<R: Rng + ?Sized>(
+        &self,
+        m: &MergePomdp,
+        s: &MergeState,
+        steps: usize,
+        hist: &mut Vec<Lon>,
+        rng: &mut R,
+    ) -> Rollout {
+        let mut out = Rollout {
+            value: 0.0,
+            steps: 0,
+            trailing_steps: 0,
+        };
+        if self.kind == LeafKind::Zero {
+            return out;
+        }
+        let gamma = m.discount();
+        let (dt, limits) = (m.dt, &m.scene_model.limits);
+        let mut ego = s.scene.ego;
+        // T and L as of the step the ego was at in hist[0].
+        let (mut trailing, mut lead) = (s.scene.trailing, s.scene.lead);
+        let mut reach = m.trailing_reach(&trailing);
+        hist.clear();
+        hist.push(ego);
+        let mut disc = 1.0;
+        out.steps = steps;
+        for k in 0..steps {
+            if ego.s >= m.end_past_merge {
+                out.steps = k;
+                break;
+            }
+            let j = self.jerk(m, &ego, rng);
+            ego = ego_jerk_step(ego, j, dt, limits);
+            m.advance_reach(&mut reach);
+            let r = if m.surely_apart(ego.s, &reach) {
+                hist.push(ego);
+                m.reward.reward(ego.v, ego.a, f64::INFINITY, m.v_ref)
+            } else {
+                for e in hist.iter() {
+                    let sc = Scene {
+                        ego: *e,
+                        trailing,
+                        lead,
+                    };
+                    let next = m.scene_model.step(&sc, s.c, 0.0, dt);
+                    (trailing, lead) = (next.trailing, next.lead);
+                }
+                out.trailing_steps += hist.len();
+                hist.clear();
+                hist.push(ego);
+                reach = m.trailing_reach(&trailing);
+                let scene = Scene {
+                    ego,
+                    trailing,
+                    lead,
+                };
+                m.state_reward(&MergeState { scene, c: s.c })
+            };
+            out.value += disc * r;
+            disc *= gamma;
+        }
+        out
+    }
 }
 
+/// What one [`MergeLeaf::rollout`] computed and what it cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rollout {
+    /// The leaf estimate: the discounted return.
+    pub value: f64,
+    /// Steps taken (fewer than asked when the episode ended first).
+    pub steps: usize,
+    /// Of those, the steps for which T and L were simulated.
+    pub trailing_steps: usize,
+}
+
+/// The leaf estimate by its definition ([`MergeLeaf::rollout_reference`]).
 impl LeafEstimator<MergePomdp> for MergeLeaf {
     #[inline]
     fn estimate<R: Rng + ?Sized>(
@@ -141,23 +270,58 @@ impl LeafEstimator<MergePomdp> for MergeLeaf {
         steps: usize,
         rng: &mut R,
     ) -> f64 {
-        if self.kind == LeafKind::Zero {
-            return 0.0;
+        self.rollout_reference(m, s, steps, rng).0
+    }
+}
+
+/// The planner's leaf estimator: [`MergeLeaf::rollout`] with its scratch buffer, counting
+/// the model steps the rollouts take (what a query costs beyond its steps in the tree).
+#[derive(Clone, Debug)]
+pub struct PlannerLeaf {
+    leaf: MergeLeaf,
+    model_steps: u64,
+    trailing_steps: u64,
+}
+
+impl PlannerLeaf {
+    /// The estimator of `leaf`, its counts at 0.
+    pub fn new(leaf: MergeLeaf) -> Self {
+        PlannerLeaf {
+            leaf,
+            model_steps: 0,
+            trailing_steps: 0,
         }
-        let gamma = m.discount();
-        let mut state = *s;
-        let mut total = 0.0;
-        let mut disc = 1.0;
-        for _ in 0..steps {
-            if m.done(&state) {
-                break;
-            }
-            let j = self.jerk(m, &state, rng);
-            state = m.transition(&state, j);
-            total += disc * m.state_reward(&state);
-            disc *= gamma;
-        }
-        total
+    }
+
+    /// The rollout policy.
+    pub fn leaf(&self) -> &MergeLeaf {
+        &self.leaf
+    }
+
+    /// Model steps taken by the rollouts so far.
+    pub fn model_steps(&self) -> u64 {
+        self.model_steps
+    }
+
+    /// Of [`PlannerLeaf::model_steps`], the steps for which T and L were simulated.
+    pub fn trailing_steps(&self) -> u64 {
+        self.trailing_steps
+    }
+}
+
+impl LeafEstimator<MergePomdp> for PlannerLeaf {
+    #[inline]
+    fn estimate<R: Rng + ?Sized>(
+        &mut self,
+        m: &MergePomdp,
+        s: &MergeState,
+        steps: usize,
+        rng: &mut R,
+    ) -> f64 {
+        let (value, n) = self.leaf.rollout_reference(m, s, steps, rng);
+        self.model_steps += n as u64;
+        self.trailing_steps += n as u64;
+        value
     }
 }
 
@@ -235,6 +399,18 @@ pub fn root_prior<R: Rng + ?Sized>(
     depth_cap: usize,
     rng: &mut R,
 ) -> RootPrior {
+    root_prior_with(m, &mut leaf, root, samples, depth_cap, rng)
+}
+
+/// [`root_prior`] with any leaf estimator (the planner's own, see [`plan_step`]).
+pub fn root_prior_with<L: LeafEstimator<MergePomdp>, R: Rng + ?Sized>(
+    m: &MergePomdp,
+    leaf: &mut L,
+    root: &RootBelief<'_>,
+    samples: usize,
+    depth_cap: usize,
+    rng: &mut R,
+) -> RootPrior {
     let acts = m.actions();
     let mut prior = RootPrior {
         ego: root.scene.ego,
@@ -262,7 +438,42 @@ pub fn root_prior<R: Rng + ?Sized>(
 }
 
 /// The POMCPOW planner used by the planning strategies.
-pub type MergePlanner = Pomcpow<MergePomdp, MergeLeaf, RootPrior>;
+pub type MergePlanner = Pomcpow<MergePomdp, PlannerLeaf, RootPrior>;
+
+/// The planner of `[planner]` for `model`, with the empty root prior.
+pub fn merge_planner(cfg: &Config, model: &MergePomdp) -> Result<MergePlanner, ConfigError> {
+    Ok(Pomcpow::with_parts(
+        model,
+        cfg.planner.pomcpow(),
+        PlannerLeaf::new(MergeLeaf::from_config(&cfg.planner)),
+        RootPrior::default(),
+    )?)
+}
+
+/// One planning step from `root`: with `prior_samples > 0` the root prior over that many
+/// draws (rolled out by the planner's own leaf estimator), then the search. What
+/// [`Agent::act`] does after updating its estimator.
+pub fn plan_step<R: Rng + ?Sized>(
+    planner: &mut MergePlanner,
+    model: &MergePomdp,
+    root: &RootBelief<'_>,
+    prior_samples: usize,
+    rng: &mut R,
+) -> (f64, pomdp::PlanInfo<f64>) {
+    if prior_samples > 0 {
+        let cap = planner.depth_cap();
+        let prior = root_prior_with(
+            model,
+            planner.estimator_mut(),
+            root,
+            prior_samples,
+            cap,
+            rng,
+        );
+        *planner.prior_mut() = prior;
+    }
+    planner.plan(model, root, rng)
+}
 
 /// What an agent decided for the next planner step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -292,7 +503,6 @@ pub struct Agent {
     root_speed_std: f64,
     last_jerk: Option<f64>,
     root_prior_samples: usize,
-    leaf: MergeLeaf,
     // SIDM ego.
     ego_idm: IdmParams,
     ego_noise: NoiseParams,
@@ -309,16 +519,7 @@ impl Agent {
         let planner = if strategy == StrategyName::Sidm {
             None
         } else {
-            Some(Pomcpow::with_parts(
-                &plan_model,
-                cfg.planner.pomcpow(),
-                MergeLeaf {
-                    kind: cfg.planner.leaf,
-                    commit_accel: cfg.planner.commit_accel,
-                    commit_deadband: cfg.planner.commit_deadband,
-                },
-                RootPrior::default(),
-            )?)
+            Some(merge_planner(cfg, &plan_model)?)
         };
         let c_fixed = match strategy {
             StrategyName::Fixed0 => 0.0,
@@ -336,11 +537,6 @@ impl Agent {
             root_position_std: cfg.planner.root_position_std,
             root_speed_std: cfg.planner.root_speed_std,
             last_jerk: None,
-            leaf: MergeLeaf {
-                kind: cfg.planner.leaf,
-                commit_accel: cfg.planner.commit_accel,
-                commit_deadband: cfg.planner.commit_deadband,
-            },
             root_prior_samples: cfg.planner.root_prior_samples as usize,
             ego_idm: cfg.scenario.ego.idm,
             ego_noise: cfg.scenario.ego.sidm,
@@ -383,33 +579,7 @@ impl Agent {
             }
             estimate = self.estimator.as_mut().map(|e| e.estimate());
         }
-        let c = match &self.estimator {
-            Some(e) => CSource::Estimator(e),
-            None => CSource::Fixed(self.c_fixed),
-        };
-        let root = RootBelief {
-            scene,
-            c,
-            position_std: self.root_position_std,
-            speed_std: self.root_speed_std,
-        };
-        let mut planner = self
-            .planner
-            .take()
-            .expect("planning strategies own a planner");
-        if self.root_prior_samples > 0 && self.estimator.is_some() {
-            let prior = root_prior(
-                &self.plan_model,
-                self.leaf,
-                &root,
-                self.root_prior_samples,
-                planner.depth_cap(),
-                rng,
-            );
-            planner = planner.with_prior(prior);
-        }
-        let (jerk, info) = planner.plan(&self.plan_model, &root, rng);
-        self.planner = Some(planner);
+        let (jerk, info) = self.plan(obs, rng);
         self.last_jerk = Some(jerk);
         Decision {
             command: EgoCommand::Jerk(jerk),
@@ -418,6 +588,59 @@ impl Agent {
             iterations: info.iterations,
             estimate,
         }
+    }
+
+    /// The planning step of [`Agent::act`] without the estimator update: the root belief
+    /// of `obs` with the current estimator (or the agent's fixed c), the root prior when
+    /// there is an estimator, the search. Panics for `sidm`, which does not plan.
+    pub fn plan<R: Rng + ?Sized>(
+        &mut self,
+        obs: &MergeObs,
+        rng: &mut R,
+    ) -> (f64, pomdp::PlanInfo<f64>) {
+        let c = match &self.estimator {
+            Some(e) => CSource::Estimator(e),
+            None => CSource::Fixed(self.c_fixed),
+        };
+        let root = RootBelief {
+            scene: obs.scene(),
+            c,
+            position_std: self.root_position_std,
+            speed_std: self.root_speed_std,
+        };
+        let prior_samples = if self.estimator.is_some() {
+            self.root_prior_samples
+        } else {
+            0
+        };
+        let planner = self
+            .planner
+            .as_mut()
+            .expect("planning strategies own a planner");
+        plan_step(planner, &self.plan_model, &root, prior_samples, rng)
+    }
+
+    /// Model steps the planner's leaf rollouts (root prior included) have taken so far;
+    /// 0 for `sidm`. The root prior's own first steps (one per draw and action) are not
+    /// rollouts and not counted.
+    pub fn leaf_model_steps(&self) -> u64 {
+        self.planner
+            .as_ref()
+            .map_or(0, |p| p.estimator().model_steps())
+    }
+
+    /// Of [`Agent::leaf_model_steps`], the steps for which the rollouts simulated T and L
+    /// (see [`MergeLeaf::rollout`]).
+    pub fn leaf_trailing_steps(&self) -> u64 {
+        self.planner
+            .as_ref()
+            .map_or(0, |p| p.estimator().trailing_steps())
+    }
+
+    /// Replaces the estimator (`learned`: a recorded belief to plan from; `None`: the next
+    /// [`Agent::act`] starts a new one from the prior).
+    pub fn set_estimator(&mut self, estimator: Option<Estimator>) {
+        self.estimator = estimator;
     }
 
     fn act_sidm<R: Rng + ?Sized>(&mut self, scene: &Scene, rng: &mut R) -> Decision {

@@ -1,7 +1,8 @@
 //! One trial's pipeline against independent references: the merge POMDP (`pomdp`), the
-//! cooperation filters (`filter`) and whole trials of every strategy (`trial`). One test
+//! cooperation filters (`filter`), the fast leaf rollout (`rollout`) and whole trials of every strategy (`trial`). One test
 //! binary for the group: linking one binary instead of one per file.
 
 mod filter;
 mod pomdp;
+mod rollout;
 mod trial;

@@ -88,6 +88,9 @@ pub struct ActionStat<A> {
 pub struct PlanInfo<A> {
     /// Tree queries (simulations from the root) that were run.
     pub iterations: u64,
+    /// Model steps simulated inside the tree over all iterations (the steps of leaf
+    /// estimates not included): the summed length of the iterations' tree paths.
+    pub tree_steps: u64,
     /// Wall-clock time of the whole call.
     pub elapsed: Duration,
     /// Why the search stopped.
@@ -114,6 +117,7 @@ impl<A> PlanInfo<A> {
         A: PartialEq,
     {
         self.iterations == other.iterations
+            && self.tree_steps == other.tree_steps
             && self.stopped_by == other.stopped_by
             && self.depth_cap == other.depth_cap
             && self.tree_depth == other.tree_depth

@@ -250,6 +250,8 @@ where
     /// One simulation from the root with root state `s`.
     #[inline]
     fn simulate<R: Rng + ?Sized>(&mut self, model: &M, s: M::State, rng: &mut R) {
+        // Cleared first: the caller counts the path's steps even when nothing is simulated.
+        self.core.path.clear();
         if model.is_terminal(&s) {
             return;
         }
@@ -261,7 +263,6 @@ where
         let keep_particles = config.keep_particles;
         let cap = self.core.depth_cap;
         let tree_cap = cap.saturating_add(config.extra_tree_step as usize);
-        self.core.path.clear();
 
         let mut s = s;
         let mut h = Tree::<M::Obs>::ROOT;
@@ -481,12 +482,14 @@ where
         }
 
         let mut iterations = 0u64;
+        let mut tree_steps = 0u64;
         let stopped_by = loop {
             if let Some(reason) = budget.exhausted(iterations) {
                 break reason;
             }
             let s = belief.sample(rng);
             self.simulate(model, s, rng);
+            tree_steps += self.core.path.len() as u64;
             iterations += 1;
         };
 
@@ -502,6 +505,7 @@ where
         let (obs_nodes, action_nodes) = tree.counts();
         let info = PlanInfo {
             iterations,
+            tree_steps,
             elapsed: start.elapsed(),
             stopped_by,
             depth_cap: self.core.depth_cap,

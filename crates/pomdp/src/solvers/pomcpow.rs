@@ -234,6 +234,23 @@ impl<M: Pomdp, E, P> Pomcpow<M, E, P> {
     pub fn depth_cap(&self) -> usize {
         self.core.depth_cap
     }
+
+    /// The leaf estimator.
+    pub fn estimator(&self) -> &E {
+        &self.estimator
+    }
+
+    /// The leaf estimator, to use it outside the search (a planning step's root prior runs
+    /// the planner's own rollouts) or to read what it recorded.
+    pub fn estimator_mut(&mut self) -> &mut E {
+        &mut self.estimator
+    }
+
+    /// The action prior, to replace it between planning calls without moving the planner
+    /// (and its warm buffers).
+    pub fn prior_mut(&mut self) -> &mut P {
+        &mut self.prior
+    }
 }
 
 impl<M, E, P> Pomcpow<M, E, P>
@@ -383,12 +400,14 @@ where
         }
 
         let mut iterations = 0u64;
+        let mut tree_steps = 0u64;
         let stopped_by = loop {
             if let Some(reason) = budget.exhausted(iterations) {
                 break reason;
             }
             let s = belief.sample(rng);
             self.simulate(model, s, rng);
+            tree_steps += self.core.path.len() as u64;
             iterations += 1;
         };
 
@@ -410,6 +429,7 @@ where
         let (obs_nodes, action_nodes) = tree.counts();
         let info = PlanInfo {
             iterations,
+            tree_steps,
             elapsed: start.elapsed(),
             stopped_by,
             depth_cap: self.core.depth_cap,

@@ -38,6 +38,33 @@ pub enum Command {
     Report(ReportArgs),
     /// Print the full default configuration, commented, ready to edit.
     Config,
+    /// Time the planner on root beliefs recorded from real trials (queries per second,
+    /// model steps per query, milliseconds per planning step).
+    Bench(BenchArgs),
+}
+
+/// Arguments of `mergeplan bench`.
+#[derive(Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Configuration file (TOML); absent: the defaults.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Tree queries per planning step, comma-separated; one measurement each.
+    #[arg(long, value_delimiter = ',', default_value = "1000,10000")]
+    pub queries: Vec<u64>,
+    /// Timed planning steps per root and budget.
+    #[arg(long, default_value_t = 7)]
+    pub reps: usize,
+    /// Seed of the first repetition's random stream.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Also write the measurements as JSON to this file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// No timing: plan this many times from every root at the first budget and print the
+    /// queries run (a fixed workload for `valgrind --tool=callgrind`).
+    #[arg(long)]
+    pub profile: Option<usize>,
 }
 
 /// Arguments of `mergeplan run`.

@@ -1,6 +1,6 @@
 //! The commands: each loads what it needs, calls the library and prints what it did.
 
-use crate::cli::{ExperimentArgs, MergeArgs, ReportArgs, RunArgs};
+use crate::cli::{BenchArgs, ExperimentArgs, MergeArgs, ReportArgs, RunArgs};
 use crate::error::CliError;
 use anyhow::Context;
 use mergeplan::config::Config;
@@ -193,6 +193,58 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
     println!("wrote {}", args.dir.join(SUMMARY_MD).display());
     for p in plots {
         println!("wrote {}.{{png,svg}}", p.display());
+    }
+    Ok(())
+}
+
+/// `mergeplan bench`: record the roots, then time them (or, with `--profile`, only plan).
+pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
+    use mergeplan::bench::{BenchOptions, markdown, profile_run, record_roots, run_bench};
+    let cfg = load_config(args.config.as_deref())?;
+    let Some(&first) = args.queries.first() else {
+        return Err(CliError::usage(anyhow::anyhow!(
+            "--queries needs at least one budget"
+        )));
+    };
+    // Every benchmark error is a configuration or option the user can fix.
+    let usage = CliError::usage;
+    let roots = record_roots(&cfg).map_err(usage)?;
+    println!("{} roots recorded:", roots.len());
+    for r in &roots {
+        println!(
+            "  {:<22} t {:4.1} s, ego {:7.1} m at {:5.2} m/s, T {:7.1} m at {:5.2} m/s",
+            r.label(),
+            r.time,
+            r.obs.ego_s,
+            r.obs.ego_v,
+            r.obs.trailing_s,
+            r.obs.trailing_v
+        );
+    }
+    if let Some(plans) = args.profile {
+        let t0 = std::time::Instant::now();
+        let q = profile_run(&cfg, &roots, first, plans, args.seed).map_err(usage)?;
+        println!(
+            "profile: {plans} plans per root at {first} queries, {q} queries in {:.2} s",
+            t0.elapsed().as_secs_f64()
+        );
+        return Ok(());
+    }
+    let opts = BenchOptions {
+        budgets: args.queries.clone(),
+        repetitions: args.reps,
+        seed: args.seed,
+    };
+    let rows = run_bench(&cfg, &roots, &opts).map_err(usage)?;
+    print!("{}", markdown(&rows));
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&rows)
+            .context("serialising the measurements")
+            .map_err(CliError::runtime)?;
+        std::fs::write(path, text)
+            .with_context(|| format!("writing {}", path.display()))
+            .map_err(CliError::runtime)?;
+        println!("wrote {}", path.display());
     }
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! The `mergeplan` command: `run` one trial with a summary on screen (and its trace and
 //! estimation plot on disk), run the whole `experiment` (table and plots), `merge` (alias
 //! `combine`) the directories of experiment shards, redraw the `report` of a directory,
-//! print the commented default `config`. Exit codes: 0 success, 1 runtime failure, 2 usage
+//! print the commented default `config`, time the planner (`bench`). Exit codes: 0 success, 1 runtime failure, 2 usage
 //! or configuration error, decided here once from the command's [`error::CliError`].
 
 mod cli;
@@ -27,6 +27,7 @@ fn main() -> ExitCode {
         Command::Experiment { config, args } => commands::experiment(config.as_deref(), args),
         Command::Merge(args) => commands::merge(args),
         Command::Report(args) => commands::report(args),
+        Command::Bench(args) => commands::bench(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

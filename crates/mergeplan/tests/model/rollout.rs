@@ -1,0 +1,159 @@
+//! The planner's fast leaf rollout against its definition, and the reach bounds it rests
+//! on against simulated trailing cars.
+
+use mergeplan::config::{Config, LeafKind};
+use mergeplan::model::{MergePomdp, MergeState, TrailingReach};
+use mergeplan::strategy::MergeLeaf;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use traffic::scene::Scene;
+use traffic::vehicle::{Lon, point_mass_step};
+
+fn random_state(rng: &mut Xoshiro256PlusPlus) -> MergeState {
+    let ego_s = rng.random_range(-210.0..70.0);
+    let t_s = ego_s + rng.random_range(-90.0..60.0);
+    let c = match rng.random_range(0..4) {
+        0 => 0.0,
+        1 => 1.0,
+        _ => rng.random::<f64>(),
+    };
+    MergeState {
+        scene: Scene {
+            ego: Lon {
+                s: ego_s,
+                v: rng.random_range(0.0..35.0),
+                a: rng.random_range(-4.0..4.0),
+            },
+            trailing: Lon {
+                s: t_s,
+                v: rng.random_range(0.0..35.0),
+                a: 0.0,
+            },
+            lead: Lon {
+                s: t_s + rng.random_range(-10.0..120.0),
+                v: rng.random_range(0.0..35.0),
+                a: 0.0,
+            },
+        },
+        c,
+    }
+}
+
+/// The lazy rollout returns the reference rollout's value bit for bit, and the same number
+/// of steps, for every leaf policy, on states all over the road (both sides of the merge
+/// point, T behind and ahead, every kind of c); both of its paths are exercised.
+#[test]
+fn lazy_rollout_equals_reference_bit_for_bit() {
+    let m = MergePomdp::for_planner(&Config::default()).unwrap();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(12);
+    let mut hist = Vec::new();
+    let (mut skipped, mut simulated, mut penalised) = (0usize, 0usize, 0usize);
+    for kind in [
+        LeafKind::Commit,
+        LeafKind::Relax,
+        LeafKind::Hold,
+        LeafKind::Random,
+        LeafKind::Zero,
+    ] {
+        let leaf = MergeLeaf {
+            kind,
+            commit_accel: 2.0,
+            commit_deadband: 0.05,
+        };
+        for i in 0..4000 {
+            let s = random_state(&mut rng);
+            let steps = rng.random_range(0..46);
+            let seed = 1000 + i;
+            let (want, want_steps) =
+                leaf.rollout_reference(&m, &s, steps, &mut Xoshiro256PlusPlus::seed_from_u64(seed));
+            let got = leaf.rollout(
+                &m,
+                &s,
+                steps,
+                &mut hist,
+                &mut Xoshiro256PlusPlus::seed_from_u64(seed),
+            );
+            assert_eq!(
+                got.value.to_bits(),
+                want.to_bits(),
+                "{kind:?} {s:?} {steps}"
+            );
+            assert_eq!(got.steps, want_steps);
+            assert!(got.trailing_steps <= got.steps);
+            skipped += got.steps - got.trailing_steps;
+            simulated += got.trailing_steps;
+            penalised += usize::from(want < -100.0);
+        }
+    }
+    assert!(
+        skipped > 10_000 && simulated > 10_000,
+        "{skipped} {simulated}"
+    );
+    assert!(penalised > 100, "{penalised}");
+}
+
+/// Every simulated trailing car stays inside its reach: C-IDM cars behind random egos and
+/// leads, and cars driven by arbitrary accelerations in `[-b_max, a_max]` (with T's own
+/// IDM speed limit where it applies). At full acceleration and full braking from the start
+/// the bounds are attained (so they are not loose by construction).
+#[test]
+fn trailing_reach_contains_every_trajectory() {
+    let cfg = Config::default();
+    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let idm = m.scene_model.trailing_idm;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    let inside = |r: &TrailingReach, t: &Lon| {
+        r.lo_s <= t.s + 1e-9 && t.s <= r.hi_s + 1e-9 && r.lo_v <= t.v + 1e-9 && t.v <= r.hi_v + 1e-9
+    };
+    for _ in 0..3000 {
+        let mut s = random_state(&mut rng);
+        let mut reach = m.trailing_reach(&s.scene.trailing);
+        for _ in 0..50 {
+            let j = rng.random_range(-0.6..0.6);
+            s = m.transition(&s, j);
+            m.advance_reach(&mut reach);
+            assert!(inside(&reach, &s.scene.trailing), "{reach:?} {s:?}");
+        }
+    }
+    // Extremes and random accelerations on the point-mass step alone.
+    for _ in 0..2000 {
+        let v0: f64 = rng.random_range(0.0..35.0);
+        let start = Lon {
+            s: -100.0,
+            v: v0,
+            a: 0.0,
+        };
+        let mut reach = m.trailing_reach(&start);
+        let (mut up, mut down, mut any) = (start, start, start);
+        for _ in 0..50 {
+            // The highest acceleration the IDM can give at this speed.
+            let a_up = idm.free_accel(up.v);
+            up = point_mass_step(up, a_up, m.dt);
+            down = point_mass_step(down, -idm.b_max, m.dt);
+            let a = rng
+                .random_range(-idm.b_max..=idm.a_max)
+                .min(idm.free_accel(any.v));
+            any = point_mass_step(any, a, m.dt);
+            m.advance_reach(&mut reach);
+            for t in [&up, &down, &any] {
+                assert!(inside(&reach, t), "{reach:?} {t:?}");
+            }
+        }
+        assert!((reach.lo_s - down.s).abs() < 1e-9, "{reach:?} {down:?}");
+    }
+    // Below the speed cap the upper bound is exact for a car at a_max all the way.
+    let start = Lon {
+        s: 0.0,
+        v: 10.0,
+        a: 0.0,
+    };
+    let mut reach = m.trailing_reach(&start);
+    let mut t = start;
+    for _ in 0..20 {
+        t = point_mass_step(t, idm.a_max, m.dt);
+        m.advance_reach(&mut reach);
+    }
+    assert!((reach.hi_s - t.s).abs() < 1e-9 && (reach.hi_v - t.v).abs() < 1e-9);
+    // Hand value: 4 s at 2 m/s^2 from 10 m/s covers 40 + 16 = 56 m.
+    assert!((reach.hi_s - 56.0).abs() < 1e-9, "{}", reach.hi_s);
+}
