@@ -279,6 +279,7 @@ impl LeafEstimator<MergePomdp> for MergeLeaf {
 #[derive(Clone, Debug)]
 pub struct PlannerLeaf {
     leaf: MergeLeaf,
+    hist: Vec<Lon>,
     model_steps: u64,
     trailing_steps: u64,
 }
@@ -288,6 +289,7 @@ impl PlannerLeaf {
     pub fn new(leaf: MergeLeaf) -> Self {
         PlannerLeaf {
             leaf,
+            hist: Vec::new(),
             model_steps: 0,
             trailing_steps: 0,
         }
@@ -318,10 +320,10 @@ impl LeafEstimator<MergePomdp> for PlannerLeaf {
         steps: usize,
         rng: &mut R,
     ) -> f64 {
-        let (value, n) = self.leaf.rollout_reference(m, s, steps, rng);
-        self.model_steps += n as u64;
-        self.trailing_steps += n as u64;
-        value
+        let r = self.leaf.rollout(m, s, steps, &mut self.hist, rng);
+        self.model_steps += r.steps as u64;
+        self.trailing_steps += r.trailing_steps as u64;
+        r.value
     }
 }
 

@@ -149,7 +149,9 @@ impl Cidm {
         length: f64,
     ) -> f64 {
         let base = self.idm.accel(v_t, leader);
-        if self.decide(s_t, v_t, s_e, v_e).yields() {
+        // c = 0 never yields (TTM(E) < 0 * TTM(T) = 0 is impossible before the merge
+        // point), so its two divisions are skipped; the planner draws c = 0 often.
+        if self.c > 0.0 && self.decide(s_t, v_t, s_e, v_e).yields() {
             base.min(self.idm.accel(
                 v_t,
                 Some(Leader {
@@ -191,6 +193,11 @@ mod tests {
                 for v_e in [0.0, 5.0, 20.0, 30.0] {
                     for v_t in [0.0, 10.0, 25.0] {
                         assert!(!decide(0.0, s_e, v_e, s_t, v_t).yields());
+                        // So c = 0's acceleration (which skips the decision) is the IDM's.
+                        let idm = IdmParams::default();
+                        let lead = Some(Leader { gap: 30.0, v: 20.0 });
+                        let a0 = Cidm { idm, c: 0.0 }.accel(s_t, v_t, s_e, v_e, lead, 4.5);
+                        assert_eq!(a0, idm.accel(v_t, lead));
                         let first = ttm(s_e, v_e) < ttm(s_t, v_t) && ttm(s_t, v_t).is_finite();
                         assert_eq!(
                             decide(1.0, s_e, v_e, s_t, v_t).yields(),

@@ -39,6 +39,59 @@ impl Widening {
     }
 }
 
+/// Child counts for which [`WideningLimits`] keeps a threshold.
+const WIDENING_TABLE: usize = 64;
+
+/// [`Widening::allows`] with the `powf` taken out of the search: for each child count
+/// below [`WIDENING_TABLE`], the smallest visit count the rule allows it at, found once by
+/// bisection on the rule's own expression. That gives exactly the rule's answers whenever
+/// the expression, as computed, is monotone in the visit count: for `alpha = 0` (constant)
+/// and for `alpha >= 1e-3`, where `N^alpha` and `(N+1)^alpha` differ by a relative
+/// `alpha / N >= 2e-13` for every `N < 2^32`, far above powf's rounding (under one ulp,
+/// 2e-16). Other exponents, and larger child counts, evaluate the rule itself.
+#[derive(Clone, Debug)]
+struct WideningLimits {
+    rule: Widening,
+    /// `min_visits[c]`: the smallest `N` with `rule.allows(c, N)`; `u64::MAX`: no `u32`.
+    min_visits: Option<[u64; WIDENING_TABLE]>,
+}
+
+impl WideningLimits {
+    fn new(rule: Widening) -> Self {
+        let exact = rule.k.is_finite() && (rule.alpha == 0.0 || rule.alpha >= 1e-3);
+        let min_visits = exact.then(|| {
+            std::array::from_fn(|c| {
+                let c = c as u32;
+                if !rule.allows(c, u32::MAX) {
+                    return u64::MAX;
+                }
+                // Smallest n in [lo, hi] with allows(c, n); allows(c, hi) holds.
+                let (mut lo, mut hi) = (0u32, u32::MAX);
+                while lo < hi {
+                    let mid = lo + (hi - lo) / 2;
+                    if rule.allows(c, mid) {
+                        hi = mid;
+                    } else {
+                        lo = mid + 1;
+                    }
+                }
+                u64::from(lo)
+            })
+        });
+        WideningLimits { rule, min_visits }
+    }
+
+    #[inline(always)]
+    fn allows(&self, children: u32, visits: u32) -> bool {
+        match &self.min_visits {
+            Some(t) if (children as usize) < WIDENING_TABLE => {
+                u64::from(visits) >= t[children as usize]
+            }
+            _ => self.rule.allows(children, visits),
+        }
+    }
+}
+
 /// Settings of [`Pomcpow`]: the shared [`SearchConfig`] and POMCPOW's own. Build with
 /// struct update syntax from [`Default`].
 #[derive(Clone, Debug, PartialEq)]
@@ -176,6 +229,9 @@ struct Core<M: Pomdp> {
     tree: Tree<M::State, M::Action, M::Obs>,
     /// Path of the current simulation: (observation node, action node, reward).
     path: Vec<(u32, u32, f64)>,
+    /// `config`'s widening rules as tables.
+    action_limits: Option<WideningLimits>,
+    obs_limits: WideningLimits,
 }
 
 impl<M: Pomdp> Pomcpow<M, RandomRollout, NoPrior> {
@@ -197,10 +253,12 @@ impl<M: Pomdp, E, P> Pomcpow<M, E, P> {
         let depth_cap = config.validate(model)?;
         Ok(Pomcpow {
             core: Core {
-                config,
                 depth_cap,
                 tree: Tree::new(),
                 path: Vec::with_capacity(depth_cap.min(4096)),
+                action_limits: config.action_widening.map(WideningLimits::new),
+                obs_limits: WideningLimits::new(config.obs_widening),
+                config,
             },
             estimator,
             prior,
@@ -281,7 +339,6 @@ where
         let gamma = model.discount();
         let config = &self.core.config;
         let (c, offset) = (config.search.exploration, config.search.ucb_log_offset);
-        let (aw, ow) = (config.action_widening, config.obs_widening);
         let (repeat_obs, repeat_action) = (config.check_repeat_obs, config.check_repeat_action);
         let cap = self.core.depth_cap;
         self.core.path.clear();
@@ -294,7 +351,7 @@ where
                 break 0.0;
             }
             // Actions.
-            match aw {
+            match &self.core.action_limits {
                 Some(aw) => {
                     let node = self.core.tree.node(h);
                     if aw.allows(node.num_actions, node.n) {
@@ -321,7 +378,7 @@ where
             // Observations: a new child while widening allows, else a drawn one.
             let anode = tree.anode(an);
             let mut new = false;
-            let child = if ow.allows(anode.num_children, anode.n) {
+            let child = if self.core.obs_limits.allows(anode.num_children, anode.n) {
                 let found = if repeat_obs {
                     tree.find_child(an, &step.obs)
                 } else {
@@ -451,6 +508,54 @@ mod tests {
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
     use tree::Bucket;
+
+    /// The widening tables answer exactly as the rule (with powf) for every child count and
+    /// visit count tried, on the default and other settings; hand values of the default
+    /// rule k = 2, alpha = 0.1: a third child at N = 58 (2 * 58^0.1 = 3.002, 2 * 57^0.1 =
+    /// 2.997); a tiny exponent keeps the rule.
+    #[test]
+    fn widening_table_answers_as_the_rule() {
+        let visits = || {
+            (0..3000u32)
+                .chain((0..190).map(|i| 1.12f64.powi(i).min(u32::MAX as f64) as u32))
+                .chain([u32::MAX - 1, u32::MAX])
+        };
+        for (k, alpha) in [
+            (2.0, 0.1),
+            (10.0, 0.5),
+            (1.0, 1.0),
+            (3.0, 0.0),
+            (0.0, 0.5),
+            (0.5, 0.001),
+            (2.5, 0.3),
+        ] {
+            let rule = Widening { k, alpha };
+            let lim = WideningLimits::new(rule);
+            assert!(lim.min_visits.is_some());
+            for c in 0..WIDENING_TABLE as u32 + 3 {
+                for n in visits() {
+                    assert_eq!(
+                        lim.allows(c, n),
+                        rule.allows(c, n),
+                        "k {k} alpha {alpha} c {c} n {n}"
+                    );
+                }
+            }
+        }
+        let t = WideningLimits::new(Widening { k: 2.0, alpha: 0.1 })
+            .min_visits
+            .unwrap();
+        assert_eq!(&t[..4], &[0, 1, 1, 58]);
+        assert_eq!(t[WIDENING_TABLE - 1], u64::MAX); // 2 * (2^32)^0.1 = 18.4 < 63
+        assert!(
+            WideningLimits::new(Widening {
+                k: 2.0,
+                alpha: 1e-4
+            })
+            .min_visits
+            .is_none()
+        );
+    }
 
     /// s = +-1 uniformly; action 0 measures (o = s + z, z ~ N(0, 1)), 1 guesses +, 2
     /// guesses - (reward +1 if right, -1 if wrong). Posterior mean E[s | o] = tanh(o).
