@@ -48,7 +48,7 @@ use rand_distr::{Distribution, StandardNormal};
 use traffic::config::RewardConfig;
 use traffic::road::{Lane, Pose};
 use traffic::scene::{Scene, SceneModel};
-use traffic::vehicle::Lon;
+use traffic::vehicle::{Lon, point_mass_step};
 
 /// `1 / sqrt(2 pi)`.
 const INV_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
@@ -163,10 +163,9 @@ pub fn gaussian_pdf(x: f64, mu: f64, sigma: f64) -> f64 {
 const REACH_SLACK: f64 = 1e-6;
 
 /// Where the trailing car T can be some planner steps after a known state, whatever the
-/// ego and the lead car do (T's acceleration stays in `[-b_max, a_max]`, its speed at or
-/// above 0 and, under the conditions of [`MergePomdp::trailing_reach`], at or below
-/// `v_cap`): the positions of braking at `b_max` and of accelerating at `a_max`. The leaf
-/// rollout uses it to skip simulating T while the reward cannot depend on where T is.
+/// ego and the lead car do: between braking at `b_max` all the way and driving on a free
+/// road (its IDM without a leader; see [`MergePomdp::trailing_reach`]). The leaf rollout
+/// uses it to skip simulating T while the reward cannot depend on where T is.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrailingReach {
     /// Lowest possible path coordinate, m.
@@ -177,8 +176,8 @@ pub struct TrailingReach {
     pub hi_s: f64,
     /// Highest possible speed, m/s.
     pub hi_v: f64,
-    /// Speed T cannot exceed, m/s (infinite when the IDM parameters do not guarantee one).
-    pub v_cap: f64,
+    /// Whether the upper bound is the free-road car (else: accelerating at `a_max`).
+    pub free_road: bool,
 }
 
 /// The merge POMDP. Cheap to copy except for the action list; holds only numbers.
@@ -340,33 +339,51 @@ impl MergePomdp {
     #[inline]
     pub fn trailing_reach(&self, t: &Lon) -> TrailingReach {
         let idm = &self.scene_model.trailing_idm;
-        // Above v0 the IDM brakes, and below it one step cannot overshoot v0 when
-        // `v + dt a_max (1 - (v/v0)^delta)` increases in v, i.e. for delta >= 1 and
-        // dt a_max delta <= v0; otherwise only the acceleration bound holds. The allowance
-        // covers the rounding of a computed step.
-        let v_cap = if idm.delta >= 1.0 && self.dt * idm.a_max * idm.delta <= idm.v0 {
-            t.v.max(idm.v0) + 1e-9
+        // T's acceleration never exceeds the free-road IDM's at its speed (the interaction
+        // terms only subtract, C-IDM's minimum only lowers), and the free-road step
+        // `v + dt a_free(v)` increases with v where `dt a_max delta v^(delta-1) <= v0^delta`
+        // (delta >= 1), which covers every speed from here on (the free-road speed moves
+        // towards v0). Then T is never ahead of the free-road car started from its state.
+        let v_max = t.v.max(idm.v0);
+        // powf would be the costliest call of a rollout; the default delta = 4 needs none.
+        let (v_max_pow, v0_pow) = if idm.delta == 4.0 {
+            let v0_sq = idm.v0 * idm.v0;
+            (v_max * v_max * v_max, v0_sq * v0_sq)
         } else {
-            f64::INFINITY
+            (v_max.powf(idm.delta - 1.0), idm.v0.powf(idm.delta))
         };
+        let free_road = idm.delta >= 1.0 && self.dt * idm.a_max * idm.delta * v_max_pow <= v0_pow;
         TrailingReach {
             lo_s: t.s,
             lo_v: t.v,
             hi_s: t.s,
             hi_v: t.v,
-            v_cap,
+            free_road,
         }
     }
 
-    /// Advances `r` by one planner step: T's acceleration is always within
-    /// `[-b_max, a_max]` (the IDM's clamp, which C-IDM's minimum keeps), so the range is
-    /// that of braking at `b_max` and of accelerating at `a_max` up to the speed cap.
+    /// Advances `r` by one planner step: T's acceleration is at least `-b_max` (the IDM's
+    /// clamp, which C-IDM's minimum keeps) and at most the free-road IDM's (or `a_max`
+    /// where that bound is not established), so the range is that of braking at `b_max`
+    /// and of driving on a free road.
     #[inline(always)]
     pub fn advance_reach(&self, r: &mut TrailingReach) {
         let (dt, idm) = (self.dt, &self.scene_model.trailing_idm);
-        let hi_v = (r.hi_v + idm.a_max * dt).min(r.v_cap);
-        r.hi_s += 0.5 * dt * (r.hi_v + hi_v);
-        r.hi_v = hi_v;
+        let a_hi = if r.free_road {
+            idm.free_accel(r.hi_v)
+        } else {
+            idm.a_max
+        };
+        let hi = point_mass_step(
+            Lon {
+                s: r.hi_s,
+                v: r.hi_v,
+                a: 0.0,
+            },
+            a_hi,
+            dt,
+        );
+        (r.hi_s, r.hi_v) = (hi.s, hi.v);
         let lo_v = r.lo_v - idm.b_max * dt;
         if lo_v >= 0.0 {
             r.lo_s += 0.5 * dt * (r.lo_v + lo_v);

@@ -130,7 +130,7 @@ pub struct Cidm {
 
 impl Cidm {
     /// The decision for this driver (see [`decide`]).
-    #[inline]
+    #[inline(always)]
     pub fn decide(&self, s_t: f64, v_t: f64, s_e: f64, v_e: f64) -> Decision {
         decide(self.c, s_e, v_e, s_t, v_t)
     }
@@ -138,7 +138,7 @@ impl Cidm {
     /// T's acceleration at `(s_t, v_t)`, with the ego at `(s_e, v_e)` (path coordinate,
     /// i.e. its main-lane projection) and `leader` the real leader on the main lane;
     /// `length` is the centre-to-centre distance at which bumpers touch.
-    #[inline]
+    #[inline(always)]
     pub fn accel(
         &self,
         s_t: f64,

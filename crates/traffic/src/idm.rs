@@ -99,7 +99,7 @@ impl IdmParams {
 
     /// `(v / v0)^delta`, with the default delta = 4 done by two squarings (powf is the
     /// slowest operation in the model and the planner calls this millions of times).
-    #[inline]
+    #[inline(always)]
     fn speed_ratio_term(&self, v: f64) -> f64 {
         let r = v / self.v0;
         if self.delta == 4.0 {
@@ -111,21 +111,21 @@ impl IdmParams {
     }
 
     /// Desired gap `s*(v, dv) = s0 + max(0, v T + v dv / (2 sqrt(a_max b)))`.
-    #[inline]
+    #[inline(always)]
     pub fn desired_gap(&self, v: f64, dv: f64) -> f64 {
         let dynamic = v * self.time_headway + v * dv / (2.0 * (self.a_max * self.b_comf).sqrt());
         self.s0 + dynamic.max(0.0)
     }
 
     /// Free-road acceleration `a_max (1 - (v/v0)^delta)`, clamped to `[-b_max, a_max]`.
-    #[inline]
+    #[inline(always)]
     pub fn free_accel(&self, v: f64) -> f64 {
         (self.a_max * (1.0 - self.speed_ratio_term(v))).clamp(-self.b_max, self.a_max)
     }
 
     /// IDM acceleration at speed `v` behind `leader` (or on a free road for `None`),
     /// clamped to `[-b_max, a_max]`; a gap `<= 0` gives `-b_max`.
-    #[inline]
+    #[inline(always)]
     pub fn accel(&self, v: f64, leader: Option<Leader>) -> f64 {
         match leader {
             None => self.free_accel(v),
@@ -163,7 +163,7 @@ pub struct ConstantSpeed;
 
 impl ConstantSpeed {
     /// Its acceleration: always 0.
-    #[inline]
+    #[inline(always)]
     pub fn accel(&self) -> f64 {
         0.0
     }

@@ -70,7 +70,7 @@ impl SceneModel {
     }
 
     /// T's real leader: the nearest main-lane vehicle ahead of T (L, or E once merged).
-    #[inline]
+    #[inline(always)]
     pub fn trailing_leader(&self, sc: &Scene) -> Option<Leader> {
         let t = sc.trailing.s;
         let mut best: Option<Lon> = None;
@@ -110,7 +110,7 @@ impl SceneModel {
     }
 
     /// T's C-IDM acceleration with cooperation level `c`.
-    #[inline]
+    #[inline(always)]
     pub fn trailing_accel(&self, sc: &Scene, c: f64) -> f64 {
         Cidm {
             idm: self.trailing_idm,
@@ -127,7 +127,7 @@ impl SceneModel {
     }
 
     /// One step of the point-mass model with jerk `jerk` over `dt`.
-    #[inline]
+    #[inline(always)]
     pub fn step(&self, sc: &Scene, c: f64, jerk: f64, dt: f64) -> Scene {
         let a_t = self.trailing_accel(sc, c);
         Scene {

@@ -93,9 +93,9 @@ fn lazy_rollout_equals_reference_bit_for_bit() {
 }
 
 /// Every simulated trailing car stays inside its reach: C-IDM cars behind random egos and
-/// leads, and cars driven by arbitrary accelerations in `[-b_max, a_max]` (with T's own
-/// IDM speed limit where it applies). At full acceleration and full braking from the start
-/// the bounds are attained (so they are not loose by construction).
+/// leads, and cars driven by arbitrary accelerations between `-b_max` and the free-road
+/// IDM's. On a free road and at full braking from the start the bounds are attained (so
+/// they are not loose by construction).
 #[test]
 fn trailing_reach_contains_every_trajectory() {
     let cfg = Config::default();
@@ -140,20 +140,26 @@ fn trailing_reach_contains_every_trajectory() {
             }
         }
         assert!((reach.lo_s - down.s).abs() < 1e-9, "{reach:?} {down:?}");
+        assert_eq!(reach.hi_s, up.s);
     }
-    // Below the speed cap the upper bound is exact for a car at a_max all the way.
+    // The upper bound is the free-road car itself; from 10 m/s over 4 s it is below
+    // accelerating at a_max (40 + 16 = 56 m, by hand) and above constant speed (40 m).
     let start = Lon {
         s: 0.0,
         v: 10.0,
         a: 0.0,
     };
     let mut reach = m.trailing_reach(&start);
+    assert!(reach.free_road);
     let mut t = start;
     for _ in 0..20 {
-        t = point_mass_step(t, idm.a_max, m.dt);
+        t = point_mass_step(t, idm.free_accel(t.v), m.dt);
         m.advance_reach(&mut reach);
     }
-    assert!((reach.hi_s - t.s).abs() < 1e-9 && (reach.hi_v - t.v).abs() < 1e-9);
-    // Hand value: 4 s at 2 m/s^2 from 10 m/s covers 40 + 16 = 56 m.
-    assert!((reach.hi_s - 56.0).abs() < 1e-9, "{}", reach.hi_s);
+    assert_eq!((reach.hi_s, reach.hi_v), (t.s, t.v));
+    assert!(
+        reach.hi_s > 40.0 + 15.0 && reach.hi_s < 56.0,
+        "{}",
+        reach.hi_s
+    );
 }
