@@ -30,6 +30,7 @@
 //! trace: model strategy                     # the per-step trace of one trial
 //! trial: config model record strategy trace # one trial end to end
 //! playback: config plan plot record replay store trace trial  # a trial's replay files
+//! bench: config estimator model plan record strategy  # the planning benchmark
 //! ```
 //!
 //! The rules behind the table:
@@ -50,6 +51,7 @@
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod config;
 pub mod estimator;
 pub mod experiment;

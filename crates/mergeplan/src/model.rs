@@ -48,7 +48,7 @@ use rand_distr::{Distribution, StandardNormal};
 use traffic::config::RewardConfig;
 use traffic::road::{Lane, Pose};
 use traffic::scene::{Scene, SceneModel};
-use traffic::vehicle::Lon;
+use traffic::vehicle::{Lon, point_mass_step};
 
 /// `1 / sqrt(2 pi)`.
 const INV_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
@@ -156,6 +156,28 @@ pub struct Noise {
 pub fn gaussian_pdf(x: f64, mu: f64, sigma: f64) -> f64 {
     let z = (x - mu) / sigma;
     INV_SQRT_2PI / sigma * (-0.5 * z * z).exp()
+}
+
+/// Allowance for the rounding of [`TrailingReach`]'s bounds against the computed positions
+/// (their errors are of order 1e-12 m over a rollout).
+const REACH_SLACK: f64 = 1e-6;
+
+/// Where the trailing car T can be some planner steps after a known state, whatever the
+/// ego and the lead car do: between braking at `b_max` all the way and driving on a free
+/// road (its IDM without a leader; see [`MergePomdp::trailing_reach`]). The leaf rollout
+/// uses it to skip simulating T while the reward cannot depend on where T is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrailingReach {
+    /// Lowest possible path coordinate, m.
+    pub lo_s: f64,
+    /// Lowest possible speed, m/s.
+    pub lo_v: f64,
+    /// Highest possible path coordinate, m.
+    pub hi_s: f64,
+    /// Highest possible speed, m/s.
+    pub hi_v: f64,
+    /// Whether the upper bound is the free-road car (else: accelerating at `a_max`).
+    pub free_road: bool,
 }
 
 /// The merge POMDP. Cheap to copy except for the action list; holds only numbers.
@@ -311,6 +333,76 @@ impl MergePomdp {
     #[inline(always)]
     fn arc_x_offset(&self) -> f64 {
         self.arc_offset
+    }
+
+    /// The [`TrailingReach`] of a trailing car known to be at `t`, zero steps ahead.
+    #[inline]
+    pub fn trailing_reach(&self, t: &Lon) -> TrailingReach {
+        let idm = &self.scene_model.trailing_idm;
+        // T's acceleration never exceeds the free-road IDM's at its speed (the interaction
+        // terms only subtract, C-IDM's minimum only lowers), and the free-road step
+        // `v + dt a_free(v)` increases with v where `dt a_max delta v^(delta-1) <= v0^delta`
+        // (delta >= 1), which covers every speed from here on (the free-road speed moves
+        // towards v0). Then T is never ahead of the free-road car started from its state.
+        let v_max = t.v.max(idm.v0);
+        // powf would be the costliest call of a rollout; the default delta = 4 needs none.
+        let (v_max_pow, v0_pow) = if idm.delta == 4.0 {
+            let v0_sq = idm.v0 * idm.v0;
+            (v_max * v_max * v_max, v0_sq * v0_sq)
+        } else {
+            (v_max.powf(idm.delta - 1.0), idm.v0.powf(idm.delta))
+        };
+        let free_road = idm.delta >= 1.0 && self.dt * idm.a_max * idm.delta * v_max_pow <= v0_pow;
+        TrailingReach {
+            lo_s: t.s,
+            lo_v: t.v,
+            hi_s: t.s,
+            hi_v: t.v,
+            free_road,
+        }
+    }
+
+    /// Advances `r` by one planner step: T's acceleration is at least `-b_max` (the IDM's
+    /// clamp, which C-IDM's minimum keeps) and at most the free-road IDM's (or `a_max`
+    /// where that bound is not established), so the range is that of braking at `b_max`
+    /// and of driving on a free road.
+    #[inline(always)]
+    pub fn advance_reach(&self, r: &mut TrailingReach) {
+        let (dt, idm) = (self.dt, &self.scene_model.trailing_idm);
+        let a_hi = if r.free_road {
+            idm.free_accel(r.hi_v)
+        } else {
+            idm.a_max
+        };
+        let hi = point_mass_step(
+            Lon {
+                s: r.hi_s,
+                v: r.hi_v,
+                a: 0.0,
+            },
+            a_hi,
+            dt,
+        );
+        (r.hi_s, r.hi_v) = (hi.s, hi.v);
+        let lo_v = r.lo_v - idm.b_max * dt;
+        if lo_v >= 0.0 {
+            r.lo_s += 0.5 * dt * (r.lo_v + lo_v);
+            r.lo_v = lo_v;
+        } else {
+            r.lo_s += r.lo_v * r.lo_v / (2.0 * idm.b_max);
+            r.lo_v = 0.0;
+        }
+    }
+
+    /// Whether an ego at path coordinate `ego_s` is surely at least the reward's d_safety
+    /// from a trailing car anywhere in `r`, so that the hard-brake indicator is 0 whatever
+    /// T's exact position (the path-coordinate argument of [`MergePomdp::state_reward`],
+    /// with a margin for the rounding of the bounds).
+    #[inline(always)]
+    pub fn surely_apart(&self, ego_s: f64, r: &TrailingReach) -> bool {
+        let thr = self.reward.d_safety + self.arc_x_offset() + REACH_SLACK;
+        ego_s >= -self.scene_model.road.merge_length()
+            && (ego_s - r.hi_s > thr || r.lo_s - ego_s > thr)
     }
 
     /// Whether the episode is over in `s` (the ego far enough past the merge point).

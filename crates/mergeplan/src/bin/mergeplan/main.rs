@@ -1,7 +1,8 @@
 //! The `mergeplan` command: `run` one trial with a summary on screen (and its trace and
 //! estimation plot on disk), run the whole `experiment` (table and plots), `merge` (alias
 //! `combine`) the directories of experiment shards, redraw the `report` of a directory,
-//! write a trial's `replay`, print the commented default `config`. Exit codes: 0 success, 1 runtime failure, 2 usage
+//! write a trial's `replay`, print the commented default `config`, time the planner (`bench`).
+//! Exit codes: 0 success, 1 runtime failure, 2 usage
 //! or configuration error, decided here once from the command's [`error::CliError`].
 
 mod cli;
@@ -28,6 +29,7 @@ fn main() -> ExitCode {
         Command::Merge(args) => commands::merge(args),
         Command::Report(args) => commands::report(args),
         Command::Replay(args) => commands::replay(args),
+        Command::Bench(args) => commands::bench(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
