@@ -48,7 +48,9 @@ pub enum ConfigError {
 
 /// Adds "did you mean `key`?" to an unknown-key message of the TOML parser, naming the
 /// valid key of that table nearest to the unknown one in edit distance (a typo is the
-/// usual cause, and the parser's list of every valid key hides the one meant).
+/// usual cause, and the parser's list of every valid key hides the one meant); or, when
+/// the unknown key is a valid key or section elsewhere (`max_queries` at the top level), says
+/// where it lives (`` `[planner] max_queries` ``).
 fn suggest_key(msg: &str) -> String {
     const MARK: &str = "unknown field `";
     let Some(start) = msg.find(MARK).map(|i| i + MARK.len()) else {
@@ -60,6 +62,21 @@ fn suggest_key(msg: &str) -> String {
     };
     let unknown = &rest[..name_end];
     let line_end = rest.find('\n').unwrap_or(rest.len());
+    // A valid key in the wrong section is no typo: say where it lives instead.
+    let homes = key_homes(unknown);
+    if !homes.is_empty() {
+        let at = start + line_end;
+        let (lives, places) = if homes.len() == 1 {
+            ("lives in another section", homes[0].clone())
+        } else {
+            ("lives in other sections", homes.join(", "))
+        };
+        return format!(
+            "{}; `{unknown}` {lives}: {places}{}",
+            &msg[..at],
+            &msg[at..]
+        );
+    }
     let Some(expected) = rest[..line_end].find("expected") else {
         return msg.to_string();
     };
@@ -76,6 +93,35 @@ fn suggest_key(msg: &str) -> String {
         }
         None => msg.to_string(),
     }
+}
+
+/// Where `name` is a key or a section of the configuration: `` `[planner] max_queries`
+/// (planner.max_queries) `` for a key, `` `[scenario.trailing]` `` for a section, in the
+/// order of the documented keys.
+fn key_homes(name: &str) -> Vec<String> {
+    let mut homes: Vec<String> = Vec::new();
+    for (path, _) in docs::KEYS {
+        let parts: Vec<&str> = path.split('.').collect();
+        for (i, part) in parts.iter().enumerate() {
+            if *part != name {
+                continue;
+            }
+            let parent = parts[..i].join(".");
+            let home = if i + 1 == parts.len() {
+                if parent.is_empty() {
+                    format!("`{name}` at the top level")
+                } else {
+                    format!("`[{parent}] {name}` ({path})")
+                }
+            } else {
+                format!("`[{}]`", parts[..=i].join("."))
+            };
+            if !homes.contains(&home) {
+                homes.push(home);
+            }
+        }
+    }
+    homes
 }
 
 /// Optimal-string-alignment distance: insertions, deletions, substitutions and swaps of
@@ -934,7 +980,7 @@ mod docs {
         ),
         (
             "experiment.strategies",
-            "strategies to run, in report order; each of learned, fixed0, fixed1, oracle, sidm at most once",
+            "strategies to run, in report order; each of learned, fixed0, fixed1, oracle, sidm, fixed:C (C in [0, 1]; fixed:0 is fixed0) at most once",
         ),
         (
             "experiment.trials",
@@ -1111,6 +1157,31 @@ mod tests {
         let err = |text: &str| Config::from_toml_str(text).unwrap_err().to_string();
         let e = err("[planner]\nucb_log_ofset = 1.0");
         assert!(e.contains("did you mean `ucb_log_offset`?"), "{e}");
+        // A key or a section in the wrong place is told where it lives.
+        for (text, home) in [
+            (
+                "max_queries = 100",
+                "`max_queries` lives in another section: `[planner] max_queries` \
+                 (planner.max_queries)",
+            ),
+            (
+                "[planner]\nparticles = 100",
+                "`particles` lives in another section: `[filter] particles` (filter.particles)",
+            ),
+            (
+                "[scenario]\nd_safety = 15.0",
+                "`d_safety` lives in other sections: `[world.safety] d_safety` \
+                 (world.safety.d_safety), `[reward] d_safety` (reward.d_safety)",
+            ),
+            (
+                "[world]\ntrailing = 1",
+                "`trailing` lives in another section: `[scenario.trailing]`",
+            ),
+        ] {
+            let e = err(text);
+            assert!(e.contains(home), "{text}: {e}");
+            assert!(!e.contains("did you mean"), "{text}: {e}");
+        }
         // Messages derived from the checked bounds, with the notes on special values.
         for (text, msg) in [
             (

@@ -15,6 +15,7 @@
 //!
 //! ```text
 //! record:                                   # the trial spec and the rows a trial yields
+//! settings:                                 # `--set key=value` on a configuration's TOML
 //! plan: record                              # the [experiment] section, seeds, shards
 //! store: record                             # the results directory: files, formats, lock
 //! summary: plan record                      # the aggregate of trial records
@@ -22,6 +23,8 @@
 //! report: plan plot record store summary    # a directory's summary files and plots
 //! experiment: plan record report store summary  # the runner (run, synthetic)
 //! shards: plan record report store summary  # combining shard directories
+//! compare: plan record store summary        # two experiment directories side by side
+//! sweep: compare plot record settings summary # the comparison table and plots of a sweep
 //! config: plan                              # the project configuration
 //! model: config                             # the merge POMDP
 //! estimator: config model                   # the cooperation filters
@@ -46,6 +49,7 @@
 
 #![warn(missing_docs)]
 
+pub mod compare;
 pub mod config;
 pub mod estimator;
 pub mod experiment;
@@ -54,9 +58,11 @@ pub mod plan;
 pub mod plot;
 pub mod record;
 pub mod report;
+pub mod settings;
 pub mod shards;
 pub mod store;
 pub mod strategy;
 pub mod summary;
+pub mod sweep;
 pub mod trace;
 pub mod trial;

@@ -302,3 +302,39 @@ impl FromStr for Shard {
         Ok(Shard { index: k, count: n })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Extending a study (`--trials 60 --resume` on 40 trials) relies on this: the plan of
+    /// fewer trials is, strategy by strategy, the start of the plan of more, so trial k's seed
+    /// and true c do not depend on the total (nor does its shard).
+    #[test]
+    fn the_plan_of_fewer_trials_is_the_start_of_the_plan_of_more() {
+        let exp = |trials| ExperimentConfig {
+            trials,
+            c_values: vec![0.0, 0.5, 1.0],
+            ..ExperimentConfig::default()
+        };
+        let (short, long) = (plan_trials(&exp(40)), plan_trials(&exp(61)));
+        for s in &short {
+            let same = long
+                .iter()
+                .find(|l| l.strategy == s.strategy && l.trial_id == s.trial_id)
+                .expect("every trial of the short plan is in the long one");
+            assert_eq!(same, s);
+        }
+        // Independently of either plan: seed k is SplitMix64's k-th output, c cycles.
+        let t45 = long
+            .iter()
+            .find(|l| l.trial_id == 45 && l.strategy == StrategyName::Oracle)
+            .unwrap();
+        assert_eq!(t45.seed, splitmix64(2026, 45));
+        assert_eq!(t45.c_true, 0.0);
+        let shard: Shard = "2/3".parse().unwrap();
+        let in_short: Vec<_> = shard.select(&short);
+        let in_long: Vec<_> = shard.select(&long);
+        assert!(in_short.iter().all(|s| in_long.contains(s)));
+    }
+}

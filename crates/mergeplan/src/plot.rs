@@ -77,6 +77,13 @@ pub fn strategy_color(s: StrategyName) -> RGBColor {
         StrategyName::Learned => RGBColor(31, 119, 180),
         StrategyName::Fixed0 => RGBColor(44, 160, 44),
         StrategyName::Fixed1 => RGBColor(255, 127, 14),
+        // From fixed0's green (C = 0) to fixed1's orange (C = 1).
+        StrategyName::Fixed(c) => {
+            let (a, b) = ((44.0, 160.0, 44.0), (255.0, 127.0, 14.0));
+            let t = c.value();
+            let mix = |x: f64, y: f64| (x + t * (y - x)).round() as u8;
+            RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+        }
         StrategyName::Oracle => RGBColor(148, 103, 189),
         StrategyName::Sidm => RGBColor(140, 86, 75),
     }

@@ -5,27 +5,60 @@
 //! module knows nothing of any other module of the crate.
 
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 use std::fmt;
 use std::str::FromStr;
 
-/// The five ego strategies of the experiment (docs/model.md section 5).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+/// The ego strategies of the experiment (docs/model.md section 5): the paper's five, and
+/// POMCPOW assuming any fixed cooperation level C ([`StrategyName::Fixed`], written
+/// `fixed:C`), of which the paper's `fixed0` and `fixed1` are the two ends.
+///
+/// Every strategy has one value and one name: `fixed:0` is [`StrategyName::Fixed0`] (named
+/// `fixed0`, as in the paper's tables), `fixed:1` is [`StrategyName::Fixed1`], and
+/// [`StrategyName::Fixed`] holds only the C strictly between 0 and 1 ([`StrategyName::fixed`]
+/// makes the right one), so equal strategies compare equal and a repeated one is caught.
+///
+/// ```
+/// use mergeplan::record::StrategyName;
+/// let s: StrategyName = "fixed:0.30".parse().unwrap();
+/// assert_eq!(s.to_string(), "fixed:0.3");
+/// assert_eq!(s.fixed_c(), Some(0.3));
+/// assert_eq!("fixed:0".parse::<StrategyName>().unwrap(), StrategyName::Fixed0);
+/// assert_eq!(StrategyName::fixed(1.0).unwrap().to_string(), "fixed1");
+/// assert!("fixed:1.5".parse::<StrategyName>().is_err());
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum StrategyName {
     /// Particle filter over c + POMCPOW; root states take c from the particles.
     Learned,
-    /// POMCPOW assuming c = 0 (never cooperates).
+    /// POMCPOW assuming c = 0 (never cooperates); also `fixed:0`.
     Fixed0,
-    /// POMCPOW assuming c = 1 (always cooperates).
+    /// POMCPOW assuming c = 1 (always cooperates); also `fixed:1`.
     Fixed1,
+    /// POMCPOW assuming c = C for a C strictly between 0 and 1 (`fixed:C`).
+    Fixed(FixedC),
     /// POMCPOW knowing the true c.
     Oracle,
     /// Stochastic IDM ego, no planner.
     Sidm,
 }
 
+/// The cooperation level C of a [`StrategyName::Fixed`] strategy: a number strictly between
+/// 0 and 1 (the ends are [`StrategyName::Fixed0`] and [`StrategyName::Fixed1`]). Kept as the
+/// bits of the `f64`, so that it is `Eq`, `Hash` and `Ord` (for positive numbers the order of
+/// the bits is the order of the numbers); made only by [`StrategyName::fixed`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct FixedC(u64);
+
+impl FixedC {
+    /// The cooperation level.
+    pub fn value(self) -> f64 {
+        f64::from_bits(self.0)
+    }
+}
+
 impl StrategyName {
-    /// All strategies, in report order.
+    /// The paper's five strategies, in report order (the default of `experiment.strategies`).
     pub const ALL: [StrategyName; 5] = [
         StrategyName::Learned,
         StrategyName::Fixed0,
@@ -34,36 +67,136 @@ impl StrategyName {
         StrategyName::Sidm,
     ];
 
-    /// The lowercase name used on the command line and in files.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            StrategyName::Learned => "learned",
-            StrategyName::Fixed0 => "fixed0",
-            StrategyName::Fixed1 => "fixed1",
-            StrategyName::Oracle => "oracle",
-            StrategyName::Sidm => "sidm",
+    /// The strategy assuming the cooperation level `c` in every root state: `fixed0` for 0,
+    /// `fixed1` for 1, `fixed:C` in between; a `c` outside [0, 1] (or NaN) is refused.
+    pub fn fixed(c: f64) -> Result<StrategyName, StrategyParseError> {
+        if !(0.0..=1.0).contains(&c) {
+            return Err(StrategyParseError::FixedOutOfRange {
+                text: format!("fixed:{c}"),
+                value: c,
+            });
         }
+        Ok(if c == 0.0 {
+            // Also -0.0: one value, one name.
+            StrategyName::Fixed0
+        } else if c == 1.0 {
+            StrategyName::Fixed1
+        } else {
+            StrategyName::Fixed(FixedC(c.to_bits()))
+        })
+    }
+
+    /// The cooperation level a fixed strategy assumes (`fixed0`: 0, `fixed1`: 1, `fixed:C`:
+    /// C); `None` for the others.
+    pub fn fixed_c(self) -> Option<f64> {
+        match self {
+            StrategyName::Fixed0 => Some(0.0),
+            StrategyName::Fixed1 => Some(1.0),
+            StrategyName::Fixed(c) => Some(c.value()),
+            StrategyName::Learned | StrategyName::Oracle | StrategyName::Sidm => None,
+        }
+    }
+
+    /// The name used on the command line and in files: `learned`, `fixed0`, `fixed1`,
+    /// `fixed:C` (C written in the shortest form that reads back to the same number),
+    /// `oracle`, `sidm`.
+    pub fn as_str(self) -> Cow<'static, str> {
+        match self {
+            StrategyName::Learned => "learned".into(),
+            StrategyName::Fixed0 => "fixed0".into(),
+            StrategyName::Fixed1 => "fixed1".into(),
+            StrategyName::Fixed(c) => format!("{FIXED_PREFIX}{}", c.value()).into(),
+            StrategyName::Oracle => "oracle".into(),
+            StrategyName::Sidm => "sidm".into(),
+        }
+    }
+
+    /// Position in the report order of the paper's table, with the fixed strategies ordered
+    /// by their C: learned, fixed0, fixed:C ascending, fixed1, oracle, sidm.
+    fn sort_key(self) -> (u8, f64) {
+        match self {
+            StrategyName::Learned => (0, 0.0),
+            StrategyName::Fixed0 | StrategyName::Fixed1 | StrategyName::Fixed(_) => {
+                (1, self.fixed_c().unwrap_or(0.0))
+            }
+            StrategyName::Oracle => (2, 0.0),
+            StrategyName::Sidm => (3, 0.0),
+        }
+    }
+}
+
+/// The prefix of the `fixed:C` strategy names.
+const FIXED_PREFIX: &str = "fixed:";
+
+impl PartialOrd for StrategyName {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for StrategyName {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        let (a, b) = (self.sort_key(), other.sort_key());
+        a.0.cmp(&b.0).then(a.1.total_cmp(&b.1))
     }
 }
 
 impl fmt::Display for StrategyName {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
+        f.write_str(&self.as_str())
     }
 }
 
-/// Error for an unknown strategy name.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown strategy `{0}`: expected one of learned, fixed0, fixed1, oracle, sidm")]
-pub struct UnknownStrategy(pub String);
+/// A strategy name that names no strategy.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StrategyParseError {
+    /// Not one of the names.
+    #[error(
+        "unknown strategy `{0}`: expected one of learned, fixed0, fixed1, oracle, sidm, or \
+         fixed:C with C in [0, 1] (e.g. fixed:0.3)"
+    )]
+    Unknown(String),
+    /// `fixed:C` with a C that is not a number in [0, 1].
+    #[error("strategy `{text}`: C = {value} is out of range; allowed: [0, 1]")]
+    FixedOutOfRange {
+        /// The name given.
+        text: String,
+        /// Its C.
+        value: f64,
+    },
+}
 
 impl FromStr for StrategyName {
-    type Err = UnknownStrategy;
+    type Err = StrategyParseError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if let Some(c) = s.strip_prefix(FIXED_PREFIX) {
+            let value: f64 = c
+                .trim()
+                .parse()
+                .map_err(|_| StrategyParseError::Unknown(s.to_string()))?;
+            return StrategyName::fixed(value).map_err(|_| StrategyParseError::FixedOutOfRange {
+                text: s.to_string(),
+                value,
+            });
+        }
         StrategyName::ALL
             .into_iter()
             .find(|n| n.as_str() == s)
-            .ok_or_else(|| UnknownStrategy(s.to_string()))
+            .ok_or_else(|| StrategyParseError::Unknown(s.to_string()))
+    }
+}
+
+// As its name, in every format: `fixed:0.3` is a string in CSV, JSON and TOML alike.
+impl Serialize for StrategyName {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(&self.as_str())
+    }
+}
+
+impl<'de> Deserialize<'de> for StrategyName {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let text = Cow::<'de, str>::deserialize(deserializer)?;
+        text.parse().map_err(serde::de::Error::custom)
     }
 }
 
@@ -215,6 +348,89 @@ mod tests {
         }
         let err = "fixed2".parse::<StrategyName>().unwrap_err();
         assert!(err.to_string().contains("fixed2"));
+        assert!(err.to_string().contains("fixed:C"), "{err}");
+    }
+
+    #[test]
+    fn fixed_c_has_one_value_and_one_name_per_level() {
+        use StrategyName::*;
+        // The paper's two fixed strategies are the ends of fixed:C, under either name.
+        for (text, want) in [
+            ("fixed:0", Fixed0),
+            ("fixed:0.0", Fixed0),
+            ("fixed:-0", Fixed0),
+            ("fixed:1", Fixed1),
+            ("fixed:1.000", Fixed1),
+            ("fixed0", Fixed0),
+            ("fixed1", Fixed1),
+        ] {
+            assert_eq!(text.parse::<StrategyName>().unwrap(), want, "{text}");
+        }
+        assert_eq!(Fixed0.to_string(), "fixed0");
+        assert_eq!(Fixed1.to_string(), "fixed1");
+        // In between: the shortest decimal that reads back to the same f64.
+        for (text, c, shown) in [
+            ("fixed:0.3", 0.3, "fixed:0.3"),
+            ("fixed:.25", 0.25, "fixed:0.25"),
+            ("fixed:3e-1", 0.3, "fixed:0.3"),
+            (
+                "fixed:0.1234567890123",
+                0.1234567890123,
+                "fixed:0.1234567890123",
+            ),
+        ] {
+            let s: StrategyName = text.parse().unwrap();
+            assert_eq!(s.fixed_c(), Some(c));
+            assert_eq!(s.to_string(), shown);
+            assert_eq!(shown.parse::<StrategyName>().unwrap(), s);
+        }
+        assert_eq!(
+            "fixed:0.30".parse::<StrategyName>().unwrap(),
+            "fixed:0.3".parse::<StrategyName>().unwrap()
+        );
+        for bad in ["fixed:1.5", "fixed:-0.1", "fixed:nan", "fixed:inf"] {
+            let e = bad.parse::<StrategyName>().unwrap_err().to_string();
+            assert!(e.contains(bad) && e.contains("allowed: [0, 1]"), "{e}");
+        }
+        for bad in ["fixed:", "fixed:x", "fixed:0.3.1", "Fixed:0.3"] {
+            let e = bad.parse::<StrategyName>().unwrap_err();
+            assert_eq!(e, StrategyParseError::Unknown(bad.into()));
+        }
+        assert_eq!(Learned.fixed_c(), None);
+        assert!(StrategyName::fixed(f64::NAN).is_err());
+    }
+
+    #[test]
+    fn strategies_sort_in_report_order_with_fixed_levels_by_c() {
+        let mut v: Vec<StrategyName> = ["sidm", "fixed:0.7", "oracle", "fixed1", "fixed:0.2"]
+            .into_iter()
+            .chain(["learned", "fixed0"])
+            .map(|s| s.parse().unwrap())
+            .collect();
+        v.sort();
+        let names: Vec<String> = v.iter().map(|s| s.to_string()).collect();
+        assert_eq!(
+            names,
+            [
+                "learned",
+                "fixed0",
+                "fixed:0.2",
+                "fixed:0.7",
+                "fixed1",
+                "oracle",
+                "sidm"
+            ]
+        );
+    }
+
+    #[test]
+    fn strategy_names_serialise_as_their_names() {
+        let s: Vec<StrategyName> = vec!["fixed:0.3".parse().unwrap(), StrategyName::Fixed0];
+        let json = serde_json::to_string(&s).unwrap();
+        assert_eq!(json, r#"["fixed:0.3","fixed0"]"#);
+        assert_eq!(serde_json::from_str::<Vec<StrategyName>>(&json).unwrap(), s);
+        let e = serde_json::from_str::<StrategyName>(r#""fixed:2""#).unwrap_err();
+        assert!(e.to_string().contains("allowed: [0, 1]"), "{e}");
     }
 
     #[test]
@@ -242,6 +458,18 @@ mod tests {
         let mut w = csv::Writer::from_writer(Vec::new());
         w.serialize(&rec).unwrap();
         let bytes = w.into_inner().unwrap();
+        let mut r = csv::Reader::from_reader(bytes.as_slice());
+        let back: TrialRecord = r.deserialize().next().unwrap().unwrap();
+        assert_eq!(back, rec);
+        // A fixed:C strategy is its name in the CSV line, and reads back to itself.
+        let rec = TrialRecord {
+            strategy: "fixed:0.3".parse().unwrap(),
+            ..rec
+        };
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.serialize(&rec).unwrap();
+        let bytes = w.into_inner().unwrap();
+        assert!(String::from_utf8_lossy(&bytes).contains("\nfixed:0.3,0.0,7,42,"));
         let mut r = csv::Reader::from_reader(bytes.as_slice());
         let back: TrialRecord = r.deserialize().next().unwrap().unwrap();
         assert_eq!(back, rec);

@@ -22,6 +22,7 @@ use crate::store::{
 use crate::summary::Summary;
 use std::collections::{HashMap, HashSet};
 use std::fs;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Why shards could not be combined.
@@ -221,7 +222,8 @@ pub fn combine_shards(
 fn lock_output(out: &Path) -> Result<DirLock, StoreError> {
     let lock = DirLock::acquire(out)?;
     if let Some(stale) = lock.took_over() {
-        eprintln!("{stale}");
+        // Never a panic when stderr is gone (a closed pipe): the note is only a note.
+        let _ = writeln!(std::io::stderr(), "{stale}");
     }
     Ok(lock)
 }

@@ -261,6 +261,44 @@ pub fn config_differences(a: &str, b: &str) -> Result<Vec<String>, StoreError> {
     Ok(diffs)
 }
 
+/// The keys that keep a run with `new` from resuming a directory written with `stored`:
+/// [`config_differences`], except that a larger `experiment.trials` extends the study (trial
+/// k's seed and true c depend only on k, so the stored trials are the first trials of the
+/// larger plan). A smaller one is named with both values, as a study is not cut.
+///
+/// ```
+/// use mergeplan::store::resume_differences;
+/// let stored = "[experiment]\ntrials = 40\n";
+/// assert!(resume_differences(stored, "[experiment]\ntrials = 60\n").unwrap().is_empty());
+/// let cut = resume_differences(stored, "[experiment]\ntrials = 30\n").unwrap();
+/// assert!(cut[0].starts_with("experiment.trials (30 here, 40 in the directory"));
+/// ```
+pub fn resume_differences(stored: &str, new: &str) -> Result<Vec<String>, StoreError> {
+    let mut diffs = config_differences(stored, new)?;
+    let Some(at) = diffs.iter().position(|k| k == "experiment.trials") else {
+        return Ok(diffs);
+    };
+    let trials = |text: &str| {
+        toml::from_str::<toml::Table>(text)
+            .ok()
+            .and_then(|t| t.get("experiment")?.get("trials")?.as_integer())
+    };
+    match (trials(stored), trials(new)) {
+        (Some(old), Some(now)) if now > old => {
+            diffs.remove(at);
+        }
+        (Some(old), Some(now)) => {
+            diffs[at] = format!(
+                "experiment.trials ({now} here, {old} in the directory: a study is extended with \
+                 more trials, never cut; pass --trials {old} or more)"
+            );
+        }
+        // An absent key is the default; no extension is read into it.
+        _ => {}
+    }
+    Ok(diffs)
+}
+
 fn diff_tables(prefix: &str, a: &toml::Table, b: &toml::Table, out: &mut Vec<String>) {
     let keys: BTreeSet<&String> = a.keys().chain(b.keys()).collect();
     for k in keys {
@@ -355,7 +393,7 @@ pub fn prepare_run_dir(
     let mut prepared = Prepared::default();
     if resume && config_path.exists() {
         let stored = read_text(&config_path)?;
-        let diffs = config_differences(&stored, config_toml)?;
+        let diffs = resume_differences(&stored, config_toml)?;
         if !diffs.is_empty() {
             return Err(StoreError::ConfigMismatch {
                 path: config_path,

@@ -1,10 +1,11 @@
-//! The five ego strategies of the experiment (docs/model.md section 5) behind one interface,
+//! The ego strategies of the experiment (docs/model.md section 5) behind one interface,
 //! [`Agent::act`]: given the newest observation it updates the estimator (if any), plans
 //! (if it plans) and returns the command for the next planner step.
 //!
 //! - `learned`: the cooperation estimator of `[filter]` plus POMCPOW; every root state takes
 //!   the vehicles from the observation and c drawn from the estimator's posterior.
-//! - `fixed0` / `fixed1`: POMCPOW with c = 0 / 1 in every root state, no estimator.
+//! - `fixed0` / `fixed1`: POMCPOW with c = 0 / 1 in every root state, no estimator;
+//!   `fixed:C` the same with c = C for any C in [0, 1] (`fixed:0` is `fixed0`).
 //! - `oracle`: POMCPOW with the trial's true c.
 //! - `sidm`: the stochastic IDM ego, no planner: IDM along the merge lane (v0 = v_ref,
 //!   `[scenario.ego.idm]`) behind the first of T and L ahead of its main-lane projection,
@@ -320,11 +321,7 @@ impl Agent {
                 RootPrior::default(),
             )?)
         };
-        let c_fixed = match strategy {
-            StrategyName::Fixed0 => 0.0,
-            StrategyName::Fixed1 => 1.0,
-            _ => c_true.clamp(0.0, 1.0),
-        };
+        let c_fixed = strategy.fixed_c().unwrap_or_else(|| c_true.clamp(0.0, 1.0));
         Ok(Agent {
             strategy,
             plan_model,

@@ -176,23 +176,28 @@ fn mean(xs: &[f64]) -> f64 {
 /// Aggregates `records` per (strategy, true c). Records are sorted first (strategy in
 /// `strategy_order`, then by trial), so the result does not depend on their order.
 pub fn aggregate(records: &[TrialRecord], strategy_order: &[StrategyName]) -> Vec<StrategySummary> {
+    // Strategies outside `strategy_order` come after it, in their own order (the key
+    // below holds the strategy too, so two of them never share a group).
     let rank = |s: StrategyName| {
         strategy_order
             .iter()
             .position(|x| *x == s)
-            .unwrap_or(strategy_order.len() + s as usize)
+            .unwrap_or(strategy_order.len())
     };
     let mut sorted: Vec<&TrialRecord> = records.iter().collect();
     sorted.sort_by(|a, b| {
-        (rank(a.strategy), a.trial_id)
-            .cmp(&(rank(b.strategy), b.trial_id))
+        (rank(a.strategy), a.strategy, a.trial_id)
+            .cmp(&(rank(b.strategy), b.strategy, b.trial_id))
             .then(a.c_true.total_cmp(&b.c_true))
     });
     // Key on the bit pattern of c so groups are exact; order by (strategy rank, c).
-    let mut groups: BTreeMap<(usize, i64), Vec<&TrialRecord>> = BTreeMap::new();
+    let mut groups: BTreeMap<(usize, StrategyName, i64), Vec<&TrialRecord>> = BTreeMap::new();
     for r in sorted {
         let c_key = ordered_key(r.c_true);
-        groups.entry((rank(r.strategy), c_key)).or_default().push(r);
+        groups
+            .entry((rank(r.strategy), r.strategy, c_key))
+            .or_default()
+            .push(r);
     }
     groups.into_values().map(|g| summarise_group(&g)).collect()
 }
@@ -293,14 +298,15 @@ pub fn paper_rate(strategy: StrategyName, c: f64) -> Option<f64> {
         })
 }
 
-/// The paper's row label of a strategy.
-pub fn paper_label(s: StrategyName) -> &'static str {
+/// The paper's row label of a strategy (`fixed:C`: "Fixed c = C").
+pub fn paper_label(s: StrategyName) -> std::borrow::Cow<'static, str> {
     match s {
-        StrategyName::Learned => "Learned c",
-        StrategyName::Fixed0 => "Fixed c = 0.0",
-        StrategyName::Fixed1 => "Fixed c = 1.0",
-        StrategyName::Oracle => "Oracle (true c)",
-        StrategyName::Sidm => "SIDM",
+        StrategyName::Learned => "Learned c".into(),
+        StrategyName::Fixed0 => "Fixed c = 0.0".into(),
+        StrategyName::Fixed1 => "Fixed c = 1.0".into(),
+        StrategyName::Fixed(c) => format!("Fixed c = {}", c.value()).into(),
+        StrategyName::Oracle => "Oracle (true c)".into(),
+        StrategyName::Sidm => "SIDM".into(),
     }
 }
 

@@ -9,7 +9,7 @@ use crate::store::{DirLock, StaleLock, TrialAppender, io_err, prepare_run_dir};
 use rayon::iter::{ParallelBridge, ParallelIterator};
 use std::collections::{BTreeMap, HashSet};
 use std::fmt;
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
@@ -145,7 +145,8 @@ pub(crate) fn lock_run_dir(
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let lock = DirLock::acquire(dir)?;
     if let Some(stale) = lock.took_over() {
-        eprintln!("{stale}");
+        // Never a panic when stderr is gone (a closed pipe): the note is only a note.
+        let _ = writeln!(std::io::stderr(), "{stale}");
     }
     Ok(lock)
 }
@@ -237,10 +238,14 @@ where
             };
             if let Some(error) = failure {
                 bar.suspend(|| {
-                    eprintln!(
+                    let _ = writeln!(
+                        std::io::stderr(),
                         "trial {} #{} (c {}, seed {}) failed: {error}",
-                        spec.strategy, spec.trial_id, spec.c_true, spec.seed
-                    )
+                        spec.strategy,
+                        spec.trial_id,
+                        spec.c_true,
+                        spec.seed
+                    );
                 });
                 let mut f = failed.lock().expect("lock poisoned");
                 f.push(FailedTrial { spec: *spec, error });

@@ -67,6 +67,60 @@ fn same_seed_same_trial_bit_for_bit() {
     }
 }
 
+/// The jerks of a trial's trace, as bits (every step's decision).
+fn jerk_bits(o: &TrialOutcome) -> Vec<u64> {
+    o.trace
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|r| r.jerk.to_bits())
+        .collect()
+}
+
+/// `fixed:C` plans with c = C in every root state, whatever the true c: when C is the true
+/// c it is the oracle, decision for decision (an independent strategy with the same root
+/// belief); against another true c it is neither fixed0 nor fixed1 (the assumption is
+/// used), and `fixed:0` / `fixed:1` are the paper's fixed0 / fixed1 themselves.
+#[test]
+fn fixed_c_is_the_oracle_when_c_is_the_true_c() {
+    let cfg = fast();
+    let fixed: StrategyName = "fixed:0.3".parse().unwrap();
+    assert_eq!(fixed.fixed_c(), Some(0.3));
+    let trial = |strategy, c_true| {
+        let spec = TrialSpec {
+            strategy,
+            c_true,
+            trial_id: 2,
+            seed: 41,
+        };
+        without_times(run_trial(&cfg, &spec, true).unwrap())
+    };
+    let f = trial(fixed, 0.3);
+    let o = trial(StrategyName::Oracle, 0.3);
+    assert_eq!(f.record.strategy, fixed);
+    assert_eq!(jerk_bits(&f), jerk_bits(&o));
+    assert_eq!(
+        f.record,
+        mergeplan::record::TrialRecord {
+            strategy: fixed,
+            ..o.record
+        }
+    );
+    // The same trial with a true c of 1: fixed:0.3 keeps assuming 0.3.
+    let f1 = trial(fixed, 1.0);
+    let ends = [
+        jerk_bits(&trial(StrategyName::Fixed0, 1.0)),
+        jerk_bits(&trial(StrategyName::Fixed1, 1.0)),
+    ];
+    assert!(ends.iter().all(|e| *e != jerk_bits(&f1)));
+    for (name, end) in [
+        ("fixed:0", StrategyName::Fixed0),
+        ("fixed:1", StrategyName::Fixed1),
+    ] {
+        assert_eq!(name.parse::<StrategyName>().unwrap(), end);
+    }
+}
+
 #[test]
 fn record_is_consistent_with_trace() {
     let cfg = fast();

@@ -460,3 +460,118 @@ fn a_stale_lock_file_of_a_process_that_is_not_running_is_taken_over() {
     assert_eq!(parse_rows(&merged.join("trials.csv")).len(), 20);
     fs::remove_dir_all(d).unwrap();
 }
+
+/// Runs the binary with a stdout whose reader has already gone (the pipe's read end closed
+/// before the start, as `| true` or `| head` after its lines do), so that every write to
+/// stdout fails with EPIPE, deterministically.
+fn run_with_closed_stdout(args: &[&str]) -> Output {
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    Command::new(BIN)
+        .args(args)
+        .env_remove("RUST_BACKTRACE")
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .expect("the binary runs")
+}
+
+#[test]
+fn a_reader_closing_stdout_early_gets_no_panic_and_every_file_is_written() {
+    let d = tmp("pipe");
+    let cfg = write_small(&d);
+    let c = cfg.to_str().unwrap();
+    let one = d.join("one");
+    let study = d.join("study");
+    let cases: [Vec<&str>; 4] = [
+        vec!["config"],
+        vec!["config", "--set", "planner.max_queries=300"],
+        vec![
+            "run",
+            "--strategy",
+            "learned",
+            "--c",
+            "0",
+            "--config",
+            c,
+            "--out",
+            one.to_str().unwrap(),
+        ],
+        vec![
+            "experiment",
+            "--dry-run",
+            "--trials",
+            "4",
+            "--out",
+            study.to_str().unwrap(),
+        ],
+    ];
+    for args in &cases {
+        let o = run_with_closed_stdout(args);
+        let err = stderr(&o);
+        // 128 + SIGPIPE, what the shell reports for `cat` or `yes` in the same place.
+        assert_eq!(o.status.code(), Some(141), "{args:?}: {err}");
+        assert!(
+            err.is_empty(),
+            "{args:?}: nothing to say on stderr, got {err}"
+        );
+    }
+    // The work was done although nobody read what was printed about it.
+    for f in ["trace.csv", "config.toml", "estimation.png"] {
+        assert!(one.join(f).is_file(), "{f}");
+    }
+    assert!(study.join("summary.md").is_file());
+    let rows = parse_rows(&study.join("trials.csv"));
+    assert_eq!(rows.len(), 20);
+    // An error still reaches stderr, with its own exit code.
+    let o = run_with_closed_stdout(&["run", "--strategy", "fixed0", "--c", "2"]);
+    assert_error(&o, 2, &["--c = 2"]);
+    fs::remove_dir_all(d).unwrap();
+}
+
+/// Exit 2, no panic, and stderr holds every one of `needles` (a TOML parse error spans
+/// several lines: the parser's snippet, then its message).
+fn assert_config_error(o: &Output, needles: &[&str]) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert!(
+        err.starts_with("error: ") && !err.contains("panicked"),
+        "{err}"
+    );
+    for n in needles {
+        assert!(err.contains(n), "`{n}` not in: {err}");
+    }
+}
+
+#[test]
+fn a_key_in_the_wrong_section_is_told_where_it_lives() {
+    let d = tmp("section");
+    let p = d.join("top.toml");
+    fs::write(&p, "max_queries = 100\n").unwrap();
+    let o = run(&[
+        "run",
+        "--strategy",
+        "fixed0",
+        "--c",
+        "0",
+        "--config",
+        p.to_str().unwrap(),
+    ]);
+    assert_config_error(
+        &o,
+        &["`max_queries` lives in another section: `[planner] max_queries`"],
+    );
+    assert!(!stderr(&o).contains("did you mean"), "{}", stderr(&o));
+    // The same through --set, named by the setting; nothing is run or written.
+    let out = d.join("out");
+    let o_ = out.to_str().unwrap();
+    let o = run(&["experiment", "--set", "max_queries=100", "--out", o_]);
+    assert_config_error(&o, &["--set max_queries=100", "`[planner] max_queries`"]);
+    let o = run(&["experiment", "--set", "scenario.d_safety=15.0", "--out", o_]);
+    assert_config_error(&o, &["`[world.safety] d_safety`", "`[reward] d_safety`"]);
+    // A typo is still a typo.
+    let o = run(&["experiment", "--set", "planner.max_querys=100", "--out", o_]);
+    assert_config_error(&o, &["did you mean `max_queries`?"]);
+    assert!(!out.exists());
+    fs::remove_dir_all(d).unwrap();
+}

@@ -5,6 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use mergeplan::experiment::StudyOptions;
 use mergeplan::plan::{ExperimentConfig, MAX_THREADS, Shard};
 use mergeplan::record::StrategyName;
+use mergeplan::settings::{Setting, SweepAxis};
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -24,26 +25,42 @@ pub enum Command {
     Run(RunArgs),
     /// Run the experiment: every strategy on the same seeded trials, then the table
     /// (summary.md, summary.json) and the plots, all in --out.
-    Experiment {
-        /// Configuration file (TOML); absent: the defaults.
-        #[arg(long)]
-        config: Option<PathBuf>,
-        #[command(flatten)]
-        args: ExperimentArgs,
-    },
+    Experiment(ExperimentArgs),
+    /// Run one experiment per value of one or two settings (--set KEY=V1,V2,...), each in its
+    /// own directory under --out, then one comparison table (sweep.md, .csv, .json) and its
+    /// plots.
+    Sweep(SweepArgs),
+    /// Compare two experiment directories: hard-brake rate differences (Newcombe intervals)
+    /// and paired differences on the trials they share, per strategy and true c.
+    Compare(CompareArgs),
     /// Combine the directories of `experiment --shard K/N` runs into one report.
     #[command(visible_alias = "combine")]
     Merge(MergeArgs),
     /// Rewrite the summary and plots of an experiment directory from its files.
     Report(ReportArgs),
-    /// Print the full default configuration, commented, ready to edit.
-    Config,
+    /// Print the configuration: the full default, commented, ready to edit; with --config
+    /// or --set, the configuration they make (what `run` and `experiment` would use).
+    Config(ConfigArgs),
+}
+
+/// Where the configuration comes from: a file, then `--set` settings on top of it.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ConfigArgs {
+    /// Configuration file (TOML); absent: the defaults.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Set one configuration key, e.g. --set planner.max_queries=300 or --set
+    /// scenario.trailing.speed=26 (repeatable; the last setting of a key wins). Applied to the
+    /// file's TOML before validation and recorded in config.toml. The value is TOML (300,
+    /// 0.5, true, "text", [0.0, 1.0]); a bare word such as commit is a string.
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    pub set: Vec<Setting>,
 }
 
 /// Arguments of `mergeplan run`.
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
-    /// Strategy: learned, fixed0, fixed1, oracle or sidm.
+    /// Strategy: learned, fixed0, fixed1, oracle, sidm, or fixed:C for any C in [0, 1].
     #[arg(long)]
     pub strategy: StrategyName,
     /// True cooperation level of the trailing driver, in [0, 1].
@@ -52,39 +69,58 @@ pub struct RunArgs {
     /// Trial seed (initial jitter, driver parameters, world and sensor noise).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Configuration file (TOML); absent: the defaults.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Output directory for trace.csv and estimation.png / .svg.
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// Output directory for trace.csv, estimation.png / .svg and config.toml.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
 
-/// Arguments of `mergeplan experiment` (besides `--config`).
-#[derive(Args, Debug, Clone)]
-pub struct ExperimentArgs {
-    /// Output directory (trials.csv, estimates.csv, config.toml, summary.*, plots/).
-    #[arg(long, short)]
-    pub out: PathBuf,
-    /// Override experiment.trials (trials per strategy).
+/// Command-line overrides of the `[experiment]` section, applied after `--set`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct PlanArgs {
+    /// Override experiment.trials (trials per strategy). With --resume on a directory of
+    /// fewer trials, extends it: trial k is the same trial whatever the total.
     #[arg(long)]
     pub trials: Option<u64>,
     /// Override experiment.seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Override experiment.strategies, e.g. --strategies learned,fixed:0.3 (report order).
+    #[arg(long, value_delimiter = ',', value_name = "A,B,...")]
+    pub strategies: Option<Vec<StrategyName>>,
+}
+
+impl PlanArgs {
+    /// Applies the command-line overrides to the `[experiment]` section; called before the
+    /// configuration is serialised for `config.toml`.
+    pub fn apply_overrides(&self, cfg: &mut ExperimentConfig) {
+        if let Some(t) = self.trials {
+            cfg.trials = t;
+        }
+        if let Some(s) = self.seed {
+            cfg.seed = s;
+        }
+        if let Some(s) = &self.strategies {
+            cfg.strategies = s.clone();
+        }
+    }
+}
+
+/// How the trials of a study are run (`experiment`, and each point of `sweep`).
+#[derive(Args, Debug, Clone, Default)]
+pub struct RunnerArgs {
     /// Worker threads (default: experiment.threads, else one per core). Changes no result.
     /// 1 ..= 4096: `--threads 0` is refused, not read as "one per core".
     #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_THREADS as u64))]
     pub threads: Option<usize>,
-    /// Finish an interrupted run in --out: skip the trials already in trials.csv.
+    /// Finish an interrupted run in --out: skip the trials already in trials.csv (with a
+    /// larger --trials: extend the study).
     #[arg(long, conflicts_with = "force")]
     pub resume: bool,
     /// Delete the previous results in --out and start over.
     #[arg(long)]
     pub force: bool,
-    /// Run only shard K of N (1-based), e.g. --shard 3/8; combine with `mergeplan merge`.
-    #[arg(long, default_value = "1/1")]
-    pub shard: Shard,
     /// No progress bar (it is never drawn when stderr is not a terminal).
     #[arg(long)]
     pub no_progress: bool,
@@ -97,31 +133,77 @@ pub struct ExperimentArgs {
     pub dry_run: bool,
 }
 
-impl ExperimentArgs {
-    /// Applies the command-line overrides to the `[experiment]` section; called before the
-    /// configuration is serialised for `config.toml`.
-    pub fn apply_overrides(&self, cfg: &mut ExperimentConfig) {
-        if let Some(t) = self.trials {
-            cfg.trials = t;
-        }
-        if let Some(s) = self.seed {
-            cfg.seed = s;
-        }
-    }
-
-    /// The library's options of this run.
-    pub fn study_options(&self) -> StudyOptions {
+impl RunnerArgs {
+    /// The library's options of a run into `out_dir`.
+    pub fn study_options(&self, out_dir: PathBuf, shard: Shard) -> StudyOptions {
         StudyOptions {
-            out_dir: self.out.clone(),
+            out_dir,
             threads: self.threads,
             resume: self.resume,
             force: self.force,
-            shard: self.shard,
+            shard,
             progress: !self.no_progress,
             plots: !self.no_plots,
             dry_run: self.dry_run,
         }
     }
+}
+
+/// Arguments of `mergeplan experiment`.
+#[derive(Args, Debug, Clone)]
+pub struct ExperimentArgs {
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// Output directory (trials.csv, estimates.csv, config.toml, summary.*, plots/).
+    #[arg(long, short)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub plan: PlanArgs,
+    #[command(flatten)]
+    pub runner: RunnerArgs,
+    /// Run only shard K of N (1-based), e.g. --shard 3/8; combine with `mergeplan merge`.
+    #[arg(long, default_value = "1/1")]
+    pub shard: Shard,
+}
+
+impl ExperimentArgs {
+    /// The library's options of this run.
+    pub fn study_options(&self) -> StudyOptions {
+        self.runner.study_options(self.out.clone(), self.shard)
+    }
+}
+
+/// Arguments of `mergeplan sweep`.
+#[derive(Args, Debug, Clone)]
+pub struct SweepArgs {
+    /// Configuration file (TOML) shared by every point; absent: the defaults.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// A swept key and its values, e.g. --set planner.max_queries=100,300,1000 (commas inside
+    /// [...] or quotes do not separate values). At most two keys with several values (the
+    /// grid of their combinations); a key with one value is a setting of every point.
+    #[arg(long = "set", value_name = "SECTION.KEY=V1,V2,...", required = true)]
+    pub set: Vec<SweepAxis>,
+    /// Output directory: one experiment directory per point (named by its settings), and
+    /// sweep.md, sweep.csv, sweep.json, plots/.
+    #[arg(long, short)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub plan: PlanArgs,
+    #[command(flatten)]
+    pub runner: RunnerArgs,
+}
+
+/// Arguments of `mergeplan compare`.
+#[derive(Args, Debug, Clone)]
+pub struct CompareArgs {
+    /// The reference experiment directory (A).
+    pub a: PathBuf,
+    /// The experiment directory compared with it (B); differences are B - A.
+    pub b: PathBuf,
+    /// Print the comparison as JSON instead of Markdown.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `mergeplan merge`.
@@ -163,7 +245,7 @@ mod tests {
         let mut all = vec!["experiment"];
         all.extend_from_slice(args);
         match parse(&all)?.command {
-            Command::Experiment { args, .. } => Ok(args),
+            Command::Experiment(args) => Ok(args),
             _ => panic!("not the experiment command"),
         }
     }
@@ -176,6 +258,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("--threads") && e.contains('0'), "{e}");
+        let e = experiment(&["--out", "d", "--strategies", "learned,fixed:2"])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("fixed:2") && e.contains("[0, 1]"), "{e}");
         let a = experiment(&[
             "--out",
             "d",
@@ -189,11 +275,30 @@ mod tests {
             "--shard",
             "2/3",
             "--dry-run",
+            "--strategies",
+            "learned,fixed:0.3,fixed0",
+            "--set",
+            "planner.max_queries=300",
+            "--set",
+            "planner.leaf=commit",
+            "--config",
+            "c.toml",
         ])
         .unwrap();
         let mut exp = ExperimentConfig::default();
-        a.apply_overrides(&mut exp);
+        a.plan.apply_overrides(&mut exp);
         assert_eq!((exp.trials, exp.seed), (6, 5));
+        assert_eq!(
+            exp.strategies,
+            [
+                StrategyName::Learned,
+                StrategyName::fixed(0.3).unwrap(),
+                StrategyName::Fixed0
+            ]
+        );
+        assert_eq!(a.config.config, Some(PathBuf::from("c.toml")));
+        let sets: Vec<String> = a.config.set.iter().map(|s| s.to_string()).collect();
+        assert_eq!(sets, ["planner.max_queries=300", "planner.leaf=\"commit\""]);
         let o = a.study_options();
         assert_eq!(o.out_dir, PathBuf::from("d"));
         assert_eq!(
@@ -205,8 +310,43 @@ mod tests {
         let mut exp2 = ExperimentConfig::default();
         experiment(&["--out", "d"])
             .unwrap()
+            .plan
             .apply_overrides(&mut exp2);
         assert_eq!(exp2, ExperimentConfig::default());
+    }
+
+    #[test]
+    fn sweep_and_compare_arguments() {
+        let Command::Sweep(s) = parse(&[
+            "sweep",
+            "--set",
+            "planner.max_queries=100,300",
+            "--set",
+            "experiment.c_values=[0.0,1.0],[0.5]",
+            "--out",
+            "d",
+            "--trials",
+            "10",
+            "--resume",
+        ])
+        .unwrap()
+        .command
+        else {
+            panic!("not the sweep command")
+        };
+        assert_eq!(s.set.len(), 2);
+        assert_eq!(s.set[0].values.len(), 2);
+        assert_eq!(s.set[1].values.len(), 2);
+        assert!(s.runner.resume && s.plan.trials == Some(10));
+        assert!(
+            parse(&["sweep", "--out", "d"]).is_err(),
+            "--set is required"
+        );
+        let Command::Compare(c) = parse(&["compare", "a", "b", "--json"]).unwrap().command else {
+            panic!("not the compare command")
+        };
+        assert_eq!((c.a, c.b, c.json), ("a".into(), "b".into(), true));
+        assert!(parse(&["compare", "a"]).is_err());
     }
 
     #[test]

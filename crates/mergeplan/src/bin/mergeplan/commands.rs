@@ -1,26 +1,76 @@
-//! The commands: each loads what it needs, calls the library and prints what it did.
+//! The commands: each loads what it needs, calls the library and prints what it did (through
+//! [`crate::out`], so a reader closing the pipe early costs no result).
 
-use crate::cli::{ExperimentArgs, MergeArgs, ReportArgs, RunArgs};
+use crate::cli::{
+    CompareArgs, ConfigArgs, ExperimentArgs, MergeArgs, ReportArgs, RunArgs, SweepArgs,
+};
 use crate::error::CliError;
+use crate::out::say;
 use anyhow::Context;
 use mergeplan::config::Config;
 use mergeplan::experiment::{StudyOutcome, run_study};
+use mergeplan::plan::Shard;
 use mergeplan::record::TrialSpec;
+use mergeplan::settings::{Setting, SweepAxis, grid, point_name};
 use mergeplan::shards::{ShardsReport, combine_shards};
-use mergeplan::store::SUMMARY_MD;
+use mergeplan::store::{CONFIG_TOML, PLOTS_DIR, SUMMARY_MD, config_differences, write_atomic};
+use mergeplan::sweep::{SWEEP_CSV, SWEEP_JSON, SWEEP_MD, SweepPoint, SweepTable};
 use mergeplan::trial::{experiment_trial, run_trial};
-use std::path::Path;
 
-/// The configuration in `path`, or the defaults; any problem is the user's to fix.
-fn load_config(path: Option<&Path>) -> Result<Config, CliError> {
-    let Some(path) = path else {
-        return Ok(Config::default());
+/// Parses `text` without validating it, so that only its own syntax, unknown keys and types
+/// are reported (with the configuration's hints); a valid parse gives `Ok`.
+fn parse_only(text: &str) -> Result<(), mergeplan::config::ConfigError> {
+    match toml::from_str::<Config>(text) {
+        Ok(_) => Ok(()),
+        // The same parse again, through the library, for its message with the hints.
+        Err(_) => Config::from_toml_str(text).map(|_| ()),
+    }
+}
+
+/// The configuration of `--config FILE` (or the defaults) with the `--set` settings applied
+/// in order; any problem is the user's to fix. A problem of the file alone is reported at the
+/// file's line, one of a setting alone names the setting, and a value out of range names its
+/// key as usual.
+pub fn load_config(args: &ConfigArgs) -> Result<Config, CliError> {
+    let path = args.config.as_deref();
+    let text = match path {
+        Some(p) => std::fs::read_to_string(p)
+            .with_context(|| format!("reading configuration {}", p.display()))
+            .map_err(CliError::usage)?,
+        None => String::new(),
     };
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading configuration {}", path.display()))
+    let file = path.map(|p| format!("configuration {}", p.display()));
+    if args.set.is_empty() {
+        if path.is_none() {
+            return Ok(Config::default());
+        }
+        return Config::from_toml_str(&text)
+            .with_context(|| file.clone().unwrap_or_default())
+            .map_err(CliError::usage);
+    }
+    if let Some(f) = &file {
+        parse_only(&text)
+            .with_context(|| f.clone())
+            .map_err(CliError::usage)?;
+    }
+    for s in &args.set {
+        parse_only(&s.alone().to_string())
+            .with_context(|| format!("--set {s}"))
+            .map_err(CliError::usage)?;
+    }
+    let mut table: toml::Table = toml::from_str(&text)
+        .with_context(|| file.clone().unwrap_or_default())
         .map_err(CliError::usage)?;
-    Config::from_toml_str(&text)
-        .with_context(|| format!("configuration {}", path.display()))
+    for s in &args.set {
+        s.apply(&mut table).map_err(CliError::usage)?;
+    }
+    let sets: Vec<String> = args.set.iter().map(|s| format!("--set {s}")).collect();
+    let what = match &file {
+        Some(f) => format!("{f} with {}", sets.join(" ")),
+        None => format!("configuration with {}", sets.join(" ")),
+    };
+    Config::from_toml_str(&table.to_string())
+        .context(what)
         .map_err(CliError::usage)
 }
 
@@ -28,15 +78,33 @@ fn fmt_opt(x: Option<f64>, unit: &str) -> String {
     x.map_or_else(|| "-".to_string(), |v| format!("{v:.2} {unit}"))
 }
 
-/// `mergeplan config`.
-pub fn config() -> Result<(), CliError> {
-    print!("{}", Config::commented_default());
+/// `mergeplan config`: the commented default, or the configuration that `--config` and
+/// `--set` make.
+pub fn config(args: &ConfigArgs) -> Result<(), CliError> {
+    if args.config.is_none() && args.set.is_empty() {
+        crate::out::text(&Config::commented_default());
+        return Ok(());
+    }
+    let cfg = load_config(args)?;
+    let mut from: Vec<String> = args
+        .config
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    from.extend(args.set.iter().map(|s| format!("--set {s}")));
+    say!(
+        "# mergeplan configuration from {} (every key; `mergeplan config` without options \
+         prints the defaults with comments)",
+        from.join(" ")
+    );
+    crate::out::text(&cfg.to_toml_string());
     Ok(())
 }
 
-/// `mergeplan run`: one trial, its summary on screen, its trace and plot in `--out`.
+/// `mergeplan run`: one trial, its summary on screen, its trace, plot and configuration in
+/// `--out`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
-    let cfg = load_config(args.config.as_deref())?;
+    let cfg = load_config(&args.config)?;
     let c = args.c;
     if !(0.0..=1.0).contains(&c) {
         return Err(CliError::usage(anyhow::anyhow!(
@@ -52,8 +120,8 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     };
     let outcome = run_trial(&cfg, &spec, args.out.is_some())?;
     let r = &outcome.record;
-    println!("strategy {strategy}, true c = {c}, seed {seed}");
-    println!(
+    say!("strategy {strategy}, true c = {c}, seed {seed}");
+    say!(
         "merged:          {}",
         if r.time_to_merge.is_some() {
             "yes"
@@ -61,48 +129,56 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             "no"
         }
     );
-    println!("time to merge:   {}", fmt_opt(r.time_to_merge, "s"));
-    println!(
+    say!("time to merge:   {}", fmt_opt(r.time_to_merge, "s"));
+    say!(
         "hard brake:      {}{}",
         if r.hard_brake { "yes" } else { "no" },
         r.hard_brake_time
             .map_or(String::new(), |t| format!(" (first at {t:.2} s)"))
     );
-    println!(
+    say!(
         "collision:       {}",
         if r.collision { "yes" } else { "no" }
     );
-    println!("minimum TTC:     {:.2} s", r.min_ttc);
-    println!(
+    say!("minimum TTC:     {:.2} s", r.min_ttc);
+    say!(
         "return:          {:.2} discounted, {:.2} undiscounted",
-        r.discounted_return, r.undiscounted_return
+        r.discounted_return,
+        r.undiscounted_return
     );
-    println!(
+    say!(
         "max |a|, |j|:    {:.2} m/s^2, {:.2} m/s^3",
-        r.max_abs_accel, r.max_abs_jerk
+        r.max_abs_accel,
+        r.max_abs_jerk
     );
     if let Some(e) = outcome.estimates.last() {
-        println!(
+        say!(
             "final c:         {:.3} (90 % band {:.2} .. {:.2})",
-            e.mean, e.q05, e.q95
+            e.mean,
+            e.q05,
+            e.q95
         );
     }
-    println!(
+    say!(
         "planning:        {:.2} ms median, {:.2} ms max per step, {:.0} tree queries per step",
-        r.plan_ms_median, r.plan_ms_max, r.iterations_mean
+        r.plan_ms_median,
+        r.plan_ms_max,
+        r.iterations_mean
     );
-    println!("steps:           {}", r.steps);
+    say!("steps:           {}", r.steps);
     if let Some(dir) = args.out.as_deref() {
         let written = || -> anyhow::Result<()> {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
             let rows = outcome.trace.as_deref().unwrap_or(&[]);
             mergeplan::trace::write_trace(&dir.join("trace.csv"), rows)?;
-            println!("wrote {}", dir.join("trace.csv").display());
+            say!("wrote {}", dir.join("trace.csv").display());
             if !outcome.estimates.is_empty() {
                 mergeplan::plot::estimation_single(&dir.join("estimation"), &outcome.estimates, c)
                     .context("plotting the estimation trace")?;
-                println!("wrote {} and .svg", dir.join("estimation.png").display());
+                say!("wrote {} and .svg", dir.join("estimation.png").display());
             }
+            write_atomic(&dir.join(CONFIG_TOML), cfg.to_toml_string().as_bytes())?;
+            say!("wrote {}", dir.join(CONFIG_TOML).display());
             Ok(())
         };
         written().map_err(CliError::runtime)?;
@@ -110,19 +186,57 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// `mergeplan experiment`: the study, then its report; failed trials make it a runtime
-/// failure once everything else is written.
-pub fn experiment(config: Option<&Path>, args: &ExperimentArgs) -> Result<(), CliError> {
+/// The configuration of a study: the file and settings, then the `[experiment]` flags.
+fn study_config(config: &ConfigArgs, plan: &crate::cli::PlanArgs) -> Result<Config, CliError> {
     let mut cfg = load_config(config)?;
-    args.apply_overrides(&mut cfg.experiment);
+    plan.apply_overrides(&mut cfg.experiment);
     cfg.validate()?;
-    let trial_fn = |spec: &TrialSpec| experiment_trial(&cfg, spec);
-    let outcome = run_study(
-        &args.study_options(),
+    Ok(cfg)
+}
+
+/// Says so when `--resume` with a larger `--trials` is about to extend the study in
+/// `opts.out_dir`, as that runs new trials rather than finishing old ones. Silent when the
+/// directory holds no readable configuration: the runner then reports what is wrong.
+fn note_extension(cfg: &Config, opts: &mergeplan::experiment::StudyOptions) {
+    if !opts.resume {
+        return;
+    }
+    let stored = std::fs::read_to_string(opts.out_dir.join(CONFIG_TOML))
+        .ok()
+        .and_then(|t| mergeplan::plan::ExperimentConfig::from_project_toml(&t).ok());
+    if let Some(old) = stored
+        && old.trials < cfg.experiment.trials
+    {
+        say!(
+            "extending {} from {} to {} trials per strategy (trials {}..{} are new)",
+            opts.out_dir.display(),
+            old.trials,
+            cfg.experiment.trials,
+            old.trials,
+            cfg.experiment.trials - 1
+        );
+    }
+}
+
+fn run_one_study(
+    cfg: &Config,
+    opts: &mergeplan::experiment::StudyOptions,
+) -> Result<StudyOutcome, CliError> {
+    note_extension(cfg, opts);
+    let trial_fn = |spec: &TrialSpec| experiment_trial(cfg, spec);
+    Ok(run_study(
+        opts,
         &cfg.experiment,
         cfg.to_toml_string(),
         trial_fn,
-    )?;
+    )?)
+}
+
+/// `mergeplan experiment`: the study, then its report; failed trials make it a runtime
+/// failure once everything else is written.
+pub fn experiment(args: &ExperimentArgs) -> Result<(), CliError> {
+    let cfg = study_config(&args.config, &args.plan)?;
+    let outcome = run_one_study(&cfg, &args.study_options())?;
     print_study(&outcome);
     match outcome.run.failed.len() {
         0 => Ok(()),
@@ -132,7 +246,7 @@ pub fn experiment(config: Option<&Path>, args: &ExperimentArgs) -> Result<(), Cl
 
 fn print_study(o: &StudyOutcome) {
     let r = &o.run;
-    println!(
+    say!(
         "{} trials in this shard: {} already done, {} run now, {} failed ({:.1} s)",
         r.planned,
         r.already_done,
@@ -141,58 +255,241 @@ fn print_study(o: &StudyOutcome) {
         r.wall_seconds
     );
     for p in &r.repaired {
-        println!("repaired a torn last line in {}", p.display());
+        say!("repaired a torn last line in {}", p.display());
     }
     for t in &r.failed {
-        println!(
+        say!(
             "FAILED {} #{} (c {}, seed {}): {}",
-            t.spec.strategy, t.spec.trial_id, t.spec.c_true, t.spec.seed, t.error
+            t.spec.strategy,
+            t.spec.trial_id,
+            t.spec.c_true,
+            t.spec.seed,
+            t.error
         );
     }
     if !r.failed.is_empty() {
-        println!("rerun with --resume to retry the failed trials");
+        say!("rerun with --resume to retry the failed trials");
     }
-    println!("wrote {}", o.out_dir.join(SUMMARY_MD).display());
+    say!("wrote {}", o.out_dir.join(SUMMARY_MD).display());
     for p in &o.plots {
-        println!("wrote {}.{{png,svg}}", p.display());
+        say!("wrote {}.{{png,svg}}", p.display());
     }
+}
+
+/// The most keys a sweep varies at once (the plots' x axis and one line style).
+const MAX_SWEPT_KEYS: usize = 2;
+
+/// `mergeplan sweep`: one experiment per point of the grid, each in its own directory, then
+/// the comparison table and its plots. Every point's configuration is checked before the
+/// first trial runs; a point with failed trials does not stop the others.
+pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
+    let mut keys: Vec<&str> = Vec::new();
+    for a in &args.set {
+        if keys.contains(&a.key.as_str()) {
+            return Err(CliError::usage(anyhow::anyhow!(
+                "--set {}: the key is given twice; give all its values in one --set {}=V1,V2,...",
+                a.key,
+                a.key
+            )));
+        }
+        keys.push(&a.key);
+    }
+    let (swept, fixed): (Vec<&SweepAxis>, Vec<&SweepAxis>) =
+        args.set.iter().partition(|a| a.values.len() > 1);
+    if swept.len() > MAX_SWEPT_KEYS {
+        let names: Vec<&str> = swept.iter().map(|a| a.key.as_str()).collect();
+        return Err(CliError::usage(anyhow::anyhow!(
+            "--set: {} keys have several values ({}); a sweep varies 1 ..= {MAX_SWEPT_KEYS} \
+             keys (run one sweep per extra value)",
+            swept.len(),
+            names.join(", ")
+        )));
+    }
+    if swept.is_empty() {
+        return Err(CliError::usage(anyhow::anyhow!(
+            "--set: no key has several values, so there is nothing to sweep; give one key \
+             two or more values (--set planner.max_queries=100,300,1000), or run `mergeplan \
+             experiment --set ...` for a single point"
+        )));
+    }
+    let shared: Vec<Setting> = fixed.iter().map(|a| a.setting(0)).collect();
+    let axes: Vec<SweepAxis> = swept.into_iter().cloned().collect();
+    let points = grid(&axes);
+    let mut names: Vec<String> = Vec::new();
+    let mut configs = Vec::new();
+    for p in &points {
+        let name = point_name(p);
+        if names.contains(&name) {
+            return Err(CliError::usage(anyhow::anyhow!(
+                "--set: two points get the directory name `{name}`; make the values differ in \
+                 letters, digits or . _ - + = :"
+            )));
+        }
+        let config = ConfigArgs {
+            config: args.config.clone(),
+            set: shared.iter().chain(p).cloned().collect(),
+        };
+        configs.push(study_config(&config, &args.plan)?);
+        names.push(name);
+    }
+    let out = &args.out;
+    if !args.runner.resume
+        && !args.runner.force
+        && mergeplan::store::holds_files(out).map_err(CliError::from)?
+    {
+        return Err(mergeplan::store::StoreError::ExistingDir(out.clone()).into());
+    }
+    let mut results = Vec::new();
+    let mut failed = 0;
+    for (i, ((p, cfg), name)) in points.iter().zip(&configs).zip(&names).enumerate() {
+        say!("point {} of {}: {name}", i + 1, points.len());
+        let opts = args.runner.study_options(out.join(name), Shard::WHOLE);
+        let outcome = run_one_study(cfg, &opts)?;
+        print_study(&outcome);
+        failed += outcome.run.failed.len();
+        results.push(SweepPoint {
+            name: name.clone(),
+            settings: p.clone(),
+            strategies: outcome.summary.strategies,
+            trials_missing: outcome.summary.trials_missing,
+        });
+    }
+    let mut table = SweepTable::new(&results);
+    table.dry_run = args.runner.dry_run;
+    let written = || -> anyhow::Result<Vec<std::path::PathBuf>> {
+        write_atomic(&out.join(SWEEP_MD), table.markdown().as_bytes())?;
+        write_atomic(&out.join(SWEEP_CSV), table.csv()?.as_bytes())?;
+        let mut json = serde_json::to_string_pretty(&table)?;
+        json.push('\n');
+        write_atomic(&out.join(SWEEP_JSON), json.as_bytes())?;
+        Ok(if args.runner.no_plots {
+            Vec::new()
+        } else {
+            mergeplan::sweep::plot::sweep_plots(&out.join(PLOTS_DIR), &table)?
+        })
+    };
+    let plots = written().map_err(CliError::runtime)?;
+    for f in [SWEEP_MD, SWEEP_CSV, SWEEP_JSON] {
+        say!("wrote {}", out.join(f).display());
+    }
+    for p in &plots {
+        say!("wrote {}.{{png,svg}}", p.display());
+    }
+    match failed {
+        0 => Ok(()),
+        n => Err(CliError::runtime(anyhow::anyhow!(
+            "{n} trials failed (rerun with --resume to retry them)"
+        ))),
+    }
+}
+
+/// `mergeplan compare`: B - A per strategy and true c, as Markdown or JSON on stdout.
+pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
+    use mergeplan::compare::{compare, read_study, render_markdown};
+    let a = read_study(&args.a)?;
+    let b = read_study(&args.b)?;
+    let differences = config_differences(&a.config_text, &b.config_text)?;
+    let mut order = a.experiment.strategies.clone();
+    for s in &b.experiment.strategies {
+        if !order.contains(s) {
+            order.push(*s);
+        }
+    }
+    let c = compare(&a.records, &b.records, &order)?;
+    let (la, lb) = (args.a.display().to_string(), args.b.display().to_string());
+    if args.json {
+        let json = serde_json::json!({
+            "a": la,
+            "b": lb,
+            "config_differences": differences,
+            "comparison": c,
+        });
+        let text = serde_json::to_string_pretty(&json)
+            .context("writing the comparison as JSON")
+            .map_err(CliError::runtime)?;
+        say!("{text}");
+    } else {
+        crate::out::text(&render_markdown(&c, &la, &lb, &differences));
+    }
+    Ok(())
 }
 
 /// `mergeplan merge` (alias `combine`): shard directories into one.
 pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
     let report = combine_shards(&args.inputs, &args.out, args.force, !args.no_plots)?;
     print_shards(&report);
-    println!("wrote {}", args.out.join(SUMMARY_MD).display());
+    say!("wrote {}", args.out.join(SUMMARY_MD).display());
     Ok(())
 }
 
 fn print_shards(r: &ShardsReport) {
-    println!(
+    say!(
         "merged {} directories: {} trials, {} of the plan missing",
         r.inputs.len(),
         r.trials,
         r.missing.len()
     );
     for p in &r.torn {
-        println!("  ignored a torn last line in {}", p.display());
+        say!("  ignored a torn last line in {}", p.display());
     }
     for s in r.missing.iter().take(20) {
-        println!(
+        say!(
             "  missing: {} #{} (c {}, seed {})",
-            s.strategy, s.trial_id, s.c_true, s.seed
+            s.strategy,
+            s.trial_id,
+            s.c_true,
+            s.seed
         );
     }
     if r.missing.len() > 20 {
-        println!("  ... and {} more", r.missing.len() - 20);
+        say!("  ... and {} more", r.missing.len() - 20);
     }
 }
 
 /// `mergeplan report`: the summary and plots of a directory, redrawn from its files.
 pub fn report(args: &ReportArgs) -> Result<(), CliError> {
     let (_, plots) = mergeplan::report::rewrite_report(&args.dir, !args.no_plots)?;
-    println!("wrote {}", args.dir.join(SUMMARY_MD).display());
+    say!("wrote {}", args.dir.join(SUMMARY_MD).display());
     for p in plots {
-        println!("wrote {}.{{png,svg}}", p.display());
+        say!("wrote {}.{{png,svg}}", p.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg(set: &[&str]) -> Result<Config, CliError> {
+        load_config(&ConfigArgs {
+            config: None,
+            set: set.iter().map(|s| s.parse().unwrap()).collect(),
+        })
+    }
+
+    #[test]
+    fn settings_apply_in_order_and_errors_name_the_setting() {
+        let c = cfg(&["planner.max_queries=300", "filter.particles=200"]).unwrap();
+        assert_eq!(c.planner.search.max_queries, Some(300));
+        assert_eq!(c.filter.particles, 200);
+        // The last setting of a key wins.
+        let c = cfg(&["planner.max_queries=300", "planner.max_queries=50"]).unwrap();
+        assert_eq!(c.planner.search.max_queries, Some(50));
+        let c = cfg(&["experiment.strategies=[\"learned\", \"fixed:0.3\"]"]).unwrap();
+        assert_eq!(c.experiment.strategies[1].fixed_c(), Some(0.3));
+        let e = cfg(&["planner.max_queries=0"]).unwrap_err().one_line();
+        assert!(e.contains("planner.max_queries = 0 is out of range"), "{e}");
+        assert!(
+            e.contains("configuration with --set planner.max_queries=0"),
+            "{e}"
+        );
+        let e = cfg(&["max_queries=100"]).unwrap_err().one_line();
+        assert!(e.starts_with("--set max_queries=100: "), "{e}");
+        assert!(e.contains("`[planner] max_queries`"), "{e}");
+        let e = cfg(&["planner.max_queries=lots"]).unwrap_err().one_line();
+        assert!(
+            e.contains("--set planner.max_queries=\"lots\"") && e.contains("u64"),
+            "{e}"
+        );
+    }
 }

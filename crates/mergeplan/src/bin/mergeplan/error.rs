@@ -3,6 +3,7 @@
 //! line, the configuration or the choice of directory, 1 for a runtime failure. Each library
 //! error is sorted by an exhaustive `match`, so a new variant cannot slip through unsorted.
 
+use mergeplan::compare::CompareError;
 use mergeplan::config::ConfigError;
 use mergeplan::experiment::ExperimentError;
 use mergeplan::report::ReportError;
@@ -129,6 +130,18 @@ impl From<ShardsError> for CliError {
             | ShardsError::OutputIsInput(_)
             | ShardsError::InputInUse { .. }
             | ShardsError::Config(_) => Kind::Usage,
+        };
+        CliError::of(kind, e)
+    }
+}
+
+impl From<CompareError> for CliError {
+    fn from(e: CompareError) -> Self {
+        let kind = match &e {
+            CompareError::Store(s) => store_kind(s),
+            CompareError::Config(_)
+            | CompareError::NotExperimentDir(_)
+            | CompareError::DuplicateTrial { .. } => Kind::Usage,
         };
         CliError::of(kind, e)
     }

@@ -1,12 +1,15 @@
 //! The `mergeplan` command: `run` one trial with a summary on screen (and its trace and
-//! estimation plot on disk), run the whole `experiment` (table and plots), `merge` (alias
+//! estimation plot on disk), run the whole `experiment` (table and plots), `sweep` one or two
+//! settings over a grid of experiments, `compare` two experiment directories, `merge` (alias
 //! `combine`) the directories of experiment shards, redraw the `report` of a directory,
-//! print the commented default `config`. Exit codes: 0 success, 1 runtime failure, 2 usage
-//! or configuration error, decided here once from the command's [`error::CliError`].
+//! print the `config`. Exit codes: 0 success, 1 runtime failure, 2 usage or configuration
+//! error, decided here once from the command's [`error::CliError`]; 141 when the reader of
+//! stdout closed the pipe early (see [`out`]).
 
 mod cli;
 mod commands;
 mod error;
+mod out;
 
 use clap::Parser;
 use cli::{Cli, Command};
@@ -22,17 +25,28 @@ fn main() -> ExitCode {
         }
     };
     let result = match &cli.command {
-        Command::Config => commands::config(),
+        Command::Config(args) => commands::config(args),
         Command::Run(args) => commands::run(args),
-        Command::Experiment { config, args } => commands::experiment(config.as_deref(), args),
+        Command::Experiment(args) => commands::experiment(args),
+        Command::Sweep(args) => commands::sweep(args),
+        Command::Compare(args) => commands::compare(args),
         Command::Merge(args) => commands::merge(args),
         Command::Report(args) => commands::report(args),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {}", e.one_line());
+    let stdout_failure = out::finish();
+    match (result, stdout_failure) {
+        // The command's own error says more than a lost stdout.
+        (Err(e), _) => {
+            out::err_line(format_args!("error: {}", e.one_line()));
             ExitCode::from(e.exit_code())
+        }
+        (Ok(()), None) => ExitCode::SUCCESS,
+        (Ok(()), Some(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+            ExitCode::from(out::BROKEN_PIPE_EXIT)
+        }
+        (Ok(()), Some(e)) => {
+            out::err_line(format_args!("error: writing to stdout: {e}"));
+            ExitCode::from(1)
         }
     }
 }

@@ -1,0 +1,424 @@
+//! Two experiments side by side (`mergeplan compare DIR_A DIR_B`): per strategy and true c,
+//! the difference of the hard-brake rates B - A with Newcombe's 95 % interval (the two
+//! samples taken as independent), and on the trials both directories ran (same strategy,
+//! trial_id, seed and true c: under common random numbers the same situation) the paired
+//! differences B - A of the discounted return, the time to merge and the minimum TTC, each a
+//! mean with its 95 % Student-t interval. A pure function of the records ([`compare`]) and
+//! its Markdown ([`render_markdown`]); [`read_study`] reads a directory through
+//! [`crate::store`].
+//!
+//! Pairs enter a metric only where both values are finite: time to merge needs both trials
+//! to have merged, minimum TTC both to be finite (an infinite TTC, cars never closing, has no
+//! difference). The counts of pairs used are reported beside each mean.
+//!
+//! ```
+//! use mergeplan::compare::compare;
+//! use mergeplan::record::{StrategyName, TrialRecord};
+//! # fn rec(id: u64, hard: bool, ret: f64) -> TrialRecord {
+//! #     TrialRecord { strategy: StrategyName::Learned, c_true: 0.0, trial_id: id, seed: id,
+//! #         hard_brake: hard, hard_brake_time: None, collision: false, min_ttc: 3.0,
+//! #         time_to_merge: Some(7.0), discounted_return: ret, undiscounted_return: ret,
+//! #         max_abs_accel: 1.0, max_abs_jerk: 0.6, final_c_estimate: None,
+//! #         plan_ms_median: 1.0, plan_ms_max: 2.0, iterations_mean: 100.0, steps: 50 }
+//! # }
+//! let a = [rec(0, true, -10.0), rec(1, false, -12.0)];
+//! let b = [rec(0, false, -9.0), rec(1, false, -10.0)];
+//! let c = compare(&a, &b, &[StrategyName::Learned]).unwrap();
+//! let g = &c.groups[0];
+//! assert_eq!(g.hard_brake_difference, -0.5);
+//! let r = g.discounted_return.as_ref().unwrap();
+//! assert_eq!((r.pairs, r.mean_difference), (2, 1.5)); // (1 + 2) / 2
+//! ```
+
+use crate::plan::{ExperimentConfig, ExperimentConfigError};
+use crate::record::{StrategyName, TrialRecord};
+use crate::store::{self, CONFIG_TOML, StoreError, TRIALS_CSV, read_trials};
+use crate::summary::{Z95, newcombe_difference};
+use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, StudentsT};
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Why two directories could not be compared.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    /// A directory's files cannot be read or are inconsistent.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// A directory's configuration is unusable.
+    #[error(transparent)]
+    Config(#[from] ExperimentConfigError),
+    /// The directory has no `config.toml`.
+    #[error("{0} is not an experiment directory (no {CONFIG_TOML})")]
+    NotExperimentDir(PathBuf),
+    /// A trial appears twice among the records of one side.
+    #[error("trial {strategy} #{trial_id} appears more than once in {side}")]
+    DuplicateTrial {
+        /// Strategy.
+        strategy: StrategyName,
+        /// Trial index.
+        trial_id: u64,
+        /// `A` or `B` (or the file).
+        side: String,
+    },
+}
+
+/// An experiment directory's configuration text, `[experiment]` section and trial records.
+#[derive(Clone, Debug)]
+pub struct Study {
+    /// `config.toml` as stored.
+    pub config_text: String,
+    /// Its `[experiment]` section.
+    pub experiment: ExperimentConfig,
+    /// The complete lines of `trials.csv`.
+    pub records: Vec<TrialRecord>,
+}
+
+/// Reads the experiment directory `dir` (a finished, interrupted or merged one).
+pub fn read_study(dir: &Path) -> Result<Study, CompareError> {
+    let config_path = dir.join(CONFIG_TOML);
+    if !config_path.is_file() {
+        return Err(CompareError::NotExperimentDir(dir.to_path_buf()));
+    }
+    let config_text = store::read_text(&config_path)?;
+    let experiment = ExperimentConfig::from_project_toml(&config_text)?;
+    let (records, _) = read_trials(&dir.join(TRIALS_CSV))?;
+    Ok(Study {
+        config_text,
+        experiment,
+        records,
+    })
+}
+
+/// The mean of paired differences B - A with its 95 % interval.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PairedDifference {
+    /// Pairs with both values finite.
+    pub pairs: u64,
+    /// Mean of A over those pairs.
+    pub mean_a: f64,
+    /// Mean of B over those pairs.
+    pub mean_b: f64,
+    /// Mean of B - A.
+    pub mean_difference: f64,
+    /// Student-t 95 % interval of the mean difference (`null` for a single pair).
+    pub ci95: Option<[f64; 2]>,
+}
+
+impl PairedDifference {
+    /// The paired difference of `(a, b)` values, skipping pairs with a non-finite value;
+    /// `None` when no pair is left.
+    pub fn of(pairs: &[(f64, f64)]) -> Option<PairedDifference> {
+        let used: Vec<(f64, f64)> = pairs
+            .iter()
+            .copied()
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .collect();
+        if used.is_empty() {
+            return None;
+        }
+        let n = used.len() as f64;
+        let mean_a = used.iter().map(|p| p.0).sum::<f64>() / n;
+        let mean_b = used.iter().map(|p| p.1).sum::<f64>() / n;
+        let d: Vec<f64> = used.iter().map(|(a, b)| b - a).collect();
+        let mean = d.iter().sum::<f64>() / n;
+        let ci95 = (used.len() > 1).then(|| {
+            let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+            let half = t_quantile_975(n - 1.0) * (var / n).sqrt();
+            [mean - half, mean + half]
+        });
+        Some(PairedDifference {
+            pairs: used.len() as u64,
+            mean_a,
+            mean_b,
+            mean_difference: mean,
+            ci95,
+        })
+    }
+}
+
+/// The 97.5 % quantile of Student's t with `df` degrees of freedom (df >= 1).
+pub fn t_quantile_975(df: f64) -> f64 {
+    StudentsT::new(0.0, 1.0, df)
+        .map(|t| t.inverse_cdf(0.975))
+        .unwrap_or(f64::NAN)
+}
+
+/// One (strategy, true c) cell of the comparison; rates are fractions, differences B - A.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GroupComparison {
+    /// Strategy.
+    pub strategy: StrategyName,
+    /// True cooperation level.
+    pub c_true: f64,
+    /// Trials of A.
+    pub trials_a: u64,
+    /// Trials of B.
+    pub trials_b: u64,
+    /// Hard brakes in A.
+    pub hard_brakes_a: u64,
+    /// Hard brakes in B.
+    pub hard_brakes_b: u64,
+    /// Rate of B minus rate of A.
+    pub hard_brake_difference: f64,
+    /// Newcombe's 95 % interval of that difference.
+    pub hard_brake_difference_ci95: [f64; 2],
+    /// Trials present in both with the same trial_id, seed and true c.
+    pub paired_trials: u64,
+    /// Whether A and B hold exactly the same trials (every trial paired).
+    pub same_trials: bool,
+    /// Paired difference of the discounted return.
+    pub discounted_return: Option<PairedDifference>,
+    /// Paired difference of the time to merge, s (pairs where both merged).
+    pub time_to_merge: Option<PairedDifference>,
+    /// Paired difference of the minimum TTC, s (pairs where both are finite).
+    pub min_ttc: Option<PairedDifference>,
+}
+
+/// The comparison of two sets of trial records.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Comparison {
+    /// One entry per (strategy, true c) present on both sides: strategies in the order
+    /// given, c descending (cooperative first, as in the summary's table).
+    pub groups: Vec<GroupComparison>,
+    /// (strategy, true c) cells present only in A.
+    pub only_in_a: Vec<(StrategyName, f64)>,
+    /// (strategy, true c) cells present only in B.
+    pub only_in_b: Vec<(StrategyName, f64)>,
+}
+
+type Cell = (StrategyName, u64);
+
+fn by_cell<'a>(
+    records: &'a [TrialRecord],
+    side: &str,
+) -> Result<BTreeMap<Cell, Vec<&'a TrialRecord>>, CompareError> {
+    let mut seen = HashSet::new();
+    let mut cells: BTreeMap<Cell, Vec<&TrialRecord>> = BTreeMap::new();
+    for r in records {
+        if !seen.insert((r.strategy, r.trial_id)) {
+            return Err(CompareError::DuplicateTrial {
+                strategy: r.strategy,
+                trial_id: r.trial_id,
+                side: side.into(),
+            });
+        }
+        cells
+            .entry((r.strategy, r.c_true.to_bits()))
+            .or_default()
+            .push(r);
+    }
+    Ok(cells)
+}
+
+/// Compares the records of A and B per (strategy, true c); `order` ranks the strategies
+/// (others follow in their own order). A trial appearing twice on one side is an error.
+pub fn compare(
+    a: &[TrialRecord],
+    b: &[TrialRecord],
+    order: &[StrategyName],
+) -> Result<Comparison, CompareError> {
+    let (ca, cb) = (by_cell(a, "A")?, by_cell(b, "B")?);
+    let rank = |s: StrategyName| order.iter().position(|x| *x == s).unwrap_or(order.len());
+    let sort_cells = |cells: &mut Vec<Cell>| {
+        cells.sort_by(|x, y| {
+            (rank(x.0), x.0)
+                .cmp(&(rank(y.0), y.0))
+                .then(f64::from_bits(y.1).total_cmp(&f64::from_bits(x.1)))
+        })
+    };
+    let mut both: Vec<Cell> = ca.keys().filter(|k| cb.contains_key(k)).copied().collect();
+    sort_cells(&mut both);
+    let only = |x: &BTreeMap<Cell, Vec<&TrialRecord>>, y: &BTreeMap<Cell, Vec<&TrialRecord>>| {
+        let mut v: Vec<Cell> = x.keys().filter(|k| !y.contains_key(k)).copied().collect();
+        sort_cells(&mut v);
+        v.into_iter()
+            .map(|(s, c)| (s, f64::from_bits(c)))
+            .collect::<Vec<_>>()
+    };
+    let groups = both
+        .iter()
+        .map(|cell| compare_cell(cell, &ca[cell], &cb[cell]))
+        .collect();
+    Ok(Comparison {
+        groups,
+        only_in_a: only(&ca, &cb),
+        only_in_b: only(&cb, &ca),
+    })
+}
+
+fn compare_cell(cell: &Cell, a: &[&TrialRecord], b: &[&TrialRecord]) -> GroupComparison {
+    let hard = |rs: &[&TrialRecord]| rs.iter().filter(|r| r.hard_brake).count() as u64;
+    let (na, nb) = (a.len() as u64, b.len() as u64);
+    let (ka, kb) = (hard(a), hard(b));
+    let (lo, hi) = newcombe_difference(kb, nb, ka, na, Z95);
+    let b_by_id: HashMap<u64, &TrialRecord> = b.iter().map(|r| (r.trial_id, *r)).collect();
+    // Sorted by trial so the sums, and so the digits printed, do not depend on file order.
+    let mut pairs: Vec<(&TrialRecord, &TrialRecord)> = a
+        .iter()
+        .filter_map(|ra| {
+            b_by_id
+                .get(&ra.trial_id)
+                .filter(|rb| rb.seed == ra.seed && rb.c_true == ra.c_true)
+                .map(|rb| (*ra, *rb))
+        })
+        .collect();
+    pairs.sort_by_key(|(ra, _)| ra.trial_id);
+    let metric = |f: &dyn Fn(&TrialRecord) -> f64| {
+        let values: Vec<(f64, f64)> = pairs.iter().map(|(x, y)| (f(x), f(y))).collect();
+        PairedDifference::of(&values)
+    };
+    let paired = pairs.len() as u64;
+    GroupComparison {
+        strategy: cell.0,
+        c_true: f64::from_bits(cell.1),
+        trials_a: na,
+        trials_b: nb,
+        hard_brakes_a: ka,
+        hard_brakes_b: kb,
+        hard_brake_difference: kb as f64 / nb as f64 - ka as f64 / na as f64,
+        hard_brake_difference_ci95: [lo, hi],
+        paired_trials: paired,
+        same_trials: paired == na && paired == nb,
+        discounted_return: metric(&|r| r.discounted_return),
+        time_to_merge: metric(&|r| r.time_to_merge.unwrap_or(f64::NAN)),
+        min_ttc: metric(&|r| r.min_ttc),
+    }
+}
+
+fn fmt_paired(p: &Option<PairedDifference>, digits: usize) -> String {
+    match p {
+        None => "–".into(),
+        Some(p) => {
+            let ci = p.ci95.map_or("–".into(), |[lo, hi]| {
+                format!("[{lo:+.digits$}, {hi:+.digits$}]")
+            });
+            format!("{:+.digits$} {ci} (n = {})", p.mean_difference, p.pairs)
+        }
+    }
+}
+
+/// The comparison as Markdown: a header naming A and B (and the configuration keys where
+/// they differ, `config_differences`), then one row per (strategy, true c), then what could
+/// not be paired or compared.
+pub fn render_markdown(
+    c: &Comparison,
+    label_a: &str,
+    label_b: &str,
+    config_differences: &[String],
+) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# Comparison: B - A\n");
+    let _ = writeln!(md, "- A: `{label_a}`\n- B: `{label_b}`");
+    let _ = writeln!(
+        md,
+        "- Configurations differ at: {}\n",
+        if config_differences.is_empty() {
+            "nothing (same configuration)".to_string()
+        } else {
+            config_differences.join(", ")
+        }
+    );
+    let _ = writeln!(
+        md,
+        "Hard brakes: rates in %, B - A in points with Newcombe's 95 % interval (independent \
+         samples). The other columns: mean of the paired differences B - A over the trials both \
+         ran (same trial_id, seed and true c), with its 95 % t interval and the number of pairs \
+         used (time to merge: both merged; min TTC: both finite).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| strategy | c_T | hard brakes A | hard brakes B | B - A (points) | paired trials | return B - A | time to merge B - A (s) | min TTC B - A (s) |"
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let pct = |k: u64, n: u64| format!("{:.1} ({k}/{n})", 100.0 * k as f64 / n as f64);
+    for g in &c.groups {
+        let [lo, hi] = g.hard_brake_difference_ci95;
+        let _ = writeln!(
+            md,
+            "| {} | {:.1} | {} | {} | {:+.1} [{:+.1}, {:+.1}] | {} (A {}, B {}) | {} | {} | {} |",
+            g.strategy,
+            g.c_true,
+            pct(g.hard_brakes_a, g.trials_a),
+            pct(g.hard_brakes_b, g.trials_b),
+            100.0 * g.hard_brake_difference,
+            100.0 * lo,
+            100.0 * hi,
+            g.paired_trials,
+            g.trials_a,
+            g.trials_b,
+            fmt_paired(&g.discounted_return, 2),
+            fmt_paired(&g.time_to_merge, 3),
+            fmt_paired(&g.min_ttc, 3),
+        );
+    }
+    let mut notes = Vec::new();
+    for g in &c.groups {
+        if g.paired_trials == 0 {
+            notes.push(format!(
+                "{} at c_T = {:.1}: A and B share no trial (different seeds or trial ids), so \
+                 there are no paired differences; only the hard-brake rates are compared.",
+                g.strategy, g.c_true
+            ));
+        } else if !g.same_trials {
+            notes.push(format!(
+                "{} at c_T = {:.1}: not the same trials: {} of A's {} and B's {} are paired; the \
+                 paired differences use those only.",
+                g.strategy, g.c_true, g.paired_trials, g.trials_a, g.trials_b
+            ));
+        }
+    }
+    for (side, cells) in [("A", &c.only_in_a), ("B", &c.only_in_b)] {
+        for (s, ct) in cells.iter() {
+            notes.push(format!(
+                "{s} at c_T = {ct:.1} is only in {side}: not compared."
+            ));
+        }
+    }
+    if c.groups.is_empty() {
+        notes.push("A and B have no (strategy, true c) in common.".into());
+    }
+    if !notes.is_empty() {
+        let _ = writeln!(md);
+        for n in notes {
+            let _ = writeln!(md, "- {n}");
+        }
+    }
+    md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn t_quantiles_match_the_table() {
+        // Student-t 97.5 % points (any statistics table).
+        for (df, t) in [
+            (1.0, 12.7062),
+            (2.0, 4.3027),
+            (9.0, 2.2622),
+            (120.0, 1.9799),
+        ] {
+            assert!((t_quantile_975(df) - t).abs() < 1e-4, "df {df}");
+        }
+    }
+
+    #[test]
+    fn paired_difference_by_hand() {
+        // d = 1, 2, 6: mean 3, s^2 = (4 + 1 + 9) / 2 = 7, half width t(2) sqrt(7 / 3).
+        let p = PairedDifference::of(&[(0.0, 1.0), (1.0, 3.0), (2.0, 8.0), (f64::INFINITY, 1.0)])
+            .unwrap();
+        assert_eq!(
+            (p.pairs, p.mean_a, p.mean_b, p.mean_difference),
+            (3, 1.0, 4.0, 3.0)
+        );
+        let half = 4.302_652_7 * (7.0f64 / 3.0).sqrt();
+        let [lo, hi] = p.ci95.unwrap();
+        assert!((lo - (3.0 - half)).abs() < 1e-6 && (hi - (3.0 + half)).abs() < 1e-6);
+        let one = PairedDifference::of(&[(2.0, 1.5)]).unwrap();
+        assert_eq!((one.mean_difference, one.ci95), (-0.5, None));
+        assert_eq!(PairedDifference::of(&[(f64::NAN, 1.0)]), None);
+    }
+}
