@@ -457,6 +457,8 @@ where
         .configure_mesh()
         .disable_x_mesh()
         .x_labels(0)
+        // A log axis draws one label of its own even with no labels asked for.
+        .x_label_formatter(&|_| String::new())
         .x_desc(fig.table.keys[0].as_str())
         .y_desc(metric.label())
         .label_style((FONT, 15))
