@@ -2,7 +2,7 @@
 //! [`crate::out`], so a reader closing the pipe early costs no result).
 
 use crate::cli::{
-    CompareArgs, ConfigArgs, ExperimentArgs, MergeArgs, ReportArgs, RunArgs, SweepArgs,
+    CompareArgs, ConfigArgs, ExperimentArgs, MergeArgs, ReplayArgs, ReportArgs, RunArgs, SweepArgs,
 };
 use crate::error::CliError;
 use crate::out::say;
@@ -10,7 +10,9 @@ use anyhow::Context;
 use mergeplan::config::Config;
 use mergeplan::experiment::{StudyOutcome, run_study};
 use mergeplan::plan::Shard;
+use mergeplan::playback;
 use mergeplan::record::TrialSpec;
+use mergeplan::replay::ReplayOptions;
 use mergeplan::settings::{Setting, SweepAxis, grid, point_name};
 use mergeplan::shards::{ShardsReport, combine_shards};
 use mergeplan::store::{CONFIG_TOML, PLOTS_DIR, SUMMARY_MD, config_differences, write_atomic};
@@ -111,6 +113,11 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             "--c = {c} is out of range; allowed: [0, 1]"
         )));
     }
+    let replay = ReplayOptions {
+        speed: args.speed,
+        ..ReplayOptions::default()
+    };
+    replay.validate().map_err(replay_usage)?;
     let (strategy, seed) = (args.strategy, args.seed);
     let spec = TrialSpec {
         strategy,
@@ -166,23 +173,65 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         r.iterations_mean
     );
     say!("steps:           {}", r.steps);
+    say!(
+        "ended:           {} at {:.2} s",
+        playback::termination_text(
+            outcome.termination,
+            cfg.world.end_past_merge,
+            cfg.world.max_time
+        ),
+        outcome.end_time
+    );
     if let Some(dir) = args.out.as_deref() {
-        let written = || -> anyhow::Result<()> {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            let rows = outcome.trace.as_deref().unwrap_or(&[]);
-            mergeplan::trace::write_trace(&dir.join("trace.csv"), rows)?;
-            say!("wrote {}", dir.join("trace.csv").display());
-            if !outcome.estimates.is_empty() {
-                mergeplan::plot::estimation_single(&dir.join("estimation"), &outcome.estimates, c)
-                    .context("plotting the estimation trace")?;
-                say!("wrote {} and .svg", dir.join("estimation.png").display());
-            }
-            write_atomic(&dir.join(CONFIG_TOML), cfg.to_toml_string().as_bytes())?;
-            say!("wrote {}", dir.join(CONFIG_TOML).display());
-            Ok(())
-        };
-        written().map_err(CliError::runtime)?;
+        let files = playback::write_run_dir(dir, &cfg, &spec, &outcome, &replay)?;
+        print_written(&files);
     }
+    Ok(())
+}
+
+/// A replay option out of range, worded as the command-line flag (`--speed = 0 ...`).
+fn replay_usage(e: mergeplan::replay::ReplayError) -> CliError {
+    CliError::usage(anyhow::anyhow!("--{e}"))
+}
+
+fn print_written(files: &[std::path::PathBuf]) {
+    for f in files {
+        say!("wrote {}", f.display());
+    }
+}
+
+/// `mergeplan replay`: a run directory's replay redrawn from its files, or an experiment
+/// trial re-run (and checked against its stored row) into its own run directory.
+pub fn replay(args: &ReplayArgs) -> Result<(), CliError> {
+    let opts = ReplayOptions {
+        speed: args.speed,
+        ..ReplayOptions::default()
+    };
+    opts.validate().map_err(replay_usage)?;
+    let files = match (args.trial, args.strategy) {
+        (Some(trial), Some(strategy)) => {
+            let r = playback::replay_experiment_trial(
+                &args.dir,
+                strategy,
+                trial,
+                args.out.as_deref(),
+                &opts,
+            )?;
+            say!(
+                "re-ran {} #{} (c {}, seed {}): its record equals the stored row",
+                r.spec.strategy,
+                r.spec.trial_id,
+                r.spec.c_true,
+                r.spec.seed
+            );
+            r.files
+        }
+        _ if playback::is_experiment_dir(&args.dir) && !playback::is_run_dir(&args.dir) => {
+            return Err(playback::PlaybackError::NeedTrial(args.dir.clone()).into());
+        }
+        _ => playback::rewrite_run_dir(&args.dir, &opts)?,
+    };
+    print_written(&files);
     Ok(())
 }
 
@@ -416,7 +465,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
 
 /// `mergeplan merge` (alias `combine`): shard directories into one.
 pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
-    let report = combine_shards(&args.inputs, &args.out, args.force, !args.no_plots)?;
+    let report = combine_shards(&args.inputs, &args.out, &args.merge_options())?;
     print_shards(&report);
     say!("wrote {}", args.out.join(SUMMARY_MD).display());
     Ok(())
@@ -431,6 +480,9 @@ fn print_shards(r: &ShardsReport) {
     );
     for p in &r.torn {
         say!("  ignored a torn last line in {}", p.display());
+    }
+    for s in &r.incomplete {
+        say!("  missing from {s}");
     }
     for s in r.missing.iter().take(20) {
         say!(

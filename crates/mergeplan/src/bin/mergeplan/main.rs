@@ -2,9 +2,9 @@
 //! estimation plot on disk), run the whole `experiment` (table and plots), `sweep` one or two
 //! settings over a grid of experiments, `compare` two experiment directories, `merge` (alias
 //! `combine`) the directories of experiment shards, redraw the `report` of a directory,
-//! print the `config`. Exit codes: 0 success, 1 runtime failure, 2 usage or configuration
-//! error, decided here once from the command's [`error::CliError`]; 141 when the reader of
-//! stdout closed the pipe early (see [`out`]).
+//! write a trial's `replay`, print the `config`. Exit codes: 0 success, 1 runtime failure,
+//! 2 usage or configuration error, decided here once from the command's [`error::CliError`];
+//! 141 when the reader of stdout closed the pipe early (see [`out`]).
 
 mod cli;
 mod commands;
@@ -32,6 +32,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => commands::compare(args),
         Command::Merge(args) => commands::merge(args),
         Command::Report(args) => commands::report(args),
+        Command::Replay(args) => commands::replay(args),
     };
     let stdout_failure = out::finish();
     match (result, stdout_failure) {
