@@ -588,11 +588,11 @@ pub fn replay_experiment_trial(
         .find(|s| s.strategy == strategy && s.trial_id == trial_id)
         .copied()
     else {
-        let names: Vec<&str> = cfg
+        let names: Vec<String> = cfg
             .experiment
             .strategies
             .iter()
-            .map(|s| s.as_str())
+            .map(|s| s.to_string())
             .collect();
         return Err(PlaybackError::NoSuchTrial {
             strategy,
