@@ -101,6 +101,87 @@ fn edit_distance(a: &str, b: &str) -> usize {
     d[a.len() * w + b.len()]
 }
 
+/// A setting derived from others unless it is given: `"auto"` (or the key left out) takes
+/// the value [`Config::derived`] computes from the world's settings, a number overrides it.
+///
+/// ```
+/// use mergeplan::config::{Config, Derivable};
+/// let cfg = Config::from_toml_str("[filter]\nposition_std = 0.6\nspeed_std = \"auto\"").unwrap();
+/// assert_eq!(cfg.filter.position_std, Derivable::Value(0.6));
+/// assert_eq!(cfg.filter.speed_std, Derivable::Auto);
+/// assert_eq!(cfg.derived().filter_speed_std, 0.35);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Derivable {
+    /// Derived from the world's settings.
+    Auto,
+    /// Given explicitly.
+    Value(f64),
+}
+
+impl Derivable {
+    /// The given value, or `derived`.
+    pub fn or(self, derived: f64) -> f64 {
+        match self {
+            Derivable::Auto => derived,
+            Derivable::Value(v) => v,
+        }
+    }
+}
+
+impl Serialize for Derivable {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Derivable::Auto => s.serialize_str("auto"),
+            Derivable::Value(v) => s.serialize_f64(*v),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Derivable {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Derivable;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or \"auto\"")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Derivable, E> {
+                Ok(Derivable::Value(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Derivable, E> {
+                Ok(Derivable::Value(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Derivable, E> {
+                Ok(Derivable::Value(v as f64))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Derivable, E> {
+                if v == "auto" {
+                    Ok(Derivable::Auto)
+                } else {
+                    Err(E::invalid_value(de::Unexpected::Str(v), &self))
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// The effective values of the derivable settings ([`Config::derived`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DerivedSettings {
+    /// `filter.position_std`, m.
+    pub filter_position_std: f64,
+    /// `filter.speed_std`, m/s.
+    pub filter_speed_std: f64,
+    /// `planner.obs_position_std`, m.
+    pub obs_position_std: f64,
+    /// `planner.obs_speed_std`, m/s.
+    pub obs_speed_std: f64,
+    /// `planner.likelihood_position_std`, m.
+    pub likelihood_position_std: f64,
+}
+
 /// The leaf value estimate of the planner.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -156,12 +237,15 @@ pub struct PlannerConfig {
     pub commit_accel: f64,
     /// |a| below which the `commit` rollout treats the ego as not committed, m/s^2.
     pub commit_deadband: f64,
-    /// Position noise of the planner's generated observations, m (0 = exact).
-    pub obs_position_std: f64,
-    /// Speed noise of the planner's generated observations, m/s (0 = exact).
-    pub obs_speed_std: f64,
-    /// Likelihood standard deviation on T's position inside the tree, m.
-    pub likelihood_position_std: f64,
+    /// Position noise of the planner's generated observations, m (0 = exact; auto = the
+    /// world's sensor noise).
+    pub obs_position_std: Derivable,
+    /// Speed noise of the planner's generated observations, m/s (0 = exact; auto = the
+    /// world's sensor noise).
+    pub obs_speed_std: Derivable,
+    /// Likelihood standard deviation on T's position inside the tree, m (auto = the
+    /// filter's).
+    pub likelihood_position_std: Derivable,
     /// Likelihood standard deviation on T's speed inside the tree, m/s (0 = not used).
     pub likelihood_speed_std: f64,
     /// Extra Gaussian noise on T's and L's observed positions per root sample, m (0 = the
@@ -199,9 +283,9 @@ impl Default for PlannerConfig {
             safety_margin: 2.0,
             commit_accel: 2.0,
             commit_deadband: 0.05,
-            obs_position_std: 0.3,
-            obs_speed_std: 0.2,
-            likelihood_position_std: 0.45,
+            obs_position_std: Derivable::Auto,
+            obs_speed_std: Derivable::Auto,
+            likelihood_position_std: Derivable::Auto,
             likelihood_speed_std: 0.0,
             root_position_std: 0.0,
             root_speed_std: 0.0,
@@ -214,6 +298,8 @@ impl PlannerConfig {
     /// Checks the fields against the project's limits (tighter than the solver's, to catch
     /// absurd values); the solver checks the search settings again against the model when
     /// the planner is built.
+    /// A derivable width is checked here when given; [`Config::validate`] checks the
+    /// effective values.
     pub fn validate(&self, scenario: &ScenarioConfig) -> Result<(), ConfigError> {
         const P: &str = "planner";
         let s = &self.search;
@@ -277,21 +363,24 @@ impl PlannerConfig {
             }
         }
         let std = Interval::closed(0.0, 100.0);
+        let given = |d: Derivable| d.or(0.0);
         for (name, v) in [
-            ("obs_position_std", self.obs_position_std),
-            ("obs_speed_std", self.obs_speed_std),
+            ("obs_position_std", given(self.obs_position_std)),
+            ("obs_speed_std", given(self.obs_speed_std)),
             ("likelihood_speed_std", self.likelihood_speed_std),
             ("root_position_std", self.root_position_std),
             ("root_speed_std", self.root_speed_std),
         ] {
             check_in(P, name, v, std)?;
         }
-        check_in(
-            P,
-            "likelihood_position_std",
-            self.likelihood_position_std,
-            Interval::open_closed(0.0, 100.0),
-        )?;
+        if let Derivable::Value(v) = self.likelihood_position_std {
+            check_in(
+                P,
+                "likelihood_position_std",
+                v,
+                Interval::open_closed(0.0, 100.0),
+            )?;
+        }
         Ok(())
     }
 
@@ -462,11 +551,12 @@ pub struct FilterSection {
     pub resample_threshold: f64,
     /// Recovery from degenerate weights.
     pub recovery: RecoveryKind,
-    /// Likelihood standard deviation of T's observed position, m.
-    pub position_std: f64,
+    /// Likelihood standard deviation of T's observed position, m (auto = derived from the
+    /// sensor noise, [`Config::derived`]).
+    pub position_std: Derivable,
     /// Likelihood standard deviation of T's observed speed, m/s (0 = position only, the
-    /// paper).
-    pub speed_std: f64,
+    /// paper; auto = derived from the sensor noise and T's acceleration noise).
+    pub speed_std: Derivable,
 }
 
 impl Default for FilterSection {
@@ -478,14 +568,15 @@ impl Default for FilterSection {
             dither: 0.05,
             resample_threshold: 1.0,
             recovery: RecoveryKind::Reinitialize,
-            position_std: 0.45,
-            speed_std: 0.35,
+            position_std: Derivable::Auto,
+            speed_std: Derivable::Auto,
         }
     }
 }
 
 impl FilterSection {
-    /// Checks the fields; the grid spacing must divide the dithering step.
+    /// Checks the fields (a derivable width when given; [`Config::validate`] checks the
+    /// effective values); the grid spacing must divide the dithering step.
     pub fn validate(&self) -> Result<(), ConfigError> {
         const F: &str = "filter";
         check_int("filter.particles", self.particles, 1, 10_000_000)?;
@@ -504,9 +595,13 @@ impl FilterSection {
         let fraction = Interval::closed(0.0, 1.0);
         check_in(F, "resample_threshold", self.resample_threshold, fraction)?;
         let std = Interval::open_closed(0.0, 100.0);
-        check_in(F, "position_std", self.position_std, std)?;
-        check_in(F, "speed_std", self.speed_std, Interval::closed(0.0, 100.0))
-            .map_err(|e| e.note("0 = not used"))?;
+        if let Derivable::Value(v) = self.position_std {
+            check_in(F, "position_std", v, std)?;
+        }
+        if let Derivable::Value(v) = self.speed_std {
+            check_in(F, "speed_std", v, Interval::closed(0.0, 100.0))
+                .map_err(|e| e.note("0 = not used"))?;
+        }
         Ok(())
     }
 
@@ -546,7 +641,199 @@ impl Config {
         self.planner.validate(&self.scenario)?;
         self.filter.validate()?;
         self.experiment.validate()?;
+        // The derived widths follow the world's noise, which can take them out of range.
+        let d = self.derived();
+        let note = |e: RangeError| e.note("derived from world.sensor (\"auto\"); set a value");
+        let wide = Interval::open_closed(0.0, 100.0);
+        let std = Interval::closed(0.0, 100.0);
+        check_in("filter", "position_std", d.filter_position_std, wide).map_err(note)?;
+        check_in("filter", "speed_std", d.filter_speed_std, std).map_err(note)?;
+        check_in("planner", "obs_position_std", d.obs_position_std, std).map_err(note)?;
+        check_in("planner", "obs_speed_std", d.obs_speed_std, std).map_err(note)?;
+        check_in(
+            "planner",
+            "likelihood_position_std",
+            d.likelihood_position_std,
+            wide,
+        )
+        .map_err(note)?;
         Ok(())
+    }
+
+    /// The effective values of the derivable settings: a given number as it is, `auto` by
+    /// these formulas (`sigma_x`, `sigma_v`: `world.sensor.position_std` / `speed_std`, 0 with
+    /// the sensor off; `Q_T`: `world.trailing_noise.q`, 0 with the noise off):
+    ///
+    /// - `planner.obs_position_std = sigma_x`, `planner.obs_speed_std = sigma_v` (the tree
+    ///   generates the observations the world's sensor makes);
+    /// - `filter.position_std = 0.45 m * sigma_x / 0.3 m` (= 1.5 sigma_x): the prediction
+    ///   starts from one reading and is compared with the next, so it covers two sensor
+    ///   noises, `sqrt(2) sigma_x = 0.42 m` at the defaults, which was rounded up to 0.45 m;
+    ///   the derivation keeps that ratio;
+    /// - `filter.speed_std = 0.35 m/s * d_v / d_v0` with `d_v = sqrt(2 sigma_v^2 + Q_T
+    ///   dt_planner)` (two speed readings and T's acceleration noise over a step; 0.30 m/s
+    ///   at the defaults, `d_v0`), which was rounded up to 0.35 m/s; the same ratio;
+    /// - `planner.likelihood_position_std = filter.position_std` (effective).
+    ///
+    /// The filter's widths are the hand-set defaults scaled by the noise's ratio to the
+    /// default world's, so with the default world they are exactly 0.45 and 0.35, bit for
+    /// bit. With no noise to scale (sensor off or zero noise) they keep those defaults.
+    ///
+    /// ```
+    /// use mergeplan::config::Config;
+    /// let mut cfg = Config::default();
+    /// assert_eq!(cfg.derived().filter_position_std, 0.45);
+    /// cfg.world.sensor.position_std = 0.6; // doubled
+    /// assert_eq!(cfg.derived().filter_position_std, 0.9);
+    /// assert_eq!(cfg.derived().likelihood_position_std, 0.9);
+    /// assert_eq!(cfg.derived().obs_position_std, 0.6);
+    /// ```
+    pub fn derived(&self) -> DerivedSettings {
+        const FILTER_POSITION_STD: f64 = 0.45;
+        const FILTER_SPEED_STD: f64 = 0.35;
+        let reference = WorldConfig::default();
+        let (sx, sv) = sensor_noise(&self.world);
+        let (sx0, _) = sensor_noise(&reference);
+        let (dv, dv0) = (
+            speed_innovation_std(&self.world),
+            speed_innovation_std(&reference),
+        );
+        let scaled = |default: f64, noise: f64, noise0: f64| {
+            if noise > 0.0 {
+                default * (noise / noise0)
+            } else {
+                default
+            }
+        };
+        let filter_position_std = self
+            .filter
+            .position_std
+            .or(scaled(FILTER_POSITION_STD, sx, sx0));
+        DerivedSettings {
+            filter_position_std,
+            filter_speed_std: self.filter.speed_std.or(scaled(FILTER_SPEED_STD, dv, dv0)),
+            obs_position_std: self.planner.obs_position_std.or(sx),
+            obs_speed_std: self.planner.obs_speed_std.or(sv),
+            likelihood_position_std: self.planner.likelihood_position_std.or(filter_position_std),
+        }
+    }
+
+    /// Where the estimator's or the planner's model disagrees with the world, and settings
+    /// that will make some trials fail ([`TrafficConfig::warnings`]): one line each (empty
+    /// for the defaults). `mergeplan` prints them on stderr and the report repeats them.
+    /// Flags a likelihood narrower than the noise it has to cover (the filter would rule
+    /// out the true c on noise alone) and tree observations whose noise is not the
+    /// sensor's.
+    ///
+    /// ```
+    /// use mergeplan::config::{Config, Derivable};
+    /// let mut cfg = Config::default();
+    /// assert!(cfg.warnings().is_empty());
+    /// cfg.world.sensor.position_std = 0.6;
+    /// assert!(cfg.warnings().is_empty()); // the derived widths follow the sensor
+    /// cfg.filter.position_std = Derivable::Value(0.45);
+    /// assert_eq!(cfg.warnings().len(), 1);
+    /// assert!(cfg.warnings()[0].contains("filter.position_std = 0.45"));
+    /// ```
+    pub fn warnings(&self) -> Vec<String> {
+        let d = self.derived();
+        let (sx, sv) = sensor_noise(&self.world);
+        let dx = std::f64::consts::SQRT_2 * sx;
+        let dv = speed_innovation_std(&self.world);
+        let sensor = if self.world.sensor.enabled {
+            ""
+        } else {
+            " (the sensor is off: 0)"
+        };
+        let mut out = TrafficConfig {
+            scenario: self.scenario,
+            world: self.world,
+            reward: self.reward,
+        }
+        .warnings();
+        // Relative slack so that a width equal to the noise up to rounding passes.
+        let narrower = |width: f64, noise: f64| width < noise * (1.0 - 1e-9);
+        for (key, width) in [
+            ("filter.position_std", d.filter_position_std),
+            ("planner.likelihood_position_std", d.likelihood_position_std),
+        ] {
+            if narrower(width, dx) {
+                out.push(format!(
+                    "{key} = {width} m is narrower than the noise of the position difference \
+                     it weighs, sqrt(2) x world.sensor.position_std = {dx:.3} m: the \
+                     likelihood is overconfident (leave it out or set \"auto\" to derive it)"
+                ));
+            }
+        }
+        if d.filter_speed_std > 0.0 && narrower(d.filter_speed_std, dv) {
+            out.push(format!(
+                "filter.speed_std = {} m/s is narrower than the noise of the speed difference \
+                 it weighs, sqrt(2 world.sensor.speed_std^2 + world.trailing_noise.q \
+                 world.planner_dt) = {dv:.3} m/s: the likelihood is overconfident (leave it \
+                 out or set \"auto\" to derive it)",
+                d.filter_speed_std
+            ));
+        }
+        for (key, value, noise, sensor_key) in [
+            (
+                "planner.obs_position_std",
+                d.obs_position_std,
+                sx,
+                "world.sensor.position_std",
+            ),
+            (
+                "planner.obs_speed_std",
+                d.obs_speed_std,
+                sv,
+                "world.sensor.speed_std",
+            ),
+        ] {
+            if (value - noise).abs() > 1e-9 * noise.max(1e-9) {
+                out.push(format!(
+                    "{key} = {value} differs from the world's sensor noise {sensor_key} = \
+                     {noise}{sensor}: the planner's tree observes another sensor than the \
+                     world's (leave it out or set \"auto\" to use the sensor's)"
+                ));
+            }
+        }
+        out
+    }
+
+    /// The settings that make the paper's scenario, as TOML text: `[scenario]`, `[world]`,
+    /// `[reward]` and the true c values (as a sorted set; the paper's are 0 and 1).
+    /// Comparing the text of two configurations ([`crate::store::config_differences`]
+    /// does it key by key) tells whether a run is on the paper's scenario.
+    pub fn scenario_toml(&self) -> String {
+        let mut cs = self.experiment.c_values.clone();
+        cs.sort_by(f64::total_cmp);
+        let mut t = toml::Table::new();
+        let value = |v: Result<toml::Value, toml::ser::Error>| {
+            v.expect("configuration structs always serialise")
+        };
+        t.insert(
+            "scenario".into(),
+            value(toml::Value::try_from(self.scenario)),
+        );
+        t.insert("world".into(), value(toml::Value::try_from(self.world)));
+        t.insert("reward".into(), value(toml::Value::try_from(self.reward)));
+        let mut exp = toml::Table::new();
+        exp.insert("c_values".into(), value(toml::Value::try_from(cs)));
+        t.insert("experiment".into(), toml::Value::Table(exp));
+        t.to_string()
+    }
+
+    /// The strategies' own settings, `[planner]` and `[filter]`, as TOML text.
+    pub fn strategy_toml(&self) -> String {
+        let mut t = toml::Table::new();
+        let value = |v: Result<toml::Value, toml::ser::Error>| {
+            v.expect("configuration structs always serialise")
+        };
+        t.insert(
+            "planner".into(),
+            value(toml::Value::try_from(&self.planner)),
+        );
+        t.insert("filter".into(), value(toml::Value::try_from(&self.filter)));
+        t.to_string()
     }
 
     /// Parses TOML text (absent keys take defaults, unknown keys are errors) and validates.
@@ -568,6 +855,27 @@ impl Config {
     pub fn commented_default() -> String {
         docs::annotate(&Config::default().to_toml_string())
     }
+}
+
+/// The world's sensor noise as the estimators see it: (position, speed) standard
+/// deviations, 0 with the sensor off.
+fn sensor_noise(world: &WorldConfig) -> (f64, f64) {
+    let s = &world.sensor;
+    if s.enabled {
+        (s.position_std, s.speed_std)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// The noise in the difference between T's speed predicted from one reading and the next
+/// reading, m/s: `sqrt(2 sigma_v^2 + Q_T dt_planner)` (two speed readings, and T's
+/// acceleration noise over a planner step; `Q_T = 0` with the noise off).
+fn speed_innovation_std(world: &WorldConfig) -> f64 {
+    let (_, sv) = sensor_noise(world);
+    let n = &world.trailing_noise;
+    let q = if n.enabled { n.q } else { 0.0 };
+    (2.0 * sv * sv + q * world.planner_dt).sqrt()
 }
 
 /// Comment lines for `mergeplan config`.
@@ -645,7 +953,7 @@ mod docs {
         ),
         (
             "scenario.trailing.speed",
-            "trailing car's initial speed, m/s; (0, 60]",
+            "trailing car's initial speed, m/s; (0, 60]. With scenario.lead.gap absent it must stay below T's drawn desired speed (idm.v0 x world.driver_variation): a trial that draws it at or above fails (warned, counted in the report), and a value at which every trial would fail is refused",
         ),
         (
             "scenario.trailing.ttm_offset_min",
@@ -815,7 +1123,7 @@ mod docs {
         ),
         (
             "planner.max_queries",
-            "POMCPOW tree queries per planning step (deterministic budget); 0 ..= 1e8, 0 only with a time budget. 1000 costs about 2.5 ms on one core",
+            "POMCPOW tree queries per planning step (deterministic budget); 0 ..= 1e8, 0 only with a time budget. The planning time per step at 1000 is measured in the README, Results",
         ),
         (
             "planner.max_time_ms",
@@ -877,23 +1185,23 @@ mod docs {
         ),
         (
             "planner.obs_position_std",
-            "position noise of observations generated in the tree, m; [0, 100]",
+            "position noise of observations generated in the tree, m; [0, 100]. \"auto\" (or absent) = world.sensor.position_std (0 with the sensor off). No effect on fixed0, fixed1, oracle (identical root samples, deterministic model: the weights only choose among copies of one state) except that 0 draws nothing and so shifts the tree's random stream; sidm has no planner",
         ),
         (
             "planner.obs_speed_std",
-            "speed noise of observations generated in the tree, m/s; [0, 100]",
+            "speed noise of observations generated in the tree, m/s; [0, 100]. \"auto\" (or absent) = world.sensor.speed_std (0 with the sensor off). No effect on fixed0, fixed1, oracle, as obs_position_std",
         ),
         (
             "planner.likelihood_position_std",
-            "likelihood std of T's position in the tree's weights, m; (0, 100]",
+            "likelihood std of T's position in the tree's weights, m; (0, 100]. \"auto\" (or absent) = filter.position_std as in effect. No effect on fixed0, fixed1, oracle (weights among copies of one state; a width so narrow that every weight underflows only shifts the random stream)",
         ),
         (
             "planner.likelihood_speed_std",
-            "likelihood std of T's speed in the tree (0 = not used), m/s; [0, 100]",
+            "likelihood std of T's speed in the tree (0 = not used), m/s; [0, 100]; not derived (the tree weighs position only, as the paper). No effect on fixed0, fixed1, oracle",
         ),
         (
             "planner.root_position_std",
-            "extra noise on T's and L's observed positions per root sample, m (0 = observation taken as state); [0, 100]",
+            "extra noise on T's and L's observed positions per root sample, m (0 = observation taken as state); [0, 100]. Changes every planning strategy (with it the root samples of fixed0, fixed1, oracle differ)",
         ),
         (
             "planner.root_speed_std",
@@ -926,11 +1234,11 @@ mod docs {
         ),
         (
             "filter.position_std",
-            "likelihood std of T's observed position, m (two sensor noises of 0.3 m); (0, 100]",
+            "likelihood std of T's observed position, m; (0, 100]. \"auto\" (or absent) = 0.45 x world.sensor.position_std / 0.3 (= 1.5 sigma_x: it covers two sensor readings, sqrt(2) x 0.3 = 0.42 m at the defaults, rounded up to 0.45; 0.45 exactly with the default sensor, and 0.45 with the sensor off). learned only",
         ),
         (
             "filter.speed_std",
-            "likelihood std of T's observed speed, m/s (0 = position only as in the paper); [0, 100]",
+            "likelihood std of T's observed speed, m/s (0 = position only as in the paper); [0, 100]. \"auto\" (or absent) = 0.35 x d_v / 0.30 with d_v = sqrt(2 world.sensor.speed_std^2 + world.trailing_noise.q x world.planner_dt) (two speed readings and T's acceleration noise over a step; 0.30 at the defaults, rounded up to 0.35; 0.35 exactly with the default world, and 0.35 when d_v = 0). learned only",
         ),
         (
             "experiment.strategies",
@@ -988,7 +1296,9 @@ mod docs {
     pub(super) fn annotate(text: &str) -> String {
         let mut out = String::from(
             "# mergeplan configuration: every key with its default. Absent keys take the\n\
-             # default, unknown keys are errors. Comment: meaning, unit, allowed range.\n\n",
+             # default, unknown keys are errors. Comment: meaning, unit, allowed range.\n\
+             # \"auto\" marks a setting derived from the world's (its comment gives the\n\
+             # formula); a number overrides it.\n\n",
         );
         let mut section = String::new();
         let mut present: Vec<String> = Vec::new();
@@ -1041,7 +1351,7 @@ mod tests {
     /// `[planner]` as files were written before its search settings became the solver's
     /// [`SearchConfig`]: the same keys with the same values and TOML types, so that an
     /// experiment's `config.toml` (and the configuration `summary.json` repeats) is as it
-    /// was.
+    /// was; except the three widths that became derived, now written `"auto"`.
     #[test]
     fn default_planner_table_is_the_one_written_before() {
         let written: toml::Table = toml::from_str(&Config::default().to_toml_string()).unwrap();
@@ -1063,9 +1373,9 @@ mod tests {
             commit_accel = 2.0
             commit_deadband = 0.05
             final_action = "best_q"
-            obs_position_std = 0.3
-            obs_speed_std = 0.2
-            likelihood_position_std = 0.45
+            obs_position_std = "auto"
+            obs_speed_std = "auto"
+            likelihood_position_std = "auto"
             likelihood_speed_std = 0.0
             root_position_std = 0.0
             root_speed_std = 0.0
@@ -1156,5 +1466,128 @@ mod tests {
         ] {
             assert_eq!(err(text), msg);
         }
+    }
+
+    #[test]
+    fn derived_widths_reproduce_the_former_defaults_bit_for_bit() {
+        let d = Config::default().derived();
+        // The literals the defaults were before they became derived.
+        assert_eq!(d.filter_position_std.to_bits(), 0.45f64.to_bits());
+        assert_eq!(d.filter_speed_std.to_bits(), 0.35f64.to_bits());
+        assert_eq!(d.obs_position_std.to_bits(), 0.3f64.to_bits());
+        assert_eq!(d.obs_speed_std.to_bits(), 0.2f64.to_bits());
+        assert_eq!(d.likelihood_position_std.to_bits(), 0.45f64.to_bits());
+        // "auto" written out, absent, and the default all agree.
+        let auto = Config::from_toml_str(
+            "[filter]\nposition_std = \"auto\"\nspeed_std = \"auto\"\n[planner]\n\
+             obs_position_std = \"auto\"\nobs_speed_std = \"auto\"\n\
+             likelihood_position_std = \"auto\"\n",
+        )
+        .unwrap();
+        assert_eq!(auto, Config::default());
+        assert_eq!(Config::from_toml_str("").unwrap(), Config::default());
+        let e = Config::from_toml_str("[filter]\nposition_std = \"atuo\"").unwrap_err();
+        assert!(e.to_string().contains("a number or \"auto\""), "{e}");
+    }
+
+    #[test]
+    fn doubled_sensor_noise_doubles_the_derived_widths() {
+        let mut cfg = Config::default();
+        cfg.world.sensor.position_std = 0.6;
+        cfg.world.sensor.speed_std = 0.4;
+        let d = cfg.derived();
+        assert_eq!(d.filter_position_std, 0.9);
+        assert_eq!(d.likelihood_position_std, 0.9);
+        assert_eq!((d.obs_position_std, d.obs_speed_std), (0.6, 0.4));
+        // Speed: 0.35 * sqrt(2 * 0.4^2 + 0.05 * 0.2) / sqrt(2 * 0.2^2 + 0.05 * 0.2), by hand:
+        // sqrt(0.33) / sqrt(0.09) = 1.9149...; T's own noise does not double.
+        let expected = 0.35 * (0.33f64).sqrt() / 0.3;
+        assert!((d.filter_speed_std - expected).abs() < 1e-12, "{d:?}");
+        assert!(cfg.warnings().is_empty(), "{:?}", cfg.warnings());
+        // Explicit numbers override, and the one narrower than the noise is reported.
+        cfg.filter.position_std = Derivable::Value(0.45);
+        cfg.planner.likelihood_position_std = Derivable::Value(2.0);
+        let d = cfg.derived();
+        assert_eq!(
+            (d.filter_position_std, d.likelihood_position_std),
+            (0.45, 2.0)
+        );
+        let w = cfg.warnings();
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].starts_with("filter.position_std = 0.45 m is narrower"),
+            "{w:?}"
+        );
+        assert!(w[0].contains("0.849 m"), "{w:?}");
+        // With the filter's explicit 0.45, the planner's auto width follows it.
+        cfg.planner.likelihood_position_std = Derivable::Auto;
+        assert_eq!(cfg.derived().likelihood_position_std, 0.45);
+        assert_eq!(cfg.warnings().len(), 2);
+        // Tree observations that are not the sensor's are reported too.
+        let mut cfg = Config::default();
+        cfg.planner.obs_speed_std = Derivable::Value(0.5);
+        let w = cfg.warnings();
+        assert_eq!(w.len(), 1);
+        assert!(w[0].contains("planner.obs_speed_std = 0.5 differs") && w[0].contains("0.2"));
+    }
+
+    #[test]
+    fn no_sensor_keeps_the_filter_defaults_and_exact_tree_observations() {
+        let mut cfg = Config::default();
+        cfg.world.sensor.enabled = false;
+        let d = cfg.derived();
+        assert_eq!((d.filter_position_std, d.obs_position_std), (0.45, 0.0));
+        // Speed: only T's acceleration noise is left, sqrt(0.05 * 0.2) = 0.1 against 0.3.
+        assert!((d.filter_speed_std - 0.35 / 3.0).abs() < 1e-12);
+        assert!(cfg.warnings().is_empty(), "{:?}", cfg.warnings());
+        cfg.validate().unwrap();
+        // A derived width pushed out of range is refused by name.
+        let mut cfg = Config::default();
+        cfg.world.sensor.position_std = 90.0;
+        let e = cfg.validate().unwrap_err().to_string();
+        assert!(e.starts_with("filter.position_std = 135"), "{e}");
+        assert!(e.contains("derived from world.sensor"), "{e}");
+    }
+
+    #[test]
+    fn the_paper_scenario_is_told_apart_from_strategy_settings() {
+        let base = Config::default();
+        let mut cfg = base.clone();
+        cfg.planner.search.max_queries = Some(300);
+        cfg.experiment.c_values = vec![1.0, 0.0];
+        assert_eq!(cfg.scenario_toml(), base.scenario_toml());
+        assert_ne!(cfg.strategy_toml(), base.strategy_toml());
+        cfg.world.sensor.position_std = 0.6;
+        assert_ne!(cfg.scenario_toml(), base.scenario_toml());
+    }
+
+    #[test]
+    fn a_trailing_speed_every_trial_fails_at_is_refused_and_a_risky_one_warned() {
+        let with_speed = |v: f64| {
+            let mut cfg = Config::default();
+            cfg.scenario.trailing.speed = v;
+            cfg
+        };
+        // 34 - 1 = 33 = 30 x 1.1: no draw of T's desired speed is above its speed.
+        let e = with_speed(34.0).validate().unwrap_err().to_string();
+        assert!(
+            e.starts_with("scenario.trailing.speed = 34: every trial would fail"),
+            "{e}"
+        );
+        assert!(e.contains("scenario.trailing.idm.v0 = 30") && e.contains("scale_max"));
+        // 28: U(27, 29) against U(27, 33), P = (28 - 27) / 6.
+        let cfg = with_speed(28.0);
+        cfg.validate().unwrap();
+        let w = cfg.warnings();
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].starts_with("about 16.7 % of the trials will fail"),
+            "{w:?}"
+        );
+        // A given lead gap needs no equilibrium gap.
+        let mut cfg = with_speed(34.0);
+        cfg.scenario.lead.gap = Some(50.0);
+        cfg.validate().unwrap();
+        assert!(cfg.warnings().is_empty());
     }
 }

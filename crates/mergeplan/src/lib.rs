@@ -16,13 +16,13 @@
 //! ```text
 //! record:                                   # the trial spec and the rows a trial yields
 //! plan: record                              # the [experiment] section, seeds, shards
+//! config: plan                              # the project configuration
 //! store: record                             # the results directory: files, formats, lock
 //! summary: plan record                      # the aggregate of trial records
 //! plot: plan record summary                 # images of records and aggregates
-//! report: plan plot record store summary    # a directory's summary files and plots
+//! report: config plan plot record store summary  # a directory's summary files and plots
 //! experiment: plan record report store summary  # the runner (run, synthetic)
 //! shards: plan record report store summary  # combining shard directories
-//! config: plan                              # the project configuration
 //! model: config                             # the merge POMDP
 //! estimator: config model                   # the cooperation filters
 //! strategy: config estimator model record   # the five strategies

@@ -186,14 +186,15 @@ pub struct MergePomdp {
 impl MergePomdp {
     /// The planner's model: observation noise and likelihood from `[planner]`.
     pub fn for_planner(cfg: &Config) -> Result<Self, ConfigError> {
+        let d = cfg.derived();
         let mut m = Self::build(
             cfg,
             Noise {
-                position_std: cfg.planner.obs_position_std,
-                speed_std: cfg.planner.obs_speed_std,
+                position_std: d.obs_position_std,
+                speed_std: d.obs_speed_std,
             },
             Noise {
-                position_std: cfg.planner.likelihood_position_std,
+                position_std: d.likelihood_position_std,
                 speed_std: cfg.planner.likelihood_speed_std,
             },
         )?;
@@ -211,8 +212,8 @@ impl MergePomdp {
                 speed_std: 0.0,
             },
             Noise {
-                position_std: cfg.filter.position_std,
-                speed_std: cfg.filter.speed_std,
+                position_std: cfg.derived().filter_position_std,
+                speed_std: cfg.derived().filter_speed_std,
             },
         )
     }

@@ -2,7 +2,8 @@
 //! cooperative and one non-cooperative `learned` trial side by side (the paper's Fig. 3), and
 //! the distributions of minimum time-to-collision and of time to merge per strategy, one
 //! panel per true c, as box plots with the trials drawn as points (at most
-//! [`MAX_POINTS_PER_BOX`] per box) and the hard-brake rate written above each box.
+//! [`MAX_POINTS_PER_BOX`] per box) and the hard-brake rate written above each box; failed
+//! trials (left out of the boxes) are counted in each panel's title and under each box.
 //!
 //! DejaVu Sans is compiled into the binary (the `dejavu` crate) and registered with plotters
 //! by [`register_fonts`] (every plotting function calls it), so text renders on a machine
@@ -18,7 +19,7 @@
 //! ```
 
 use crate::plan::splitmix64;
-use crate::record::{EstimatePoint, EstimateRow, StrategyName, TrialRecord};
+use crate::record::{EstimatePoint, EstimateRow, FailedRow, StrategyName, TrialRecord};
 use crate::summary::{Quartiles, Z95, wilson_interval};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -290,6 +291,7 @@ fn draw_distribution_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     metric: Metric,
     groups: &[(StrategyName, Vec<&TrialRecord>)],
+    failed: &[&FailedRow],
     c_true: f64,
     y_range: (f64, f64),
 ) -> DrawResult {
@@ -302,7 +304,26 @@ fn draw_distribution_panel<DB: DrawingBackend>(
     } else {
         "non-cooperative"
     };
-    let title = format!("true c_T = {c_true} ({kind} trailing driver)");
+    let mut title = format!("true c_T = {c_true} ({kind} trailing driver)");
+    if !failed.is_empty() {
+        let n = failed.len();
+        let plural = if n == 1 { "" } else { "s" };
+        title.push_str(&format!("; {n} failed trial{plural} left out"));
+    }
+    if n == 0 {
+        // Every trial of this panel failed: the title says so, there is nothing to draw.
+        let (w, h) = area.dim_in_pixel();
+        area.draw(&Text::new(
+            title,
+            (w as i32 / 2, h as i32 / 2),
+            (FONT, 20)
+                .into_font()
+                .color(&TRUE_RED)
+                .pos(Pos::new(HPos::Center, VPos::Center)),
+        ))
+        .map_err(de)?;
+        return Ok(());
+    }
     let names: Vec<String> = groups.iter().map(|(s, _)| s.to_string()).collect();
     let fmt = |x: &f64| {
         let i = x.round();
@@ -320,7 +341,7 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         .build_cartesian_2d(-0.5..(n as f64 - 0.5), y_lo..y_top)
         .map_err(de)?;
     let y_desc = match metric {
-        Metric::MinTtc => format!("minimum TTC (s), capped at {TTC_CAP} s"),
+        Metric::MinTtc => format!("minimum TTC in the main lane (s), capped at {TTC_CAP} s"),
         Metric::TimeToMerge => "time to merge (s)".to_string(),
     };
     chart
@@ -420,10 +441,14 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         };
         let centre = Pos::new(HPos::Center, VPos::Center);
         let line1 = format!("hard brake {:.1} %", 100.0 * rate);
-        let line2 = match metric {
+        let mut line2 = match metric {
             Metric::MinTtc => format!("CI [{:.1}, {:.1}], n = {trials}", 100.0 * lo, 100.0 * hi),
             Metric::TimeToMerge => format!("not merged {}", trials as usize - values.len()),
         };
+        let failed_here = failed.iter().filter(|f| f.strategy == *strategy).count();
+        if failed_here > 0 {
+            line2.push_str(&format!(", {failed_here} failed"));
+        }
         let y1 = y_hi + 0.115 * (y_hi - y_lo);
         let y2 = y_hi + 0.055 * (y_hi - y_lo);
         chart
@@ -450,12 +475,21 @@ fn draw_distribution_panel<DB: DrawingBackend>(
 /// The records of one panel: its true c and, per strategy, the trials.
 type Panel<'a> = (f64, Vec<(StrategyName, Vec<&'a TrialRecord>)>);
 
-/// Groups records by true c (descending, cooperative first) then strategy (given order).
-fn panels<'a>(records: &'a [TrialRecord], order: &[StrategyName]) -> Vec<Panel<'a>> {
+/// Groups records by true c (descending, cooperative first) then strategy (given order);
+/// a c whose trials all failed gets a panel without groups.
+fn panels<'a>(
+    records: &'a [TrialRecord],
+    failed: &[FailedRow],
+    order: &[StrategyName],
+) -> Vec<Panel<'a>> {
     let mut cs: Vec<f64> = Vec::new();
-    for r in records {
-        if !cs.contains(&r.c_true) {
-            cs.push(r.c_true);
+    for c in records
+        .iter()
+        .map(|r| r.c_true)
+        .chain(failed.iter().map(|f| f.c_true))
+    {
+        if !cs.contains(&c) {
+            cs.push(c);
         }
     }
     cs.sort_by(|a, b| b.total_cmp(a));
@@ -484,14 +518,16 @@ fn panels<'a>(records: &'a [TrialRecord], order: &[StrategyName]) -> Vec<Panel<'
 }
 
 /// Distribution plot of `metric` per strategy, one panel per true c, into `path_stem.png`
-/// and `path_stem.svg`.
+/// and `path_stem.svg`; the trials of `failed` (whose last attempt failed) are counted in
+/// the panels' titles and under the boxes.
 pub fn distributions(
     path_stem: &Path,
     metric: Metric,
     records: &[TrialRecord],
+    failed: &[FailedRow],
     order: &[StrategyName],
 ) -> Result<(), PlotError> {
-    let panels = panels(records, order);
+    let panels = panels(records, failed, order);
     if panels.is_empty() {
         return Err(PlotError::NoData("no trial records".into()));
     }
@@ -512,8 +548,9 @@ pub fn distributions(
     };
     let caption = match metric {
         Metric::MinTtc => format!(
-            "Minimum time-to-collision between ego and trailing car per trial. Values above \
-             {TTC_CAP} s and infinite ones (never closing) are drawn at the {TTC_CAP} s line."
+            "Minimum time-to-collision of the ego with the vehicle behind or ahead of it, from \
+             when it shares the main lane to the end. Values above {TTC_CAP} s and infinite \
+             ones (nobody closing) are drawn at the {TTC_CAP} s line."
         ),
         Metric::TimeToMerge => {
             "Time for the ego to reach the merge point, over trials that merged.".to_string()
@@ -540,21 +577,24 @@ pub fn distributions(
         .map_err(de)?;
         let areas = body.split_evenly((1, panels.len()));
         for (area, (c, groups)) in areas.iter().zip(&panels) {
-            draw_distribution_panel(area, metric, groups, *c, y_range)?;
+            let failed_here: Vec<&FailedRow> = failed.iter().filter(|f| f.c_true == *c).collect();
+            draw_distribution_panel(area, metric, groups, &failed_here, *c, y_range)?;
         }
         Ok(())
     })
 }
 
 /// All plots of an experiment into the existing directory `out`: `estimation`, `min_ttc`,
-/// `time_to_merge` (each `.png` and `.svg`), from its trial `records`, the estimate `rows`
-/// and the report order of the strategies. The estimation plot uses the lowest-numbered
-/// `learned` trial of each true c that has a trace and a trial record; it is skipped when
-/// there is none, the distributions when there are no records. Returns the stems written.
+/// `time_to_merge` (each `.png` and `.svg`), from its trial `records`, the estimate `rows`,
+/// the standing failures `failed` and the report order of the strategies. The estimation
+/// plot uses the lowest-numbered `learned` trial of each true c that has a trace and a
+/// trial record; it is skipped when there is none, the distributions when there are
+/// neither records nor failures. Returns the stems written.
 pub fn experiment_plots(
     out: &Path,
     records: &[TrialRecord],
     rows: &[EstimateRow],
+    failed: &[FailedRow],
     strategies: &[StrategyName],
 ) -> Result<Vec<PathBuf>, PlotError> {
     let mut written = Vec::new();
@@ -599,13 +639,13 @@ pub fn experiment_plots(
         estimation_pair(&stem, &traces)?;
         written.push(stem);
     }
-    if !records.is_empty() {
+    if !records.is_empty() || !failed.is_empty() {
         for (name, metric) in [
             ("min_ttc", Metric::MinTtc),
             ("time_to_merge", Metric::TimeToMerge),
         ] {
             let stem = out.join(name);
-            distributions(&stem, metric, records, strategies)?;
+            distributions(&stem, metric, records, failed, strategies)?;
             written.push(stem);
         }
     }

@@ -85,7 +85,9 @@ pub struct TrialSpec {
 
 /// One line of `trials.csv`: everything the aggregate report needs about one trial.
 ///
-/// `min_ttc` is `inf` when the ego and the trailing car never close on each other;
+/// `min_ttc` is `inf` when nobody closes on the ego in the main lane (or it never got
+/// there), `min_ttc_projected_all` when the ego and the trailing car never close on each
+/// other;
 /// `time_to_merge` is empty when the ego never reached the merge point; `final_c_estimate`
 /// is empty for strategies without an estimator.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -104,8 +106,14 @@ pub struct TrialRecord {
     pub hard_brake_time: Option<f64>,
     /// The vehicles' rectangles overlapped.
     pub collision: bool,
-    /// Minimum time-to-collision between ego and trailing car, s (projected on the main lane).
+    /// Minimum time-to-collision of the ego in the main lane, s: to its neighbours in the
+    /// lane order, from the first world step at which it shares the main lane to the end
+    /// (docs/model.md section 5.3).
     pub min_ttc: f64,
+    /// Minimum projected E-T time-to-collision over the whole trial from t = 0, s (the
+    /// definition `min_ttc` had before; with a cooperative driver usually set at t = 0 by
+    /// the initial placement).
+    pub min_ttc_projected_all: f64,
     /// Time until the ego reached the merge point, s.
     pub time_to_merge: Option<f64>,
     /// Sum of gamma^t r_t under the paper's reward, per planner step.
@@ -126,6 +134,44 @@ pub struct TrialRecord {
     pub iterations_mean: f64,
     /// Planner steps simulated.
     pub steps: u32,
+}
+
+/// One line of `failed.csv`: an attempt at a trial that returned an error or panicked. A
+/// trial may fail in several attempts (`--resume` runs it again); a later success in
+/// `trials.csv` supersedes its failures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FailedRow {
+    /// Strategy of the trial.
+    pub strategy: StrategyName,
+    /// True c of the trial.
+    pub c_true: f64,
+    /// Trial index.
+    pub trial_id: u64,
+    /// World seed of the trial.
+    pub seed: u64,
+    /// Which attempt at this trial failed (1 = the first run).
+    pub attempt: u32,
+    /// The error message.
+    pub error: String,
+}
+
+impl FailedRow {
+    /// The row of attempt `attempt` at `spec`, failing with `error`.
+    pub fn new(spec: &TrialSpec, attempt: u32, error: impl Into<String>) -> FailedRow {
+        FailedRow {
+            strategy: spec.strategy,
+            c_true: spec.c_true,
+            trial_id: spec.trial_id,
+            seed: spec.seed,
+            attempt,
+            error: error.into(),
+        }
+    }
+
+    /// The trial's key.
+    pub fn key(&self) -> TrialKey {
+        (self.strategy, self.trial_id)
+    }
 }
 
 /// The cooperation estimate at one step: posterior mean and the 90 % band.
@@ -228,6 +274,7 @@ mod tests {
             hard_brake_time: Some(5.25),
             collision: false,
             min_ttc: f64::INFINITY,
+            min_ttc_projected_all: 3.5,
             time_to_merge: None,
             discounted_return: -123.5,
             undiscounted_return: -200.0,

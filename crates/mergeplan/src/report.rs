@@ -1,16 +1,18 @@
-//! The report of an experiment directory: reads `config.toml`, `trials.csv` and
-//! `estimates.csv` through [`crate::store`], aggregates them ([`crate::summary`]) and writes
+//! The report of an experiment directory: reads `config.toml`, `trials.csv`,
+//! `failed.csv` and `estimates.csv` through [`crate::store`], aggregates them ([`crate::summary`]) and writes
 //! `summary.json`, `summary.md` and the plots ([`crate::plot`]). A pure function of those
 //! files except `wall_seconds`, so a single run, a resumed run and combined shards
 //! ([`crate::shards`]) give the same report, and `mergeplan report` ([`rewrite_report`])
 //! can redraw it at any time without running a trial.
 
+use crate::config::Config;
 use crate::plan::{ExperimentConfig, ExperimentConfigError};
 use crate::plot::{PlotError, experiment_plots};
 use crate::record::TrialRecord;
 use crate::store::{
-    self, CONFIG_TOML, ESTIMATES_CSV, PLOTS_DIR, SUMMARY_JSON, SUMMARY_MD, StoreError, TRIALS_CSV,
-    io_err, read_estimates, read_trials, write_atomic,
+    self, CONFIG_TOML, DRY_RUN_KEY, ESTIMATES_CSV, FAILED_CSV, PLOTS_DIR, SUMMARY_JSON, SUMMARY_MD,
+    StoreError, TRIALS_CSV, config_differences, current_failures, io_err, read_estimates,
+    read_failed, read_trials, write_atomic,
 };
 use crate::summary::{Summary, render_markdown, summarise};
 use std::collections::HashSet;
@@ -61,16 +63,40 @@ fn read_unique_trials(dir: &Path) -> Result<Vec<TrialRecord>, ReportError> {
     Ok(records)
 }
 
-/// Builds the summary of an experiment directory from its `config.toml` and `trials.csv`.
+/// Builds the summary of an experiment directory from its `config.toml`, `trials.csv` and
+/// `failed.csv`, and describes its configuration: a dry run or not, the settings where it
+/// is not the paper's scenario, the strategy settings changed from the defaults, and where
+/// the estimators' models disagree with the world ([`Config::warnings`]).
 pub fn summarise_dir(dir: &Path, wall_seconds: f64) -> Result<Summary, ReportError> {
     let (text, exp) = read_config(dir)?;
-    let table: toml::Table = toml::from_str(&text).map_err(|e| StoreError::Toml {
+    let mut table: toml::Table = toml::from_str(&text).map_err(|e| StoreError::Toml {
         what: dir.join(CONFIG_TOML).display().to_string(),
         message: e.to_string(),
     })?;
     let config = serde_json::to_value(&table).map_err(|e| ReportError::Json(e.to_string()))?;
     let records = read_unique_trials(dir)?;
-    Ok(summarise(&exp, config, &records, wall_seconds))
+    let (failed, _) = read_failed(&dir.join(FAILED_CSV))?;
+    let mut summary = summarise(&exp, config, &records, &failed, wall_seconds);
+    summary.dry_run = table.remove(DRY_RUN_KEY).and_then(|v| v.as_bool()) == Some(true);
+    match Config::from_toml_str(&table.to_string()) {
+        Ok(cfg) => {
+            let default = Config::default();
+            summary.paper_scenario_differences =
+                config_differences(&default.scenario_toml(), &cfg.scenario_toml())?;
+            summary.strategy_setting_differences =
+                config_differences(&default.strategy_toml(), &cfg.strategy_toml())?;
+            summary.config_warnings = cfg.warnings();
+        }
+        Err(e) => {
+            summary.paper_scenario_differences =
+                vec![format!("unknown settings ({CONFIG_TOML} does not parse)")];
+            summary.config_warnings = vec![format!(
+                "{CONFIG_TOML} is not a configuration of this version of mergeplan ({e}): its \
+                 settings cannot be checked"
+            )];
+        }
+    }
+    Ok(summary)
 }
 
 /// Summarises `dir` and writes `summary.json` and `summary.md` (each through a temporary
@@ -90,9 +116,18 @@ pub fn write_plots(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let (_, exp) = read_config(dir)?;
     let (records, _) = read_trials(&dir.join(TRIALS_CSV))?;
     let (rows, _) = read_estimates(&dir.join(ESTIMATES_CSV))?;
+    let (failed, _) = read_failed(&dir.join(FAILED_CSV))?;
+    let done: HashSet<_> = records.iter().map(|r| (r.strategy, r.trial_id)).collect();
+    let failed = current_failures(&failed, &done);
     let out = dir.join(PLOTS_DIR);
     std::fs::create_dir_all(&out).map_err(io_err(&out))?;
-    Ok(experiment_plots(&out, &records, &rows, &exp.strategies)?)
+    Ok(experiment_plots(
+        &out,
+        &records,
+        &rows,
+        &failed,
+        &exp.strategies,
+    )?)
 }
 
 /// Writes the report of an experiment directory from its files: `summary.json`,

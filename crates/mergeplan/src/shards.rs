@@ -13,11 +13,12 @@
 //! ```
 
 use crate::plan::{ExperimentConfig, ExperimentConfigError, plan_trials};
-use crate::record::{EstimateRow, TrialKey, TrialRecord, TrialSpec};
+use crate::record::{EstimateRow, FailedRow, TrialKey, TrialRecord, TrialSpec};
 use crate::report::{ReportError, write_report};
 use crate::store::{
-    self, CONFIG_TOML, DirLock, ESTIMATES_CSV, LockHolder, StaleLock, StoreError, TRIALS_CSV,
-    config_differences, csv_bytes, io_err, read_estimates, read_trials, write_atomic,
+    self, CONFIG_TOML, DirLock, ESTIMATES_CSV, FAILED_CSV, LockHolder, StaleLock, StoreError,
+    TRIALS_CSV, config_differences, csv_bytes, current_failures, io_err, read_estimates,
+    read_failed, read_trials, write_atomic,
 };
 use crate::summary::Summary;
 use std::collections::{HashMap, HashSet};
@@ -59,8 +60,10 @@ pub struct ShardsReport {
     pub inputs: Vec<PathBuf>,
     /// Trials in the combined directory.
     pub trials: usize,
-    /// Planned trials held by no input.
+    /// Planned trials held by no input and failed in none.
     pub missing: Vec<TrialSpec>,
+    /// Planned trials that failed in an input and succeeded in none (their last attempt).
+    pub failed: Vec<FailedRow>,
     /// Inputs whose `trials.csv` ended in a torn line (ignored).
     pub torn: Vec<PathBuf>,
     /// The lock file of a killed process in the output directory, taken over.
@@ -134,6 +137,7 @@ pub fn combine_shards(
     let mut owner: HashMap<TrialKey, usize> = HashMap::new();
     let mut records: Vec<TrialRecord> = Vec::new();
     let mut estimates: Vec<EstimateRow> = Vec::new();
+    let mut failed_rows: Vec<FailedRow> = Vec::new();
     let mut torn = Vec::new();
     let mut wall = 0.0;
     for (i, d) in inputs.iter().enumerate() {
@@ -175,11 +179,23 @@ pub fn combine_shards(
             rows.into_iter()
                 .filter(|r| here.contains(&(r.strategy, r.trial_id))),
         );
+        let (failed, _) = read_failed(&d.join(FAILED_CSV))?;
+        failed_rows.extend(
+            failed
+                .into_iter()
+                .filter(|f| plan_map.contains_key(&f.key())),
+        );
         wall += store::stored_wall_seconds(d);
     }
+    let done: HashSet<TrialKey> = owner.keys().copied().collect();
+    let failed = current_failures(&failed_rows, &done);
+    let failed_keys: HashSet<TrialKey> = failed.iter().map(FailedRow::key).collect();
     let missing: Vec<TrialSpec> = plan
         .iter()
-        .filter(|s| !owner.contains_key(&(s.strategy, s.trial_id)))
+        .filter(|s| {
+            let key = (s.strategy, s.trial_id);
+            !owner.contains_key(&key) && !failed_keys.contains(&key)
+        })
         .copied()
         .collect();
 
@@ -203,6 +219,10 @@ pub fn combine_shards(
     write_atomic(&tp, &csv_bytes(&records, true, &tp)?)?;
     let ep = out.join(ESTIMATES_CSV);
     write_atomic(&ep, &csv_bytes(&estimates, true, &ep)?)?;
+    if !failed.is_empty() {
+        let fp = out.join(FAILED_CSV);
+        write_atomic(&fp, &csv_bytes(&failed, true, &fp)?)?;
+    }
     let (summary, plot_stems) = write_report(out, wall, plots)?;
     let stale_lock = lock.took_over().cloned();
     drop(lock);
@@ -210,6 +230,7 @@ pub fn combine_shards(
         inputs: inputs.to_vec(),
         trials: records.len(),
         missing,
+        failed,
         torn,
         stale_lock,
         summary,

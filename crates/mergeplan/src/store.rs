@@ -9,6 +9,9 @@
 //! - `DIR/estimates.csv`: the estimation trace ([`EstimateRow`]) of every trial that returned
 //!   one (the `learned` strategy), written *before* its trial line, so a line in `trials.csv`
 //!   marks its trace complete;
+//! - `DIR/failed.csv`: one [`FailedRow`] per failed attempt at a trial (an error or a
+//!   panic), with its reason; a trial that later succeeds (on `--resume`) has its line in
+//!   `trials.csv` too, which supersedes its failures ([`current_failures`]);
 //! - `DIR/summary.json`, `DIR/summary.md`, `DIR/plots/`: the report;
 //! - `DIR/mergeplan.lock`: present while a process writes to `DIR` ([`DirLock`]).
 //!
@@ -29,7 +32,9 @@
 //! # std::fs::remove_dir_all(&dir).unwrap();
 //! ```
 
-use crate::record::{EstimateRow, StrategyName, TrialKey, TrialOutput, TrialRecord, TrialSpec};
+use crate::record::{
+    EstimateRow, FailedRow, StrategyName, TrialKey, TrialOutput, TrialRecord, TrialSpec,
+};
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::fmt;
@@ -41,6 +46,12 @@ use std::path::{Path, PathBuf};
 pub const TRIALS_CSV: &str = "trials.csv";
 /// Name of the estimation-trace file inside an experiment directory.
 pub const ESTIMATES_CSV: &str = "estimates.csv";
+/// Top-level key added to `config.toml` by a dry run, so that a dry run and a real run never
+/// resume or combine into each other (their configurations differ at this key), and the
+/// report can say that its trials are synthetic.
+pub const DRY_RUN_KEY: &str = "dry_run";
+/// Name of the failed-attempts file inside an experiment directory.
+pub const FAILED_CSV: &str = "failed.csv";
 /// Name of the configuration copy inside an experiment directory.
 pub const CONFIG_TOML: &str = "config.toml";
 /// File name of the JSON summary.
@@ -54,9 +65,10 @@ pub const LOCK_FILE: &str = "mergeplan.lock";
 
 /// Files the harness and the report own inside an experiment directory (removed by
 /// `--force`, with [`PLOTS_DIR`]; nothing else is touched).
-pub const OWNED_FILES: [&str; 5] = [
+pub const OWNED_FILES: [&str; 6] = [
     TRIALS_CSV,
     ESTIMATES_CSV,
+    FAILED_CSV,
     CONFIG_TOML,
     SUMMARY_JSON,
     SUMMARY_MD,
@@ -190,9 +202,19 @@ fn read_complete<T: serde::de::DeserializeOwned>(
     let mut reader = csv::Reader::from_reader(&bytes[..keep]);
     let mut out = Vec::new();
     for row in reader.deserialize() {
-        out.push(row.map_err(|e| StoreError::Csv {
-            path: path.to_path_buf(),
-            message: e.to_string(),
+        out.push(row.map_err(|e| {
+            let mut message = e.to_string();
+            if message.contains("missing field") {
+                // The one way a column goes missing from a file this crate wrote.
+                message.push_str(
+                    " (written by another version of mergeplan, whose columns or metric \
+                     definitions differ: run the study again into a new directory)",
+                );
+            }
+            StoreError::Csv {
+                path: path.to_path_buf(),
+                message,
+            }
         })?);
     }
     Ok((out, torn))
@@ -202,6 +224,38 @@ fn read_complete<T: serde::de::DeserializeOwned>(
 /// skipped).
 pub fn read_trials(path: &Path) -> Result<(Vec<TrialRecord>, bool), StoreError> {
     read_complete(path)
+}
+
+/// Reads `failed.csv` (complete lines only; a missing file holds no failures).
+pub fn read_failed(path: &Path) -> Result<(Vec<FailedRow>, bool), StoreError> {
+    read_complete(path)
+}
+
+/// The failures that stand: for each trial of `failed` with no line in `records`, its last
+/// failed attempt (the highest `attempt`), ordered by strategy and trial.
+///
+/// ```
+/// use mergeplan::record::{FailedRow, StrategyName, TrialSpec};
+/// use mergeplan::store::current_failures;
+/// let spec = |id| TrialSpec { strategy: StrategyName::Fixed0, c_true: 0.0, trial_id: id, seed: id };
+/// let failed = [
+///     FailedRow::new(&spec(1), 1, "first"),
+///     FailedRow::new(&spec(1), 2, "second"),
+///     FailedRow::new(&spec(2), 1, "later succeeded"),
+/// ];
+/// let now = current_failures(&failed, &[(StrategyName::Fixed0, 2)].into_iter().collect());
+/// assert_eq!(now.len(), 1);
+/// assert_eq!((now[0].trial_id, now[0].error.as_str()), (1, "second"));
+/// ```
+pub fn current_failures(failed: &[FailedRow], done: &HashSet<TrialKey>) -> Vec<FailedRow> {
+    let mut last: BTreeMap<TrialKey, &FailedRow> = BTreeMap::new();
+    for f in failed.iter().filter(|f| !done.contains(&f.key())) {
+        let e = last.entry(f.key()).or_insert(f);
+        if f.attempt >= e.attempt {
+            *e = f;
+        }
+    }
+    last.into_values().cloned().collect()
 }
 
 /// Reads `estimates.csv` (complete lines only).
@@ -329,6 +383,8 @@ pub struct Prepared {
     pub done: HashSet<TrialKey>,
     /// Files whose torn last line was cut off.
     pub repaired: Vec<PathBuf>,
+    /// Failed attempts recorded in `failed.csv` before this run (resume).
+    pub failed: Vec<FailedRow>,
 }
 
 /// Prepares the existing directory `dir` (held with a [`DirLock`]) for a run of `plan` with
@@ -346,6 +402,7 @@ pub fn prepare_run_dir(
     let config_path = dir.join(CONFIG_TOML);
     let trials_path = dir.join(TRIALS_CSV);
     let est_path = dir.join(ESTIMATES_CSV);
+    let failed_path = dir.join(FAILED_CSV);
     if !resume && !force && holds_files(dir)? {
         return Err(StoreError::ExistingDir(dir.to_path_buf()));
     }
@@ -371,7 +428,7 @@ pub fn prepare_run_dir(
         });
     }
     if resume {
-        for p in [&trials_path, &est_path] {
+        for p in [&trials_path, &est_path, &failed_path] {
             if repair_torn_tail(p)? {
                 prepared.repaired.push(p.clone());
             }
@@ -413,6 +470,7 @@ pub fn prepare_run_dir(
             let bytes = csv_bytes(&kept, true, &est_path)?;
             write_atomic(&est_path, &bytes)?;
         }
+        prepared.failed = read_failed(&failed_path)?.0;
     }
     write_atomic(&config_path, config_toml.as_bytes())?;
     Ok(prepared)
@@ -429,6 +487,8 @@ pub struct TrialAppender {
     estimates: File,
     estimates_path: PathBuf,
     estimates_header: bool,
+    failed: Option<(File, bool)>,
+    failed_path: PathBuf,
 }
 
 impl TrialAppender {
@@ -448,6 +508,13 @@ impl TrialAppender {
         let estimates_path = dir.join(ESTIMATES_CSV);
         let (trials, trials_header) = open(&trials_path)?;
         let (estimates, estimates_header) = open(&estimates_path)?;
+        // Opened at the first failure, so that a run without failures leaves no file.
+        let failed_path = dir.join(FAILED_CSV);
+        let failed = if failed_path.exists() {
+            Some(open(&failed_path)?)
+        } else {
+            None
+        };
         Ok(TrialAppender {
             trials,
             trials_path,
@@ -455,7 +522,29 @@ impl TrialAppender {
             estimates,
             estimates_path,
             estimates_header,
+            failed,
+            failed_path,
         })
+    }
+
+    /// Appends one failed attempt to `failed.csv` (one flushed line).
+    pub fn append_failure(&mut self, row: &FailedRow) -> Result<(), StoreError> {
+        if self.failed.is_none() {
+            let f = OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&self.failed_path)
+                .map_err(io_err(&self.failed_path))?;
+            let empty = f.metadata().map_err(io_err(&self.failed_path))?.len() == 0;
+            self.failed = Some((f, empty));
+        }
+        let (file, header) = self.failed.as_mut().expect("opened above");
+        let bytes = csv_bytes(std::slice::from_ref(row), *header, &self.failed_path)?;
+        file.write_all(&bytes)
+            .and_then(|_| file.flush())
+            .map_err(io_err(&self.failed_path))?;
+        *header = false;
+        Ok(())
     }
 
     /// Appends one trial: its estimate rows (if any), then its trial line.

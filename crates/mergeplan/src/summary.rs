@@ -10,9 +10,17 @@
 //! trial), so a single run, an interrupted and resumed run and merged shards give
 //! byte-identical reports apart from `wall_seconds`.
 //!
-//! The comparison with the paper judges "clearly more often" and "as safe as" by
-//! [`newcombe_difference`], the 95 % interval for the difference of two hard-brake rates
-//! (overlapping Wilson intervals alone would call 10/20 and 2/20 alike).
+//! The paper's claims are judged on 95 % intervals with a margin ([`Verdict`]): a claim
+//! holds when its interval lies on the claim's side, does not hold when it lies on the other
+//! side of the margin, and is *inconclusive at this n* when it straddles (the rule is
+//! written out in the report, [`DECISION_RULE`]). Differences of hard-brake rates use
+//! [`newcombe_difference`] (overlapping Wilson intervals alone would call 10/20 and 2/20
+//! alike). The paper's columns and the cell-by-cell comparison appear only when the
+//! configuration is the paper's scenario (`Summary::paper_scenario_differences` empty).
+//!
+//! Failed trials (`failed.csv`) are counted apart from missing ones: `trials_failed` with
+//! their reasons per (strategy, true c), and the report says when it is computed on fewer
+//! trials than planned and why.
 //!
 //! Conventions, chosen to be reproducible with any statistics package:
 //! - quantiles are R's type 7 / NumPy's default (linear interpolation between order
@@ -37,7 +45,7 @@
 //! ```
 
 use crate::plan::{ExperimentConfig, plan_trials};
-use crate::record::{StrategyName, TrialKey, TrialRecord};
+use crate::record::{FailedRow, StrategyName, TrialKey, TrialRecord};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};
 use std::fmt::Write as _;
@@ -129,12 +137,19 @@ pub struct StrategySummary {
     pub hard_brake_ci95: [f64; 2],
     /// Trials with a collision.
     pub collisions: u64,
-    /// Quartiles of the minimum TTC, s (`null` entries mean +inf).
+    /// Quartiles of the minimum TTC in the main lane, s (`null` entries mean +inf).
     pub min_ttc: Quartiles,
-    /// Trials whose minimum TTC is infinite (never closing).
+    /// Trials whose minimum TTC is infinite (nobody closing in the lane).
     pub min_ttc_infinite: u64,
+    /// Quartiles of the minimum projected E-T TTC over the whole trial (the older
+    /// definition), s.
+    pub min_ttc_projected_all: Quartiles,
     /// Quartiles of the time to merge over trials that merged, s.
     pub time_to_merge: Option<Quartiles>,
+    /// Mean time to merge over trials that merged, s.
+    pub time_to_merge_mean: Option<f64>,
+    /// Its standard error (`null` below two merged trials).
+    pub time_to_merge_se: Option<f64>,
     /// Trials that merged.
     pub merged: u64,
     /// Trials that did not reach the merge point.
@@ -151,8 +166,115 @@ pub struct StrategySummary {
     pub plan_ms_p99: f64,
 }
 
-/// The content of `summary.json`.
+/// How many failed trials of one (strategy, true c) gave one reason.
 #[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FailureReason {
+    /// The error message with its numbers replaced by `N` ([`failure_reason`]).
+    pub reason: String,
+    /// Trials that failed so.
+    pub trials: u64,
+    /// The lowest-numbered such trial.
+    pub example_trial: u64,
+}
+
+/// The failed trials of one (strategy, true c).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FailureGroup {
+    /// Strategy.
+    pub name: StrategyName,
+    /// True cooperation level.
+    pub c_true: f64,
+    /// Trials whose last attempt failed.
+    pub trials: u64,
+    /// Their reasons, most frequent first.
+    pub reasons: Vec<FailureReason>,
+}
+
+/// An error message with its numbers replaced by `N`, so that failures of one cause on
+/// different trials (different seeds, drawn values) group together.
+///
+/// ```
+/// use mergeplan::summary::failure_reason;
+/// assert_eq!(
+///     failure_reason("trial 7: scenario.trailing.speed = 28.41: must be below v0 = -27.9"),
+///     "trial N: scenario.trailing.speed = N: must be below v0 = N"
+/// );
+/// ```
+pub fn failure_reason(message: &str) -> String {
+    let chars: Vec<char> = message.chars().collect();
+    let mut out = String::with_capacity(message.len());
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        let starts_number = c.is_ascii_digit()
+            || (c == '-'
+                && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit())
+                && (i == 0 || !chars[i - 1].is_alphanumeric()));
+        let in_word = i > 0 && (chars[i - 1].is_alphanumeric() || chars[i - 1] == '_');
+        if starts_number && !in_word {
+            i += 1;
+            while i < chars.len() && (chars[i].is_ascii_digit() || chars[i] == '.') {
+                i += 1;
+            }
+            // A trailing full stop ends the sentence, not the number.
+            out.push_str(if chars[i - 1] == '.' { "N." } else { "N" });
+            continue;
+        }
+        out.push(c);
+        i += 1;
+    }
+    out
+}
+
+/// The failure groups of the failures that stand (trials with no record), strategies in
+/// `order`, c ascending.
+pub fn failure_groups(failed: &[FailedRow], order: &[StrategyName]) -> Vec<FailureGroup> {
+    let rank = |s: StrategyName| {
+        order
+            .iter()
+            .position(|x| *x == s)
+            .unwrap_or(order.len() + s as usize)
+    };
+    let mut groups: BTreeMap<(usize, i64), (StrategyName, f64, Vec<&FailedRow>)> = BTreeMap::new();
+    for f in failed {
+        groups
+            .entry((rank(f.strategy), ordered_key(f.c_true)))
+            .or_insert((f.strategy, f.c_true, Vec::new()))
+            .2
+            .push(f);
+    }
+    groups
+        .into_values()
+        .map(|(name, c_true, rows)| {
+            let mut by_reason: BTreeMap<String, (u64, u64)> = BTreeMap::new();
+            for f in &rows {
+                let e = by_reason
+                    .entry(failure_reason(&f.error))
+                    .or_insert((0, f.trial_id));
+                e.0 += 1;
+                e.1 = e.1.min(f.trial_id);
+            }
+            let mut reasons: Vec<FailureReason> = by_reason
+                .into_iter()
+                .map(|(reason, (trials, example_trial))| FailureReason {
+                    reason,
+                    trials,
+                    example_trial,
+                })
+                .collect();
+            reasons.sort_by(|a, b| b.trials.cmp(&a.trials).then(a.reason.cmp(&b.reason)));
+            FailureGroup {
+                name,
+                c_true,
+                trials: rows.len() as u64,
+                reasons,
+            }
+        })
+        .collect()
+}
+
+/// The content of `summary.json`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Summary {
     /// The configuration used (from `config.toml`), as JSON.
     pub config: serde_json::Value,
@@ -163,14 +285,37 @@ pub struct Summary {
     pub wall_seconds: f64,
     /// Trials in the whole plan.
     pub trials_planned: u64,
-    /// Planned trials absent from `trials.csv` (a shard, or an unfinished run).
+    /// Planned trials neither in `trials.csv` nor failed (a shard, or an unfinished run).
     pub trials_missing: u64,
+    /// Planned trials whose last attempt failed (`failed.csv`), left out of every figure.
+    pub trials_failed: u64,
+    /// The failed trials per (strategy, true c), with their reasons.
+    pub failures: Vec<FailureGroup>,
     /// One entry per (strategy, true c), strategies in config order, c ascending.
     pub strategies: Vec<StrategySummary>,
+    /// The trials are synthetic (`--dry-run`): no simulation ran.
+    pub dry_run: bool,
+    /// Settings where the configuration differs from the paper's scenario (`[scenario]`,
+    /// `[world]`, `[reward]` and the true c values); empty: the paper's scenario, and the
+    /// report sets the paper's figures beside ours.
+    pub paper_scenario_differences: Vec<String>,
+    /// Strategy settings (`[planner]`, `[filter]`) changed from the defaults.
+    pub strategy_setting_differences: Vec<String>,
+    /// Where the estimator's or the planner's model disagrees with the world (one line
+    /// each, as `mergeplan` prints them on stderr).
+    pub config_warnings: Vec<String>,
 }
 
 fn mean(xs: &[f64]) -> f64 {
     xs.iter().sum::<f64>() / xs.len() as f64
+}
+
+/// Sample standard deviation / sqrt(n); `None` below two values.
+fn standard_error(xs: &[f64], mean: f64) -> Option<f64> {
+    (xs.len() > 1).then(|| {
+        let ss: f64 = xs.iter().map(|x| (x - mean).powi(2)).sum();
+        (ss / (xs.len() - 1) as f64).sqrt() / (xs.len() as f64).sqrt()
+    })
 }
 
 /// Aggregates `records` per (strategy, true c). Records are sorted first (strategy in
@@ -211,10 +356,9 @@ fn summarise_group(g: &[&TrialRecord]) -> StrategySummary {
     let ttm: Vec<f64> = g.iter().filter_map(|r| r.time_to_merge).collect();
     let returns: Vec<f64> = g.iter().map(|r| r.discounted_return).collect();
     let mean_return = mean(&returns);
-    let return_se = (returns.len() > 1).then(|| {
-        let ss: f64 = returns.iter().map(|x| (x - mean_return).powi(2)).sum();
-        (ss / (returns.len() - 1) as f64).sqrt() / (returns.len() as f64).sqrt()
-    });
+    let return_se = standard_error(&returns, mean_return);
+    let ttm_mean = (!ttm.is_empty()).then(|| mean(&ttm));
+    let ttc_all: Vec<f64> = g.iter().map(|r| r.min_ttc_projected_all).collect();
     let c_err: Vec<f64> = g
         .iter()
         .filter_map(|r| r.final_c_estimate.map(|e| (e - r.c_true).abs()))
@@ -233,7 +377,10 @@ fn summarise_group(g: &[&TrialRecord]) -> StrategySummary {
         collisions: g.iter().filter(|r| r.collision).count() as u64,
         min_ttc: Quartiles::of(&ttc).expect("groups are never empty"),
         min_ttc_infinite: ttc.iter().filter(|x| x.is_infinite()).count() as u64,
+        min_ttc_projected_all: Quartiles::of(&ttc_all).expect("groups are never empty"),
         time_to_merge: Quartiles::of(&ttm),
+        time_to_merge_mean: ttm_mean,
+        time_to_merge_se: ttm_mean.and_then(|m| standard_error(&ttm, m)),
         merged: ttm.len() as u64,
         not_merged: n - ttm.len() as u64,
         mean_return,
@@ -245,27 +392,45 @@ fn summarise_group(g: &[&TrialRecord]) -> StrategySummary {
 }
 
 /// The summary of `records` (each trial at most once) from an experiment of `exp`, whose
-/// whole configuration is `config` (the parsed `config.toml`, as JSON). Trials outside the
-/// plan are aggregated but do not count as present.
+/// whole configuration is `config` (the parsed `config.toml`, as JSON), with the failed
+/// attempts `failed` (the lines of `failed.csv`: a trial with a record is not failed, and
+/// of a trial that failed more than once its last attempt counts). Trials outside the plan
+/// are aggregated but do not count as present. The fields that describe the configuration
+/// (`dry_run`, `paper_scenario_differences`, `strategy_setting_differences`,
+/// `config_warnings`) are left empty for the caller who knows the configuration.
 pub fn summarise(
     exp: &ExperimentConfig,
     config: serde_json::Value,
     records: &[TrialRecord],
+    failed: &[FailedRow],
     wall_seconds: f64,
 ) -> Summary {
     let plan = plan_trials(exp);
     let planned: HashSet<TrialKey> = plan.iter().map(|s| (s.strategy, s.trial_id)).collect();
-    let present = records
+    let done: HashSet<TrialKey> = records.iter().map(|r| (r.strategy, r.trial_id)).collect();
+    let present = done.iter().filter(|k| planned.contains(k)).count() as u64;
+    let mut last: BTreeMap<TrialKey, &FailedRow> = BTreeMap::new();
+    for f in failed
         .iter()
-        .filter(|r| planned.contains(&(r.strategy, r.trial_id)))
-        .count() as u64;
+        .filter(|f| planned.contains(&f.key()) && !done.contains(&f.key()))
+    {
+        let e = last.entry(f.key()).or_insert(f);
+        if f.attempt >= e.attempt {
+            *e = f;
+        }
+    }
+    let standing: Vec<FailedRow> = last.into_values().cloned().collect();
+    let trials_failed = standing.len() as u64;
     Summary {
         config,
         seed: exp.seed,
         wall_seconds,
         trials_planned: plan.len() as u64,
-        trials_missing: plan.len() as u64 - present,
+        trials_missing: plan.len() as u64 - present - trials_failed,
+        trials_failed,
+        failures: failure_groups(&standing, &exp.strategies),
         strategies: aggregate(records, &exp.strategies),
+        ..Summary::default()
     }
 }
 
@@ -331,6 +496,131 @@ fn fmt_rate(g: &StrategySummary) -> String {
     )
 }
 
+/// The margin of the verdicts on hard-brake rates, as a fraction (5 percentage points).
+pub const RATE_MARGIN: f64 = 0.05;
+/// The margin of the verdict on mean times to merge, s.
+pub const TIME_MARGIN: f64 = 0.5;
+/// The rate the claim "SIDM brakes hard in nearly every trial" reads "nearly every" as.
+pub const NEARLY_EVERY: f64 = 0.9;
+
+/// The decision rule of the verdicts, as the report states it.
+pub const DECISION_RULE: &str = "Each claim is judged on a 95 % interval and a margin \
+(5 percentage points for hard-brake rates, 0.5 s for mean times to merge): it **holds** when \
+the interval lies entirely on the claim's side, **does not hold** when it lies entirely on \
+the other side of the margin, and is **inconclusive at this n** when it straddles, i.e. when \
+more trials are needed to decide. A claim about a single rate (\"nearly every trial\", read \
+as at least 90 %) compares its interval with that level alone. Differences of rates use \
+Newcombe's hybrid score interval, single rates Wilson's, differences of means the normal interval of the difference \
+(standard errors combined).";
+
+/// The outcome of checking one claim against an interval.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// The interval lies on the claim's side.
+    Holds,
+    /// The interval lies on the other side of the margin.
+    DoesNotHold,
+    /// The interval straddles: too wide to decide at this number of trials.
+    Inconclusive,
+}
+
+impl Verdict {
+    /// A claim that a quantity is positive ("clearly more"): holds when the interval
+    /// `(lo, hi)` lies above 0, does not hold when it lies below `margin` (any excess is
+    /// smaller than the margin).
+    ///
+    /// ```
+    /// use mergeplan::summary::Verdict;
+    /// assert_eq!(Verdict::above_zero((0.2, 0.6), 0.05), Verdict::Holds);
+    /// assert_eq!(Verdict::above_zero((-0.03, 0.04), 0.05), Verdict::DoesNotHold);
+    /// assert_eq!(Verdict::above_zero((-0.03, 0.30), 0.05), Verdict::Inconclusive);
+    /// ```
+    pub fn above_zero((lo, hi): (f64, f64), margin: f64) -> Verdict {
+        if lo > 0.0 {
+            Verdict::Holds
+        } else if hi < margin {
+            Verdict::DoesNotHold
+        } else {
+            Verdict::Inconclusive
+        }
+    }
+
+    /// A claim that a quantity is at most `margin` ("as safe as", non-inferiority): holds
+    /// when the interval lies below the margin, does not hold when it lies above it.
+    ///
+    /// ```
+    /// use mergeplan::summary::Verdict;
+    /// assert_eq!(Verdict::at_most((-0.015, 0.033), 0.05), Verdict::Holds);
+    /// assert_eq!(Verdict::at_most((0.12, 0.55), 0.05), Verdict::DoesNotHold);
+    /// assert_eq!(Verdict::at_most((-0.278, 0.278), 0.05), Verdict::Inconclusive);
+    /// ```
+    pub fn at_most((lo, hi): (f64, f64), margin: f64) -> Verdict {
+        if hi <= margin {
+            Verdict::Holds
+        } else if lo > margin {
+            Verdict::DoesNotHold
+        } else {
+            Verdict::Inconclusive
+        }
+    }
+
+    /// A claim that a quantity is at least `level`: holds when the interval lies at or
+    /// above it, does not hold when it lies below.
+    pub fn at_least((lo, hi): (f64, f64), level: f64) -> Verdict {
+        if lo >= level {
+            Verdict::Holds
+        } else if hi < level {
+            Verdict::DoesNotHold
+        } else {
+            Verdict::Inconclusive
+        }
+    }
+
+    /// The report's wording.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Holds => "holds",
+            Verdict::DoesNotHold => "**does not hold**",
+            Verdict::Inconclusive => "*inconclusive at this n*",
+        }
+    }
+}
+
+/// What the report's first lines say about the trials behind it: present of planned, and
+/// why fewer (failed with reasons, missing).
+fn coverage_lines(s: &Summary) -> Vec<String> {
+    let present = s.trials_planned - s.trials_missing - s.trials_failed;
+    let mut lines = vec![format!(
+        "Seed {}, {present} of {} planned trials present.",
+        s.seed, s.trials_planned
+    )];
+    if present < s.trials_planned {
+        let mut why = Vec::new();
+        if s.trials_failed > 0 {
+            why.push(format!(
+                "{} failed (recorded in failed.csv with their reasons, listed below; \
+                 `--resume` runs them again)",
+                s.trials_failed
+            ));
+        }
+        if s.trials_missing > 0 {
+            why.push(format!(
+                "{} missing (never run: a shard, or an unfinished run)",
+                s.trials_missing
+            ));
+        }
+        lines.push(format!(
+            "**This summary is computed on {present} of {} planned trials**: {}. The figures \
+             describe the trials that ran; where failures depend on the trial's draws they \
+             are a biased sample.",
+            s.trials_planned,
+            why.join("; ")
+        ));
+    }
+    lines
+}
+
 /// The Markdown report of a summary.
 pub fn render_markdown(s: &Summary) -> String {
     let mut md = String::new();
@@ -350,54 +640,124 @@ pub fn render_markdown(s: &Summary) -> String {
             .iter()
             .find(|g| g.name == name && g.c_true == c)
     };
-    let _ = writeln!(md, "# Merge experiment: results\n");
+    let paper = s.paper_scenario_differences.is_empty();
+    if s.dry_run {
+        let _ = writeln!(
+            md,
+            "# Merge experiment: SYNTHETIC results (--dry-run: no simulation ran)\n"
+        );
+        let _ = writeln!(
+            md,
+            "**Every number below is made up** by the dry-run trial function (shaped after \
+             the paper, to test a study's layout); none of it measures a strategy.\n"
+        );
+    } else {
+        let _ = writeln!(md, "# Merge experiment: results\n");
+    }
+    for line in coverage_lines(s) {
+        let _ = writeln!(md, "{line}\n");
+    }
+    for w in &s.config_warnings {
+        let _ = writeln!(md, "**Warning**: {w}\n");
+    }
+    if paper {
+        let _ = writeln!(
+            md,
+            "Hard-brake rates in %, with Wilson 95 % intervals; the paper's figures (Table II) \
+             beside ours.\n"
+        );
+    } else {
+        let _ = writeln!(
+            md,
+            "Hard-brake rates in %, with Wilson 95 % intervals. **Not the paper's scenario**: \
+             it differs at {}; the paper's figures are left out, as they were measured on \
+             another scenario.\n",
+            s.paper_scenario_differences.join(", ")
+        );
+    }
+    if !s.strategy_setting_differences.is_empty() {
+        let _ = writeln!(
+            md,
+            "Strategy settings changed from the defaults: {}.\n",
+            s.strategy_setting_differences.join(", ")
+        );
+    }
     let _ = writeln!(
         md,
-        "Seed {}, {} of {} planned trials present{}. Hard-brake rates in %, with Wilson 95 % \
-         intervals; the paper's figures (Table II) beside ours.\n",
-        s.seed,
-        s.trials_planned - s.trials_missing,
-        s.trials_planned,
-        if s.trials_missing > 0 {
-            format!(
-                " (**{} missing**: a shard or an unfinished run)",
-                s.trials_missing
-            )
-        } else {
-            String::new()
-        }
+        "## Hard-brake rate{}\n",
+        if paper { " (the paper's Table II)" } else { "" }
     );
-    let _ = writeln!(md, "## Hard-brake rate (the paper's Table II)\n");
     let mut header = String::from("| Driving strategy |");
     let mut rule = String::from("|---|");
     for &c in &cs {
-        let _ = write!(
-            header,
-            " c_T = {} (ours) | c_T = {} (paper) |",
-            fmt_c(c),
-            fmt_c(c)
-        );
-        rule.push_str("---:|---:|");
+        if paper {
+            let _ = write!(
+                header,
+                " c_T = {} (ours) | c_T = {} (paper) |",
+                fmt_c(c),
+                fmt_c(c)
+            );
+            rule.push_str("---:|---:|");
+        } else {
+            let _ = write!(header, " c_T = {} |", fmt_c(c));
+            rule.push_str("---:|");
+        }
     }
     let _ = writeln!(md, "{header}\n{rule}");
     for &name in &order {
         let mut row = format!("| {} |", paper_label(name));
         for &c in &cs {
             let ours = find(name, c).map_or("–".to_string(), fmt_rate);
-            let paper =
-                paper_rate(name, c).map_or("not in paper".to_string(), |p| format!("{p:.1}"));
-            let _ = write!(row, " {ours} | {paper} |");
+            if paper {
+                let p =
+                    paper_rate(name, c).map_or("not in paper".to_string(), |p| format!("{p:.1}"));
+                let _ = write!(row, " {ours} | {p} |");
+            } else {
+                let _ = write!(row, " {ours} |");
+            }
         }
         let _ = writeln!(md, "{row}");
+    }
+
+    if !s.failures.is_empty() {
+        let _ = writeln!(md, "\n## Failed trials\n");
+        let _ = writeln!(
+            md,
+            "Trials whose last attempt failed, left out of every figure (numbers in the \
+             reasons replaced by N; `failed.csv` has each message):\n"
+        );
+        for f in &s.failures {
+            let reasons: Vec<String> = f
+                .reasons
+                .iter()
+                .map(|r| {
+                    format!(
+                        "{} × `{}` (e.g. trial #{})",
+                        r.trials, r.reason, r.example_trial
+                    )
+                })
+                .collect();
+            let _ = writeln!(
+                md,
+                "- {} at c_T = {}: {} failed: {}",
+                f.name,
+                fmt_c(f.c_true),
+                f.trials,
+                reasons.join("; ")
+            );
+        }
     }
 
     let _ = writeln!(md, "\n## Other metrics\n");
     let _ = writeln!(
         md,
-        "Quartiles as median [q25, q75]. Min TTC in s (∞: the cars never closed on each other); \
-         time to merge in s over trials that merged; return = discounted return, mean ± standard \
-         error; ĉ error = mean |final estimate - true c|; plan ms = median of per-trial median \
-         planning time per step, and 99th percentile of per-trial maxima.\n"
+        "Quartiles as median [q25, q75]. Min TTC in s: the minimum time-to-collision of the \
+         ego in the main lane, with the vehicle directly behind or ahead of it, from when it \
+         first shares the lane (its footprint overlaps the main lane laterally) to the end of \
+         the trial (∞: nobody closed on it there); TTC ∞ counts those trials. Time to merge in \
+         s over trials that merged; return = discounted return, mean ± standard error; ĉ \
+         error = mean |final estimate - true c|; plan ms = median of per-trial median planning \
+         time per step, and 99th percentile of per-trial maxima.\n"
     );
     let _ = writeln!(
         md,
@@ -429,29 +789,37 @@ pub fn render_markdown(s: &Summary) -> String {
         );
     }
 
-    let _ = writeln!(
-        md,
-        "\n## Where our figures differ from the paper's, and why\n"
-    );
-    for line in comparison_notes(s) {
+    let _ = writeln!(md, "\n## The paper's claims, checked\n");
+    let _ = writeln!(md, "{DECISION_RULE}\n");
+    for line in claim_notes(s) {
         let _ = writeln!(md, "- {line}");
     }
-    let _ = writeln!(
-        md,
-        "\nStructural reasons for differences in level (not in ordering): our world is a \
-         simplified simulator, not the Applied Intuition engine the paper used (driver \
-         parameters, sensor noise, actuator lag and initial conditions are our choices, see \
-         docs/model.md section 2); a hard brake here is defined by our safety layer (ego and trailing \
-         car closer than d_safety between centres, or the layer firing), which need not match \
-         the paper's detector; and the paper reports no intervals, so a paper figure outside \
-         our 95 % interval is a real difference only if their sample was like ours."
-    );
+    if paper {
+        let _ = writeln!(
+            md,
+            "\n## Where our figures differ from the paper's, and why\n"
+        );
+        for line in cell_notes(s) {
+            let _ = writeln!(md, "- {line}");
+        }
+        let _ = writeln!(
+            md,
+            "\nStructural reasons for differences in level (not in ordering): our world is a \
+             simplified simulator, not the Applied Intuition engine the paper used (driver \
+             parameters, sensor noise, actuator lag and initial conditions are our choices, see \
+             docs/model.md section 2); a hard brake here is defined by our safety layer (ego and trailing \
+             car closer than d_safety between centres, or the layer firing), which need not match \
+             the paper's detector; and the paper reports no intervals, so a paper figure outside \
+             our 95 % interval is a real difference only if their sample was like ours."
+        );
+    }
     md
 }
 
-/// Generated statements comparing the data with the paper: per cell whether the paper's rate
-/// lies inside our 95 % interval, then the paper's qualitative claims checked one by one.
-pub fn comparison_notes(s: &Summary) -> Vec<String> {
+/// Per cell of the paper's Table II: whether the paper's rate lies inside our 95 % interval
+/// ("**Differs**" lines, then one "Consistent" line). Only meaningful on the paper's
+/// scenario; [`render_markdown`] shows them only there.
+pub fn cell_notes(s: &Summary) -> Vec<String> {
     let find = |name: StrategyName, c: f64| {
         s.strategies
             .iter()
@@ -491,8 +859,19 @@ pub fn comparison_notes(s: &Summary) -> Vec<String> {
             inside.join(", ")
         ));
     }
-    // The paper's qualitative story. "Clearly more" = the 95 % interval of the difference
-    // of rates (Newcombe) lies above 0; "as safe as" = it contains 0.
+    notes
+}
+
+/// The paper's qualitative claims checked one by one on the data, each with its
+/// [`Verdict`] under [`DECISION_RULE`].
+pub fn claim_notes(s: &Summary) -> Vec<String> {
+    let find = |name: StrategyName, c: f64| {
+        s.strategies
+            .iter()
+            .find(|g| g.name == name && g.c_true == c)
+    };
+    let pct = |x: f64| format!("{:.1} %", 100.0 * x);
+    let mut notes = Vec::new();
     let diff = |a: &StrategySummary, b: &StrategySummary| {
         newcombe_difference(a.hard_brakes, a.trials, b.hard_brakes, b.trials, Z95)
     };
@@ -503,8 +882,6 @@ pub fn comparison_notes(s: &Summary) -> Vec<String> {
             100.0 * hi
         )
     };
-    let verdict = |ok: bool| if ok { "holds" } else { "**does not hold**" };
-    let use_ = StrategyName::Learned;
     if let (Some(f1), Some(f0)) = (
         find(StrategyName::Fixed1, 0.0),
         find(StrategyName::Fixed0, 0.0),
@@ -512,71 +889,117 @@ pub fn comparison_notes(s: &Summary) -> Vec<String> {
         let d = diff(f1, f0);
         notes.push(format!(
             "Claim \"assuming cooperation is unsafe against a non-cooperative driver\" (fixed1 \
-             brakes hard clearly more often than fixed0 at c_T = 0): {} ({} vs {}, {}).",
-            verdict(d.0 > 0.0),
+             brakes hard more often than fixed0 at c_T = 0): {} ({} vs {}, {}).",
+            Verdict::above_zero(d, RATE_MARGIN).as_str(),
             pct(f1.hard_brake_rate),
             pct(f0.hard_brake_rate),
             fmt_diff(d)
         ));
     }
     if let Some(sidm) = find(StrategyName::Sidm, 0.0) {
-        // The paper's SIDM brakes hard in every non-cooperative trial; "nearly every" is read
-        // as: the 95 % interval's lower end is at least 90 %.
-        let lo = sidm.hard_brake_ci95[0];
+        let ci = (sidm.hard_brake_ci95[0], sidm.hard_brake_ci95[1]);
         notes.push(format!(
             "Claim \"SIDM brakes hard in (nearly) every trial against a non-cooperative \
-             driver\" (Wilson 95 % lower bound at least 90 %): {} (SIDM {}, lower bound {}).",
-            verdict(lo >= 0.9),
+             driver\" (rate at least {}): {} (SIDM {}, Wilson 95 % interval [{}, {}]).",
+            pct(NEARLY_EVERY),
+            Verdict::at_least(ci, NEARLY_EVERY).as_str(),
             pct(sidm.hard_brake_rate),
-            pct(lo)
+            pct(ci.0),
+            pct(ci.1)
         ));
     }
-    if let (Some(l), Some(f0)) = (find(use_, 0.0), find(StrategyName::Fixed0, 0.0)) {
+    if let (Some(l), Some(f0)) = (
+        find(StrategyName::Learned, 0.0),
+        find(StrategyName::Fixed0, 0.0),
+    ) {
         let d = diff(l, f0);
         notes.push(format!(
-            "Claim \"learned is as safe as fixed0 against a non-cooperative driver\" (no \
-             significant difference in hard-brake rate): {} ({} vs {}, {}).",
-            verdict(d.0 <= 0.0 && d.1 >= 0.0),
+            "Claim \"learned is as safe as fixed0 against a non-cooperative driver\" \
+             (learned's hard-brake rate at most {:.0} points above fixed0's): {} ({} vs {}, {}).",
+            100.0 * RATE_MARGIN,
+            Verdict::at_most(d, RATE_MARGIN).as_str(),
             pct(l.hard_brake_rate),
             pct(f0.hard_brake_rate),
             fmt_diff(d)
         ));
     }
-    if let (Some(l), Some(f1)) = (find(use_, 1.0), find(StrategyName::Fixed1, 1.0))
-        && let (Some(tl), Some(tf)) = (l.time_to_merge, f1.time_to_merge)
+    if let (Some(l), Some(f1)) = (
+        find(StrategyName::Learned, 1.0),
+        find(StrategyName::Fixed1, 1.0),
+    ) && let (Some(ml), Some(mf)) = (l.time_to_merge_mean, f1.time_to_merge_mean)
     {
-        let ok = tl.median >= tf.q25 && tl.median <= tf.q75;
+        let d = ml - mf;
+        let interval = match (l.time_to_merge_se, f1.time_to_merge_se) {
+            (Some(a), Some(b)) => {
+                let half = Z95 * (a * a + b * b).sqrt();
+                (d - half, d + half)
+            }
+            // Fewer than two merged trials on a side: no interval, nothing decided.
+            _ => (f64::NEG_INFINITY, f64::INFINITY),
+        };
         notes.push(format!(
             "Claim \"learned is as efficient as fixed1 with a cooperative driver\" (learned's \
-             median time to merge inside fixed1's interquartile range): {} ({} s vs {} s [{} s, \
-             {} s]).",
-            verdict(ok),
-            fmt_s(tl.median),
-            fmt_s(tf.median),
-            fmt_s(tf.q25),
-            fmt_s(tf.q75)
+             mean time to merge at most {TIME_MARGIN} s above fixed1's): {} ({:.2} s vs {:.2} \
+             s, difference 95 % interval [{:.2}, {:.2}] s).",
+            Verdict::at_most(interval, TIME_MARGIN).as_str(),
+            ml,
+            mf,
+            interval.0,
+            interval.1
         ));
     }
     if let Some(o0) = find(StrategyName::Oracle, 0.0) {
-        let better: Vec<String> = s
+        // Oracle is the upper bound if no strategy brakes hard less often: for each other
+        // strategy, oracle's excess over it is at most the margin.
+        let others: Vec<(&StrategySummary, Verdict)> = s
             .strategies
             .iter()
-            .filter(|g| g.c_true == 0.0 && g.name != StrategyName::Oracle && diff(o0, g).0 > 0.0)
-            .map(|g| g.name.to_string())
+            .filter(|g| g.c_true == 0.0 && g.name != StrategyName::Oracle)
+            .map(|g| (g, Verdict::at_most(diff(o0, g), RATE_MARGIN)))
             .collect();
+        let fails: Vec<String> = others
+            .iter()
+            .filter(|(_, v)| *v == Verdict::DoesNotHold)
+            .map(|(g, _)| g.name.to_string())
+            .collect();
+        let open: Vec<String> = others
+            .iter()
+            .filter(|(_, v)| *v == Verdict::Inconclusive)
+            .map(|(g, _)| g.name.to_string())
+            .collect();
+        let verdict = if !fails.is_empty() {
+            Verdict::DoesNotHold
+        } else if !open.is_empty() {
+            Verdict::Inconclusive
+        } else {
+            Verdict::Holds
+        };
+        let detail = if !fails.is_empty() {
+            format!(
+                " ({} brake hard less often by more than the margin)",
+                fails.join(", ")
+            )
+        } else if !open.is_empty() {
+            format!(" (undecided against {})", open.join(", "))
+        } else {
+            String::new()
+        };
         notes.push(format!(
-            "Check \"oracle is the upper bound\" (no strategy brakes hard significantly less \
-             often than oracle at c_T = 0): {}{}.",
-            verdict(better.is_empty()),
-            if better.is_empty() {
-                String::new()
-            } else {
-                format!(" ({} do better)", better.join(", "))
-            }
+            "Check \"oracle is the upper bound\" (at c_T = 0 oracle's hard-brake rate at most \
+             {:.0} points above every other strategy's): {}{detail}.",
+            100.0 * RATE_MARGIN,
+            verdict.as_str()
         ));
     }
     if notes.is_empty() {
-        notes.push("No strategy of the paper's Table II is present in the data.".into());
+        notes.push("No strategy of the paper's claims is present in the data.".into());
     }
+    notes
+}
+
+/// [`claim_notes`] followed by [`cell_notes`].
+pub fn comparison_notes(s: &Summary) -> Vec<String> {
+    let mut notes = claim_notes(s);
+    notes.extend(cell_notes(s));
     notes
 }

@@ -134,6 +134,7 @@ pub fn run_trial(
         hard_brake_time: m.first_hard_brake_time,
         collision: m.collision.is_some(),
         min_ttc: m.min_ttc,
+        min_ttc_projected_all: m.min_ttc_projected_all,
         time_to_merge: m.time_to_merge,
         discounted_return: m.discounted_return,
         undiscounted_return: m.undiscounted_return,

@@ -305,6 +305,18 @@ impl ScenarioConfig {
         self.trailing.validate(&join(p, "trailing"))?;
         self.lead.validate(&join(p, "lead"))?;
         self.jitter.validate(&join(p, "jitter"))?;
+        // An ego jittered onto or past the merge point has no time to merge to place T by.
+        if self.ego.distance_to_merge <= self.jitter.ego_position {
+            return Err(TrafficConfigError::Inconsistent {
+                field: "scenario.ego.distance_to_merge".into(),
+                value: self.ego.distance_to_merge,
+                reason: format!(
+                    "must exceed scenario.jitter.ego_position = {} so that every trial's ego \
+                     starts before the merge point",
+                    self.jitter.ego_position
+                ),
+            });
+        }
         // A standing ego has an infinite time to merge, for which T cannot be placed on its
         // intercept course: refuse it here rather than in some trials' initial draw.
         if self.ego.speed <= self.jitter.ego_speed {
@@ -740,7 +752,110 @@ impl TrafficConfig {
                 ),
             });
         }
+        if self.infeasible_draw_fraction() >= 1.0 {
+            let t = &self.scenario.trailing;
+            let dv = &self.world.driver_variation;
+            let top = if dv.enabled {
+                t.idm.v0 * dv.scale_max
+            } else {
+                t.idm.v0
+            };
+            return Err(TrafficConfigError::Inconsistent {
+                field: "scenario.trailing.speed".into(),
+                value: t.speed,
+                reason: format!(
+                    "every trial would fail: less scenario.jitter.trailing_speed = {} it is \
+                     still at least the trailing driver's highest drawn desired speed \
+                     scenario.trailing.idm.v0 = {} x world.driver_variation.scale_max = {top} \
+                     (with the driver variation on), for which the lead car's equilibrium \
+                     gap does not exist; lower the speed, raise v0 or set scenario.lead.gap",
+                    self.scenario.jitter.trailing_speed, t.idm.v0
+                ),
+            });
+        }
         Ok(())
+    }
+
+    /// The fraction of trials whose initial draw fails because T starts at or above its
+    /// drawn desired speed, where the lead car's equilibrium gap does not exist (with
+    /// `scenario.lead.gap` absent): T's speed is `U(speed - j, speed + j)` (`j` =
+    /// `scenario.jitter.trailing_speed`), its desired speed `v0 * U(scale_min, scale_max)`
+    /// (`world.driver_variation`; `v0` itself when off), independent draws, and a draw fails
+    /// when the speed is at least the desired speed. 0 with a given lead gap.
+    ///
+    /// ```
+    /// use traffic::config::TrafficConfig;
+    /// let mut cfg = TrafficConfig::default();
+    /// assert_eq!(cfg.infeasible_draw_fraction(), 0.0); // 25 +- 1 against 30 * [0.9, 1.1]
+    /// cfg.scenario.trailing.speed = 28.0; // U(27, 29) against U(27, 33): (28 - 27) / 6
+    /// assert!((cfg.infeasible_draw_fraction() - 1.0 / 6.0).abs() < 1e-12);
+    /// ```
+    pub fn infeasible_draw_fraction(&self) -> f64 {
+        if self.scenario.lead.gap.is_some() {
+            return 0.0;
+        }
+        let t = &self.scenario.trailing;
+        let j = self.scenario.jitter.trailing_speed;
+        let dv = &self.world.driver_variation;
+        let (smin, smax) = if dv.enabled {
+            (dv.scale_min, dv.scale_max)
+        } else {
+            (1.0, 1.0)
+        };
+        let (c, d) = (t.idm.v0 * smin, t.idm.v0 * smax);
+        let (a, b) = ((t.speed - j).max(0.0), (t.speed + j).max(0.0));
+        // P(x >= y) for x ~ U(a, b), y ~ U(c, d): the mean over x of P(y <= x), which is
+        // (clamp(x, c, d) - c) / (d - c) (a step at c when c = d).
+        let cdf = |x: f64| {
+            if d > c {
+                ((x.clamp(c, d) - c) / (d - c)).clamp(0.0, 1.0)
+            } else if x >= c {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        if b <= a {
+            return cdf(a);
+        }
+        // The integral of the piecewise linear cdf over [a, b], exact by the trapezoid rule
+        // on the pieces split at c and d.
+        let mut knots = vec![a, b];
+        for k in [c, d] {
+            if k > a && k < b {
+                knots.push(k);
+            }
+        }
+        knots.sort_by(f64::total_cmp);
+        let area: f64 = knots
+            .windows(2)
+            .map(|w| 0.5 * (cdf(w[0]) + cdf(w[1])) * (w[1] - w[0]))
+            .sum();
+        (area / (b - a)).clamp(0.0, 1.0)
+    }
+
+    /// Settings that are valid but make some trials fail at run time, one line each (empty
+    /// for the defaults): a trailing speed that some drawn desired speeds of T lie below
+    /// ([`TrafficConfig::infeasible_draw_fraction`]).
+    pub fn warnings(&self) -> Vec<String> {
+        let f = self.infeasible_draw_fraction();
+        if f > 0.0 {
+            vec![format!(
+                "about {:.1} % of the trials will fail at their initial draw: \
+                 scenario.trailing.speed = {} (+- scenario.jitter.trailing_speed = {}) reaches \
+                 the trailing driver's drawn desired speed scenario.trailing.idm.v0 = {} x \
+                 world.driver_variation [{}, {}], where the lead car's equilibrium gap does \
+                 not exist; lower the speed or set scenario.lead.gap",
+                100.0 * f,
+                self.scenario.trailing.speed,
+                self.scenario.jitter.trailing_speed,
+                self.scenario.trailing.idm.v0,
+                self.world.driver_variation.scale_min,
+                self.world.driver_variation.scale_max,
+            )]
+        } else {
+            Vec::new()
+        }
     }
 
     /// Parses TOML text and validates it.

@@ -1,14 +1,27 @@
-//! Per-trial metrics: hard-brake events (when, which vehicle), collision, minimum
-//! projected TTC between ego and trailing car, time to merge, the ego's maximum |a| and
-//! |j|, and the discounted and undiscounted return under the paper's reward. Also the
-//! Wilson score interval used to report rates.
+//! Per-trial metrics: hard-brake events (when, which vehicle), collision, minimum TTC of
+//! the ego in the main lane (and the older all-trial projected E-T variant), time to merge,
+//! the ego's maximum |a| and |j|, and the discounted and undiscounted return under the
+//! paper's reward. Also the Wilson score interval used to report rates.
 //!
 //! Definitions as implemented:
 //! - *hard brake*: the E-T centre distance fell below `d_safety` at some world step
 //!   (with the safety layer on, exactly when the layer fired); `safety_events` lists each
 //!   firing of the layer with its braking vehicle, start and end time.
-//! - *projected TTC*: on the main-lane projection, `gap = |s_E - s_T| - length`; `gap / (v_behind - v_front)`
-//!   while closing, infinite otherwise, 0 when the projections overlap.
+//! - *projected TTC* of two vehicles on the main-lane projection:
+//!   `gap = |s_a - s_b| - length`; `gap / (v_behind - v_front)` while closing, infinite
+//!   otherwise, 0 when the projections overlap.
+//! - *minimum TTC* (`min_ttc`, the reported one): the minimum of [`lane_ttc`] over the
+//!   world steps from the first one at which the ego shares the main lane (its footprint
+//!   overlaps the main-lane vehicles' laterally, `|y_E| < width`, or it has passed the
+//!   merge point) to the end of the trial. `lane_ttc` is the projected TTC between the ego
+//!   and its neighbours in the lane order: the nearest main-lane vehicle (T or L) behind it
+//!   and the nearest ahead of it. Infinite when nobody closes in that window, and when the
+//!   ego never reached the main lane. Before that window the two lanes are apart and the
+//!   projected E-T TTC is set by the initial placement (the scenario puts E and T on an
+//!   intercept course), not by what the strategy did.
+//! - *minimum projected E-T TTC over the whole trial* (`min_ttc_projected_all`, the
+//!   definition `min_ttc` had before): from the initial state on, ego and T only. With a
+//!   cooperative T its minimum usually falls at t = 0, before any action.
 //! - *time to merge*: first time the ego's path coordinate reaches 0 (linear interpolation
 //!   inside the world step).
 //! - *max |a|*, *max |j|*: of the ego's actual acceleration and its finite-difference rate
@@ -52,6 +65,32 @@ pub fn projected_ttc(s_e: f64, v_e: f64, s_t: f64, v_t: f64, length: f64) -> f64
     } else {
         ttc(gap, v_e, v_t)
     }
+}
+
+/// The ego's TTC in the main lane: the smaller of the projected TTCs to its nearest
+/// main-lane neighbour behind (`s <= s_E`) and its nearest neighbour ahead (`s > s_E`) among
+/// `main` (each `(s, v)`); infinite when it has none or nobody closes. The positions are path
+/// coordinates, so before the merge point this is the TTC of the ego's projection.
+///
+/// # Example
+/// ```
+/// use traffic::metrics::lane_ttc;
+/// // Ego at 10 m (20 m/s); T behind at -20 m (25 m/s), L ahead at 60 m (25 m/s):
+/// // T closes on the ego, (30 - 4.5) / 5 = 5.1 s; the ego does not close on L.
+/// assert_eq!(lane_ttc(10.0, 20.0, &[(-20.0, 25.0), (60.0, 25.0)], 4.5), 25.5 / 5.0);
+/// ```
+pub fn lane_ttc(s_e: f64, v_e: f64, main: &[(f64, f64)], length: f64) -> f64 {
+    let behind = main
+        .iter()
+        .filter(|(s, _)| *s <= s_e)
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    let ahead = main
+        .iter()
+        .filter(|(s, _)| *s > s_e)
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let from_behind = behind.map_or(f64::INFINITY, |&(s, v)| ttc(s_e - s - length, v, v_e));
+    let to_ahead = ahead.map_or(f64::INFINITY, |&(s, v)| ttc(s - s_e - length, v_e, v));
+    from_behind.min(to_ahead)
 }
 
 /// The standard normal 97.5 % quantile, for two-sided 95 % intervals.
@@ -130,8 +169,16 @@ pub struct TrialMetrics {
     pub safety_events: Vec<HardBrakeEvent>,
     /// The first collision, if any.
     pub collision: Option<CollisionEvent>,
-    /// Minimum projected E-T TTC in s (infinite if never closing).
+    /// Minimum TTC of the ego in the main lane, s ([`lane_ttc`] from the first world step
+    /// at which the ego shares the main lane to the end; infinite if nobody closes then or
+    /// the ego never got there).
     pub min_ttc: f64,
+    /// Time the window of `min_ttc` opened (the ego first shared the main lane), s.
+    pub ttc_window_start: Option<f64>,
+    /// Minimum projected E-T TTC over the whole trial from the initial state, s (infinite if
+    /// never closing): the definition `min_ttc` had before, set by the initial placement
+    /// in most cooperative trials.
+    pub min_ttc_projected_all: f64,
     /// Minimum E-T centre distance in m.
     pub min_distance: f64,
     /// Time until the ego reached the merge point, if it did.
@@ -159,17 +206,21 @@ pub struct MetricsRecorder {
     d_safety: f64,
     discount: f64,
     length: f64,
+    width: f64,
     weight: f64,
     m: TrialMetrics,
 }
 
 impl MetricsRecorder {
-    /// A recorder for threshold `d_safety`, discount `discount` and vehicle `length`.
-    pub fn new(d_safety: f64, discount: f64, length: f64) -> Self {
+    /// A recorder for threshold `d_safety`, discount `discount` and the vehicles'
+    /// `length` and `width` (the ego shares the main lane once its lateral offset is below
+    /// the width).
+    pub fn new(d_safety: f64, discount: f64, length: f64, width: f64) -> Self {
         Self {
             d_safety,
             discount,
             length,
+            width,
             weight: 1.0,
             m: TrialMetrics {
                 hard_brake: false,
@@ -177,6 +228,8 @@ impl MetricsRecorder {
                 safety_events: Vec::new(),
                 collision: None,
                 min_ttc: f64::INFINITY,
+                ttc_window_start: None,
+                min_ttc_projected_all: f64::INFINITY,
                 min_distance: f64::INFINITY,
                 time_to_merge: None,
                 max_abs_accel: 0.0,
@@ -198,7 +251,18 @@ impl MetricsRecorder {
             m.first_hard_brake_time = Some(s.time);
         }
         let t = projected_ttc(s.ego.s, s.ego.v, s.trailing.s, s.trailing.v, self.length);
-        m.min_ttc = m.min_ttc.min(t);
+        m.min_ttc_projected_all = m.min_ttc_projected_all.min(t);
+        // The ego's path only ever approaches the main lane, so the window, once open,
+        // stays open.
+        if m.ttc_window_start.is_none() && (s.ego.s >= 0.0 || s.ego.y.abs() < self.width) {
+            m.ttc_window_start = Some(s.time);
+        }
+        if m.ttc_window_start.is_some() {
+            let main = [(s.trailing.s, s.trailing.v), (s.lead.s, s.lead.v)];
+            m.min_ttc = m
+                .min_ttc
+                .min(lane_ttc(s.ego.s, s.ego.v, &main, self.length));
+        }
         m.max_abs_accel = m.max_abs_accel.max(s.ego.a.abs());
         if let (None, Some((first, second))) = (m.collision, s.collision) {
             m.collision = Some(CollisionEvent {
@@ -299,6 +363,110 @@ mod tests {
         assert_eq!(projected_ttc(-50.0, 28.0, -40.0, 25.0, 4.5), 5.5 / 3.0);
         // Overlapping projections.
         assert_eq!(projected_ttc(-50.0, 20.0, -47.0, 25.0, 4.5), 0.0);
+    }
+
+    use crate::cidm::Decision;
+    use crate::road::Lane;
+    use crate::vehicle::VehicleState;
+
+    /// A vehicle at path coordinate `s`, lateral offset `y`, speed `v` (only the fields the
+    /// recorder reads matter).
+    fn veh(lane: Lane, s: f64, y: f64, v: f64) -> VehicleState {
+        VehicleState {
+            lane,
+            s,
+            x: s,
+            y,
+            heading: 0.0,
+            v,
+            a: 0.0,
+        }
+    }
+
+    /// A snapshot with the ego at `(s, y, v)`, T at `(s, v)` and L at `(s, v)`, far apart
+    /// (no hard brake).
+    fn snap(time: f64, ego: (f64, f64, f64), t: (f64, f64), l: (f64, f64)) -> Snapshot {
+        Snapshot {
+            time,
+            ego: veh(Lane::Merge, ego.0, ego.1, ego.2),
+            ego_accel_cmd: 0.0,
+            trailing: veh(Lane::Main, t.0, 0.0, t.1),
+            lead: veh(Lane::Main, l.0, 0.0, l.1),
+            distance_et: 100.0,
+            safety: None,
+            decision: Decision::NoYield,
+            collision: None,
+        }
+    }
+
+    #[test]
+    fn lane_ttc_takes_the_nearest_neighbour_on_each_side() {
+        // Ego at 0 (20 m/s). T at -30 (26 m/s): (30 - 4.5) / 6 = 4.25 s. L at 40 (15 m/s):
+        // the ego closes on it, (40 - 4.5) / 5 = 7.1 s. The minimum is T's.
+        let main = [(-30.0, 26.0), (40.0, 15.0)];
+        assert_eq!(lane_ttc(0.0, 20.0, &main, 4.5), 25.5 / 6.0);
+        // L slower still (10 m/s): (40 - 4.5) / 10 = 3.55 s < 4.25 s.
+        assert_eq!(
+            lane_ttc(0.0, 20.0, &[(-30.0, 26.0), (40.0, 10.0)], 4.5),
+            3.55
+        );
+        // Ego behind both: only the one directly ahead (T at 10 m, 18 m/s) counts, not L
+        // further ahead even if slower: (10 - 4.5) / 2 = 2.75 s.
+        assert_eq!(lane_ttc(0.0, 20.0, &[(10.0, 18.0), (30.0, 0.0)], 4.5), 2.75);
+        // Nobody closing, and no neighbours at all.
+        assert_eq!(
+            lane_ttc(0.0, 20.0, &[(-30.0, 20.0), (40.0, 25.0)], 4.5),
+            f64::INFINITY
+        );
+        assert_eq!(lane_ttc(0.0, 20.0, &[], 4.5), f64::INFINITY);
+        // Level with T (s equal): T is behind, the footprints overlap, TTC 0.
+        assert_eq!(lane_ttc(5.0, 20.0, &[(5.0, 25.0)], 4.5), 0.0);
+    }
+
+    #[test]
+    fn min_ttc_counts_only_from_when_the_ego_shares_the_lane() {
+        // Width 1.8 m: the window opens at the first snapshot with |y_E| < 1.8 or s_E >= 0.
+        let mut rec = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8);
+        // t = 0: ego's projection 36.5 m ahead of a T 5 m/s faster, lanes apart (y = -10):
+        // projected TTC (41 - 4.5) / 5 = 7.3 s, outside the window.
+        let s0 = snap(0.0, (-140.0, -10.0, 20.0), (-181.0, 25.0), (-100.0, 25.0));
+        rec.record_initial(&s0);
+        assert_eq!(rec.metrics().min_ttc, f64::INFINITY);
+        assert_eq!(rec.metrics().ttc_window_start, None);
+        assert_eq!(rec.metrics().min_ttc_projected_all, 36.5 / 5.0);
+        // t = 1: still apart (y = -1.8 is not below the width); T has slowed to 21 m/s:
+        // projected (21 - 4.5) / 1 = 16.5 s.
+        let s1 = snap(1.0, (-50.0, -1.8, 20.0), (-71.0, 21.0), (-20.0, 25.0));
+        rec.record_step(&s0, &s1);
+        assert_eq!(rec.metrics().min_ttc, f64::INFINITY);
+        // t = 2: in the lane (y = -1.7): T at -40 (22 m/s) behind the ego at -20 (20 m/s):
+        // (20 - 4.5) / 2 = 7.75 s; L at 10 (25 m/s) opens.
+        let s2 = snap(2.0, (-20.0, -1.7, 20.0), (-40.0, 22.0), (10.0, 25.0));
+        rec.record_step(&s1, &s2);
+        assert_eq!(rec.metrics().ttc_window_start, Some(2.0));
+        assert_eq!(rec.metrics().min_ttc, 7.75);
+        // t = 3: past the merge point, T slower (19 m/s): opening; the minimum stays.
+        let s3 = snap(3.0, (1.0, 0.0, 20.0), (-18.0, 19.0), (35.0, 25.0));
+        rec.record_step(&s2, &s3);
+        assert_eq!(rec.metrics().min_ttc, 7.75);
+        // The projected E-T minimum over the whole trial is still the initial 7.3 s.
+        assert_eq!(rec.metrics().min_ttc_projected_all, 7.3);
+    }
+
+    #[test]
+    fn min_ttc_window_opens_at_the_merge_point_without_lateral_overlap() {
+        // A road whose lane never comes within the width laterally (y = -5 throughout, a
+        // constructed case): the window opens when the ego passes s = 0.
+        let mut rec = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8);
+        let s0 = snap(0.0, (-10.0, -5.0, 20.0), (-40.0, 30.0), (200.0, 30.0));
+        rec.record_initial(&s0);
+        assert_eq!(rec.metrics().min_ttc, f64::INFINITY);
+        let s1 = snap(0.5, (0.0, -5.0, 20.0), (-25.0, 30.0), (215.0, 30.0));
+        rec.record_step(&s0, &s1);
+        // (25 - 4.5) / 10 = 2.05 s; at t = 0, outside the window, it was (30 - 4.5) / 10.
+        assert_eq!(rec.metrics().ttc_window_start, Some(0.5));
+        assert_eq!(rec.metrics().min_ttc, 2.05);
+        assert_eq!(rec.metrics().min_ttc_projected_all, 2.05);
     }
 
     #[test]

@@ -275,6 +275,7 @@ impl World {
                 cfg.world.safety.d_safety,
                 cfg.reward.discount,
                 cfg.scenario.vehicle.length,
+                cfg.scenario.vehicle.width,
             ),
             done: None,
             pending: false,

@@ -4,10 +4,10 @@
 
 use super::ExperimentError;
 use crate::plan::{Shard, check_threads};
-use crate::record::{StrategyName, TrialOutput, TrialSpec};
+use crate::record::{FailedRow, StrategyName, TrialKey, TrialOutput, TrialSpec};
 use crate::store::{DirLock, StaleLock, TrialAppender, io_err, prepare_run_dir};
 use rayon::iter::{ParallelBridge, ParallelIterator};
-use std::collections::{BTreeMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fmt;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -48,14 +48,26 @@ impl RunOptions {
     }
 }
 
-/// A trial that returned an error or panicked; the other trials are unaffected and it is
-/// run again by `--resume`.
+/// A trial that returned an error or panicked; the other trials are unaffected, the
+/// failure is recorded in `failed.csv` with its reason, and `--resume` runs it again.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FailedTrial {
     /// The trial.
     pub spec: TrialSpec,
     /// Its error message.
     pub error: String,
+    /// Which attempt this was (1 = the first run; more after `--resume`).
+    pub attempt: u32,
+    /// The error of the previous attempt, if there was one.
+    pub previous_error: Option<String>,
+}
+
+impl FailedTrial {
+    /// The previous attempt failed in exactly the same way: with the same seed the trial is
+    /// deterministic, so running it again will not help.
+    pub fn is_deterministic(&self) -> bool {
+        self.previous_error.as_deref() == Some(self.error.as_str())
+    }
 }
 
 /// What one invocation of [`run_experiment`] did.
@@ -183,6 +195,14 @@ where
         .filter(|s| !done.contains(&(s.strategy, s.trial_id)))
         .collect();
     let already_done = planned - pending.len();
+    // The last recorded attempt at each trial that failed before (resume).
+    let mut previous: HashMap<TrialKey, (u32, String)> = HashMap::new();
+    for f in &prepared.failed {
+        let e = previous.entry(f.key()).or_insert((0, String::new()));
+        if f.attempt >= e.0 {
+            *e = (f.attempt, f.error.clone());
+        }
+    }
     // Trial-major order: a partial run covers all strategies evenly.
     pending.sort_by_key(|s| (s.trial_id, order[&s.strategy]));
 
@@ -236,14 +256,38 @@ where
                 Err(p) => Some(format!("panicked: {}", panic_message(p.as_ref()))),
             };
             if let Some(error) = failure {
+                let prev = previous.get(&(spec.strategy, spec.trial_id));
+                let trial = FailedTrial {
+                    spec: *spec,
+                    attempt: prev.map_or(1, |p| p.0 + 1),
+                    previous_error: prev.map(|p| p.1.clone()),
+                    error,
+                };
+                let row = FailedRow::new(spec, trial.attempt, trial.error.clone());
+                let res = sink
+                    .lock()
+                    .expect("sink lock poisoned")
+                    .append_failure(&row);
+                if let Err(e) = res {
+                    *fatal.lock().expect("lock poisoned") = Some(e.into());
+                }
                 bar.suspend(|| {
                     eprintln!(
-                        "trial {} #{} (c {}, seed {}) failed: {error}",
-                        spec.strategy, spec.trial_id, spec.c_true, spec.seed
+                        "trial {} #{} (c {}, seed {}) failed: {}{}",
+                        spec.strategy,
+                        spec.trial_id,
+                        spec.c_true,
+                        spec.seed,
+                        trial.error,
+                        if trial.is_deterministic() {
+                            " (deterministic: the previous attempt failed the same way)"
+                        } else {
+                            ""
+                        }
                     )
                 });
                 let mut f = failed.lock().expect("lock poisoned");
-                f.push(FailedTrial { spec: *spec, error });
+                f.push(trial);
                 bar.set_message(format!("{} failed", f.len()));
             }
             bar.inc(1);

@@ -7,9 +7,7 @@ use rand::RngExt;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-/// Top-level key added to `config.toml` by a dry run, so that a dry run and a real run never
-/// resume or combine into each other (their configurations differ at this key).
-pub const DRY_RUN_KEY: &str = "dry_run";
+pub use crate::store::DRY_RUN_KEY;
 
 /// A stand-in trial function for testing the harness and dry-running a study layout: it
 /// runs no simulation, but returns values of the right kind and rough size, deterministic in
@@ -78,6 +76,7 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
         hard_brake_time,
         collision: hard_brake && rng.random_bool(0.01),
         min_ttc,
+        min_ttc_projected_all: min_ttc.min(7.3),
         time_to_merge,
         discounted_return: -rng.random_range(20.0..60.0) - if hard_brake { 100.0 } else { 0.0 },
         undiscounted_return: -rng.random_range(60.0..120.0),

@@ -242,9 +242,94 @@ fn failing_and_panicking_trials_are_reported_without_losing_others() {
     assert!(r.failed.iter().any(|f| f.error.contains("panicked: boom")));
     assert!(r.failed.iter().any(|f| f.error.contains("diverged")));
     assert_eq!(sorted_trials(&dir).len(), specs.len() - 6);
-    // The summary of the incomplete run counts the missing trials.
+    // The summary counts them as failed, with their reasons, not as missing.
+    let (s, _) = write_report(&dir, r.wall_seconds, true).unwrap();
+    assert_eq!((s.trials_failed, s.trials_missing), (6, 0));
+    let md = fs::read_to_string(dir.join(SUMMARY_MD)).unwrap();
+    assert!(
+        md.contains("**This summary is computed on 114 of 120 planned trials**: 6 failed"),
+        "{md}"
+    );
+    assert!(!md.contains("missing"), "{md}");
+    assert!(md.contains("`diverged at seed N` (e.g. trial #5)"), "{md}");
+    // Trial 5 has c = 1 (every strategy failed), sidm's trial 6 has c = 0.
+    assert!(md.contains("- sidm at c_T = 0.0: 1 failed: "), "{md}");
+    assert!(md.contains("- fixed0 at c_T = 1.0: 1 failed: "), "{md}");
+    // The plots count them per panel and box.
+    let svg = fs::read_to_string(dir.join("plots").join("min_ttc.svg")).unwrap();
+    assert!(svg.contains("5 failed trials left out"), "no panel note");
+    assert!(svg.contains("1 failed trial left out"), "no panel note");
+    assert!(svg.contains(", 1 failed"), "no box note");
+    fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn failed_trials_are_recorded_and_resume_says_when_a_failure_repeats() {
+    use mergeplan::record::StrategyName;
+    use mergeplan::store::{FAILED_CSV, read_failed};
+    let dir = tmp("fail-resume");
+    let specs = plan_trials(&cfg());
+    // Trial 3 always fails the same way (as a trial whose draw is infeasible does);
+    // trial 4's learned fails only on its first attempt.
+    let first = |s: &TrialSpec| -> Result<TrialOutput, String> {
+        match (s.trial_id, s.strategy) {
+            (3, _) => Err(format!(
+                "trial {}: drawn speed 28.{} too high",
+                s.trial_id,
+                s.seed % 10
+            )),
+            (4, StrategyName::Learned) => Err("flaky".into()),
+            _ => Ok(synthetic_trial(s).unwrap()),
+        }
+    };
+    let r = run_experiment(&specs, first, &opts(&dir, 2)).unwrap();
+    assert_eq!(r.failed.len(), 6);
+    assert!(
+        r.failed
+            .iter()
+            .all(|f| f.attempt == 1 && !f.is_deterministic())
+    );
+    let (rows, torn) = read_failed(&dir.join(FAILED_CSV)).unwrap();
+    assert!(!torn);
+    assert_eq!(rows.len(), 6);
+    assert!(rows.iter().all(|f| f.attempt == 1));
+    // Resume runs exactly the failed trials again.
+    let second = |s: &TrialSpec| -> Result<TrialOutput, String> {
+        match s.trial_id {
+            3 => first(s),
+            _ => Ok(synthetic_trial(s).unwrap()),
+        }
+    };
+    let resumed = RunOptions {
+        resume: true,
+        ..opts(&dir, 2)
+    };
+    let r = run_experiment(&specs, second, &resumed).unwrap();
+    assert_eq!((r.already_done, r.completed), (specs.len() - 6, 1));
+    assert_eq!(r.failed.len(), 5);
+    for f in &r.failed {
+        assert_eq!(f.spec.trial_id, 3);
+        assert_eq!(f.attempt, 2);
+        assert!(f.is_deterministic(), "{f:?}");
+    }
+    let (rows, _) = read_failed(&dir.join(FAILED_CSV)).unwrap();
+    assert_eq!(rows.len(), 11);
+    // The summary counts the 5 that still fail; learned #4 succeeded and counts as present.
     let (s, _) = write_report(&dir, r.wall_seconds, false).unwrap();
-    assert_eq!(s.trials_missing, 6);
+    assert_eq!((s.trials_failed, s.trials_missing), (5, 0));
+    let present: u64 = s.strategies.iter().map(|g| g.trials).sum();
+    assert_eq!(present, specs.len() as u64 - 5);
+    let reasons: Vec<&str> = s
+        .failures
+        .iter()
+        .flat_map(|f| f.reasons.iter().map(|r| r.reason.as_str()))
+        .collect();
+    assert!(
+        reasons
+            .iter()
+            .all(|r| *r == "trial N: drawn speed N too high"),
+        "{reasons:?}"
+    );
     fs::remove_dir_all(dir).unwrap();
 }
 

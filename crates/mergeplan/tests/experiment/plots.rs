@@ -61,7 +61,7 @@ fn single_estimation_plot_writes_png_and_svg() {
         Err(PlotError::NoData(_))
     ));
     assert!(matches!(
-        distributions(&dir.join("d"), Metric::MinTtc, &[], &[]),
+        distributions(&dir.join("d"), Metric::MinTtc, &[], &[], &[]),
         Err(PlotError::NoData(_))
     ));
     fs::remove_dir_all(dir).unwrap();

@@ -287,6 +287,7 @@ fn record(
         hard_brake_time: hb.then_some(5.0),
         collision: false,
         min_ttc: ttc,
+        min_ttc_projected_all: ttc,
         time_to_merge: ttm,
         discounted_return: ret,
         undiscounted_return: ret,
@@ -378,6 +379,7 @@ fn markdown_report_sets_our_rates_beside_the_papers_and_flags_differences() {
         trials_planned: 1500,
         trials_missing: 0,
         strategies: aggregate(&recs, &order),
+        ..Summary::default()
     };
     let md = render_markdown(&s);
     // 50/250 = 20.0 %, Wilson [15.5, 25.4] (from the closed form, checked above).
@@ -437,5 +439,107 @@ fn markdown_report_sets_our_rates_beside_the_papers_and_flags_differences() {
             .find(|n| n.contains("as safe as fixed0"))
             .unwrap()
             .contains("does not hold")
+    );
+}
+
+/// The verdicts at small n: an interval too wide to decide is "inconclusive at this n" in
+/// both directions (issue: 20/20 for SIDM is not "does not hold", 0/20 vs 0/20 is not
+/// "holds"), the decision rule is in the report, the paper's columns appear only on the
+/// paper's scenario, and a dry run says in its title that it is synthetic.
+#[test]
+fn small_samples_are_inconclusive_and_the_paper_is_shown_only_on_its_scenario() {
+    use StrategyName::*;
+    use mergeplan::summary::{Summary, Verdict, claim_notes, render_markdown};
+    let order = [Learned, Fixed0, Fixed1, Sidm];
+    let mut recs = Vec::new();
+    recs.extend(group(Learned, 0.0, 20, 0, 6.4));
+    recs.extend(group(Fixed0, 0.0, 20, 0, 6.4));
+    recs.extend(group(Fixed1, 0.0, 20, 2, 7.2));
+    recs.extend(group(Sidm, 0.0, 20, 20, 8.5));
+    let s = Summary {
+        seed: 1,
+        trials_planned: 80,
+        strategies: aggregate(&recs, &order),
+        ..Summary::default()
+    };
+    let notes = claim_notes(&s);
+    let claim = |needle: &str| notes.iter().find(|n| n.contains(needle)).unwrap().clone();
+    // 20/20: Wilson [83.9, 100] straddles 90 %.
+    let (lo, hi) = wilson_interval(20, 20, Z95);
+    assert!(lo < 0.9 && hi == 1.0);
+    let sidm = claim("SIDM brakes hard");
+    assert!(sidm.contains("*inconclusive at this n*"), "{sidm}");
+    assert!(
+        sidm.contains(&format!("[{:.1} %, 100.0 %]", 100.0 * lo)),
+        "{sidm}"
+    );
+    // 0/20 vs 0/20: Newcombe [-16.1, 16.1] points, beyond the 5-point margin.
+    let d = newcombe_difference(0, 20, 0, 20, Z95);
+    assert!(d.1 > 0.05 && d.0 < -0.05);
+    assert_eq!(Verdict::at_most(d, 0.05), Verdict::Inconclusive);
+    let safe = claim("as safe as fixed0");
+    assert!(safe.contains("*inconclusive at this n*"), "{safe}");
+    // 2/20 vs 0/20: neither clearly more nor ruled out.
+    assert!(claim("assuming cooperation is unsafe").contains("*inconclusive at this n*"));
+    // At n = 250 the same rates decide: 250/250 holds, 0/250 vs 0/250 holds.
+    let mut big = Vec::new();
+    big.extend(group(Learned, 0.0, 250, 0, 6.4));
+    big.extend(group(Fixed0, 0.0, 250, 0, 6.4));
+    big.extend(group(Sidm, 0.0, 250, 250, 8.5));
+    let s_big = Summary {
+        strategies: aggregate(&big, &order),
+        ..s.clone()
+    };
+    let notes = claim_notes(&s_big);
+    let claim = |needle: &str| notes.iter().find(|n| n.contains(needle)).unwrap().clone();
+    assert!(claim("SIDM brakes hard").contains(": holds ("));
+    assert!(claim("as safe as fixed0").contains(": holds ("));
+    // A rate clearly below 90 % does not hold: 150/250 = 60 %, Wilson [53.8, 65.9].
+    let mut low = big.clone();
+    for r in low.iter_mut().filter(|r| r.strategy == Sidm) {
+        r.hard_brake = r.trial_id % 5 < 3;
+    }
+    let s_low = Summary {
+        strategies: aggregate(&low, &order),
+        ..s.clone()
+    };
+    assert!(
+        claim_notes(&s_low)
+            .iter()
+            .any(|n| n.contains("SIDM brakes hard") && n.contains("**does not hold**"))
+    );
+
+    // The paper's scenario: its columns and cell notes; another: neither, and why.
+    let md = render_markdown(&s);
+    assert!(md.contains("c_T = 0.0 (paper)"), "{md}");
+    assert!(
+        md.contains("## Where our figures differ from the paper's"),
+        "{md}"
+    );
+    assert!(md.contains("holds** when the interval lies entirely on the claim's side"));
+    assert!(md.starts_with("# Merge experiment: results\n"));
+    let other = Summary {
+        paper_scenario_differences: vec!["world.sensor.position_std".into()],
+        ..s.clone()
+    };
+    let md = render_markdown(&other);
+    assert!(!md.contains("(paper)"), "{md}");
+    assert!(
+        !md.contains("Differs") && !md.contains("Consistent with the paper"),
+        "{md}"
+    );
+    assert!(
+        md.contains("**Not the paper's scenario**: it differs at world.sensor.position_std"),
+        "{md}"
+    );
+    assert!(md.contains("| Driving strategy | c_T = 0.0 |"), "{md}");
+    // The claims are still checked, by the same rule.
+    assert!(md.contains("## The paper's claims, checked"), "{md}");
+    // A dry run says so in its title.
+    let dry = Summary { dry_run: true, ..s };
+    let md = render_markdown(&dry);
+    assert!(
+        md.starts_with("# Merge experiment: SYNTHETIC results (--dry-run: no simulation ran)"),
+        "{md}"
     );
 }

@@ -113,7 +113,7 @@ fn reward_matches_hand_calculation() {
 #[test]
 fn likelihood_is_the_gaussian_density() {
     let mut cfg = Config::default();
-    cfg.planner.likelihood_position_std = 0.7;
+    cfg.planner.likelihood_position_std = mergeplan::config::Derivable::Value(0.7);
     cfg.planner.likelihood_speed_std = 0.0;
     let m = MergePomdp::for_planner(&cfg).unwrap();
     let sp = state(1.0);

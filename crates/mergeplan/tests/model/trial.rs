@@ -67,6 +67,58 @@ fn same_seed_same_trial_bit_for_bit() {
     }
 }
 
+/// `planner.obs_position_std`, `obs_speed_std`, `likelihood_position_std` and
+/// `likelihood_speed_std` do nothing for fixed0, fixed1 and oracle (as `mergeplan config`
+/// says): their root samples are identical and the model is deterministic, so every state in
+/// a tree node is the same and the weights only choose among copies of it. The same trial
+/// with all four changed must repeat bit for bit; for learned (whose root samples differ in
+/// c) the likelihood matters, which shows the test can fail.
+#[test]
+fn observation_settings_change_nothing_for_the_fixed_and_oracle_planners() {
+    use mergeplan::config::Derivable;
+    let base = fast();
+    let mut changed = base.clone();
+    changed.planner.obs_position_std = Derivable::Value(0.9);
+    changed.planner.obs_speed_std = Derivable::Value(0.7);
+    changed.planner.likelihood_position_std = Derivable::Value(2.0);
+    changed.planner.likelihood_speed_std = 0.5;
+    let trace_bits = |o: &TrialOutcome| -> Vec<u64> {
+        o.trace
+            .as_ref()
+            .unwrap()
+            .iter()
+            .flat_map(|r| [r.ego_s, r.ego_v, r.jerk, r.accel_cmd, r.trailing_s])
+            .map(f64::to_bits)
+            .collect()
+    };
+    let mut learned_differs = false;
+    for seed in [3, 11] {
+        for c in [0.0, 1.0] {
+            for strategy in StrategyName::ALL {
+                let spec = TrialSpec {
+                    strategy,
+                    c_true: c,
+                    trial_id: 0,
+                    seed,
+                };
+                let a = without_times(run_trial(&base, &spec, true).unwrap());
+                let b = without_times(run_trial(&changed, &spec, true).unwrap());
+                if strategy == StrategyName::Learned {
+                    learned_differs |= trace_bits(&a) != trace_bits(&b);
+                } else {
+                    assert_eq!(
+                        trace_bits(&a),
+                        trace_bits(&b),
+                        "{strategy} c {c} seed {seed}"
+                    );
+                    assert_eq!(a.record, b.record, "{strategy} c {c} seed {seed}");
+                }
+            }
+        }
+    }
+    assert!(learned_differs, "the settings do reach learned's planner");
+}
+
 #[test]
 fn record_is_consistent_with_trace() {
     let cfg = fast();

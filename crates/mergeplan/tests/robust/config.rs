@@ -39,12 +39,23 @@ fn set(t: &mut toml::Table, path: &str, v: toml::Value) {
     table_at(t, dirs).insert(last.to_string(), v);
 }
 
-/// The default configuration with the keys that default to absent written out.
+/// The default configuration with the keys that default to absent or derived written out.
 fn full_default() -> toml::Table {
     let mut t: toml::Table = toml::from_str(&Config::default().to_toml_string()).unwrap();
     set(&mut t, "scenario.lead.speed", toml::Value::Float(25.0));
     set(&mut t, "scenario.lead.gap", toml::Value::Float(40.0));
     set(&mut t, "experiment.threads", toml::Value::Integer(2));
+    // The settings derived from the world ("auto") written as numbers, so that their range
+    // checks are covered too.
+    for (key, v) in [
+        ("filter.position_std", 0.45),
+        ("filter.speed_std", 0.35),
+        ("planner.obs_position_std", 0.3),
+        ("planner.obs_speed_std", 0.2),
+        ("planner.likelihood_position_std", 0.45),
+    ] {
+        set(&mut t, key, toml::Value::Float(v));
+    }
     Config::from_toml_str(&t.to_string()).expect("the full default validates");
     t
 }

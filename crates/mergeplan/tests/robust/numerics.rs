@@ -164,7 +164,10 @@ fn observation_far_from_every_grid_point_is_weighed_exactly_in_log_space() {
     // Reference: log prior + Gaussian log-likelihood of T's position and speed predicted
     // from the last observed scene, normalised by log-sum-exp, then the dithering kernel.
     let n = prior.len();
-    let (sp, sv) = (cfg.filter.position_std, cfg.filter.speed_std);
+    let (sp, sv) = (
+        cfg.derived().filter_position_std,
+        cfg.derived().filter_speed_std,
+    );
     let ll: Vec<f64> = (0..n)
         .map(|i| {
             let c = i as f64 / (n - 1) as f64;

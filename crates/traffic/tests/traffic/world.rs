@@ -364,15 +364,64 @@ fn termination_and_metrics_for_a_constant_speed_ego() {
 }
 
 #[test]
-fn min_ttc_matches_initial_closing() {
+fn min_ttc_projected_all_matches_initial_closing() {
     let cfg = ideal();
     // Ego ahead at -100 (20 m/s), T at -140 (25 m/s), c = 0: closing, TTC at start
     // (40 - 4.5) / 5 = 7.1 s; it only shrinks while T closes in.
     let sc = scene((-100.0, 20.0), (-140.0, 25.0), (300.0, 25.0));
     let mut w = world_from(&cfg, 0.0, sc);
-    assert!((w.metrics().min_ttc - 7.1).abs() < 1e-12);
+    assert!((w.metrics().min_ttc_projected_all - 7.1).abs() < 1e-12);
+    // The ego is far from the main lane: the lane TTC has no window yet.
+    assert_eq!(w.metrics().min_ttc, f64::INFINITY);
     w.step_planner(EgoCommand::Accel(0.0));
-    assert!(w.metrics().min_ttc < 7.1);
+    assert!(w.metrics().min_ttc_projected_all < 7.1);
+}
+
+#[test]
+fn min_ttc_window_opens_where_the_footprints_overlap_laterally() {
+    let cfg = ideal();
+    // A constant-speed ego (20 m/s) from -140 m, T behind its projection, L ahead; the
+    // ideal world steps at the planner's dt, so every planner step is one recorded state.
+    let sc = scene((-140.0, 20.0), (-200.0, 20.0), (300.0, 20.0));
+    let mut w = world_from(&cfg, 0.0, sc);
+    let (len, width) = (cfg.scenario.vehicle.length, cfg.scenario.vehicle.width);
+    let mut states = vec![*w.snapshot()];
+    while !w.is_done() {
+        w.step_planner(EgoCommand::Accel(0.0));
+        states.push(*w.snapshot());
+    }
+    // The arc's lateral offset is -2 R sin^2(theta / 2), theta = -s / R: below the width
+    // once -s < d = 2 R asin(sqrt(width / (2 R))); at 20 m/s from -140 m that is after
+    // (140 - d) / 20 s, so at the next planner step.
+    let r = cfg.scenario.road.merge_length / cfg.scenario.road.start_heading_deg.to_radians();
+    let d = 2.0 * r * (0.5 * width / r).sqrt().asin();
+    let dt = cfg.world.planner_dt;
+    let opens = ((140.0 - d) / 20.0 / dt).ceil() * dt;
+    let m = w.metrics();
+    let start = m.ttc_window_start.unwrap();
+    assert!((start - opens).abs() < 1e-9, "{start} vs {opens} (d = {d})");
+    // The minimum over the window, by hand: T is behind the ego throughout and L ahead.
+    let hand = |a_s: f64, a_v: f64, b_s: f64, b_v: f64| {
+        let gap = b_s - a_s - len;
+        if gap <= 0.0 {
+            0.0
+        } else if a_v > b_v {
+            gap / (a_v - b_v)
+        } else {
+            f64::INFINITY
+        }
+    };
+    let expected = states
+        .iter()
+        .filter(|s| s.time >= start - 1e-9)
+        .map(|s| {
+            assert!(s.trailing.s <= s.ego.s && s.lead.s > s.ego.s);
+            hand(s.trailing.s, s.trailing.v, s.ego.s, s.ego.v)
+                .min(hand(s.ego.s, s.ego.v, s.lead.s, s.lead.v))
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(m.min_ttc, expected);
+    assert!(expected.is_finite(), "T (v0 = 30) closes in on the ego");
 }
 
 #[test]
@@ -481,6 +530,46 @@ fn driver_parameter_draws_are_uniform_on_the_scale_range() {
         assert_eq!(
             World::new(&cfg, 0.0, seed).unwrap().scene(),
             World::new(&cfg, 1.0, seed).unwrap().scene()
+        );
+    }
+}
+
+/// `TrafficConfig::infeasible_draw_fraction` is the closed form of how many initial draws
+/// fail; here the world's own draws are counted (`World::new` over many seeds, which fails
+/// exactly at such a draw) and must agree within a binomial band of 4.5 standard errors.
+#[test]
+fn infeasible_draw_fraction_matches_the_worlds_failing_draws() {
+    let n = 20_000u64;
+    for (speed, jitter, expected) in [
+        // U(27, 29) against U(27, 33): (28 - 27) / 6.
+        (28.0, 1.0, 1.0 / 6.0),
+        // U(29, 31) against U(27, 33): half of the draws.
+        (30.0, 1.0, 0.5),
+        // U(31.5, 33.5) against U(27, 33): 1 - E[(33 - x)+ ] / 6 = 1 - 1.5^2 / 2 / 2 / 6.
+        (32.5, 1.0, 1.0 - 1.125 / 2.0 / 6.0),
+    ] {
+        let mut cfg = TrafficConfig::default();
+        cfg.scenario.trailing.speed = speed;
+        cfg.scenario.jitter.trailing_speed = jitter;
+        let f = cfg.infeasible_draw_fraction();
+        assert!(
+            (f - expected).abs() < 1e-12,
+            "speed {speed}: {f} vs {expected}"
+        );
+        let failed = (0..n)
+            .filter(|&seed| match World::new(&cfg, 0.0, seed) {
+                Ok(_) => false,
+                Err(e) => {
+                    assert!(e.to_string().contains("scenario.trailing.speed"), "{e}");
+                    true
+                }
+            })
+            .count() as f64;
+        let se = (expected * (1.0 - expected) / n as f64).sqrt();
+        let seen = failed / n as f64;
+        assert!(
+            (seen - expected).abs() < 4.5 * se,
+            "speed {speed}: {seen} of the draws failed, expected {expected} +- {se}"
         );
     }
 }

@@ -24,6 +24,13 @@ fn load_config(path: Option<&Path>) -> Result<Config, CliError> {
         .map_err(CliError::usage)
 }
 
+/// One line on stderr per place where the estimators' models disagree with the world.
+fn warn_about(cfg: &Config) {
+    for w in cfg.warnings() {
+        eprintln!("warning: {w}");
+    }
+}
+
 fn fmt_opt(x: Option<f64>, unit: &str) -> String {
     x.map_or_else(|| "-".to_string(), |v| format!("{v:.2} {unit}"))
 }
@@ -37,6 +44,7 @@ pub fn config() -> Result<(), CliError> {
 /// `mergeplan run`: one trial, its summary on screen, its trace and plot in `--out`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
     let cfg = load_config(args.config.as_deref())?;
+    warn_about(&cfg);
     let c = args.c;
     if !(0.0..=1.0).contains(&c) {
         return Err(CliError::usage(anyhow::anyhow!(
@@ -72,7 +80,10 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         "collision:       {}",
         if r.collision { "yes" } else { "no" }
     );
-    println!("minimum TTC:     {:.2} s", r.min_ttc);
+    println!(
+        "minimum TTC:     {:.2} s in the main lane ({:.2} s projected E-T over the whole trial)",
+        r.min_ttc, r.min_ttc_projected_all
+    );
     println!(
         "return:          {:.2} discounted, {:.2} undiscounted",
         r.discounted_return, r.undiscounted_return
@@ -116,6 +127,7 @@ pub fn experiment(config: Option<&Path>, args: &ExperimentArgs) -> Result<(), Cl
     let mut cfg = load_config(config)?;
     args.apply_overrides(&mut cfg.experiment);
     cfg.validate()?;
+    warn_about(&cfg);
     let trial_fn = |spec: &TrialSpec| experiment_trial(&cfg, spec);
     let outcome = run_study(
         &args.study_options(),
@@ -145,12 +157,37 @@ fn print_study(o: &StudyOutcome) {
     }
     for t in &r.failed {
         println!(
-            "FAILED {} #{} (c {}, seed {}): {}",
-            t.spec.strategy, t.spec.trial_id, t.spec.c_true, t.spec.seed, t.error
+            "FAILED {} #{} (c {}, seed {}, attempt {}): {}{}",
+            t.spec.strategy,
+            t.spec.trial_id,
+            t.spec.c_true,
+            t.spec.seed,
+            t.attempt,
+            t.error,
+            if t.is_deterministic() {
+                " [deterministic: the previous attempt failed the same way]"
+            } else {
+                ""
+            }
         );
     }
-    if !r.failed.is_empty() {
-        println!("rerun with --resume to retry the failed trials");
+    let deterministic = r.failed.iter().filter(|t| t.is_deterministic()).count();
+    if deterministic > 0 {
+        println!(
+            "{deterministic} of the failures repeat their previous attempt exactly: with the \
+             same seed the trial fails the same way, so --resume will not help; change the \
+             configuration"
+        );
+    }
+    if r.failed.len() > deterministic {
+        println!("rerun with --resume to retry the failed trials (recorded in failed.csv)");
+    }
+    let s = &o.summary;
+    if s.trials_failed > 0 {
+        println!(
+            "the summary counts {} failed trials apart and is computed on the others",
+            s.trials_failed
+        );
     }
     println!("wrote {}", o.out_dir.join(SUMMARY_MD).display());
     for p in &o.plots {
@@ -184,6 +221,18 @@ fn print_shards(r: &ShardsReport) {
     }
     if r.missing.len() > 20 {
         println!("  ... and {} more", r.missing.len() - 20);
+    }
+    if !r.failed.is_empty() {
+        println!("{} of the plan failed (in failed.csv):", r.failed.len());
+    }
+    for f in r.failed.iter().take(20) {
+        println!(
+            "  failed: {} #{} (c {}, seed {}, attempt {}): {}",
+            f.strategy, f.trial_id, f.c_true, f.seed, f.attempt, f.error
+        );
+    }
+    if r.failed.len() > 20 {
+        println!("  ... and {} more", r.failed.len() - 20);
     }
 }
 
