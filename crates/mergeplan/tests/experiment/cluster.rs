@@ -162,6 +162,9 @@ fn require_complete_names_the_shards_that_lack_trials_and_writes_nothing() {
     };
     let r = run_experiment(&specs, cancelled, &opts(&dirs[1], shard(2, 3), false)).unwrap();
     assert_eq!((r.completed, r.failed.len()), (30, 10));
+    // A cancelled task records no failures (failed trials are counted apart from missing
+    // ones, and refused by `require_complete` on their own, see `harness`).
+    fs::remove_file(dirs[1].join(mergeplan::store::FAILED_CSV)).unwrap();
     let inputs = &dirs[..2];
     let out = tmp("complete-out");
     let expected = vec![
