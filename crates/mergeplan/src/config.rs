@@ -732,7 +732,8 @@ impl Config {
     /// cfg.world.sensor.position_std = 0.6;
     /// assert!(cfg.warnings().is_empty()); // the derived widths follow the sensor
     /// cfg.filter.position_std = Derivable::Value(0.45);
-    /// assert_eq!(cfg.warnings().len(), 1);
+    /// // The filter's width, and the planner's, which follows it, are narrower than the noise.
+    /// assert_eq!(cfg.warnings().len(), 2);
     /// assert!(cfg.warnings()[0].contains("filter.position_std = 0.45"));
     /// ```
     pub fn warnings(&self) -> Vec<String> {
