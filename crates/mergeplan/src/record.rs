@@ -109,10 +109,12 @@ pub struct TrialRecord {
     /// Minimum time-to-collision of the ego in the main lane, s: to its neighbours in the
     /// lane order, from the first world step at which it shares the main lane to the end
     /// (docs/model.md section 5.3).
+    #[serde(deserialize_with = "infinite_if_null")]
     pub min_ttc: f64,
     /// Minimum projected E-T time-to-collision over the whole trial from t = 0, s (the
     /// definition `min_ttc` had before; with a cooperative driver usually set at t = 0 by
     /// the initial placement).
+    #[serde(deserialize_with = "infinite_if_null")]
     pub min_ttc_projected_all: f64,
     /// Time until the ego reached the merge point, s.
     pub time_to_merge: Option<f64>,
@@ -134,6 +136,12 @@ pub struct TrialRecord {
     pub iterations_mean: f64,
     /// Planner steps simulated.
     pub steps: u32,
+}
+
+/// Reads a TTC that JSON wrote as `null` (its encoding of +inf) back as +inf; CSV's `inf`
+/// and any number read as they are.
+fn infinite_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }
 
 /// One line of `failed.csv`: an attempt at a trial that returned an error or panicked. A
