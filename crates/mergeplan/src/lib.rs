@@ -17,16 +17,16 @@
 //! record:                                   # the trial spec and the rows a trial yields
 //! settings:                                 # `--set key=value` on a configuration's TOML
 //! plan: record                              # the [experiment] section, seeds, shards
+//! config: plan                              # the project configuration
 //! store: record                             # the results directory: files, formats, lock
 //! summary: plan record                      # the aggregate of trial records
 //! plot: plan record summary                 # images of records and aggregates
 //! replay: plot                              # replays of vehicles per frame (GIF, HTML)
-//! report: plan plot record store summary    # a directory's summary files and plots
+//! report: config plan plot record store summary  # a directory's summary files and plots
 //! experiment: plan record report store summary  # the runner (run, synthetic)
 //! shards: plan record report store summary  # combining shard directories
 //! compare: plan record store summary        # two experiment directories side by side
 //! sweep: compare plot record settings summary # the comparison table and plots of a sweep
-//! config: plan                              # the project configuration
 //! model: config                             # the merge POMDP
 //! estimator: config model                   # the cooperation filters
 //! strategy: config estimator model record   # the five strategies

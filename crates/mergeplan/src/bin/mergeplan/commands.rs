@@ -77,6 +77,13 @@ pub fn load_config(args: &ConfigArgs) -> Result<Config, CliError> {
         .map_err(CliError::usage)
 }
 
+/// One line on stderr per place where the estimators' models disagree with the world.
+fn warn_about(cfg: &Config) {
+    for w in cfg.warnings() {
+        eprintln!("warning: {w}");
+    }
+}
+
 fn fmt_opt(x: Option<f64>, unit: &str) -> String {
     x.map_or_else(|| "-".to_string(), |v| format!("{v:.2} {unit}"))
 }
@@ -108,6 +115,7 @@ pub fn config(args: &ConfigArgs) -> Result<(), CliError> {
 /// `--out`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
     let cfg = load_config(&args.config)?;
+    warn_about(&cfg);
     let c = args.c;
     if !(0.0..=1.0).contains(&c) {
         return Err(CliError::usage(anyhow::anyhow!(
@@ -148,7 +156,11 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         "collision:       {}",
         if r.collision { "yes" } else { "no" }
     );
-    say!("minimum TTC:     {:.2} s", r.min_ttc);
+    say!(
+        "minimum TTC:     {:.2} s in the main lane ({:.2} s projected E-T over the whole trial)",
+        r.min_ttc,
+        r.min_ttc_projected_all
+    );
     say!(
         "return:          {:.2} discounted, {:.2} undiscounted",
         r.discounted_return,
@@ -273,6 +285,7 @@ fn run_one_study(
     opts: &mergeplan::experiment::StudyOptions,
 ) -> Result<StudyOutcome, CliError> {
     note_extension(cfg, opts);
+    warn_about(cfg);
     let trial_fn = |spec: &TrialSpec| experiment_trial(cfg, spec);
     Ok(run_study(
         opts,
@@ -309,16 +322,37 @@ fn print_study(o: &StudyOutcome) {
     }
     for t in &r.failed {
         say!(
-            "FAILED {} #{} (c {}, seed {}): {}",
+            "FAILED {} #{} (c {}, seed {}, attempt {}): {}{}",
             t.spec.strategy,
             t.spec.trial_id,
             t.spec.c_true,
             t.spec.seed,
-            t.error
+            t.attempt,
+            t.error,
+            if t.is_deterministic() {
+                " [deterministic: the previous attempt failed the same way]"
+            } else {
+                ""
+            }
         );
     }
-    if !r.failed.is_empty() {
-        say!("rerun with --resume to retry the failed trials");
+    let deterministic = r.failed.iter().filter(|t| t.is_deterministic()).count();
+    if deterministic > 0 {
+        say!(
+            "{deterministic} of the failures repeat their previous attempt exactly: with the \
+             same seed the trial fails the same way, so --resume will not help; change the \
+             configuration"
+        );
+    }
+    if r.failed.len() > deterministic {
+        say!("rerun with --resume to retry the failed trials (recorded in failed.csv)");
+    }
+    let s = &o.summary;
+    if s.trials_failed > 0 {
+        say!(
+            "the summary counts {} failed trials apart and is computed on the others",
+            s.trials_failed
+        );
     }
     say!("wrote {}", o.out_dir.join(SUMMARY_MD).display());
     for p in &o.plots {
@@ -496,6 +530,18 @@ fn print_shards(r: &ShardsReport) {
     }
     if r.missing.len() > 20 {
         say!("  ... and {} more", r.missing.len() - 20);
+    }
+    if !r.failed.is_empty() {
+        println!("{} of the plan failed (in failed.csv):", r.failed.len());
+    }
+    for f in r.failed.iter().take(20) {
+        println!(
+            "  failed: {} #{} (c {}, seed {}, attempt {}): {}",
+            f.strategy, f.trial_id, f.c_true, f.seed, f.attempt, f.error
+        );
+    }
+    if r.failed.len() > 20 {
+        println!("  ... and {} more", r.failed.len() - 20);
     }
 }
 

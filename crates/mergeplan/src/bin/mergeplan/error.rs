@@ -137,7 +137,7 @@ impl From<ShardsError> for CliError {
             | ShardsError::Config(_) => Kind::Usage,
             // The study lacks trials (a shard failed, was cancelled or never ran): a runtime
             // failure upstream, not a mistake in this command line.
-            ShardsError::Incomplete { .. } => Kind::Runtime,
+            ShardsError::Incomplete { .. } | ShardsError::FailedTrials { .. } => Kind::Runtime,
         };
         CliError::of(kind, e)
     }
