@@ -3,7 +3,8 @@
 //!
 //! Each episode re-plans at every step. Without tree reuse (`pomdp::simulate`) every step
 //! plans a fresh tree with the bootstrap particle filter as belief updater. With
-//! `--reuse-tree true` (POMCP only; the default under `--rules pomdp-py`, as in pomdp-py)
+//! `--reuse-tree true` (POMCP only; the default on Tiger and under `--rules pomdp-py`, as in
+//! Silver & Veness's POMCP and in pomdp-py)
 //! the tree is kept after each real step (`Pomcp::advance`) and the belief is the set of
 //! particles that passed through the new root, topped up to `--particles` with copies of
 //! survivors (`ParticleSet::reinvigorate`); when the real history was never simulated
@@ -125,8 +126,8 @@ struct Args {
     #[arg(long, value_enum, default_value = "standard")]
     rules: Rules,
     /// POMCP: keep the search tree after each real step and take the belief from the
-    /// particles in it, reinvigorated to --particles (pomdp-py's POMCP). Default: true under
-    /// --rules pomdp-py with POMCP, false otherwise.
+    /// particles in it, reinvigorated to --particles (Silver & Veness's and pomdp-py's
+    /// POMCP). Default: true with POMCP on Tiger and under --rules pomdp-py, false otherwise.
     #[arg(long)]
     reuse_tree: Option<bool>,
     /// POMCP: pomdp-py's depth convention, in-tree paths may take one step beyond
@@ -252,7 +253,13 @@ impl Settings {
             max_steps: a.max_steps.unwrap_or(d.6),
             k_obs: a.k_obs.unwrap_or(d.7),
             alpha_obs: a.alpha_obs.unwrap_or(d.8),
-            reuse_tree: a.reuse_tree.unwrap_or(pp && a.solver == SolverName::Pomcp),
+            // Tiger (either rules) keeps the tree: a fresh 4096-query tree cannot separate
+            // opening after two net listens from listening once more (advantage 0.70 in a
+            // root Q difference whose spread is about 3), and the kept subtree roughly doubles
+            // the statistics there (crate README, "Why these choices").
+            reuse_tree: a
+                .reuse_tree
+                .unwrap_or((pp || a.problem == Tiger) && a.solver == SolverName::Pomcp),
             extra_tree_step: a
                 .extra_tree_step
                 .unwrap_or(pp && a.solver == SolverName::Pomcp),

@@ -8,7 +8,9 @@
 //!
 //! Two forms:
 //! - continuing ([`Tiger::new`], the default): the problem goes on after an open; its optimal
-//!   value from the uniform belief is V*(b0) = 19.37;
+//!   value from the uniform belief is V*(b0) = 19.37 (infinite horizon), and 19.25 for the
+//!   first 100 steps (what a 100-step episode scores); the optimal policy opens after two
+//!   more of one observation than the other (exact value iteration in the tests);
 //! - episodic ([`Tiger::episodic`], the scoring of pomdp-py's benchmark script): the first
 //!   open moves to the terminal state [`TigerState::Done`]; optimum 3.77.
 //!
@@ -430,6 +432,124 @@ mod tests {
             &mut rng,
         );
         assert_eq!(b.p_left, 0.5);
+    }
+
+    /// Optimal `n`-step values of continuing Tiger on the beliefs reachable from the uniform
+    /// one. Those are indexed by the net count `k` of "left" over "right" since the last
+    /// open (P(left) = 1 / (1 + (0.15/0.85)^k)), and an open returns to `k = 0`, so value
+    /// iteration on `k` is exact. The table spans `|k| <= 2n`; its edge (where the next
+    /// count is missing and the edge value stands in) moves inwards one index per
+    /// iteration, so after `n` iterations every `|k| <= n` is exact. Returns
+    /// `(V_n(k), Q_n(k, a))` at index `k + 2n`, actions in [`ACTIONS`] order.
+    fn chain_values(t: &Tiger, n: usize) -> (Vec<f64>, Vec<[f64; 3]>) {
+        let g = t.discount();
+        let acc = t.listen_accuracy();
+        let m = 2 * n as i64;
+        let size = (2 * m + 1) as usize;
+        let at = |k: i64| (k.clamp(-m, m) + m) as usize;
+        let p_left = |k: i64| 1.0 / (1.0 + ((1.0 - acc) / acc).powi(k as i32));
+        let mut v = vec![0.0; size];
+        let mut q = vec![[0.0; 3]; size];
+        for _ in 0..n {
+            let mut next = vec![0.0; size];
+            for k in -m..=m {
+                let p = p_left(k);
+                let hear_left = acc * p + (1.0 - acc) * (1.0 - p);
+                let listen = Tiger::LISTEN_REWARD
+                    + g * (hear_left * v[at(k + 1)] + (1.0 - hear_left) * v[at(k - 1)]);
+                let open = |p_tiger: f64| {
+                    p_tiger * Tiger::TIGER_REWARD
+                        + (1.0 - p_tiger) * Tiger::TREASURE_REWARD
+                        + g * v[at(0)]
+                };
+                let i = at(k);
+                q[i] = [listen, open(p), open(1.0 - p)];
+                next[i] = q[i].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            }
+            v = next;
+        }
+        (v, q)
+    }
+
+    /// Optimal `depth`-step value of a belief by full expectimax, with the belief updated by
+    /// Bayes' rule from the model's own tables (`reward`, `transition_prob`,
+    /// `obs_likelihood`): independent of the net-count indexing of `chain_values`.
+    fn expectimax(t: &Tiger, b_left: f64, depth: usize) -> f64 {
+        if depth == 0 {
+            return 0.0;
+        }
+        let states = [TigerState::TigerLeft, TigerState::TigerRight];
+        let b = [b_left, 1.0 - b_left];
+        let mut best = f64::NEG_INFINITY;
+        for a in ACTIONS {
+            let mut value: f64 = (0..2).map(|i| b[i] * t.reward(&states[i], &a)).sum();
+            for o in [TigerObs::HearLeft, TigerObs::HearRight] {
+                // Unnormalised next belief over (left, right).
+                let mut nb = [0.0; 2];
+                for (j, sp) in states.iter().enumerate() {
+                    for (i, s) in states.iter().enumerate() {
+                        nb[j] +=
+                            b[i] * t.transition_prob(s, &a, sp) * t.obs_likelihood(s, &a, sp, &o);
+                    }
+                }
+                let p_o = nb[0] + nb[1];
+                if p_o > 0.0 {
+                    value += t.discount() * p_o * expectimax(t, nb[0] / p_o, depth - 1);
+                }
+            }
+            best = best.max(value);
+        }
+        best
+    }
+
+    #[test]
+    fn exact_value_of_continuing_tiger() {
+        let t = Tiger::new();
+        // The net-count recursion against full expectimax on the belief, short horizons.
+        for n in 1..=7 {
+            let (v, _) = chain_values(&t, n);
+            let direct = expectimax(&t, 0.5, n);
+            assert!(
+                (v[2 * n] - direct).abs() < 1e-9,
+                "n = {n}: {} vs {direct}",
+                v[2 * n]
+            );
+        }
+        // Infinite horizon: 400 steps leave at most 0.95^400 * 100 / 0.05 = 2.4e-6.
+        let (v_inf, q_inf) = chain_values(&t, 400);
+        let v_inf0 = v_inf[800];
+        // The published optimum of tiger.95 from the uniform belief.
+        assert!((v_inf0 - 19.37).abs() < 0.005, "V*(b0) = {v_inf0}");
+        // The 100-step value pomdp-bench scores lies below it by gamma^100 times a value
+        // between min V* = V*(b0) (uniform belief) and max V* = 10 + gamma V*(b0) (certainty).
+        let (v_100, _) = chain_values(&t, 100);
+        let gap = v_inf0 - v_100[200];
+        let g100 = t.discount().powi(100);
+        assert!(gap >= g100 * v_inf0 - 1e-6, "gap {gap}");
+        assert!(
+            gap <= g100 * (10.0 + t.discount() * v_inf0) + 1e-6,
+            "gap {gap}"
+        );
+        // The optimal policy listens at |k| <= 1 and opens the far door at |k| >= 2, where
+        // opening beats listening once more by less than 1.
+        for k in -6i64..=6 {
+            let q = q_inf[(k + 800) as usize];
+            let best = (0..3).max_by(|&a, &b| q[a].total_cmp(&q[b])).unwrap();
+            let want = match k {
+                -1..=1 => 0,
+                k if k >= 2 => 2, // tiger likely left: open right
+                _ => 1,
+            };
+            assert_eq!(best, want, "k = {k}: {q:?}");
+        }
+        let q2 = q_inf[802];
+        assert!(q2[2] - q2[0] > 0.0 && q2[2] - q2[0] < 1.0, "{q2:?}");
+        println!(
+            "V*(b0) = {v_inf0:.4} (infinite horizon), V_100(b0) = {:.4} (100 steps); \
+             at k = 2: Q(open) - Q(listen) = {:.3}",
+            v_100[200],
+            q2[2] - q2[0]
+        );
     }
 
     #[test]
