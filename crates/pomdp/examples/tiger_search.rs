@@ -18,7 +18,7 @@
 //! value, 0), `--most-visited` (final action by visits instead of best Q).
 
 use pomdp::problems::{Tiger, TigerAction, TigerExactBelief};
-use pomdp::solvers::{FinalAction, Pomcp, PomcpConfig, ValueFunction};
+use pomdp::solvers::{FinalAction, Pomcp, PomcpConfig, SearchConfig, ValueFunction};
 use pomdp::{Planner, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -81,14 +81,17 @@ fn parse() -> Result<Options, String> {
 /// at count `k >= 0`, and the mean and standard deviation of Q(far door) - Q(listen).
 fn search_table(tiger: &Tiger, o: &Options, k: usize) -> Result<([f64; 3], f64, f64), String> {
     let config = PomcpConfig {
-        exploration: o.c,
-        eps: None,
-        max_depth: Some(o.depth),
-        max_queries: Some(o.sims),
-        final_action: if o.most_visited {
-            FinalAction::MostVisited
-        } else {
-            FinalAction::BestQ
+        search: SearchConfig {
+            exploration: o.c,
+            eps: None,
+            max_depth: Some(o.depth),
+            max_queries: Some(o.sims),
+            final_action: if o.most_visited {
+                FinalAction::MostVisited
+            } else {
+                FinalAction::BestQ
+            },
+            ..SearchConfig::default()
         },
         ..PomcpConfig::default()
     };
