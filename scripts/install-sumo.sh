@@ -38,7 +38,8 @@ if ldd "$home/bin/sumo" | grep -q "not found"; then
   ldd "$home/bin/sumo" | grep "not found" >&2
   exit 1
 fi
-"$home/bin/sumo" --version | head -n 1 >&2
+# sed reads to the end: head would close the pipe early and, under pipefail, fail the script.
+"$home/bin/sumo" --version | sed -n 1p >&2
 echo "SUMO $version is installed. Use it with:" >&2
 echo "  export SUMO_HOME=$home" >&2
 echo "(binaries: \$SUMO_HOME/bin/sumo and \$SUMO_HOME/bin/netconvert)" >&2

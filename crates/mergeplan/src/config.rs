@@ -1,7 +1,7 @@
 //! The project configuration: one TOML file with every number, in sections `[scenario]`,
 //! `[world]`, `[reward]` (from [`traffic::config`]), `[planner]` ([`PlannerConfig`]),
-//! `[filter]` ([`FilterSection`]) and `[experiment]`
-//! ([`crate::plan::ExperimentConfig`]). A key left out takes its default; an unknown
+//! `[filter]` ([`FilterSection`]), `[experiment]` ([`crate::plan::ExperimentConfig`]) and,
+//! for trials in SUMO (`[world] kind = "sumo"`), `[sumo]` ([`sumo_world::SumoSection`]). A key left out takes its default; an unknown
 //! key is an error. [`Config::validate`] runs every section's checks, and
 //! [`Config::commented_default`] is the text `mergeplan config` prints: the full default
 //! configuration with a comment line (meaning, unit, allowed range) above every key.
@@ -23,7 +23,8 @@ use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, Visitor};
 use serde::ser::{SerializeStruct, Serializer};
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
-use traffic::config::{RewardConfig, ScenarioConfig, TrafficConfig, WorldConfig};
+use sumo_world::{SumoConfigError, SumoSection, SumoWorldSetup};
+use traffic::config::{RewardConfig, ScenarioConfig, TrafficConfig, WorldConfig, WorldKind};
 
 /// A configuration that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -44,6 +45,10 @@ pub enum ConfigError {
     /// The solver rejected the planner settings.
     #[error("planner: {0}")]
     Solver(#[from] pomdp::SolverConfigError),
+    /// A `[sumo]` value, or a setting the SUMO world cannot run (the message names the
+    /// field).
+    #[error(transparent)]
+    Sumo(#[from] SumoConfigError),
 }
 
 /// Adds "did you mean `key`?" to an unknown-key message of the TOML parser, naming the
@@ -532,27 +537,51 @@ pub struct Config {
     pub filter: FilterSection,
     /// The experiment.
     pub experiment: ExperimentConfig,
+    /// The SUMO world (only with `world.kind = "sumo"`; absent there: its defaults).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sumo: Option<SumoSection>,
 }
 
 impl Config {
     /// Checks every section.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        TrafficConfig {
+        let traffic = TrafficConfig {
             scenario: self.scenario,
             world: self.world,
             reward: self.reward,
-        }
-        .validate()?;
+        };
+        traffic.validate()?;
         self.planner.validate(&self.scenario)?;
         self.filter.validate()?;
         self.experiment.validate()?;
+        match (self.world.kind, &self.sumo) {
+            (WorldKind::Builtin, Some(_)) => {
+                return Err(SumoConfigError::Inconsistent {
+                    field: "sumo".into(),
+                    value: "[sumo]".into(),
+                    reason: "is set but world.kind = \"builtin\": set world.kind = \"sumo\" \
+                             to run the trials in SUMO, or remove the section"
+                        .into(),
+                }
+                .into());
+            }
+            (WorldKind::Sumo, section) => {
+                SumoWorldSetup::check(&traffic, &section.clone().unwrap_or_default())?;
+            }
+            (WorldKind::Builtin, None) => {}
+        }
         Ok(())
     }
 
     /// Parses TOML text (absent keys take defaults, unknown keys are errors) and validates.
+    /// With `world.kind = "sumo"` an absent `[sumo]` becomes its defaults, so that the
+    /// configuration written out records them.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let cfg: Config =
+        let mut cfg: Config =
             toml::from_str(text).map_err(|e| ConfigError::Parse(suggest_key(&e.to_string())))?;
+        if cfg.world.kind == WorldKind::Sumo && cfg.sumo.is_none() {
+            cfg.sumo = Some(SumoSection::default());
+        }
         cfg.validate()?;
         Ok(cfg)
     }
@@ -562,11 +591,26 @@ impl Config {
         toml::to_string_pretty(self).expect("configuration structs always serialise")
     }
 
+    /// Runs the trials in world `kind` (the command line's `--world`): SUMO takes the
+    /// `[sumo]` section as configured, or its defaults; the built-in world drops the section,
+    /// which it does not use. Call [`Config::validate`] afterwards.
+    pub fn set_world(&mut self, kind: WorldKind) {
+        self.world.kind = kind;
+        match kind {
+            WorldKind::Sumo => {
+                self.sumo.get_or_insert_with(SumoSection::default);
+            }
+            WorldKind::Builtin => self.sumo = None,
+        }
+    }
+
     /// The default configuration as commented TOML: a comment line above every key
     /// (meaning, unit, allowed range), and optional keys that default to "absent" as
     /// commented-out lines. Parses back to [`Config::default`].
     pub fn commented_default() -> String {
-        docs::annotate(&Config::default().to_toml_string())
+        let mut text = docs::annotate(&Config::default().to_toml_string());
+        text.push_str(&docs::sumo_block());
+        text
     }
 }
 
@@ -714,6 +758,10 @@ mod docs {
         (
             "scenario.jitter.speed",
             "half-width of E's and T's speed jitter, m/s; [0, 20]",
+        ),
+        (
+            "world.kind",
+            "the world the trials run in: \"builtin\" (this project's merge world) or \"sumo\" (Eclipse SUMO over TraCI, the [sumo] section below; scripts/install-sumo.sh installs it)",
         ),
         ("world.dt", "world integration step, s; (0, 1]"),
         (
@@ -933,6 +981,85 @@ mod docs {
             "likelihood std of T's observed speed, m/s (0 = position only as in the paper); [0, 100]",
         ),
         (
+            "sumo.binary",
+            "the sumo binary (absent: $SUMO_HOME/bin/sumo, else sumo on PATH)",
+        ),
+        (
+            "sumo.netconvert",
+            "the netconvert binary, run once per road to build the network (absent: found like sumo)",
+        ),
+        (
+            "sumo.step_length",
+            "SUMO's step, s (absent: world.dt); divides world.planner_dt; (0, 1]",
+        ),
+        (
+            "sumo.step_method",
+            "SUMO's position update: \"euler\" (SUMO's default, x' = x + v' dt) or \"ballistic\" (x' = x + v dt + a dt^2/2, as the built-in world)",
+        ),
+        (
+            "sumo.accel_lane",
+            "length of the acceleration lane from the merge point, m (0: the ramp joins the main lane at a priority junction); [0, 5000]",
+        ),
+        ("sumo.lane_width", "lane width, m; [2, 6]"),
+        (
+            "sumo.speed_limit",
+            "speed limit of the main road and the ramp, m/s (a driver's desired speed is min(max_speed, speed_factor * speed_limit)); (0, 80]",
+        ),
+        (
+            "sumo.gave_way_threshold",
+            "T gave way when its speed fell more than this below the same trial replayed without the ego, m/s; (0, 50]",
+        ),
+        (
+            "sumo.replay",
+            "replay each trial without the ego for gave_way, speed_loss and the trace's yielding column (a second simulation per trial); true/false",
+        ),
+        (
+            "sumo.timeout",
+            "longest wait for one reply of SUMO before the trial fails (a hung SUMO), s; [0.1, 3600]",
+        ),
+        (
+            "sumo.work_dir",
+            "directory for the cached networks and per-thread route files (absent: the system's temporary directory)",
+        ),
+        (
+            "sumo.drivers.name",
+            "a driver type of the population (one [[sumo.drivers]] table each); its lcCooperative is the trial's c; its name, recorded per trial",
+        ),
+        (
+            "sumo.drivers.weight",
+            "its relative weight in the population; (0, 1e9]",
+        ),
+        (
+            "sumo.drivers.model",
+            "SUMO's carFollowModel: IDM, Krauss, EIDM, IDMM, ACC, ...",
+        ),
+        (
+            "sumo.drivers.max_speed",
+            "maxSpeed, m/s; a number, or [low, high] drawn uniformly per trial (so every parameter below); (0, 80]",
+        ),
+        (
+            "sumo.drivers.speed_factor",
+            "speedFactor on the speed limit (SUMO's own deviation off); (0, 3]",
+        ),
+        ("sumo.drivers.accel", "accel (IDM's a), m/s^2; (0, 20]"),
+        (
+            "sumo.drivers.decel",
+            "decel (IDM's comfortable b), m/s^2; (0, 20]",
+        ),
+        ("sumo.drivers.tau", "tau (desired time headway), s; (0, 10]"),
+        (
+            "sumo.drivers.min_gap",
+            "minGap (gap at standstill), m; [0, 20]",
+        ),
+        (
+            "sumo.drivers.sigma",
+            "sigma, driver imperfection (Krauss family; SUMO's IDM has none); [0, 1]",
+        ),
+        (
+            "sumo.drivers.attrs",
+            "further numeric vType attributes written as given, e.g. { delta = 4.0, emergencyDecel = 9.0 }",
+        ),
+        (
             "experiment.strategies",
             "strategies to run, in report order; each of learned, fixed0, fixed1, oracle, sidm at most once",
         ),
@@ -958,9 +1085,45 @@ mod docs {
     const OPTIONAL: &[(&str, &str, &str)] = &[
         ("scenario.lead", "speed", "25.0"),
         ("scenario.lead", "gap", "55.0"),
+        ("world", "kind", "\"sumo\""),
         ("planner", "ucb_log_offset", "1.0"),
         ("experiment", "threads", "2"),
+        ("sumo", "binary", "\"/opt/sumo/bin/sumo\""),
+        ("sumo", "netconvert", "\"/opt/sumo/bin/netconvert\""),
+        ("sumo", "step_length", "0.05"),
+        ("sumo", "work_dir", "\"/tmp/mergeplan-sumo\""),
+        (
+            "sumo.drivers",
+            "attrs",
+            "{ delta = 4.0, emergencyDecel = 9.0 }",
+        ),
     ];
+
+    /// `[sumo]` with its defaults, every line commented out (the section is an error unless
+    /// `world.kind = "sumo"`), with the comment of each key.
+    pub(super) fn sumo_block() -> String {
+        #[derive(serde::Serialize)]
+        struct File {
+            sumo: sumo_world::SumoSection,
+        }
+        let text = toml::to_string_pretty(&File {
+            sumo: sumo_world::SumoSection::default(),
+        })
+        .expect("the [sumo] defaults serialise");
+        let annotated = annotate_sections(&text, |_| false);
+        let mut out = String::from(
+            "\n# With world.kind = \"sumo\" the trials run in SUMO, configured by this section (the\n\
+             # defaults; uncomment what you change). Add [[sumo.drivers]] tables for a population.\n",
+        );
+        for line in annotated.lines().skip(3) {
+            if line.is_empty() {
+                out.push_str("#\n");
+            } else {
+                out.push_str(&format!("# {line}\n"));
+            }
+        }
+        out
+    }
 
     fn doc(path: &str) -> Option<&'static str> {
         KEYS.iter().find(|(k, _)| *k == path).map(|(_, d)| *d)
@@ -986,6 +1149,11 @@ mod docs {
     /// Inserts the comment of every key above it; keys without a documentation entry get
     /// `# (undocumented)` (a test checks there are none).
     pub(super) fn annotate(text: &str) -> String {
+        annotate_sections(text, |sec| !sec.starts_with("sumo"))
+    }
+
+    /// [`annotate`], adding the sections of absent optional keys for which `add` is true.
+    fn annotate_sections(text: &str, add: impl Fn(&str) -> bool) -> String {
         let mut out = String::from(
             "# mergeplan configuration: every key with its default. Absent keys take the\n\
              # default, unknown keys are errors. Comment: meaning, unit, allowed range.\n\n",
@@ -1021,9 +1189,10 @@ mod docs {
             out.push('\n');
         }
         flush_optional(&section, &present, &mut out);
-        // Sections that serialise empty (all their keys optional and absent).
+        // Sections that serialise empty (all their keys optional and absent); [sumo] is
+        // written commented out by `sumo_block`.
         for (sec, _, _) in OPTIONAL {
-            if !seen_sections.iter().any(|s| s == sec) {
+            if add(sec) && !seen_sections.iter().any(|s| s == sec) {
                 seen_sections.push(sec.to_string());
                 out.push_str(&format!("\n[{sec}]\n"));
                 flush_optional(sec, &[], &mut out);

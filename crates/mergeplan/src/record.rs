@@ -88,6 +88,12 @@ pub struct TrialSpec {
 /// `min_ttc` is `inf` when the ego and the trailing car never close on each other;
 /// `time_to_merge` is empty when the ego never reached the merge point; `final_c_estimate`
 /// is empty for strategies without an estimator.
+///
+/// The `driver_*`, `gave_way`, `speed_loss` and `lane_change_time` columns are the world's
+/// ground truth of the trailing driver (what the planner does not see), empty where the
+/// world does not know it: the built-in world gives its C-IDM parameters and c; the SUMO
+/// world its vehicle type and, from the trial replayed without the ego, whether it gave way.
+/// They read as empty from files written before they existed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrialRecord {
     /// Strategy driving the ego.
@@ -126,6 +132,47 @@ pub struct TrialRecord {
     pub iterations_mean: f64,
     /// Planner steps simulated.
     pub steps: u32,
+    /// The trailing driver's type in the world's population (SUMO).
+    #[serde(default)]
+    pub driver: Option<String>,
+    /// Its car-following model (`C-IDM`; SUMO's `carFollowModel`).
+    #[serde(default)]
+    pub driver_model: Option<String>,
+    /// Its cooperation (c of C-IDM; SUMO's `lcCooperative`, the trial's c).
+    #[serde(default)]
+    pub driver_coop: Option<f64>,
+    /// Its desired speed, m/s.
+    #[serde(default)]
+    pub driver_v0: Option<f64>,
+    /// Its maximum acceleration, m/s^2.
+    #[serde(default)]
+    pub driver_accel: Option<f64>,
+    /// Its comfortable deceleration, m/s^2.
+    #[serde(default)]
+    pub driver_decel: Option<f64>,
+    /// Its desired time headway, s.
+    #[serde(default)]
+    pub driver_tau: Option<f64>,
+    /// Its gap at standstill, m.
+    #[serde(default)]
+    pub driver_min_gap: Option<f64>,
+    /// Its imperfection (SUMO's `sigma`, where its model has one).
+    #[serde(default)]
+    pub driver_sigma: Option<f64>,
+    /// Its speed factor (SUMO).
+    #[serde(default)]
+    pub driver_speed_factor: Option<f64>,
+    /// It gave way: its speed fell below the trial replayed without the ego by more than
+    /// the world's threshold (SUMO).
+    #[serde(default)]
+    pub gave_way: Option<bool>,
+    /// Its largest speed loss against that replay, m/s (SUMO).
+    #[serde(default)]
+    pub speed_loss: Option<f64>,
+    /// When the ego changed onto the main lane, s (SUMO; the built-in world merges by
+    /// geometry at s = 0, `time_to_merge`).
+    #[serde(default)]
+    pub lane_change_time: Option<f64>,
 }
 
 /// The cooperation estimate at one step: posterior mean and the 90 % band.
@@ -238,6 +285,19 @@ mod tests {
             plan_ms_max: 30.5,
             iterations_mean: 1000.0,
             steps: 80,
+            driver: Some("idm".into()),
+            driver_model: Some("IDM".into()),
+            driver_coop: Some(0.0),
+            driver_v0: Some(30.0),
+            driver_accel: Some(2.6),
+            driver_decel: Some(4.5),
+            driver_tau: Some(1.0),
+            driver_min_gap: Some(2.5),
+            driver_sigma: None,
+            driver_speed_factor: Some(1.0),
+            gave_way: Some(false),
+            speed_loss: Some(0.25),
+            lane_change_time: None,
         };
         let mut w = csv::Writer::from_writer(Vec::new());
         w.serialize(&rec).unwrap();
@@ -245,5 +305,20 @@ mod tests {
         let mut r = csv::Reader::from_reader(bytes.as_slice());
         let back: TrialRecord = r.deserialize().next().unwrap().unwrap();
         assert_eq!(back, rec);
+    }
+
+    #[test]
+    fn rows_without_the_ground_truth_columns_read_with_them_empty() {
+        let text = "strategy,c_true,trial_id,seed,hard_brake,hard_brake_time,collision,min_ttc,\
+time_to_merge,discounted_return,undiscounted_return,max_abs_accel,max_abs_jerk,final_c_estimate,\
+plan_ms_median,plan_ms_max,iterations_mean,steps\n\
+learned,1.0,3,9,false,,false,inf,6.9,-40.5,-80.25,1.5,0.6,0.8,2.0,7.5,1000.0,50\n";
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        let back: TrialRecord = r.deserialize().next().unwrap().unwrap();
+        assert_eq!((back.trial_id, back.steps), (3, 50));
+        assert_eq!(
+            (back.driver, back.gave_way, back.driver_v0),
+            (None, None, None)
+        );
     }
 }

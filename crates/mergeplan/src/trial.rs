@@ -5,6 +5,11 @@
 //! collision). The agent draws from the trial's `strategy` stream
 //! ([`traffic::rng::TrialStreams`]), never from the world's.
 //!
+//! The world is any [`Sim`] ([`run_in`], static dispatch); [`run_trial`] picks it by
+//! `world.kind`: the built-in [`World`], or SUMO ([`sumo_world::SumoWorld`], in the calling
+//! thread's SUMO process, reused across trials). The planner keeps its own model whatever
+//! the world.
+//!
 //! ```
 //! use mergeplan::config::Config;
 //! use mergeplan::record::{StrategyName, TrialSpec};
@@ -23,8 +28,10 @@ use crate::model::MergeObs;
 use crate::record::{EstimatePoint, StrategyName, TrialOutput, TrialRecord, TrialSpec};
 use crate::strategy::Agent;
 use crate::trace::TraceRow;
-use traffic::config::TrafficConfig;
+use sumo_world::{SumoWorld, SumoWorldSetup};
+use traffic::config::{TrafficConfig, WorldKind};
 use traffic::rng::TrialStreams;
+use traffic::sim::{DriverTruth, Sim};
 use traffic::world::World;
 
 /// Why a trial could not run.
@@ -41,6 +48,37 @@ pub enum TrialError {
         /// What the world rejected.
         source: traffic::error::TrafficConfigError,
     },
+    /// The world cannot run trials here (for SUMO: not installed; the message says how to
+    /// install it).
+    #[error("{0}")]
+    WorldUnavailable(String),
+    /// The world could not run the trial (for SUMO: missing, died, hung, refused a command,
+    /// or a setting it cannot run; the message says which).
+    #[error("trial {trial_id}: {message}")]
+    World {
+        /// The trial.
+        trial_id: u64,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// Checks that the world of `cfg` can run trials at all, before the first: for SUMO, that
+/// `sumo` and `netconvert` are found and the network builds (the error says how to install
+/// SUMO); the built-in world always can.
+pub fn check_world(cfg: &Config) -> Result<(), TrialError> {
+    if cfg.world.kind != WorldKind::Sumo {
+        return Ok(());
+    }
+    let tc = TrafficConfig {
+        scenario: cfg.scenario,
+        world: cfg.world,
+        reward: cfg.reward,
+    };
+    let section = cfg.sumo.clone().unwrap_or_default();
+    SumoWorldSetup::new(&tc, &section)
+        .and_then(|s| s.preflight())
+        .map_err(|e| TrialError::WorldUnavailable(e.to_string()))
 }
 
 /// Everything one trial produced.
@@ -71,9 +109,9 @@ fn median_max(xs: &mut [f64]) -> (f64, f64) {
     (med, xs[n - 1])
 }
 
-/// Runs one trial. With `want_trace` the outcome carries one [`TraceRow`] per planner
-/// step. Same configuration and spec give the same outcome bit for bit, except the
-/// planning times (wall clock) unless a time budget is set.
+/// Runs one trial in the world of `world.kind`. With `want_trace` the outcome carries one
+/// [`TraceRow`] per planner step. Same configuration and spec give the same outcome bit for
+/// bit, except the planning times (wall clock) unless a time budget is set.
 pub fn run_trial(
     cfg: &Config,
     spec: &TrialSpec,
@@ -85,10 +123,40 @@ pub fn run_trial(
         world: cfg.world,
         reward: cfg.reward,
     };
-    let mut world = World::new(&tc, spec.c_true, spec.seed).map_err(|source| TrialError::Spec {
-        trial_id: spec.trial_id,
-        source,
-    })?;
+    match cfg.world.kind {
+        WorldKind::Builtin => {
+            let world =
+                World::new(&tc, spec.c_true, spec.seed).map_err(|source| TrialError::Spec {
+                    trial_id: spec.trial_id,
+                    source,
+                })?;
+            run_in(cfg, spec, world, want_trace)
+        }
+        WorldKind::Sumo => {
+            let fail = |e: sumo_world::Error| TrialError::World {
+                trial_id: spec.trial_id,
+                message: e.to_string(),
+            };
+            let section = cfg.sumo.clone().unwrap_or_default();
+            let setup = SumoWorldSetup::new(&tc, &section).map_err(fail)?;
+            sumo_world::with_thread_session(setup.work_dir(), |session| {
+                let world =
+                    SumoWorld::new(session, &setup, spec.c_true, spec.seed).map_err(fail)?;
+                run_in(cfg, spec, world, want_trace)
+            })
+            .map_err(fail)?
+        }
+    }
+}
+
+/// Runs one trial of `spec` in `world` (built for it: its c and seed), with the agent of
+/// `cfg`.
+pub fn run_in<W: Sim>(
+    cfg: &Config,
+    spec: &TrialSpec,
+    mut world: W,
+    want_trace: bool,
+) -> Result<TrialOutcome, TrialError> {
     let mut rng = TrialStreams::new(spec.seed).strategy;
     let mut agent = Agent::new(cfg, spec.strategy, spec.c_true)?;
 
@@ -116,16 +184,22 @@ pub fn run_trial(
             iterations += d.iterations;
         }
         let snap = *world.snapshot();
-        world.step_planner(d.command);
+        world
+            .step_planner(d.command)
+            .map_err(|e| TrialError::World {
+                trial_id: spec.trial_id,
+                message: e.to_string(),
+            })?;
         if let Some(rows) = trace.as_mut() {
             rows.push(TraceRow::new(&snap, &obs, &d));
         }
     }
 
     let m = world.metrics();
+    let truth = world.ground_truth();
     let planned = plan_ms.len();
     let (plan_ms_median, plan_ms_max) = median_max(&mut plan_ms);
-    let record = TrialRecord {
+    let mut record = TrialRecord {
         strategy: spec.strategy,
         c_true: spec.c_true,
         trial_id: spec.trial_id,
@@ -148,13 +222,44 @@ pub fn run_trial(
             0.0
         },
         steps: m.planner_steps as u32,
+        driver: None,
+        driver_model: None,
+        driver_coop: None,
+        driver_v0: None,
+        driver_accel: None,
+        driver_decel: None,
+        driver_tau: None,
+        driver_min_gap: None,
+        driver_sigma: None,
+        driver_speed_factor: None,
+        gave_way: None,
+        speed_loss: None,
+        lane_change_time: None,
     };
+    record_truth(&mut record, truth);
     Ok(TrialOutcome {
         record,
         estimates,
         trace,
         filter_recoveries: agent.estimator().map_or(0, |e| e.recoveries()),
     })
+}
+
+/// Copies the world's ground truth into the record's columns.
+fn record_truth(r: &mut TrialRecord, t: DriverTruth) {
+    r.driver = t.name;
+    r.driver_model = Some(t.model);
+    r.driver_coop = Some(t.cooperation);
+    r.driver_v0 = Some(t.desired_speed);
+    r.driver_accel = Some(t.accel);
+    r.driver_decel = Some(t.decel);
+    r.driver_tau = Some(t.time_headway);
+    r.driver_min_gap = Some(t.min_gap);
+    r.driver_sigma = t.sigma;
+    r.driver_speed_factor = t.speed_factor;
+    r.gave_way = t.gave_way;
+    r.speed_loss = t.speed_loss;
+    r.lane_change_time = t.lane_change_time;
 }
 
 impl From<TrialOutcome> for TrialOutput {

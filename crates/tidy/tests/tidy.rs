@@ -4,7 +4,7 @@ use std::collections::BTreeSet;
 use std::fs;
 use tidy::*;
 
-const LAYERED: &[&str] = &["pomdp", "traffic", "traci", "mergeplan"];
+const LAYERED: &[&str] = &["pomdp", "traffic", "traci", "sumo-world", "mergeplan"];
 
 #[test]
 fn every_crate_follows_its_layering_table() {

@@ -440,6 +440,27 @@ impl Default for SafetyConfig {
     }
 }
 
+/// Which world runs the trials (`[world] kind`). The built-in world ignores it; the trial
+/// loop of the `mergeplan` crate picks the world by it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WorldKind {
+    /// This crate's merge world (`crate::world::World`).
+    #[default]
+    Builtin,
+    /// Eclipse SUMO through TraCI, configured by the `[sumo]` section (the `sumo-world`
+    /// crate).
+    Sumo,
+}
+
+impl WorldKind {
+    /// True for [`WorldKind::Builtin`] (the default, left out when a configuration is
+    /// written, so that files of the built-in world read as they always have).
+    pub fn is_builtin(&self) -> bool {
+        *self == WorldKind::Builtin
+    }
+}
+
 /// `[world]`: time steps, termination, fidelity features, sensor, safety layer.
 ///
 /// # Example
@@ -453,6 +474,10 @@ impl Default for SafetyConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WorldConfig {
+    /// Which world runs the trials: this crate's (`builtin`, the default) or SUMO (`sumo`,
+    /// configured by the project's `[sumo]` section). Not written when `builtin`.
+    #[serde(skip_serializing_if = "WorldKind::is_builtin")]
+    pub kind: WorldKind,
     /// World integration step in s.
     pub dt: f64,
     /// Planner step in s (an integer multiple of `dt`).
@@ -478,6 +503,7 @@ pub struct WorldConfig {
 impl Default for WorldConfig {
     fn default() -> Self {
         Self {
+            kind: WorldKind::Builtin,
             dt: 0.05,
             planner_dt: 0.2,
             max_time: 20.0,

@@ -14,7 +14,7 @@ use crate::config::EgoConfig;
 use crate::scene::SceneModel;
 use crate::sensor::Observation;
 use crate::sidm::NoiseState;
-use crate::world::EgoCommand;
+use crate::sim::EgoCommand;
 
 /// A simple ego driver.
 ///

@@ -29,8 +29,9 @@
 //! sensor: config road scene vehicle
 //! snapshot: cidm vehicle                                # one instant of any world
 //! metrics: snapshot vehicle                             # fed snapshots and rewards only
-//! world: cidm config error geometry idm metrics rng road scene sensor sidm snapshot vehicle
-//! ego: config scene sensor sidm world
+//! sim: metrics sensor snapshot                          # the world interface a trial loop drives
+//! world: cidm config error geometry idm metrics rng road scene sensor sidm sim snapshot vehicle
+//! ego: config scene sensor sidm sim
 //! ```
 
 #![warn(missing_docs)]
@@ -47,10 +48,12 @@ pub mod road;
 pub mod scene;
 pub mod sensor;
 pub mod sidm;
+pub mod sim;
 pub mod snapshot;
 pub mod vehicle;
 pub mod world;
 
-pub use config::{RewardConfig, ScenarioConfig, TrafficConfig, WorldConfig};
+pub use config::{RewardConfig, ScenarioConfig, TrafficConfig, WorldConfig, WorldKind};
 pub use error::TrafficConfigError;
-pub use world::{EgoCommand, World};
+pub use sim::{EgoCommand, Sim, StepResult};
+pub use world::World;

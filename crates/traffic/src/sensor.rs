@@ -11,7 +11,7 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::config::SensorConfig;
-use crate::road::{Lane, Road};
+use crate::road::{Lane, Pose, Road};
 use crate::scene::Scene;
 use crate::vehicle::{Lon, VehicleState};
 
@@ -102,7 +102,7 @@ impl Sensor {
 
     fn one<R: Rng + ?Sized>(
         &self,
-        road: &Road,
+        pose: &impl Fn(Lane, f64) -> Pose,
         lane: Lane,
         s: f64,
         v: f64,
@@ -118,7 +118,7 @@ impl Sensor {
         } else {
             (s, v)
         };
-        let p = road.pose(lane, s);
+        let p = pose(lane, s);
         ObservedVehicle {
             s,
             x: p.x,
@@ -140,13 +140,37 @@ impl Sensor {
         lead: &VehicleState,
         rng: &mut R,
     ) -> Observation {
+        self.observe_on(
+            |lane, s| road.pose(lane, s),
+            time,
+            ego,
+            ego_accel_cmd,
+            trailing,
+            lead,
+            rng,
+        )
+    }
+
+    /// [`Sensor::observe`] on another world's road: `pose(lane, s)` gives the pose at path
+    /// coordinate `s` of `lane` (the same noise and draws; only the poses differ).
+    #[allow(clippy::too_many_arguments)]
+    pub fn observe_on<R: Rng + ?Sized>(
+        &self,
+        pose: impl Fn(Lane, f64) -> Pose,
+        time: f64,
+        ego: &VehicleState,
+        ego_accel_cmd: f64,
+        trailing: &VehicleState,
+        lead: &VehicleState,
+        rng: &mut R,
+    ) -> Observation {
         Observation {
             time,
-            ego: self.one(road, ego.lane, ego.s, ego.v, rng),
+            ego: self.one(&pose, ego.lane, ego.s, ego.v, rng),
             ego_accel: ego.a,
             ego_accel_cmd,
-            trailing: self.one(road, trailing.lane, trailing.s, trailing.v, rng),
-            lead: self.one(road, lead.lane, lead.s, lead.v, rng),
+            trailing: self.one(&pose, trailing.lane, trailing.s, trailing.v, rng),
+            lead: self.one(&pose, lead.lane, lead.s, lead.v, rng),
         }
     }
 }

@@ -36,30 +36,13 @@ use crate::road::{Lane, Road};
 use crate::scene::{Scene, SceneModel};
 use crate::sensor::{Observation, Sensor};
 use crate::sidm::NoiseState;
+use crate::sim::{DriverTruth, Sim};
 use crate::snapshot::Snapshot;
 use crate::vehicle::{Lon, VehicleId, VehicleState, point_mass_step};
 
-/// What the ego strategy commands for the next step(s). A NaN command is treated as zero
-/// jerk (`Jerk`) or as holding the current commanded acceleration (`Accel`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum EgoCommand {
-    /// Jerk in m/s^3 (clamped to the ego's jerk limits): the planner's action.
-    Jerk(f64),
-    /// Commanded acceleration in m/s^2 (clamped to the ego's acceleration limits), for
-    /// drivers such as the SIDM ego.
-    Accel(f64),
-}
-
-/// Result of one planner step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepResult {
-    /// The observation at the end of the step.
-    pub observation: Observation,
-    /// The paper's reward of the state reached.
-    pub reward: f64,
-    /// Set once the trial has ended.
-    pub termination: Option<Termination>,
-}
+/// The command and step result of the world interface, re-exported where they were first
+/// defined.
+pub use crate::sim::{EgoCommand, StepResult};
 
 /// Draws T's per-trial IDM parameters: v0, T, a_max and b each times
 /// `U(scale_min, scale_max)` (four draws, in that order) when enabled.
@@ -553,5 +536,51 @@ impl World {
     /// Simulated time in s.
     pub fn time(&self) -> f64 {
         self.snap.time
+    }
+}
+
+/// The built-in world behind the world interface: its inherent methods, which never fail.
+impl Sim for World {
+    type Error = std::convert::Infallible;
+
+    fn observation(&self) -> &Observation {
+        World::observation(self)
+    }
+
+    fn snapshot(&self) -> &Snapshot {
+        World::snapshot(self)
+    }
+
+    fn step_planner(&mut self, cmd: EgoCommand) -> Result<StepResult, Self::Error> {
+        Ok(World::step_planner(self, cmd))
+    }
+
+    fn metrics(&self) -> &TrialMetrics {
+        World::metrics(self)
+    }
+
+    fn is_done(&self) -> bool {
+        World::is_done(self)
+    }
+
+    /// T's drawn C-IDM parameters and true c; the built-in world does not replay trials, so
+    /// whether T gave way is not known here.
+    fn ground_truth(&self) -> DriverTruth {
+        let idm = &self.driver.idm;
+        DriverTruth {
+            name: None,
+            model: "C-IDM".into(),
+            cooperation: self.driver.c,
+            desired_speed: idm.v0,
+            accel: idm.a_max,
+            decel: idm.b_comf,
+            time_headway: idm.time_headway,
+            min_gap: idm.s0,
+            sigma: None,
+            speed_factor: None,
+            gave_way: None,
+            speed_loss: None,
+            lane_change_time: None,
+        }
     }
 }

@@ -92,6 +92,19 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
             1000.0
         },
         steps,
+        driver: None,
+        driver_model: None,
+        driver_coop: None,
+        driver_v0: None,
+        driver_accel: None,
+        driver_decel: None,
+        driver_tau: None,
+        driver_min_gap: None,
+        driver_sigma: None,
+        driver_speed_factor: None,
+        gave_way: None,
+        speed_loss: None,
+        lane_change_time: None,
     };
     Ok(TrialOutput { record, estimates })
 }

@@ -297,6 +297,19 @@ fn record(
         plan_ms_max: 10.0 * id as f64,
         iterations_mean: 100.0,
         steps: 50,
+        driver: None,
+        driver_model: None,
+        driver_coop: None,
+        driver_v0: None,
+        driver_accel: None,
+        driver_decel: None,
+        driver_tau: None,
+        driver_min_gap: None,
+        driver_sigma: None,
+        driver_speed_factor: None,
+        gave_way: None,
+        speed_loss: None,
+        lane_change_time: None,
     }
 }
 

@@ -313,3 +313,124 @@ fn syntax_errors_show_line_and_column() {
         .to_string();
     assert!(msg.contains("line 3, column 13"), "{msg}");
 }
+
+/// The SUMO world's `[sumo]` section (`world.kind = "sumo"`): every number of the section and
+/// of its driver type set to NaN, +-inf, +-1e300 in turn, a range `[low, high]` with a bad
+/// end or reversed, an unknown car-following model, and the section without the SUMO world;
+/// each rejected naming the field (these checks need no SUMO).
+#[test]
+fn every_sumo_field_rejects_bad_values_by_name() {
+    use toml::Value;
+    let mut t = full_default();
+    set(&mut t, "world.kind", Value::String("sumo".into()));
+    let filled = Config::from_toml_str(&t.to_string()).expect("world.kind = sumo alone");
+    assert!(filled.sumo.is_some(), "an absent [sumo] takes its defaults");
+    let mut base: toml::Table = toml::from_str(&filled.to_toml_string()).unwrap();
+    set(&mut base, "sumo.step_length", Value::Float(0.05));
+    Config::from_toml_str(&base.to_string()).expect("the full SUMO default validates");
+    let mut all = Vec::new();
+    leaves("", &base, &mut all);
+    let floats: Vec<String> = all
+        .iter()
+        .filter(|(k, v)| k.starts_with("sumo.") && v.is_float())
+        .map(|(k, _)| k.clone())
+        .collect();
+    assert!(floats.len() >= 6, "{floats:?}");
+    let driver = |t: &mut toml::Table| -> toml::Table {
+        t["sumo"]["drivers"].as_array().unwrap()[0]
+            .as_table()
+            .unwrap()
+            .clone()
+    };
+    let set_driver = |t: &mut toml::Table, d: toml::Table| {
+        t.get_mut("sumo").unwrap().as_table_mut().unwrap()["drivers"] =
+            Value::Array(vec![Value::Table(d)]);
+    };
+    let mut failures = Vec::new();
+    let mut expect =
+        |t: &toml::Table, what: String, name: &str| match Config::from_toml_str(&t.to_string()) {
+            Ok(_) => failures.push(format!("{what} accepted")),
+            Err(e) if !e.to_string().contains(name) => failures.push(format!("{what}: {e}")),
+            Err(_) => {}
+        };
+    let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300];
+    for leaf in &floats {
+        for x in bad {
+            let mut t = base.clone();
+            set(&mut t, leaf, Value::Float(x));
+            expect(&t, format!("{leaf} = {x}"), leaf);
+        }
+    }
+    let d0 = driver(&mut base.clone());
+    for key in [
+        "weight",
+        "max_speed",
+        "speed_factor",
+        "accel",
+        "decel",
+        "tau",
+        "min_gap",
+        "sigma",
+    ] {
+        let name = format!("sumo.drivers[0].{key}");
+        for x in bad {
+            let mut t = base.clone();
+            let mut d = d0.clone();
+            d.insert(key.into(), Value::Float(x));
+            set_driver(&mut t, d);
+            expect(&t, format!("{name} = {x}"), &name);
+        }
+        if key != "weight" {
+            let v = d0[key].as_float().unwrap();
+            for (range, which) in [
+                (vec![v, f64::NAN], "[1]"),
+                (vec![-1.0, v], "[0]"),
+                (vec![v + 0.01, v], "[1]"),
+            ] {
+                let mut t = base.clone();
+                let mut d = d0.clone();
+                d.insert(
+                    key.into(),
+                    Value::Array(range.iter().map(|x| Value::Float(*x)).collect()),
+                );
+                set_driver(&mut t, d);
+                expect(&t, format!("{name} = {range:?}"), &format!("{name}{which}"));
+            }
+        }
+    }
+    let mut t = base.clone();
+    let mut d = d0.clone();
+    d.insert("model".into(), Value::String("Kraus".into()));
+    set_driver(&mut t, d);
+    expect(&t, "model Kraus".into(), "sumo.drivers[0].model");
+    let mut t = base.clone();
+    let mut d = d0.clone();
+    d.insert(
+        "attrs".into(),
+        Value::Table(
+            [("lcCooperative".to_string(), Value::Float(0.5))]
+                .into_iter()
+                .collect(),
+        ),
+    );
+    set_driver(&mut t, d);
+    expect(
+        &t,
+        "attrs.lcCooperative".into(),
+        "sumo.drivers[0].attrs.lcCooperative",
+    );
+    // A desired speed the trailing car's start exceeds (SUMO would refuse to insert it).
+    let mut t = base.clone();
+    let mut d = d0.clone();
+    d.insert("max_speed".into(), Value::Float(20.0));
+    set_driver(&mut t, d);
+    expect(&t, "max_speed 20".into(), "sumo.drivers[0].max_speed");
+    let mut t = base.clone();
+    set(&mut t, "sumo.step_length", Value::Float(0.03));
+    expect(&t, "step_length 0.03".into(), "sumo.step_length");
+    // [sumo] without the SUMO world.
+    let mut t = base.clone();
+    set(&mut t, "world.kind", Value::String("builtin".into()));
+    expect(&t, "[sumo] with the built-in world".into(), "world.kind");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

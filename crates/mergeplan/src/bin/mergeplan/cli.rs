@@ -6,6 +6,7 @@ use mergeplan::experiment::StudyOptions;
 use mergeplan::plan::{ExperimentConfig, MAX_THREADS, Shard};
 use mergeplan::record::StrategyName;
 use std::path::PathBuf;
+use traffic::config::WorldKind;
 
 #[derive(Parser)]
 #[command(
@@ -58,6 +59,19 @@ pub struct RunArgs {
     /// Output directory for trace.csv and estimation.png / .svg.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The world the trial runs in: builtin or sumo (overrides world.kind; sumo takes the
+    /// configuration's [sumo] section, else its defaults).
+    #[arg(long, value_parser = parse_world)]
+    pub world: Option<WorldKind>,
+}
+
+/// `--world`: `builtin` or `sumo`.
+fn parse_world(s: &str) -> Result<WorldKind, String> {
+    match s {
+        "builtin" => Ok(WorldKind::Builtin),
+        "sumo" => Ok(WorldKind::Sumo),
+        _ => Err(format!("unknown world `{s}`: expected builtin or sumo")),
+    }
 }
 
 /// Arguments of `mergeplan experiment` (besides `--config`).
@@ -95,6 +109,10 @@ pub struct ExperimentArgs {
     /// study's layout, sharding, resume and merge in seconds. Marked in config.toml.
     #[arg(long)]
     pub dry_run: bool,
+    /// The world the trials run in: builtin or sumo (overrides world.kind; sumo takes the
+    /// configuration's [sumo] section, else its defaults).
+    #[arg(long, value_parser = parse_world)]
+    pub world: Option<WorldKind>,
 }
 
 impl ExperimentArgs {

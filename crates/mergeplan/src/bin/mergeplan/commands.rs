@@ -8,7 +8,7 @@ use mergeplan::experiment::{StudyOutcome, run_study};
 use mergeplan::record::TrialSpec;
 use mergeplan::shards::{ShardsReport, combine_shards};
 use mergeplan::store::SUMMARY_MD;
-use mergeplan::trial::{experiment_trial, run_trial};
+use mergeplan::trial::{check_world, experiment_trial, run_trial};
 use std::path::Path;
 
 /// The configuration in `path`, or the defaults; any problem is the user's to fix.
@@ -36,7 +36,12 @@ pub fn config() -> Result<(), CliError> {
 
 /// `mergeplan run`: one trial, its summary on screen, its trace and plot in `--out`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
-    let cfg = load_config(args.config.as_deref())?;
+    let mut cfg = load_config(args.config.as_deref())?;
+    if let Some(kind) = args.world {
+        cfg.set_world(kind);
+        cfg.validate()?;
+    }
+    check_world(&cfg)?;
     let c = args.c;
     if !(0.0..=1.0).contains(&c) {
         return Err(CliError::usage(anyhow::anyhow!(
@@ -115,7 +120,13 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
 pub fn experiment(config: Option<&Path>, args: &ExperimentArgs) -> Result<(), CliError> {
     let mut cfg = load_config(config)?;
     args.apply_overrides(&mut cfg.experiment);
+    if let Some(kind) = args.world {
+        cfg.set_world(kind);
+    }
     cfg.validate()?;
+    if !args.dry_run {
+        check_world(&cfg)?;
+    }
     let trial_fn = |spec: &TrialSpec| experiment_trial(&cfg, spec);
     let outcome = run_study(
         &args.study_options(),

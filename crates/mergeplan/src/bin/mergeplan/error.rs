@@ -144,7 +144,9 @@ impl From<TrialError> for CliError {
     fn from(e: TrialError) -> Self {
         let kind = match &e {
             TrialError::Config(_) => Kind::Usage,
-            TrialError::Spec { .. } => Kind::Runtime,
+            TrialError::Spec { .. }
+            | TrialError::World { .. }
+            | TrialError::WorldUnavailable(_) => Kind::Runtime,
         };
         CliError::of(kind, e)
     }

@@ -1,0 +1,67 @@
+//! Errors of the SUMO world: a configuration it cannot run, a SUMO that is missing, dies, hangs
+//! or refuses a command (each naming what was being done), a file it cannot write.
+
+use std::path::{Path, PathBuf};
+
+use bounds::RangeError;
+use thiserror::Error;
+
+/// A configuration the SUMO world cannot run, found without SUMO.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SumoConfigError {
+    /// A `[sumo]` value out of its range (the message names the field and the range).
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
+    /// A setting that does not fit the SUMO world (the message names the field and why).
+    #[error("{field} = {value}: {reason}")]
+    Inconsistent {
+        /// Dotted path of the field.
+        field: String,
+        /// The value, as written.
+        value: String,
+        /// Why the SUMO world cannot use it.
+        reason: String,
+    },
+}
+
+/// Why a SUMO world could not be built or stepped.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// A configuration the SUMO world cannot run.
+    #[error(transparent)]
+    Config(#[from] SumoConfigError),
+    /// SUMO failed (missing, wrong version, exited, timed out, refused a command).
+    #[error("SUMO world, {what}: {source}")]
+    Sumo {
+        /// What the world was doing.
+        what: String,
+        /// The client's error.
+        source: traci::Error,
+    },
+    /// Something in the simulation is not as the world set it up.
+    #[error("SUMO world: {0}")]
+    Setup(String),
+    /// A file of the work directory could not be written.
+    #[error("SUMO world: {}: {source}", path.display())]
+    File {
+        /// The file or directory.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+impl Error {
+    pub(crate) fn file(path: &Path, source: std::io::Error) -> Self {
+        Error::File {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    /// A SUMO error while doing `what`.
+    pub(crate) fn sumo(what: impl Into<String>) -> impl FnOnce(traci::Error) -> Self {
+        let what = what.into();
+        move |source| Error::Sumo { what, source }
+    }
+}

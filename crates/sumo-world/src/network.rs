@@ -1,0 +1,285 @@
+//! The SUMO road of a configuration and the map from SUMO's lane positions to the project's
+//! path coordinates.
+//!
+//! **The road** is `traci::onramp`'s on-ramp, from the `[scenario]` numbers where they apply:
+//! the ramp is the merge lane's circular arc (`scenario.road.merge_length`,
+//! `start_heading_deg`), ending tangent to the main road at `x = 0` on the acceleration
+//! lane's centre line; the acceleration lane (`sumo.accel_lane`) runs beside the main lane from
+//! `x = 0`; the main road's lengths before and after are made long enough for every start the
+//! scenario's jitter allows and for `world.max_time` of driving ([`OnRampNumbers`]).
+//! `netconvert` turns it into a network at run time, once per set of numbers: the network is
+//! cached in the work directory under a name made from the numbers ([`Network::build`]).
+//!
+//! **Path coordinates.** The merge point `s = 0` is where the ramp's lane meets the main road,
+//! `x = 0`: the start of the acceleration lane, the tangent point of the arc, the planner's
+//! merge point. The project's `s` is a vehicle's *centre*, SUMO reports its *front bumper*,
+//! so `s = s_front - length / 2`. The front's path coordinate on a lane is
+//! `s_front = x_end(lane) - (length(lane) - p)` for lane position `p`, with `x_end` the x of
+//! the lane's last shape point ([`LaneMap`]): every lane but the ramp's is straight along +x
+//! (its lane position *is* `x - x_start`), and the ramp's lane ends where netconvert cuts it,
+//! 1.5 m before `x = 0` on the default road, where the arc is straight to 1e-6 m
+//! (`R asin(d / R) - d = d^3 / (6 R^2)` for the last `d` m). Along the ramp the lane position
+//! advances exactly as the arc length (SUMO draws the arc with straight pieces whose total
+//! length is the arc's to 3e-4 m). On the main road and the acceleration lane `s = x -
+//! length / 2`; on the ramp `s = -(arc length still to go to x = 0) - length / 2`.
+//!
+//! Lateral position is not a path coordinate: the ego is on [`Lane::Merge`] while it drives
+//! the ramp and the acceleration lane, on [`Lane::Main`] from its lane change on.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use traci::Sumo;
+use traci::onramp::OnRamp;
+use traffic::config::ScenarioConfig;
+use traffic::road::{Lane, Pose, Road};
+
+use crate::config::SumoSection;
+use crate::error::Error;
+
+/// The main road's lane ids a vehicle can be on, and the acceleration lane's.
+pub mod lanes {
+    /// The acceleration lane (lane 0 of `main_acc`).
+    pub const ACCEL: &str = "main_acc_0";
+    /// The main lane beside the acceleration lane.
+    pub const MAIN_BESIDE: &str = "main_acc_1";
+    /// The ramp's lane.
+    pub const RAMP: &str = "ramp_0";
+}
+
+/// The numbers of the on-ramp for a configuration ([`OnRamp`] with the main road's lengths
+/// derived from the scenario).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OnRampNumbers(pub OnRamp);
+
+impl OnRampNumbers {
+    /// The road for `scenario`, `sumo` and a trial length `max_time` (s).
+    ///
+    /// The main road before `x = 0` holds the farthest start of T (and L ahead of it) the
+    /// jitter allows plus 50 m; after the acceleration lane it holds the lead's drive of
+    /// `max_time` at its fastest; both at least 300 m, rounded up to 50 m.
+    pub fn new(scenario: &ScenarioConfig, sumo: &SumoSection, max_time: f64) -> Self {
+        let j = &scenario.jitter;
+        let e = &scenario.ego;
+        let t = &scenario.trailing;
+        let ttm_e_max = (e.distance_to_merge + j.ego_position) / (e.speed - j.ego_speed).max(0.1);
+        let v_t_max = t.speed + j.trailing_speed;
+        let t_far = v_t_max * (ttm_e_max + t.ttm_offset_max.max(0.0)) + j.trailing_position;
+        let round = |x: f64| (x / 50.0).ceil() * 50.0;
+        let upstream = round((t_far + scenario.vehicle.length + 50.0).max(300.0));
+        let v_l_max = scenario.lead.speed.unwrap_or(v_t_max).max(v_t_max);
+        let downstream = round((v_l_max * max_time - sumo.accel_lane + 100.0).max(300.0));
+        let length = scenario.road.merge_length;
+        OnRampNumbers(OnRamp {
+            upstream,
+            accel_lane: sumo.accel_lane,
+            downstream,
+            ramp_length: length,
+            ramp_angle_deg: scenario.road.start_heading_deg,
+            lane_width: sumo.lane_width,
+            main_speed: sumo.speed_limit,
+            ramp_speed: sumo.speed_limit,
+            // Pieces of about 5 m: the polyline's length is the arc's to R d^2 / 24 per piece.
+            arc_segments: ((length / 5.0).ceil() as usize).max(8),
+        })
+    }
+
+    /// A name for these numbers (FNV-1a of their bits), the network's cache key.
+    pub fn key(&self) -> String {
+        let r = &self.0;
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |x: u64| {
+            for b in x.to_le_bytes() {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for x in [
+            r.upstream,
+            r.accel_lane,
+            r.downstream,
+            r.ramp_length,
+            r.ramp_angle_deg,
+            r.lane_width,
+            r.main_speed,
+            r.ramp_speed,
+        ] {
+            eat(x.to_bits());
+        }
+        eat(r.arc_segments as u64);
+        format!("{h:016x}")
+    }
+}
+
+/// A built network: its `.net.xml` and the numbers it was made from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Network {
+    /// The network file SUMO reads.
+    pub net_file: PathBuf,
+    /// Its numbers.
+    pub numbers: OnRampNumbers,
+}
+
+impl Network {
+    /// The network for `numbers` in `work_dir/net-<key>/`, made by `netconvert` if it is not
+    /// there yet. Concurrent builders (threads, processes) each build in a directory of their
+    /// own and rename it into place; the first rename wins and the others use its result.
+    /// `netconvert` (absent: found through `SUMO_HOME` or `PATH`) is only needed to build.
+    pub fn build(
+        numbers: &OnRampNumbers,
+        work_dir: &Path,
+        netconvert: Option<&Path>,
+    ) -> Result<Self, Error> {
+        let dir = work_dir.join(format!("net-{}", numbers.key()));
+        let net_file = dir.join("onramp.net.xml");
+        if !net_file.is_file() {
+            let netconvert = match netconvert {
+                Some(p) if p.is_file() => p.to_path_buf(),
+                Some(p) => {
+                    return Err(Error::Setup(format!(
+                        "sumo.netconvert = {} does not exist; {}",
+                        p.display(),
+                        traci::INSTALL_HINT
+                    )));
+                }
+                None => {
+                    traci::find_program("netconvert").map_err(Error::sumo("finding netconvert"))?
+                }
+            };
+            std::fs::create_dir_all(work_dir).map_err(|e| Error::file(work_dir, e))?;
+            let tmp = work_dir.join(format!(
+                "building-{}-{:?}-{}",
+                std::process::id(),
+                std::thread::current().id(),
+                numbers.key()
+            ));
+            let _ = std::fs::remove_dir_all(&tmp);
+            std::fs::create_dir_all(&tmp).map_err(|e| Error::file(&tmp, e))?;
+            numbers
+                .0
+                .build(&tmp, "onramp", &netconvert)
+                .map_err(|source| Error::Sumo {
+                    what: "building the network with netconvert".into(),
+                    source,
+                })?;
+            if std::fs::rename(&tmp, &dir).is_err() {
+                // Someone else's build is in place (or the rename is not possible): use it if
+                // it is complete, else report ours.
+                let _ = std::fs::remove_dir_all(&tmp);
+                if !net_file.is_file() {
+                    return Err(Error::Setup(format!(
+                        "cannot place the network in {}",
+                        dir.display()
+                    )));
+                }
+            }
+        }
+        Ok(Network {
+            net_file,
+            numbers: numbers.clone(),
+        })
+    }
+}
+
+/// Path coordinate of a lane position: `s_front = offset + p` for every lane SUMO has, with
+/// `offset = x_end - length` (see the module documentation).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LaneMap {
+    /// Per lane: the front's path coordinate at lane position 0 and at the lane's end.
+    offsets: HashMap<String, (f64, f64)>,
+}
+
+impl LaneMap {
+    /// Reads every lane's shape and length from a running SUMO and checks that each lane
+    /// but the ramp's runs straight along +x (what the map assumes).
+    pub fn read(sumo: &mut Sumo) -> Result<Self, Error> {
+        let sumo_err = |what: &str| {
+            let what = what.to_string();
+            move |source| Error::Sumo { what, source }
+        };
+        let ids = sumo.lane().ids().map_err(sumo_err("reading the lanes"))?;
+        let mut offsets = HashMap::with_capacity(ids.len());
+        for id in ids {
+            let shape = sumo
+                .lane()
+                .shape(&id)
+                .map_err(sumo_err("reading a lane shape"))?;
+            let length = sumo
+                .lane()
+                .length(&id)
+                .map_err(sumo_err("reading a lane length"))?;
+            let (Some(&(x0, y0)), Some(&(x1, y1))) = (shape.first(), shape.last()) else {
+                return Err(Error::Setup(format!("lane {id} has no shape")));
+            };
+            // The ramp is the arc; junction lanes are short and may bend (without an
+            // acceleration lane the ramp's joins the main lane): their offset keeps s
+            // continuous at their end, where the next lane starts.
+            let bends = id == lanes::RAMP || id.starts_with(':');
+            let straight = (y1 - y0).abs() < 1e-3 && ((x1 - x0) - length).abs() < 1e-3;
+            if !bends && !straight {
+                return Err(Error::Setup(format!(
+                    "lane {id} is not straight along +x ({x0}, {y0}) -> ({x1}, {y1}), length \
+                     {length}: the path coordinate map does not hold"
+                )));
+            }
+            offsets.insert(id, (x1 - length, x1));
+        }
+        Ok(LaneMap { offsets })
+    }
+
+    /// The front bumper's path coordinate at lane position `p` of `lane`.
+    pub fn front_s(&self, lane: &str, p: f64) -> Result<f64, Error> {
+        self.offsets
+            .get(lane)
+            .map(|(o, _)| o + p)
+            .ok_or_else(|| Error::Setup(format!("unknown lane {lane}")))
+    }
+
+    /// The front bumper's path coordinate at the end of `lane`.
+    pub fn end_s(&self, lane: &str) -> Result<f64, Error> {
+        self.offsets
+            .get(lane)
+            .map(|(_, e)| *e)
+            .ok_or_else(|| Error::Setup(format!("unknown lane {lane}")))
+    }
+
+    /// The lane position of path coordinate `s_front` on `lane` (for inserting vehicles).
+    pub fn lane_pos(&self, lane: &str, s_front: f64) -> Result<f64, Error> {
+        self.front_s(lane, 0.0).map(|o| s_front - o)
+    }
+}
+
+/// Poses on the SUMO road by path coordinate (of the centre): what the sensor reports as
+/// `(x, y, heading)` of an observed vehicle. The main lane is `y = 0`; the merge lane is the
+/// built-in road's arc shifted by one lane width to the acceleration lane's centre line
+/// (`y = -lane_width`) and then the acceleration lane itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SumoRoad {
+    road: Road,
+    merge_y: f64,
+}
+
+impl SumoRoad {
+    /// The road of `scenario` with the acceleration lane's offset of `sumo`.
+    pub fn new(scenario: &ScenarioConfig, sumo: &SumoSection) -> Result<Self, Error> {
+        let road = Road::new(&scenario.road).map_err(|e| Error::Setup(e.to_string()))?;
+        let merge_y = if sumo.accel_lane > 0.0 {
+            -sumo.lane_width
+        } else {
+            0.0
+        };
+        Ok(SumoRoad { road, merge_y })
+    }
+
+    /// The pose at path coordinate `s` of `lane`.
+    pub fn pose(&self, lane: Lane, s: f64) -> Pose {
+        let p = self.road.pose(lane, s);
+        match lane {
+            Lane::Main => p,
+            Lane::Merge => Pose {
+                y: p.y + self.merge_y,
+                ..p
+            },
+        }
+    }
+}

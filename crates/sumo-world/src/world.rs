@@ -1,0 +1,1163 @@
+//! The merge world in SUMO ([`SumoWorld`]), behind the trial loop's world interface
+//! ([`traffic::sim::Sim`]).
+//!
+//! One trial:
+//! 1. From the trial seed's streams ([`TrialStreams`]): the trailing driver T from the
+//!    population (parameter stream, [`DrawnDriver::draw`]), the initial scene from the
+//!    scenario exactly as the built-in world draws it (jitter stream,
+//!    [`sample_initial_scene`]; L at T's own equilibrium gap), SUMO's `--seed` (the first
+//!    draw of the world stream).
+//! 2. The route file of the trial (types of E, T, L; the two routes) in the session's
+//!    directory; with `sumo.replay`, the trial without the ego first (L and T only, for the
+//!    whole `world.max_time`), recording T's speed at every step.
+//! 3. The trial: L, T and E inserted in that order (T's random stream does not depend on
+//!    the ego, which comes last) with `moveTo`, which places each at once where the scene
+//!    says at its speed (SUMO's own insertion would delay a car its driver model finds too
+//!    close), so the state before SUMO's first step is the scene's; then the loop.
+//!
+//! Each SUMO step (`sumo.step_length`, `world.dt` by default; a planner step is
+//! `world.planner_dt / step` of them), on the state at its start, as the built-in world:
+//! - *safety layer*: with the E-T centre distance below `d_safety`, the vehicle behind in
+//!   path order (E on a tie) brakes at `b_hard` or harder. For E the world's own command
+//!   does it; T is commanded `v - b_hard dt` with SUMO's safe-speed check kept (so its own
+//!   harder braking wins) and its deceleration bound off, and handed back to its driver
+//!   when the layer releases;
+//! - *ego*: the strategy's command, the actuator lag and the speed update of the built-in
+//!   world (`v' = max(0, v + a dt)` with the actual acceleration `a` at the start), set as
+//!   its speed with every SUMO check off (speed mode 32); SUMO moves it (`x' = x + v' dt`
+//!   with SUMO's Euler, or ballistic) and detects collisions;
+//! - *lateral*: SUMO's lane-change model moves the ego from the acceleration lane onto the
+//!   main lane (strategic changes only, respecting the gaps of others: lane-change mode
+//!   513). That is where SUMO's cooperation lives: a main-lane driver gives way (by its
+//!   `lcCooperative`) to a car that *wants* to change into its lane. The strategies
+//!   command only the longitudinal motion (the paper's action is jerk). A car still on the
+//!   acceleration lane at its end is moved across with SUMO's checks off; any overlap there
+//!   is a collision;
+//! - *L* drives at its initial speed (speed mode 32, no lane changes); *T* is SUMO's driver;
+//! - collisions: SUMO's (`--collision.action warn`, checked on junctions, only physical
+//!   contact: `--collision.mingap-factor 0`), read whenever two cars are within 10 m, and the
+//!   built-in world's footprint overlap (which also sees cars side by side).
+//!
+//! The trial ends as the built-in one: at a collision (`world.terminate_on_collision`), when
+//! the ego has changed onto the main lane and is `world.end_past_merge` past the merge point,
+//! or at `world.max_time`.
+//!
+//! The snapshot's `decision` is SUMO's T seen from outside: `Yield` while T drives more than
+//! `sumo.gave_way_threshold` below its no-ego replay, `NoYield` otherwise (and always without
+//! the replay). Observations go through the project's sensor ([`Sensor::observe_on`], the
+//! same noise and draws as the built-in world) with poses on the SUMO road.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use bounds::{Interval, check};
+use rand::Rng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use traci::routes::{Route, VehicleType, write_routes};
+use traci::{
+    LaneChangeMode, NewVehicle, SimulationSetup, SpeedMode, SubscriptionResult, Sumo, Value, var,
+};
+use traffic::cidm::Decision;
+use traffic::config::TrafficConfig;
+use traffic::geometry::Rect;
+use traffic::metrics::{MetricsRecorder, Termination, TrialMetrics};
+use traffic::rng::TrialStreams;
+use traffic::road::Lane;
+use traffic::scene::Scene;
+use traffic::sensor::{Observation, Sensor};
+use traffic::sim::{DriverTruth, EgoCommand, Sim, StepResult};
+use traffic::snapshot::Snapshot;
+use traffic::vehicle::{VehicleId, VehicleState};
+use traffic::world::sample_initial_scene;
+
+use crate::config::{StepMethod, SumoSection};
+use crate::driver::DrawnDriver;
+use crate::error::{Error, SumoConfigError};
+use crate::network::{LaneMap, Network, OnRampNumbers, SumoRoad, lanes};
+use crate::session::Session;
+
+/// SUMO ids of the three vehicles.
+pub mod ids {
+    /// The ego.
+    pub const EGO: &str = "ego";
+    /// The trailing driver.
+    pub const TRAILING: &str = "trailing";
+    /// The lead car.
+    pub const LEAD: &str = "lead";
+}
+
+/// The ego's lane-change mode: strategic changes (the acceleration lane ends) that respect
+/// the gaps of others, and nothing else (no cooperative, speed-gain or keep-right changes).
+pub const EGO_LANE_CHANGE_MODE: LaneChangeMode = LaneChangeMode(1 | 512);
+
+/// T's speed mode while the safety layer brakes it: safe speed, right of way and red lights
+/// kept; the acceleration and deceleration bounds off (`b_hard` may exceed its `decel`).
+const LAYER_SPEED_MODE: SpeedMode =
+    SpeedMode(SpeedMode::SAFE_SPEED | SpeedMode::RIGHT_OF_WAY | SpeedMode::RED_LIGHT);
+
+/// Two cars closer than this (centres, m) may touch: SUMO's collision list is read.
+const COLLISION_QUERY_DISTANCE: f64 = 10.0;
+
+/// The variables read of each vehicle every step (one subscription each).
+const SUBSCRIBED: [u8; 5] = [
+    var::LANE_ID,
+    var::LANE_POSITION,
+    var::POSITION,
+    var::SPEED,
+    var::ACCELERATION,
+];
+
+/// A configuration checked for the SUMO world, with its network built: what every trial of
+/// it shares.
+#[derive(Debug, Clone)]
+pub struct SumoWorldSetup {
+    traffic: TrafficConfig,
+    sumo: SumoSection,
+    network: Network,
+    road: SumoRoad,
+    work_dir: PathBuf,
+    step: f64,
+    substeps: usize,
+}
+
+impl SumoWorldSetup {
+    /// Checks `traffic` and `sumo` together, without SUMO: what [`SumoWorldSetup::new`]
+    /// checks before it builds the network. Returns SUMO's step and the planner step's
+    /// number of SUMO steps.
+    ///
+    /// Beyond each section's own checks: the ego must start on the ramp
+    /// (`scenario.ego.distance_to_merge` + its jitter + half a length within
+    /// `scenario.road.merge_length`), every driver's desired speed must exceed T's fastest
+    /// start (SUMO refuses to insert a car above it), SUMO's step must divide the planner's.
+    pub fn check(
+        traffic: &TrafficConfig,
+        sumo: &SumoSection,
+    ) -> Result<(f64, usize), SumoConfigError> {
+        sumo.validate()?;
+        for (i, d) in sumo.drivers.iter().enumerate() {
+            for k in d.attrs.keys() {
+                if crate::driver::RESERVED_ATTRS.contains(&k.as_str()) {
+                    return Err(SumoConfigError::Inconsistent {
+                        field: format!("sumo.drivers[{i}].attrs.{k}"),
+                        value: k.clone(),
+                        reason: "set by its own key or by the world; remove it from attrs".into(),
+                    });
+                }
+            }
+        }
+        let sc = &traffic.scenario;
+        let w = &traffic.world;
+        let start = sc.ego.distance_to_merge + sc.jitter.ego_position + sc.vehicle.length / 2.0;
+        if start > sc.road.merge_length - 1.0 {
+            return Err(SumoConfigError::Inconsistent {
+                field: "scenario.ego.distance_to_merge".into(),
+                value: sc.ego.distance_to_merge.to_string(),
+                reason: format!(
+                    "the SUMO world starts the ego on the ramp: distance_to_merge + \
+                     jitter.ego_position + length / 2 = {start} must be at most \
+                     scenario.road.merge_length - 1 = {}",
+                    sc.road.merge_length - 1.0
+                ),
+            });
+        }
+        let v_t_max = sc.trailing.speed + sc.jitter.trailing_speed;
+        for (i, d) in sumo.drivers.iter().enumerate() {
+            let slowest = d
+                .max_speed
+                .min()
+                .min(d.speed_factor.min() * sumo.speed_limit);
+            if slowest <= v_t_max {
+                return Err(SumoConfigError::Inconsistent {
+                    field: format!("sumo.drivers[{i}].max_speed"),
+                    value: format!("{:?}", d.max_speed),
+                    reason: format!(
+                        "the lowest desired speed min(max_speed, speed_factor * \
+                         sumo.speed_limit) = {slowest} must exceed the trailing car's \
+                         fastest start scenario.trailing.speed + jitter.trailing_speed = \
+                         {v_t_max}"
+                    ),
+                });
+            }
+        }
+        let step = sumo.step_length.unwrap_or(w.dt);
+        let ratio = w.planner_dt / step;
+        if (ratio - ratio.round()).abs() > 1e-9 * ratio || ratio.round() < 1.0 {
+            return Err(SumoConfigError::Inconsistent {
+                field: "sumo.step_length".into(),
+                value: step.to_string(),
+                reason: format!(
+                    "must divide world.planner_dt = {} into a whole number of steps",
+                    w.planner_dt
+                ),
+            });
+        }
+        Ok((step, ratio.round() as usize))
+    }
+
+    /// Checks `traffic` and `sumo` together ([`SumoWorldSetup::check`]) and builds (or
+    /// finds in the cache) the network.
+    pub fn new(traffic: &TrafficConfig, sumo: &SumoSection) -> Result<Self, Error> {
+        traffic
+            .validate()
+            .map_err(|e| Error::Setup(e.to_string()))?;
+        let (step, substeps) = Self::check(traffic, sumo)?;
+        let sc = &traffic.scenario;
+        let w = &traffic.world;
+        let work_dir = sumo
+            .work_dir
+            .clone()
+            .unwrap_or_else(crate::session::default_work_dir);
+        let numbers = OnRampNumbers::new(sc, sumo, w.max_time);
+        let network = Network::build(&numbers, &work_dir, sumo.netconvert.as_deref())?;
+        Ok(SumoWorldSetup {
+            traffic: *traffic,
+            sumo: sumo.clone(),
+            network,
+            road: SumoRoad::new(sc, sumo)?,
+            work_dir,
+            step,
+            substeps,
+        })
+    }
+
+    /// Checks that the `sumo` binary is there (the configured one, else through `SUMO_HOME`
+    /// or `PATH`), so that a run without SUMO stops before its first trial with one line
+    /// saying how to install it. The network, and with it netconvert, was checked by
+    /// [`SumoWorldSetup::new`].
+    pub fn preflight(&self) -> Result<(), Error> {
+        match &self.sumo.binary {
+            Some(p) if p.is_file() => Ok(()),
+            Some(p) => Err(Error::Setup(format!(
+                "sumo.binary = {} does not exist; {}",
+                p.display(),
+                traci::INSTALL_HINT
+            ))),
+            None => traci::find_program("sumo")
+                .map(|_| ())
+                .map_err(Error::sumo("finding sumo")),
+        }
+    }
+
+    /// The work directory (networks, sessions).
+    pub fn work_dir(&self) -> &std::path::Path {
+        &self.work_dir
+    }
+
+    /// The network.
+    pub fn network(&self) -> &Network {
+        &self.network
+    }
+
+    /// SUMO's step, s.
+    pub fn step_length(&self) -> f64 {
+        self.step
+    }
+
+    /// The traffic sections.
+    pub fn traffic(&self) -> &TrafficConfig {
+        &self.traffic
+    }
+
+    /// The `[sumo]` section.
+    pub fn sumo(&self) -> &SumoSection {
+        &self.sumo
+    }
+
+    fn simulation(&self, route_file: PathBuf, seed: u32) -> SimulationSetup {
+        let mut s = SimulationSetup::new(&self.network.net_file);
+        s.route_files.push(route_file);
+        s.step_length = self.step;
+        s.seed = seed;
+        s.extra_args = [
+            "--collision.action",
+            "warn",
+            "--collision.check-junctions",
+            "true",
+            "--collision.mingap-factor",
+            "0",
+            "--time-to-teleport",
+            "-1",
+            "--step-method.ballistic",
+            if self.sumo.step_method == StepMethod::Ballistic {
+                "true"
+            } else {
+                "false"
+            },
+        ]
+        .map(String::from)
+        .to_vec();
+        s
+    }
+
+    fn timeout(&self) -> Duration {
+        Duration::from_secs_f64(self.sumo.timeout)
+    }
+
+    /// Vehicle length, m (all three cars).
+    fn length(&self) -> f64 {
+        self.traffic.scenario.vehicle.length
+    }
+
+    /// SUMO steps of a whole trial (`world.max_time`).
+    pub fn max_steps(&self) -> u64 {
+        (self.traffic.world.max_time / self.step).round().max(1.0) as u64
+    }
+
+    /// Writes the route file of a trial with trailing driver `driver` into the session's
+    /// directory (types of E, T, L; the two routes) and returns the simulation to load.
+    fn trial_files(
+        &self,
+        session: &Session,
+        driver: &DrawnDriver,
+        seed: u32,
+    ) -> Result<SimulationSetup, Error> {
+        let route_file = session.dir().join("trial.rou.xml");
+        let sc = &self.traffic.scenario;
+        let (length, width) = (sc.vehicle.length, sc.vehicle.width);
+        let plain = |id: &str| {
+            VehicleType::new(id)
+                .attr("length", length)
+                .attr("width", width)
+                .attr("speedDev", 0)
+                // Their speeds are set over TraCI: the type's limits must not refuse them
+                // (SUMO refuses a departure above speedFactor times the speed limit).
+                .attr("maxSpeed", 100)
+                .attr("speedFactor", 3)
+        };
+        let numbers = &self.network.numbers.0;
+        write_routes(
+            &route_file,
+            &[
+                plain("ego_type"),
+                plain("lead_type"),
+                driver.vtype("driver_type", length, width),
+            ],
+            &[
+                Route::new("main", &numbers.main_route()),
+                Route::new("ramp", &numbers.ramp_route()),
+            ],
+        )
+        .map_err(Error::sumo("writing the route file"))?;
+        Ok(self.simulation(route_file, seed))
+    }
+
+    /// Loads `sim` into the session's SUMO and returns the network's lane map.
+    fn load(&self, session: &mut Session, sim: &SimulationSetup) -> Result<LaneMap, Error> {
+        session.load(sim, self.sumo.binary.as_deref(), self.timeout())?;
+        session.lane_map(&self.network.net_file)
+    }
+}
+
+/// T's path coordinate (centre, m) and speed (m/s) at one SUMO step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrailingPoint {
+    /// Path coordinate of its centre, m.
+    pub s: f64,
+    /// Speed, m/s.
+    pub v: f64,
+}
+
+/// Runs L and T of `scene` without the ego for `steps` SUMO steps (fewer if T leaves the
+/// network) and returns T at the start and after every step.
+fn no_ego(
+    session: &mut Session,
+    setup: &SumoWorldSetup,
+    sim: &SimulationSetup,
+    scene: &Scene,
+    steps: u64,
+) -> Result<Vec<TrailingPoint>, Error> {
+    let lanes = setup.load(session, sim)?;
+    let half = setup.length() / 2.0;
+    let sumo = session.sumo()?;
+    insert(sumo, &lanes, scene, setup.length(), false)?;
+    let mut out = Vec::with_capacity(steps as usize + 1);
+    out.push(TrailingPoint {
+        s: scene.trailing.s,
+        v: scene.trailing.v,
+    });
+    sumo.vehicle()
+        .subscribe(
+            ids::TRAILING,
+            &[var::LANE_ID, var::LANE_POSITION, var::SPEED],
+        )
+        .map_err(Error::sumo("subscribing in the run without the ego"))?;
+    for _ in 0..steps {
+        let subs = sumo
+            .step()
+            .map_err(Error::sumo("stepping the run without the ego"))?;
+        let Some(r) = subs.iter().find(|r| r.object == ids::TRAILING) else {
+            break;
+        };
+        let get = |v: u8| {
+            r.values
+                .iter()
+                .find(|(id, _)| *id == v)
+                .and_then(|(_, x)| x.as_ref().ok())
+        };
+        let (Some(Value::String(lane)), Some(Value::Double(p)), Some(Value::Double(v))) =
+            (get(var::LANE_ID), get(var::LANE_POSITION), get(var::SPEED))
+        else {
+            break;
+        };
+        out.push(TrailingPoint {
+            s: lanes.front_s(lane, *p)? - half,
+            v: *v,
+        });
+    }
+    Ok(out)
+}
+
+/// The trial of `driver` and `scene` (as [`SumoWorld::with_initial`] would start it)
+/// without the ego: L at its constant speed and T, SUMO's driver, for the whole
+/// `world.max_time`; T's path coordinate and speed at the start and after every SUMO step.
+/// The replay behind `gave_way`, and a way to compare SUMO's driver with a model.
+pub fn run_without_ego(
+    session: &mut Session,
+    setup: &SumoWorldSetup,
+    driver: &DrawnDriver,
+    scene: &Scene,
+    sumo_seed: u32,
+) -> Result<Vec<TrailingPoint>, Error> {
+    let sim = setup.trial_files(session, driver, sumo_seed)?;
+    let r = no_ego(session, setup, &sim, scene, setup.max_steps());
+    if r.is_err() {
+        session.mark_broken();
+    }
+    r
+}
+
+/// One vehicle as SUMO reports it after a step.
+#[derive(Debug, Clone, PartialEq)]
+struct Raw {
+    lane: String,
+    lane_pos: f64,
+    x: f64,
+    y: f64,
+    v: f64,
+    a: f64,
+}
+
+impl Raw {
+    fn from_subscription(r: &SubscriptionResult) -> Result<Raw, Error> {
+        let get = |v: u8| -> Result<&Value, Error> {
+            match r.values.iter().find(|(id, _)| *id == v) {
+                Some((_, Ok(val))) => Ok(val),
+                Some((_, Err(msg))) => Err(Error::Setup(format!(
+                    "SUMO could not read variable {v:#04x} of {}: {msg}",
+                    r.object
+                ))),
+                None => Err(Error::Setup(format!(
+                    "no variable {v:#04x} of {} in the subscription",
+                    r.object
+                ))),
+            }
+        };
+        let num = |v: u8| -> Result<f64, Error> {
+            match get(v)? {
+                Value::Double(x) => Ok(*x),
+                other => Err(Error::Setup(format!("variable {v:#04x}: {other:?}"))),
+            }
+        };
+        let lane = match get(var::LANE_ID)? {
+            Value::String(s) => s.clone(),
+            other => return Err(Error::Setup(format!("lane id: {other:?}"))),
+        };
+        let (x, y) = match get(var::POSITION)? {
+            Value::Position2D { x, y } | Value::Position3D { x, y, .. } => (*x, *y),
+            other => return Err(Error::Setup(format!("position: {other:?}"))),
+        };
+        Ok(Raw {
+            lane,
+            lane_pos: num(var::LANE_POSITION)?,
+            x,
+            y,
+            v: num(var::SPEED)?,
+            a: num(var::ACCELERATION)?,
+        })
+    }
+}
+
+/// The SUMO world of one trial, running in a [`Session`]'s SUMO.
+pub struct SumoWorld<'s> {
+    session: &'s mut Session,
+    setup: SumoWorldSetup,
+    lanes: LaneMap,
+    sensor: Sensor,
+    rng_sensor: Xoshiro256PlusPlus,
+    driver: DrawnDriver,
+    truth: DriverTruth,
+    replay: Option<Vec<f64>>,
+    steps: u64,
+    max_steps: u64,
+    snap: Snapshot,
+    observation: Observation,
+    recorder: MetricsRecorder,
+    done: Option<Termination>,
+    pending: bool,
+    t_braked: bool,
+    t_braked_once: bool,
+    ego_forced: bool,
+    speed_loss: f64,
+    fronts: [(f64, f64); 3],
+}
+
+impl std::fmt::Debug for SumoWorld<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SumoWorld")
+            .field("driver", &self.driver)
+            .field("steps", &self.steps)
+            .field("snapshot", &self.snap)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A SUMO step's record of the three vehicles.
+struct Three {
+    ego: Raw,
+    trailing: Raw,
+    lead: Raw,
+}
+
+impl<'s> SumoWorld<'s> {
+    /// The trial with cooperation level `c` (T's `lcCooperative`) and trial seed `seed` in
+    /// `session`'s SUMO.
+    pub fn new(
+        session: &'s mut Session,
+        setup: &SumoWorldSetup,
+        c: f64,
+        seed: u64,
+    ) -> Result<Self, Error> {
+        check("c", c, Interval::closed(0.0, 1.0)).map_err(SumoConfigError::from)?;
+        let mut streams = TrialStreams::new(seed);
+        let driver = DrawnDriver::draw(&setup.sumo.drivers, c, &mut streams.params);
+        let gap_model = driver.gap_model(setup.sumo.speed_limit);
+        let scene = sample_initial_scene(&setup.traffic.scenario, &gap_model, &mut streams.jitter)
+            .map_err(|e| Error::Setup(format!("initial scene: {e}")))?;
+        Self::with_initial(session, setup, driver, scene, streams)
+    }
+
+    /// The trial of a given driver and initial scene (for tests and replays); the streams'
+    /// `world` (SUMO's seed) and `sensor` members are used.
+    pub fn with_initial(
+        session: &'s mut Session,
+        setup: &SumoWorldSetup,
+        driver: DrawnDriver,
+        scene: Scene,
+        mut streams: TrialStreams,
+    ) -> Result<Self, Error> {
+        let seed = streams.world.next_u32() >> 1;
+        let sim = setup.trial_files(session, &driver, seed)?;
+        let max_steps = setup.max_steps();
+        let run = |session: &mut Session| -> Result<(LaneMap, Option<Vec<f64>>), Error> {
+            let replay = if setup.sumo.replay {
+                let run = no_ego(session, setup, &sim, &scene, max_steps)?;
+                Some(run.into_iter().map(|p| p.v).collect())
+            } else {
+                None
+            };
+            let lanes = setup.load(session, &sim)?;
+            insert(session.sumo()?, &lanes, &scene, setup.length(), true)?;
+            Ok((lanes, replay))
+        };
+        let (lanes, replay) = match run(session) {
+            Ok(x) => x,
+            Err(e) => {
+                session.mark_broken();
+                return Err(e);
+            }
+        };
+        let wc = &setup.traffic.world;
+        let length = setup.length();
+        let mut w = SumoWorld {
+            session,
+            setup: setup.clone(),
+            lanes,
+            sensor: Sensor::new(wc.sensor),
+            rng_sensor: streams.sensor,
+            truth: driver.truth(setup.sumo.speed_limit),
+            driver,
+            replay,
+            steps: 0,
+            max_steps,
+            snap: empty_snapshot(),
+            observation: empty_observation(),
+            recorder: MetricsRecorder::new(
+                wc.safety.d_safety,
+                setup.traffic.reward.discount,
+                length,
+            ),
+            done: None,
+            pending: false,
+            t_braked: false,
+            t_braked_once: false,
+            ego_forced: false,
+            speed_loss: 0.0,
+            fronts: [(0.0, 0.0); 3],
+        };
+        let first = w.read_initial(&scene);
+        let first = match first {
+            Ok(s) => s,
+            Err(e) => {
+                w.session.mark_broken();
+                return Err(e);
+            }
+        };
+        w.snap = first;
+        w.recorder.record_initial(&first);
+        w.check_termination();
+        w.observation = w.observe_now();
+        Ok(w)
+    }
+
+    fn sumo(&mut self) -> Result<&mut Sumo, Error> {
+        self.session.sumo()
+    }
+
+    /// Reads the state after the insertion (before SUMO's first step), subscribes, and
+    /// checks that SUMO placed the cars where the scene says.
+    fn read_initial(&mut self, scene: &Scene) -> Result<Snapshot, Error> {
+        let sumo = self.sumo()?;
+        let mut subs = Vec::with_capacity(3);
+        for id in [ids::EGO, ids::TRAILING, ids::LEAD] {
+            subs.push(
+                sumo.vehicle()
+                    .subscribe(id, &SUBSCRIBED)
+                    .map_err(Error::sumo("subscribing to the vehicles"))?,
+            );
+        }
+        let three = three(&subs, 0.0)?;
+        let snap = self.snapshot_of(&three, 0.0, scene.ego.a, scene.ego.a, None, None)?;
+        for (name, got, want, v, v_want) in [
+            ("ego", snap.ego.s, scene.ego.s, snap.ego.v, scene.ego.v),
+            (
+                "trailing",
+                snap.trailing.s,
+                scene.trailing.s,
+                snap.trailing.v,
+                scene.trailing.v,
+            ),
+            ("lead", snap.lead.s, scene.lead.s, snap.lead.v, scene.lead.v),
+        ] {
+            if (got - want).abs() > 1e-6 || (v - v_want).abs() > 1e-9 {
+                return Err(Error::Setup(format!(
+                    "SUMO placed the {name} at s = {got} with v = {v}, not at {want} with {v_want}"
+                )));
+            }
+        }
+        Ok(snap)
+    }
+
+    /// A vehicle's state from SUMO's report: its path coordinate from the lane position
+    /// ([`LaneMap`]), its pose on our copy of the road at that coordinate ([`SumoRoad`]).
+    /// SUMO's own position agrees with that pose (to the chords of its ramp polyline, tested)
+    /// except during the step of a lane change, which SUMO draws with the car turned by a
+    /// cosmetic angle; the pose keeps the footprint on the lane instead.
+    fn vehicle_state(&self, r: &Raw, is_ego: bool, a: f64) -> Result<VehicleState, Error> {
+        let half = self.setup.traffic.scenario.vehicle.length / 2.0;
+        let s = self.lanes.front_s(&r.lane, r.lane_pos)? - half;
+        let lane = if is_ego && on_merge_lane(&r.lane) {
+            Lane::Merge
+        } else {
+            Lane::Main
+        };
+        let p = self.setup.road.pose(lane, s);
+        Ok(VehicleState {
+            lane,
+            s,
+            x: p.x,
+            y: p.y,
+            heading: p.heading,
+            v: r.v,
+            a,
+        })
+    }
+
+    /// SUMO's front-bumper positions (network coordinates) of the ego, T and L after the last
+    /// step: what SUMO itself says, for checking the path coordinates and poses against.
+    pub fn sumo_fronts(&self) -> [(f64, f64); 3] {
+        self.fronts
+    }
+
+    fn snapshot_of(
+        &mut self,
+        three: &Three,
+        time: f64,
+        ego_a: f64,
+        ego_a_cmd: f64,
+        safety: Option<VehicleId>,
+        decision: Option<Decision>,
+    ) -> Result<Snapshot, Error> {
+        self.fronts = [
+            (three.ego.x, three.ego.y),
+            (three.trailing.x, three.trailing.y),
+            (three.lead.x, three.lead.y),
+        ];
+        let ego = self.vehicle_state(&three.ego, true, ego_a)?;
+        let trailing = self.vehicle_state(&three.trailing, false, three.trailing.a)?;
+        let lead = self.vehicle_state(&three.lead, false, three.lead.a)?;
+        let distance_et = (ego.x - trailing.x).hypot(ego.y - trailing.y);
+        let mut snap = Snapshot {
+            time,
+            ego,
+            ego_accel_cmd: ego_a_cmd,
+            trailing,
+            lead,
+            distance_et,
+            safety,
+            decision: decision.unwrap_or(Decision::NoYield),
+            collision: None,
+        };
+        snap.collision = self.collision(&snap)?;
+        Ok(snap)
+    }
+
+    fn rect(&self, v: &VehicleState) -> Rect {
+        let size = self.setup.traffic.scenario.vehicle;
+        Rect {
+            cx: v.x,
+            cy: v.y,
+            heading: v.heading,
+            length: size.length,
+            width: size.width,
+        }
+    }
+
+    /// The colliding pair at this instant: SUMO's collision list (read when two cars are
+    /// close enough to touch) or overlapping footprints, E-T before E-L before T-L.
+    fn collision(&mut self, s: &Snapshot) -> Result<Option<(VehicleId, VehicleId)>, Error> {
+        let pairs = [
+            (VehicleId::Ego, VehicleId::Trailing, &s.ego, &s.trailing),
+            (VehicleId::Ego, VehicleId::Lead, &s.ego, &s.lead),
+            (VehicleId::Trailing, VehicleId::Lead, &s.trailing, &s.lead),
+        ];
+        let close = pairs
+            .iter()
+            .any(|(_, _, a, b)| (a.x - b.x).hypot(a.y - b.y) < COLLISION_QUERY_DISTANCE);
+        let mut sumo_pairs = Vec::new();
+        if close {
+            let list = self
+                .sumo()?
+                .simulation()
+                .collisions()
+                .map_err(Error::sumo("reading collisions"))?;
+            for c in list {
+                let id = |s: &str| match s {
+                    ids::EGO => Some(VehicleId::Ego),
+                    ids::TRAILING => Some(VehicleId::Trailing),
+                    ids::LEAD => Some(VehicleId::Lead),
+                    _ => None,
+                };
+                if let (Some(a), Some(b)) = (id(&c.collider), id(&c.victim)) {
+                    sumo_pairs.push((a, b));
+                }
+            }
+        }
+        for (a, b, va, vb) in pairs {
+            let in_sumo = sumo_pairs
+                .iter()
+                .any(|&(x, y)| (x, y) == (a, b) || (x, y) == (b, a));
+            if in_sumo || self.rect(va).overlaps(&self.rect(vb)) {
+                return Ok(Some((a, b)));
+            }
+        }
+        Ok(None)
+    }
+
+    fn observe_now(&mut self) -> Observation {
+        let s = &self.snap;
+        let road = self.setup.road;
+        self.sensor.observe_on(
+            |lane, x| road.pose(lane, x),
+            s.time,
+            &s.ego,
+            s.ego_accel_cmd,
+            &s.trailing,
+            &s.lead,
+            &mut self.rng_sensor,
+        )
+    }
+
+    fn check_termination(&mut self) {
+        if self.done.is_some() {
+            return;
+        }
+        let w = &self.setup.traffic.world;
+        let t = if self.snap.collision.is_some() && w.terminate_on_collision {
+            Some(Termination::Collision)
+        } else if self.snap.ego.lane == Lane::Main && self.snap.ego.s >= w.end_past_merge {
+            Some(Termination::PastMerge)
+        } else if self.steps >= self.max_steps {
+            Some(Termination::TimeLimit)
+        } else {
+            None
+        };
+        if let Some(t) = t {
+            self.done = Some(t);
+            self.recorder.record_termination(t);
+        }
+    }
+
+    /// One SUMO step under `cmd`. Does nothing once the trial has ended.
+    pub fn step(&mut self, cmd: EgoCommand) -> Result<(), Error> {
+        if self.done.is_some() {
+            return Ok(());
+        }
+        let r = self.step_inner(cmd);
+        if r.is_err() {
+            self.session.mark_broken();
+        }
+        r
+    }
+
+    fn step_inner(&mut self, cmd: EgoCommand) -> Result<(), Error> {
+        let tc = self.setup.traffic;
+        let wc = tc.world;
+        let dt = self.setup.step;
+        let prev = self.snap;
+
+        let safety = if wc.safety.enabled && prev.distance_et < wc.safety.d_safety {
+            Some(if prev.ego.s <= prev.trailing.s {
+                VehicleId::Ego
+            } else {
+                VehicleId::Trailing
+            })
+        } else {
+            None
+        };
+
+        // The ego: the built-in world's command, lag and speed update.
+        let lim = tc.scenario.ego.limits();
+        let a_cmd = match cmd {
+            EgoCommand::Jerk(j) => {
+                let j = if j.is_nan() {
+                    0.0
+                } else {
+                    j.clamp(lim.jerk_min, lim.jerk_max)
+                };
+                (prev.ego_accel_cmd + j * dt).clamp(lim.accel_min, lim.accel_max)
+            }
+            EgoCommand::Accel(a) => {
+                if a.is_nan() {
+                    prev.ego_accel_cmd
+                } else {
+                    a.clamp(lim.accel_min, lim.accel_max)
+                }
+            }
+        };
+        let target = if safety == Some(VehicleId::Ego) {
+            a_cmd.min(-wc.safety.b_hard)
+        } else {
+            a_cmd
+        };
+        let a_act = if wc.actuator_lag.enabled {
+            target + (prev.ego.a - target) * (-dt / wc.actuator_lag.time_constant).exp()
+        } else {
+            target
+        };
+        let v_next = (prev.ego.v + prev.ego.a * dt).max(0.0);
+
+        let brake_t = safety == Some(VehicleId::Trailing);
+        let release_t = !brake_t && self.t_braked;
+        let force = !self.ego_forced && self.at_lane_end(v_next * dt)?;
+        let v_t = (prev.trailing.v - wc.safety.b_hard * dt).max(0.0);
+        let t_braked = self.t_braked;
+        let sumo = self.sumo()?;
+        let mut v = sumo.vehicle();
+        v.set_speed(ids::EGO, v_next)
+            .map_err(Error::sumo("commanding the ego"))?;
+        if brake_t {
+            if !t_braked {
+                v.set_speed_mode(ids::TRAILING, LAYER_SPEED_MODE)
+                    .map_err(Error::sumo("braking the trailing car"))?;
+            }
+            v.set_speed(ids::TRAILING, v_t)
+                .map_err(Error::sumo("braking the trailing car"))?;
+        } else if release_t {
+            v.set_speed(ids::TRAILING, -1.0)
+                .and_then(|_| v.set_speed_mode(ids::TRAILING, SpeedMode::DEFAULT))
+                .map_err(Error::sumo("releasing the trailing car"))?;
+        }
+        if force {
+            v.set_lane_change_mode(ids::EGO, LaneChangeMode::ONLY_TRACI_UNCHECKED)
+                .and_then(|_| v.change_lane(ids::EGO, 1, dt))
+                .map_err(Error::sumo(
+                    "moving the ego off the end of the acceleration lane",
+                ))?;
+        }
+        let subs = sumo.step().map_err(Error::sumo("stepping"))?;
+        self.t_braked = brake_t;
+        self.t_braked_once |= brake_t;
+        self.ego_forced |= force;
+        self.steps += 1;
+        self.pending = true;
+        let time = self.steps as f64 * dt;
+        let three = three(&subs, time)?;
+
+        let decision = self.replay.as_ref().map(|r| {
+            let k = (self.steps as usize).min(r.len() - 1);
+            let loss = r[k] - three.trailing.v;
+            if !self.t_braked_once {
+                self.speed_loss = self.speed_loss.max(loss);
+            }
+            if loss > self.setup.sumo.gave_way_threshold {
+                Decision::Yield
+            } else {
+                Decision::NoYield
+            }
+        });
+        let next = self.snapshot_of(&three, time, a_act, a_cmd, safety, decision)?;
+        if self.truth.lane_change_time.is_none()
+            && prev.ego.lane == Lane::Merge
+            && next.ego.lane == Lane::Main
+        {
+            self.truth.lane_change_time = Some(time);
+        }
+        self.snap = next;
+        self.recorder.record_step(&prev, &next);
+        self.check_termination();
+        Ok(())
+    }
+
+    /// True when the ego is on the acceleration lane and its front will pass the lane's
+    /// end (where netconvert ends it, [`LaneMap::end_s`]) within `ahead` m plus half a metre.
+    fn at_lane_end(&self, ahead: f64) -> Result<bool, Error> {
+        if self.snap.ego.lane != Lane::Merge || self.setup.sumo.accel_lane <= 0.0 {
+            return Ok(false);
+        }
+        let front = self.snap.ego.s + self.setup.traffic.scenario.vehicle.length / 2.0;
+        Ok(front >= 0.0 && front + ahead + 0.5 >= self.lanes.end_s(lanes::ACCEL)?)
+    }
+
+    /// Closes a planner step made of explicit [`SumoWorld::step`] calls: the reward of the
+    /// state reached and the observation.
+    pub fn finish_planner_step(&mut self) -> StepResult {
+        if !self.pending {
+            return StepResult {
+                observation: self.observation,
+                reward: 0.0,
+                termination: self.done,
+            };
+        }
+        self.pending = false;
+        let s = &self.snap;
+        let tc = &self.setup.traffic;
+        let reward = tc
+            .reward
+            .reward(s.ego.v, s.ego.a, s.distance_et, tc.scenario.ego.v_ref);
+        self.recorder.record_reward(reward);
+        self.observation = self.observe_now();
+        StepResult {
+            observation: self.observation,
+            reward,
+            termination: self.done,
+        }
+    }
+
+    /// The trailing driver of this trial.
+    pub fn driver(&self) -> &DrawnDriver {
+        &self.driver
+    }
+
+    /// T's speed at every SUMO step of the no-ego replay (from the initial state on), if it
+    /// was run.
+    pub fn replay(&self) -> Option<&[f64]> {
+        self.replay.as_deref()
+    }
+
+    /// What SUMO wrote to standard error.
+    pub fn sumo_stderr(&self) -> String {
+        self.session.stderr()
+    }
+
+    /// The process id of the SUMO this trial runs in (for tests that kill it).
+    pub fn sumo_pid(&self) -> Option<u32> {
+        self.session.pid()
+    }
+}
+
+fn on_merge_lane(lane: &str) -> bool {
+    lane == lanes::RAMP || lane == lanes::ACCEL || lane.starts_with(":join_0")
+}
+
+fn three(subs: &[SubscriptionResult], time: f64) -> Result<Three, Error> {
+    let find = |id: &str| -> Result<Raw, Error> {
+        let r = subs.iter().find(|r| r.object == id).ok_or_else(|| {
+            Error::Setup(format!(
+                "the {id} car is no longer in the simulation at t = {time:.2} s"
+            ))
+        })?;
+        Raw::from_subscription(r)
+    };
+    Ok(Three {
+        ego: find(ids::EGO)?,
+        trailing: find(ids::TRAILING)?,
+        lead: find(ids::LEAD)?,
+    })
+}
+
+/// Inserts L, T (and the ego) where `scene` puts their centres, at once (`moveTo`, no step), checks that SUMO
+/// took them, and hands L (and the ego) to TraCI: every SUMO check off, no lane changes of
+/// L's own, the ego's lane-change mode [`EGO_LANE_CHANGE_MODE`], both at their initial
+/// speeds.
+fn insert(
+    sumo: &mut Sumo,
+    lanes_map: &LaneMap,
+    scene: &Scene,
+    length: f64,
+    with_ego: bool,
+) -> Result<(), Error> {
+    let half = length / 2.0;
+    let main_up = lanes_map.end_s("main_up_0")?;
+    let main_pos = |s: f64| -> Result<f64, Error> {
+        if s + half > main_up {
+            return Err(Error::Setup(format!(
+                "a main-lane car would start at s = {s}, past the ramp's junction at x = \
+                 {main_up}: the SUMO world starts T and L before it"
+            )));
+        }
+        lanes_map.lane_pos("main_up_0", s + half)
+    };
+    let mut cars = vec![
+        (
+            ids::LEAD,
+            "main",
+            "lead_type",
+            "main_up_0",
+            main_pos(scene.lead.s)?,
+            scene.lead.v,
+        ),
+        (
+            ids::TRAILING,
+            "main",
+            "driver_type",
+            "main_up_0",
+            main_pos(scene.trailing.s)?,
+            scene.trailing.v,
+        ),
+    ];
+    if with_ego {
+        cars.push((
+            ids::EGO,
+            "ramp",
+            "ego_type",
+            lanes::RAMP,
+            lanes_map.lane_pos(lanes::RAMP, scene.ego.s + half)?,
+            scene.ego.v,
+        ));
+    }
+    for (id, route, vtype, lane, pos, speed) in &cars {
+        let mut v = sumo.vehicle();
+        v.add(&NewVehicle::new(id, route, vtype).pos(*pos).speed(*speed))
+            .map_err(Error::sumo(format!("inserting the {id} car")))?;
+        // SUMO delays the insertion of a car its own driver model would not start at that
+        // gap and speed (a T closing in on L, a Krauss driver a hair inside its safe gap);
+        // moveTo inserts it at once, where it is asked to be and at its departure speed, so
+        // the state SUMO reports before its first step is the scene's.
+        v.move_to(id, lane, *pos)
+            .map_err(Error::sumo(format!("placing the {id} car")))?;
+    }
+    let present = sumo
+        .vehicle()
+        .ids()
+        .map_err(Error::sumo("listing the vehicles"))?;
+    for (id, ..) in &cars {
+        if !present.iter().any(|p| p == id) {
+            return Err(Error::Setup(format!(
+                "SUMO did not insert the {id} car (stderr: {})",
+                sumo.stderr().trim()
+            )));
+        }
+    }
+    let mut v = sumo.vehicle();
+    v.set_speed_mode(ids::LEAD, SpeedMode::UNCHECKED)
+        .and_then(|_| v.set_lane_change_mode(ids::LEAD, LaneChangeMode::ONLY_TRACI_UNCHECKED))
+        .and_then(|_| v.set_speed(ids::LEAD, scene.lead.v))
+        .map_err(Error::sumo("setting up the lead car"))?;
+    if with_ego {
+        v.set_speed_mode(ids::EGO, SpeedMode::UNCHECKED)
+            .and_then(|_| v.set_lane_change_mode(ids::EGO, EGO_LANE_CHANGE_MODE))
+            .and_then(|_| v.set_speed(ids::EGO, scene.ego.v))
+            .map_err(Error::sumo("setting up the ego"))?;
+    }
+    Ok(())
+}
+
+impl Sim for SumoWorld<'_> {
+    type Error = Error;
+
+    fn observation(&self) -> &Observation {
+        &self.observation
+    }
+
+    fn snapshot(&self) -> &Snapshot {
+        &self.snap
+    }
+
+    fn step_planner(&mut self, cmd: EgoCommand) -> Result<StepResult, Error> {
+        for _ in 0..self.setup.substeps {
+            if self.done.is_some() {
+                break;
+            }
+            self.step(cmd)?;
+        }
+        Ok(self.finish_planner_step())
+    }
+
+    fn metrics(&self) -> &TrialMetrics {
+        self.recorder.metrics()
+    }
+
+    fn is_done(&self) -> bool {
+        self.done.is_some()
+    }
+
+    fn ground_truth(&self) -> DriverTruth {
+        let mut t = self.truth.clone();
+        if self.replay.is_some() {
+            t.speed_loss = Some(self.speed_loss);
+            t.gave_way = Some(self.speed_loss > self.setup.sumo.gave_way_threshold);
+        }
+        t
+    }
+}
+
+fn empty_snapshot() -> Snapshot {
+    let v = VehicleState {
+        lane: Lane::Main,
+        s: 0.0,
+        x: 0.0,
+        y: 0.0,
+        heading: 0.0,
+        v: 0.0,
+        a: 0.0,
+    };
+    Snapshot {
+        time: 0.0,
+        ego: v,
+        ego_accel_cmd: 0.0,
+        trailing: v,
+        lead: v,
+        distance_et: f64::INFINITY,
+        safety: None,
+        decision: Decision::NoYield,
+        collision: None,
+    }
+}
+
+fn empty_observation() -> Observation {
+    let o = traffic::sensor::ObservedVehicle {
+        s: 0.0,
+        x: 0.0,
+        y: 0.0,
+        heading: 0.0,
+        v: 0.0,
+    };
+    Observation {
+        time: 0.0,
+        ego: o,
+        ego_accel: 0.0,
+        ego_accel_cmd: 0.0,
+        trailing: o,
+        lead: o,
+    }
+}

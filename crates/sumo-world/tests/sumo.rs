@@ -1,0 +1,538 @@
+//! The SUMO world against a real SUMO 1.28: the path coordinates and poses it reports, the
+//! cooperation of SUMO's drivers (the issue's first check), SUMO's IDM against the project's
+//! own IDM update (the second), the same trial bit for bit in a reused and a fresh process,
+//! and a SUMO that dies or hangs mid-trial.
+//!
+//! SUMO is found through `SUMO_HOME` or `PATH`, else in the repository's `.venv-sumo`
+//! (`scripts/install-sumo.sh`). Without it every test here prints one line naming itself and
+//! how to enable it, and passes; `SUMO_REQUIRED=1` (set by `.ci/run`) makes that a failure.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use sumo_world::config::{DriverType, Param, StepMethod};
+use sumo_world::driver::DrawnDriver;
+use sumo_world::network::SumoRoad;
+use sumo_world::{
+    Error, SumoSection, SumoWorld, SumoWorldSetup, run_without_ego, with_thread_session,
+};
+use traffic::config::TrafficConfig;
+use traffic::idm::{IdmParams, Leader};
+use traffic::rng::TrialStreams;
+use traffic::road::Lane;
+use traffic::scene::Scene;
+use traffic::sim::{EgoCommand, Sim};
+use traffic::vehicle::{Lon, point_mass_step};
+
+/// The SUMO binaries a test uses.
+struct Tools {
+    sumo: PathBuf,
+    netconvert: PathBuf,
+}
+
+/// SUMO, or `None` after printing which test is skipped and how to enable it (a panic with
+/// `SUMO_REQUIRED=1`).
+fn tools(test: &str) -> Option<Tools> {
+    let venv_bin = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv-sumo/sumo-home/bin");
+    let find = |name: &'static str| {
+        traci::find_program(name)
+            .ok()
+            .or_else(|| Some(venv_bin.join(name)).filter(|p| p.is_file()))
+    };
+    match (find("sumo"), find("netconvert")) {
+        (Some(sumo), Some(netconvert)) => Some(Tools { sumo, netconvert }),
+        _ => {
+            if std::env::var("SUMO_REQUIRED").is_ok_and(|v| v == "1") {
+                panic!(
+                    "{test}: SUMO_REQUIRED=1 but SUMO was not found (install: scripts/install-sumo.sh)"
+                );
+            }
+            // Uncaptured: libtest hides the stderr of passing tests.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "skipped sumo-world {test}: SUMO not found (install: scripts/install-sumo.sh, \
+                 then export SUMO_HOME=\"$(scripts/install-sumo.sh --print-home)\")"
+            );
+            None
+        }
+    }
+}
+
+macro_rules! require_sumo {
+    ($name:expr) => {
+        match tools($name) {
+            Some(t) => t,
+            None => return,
+        }
+    };
+}
+
+/// The `[sumo]` defaults with the found binaries and a work directory shared by the tests
+/// of this process (networks are cached there; sessions make their own subdirectories).
+fn section(t: &Tools) -> SumoSection {
+    SumoSection {
+        binary: Some(t.sumo.clone()),
+        netconvert: Some(t.netconvert.clone()),
+        work_dir: Some(
+            std::env::temp_dir().join(format!("sumo-world-tests-{}", std::process::id())),
+        ),
+        ..SumoSection::default()
+    }
+}
+
+/// The scenario of the cooperation probe: T 1-2 s behind the ego at the merge point, so that
+/// it meets the ego on the acceleration lane rather than beside it at its start.
+fn probe_traffic() -> TrafficConfig {
+    let mut tc = TrafficConfig::default();
+    tc.scenario.trailing.ttm_offset_min = 1.0;
+    tc.scenario.trailing.ttm_offset_max = 2.0;
+    tc
+}
+
+#[test]
+fn path_coordinates_run_on_across_lanes_and_poses_match_sumo() {
+    let t = require_sumo!("path_coordinates_run_on_across_lanes_and_poses_match_sumo");
+    let mut tc = probe_traffic();
+    tc.world.safety.enabled = false;
+    tc.world.actuator_lag.enabled = false;
+    // T far behind: the ego changes lanes on an empty main lane.
+    tc.scenario.trailing.ttm_offset_min = 6.0;
+    tc.scenario.trailing.ttm_offset_max = 6.0;
+    for method in [StepMethod::Euler, StepMethod::Ballistic] {
+        let sumo = SumoSection {
+            step_method: method,
+            replay: false,
+            ..section(&t)
+        };
+        let setup = SumoWorldSetup::new(&tc, &sumo).unwrap();
+        let road = SumoRoad::new(&tc.scenario, &sumo).unwrap();
+        with_thread_session(setup.work_dir(), |session| {
+            let mut w = SumoWorld::new(session, &setup, 0.0, 5).unwrap();
+            let s0 = w.snapshot().ego.s;
+            let v = w.snapshot().ego.v;
+            assert!(s0 < -130.0 && w.snapshot().ego.lane == Lane::Merge, "{s0}");
+            let (mut k, mut on_ramp, mut on_accel, mut on_main) = (0u32, 0, 0, 0);
+            let mut max_ramp_pose_error: f64 = 0.0;
+            while !w.is_done() {
+                w.step(EgoCommand::Accel(0.0)).unwrap();
+                w.finish_planner_step();
+                k += 1;
+                let e = w.snapshot().ego;
+                // Constant speed: s advances by v dt exactly, whichever lane SUMO has the car
+                // on (ramp, junction, acceleration lane, main lane).
+                let want = s0 + v * setup.step_length() * f64::from(k);
+                assert!(
+                    (e.s - want).abs() < 1e-6,
+                    "{method:?} step {k}: s {} want {want}",
+                    e.s
+                );
+                assert_eq!(e.v, v);
+                // SUMO's own front position against our pose of the front.
+                let half = tc.scenario.vehicle.length / 2.0;
+                let p = road.pose(e.lane, e.s + half);
+                let (fx, fy) = w.sumo_fronts()[0];
+                let err = (p.x - fx).hypot(p.y - fy);
+                if e.s + half < 0.0 {
+                    // The ramp: SUMO's polyline of about 5 m chords against the true arc, a
+                    // sag of at most d^2 / 8R = 3 mm at R = 955 m.
+                    on_ramp += 1;
+                    max_ramp_pose_error = max_ramp_pose_error.max(err);
+                    assert!(err < 0.01, "ramp pose off by {err} m at s = {}", e.s);
+                } else {
+                    assert!(
+                        err < 1e-6,
+                        "pose off by {err} m at s = {} on {:?}",
+                        e.s,
+                        e.lane
+                    );
+                    match e.lane {
+                        Lane::Merge => on_accel += 1,
+                        Lane::Main => on_main += 1,
+                    }
+                }
+            }
+            assert!(
+                on_ramp > 100 && on_main > 10,
+                "{on_ramp} {on_accel} {on_main}"
+            );
+            eprintln!(
+                "{method:?}: {on_ramp} steps on the ramp (pose within {max_ramp_pose_error:.4} m), \
+                 {on_accel} on the acceleration lane, {on_main} on the main lane"
+            );
+        })
+        .unwrap();
+    }
+}
+
+/// The issue's first check: an ego at constant speed, SUMO's IDM as T (SUMO's own defaults),
+/// 20 seeded starts per `lcCooperative` (seeds 1-20); T gave way when its speed fell more
+/// than 1 m/s below the same start without the ego. Measured: 15 / 20 with lcCooperative 1,
+/// 0 / 20 with 0.
+#[test]
+fn cooperative_sumo_driver_gives_way_and_a_non_cooperative_one_does_not() {
+    let t = require_sumo!("cooperative_sumo_driver_gives_way_and_a_non_cooperative_one_does_not");
+    let mut tc = probe_traffic();
+    // Constant speed means no braking by the safety layer either: only SUMO's driver acts.
+    tc.world.safety.enabled = false;
+    let setup = SumoWorldSetup::new(&tc, &section(&t)).unwrap();
+    let starts = 20;
+    let mut gave = [0usize; 2];
+    let mut losses = [Vec::new(), Vec::new()];
+    for (i, c) in [0.0, 1.0].into_iter().enumerate() {
+        for seed in 1..=starts {
+            with_thread_session(setup.work_dir(), |session| {
+                let mut w = SumoWorld::new(session, &setup, c, seed).unwrap();
+                while !w.is_done() {
+                    w.step_planner(EgoCommand::Accel(0.0)).unwrap();
+                }
+                let truth = w.ground_truth();
+                gave[i] += usize::from(truth.gave_way.unwrap());
+                losses[i].push(truth.speed_loss.unwrap());
+            })
+            .unwrap();
+        }
+    }
+    eprintln!(
+        "gave way: lcCooperative 0: {} / {starts}, 1: {} / {starts}; speed losses {losses:.2?}",
+        gave[0], gave[1]
+    );
+    assert_eq!(gave[0], 0, "a non-cooperative driver gave way");
+    assert!(
+        gave[1] >= 12,
+        "a cooperative driver gave way in only {} / {starts}",
+        gave[1]
+    );
+}
+
+/// The project's nominal IDM as a SUMO vehicle type (SUMO's IDM has no `sigma`; 0 anyway).
+fn nominal_idm() -> DriverType {
+    let p = IdmParams::default();
+    DriverType {
+        name: "nominal".into(),
+        model: "IDM".into(),
+        max_speed: Param::Fixed(p.v0),
+        accel: Param::Fixed(p.a_max),
+        decel: Param::Fixed(p.b_comf),
+        tau: Param::Fixed(p.time_headway),
+        min_gap: Param::Fixed(p.s0),
+        sigma: Param::Fixed(0.0),
+        attrs: [("delta".to_string(), p.delta)].into_iter().collect(),
+        ..DriverType::default()
+    }
+}
+
+/// T behind L at constant speed in the project's world: the built-in world's update of T
+/// with its noise off (IDM acceleration on the state at the step's start, then
+/// [`point_mass_step`]: `v' = v + a dt`, `s' = s + v dt + a dt^2 / 2`).
+fn project_follower(
+    idm: &IdmParams,
+    scene: &Scene,
+    length: f64,
+    dt: f64,
+    steps: usize,
+) -> Vec<Lon> {
+    let mut t = scene.trailing;
+    let mut l = scene.lead;
+    let mut out = vec![t];
+    for _ in 0..steps {
+        let leader = Leader {
+            gap: l.s - t.s - length,
+            v: l.v,
+        };
+        let a = idm.accel(t.v, Some(leader));
+        t = point_mass_step(t, a, dt);
+        l = point_mass_step(l, 0.0, dt);
+        out.push(t);
+    }
+    out
+}
+
+/// The issue's second check: SUMO's IDM with the planner's nominal parameters, following a
+/// lead car at constant speed without an ego, against the project's own update.
+///
+/// Tolerances, from the two integrators. SUMO's IDM (`MSCFModel_IDM::_v`, one iteration at
+/// a 0.05 s step) is `v' = v + a(v, gap, v_L) dt` with IDM's acceleration on the state at the
+/// step's start, as ours. With SUMO's ballistic update (`x' = x + (v + v') dt / 2`) the two
+/// are the same recursion, so they agree to rounding: 400 steps of round-off on numbers
+/// below 10^3 (about 10^3 * 400 * 2.2e-16 = 1e-10), 1e-6 m and m/s with margin for SUMO's
+/// own order of operations. With SUMO's default Euler update (`x' = x + v' dt`) T's
+/// position runs ahead of ours by exactly `dt (v_k - v_0) / 2` after k steps for equal
+/// speeds (the sum of `a_j dt^2 / 2`); that offset changes the gap, to which the stable IDM
+/// follower responds by pulling the gap back, so the position difference stays within the
+/// largest offset so far, `dt max_j |v_j - v_0| / 2` (0.08 and 0.17 m in the two cases), and the speeds within
+/// what that gap error's acceleration (`|da/dgap| = 2 a_max s*^2 / gap^3`, about 0.1 s^-2
+/// per metre here) integrates to over the run: 0.05 m/s allowed.
+#[test]
+fn sumo_idm_follows_a_lead_as_the_project_idm_does() {
+    let t = require_sumo!("sumo_idm_follows_a_lead_as_the_project_idm_does");
+    let tc = probe_traffic();
+    let idm = IdmParams::default();
+    let length = tc.scenario.vehicle.length;
+    // T faster than L and closer than its equilibrium gap: it brakes (up to 2.3 m/s^2),
+    // then settles.
+    let cases = [
+        // (T speed, L speed, bumper gap)
+        (25.0, 22.0, 45.0),
+        // T slower and far behind: it accelerates and closes up.
+        (18.0, 24.0, 60.0),
+    ];
+    for method in [StepMethod::Ballistic, StepMethod::Euler] {
+        let sumo = SumoSection {
+            step_method: method,
+            drivers: vec![nominal_idm()],
+            ..section(&t)
+        };
+        let setup = SumoWorldSetup::new(&tc, &sumo).unwrap();
+        let dt = setup.step_length();
+        let driver = DrawnDriver::draw(&sumo.drivers, 0.0, &mut TrialStreams::new(1).params);
+        for (vt, vl, gap) in cases {
+            let trailing = Lon {
+                s: -250.0,
+                v: vt,
+                a: 0.0,
+            };
+            let lead = Lon {
+                s: trailing.s + length + gap,
+                v: vl,
+                a: 0.0,
+            };
+            let scene = Scene {
+                ego: Lon {
+                    s: -140.0,
+                    v: 20.0,
+                    a: 0.0,
+                },
+                trailing,
+                lead,
+            };
+            let got = with_thread_session(setup.work_dir(), |session| {
+                run_without_ego(session, &setup, &driver, &scene, 1)
+            })
+            .unwrap()
+            .unwrap();
+            let steps = got.len() - 1;
+            assert_eq!(steps as u64, setup.max_steps(), "T left the network early");
+            let want = project_follower(&idm, &scene, length, dt, steps);
+            let (mut ds, mut dv) = (0.0f64, 0.0f64);
+            let mut max_shift: f64 = 0.0;
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                // Euler's lead over the ballistic position at equal speeds.
+                let shift = dt * (w.v - vt) / 2.0;
+                max_shift = max_shift.max(shift.abs());
+                let (tol_s, tol_v) = match method {
+                    StepMethod::Ballistic => (1e-6, 1e-6),
+                    StepMethod::Euler => (max_shift + 1e-6, 0.05),
+                };
+                let (es, ev) = ((g.s - w.s).abs(), (g.v - w.v).abs());
+                assert!(
+                    es <= tol_s && ev <= tol_v,
+                    "{method:?} case {vt}/{vl}/{gap} step {k}: SUMO s {} v {}, ours s {} v {} \
+                     (shift {shift})",
+                    g.s,
+                    g.v,
+                    w.s,
+                    w.v
+                );
+                ds = ds.max(es);
+                dv = dv.max(ev);
+            }
+            if method == StepMethod::Euler {
+                // The offset is there (the two updates do differ), and of the size derived.
+                assert!(ds > 0.3 * max_shift, "{ds} against a shift of {max_shift}");
+            }
+            // The case exercises the model: T's speed changes by metres per second.
+            let swing = want.iter().map(|w| (w.v - vt).abs()).fold(0.0, f64::max);
+            assert!(swing > 2.0, "T's speed hardly changes: {swing}");
+            eprintln!(
+                "{method:?} T {vt} L {vl} gap {gap}: {steps} steps, max |ds| {ds:.2e} m, max |dv| \
+                 {dv:.2e} m/s"
+            );
+        }
+    }
+}
+
+/// Runs trial (c, seed) at zero jerk to its end and returns its metrics and truth as text.
+fn run_to_end(setup: &SumoWorldSetup, c: f64, seed: u64) -> Result<String, Error> {
+    with_thread_session(setup.work_dir(), |session| {
+        let mut w = SumoWorld::new(session, setup, c, seed)?;
+        let mut trace = Vec::new();
+        while !w.is_done() {
+            let r = w.step_planner(EgoCommand::Jerk(0.3))?;
+            trace.push(r.observation);
+        }
+        Ok(format!(
+            "{:?} {:?} {:?}",
+            w.metrics(),
+            w.ground_truth(),
+            trace
+        ))
+    })?
+}
+
+#[test]
+fn same_seed_same_trial_in_a_reused_and_in_a_fresh_sumo() {
+    let t = require_sumo!("same_seed_same_trial_in_a_reused_and_in_a_fresh_sumo");
+    let tc = probe_traffic();
+    // Krauss with sigma > 0: SUMO's own random numbers matter.
+    let sumo = SumoSection {
+        drivers: vec![DriverType {
+            name: "krauss".into(),
+            model: "Krauss".into(),
+            sigma: Param::Fixed(0.5),
+            tau: Param::Uniform(0.8, 1.5),
+            ..DriverType::default()
+        }],
+        ..section(&t)
+    };
+    let setup = SumoWorldSetup::new(&tc, &sumo).unwrap();
+    let first = run_to_end(&setup, 1.0, 3).unwrap();
+    let other = run_to_end(&setup, 1.0, 4).unwrap();
+    let again = run_to_end(&setup, 1.0, 3).unwrap();
+    assert_ne!(first, other, "seeds 3 and 4 gave the same trial");
+    assert_eq!(
+        first, again,
+        "the same trial differs when reloaded into the same SUMO"
+    );
+    // A fresh thread has a fresh session and a fresh SUMO process.
+    let fresh = std::thread::spawn(move || run_to_end(&setup, 1.0, 3).unwrap())
+        .join()
+        .unwrap();
+    assert_eq!(
+        first, fresh,
+        "the same trial differs in a fresh SUMO process"
+    );
+}
+
+fn signal(pid: u32, sig: &str) {
+    let ok = std::process::Command::new("kill")
+        .args([sig, &pid.to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill {sig} {pid}");
+}
+
+#[test]
+fn a_sumo_killed_mid_trial_fails_that_trial_and_the_next_gets_a_new_one() {
+    let t = require_sumo!("a_sumo_killed_mid_trial_fails_that_trial_and_the_next_gets_a_new_one");
+    let setup = SumoWorldSetup::new(&probe_traffic(), &section(&t)).unwrap();
+    let (err, took) = with_thread_session(setup.work_dir(), |session| {
+        let mut w = SumoWorld::new(session, &setup, 1.0, 2).unwrap();
+        for _ in 0..5 {
+            w.step_planner(EgoCommand::Jerk(0.0)).unwrap();
+        }
+        signal(w.sumo_pid().unwrap(), "-KILL");
+        let t0 = Instant::now();
+        let mut err = None;
+        for _ in 0..200 {
+            if let Err(e) = w.step_planner(EgoCommand::Jerk(0.0)) {
+                err = Some(e);
+                break;
+            }
+        }
+        (
+            err.expect("stepping a killed SUMO never failed"),
+            t0.elapsed(),
+        )
+    })
+    .unwrap();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("SUMO world,") && msg.contains("SUMO exited"),
+        "{msg}"
+    );
+    assert!(took < Duration::from_secs(5), "{took:?}");
+    // The next trial on this thread starts a new process and runs.
+    let (started_before, metrics) = with_thread_session(setup.work_dir(), |session| {
+        let before = session.processes_started();
+        let mut w = SumoWorld::new(session, &setup, 1.0, 2).unwrap();
+        while !w.is_done() {
+            w.step_planner(EgoCommand::Jerk(0.0)).unwrap();
+        }
+        (before, format!("{:?}", w.metrics()))
+    })
+    .unwrap();
+    let started_after = with_thread_session(setup.work_dir(), |s| s.processes_started()).unwrap();
+    assert_eq!(started_after, started_before + 1);
+    assert_eq!(metrics, {
+        // Same trial in another thread (a fresh SUMO): the same metrics.
+        let setup = setup.clone();
+        std::thread::spawn(move || {
+            with_thread_session(setup.work_dir(), |session| {
+                let mut w = SumoWorld::new(session, &setup, 1.0, 2).unwrap();
+                while !w.is_done() {
+                    w.step_planner(EgoCommand::Jerk(0.0)).unwrap();
+                }
+                format!("{:?}", w.metrics())
+            })
+            .unwrap()
+        })
+        .join()
+        .unwrap()
+    });
+    eprintln!("killed SUMO: {msg} (after {took:?})");
+}
+
+#[test]
+fn a_hung_sumo_fails_the_trial_after_the_timeout() {
+    let t = require_sumo!("a_hung_sumo_fails_the_trial_after_the_timeout");
+    let sumo = SumoSection {
+        timeout: 1.0,
+        ..section(&t)
+    };
+    let setup = SumoWorldSetup::new(&probe_traffic(), &sumo).unwrap();
+    let (msg, took) = with_thread_session(setup.work_dir(), |session| {
+        let mut w = SumoWorld::new(session, &setup, 0.0, 2).unwrap();
+        w.step_planner(EgoCommand::Jerk(0.0)).unwrap();
+        let pid = w.sumo_pid().unwrap();
+        signal(pid, "-STOP");
+        let t0 = Instant::now();
+        let e = w.step_planner(EgoCommand::Jerk(0.0)).unwrap_err();
+        let took = t0.elapsed();
+        // Dropping the process (it is marked broken) kills it even while stopped.
+        (e.to_string(), took)
+    })
+    .unwrap();
+    assert!(
+        msg.contains("SUMO world,") && msg.contains("did not answer"),
+        "{msg}"
+    );
+    assert!(
+        took >= Duration::from_millis(900) && took < Duration::from_secs(5),
+        "{took:?}: {msg}"
+    );
+    let pid_after = with_thread_session(setup.work_dir(), |s| s.pid()).unwrap();
+    assert_eq!(pid_after, None, "the hung process is still the session's");
+    eprintln!("hung SUMO: {msg} (after {took:?})");
+}
+
+#[test]
+fn missing_sumo_is_one_line_saying_how_to_install_it() {
+    // Needs no SUMO: a binary that is not there.
+    let tc = TrafficConfig::default();
+    let dir = std::env::temp_dir().join(format!("sumo-world-missing-{}", std::process::id()));
+    let sumo = SumoSection {
+        netconvert: Some(dir.join("no-netconvert")),
+        work_dir: Some(dir.clone()),
+        ..SumoSection::default()
+    };
+    let e = SumoWorldSetup::new(&tc, &sumo).unwrap_err().to_string();
+    assert!(
+        !e.contains('\n') && e.contains("netconvert") && e.contains("scripts/install-sumo.sh"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    if let Some(t) = tools("missing_sumo_is_one_line_saying_how_to_install_it (second half)") {
+        let sumo = SumoSection {
+            binary: Some(dir.join("no-sumo")),
+            ..section(&t)
+        };
+        let setup = SumoWorldSetup::new(&tc, &sumo).unwrap();
+        let e = setup.preflight().unwrap_err().to_string();
+        assert!(
+            !e.contains('\n') && e.contains("scripts/install-sumo.sh"),
+            "{e}"
+        );
+    }
+}
