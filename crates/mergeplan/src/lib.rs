@@ -15,23 +15,31 @@
 //!
 //! ```text
 //! record:                                   # the trial spec and the rows a trial yields
+//! settings:                                 # `--set key=value` on a configuration's TOML
 //! plan: record                              # the [experiment] section, seeds, shards
+//! config: plan                              # the project configuration
 //! store: record                             # the results directory: files, formats, lock
 //! summary: plan record                      # the aggregate of trial records
 //! plot: plan record summary                 # images of records and aggregates
-//! report: plan plot record store summary    # a directory's summary files and plots
+//! replay: plot                              # replays of vehicles per frame (GIF, HTML)
+//! report: config plan plot record store summary  # a directory's summary files and plots
 //! experiment: plan record report store summary  # the runner (run, synthetic)
 //! shards: plan record report store summary  # combining shard directories
-//! config: plan                              # the project configuration
+//! compare: plan record store summary        # two experiment directories side by side
+//! sweep: compare plot record settings summary # the comparison table and plots of a sweep
 //! model: config                             # the merge POMDP
 //! estimator: config model                   # the cooperation filters
 //! strategy: config estimator model record   # the five strategies
 //! trace: model strategy                     # the per-step trace of one trial
 //! trial: config model record strategy trace # one trial end to end
+//! playback: config plan plot record replay store trace trial  # a trial's replay files
+//! bench: config estimator model plan record strategy  # the planning benchmark
 //! ```
 //!
 //! The rules behind the table:
 //!
+//! - [`replay`] draws plain data (lanes, vehicles per frame) and knows no world or trial, so
+//!   any world that lists its vehicles can be replayed; [`playback`] turns a trial into one.
 //! - [`record`] is a leaf: data only, no behaviour beyond parsing names.
 //! - [`store`] is the only module that knows the results directory's file names and formats
 //!   and its lock; it knows nothing of the plan, the runner or the report.
@@ -46,17 +54,23 @@
 
 #![warn(missing_docs)]
 
+pub mod bench;
+pub mod compare;
 pub mod config;
 pub mod estimator;
 pub mod experiment;
 pub mod model;
 pub mod plan;
+pub mod playback;
 pub mod plot;
 pub mod record;
+pub mod replay;
 pub mod report;
+pub mod settings;
 pub mod shards;
 pub mod store;
 pub mod strategy;
 pub mod summary;
+pub mod sweep;
 pub mod trace;
 pub mod trial;

@@ -9,6 +9,12 @@
 //! - `DIR/estimates.csv`: the estimation trace ([`EstimateRow`]) of every trial that returned
 //!   one (the `learned` strategy), written *before* its trial line, so a line in `trials.csv`
 //!   marks its trace complete;
+//! - `DIR/failed.csv`: one [`FailedRow`] per failed attempt at a trial (an error or a
+//!   panic), with its reason; a trial that later succeeds (on `--resume`) has its line in
+//!   `trials.csv` too, which supersedes its failures ([`current_failures`]);
+//! - `DIR/shard.txt`: which slice of the plan the directory holds (`K/N`, `1/1` for a whole
+//!   run), so that a resume with another `--shard` is refused instead of mixing shards; the
+//!   store keeps it as an opaque label ([`read_shard_record`]), the plan gives it meaning;
 //! - `DIR/summary.json`, `DIR/summary.md`, `DIR/plots/`: the report;
 //! - `DIR/mergeplan.lock`: present while a process writes to `DIR` ([`DirLock`]).
 //!
@@ -29,7 +35,9 @@
 //! # std::fs::remove_dir_all(&dir).unwrap();
 //! ```
 
-use crate::record::{EstimateRow, StrategyName, TrialKey, TrialOutput, TrialRecord, TrialSpec};
+use crate::record::{
+    EstimateRow, FailedRow, StrategyName, TrialKey, TrialOutput, TrialRecord, TrialSpec,
+};
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::fmt;
@@ -41,6 +49,12 @@ use std::path::{Path, PathBuf};
 pub const TRIALS_CSV: &str = "trials.csv";
 /// Name of the estimation-trace file inside an experiment directory.
 pub const ESTIMATES_CSV: &str = "estimates.csv";
+/// Top-level key added to `config.toml` by a dry run, so that a dry run and a real run never
+/// resume or combine into each other (their configurations differ at this key), and the
+/// report can say that its trials are synthetic.
+pub const DRY_RUN_KEY: &str = "dry_run";
+/// Name of the failed-attempts file inside an experiment directory.
+pub const FAILED_CSV: &str = "failed.csv";
 /// Name of the configuration copy inside an experiment directory.
 pub const CONFIG_TOML: &str = "config.toml";
 /// File name of the JSON summary.
@@ -51,13 +65,17 @@ pub const SUMMARY_MD: &str = "summary.md";
 pub const PLOTS_DIR: &str = "plots";
 /// Name of the lock file held while a process writes to the directory.
 pub const LOCK_FILE: &str = "mergeplan.lock";
+/// Name of the shard record: the `K/N` label of the slice of the plan the directory holds.
+pub const SHARD_TXT: &str = "shard.txt";
 
 /// Files the harness and the report own inside an experiment directory (removed by
 /// `--force`, with [`PLOTS_DIR`]; nothing else is touched).
-pub const OWNED_FILES: [&str; 5] = [
+pub const OWNED_FILES: [&str; 7] = [
     TRIALS_CSV,
     ESTIMATES_CSV,
+    FAILED_CSV,
     CONFIG_TOML,
+    SHARD_TXT,
     SUMMARY_JSON,
     SUMMARY_MD,
 ];
@@ -111,6 +129,20 @@ pub enum StoreError {
         path: PathBuf,
         /// What does not match.
         message: String,
+    },
+    /// A resume asked for another shard than the one the directory holds.
+    #[error(
+        "{dir} holds shard {stored} (recorded in {record}), not shard {requested}: resume it with --shard {stored}, or give shard {requested} a directory of its own"
+    )]
+    ShardMismatch {
+        /// The directory.
+        dir: PathBuf,
+        /// Its shard record file.
+        record: PathBuf,
+        /// The shard it holds.
+        stored: String,
+        /// The shard asked for.
+        requested: String,
     },
     /// The same trial appears twice.
     #[error("trial {strategy} #{trial_id} appears more than once ({where_})")]
@@ -190,9 +222,19 @@ fn read_complete<T: serde::de::DeserializeOwned>(
     let mut reader = csv::Reader::from_reader(&bytes[..keep]);
     let mut out = Vec::new();
     for row in reader.deserialize() {
-        out.push(row.map_err(|e| StoreError::Csv {
-            path: path.to_path_buf(),
-            message: e.to_string(),
+        out.push(row.map_err(|e| {
+            let mut message = e.to_string();
+            if message.contains("missing field") {
+                // The one way a column goes missing from a file this crate wrote.
+                message.push_str(
+                    " (written by another version of mergeplan, whose columns or metric \
+                     definitions differ: run the study again into a new directory)",
+                );
+            }
+            StoreError::Csv {
+                path: path.to_path_buf(),
+                message,
+            }
         })?);
     }
     Ok((out, torn))
@@ -202,6 +244,38 @@ fn read_complete<T: serde::de::DeserializeOwned>(
 /// skipped).
 pub fn read_trials(path: &Path) -> Result<(Vec<TrialRecord>, bool), StoreError> {
     read_complete(path)
+}
+
+/// Reads `failed.csv` (complete lines only; a missing file holds no failures).
+pub fn read_failed(path: &Path) -> Result<(Vec<FailedRow>, bool), StoreError> {
+    read_complete(path)
+}
+
+/// The failures that stand: for each trial of `failed` with no line in `records`, its last
+/// failed attempt (the highest `attempt`), ordered by strategy and trial.
+///
+/// ```
+/// use mergeplan::record::{FailedRow, StrategyName, TrialSpec};
+/// use mergeplan::store::current_failures;
+/// let spec = |id| TrialSpec { strategy: StrategyName::Fixed0, c_true: 0.0, trial_id: id, seed: id };
+/// let failed = [
+///     FailedRow::new(&spec(1), 1, "first"),
+///     FailedRow::new(&spec(1), 2, "second"),
+///     FailedRow::new(&spec(2), 1, "later succeeded"),
+/// ];
+/// let now = current_failures(&failed, &[(StrategyName::Fixed0, 2)].into_iter().collect());
+/// assert_eq!(now.len(), 1);
+/// assert_eq!((now[0].trial_id, now[0].error.as_str()), (1, "second"));
+/// ```
+pub fn current_failures(failed: &[FailedRow], done: &HashSet<TrialKey>) -> Vec<FailedRow> {
+    let mut last: BTreeMap<TrialKey, &FailedRow> = BTreeMap::new();
+    for f in failed.iter().filter(|f| !done.contains(&f.key())) {
+        let e = last.entry(f.key()).or_insert(f);
+        if f.attempt >= e.attempt {
+            *e = f;
+        }
+    }
+    last.into_values().cloned().collect()
 }
 
 /// Reads `estimates.csv` (complete lines only).
@@ -258,6 +332,44 @@ pub fn config_differences(a: &str, b: &str) -> Result<Vec<String>, StoreError> {
     let (ta, tb) = (parse(a, "stored config")?, parse(b, "new config")?);
     let mut diffs = Vec::new();
     diff_tables("", &ta, &tb, &mut diffs);
+    Ok(diffs)
+}
+
+/// The keys that keep a run with `new` from resuming a directory written with `stored`:
+/// [`config_differences`], except that a larger `experiment.trials` extends the study (trial
+/// k's seed and true c depend only on k, so the stored trials are the first trials of the
+/// larger plan). A smaller one is named with both values, as a study is not cut.
+///
+/// ```
+/// use mergeplan::store::resume_differences;
+/// let stored = "[experiment]\ntrials = 40\n";
+/// assert!(resume_differences(stored, "[experiment]\ntrials = 60\n").unwrap().is_empty());
+/// let cut = resume_differences(stored, "[experiment]\ntrials = 30\n").unwrap();
+/// assert!(cut[0].starts_with("experiment.trials (30 here, 40 in the directory"));
+/// ```
+pub fn resume_differences(stored: &str, new: &str) -> Result<Vec<String>, StoreError> {
+    let mut diffs = config_differences(stored, new)?;
+    let Some(at) = diffs.iter().position(|k| k == "experiment.trials") else {
+        return Ok(diffs);
+    };
+    let trials = |text: &str| {
+        toml::from_str::<toml::Table>(text)
+            .ok()
+            .and_then(|t| t.get("experiment")?.get("trials")?.as_integer())
+    };
+    match (trials(stored), trials(new)) {
+        (Some(old), Some(now)) if now > old => {
+            diffs.remove(at);
+        }
+        (Some(old), Some(now)) => {
+            diffs[at] = format!(
+                "experiment.trials ({now} here, {old} in the directory: a study is extended with \
+                 more trials, never cut; pass --trials {old} or more)"
+            );
+        }
+        // An absent key is the default; no extension is read into it.
+        _ => {}
+    }
     Ok(diffs)
 }
 
@@ -329,16 +441,24 @@ pub struct Prepared {
     pub done: HashSet<TrialKey>,
     /// Files whose torn last line was cut off.
     pub repaired: Vec<PathBuf>,
+    /// Failed attempts recorded in `failed.csv` before this run (resume).
+    pub failed: Vec<FailedRow>,
 }
 
-/// Prepares the existing directory `dir` (held with a [`DirLock`]) for a run of `plan` with
-/// the configuration `config_toml`: refuses a directory with files unless `resume` or
-/// `force`; with `force` removes the owned files; with `resume` checks the stored
-/// configuration and trials against this run's, repairs torn tails and drops the trace rows
-/// of trials that have no trial line. Finally writes `config.toml`.
+/// Prepares the existing directory `dir` (held with a [`DirLock`]) for a run of `plan` (the
+/// trials of the shard labelled `shard`, e.g. `"2/4"`) with the configuration
+/// `config_toml`: refuses a directory with files unless `resume` or `force`; with `force`
+/// removes the owned files; with `resume` checks the stored configuration, the shard record
+/// and the stored trials against this run's, repairs torn tails and drops the trace rows of
+/// trials that have no trial line. Finally writes `config.toml` and the shard record.
+/// Nothing is written when a check fails.
+///
+/// A directory without a shard record (written before the record existed) is resumed when
+/// every trial it holds belongs to `plan`.
 pub fn prepare_run_dir(
     dir: &Path,
     config_toml: &str,
+    shard: &str,
     resume: bool,
     force: bool,
     plan: &[TrialSpec],
@@ -346,16 +466,28 @@ pub fn prepare_run_dir(
     let config_path = dir.join(CONFIG_TOML);
     let trials_path = dir.join(TRIALS_CSV);
     let est_path = dir.join(ESTIMATES_CSV);
+    let failed_path = dir.join(FAILED_CSV);
     if !resume && !force && holds_files(dir)? {
         return Err(StoreError::ExistingDir(dir.to_path_buf()));
     }
     if force {
         remove_owned(dir)?;
     }
+    if resume
+        && let Some(stored) = read_shard_record(dir)?
+        && stored != shard.trim()
+    {
+        return Err(StoreError::ShardMismatch {
+            dir: dir.to_path_buf(),
+            record: dir.join(SHARD_TXT),
+            stored,
+            requested: shard.trim().to_string(),
+        });
+    }
     let mut prepared = Prepared::default();
     if resume && config_path.exists() {
         let stored = read_text(&config_path)?;
-        let diffs = config_differences(&stored, config_toml)?;
+        let diffs = resume_differences(&stored, config_toml)?;
         if !diffs.is_empty() {
             return Err(StoreError::ConfigMismatch {
                 path: config_path,
@@ -371,7 +503,7 @@ pub fn prepare_run_dir(
         });
     }
     if resume {
-        for p in [&trials_path, &est_path] {
+        for p in [&trials_path, &est_path, &failed_path] {
             if repair_torn_tail(p)? {
                 prepared.repaired.push(p.clone());
             }
@@ -387,8 +519,13 @@ pub fn prepare_run_dir(
                     return Err(StoreError::PlanMismatch {
                         path: trials_path.clone(),
                         message: format!(
-                            "trial {} #{} (seed {}, c {}) is not in the plan of this configuration",
-                            r.strategy, r.trial_id, r.seed, r.c_true
+                            "trial {} #{} (seed {}, c {}) is not in the plan of this \
+                             configuration and shard {}",
+                            r.strategy,
+                            r.trial_id,
+                            r.seed,
+                            r.c_true,
+                            shard.trim()
                         ),
                     });
                 }
@@ -413,9 +550,39 @@ pub fn prepare_run_dir(
             let bytes = csv_bytes(&kept, true, &est_path)?;
             write_atomic(&est_path, &bytes)?;
         }
+        prepared.failed = read_failed(&failed_path)?.0;
     }
     write_atomic(&config_path, config_toml.as_bytes())?;
+    write_shard_record(dir, shard)?;
     Ok(prepared)
+}
+
+/// The shard label recorded in `dir` (`DIR/shard.txt`, trimmed), `None` when there is none.
+///
+/// ```
+/// use mergeplan::store::{read_shard_record, write_shard_record};
+/// let dir = std::env::temp_dir().join(format!("mergeplan-shard-doc-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// assert_eq!(read_shard_record(&dir).unwrap(), None);
+/// write_shard_record(&dir, "2/4").unwrap();
+/// assert_eq!(read_shard_record(&dir).unwrap().as_deref(), Some("2/4"));
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// ```
+pub fn read_shard_record(dir: &Path) -> Result<Option<String>, StoreError> {
+    let path = dir.join(SHARD_TXT);
+    match fs::read_to_string(&path) {
+        Ok(text) => Ok(Some(text.trim().to_string())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(io_err(&path)(e)),
+    }
+}
+
+/// Records the shard label `shard` in `dir` (atomically, one line).
+pub fn write_shard_record(dir: &Path, shard: &str) -> Result<(), StoreError> {
+    write_atomic(
+        &dir.join(SHARD_TXT),
+        format!("{}\n", shard.trim()).as_bytes(),
+    )
 }
 
 /// Appends whole trials to `trials.csv` and `estimates.csv`: each trial's rows are
@@ -429,6 +596,8 @@ pub struct TrialAppender {
     estimates: File,
     estimates_path: PathBuf,
     estimates_header: bool,
+    failed: Option<(File, bool)>,
+    failed_path: PathBuf,
 }
 
 impl TrialAppender {
@@ -448,6 +617,13 @@ impl TrialAppender {
         let estimates_path = dir.join(ESTIMATES_CSV);
         let (trials, trials_header) = open(&trials_path)?;
         let (estimates, estimates_header) = open(&estimates_path)?;
+        // Opened at the first failure, so that a run without failures leaves no file.
+        let failed_path = dir.join(FAILED_CSV);
+        let failed = if failed_path.exists() {
+            Some(open(&failed_path)?)
+        } else {
+            None
+        };
         Ok(TrialAppender {
             trials,
             trials_path,
@@ -455,7 +631,29 @@ impl TrialAppender {
             estimates,
             estimates_path,
             estimates_header,
+            failed,
+            failed_path,
         })
+    }
+
+    /// Appends one failed attempt to `failed.csv` (one flushed line).
+    pub fn append_failure(&mut self, row: &FailedRow) -> Result<(), StoreError> {
+        if self.failed.is_none() {
+            let f = OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&self.failed_path)
+                .map_err(io_err(&self.failed_path))?;
+            let empty = f.metadata().map_err(io_err(&self.failed_path))?.len() == 0;
+            self.failed = Some((f, empty));
+        }
+        let (file, header) = self.failed.as_mut().expect("opened above");
+        let bytes = csv_bytes(std::slice::from_ref(row), *header, &self.failed_path)?;
+        file.write_all(&bytes)
+            .and_then(|_| file.flush())
+            .map_err(io_err(&self.failed_path))?;
+        *header = false;
+        Ok(())
     }
 
     /// Appends one trial: its estimate rows (if any), then its trial line.

@@ -30,6 +30,7 @@ use crate::strategy::Agent;
 use crate::trace::TraceRow;
 use sumo_world::{SumoWorld, SumoWorldSetup};
 use traffic::config::{TrafficConfig, WorldKind};
+use traffic::metrics::Termination;
 use traffic::rng::TrialStreams;
 use traffic::sim::{DriverTruth, Sim};
 use traffic::world::World;
@@ -92,6 +93,10 @@ pub struct TrialOutcome {
     pub trace: Option<Vec<TraceRow>>,
     /// Degenerate-weight recoveries of the estimator.
     pub filter_recoveries: u64,
+    /// Why the trial ended.
+    pub termination: Option<Termination>,
+    /// Simulated time at the end of the trial, s.
+    pub end_time: f64,
 }
 
 /// The median and maximum of `xs` (0, 0 when empty); sorts `xs`.
@@ -184,14 +189,14 @@ pub fn run_in<W: Sim>(
             iterations += d.iterations;
         }
         let snap = *world.snapshot();
-        world
+        let step = world
             .step_planner(d.command)
             .map_err(|e| TrialError::World {
                 trial_id: spec.trial_id,
                 message: e.to_string(),
             })?;
         if let Some(rows) = trace.as_mut() {
-            rows.push(TraceRow::new(&snap, &obs, &d));
+            rows.push(TraceRow::new(&snap, &obs, &d, step.reward));
         }
     }
 
@@ -208,6 +213,7 @@ pub fn run_in<W: Sim>(
         hard_brake_time: m.first_hard_brake_time,
         collision: m.collision.is_some(),
         min_ttc: m.min_ttc,
+        min_ttc_projected_all: m.min_ttc_projected_all,
         time_to_merge: m.time_to_merge,
         discounted_return: m.discounted_return,
         undiscounted_return: m.undiscounted_return,
@@ -242,6 +248,8 @@ pub fn run_in<W: Sim>(
         estimates,
         trace,
         filter_recoveries: agent.estimator().map_or(0, |e| e.recoveries()),
+        termination: world.termination(),
+        end_time: world.time(),
     })
 }
 

@@ -585,6 +585,7 @@ impl<'s> SumoWorld<'s> {
                 wc.safety.d_safety,
                 setup.traffic.reward.discount,
                 length,
+                setup.traffic.scenario.vehicle.width,
             ),
             done: None,
             pending: false,
@@ -1109,6 +1110,14 @@ impl Sim for SumoWorld<'_> {
 
     fn is_done(&self) -> bool {
         self.done.is_some()
+    }
+
+    fn termination(&self) -> Option<Termination> {
+        self.done
+    }
+
+    fn time(&self) -> f64 {
+        self.snap.time
     }
 
     fn ground_truth(&self) -> DriverTruth {

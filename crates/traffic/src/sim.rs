@@ -121,6 +121,12 @@ pub trait Sim {
     /// True once the trial has ended.
     fn is_done(&self) -> bool;
 
+    /// Why the trial ended, `None` while it runs.
+    fn termination(&self) -> Option<Termination>;
+
+    /// Simulated time now, s.
+    fn time(&self) -> f64;
+
     /// What the world knows of the trailing driver.
     fn ground_truth(&self) -> DriverTruth;
 }

@@ -258,6 +258,7 @@ impl World {
                 cfg.world.safety.d_safety,
                 cfg.reward.discount,
                 cfg.scenario.vehicle.length,
+                cfg.scenario.vehicle.width,
             ),
             done: None,
             pending: false,
@@ -561,6 +562,14 @@ impl Sim for World {
 
     fn is_done(&self) -> bool {
         World::is_done(self)
+    }
+
+    fn termination(&self) -> Option<Termination> {
+        World::termination(self)
+    }
+
+    fn time(&self) -> f64 {
+        World::time(self)
     }
 
     /// T's drawn C-IDM parameters and true c; the built-in world does not replay trials, so
