@@ -593,9 +593,9 @@ mod tests {
     #[test]
     fn rows_without_the_ground_truth_columns_read_with_them_empty() {
         let text = "strategy,c_true,trial_id,seed,hard_brake,hard_brake_time,collision,min_ttc,\
-time_to_merge,discounted_return,undiscounted_return,max_abs_accel,max_abs_jerk,final_c_estimate,\
+min_ttc_projected_all,time_to_merge,discounted_return,undiscounted_return,max_abs_accel,max_abs_jerk,final_c_estimate,\
 plan_ms_median,plan_ms_max,iterations_mean,steps\n\
-learned,1.0,3,9,false,,false,inf,6.9,-40.5,-80.25,1.5,0.6,0.8,2.0,7.5,1000.0,50\n";
+learned,1.0,3,9,false,,false,inf,inf,6.9,-40.5,-80.25,1.5,0.6,0.8,2.0,7.5,1000.0,50\n";
         let mut r = csv::Reader::from_reader(text.as_bytes());
         let back: TrialRecord = r.deserialize().next().unwrap().unwrap();
         assert_eq!((back.trial_id, back.steps), (3, 50));
