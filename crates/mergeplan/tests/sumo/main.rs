@@ -341,7 +341,12 @@ fn a_sumo_killed_mid_trial_fails_that_trial_alone_and_resume_reruns_it() {
         "the reason names what failed: {}",
         f.error
     );
-    assert_eq!(first.summary.trials_missing, 1);
+    // The failed trial is counted apart (failed.csv), not as missing.
+    assert_eq!(
+        (first.summary.trials_failed, first.summary.trials_missing),
+        (1, 0)
+    );
+    assert!(dir.join("failed.csv").exists());
 
     let again = run_study(
         &opts(&dir, true),
