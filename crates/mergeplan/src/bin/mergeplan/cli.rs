@@ -8,6 +8,7 @@ use mergeplan::record::StrategyName;
 use mergeplan::settings::{Setting, SweepAxis};
 use mergeplan::shards::MergeOptions;
 use std::path::PathBuf;
+use traffic::config::WorldKind;
 
 #[derive(Parser)]
 #[command(
@@ -106,9 +107,22 @@ pub struct RunArgs {
     /// plots (.png, .svg), replay.gif and replay.html.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The world the trial runs in: builtin or sumo (overrides world.kind; sumo takes the
+    /// configuration's [sumo] section, else its defaults).
+    #[arg(long, value_parser = parse_world)]
+    pub world: Option<WorldKind>,
     /// Replay speed relative to real time (frame rate of replay.gif and replay.html).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
+}
+
+/// `--world`: `builtin` or `sumo`.
+fn parse_world(s: &str) -> Result<WorldKind, String> {
+    match s {
+        "builtin" => Ok(WorldKind::Builtin),
+        "sumo" => Ok(WorldKind::Sumo),
+        _ => Err(format!("unknown world `{s}`: expected builtin or sumo")),
+    }
 }
 
 /// Arguments of `mergeplan replay`.
@@ -185,6 +199,10 @@ pub struct RunnerArgs {
     /// study's layout, sharding, resume and merge in seconds. Marked in config.toml.
     #[arg(long)]
     pub dry_run: bool,
+    /// The world the trials run in: builtin or sumo (overrides world.kind; sumo takes the
+    /// configuration's [sumo] section, else its defaults).
+    #[arg(long, value_parser = parse_world)]
+    pub world: Option<WorldKind>,
 }
 
 impl RunnerArgs {

@@ -18,7 +18,7 @@ use mergeplan::settings::{Setting, SweepAxis, grid, point_name};
 use mergeplan::shards::{ShardsReport, combine_shards};
 use mergeplan::store::{CONFIG_TOML, PLOTS_DIR, SUMMARY_MD, config_differences, write_atomic};
 use mergeplan::sweep::{SWEEP_CSV, SWEEP_JSON, SWEEP_MD, SweepPoint, SweepTable};
-use mergeplan::trial::{experiment_trial, run_trial};
+use mergeplan::trial::{check_world, experiment_trial, run_trial};
 
 /// Parses `text` without validating it, so that only its own syntax, unknown keys and types
 /// are reported (with the configuration's hints); a valid parse gives `Ok`.
@@ -114,7 +114,12 @@ pub fn config(args: &ConfigArgs) -> Result<(), CliError> {
 /// `mergeplan run`: one trial, its summary on screen, its trace, plot and configuration in
 /// `--out`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
-    let cfg = load_config(&args.config)?;
+    let mut cfg = load_config(&args.config)?;
+    if let Some(kind) = args.world {
+        cfg.set_world(kind);
+        cfg.validate()?;
+    }
+    check_world(&cfg)?;
     warn_about(&cfg);
     let c = args.c;
     if !(0.0..=1.0).contains(&c) {
@@ -248,10 +253,18 @@ pub fn replay(args: &ReplayArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The configuration of a study: the file and settings, then the `[experiment]` flags.
-fn study_config(config: &ConfigArgs, plan: &crate::cli::PlanArgs) -> Result<Config, CliError> {
+/// The configuration of a study: the file and settings, then the `[experiment]` flags and
+/// `--world`.
+fn study_config(
+    config: &ConfigArgs,
+    plan: &crate::cli::PlanArgs,
+    world: Option<traffic::config::WorldKind>,
+) -> Result<Config, CliError> {
     let mut cfg = load_config(config)?;
     plan.apply_overrides(&mut cfg.experiment);
+    if let Some(kind) = world {
+        cfg.set_world(kind);
+    }
     cfg.validate()?;
     Ok(cfg)
 }
@@ -284,6 +297,9 @@ fn run_one_study(
     cfg: &Config,
     opts: &mergeplan::experiment::StudyOptions,
 ) -> Result<StudyOutcome, CliError> {
+    if !opts.dry_run {
+        check_world(cfg)?;
+    }
     note_extension(cfg, opts);
     warn_about(cfg);
     let trial_fn = |spec: &TrialSpec| experiment_trial(cfg, spec);
@@ -298,7 +314,7 @@ fn run_one_study(
 /// `mergeplan experiment`: the study, then its report; failed trials make it a runtime
 /// failure once everything else is written.
 pub fn experiment(args: &ExperimentArgs) -> Result<(), CliError> {
-    let cfg = study_config(&args.config, &args.plan)?;
+    let cfg = study_config(&args.config, &args.plan, args.runner.world)?;
     let outcome = run_one_study(&cfg, &args.study_options())?;
     print_study(&outcome);
     match outcome.run.failed.len() {
@@ -413,7 +429,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             config: args.config.clone(),
             set: shared.iter().chain(p).cloned().collect(),
         };
-        configs.push(study_config(&config, &args.plan)?);
+        configs.push(study_config(&config, &args.plan, args.runner.world)?);
         names.push(name);
     }
     let out = &args.out;
@@ -532,16 +548,21 @@ fn print_shards(r: &ShardsReport) {
         say!("  ... and {} more", r.missing.len() - 20);
     }
     if !r.failed.is_empty() {
-        println!("{} of the plan failed (in failed.csv):", r.failed.len());
+        say!("{} of the plan failed (in failed.csv):", r.failed.len());
     }
     for f in r.failed.iter().take(20) {
-        println!(
+        say!(
             "  failed: {} #{} (c {}, seed {}, attempt {}): {}",
-            f.strategy, f.trial_id, f.c_true, f.seed, f.attempt, f.error
+            f.strategy,
+            f.trial_id,
+            f.c_true,
+            f.seed,
+            f.attempt,
+            f.error
         );
     }
     if r.failed.len() > 20 {
-        println!("  ... and {} more", r.failed.len() - 20);
+        say!("  ... and {} more", r.failed.len() - 20);
     }
 }
 

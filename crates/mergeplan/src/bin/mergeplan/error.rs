@@ -164,7 +164,9 @@ impl From<ConfigError> for CliError {
 fn trial_kind(e: &TrialError) -> Kind {
     match e {
         TrialError::Config(_) => Kind::Usage,
-        TrialError::Spec { .. } => Kind::Runtime,
+        TrialError::Spec { .. } | TrialError::World { .. } | TrialError::WorldUnavailable(_) => {
+            Kind::Runtime
+        }
     }
 }
 
