@@ -68,7 +68,7 @@ use traffic::sensor::{Observation, Sensor};
 use traffic::sim::{DriverTruth, EgoCommand, Sim, StepResult};
 use traffic::snapshot::Snapshot;
 use traffic::vehicle::{VehicleId, VehicleState};
-use traffic::world::sample_initial_scene;
+use traffic::world::{ego_acceleration, sample_initial_scene};
 
 use crate::config::{StepMethod, SumoSection};
 use crate::driver::DrawnDriver;
@@ -827,34 +827,15 @@ impl<'s> SumoWorld<'s> {
         };
 
         // The ego: the built-in world's command, lag and speed update.
-        let lim = tc.scenario.ego.limits();
-        let a_cmd = match cmd {
-            EgoCommand::Jerk(j) => {
-                let j = if j.is_nan() {
-                    0.0
-                } else {
-                    j.clamp(lim.jerk_min, lim.jerk_max)
-                };
-                (prev.ego_accel_cmd + j * dt).clamp(lim.accel_min, lim.accel_max)
-            }
-            EgoCommand::Accel(a) => {
-                if a.is_nan() {
-                    prev.ego_accel_cmd
-                } else {
-                    a.clamp(lim.accel_min, lim.accel_max)
-                }
-            }
-        };
-        let target = if safety == Some(VehicleId::Ego) {
-            a_cmd.min(-wc.safety.b_hard)
-        } else {
-            a_cmd
-        };
-        let a_act = if wc.actuator_lag.enabled {
-            target + (prev.ego.a - target) * (-dt / wc.actuator_lag.time_constant).exp()
-        } else {
-            target
-        };
+        let (a_cmd, a_act) = ego_acceleration(
+            cmd,
+            &tc.scenario.ego.limits(),
+            &wc,
+            prev.ego_accel_cmd,
+            prev.ego.a,
+            safety == Some(VehicleId::Ego),
+            dt,
+        );
         let v_next = (prev.ego.v + prev.ego.a * dt).max(0.0);
 
         let brake_t = safety == Some(VehicleId::Trailing);

@@ -38,7 +38,7 @@ use crate::sensor::{Observation, Sensor};
 use crate::sidm::NoiseState;
 use crate::sim::{DriverTruth, Sim};
 use crate::snapshot::Snapshot;
-use crate::vehicle::{Lon, VehicleId, VehicleState, point_mass_step};
+use crate::vehicle::{EgoLimits, Lon, VehicleId, VehicleState, point_mass_step};
 
 /// The command and step result of the world interface, re-exported where they were first
 /// defined.
@@ -395,34 +395,15 @@ impl World {
         let l_lon = point_mass_step(scene.lead, 0.0, dt);
 
         // Ego.
-        let lim = self.model.limits;
-        let a_cmd = match cmd {
-            EgoCommand::Jerk(j) => {
-                let j = if j.is_nan() {
-                    0.0
-                } else {
-                    j.clamp(lim.jerk_min, lim.jerk_max)
-                };
-                (prev.ego_accel_cmd + j * dt).clamp(lim.accel_min, lim.accel_max)
-            }
-            EgoCommand::Accel(a) => {
-                if a.is_nan() {
-                    prev.ego_accel_cmd
-                } else {
-                    a.clamp(lim.accel_min, lim.accel_max)
-                }
-            }
-        };
-        let target = if safety == Some(VehicleId::Ego) {
-            a_cmd.min(-wc.safety.b_hard)
-        } else {
-            a_cmd
-        };
-        let a_act = if wc.actuator_lag.enabled {
-            target + (prev.ego.a - target) * (-dt / wc.actuator_lag.time_constant).exp()
-        } else {
-            target
-        };
+        let (a_cmd, a_act) = ego_acceleration(
+            cmd,
+            &self.model.limits,
+            &wc,
+            prev.ego_accel_cmd,
+            prev.ego.a,
+            safety == Some(VehicleId::Ego),
+            dt,
+        );
         let e_s = prev.ego.s + prev.ego.v * dt;
         let e_v = (prev.ego.v + prev.ego.a * dt).max(0.0);
 
@@ -592,4 +573,49 @@ impl Sim for World {
             lane_change_time: None,
         }
     }
+}
+
+/// The ego's commanded and actual acceleration after one world step of `dt`: the command
+/// (a jerk integrated from the previous commanded acceleration, or an acceleration; NaN
+/// holds the previous command) clamped to the ego's limits, overridden by the safety
+/// layer's hard brake when it brakes the ego, then through the actuator lag from the
+/// previous actual acceleration. One definition for every world that moves the ego (the
+/// built-in world and the SUMO world), so their egos respond alike.
+pub fn ego_acceleration(
+    cmd: EgoCommand,
+    lim: &EgoLimits,
+    wc: &WorldConfig,
+    prev_cmd: f64,
+    prev_accel: f64,
+    safety_brakes_ego: bool,
+    dt: f64,
+) -> (f64, f64) {
+    let a_cmd = match cmd {
+        EgoCommand::Jerk(j) => {
+            let j = if j.is_nan() {
+                0.0
+            } else {
+                j.clamp(lim.jerk_min, lim.jerk_max)
+            };
+            (prev_cmd + j * dt).clamp(lim.accel_min, lim.accel_max)
+        }
+        EgoCommand::Accel(a) => {
+            if a.is_nan() {
+                prev_cmd
+            } else {
+                a.clamp(lim.accel_min, lim.accel_max)
+            }
+        }
+    };
+    let target = if safety_brakes_ego {
+        a_cmd.min(-wc.safety.b_hard)
+    } else {
+        a_cmd
+    };
+    let a_act = if wc.actuator_lag.enabled {
+        target + (prev_accel - target) * (-dt / wc.actuator_lag.time_constant).exp()
+    } else {
+        target
+    };
+    (a_cmd, a_act)
 }
