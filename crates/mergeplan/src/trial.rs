@@ -32,7 +32,7 @@ use sumo_world::{SumoWorld, SumoWorldSetup};
 use traffic::config::{TrafficConfig, WorldKind};
 use traffic::metrics::Termination;
 use traffic::rng::TrialStreams;
-use traffic::sim::{DriverTruth, Sim};
+use traffic::sim::Sim;
 use traffic::world::World;
 
 /// Why a trial could not run.
@@ -204,7 +204,7 @@ pub fn run_in<W: Sim>(
     let truth = world.ground_truth();
     let planned = plan_ms.len();
     let (plan_ms_median, plan_ms_max) = median_max(&mut plan_ms);
-    let mut record = TrialRecord {
+    let record = TrialRecord {
         strategy: spec.strategy,
         c_true: spec.c_true,
         trial_id: spec.trial_id,
@@ -228,21 +228,21 @@ pub fn run_in<W: Sim>(
             0.0
         },
         steps: m.planner_steps as u32,
-        driver: None,
-        driver_model: None,
-        driver_coop: None,
-        driver_v0: None,
-        driver_accel: None,
-        driver_decel: None,
-        driver_tau: None,
-        driver_min_gap: None,
-        driver_sigma: None,
-        driver_speed_factor: None,
-        gave_way: None,
-        speed_loss: None,
-        lane_change_time: None,
+        // The world's ground truth of the trailing driver.
+        driver: truth.name,
+        driver_model: Some(truth.model),
+        driver_coop: Some(truth.cooperation),
+        driver_v0: Some(truth.desired_speed),
+        driver_accel: Some(truth.accel),
+        driver_decel: Some(truth.decel),
+        driver_tau: Some(truth.time_headway),
+        driver_min_gap: Some(truth.min_gap),
+        driver_sigma: truth.sigma,
+        driver_speed_factor: truth.speed_factor,
+        gave_way: truth.gave_way,
+        speed_loss: truth.speed_loss,
+        lane_change_time: truth.lane_change_time,
     };
-    record_truth(&mut record, truth);
     Ok(TrialOutcome {
         record,
         estimates,
@@ -251,23 +251,6 @@ pub fn run_in<W: Sim>(
         termination: world.termination(),
         end_time: world.time(),
     })
-}
-
-/// Copies the world's ground truth into the record's columns.
-fn record_truth(r: &mut TrialRecord, t: DriverTruth) {
-    r.driver = t.name;
-    r.driver_model = Some(t.model);
-    r.driver_coop = Some(t.cooperation);
-    r.driver_v0 = Some(t.desired_speed);
-    r.driver_accel = Some(t.accel);
-    r.driver_decel = Some(t.decel);
-    r.driver_tau = Some(t.time_headway);
-    r.driver_min_gap = Some(t.min_gap);
-    r.driver_sigma = t.sigma;
-    r.driver_speed_factor = t.speed_factor;
-    r.gave_way = t.gave_way;
-    r.speed_loss = t.speed_loss;
-    r.lane_change_time = t.lane_change_time;
 }
 
 impl From<TrialOutcome> for TrialOutput {
