@@ -29,7 +29,7 @@ impl Rgb {
 pub const C_SHADES: u32 = 16;
 
 /// The colour of a cooperation level `c` (clamped to [0, 1]): red (0, never yields) through
-/// yellow to green (1, always yields), in [`C_SHADES`] steps.
+/// yellow to green (1, always yields), in `C_SHADES` (16) steps.
 ///
 /// ```
 /// use mergeplan::replay::{Rgb, c_color};
