@@ -23,7 +23,7 @@ installed() {
 
 if ! installed; then
   [ -x "$venv/bin/python" ] || "$python" -m venv "$venv"
-  "$venv/bin/python" -m pip install --quiet --disable-pip-version-check "eclipse-sumo==$version" >&2
+  "$venv/bin/python" -m pip install --quiet --no-cache-dir --disable-pip-version-check "eclipse-sumo==$version" >&2
 fi
 # SUMO_HOME as the wheel lays it out: <site-packages>/sumo, with bin/ and data/ inside.
 site_home="$("$venv/bin/python" -c 'import sumo, os; print(os.path.dirname(sumo.__file__))')"

@@ -28,9 +28,47 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-/// Display cap of the minimum TTC, s: larger values, and the infinite ones (the cars never
-/// closed on each other), are drawn at the cap.
-pub const TTC_CAP: f64 = 20.0;
+/// Floor of the logarithmic minimum-TTC axis, s: smaller values (a collision has TTC 0) are
+/// drawn at the floor.
+pub const TTC_AXIS_MIN: f64 = 0.1;
+
+/// Ceiling of the logarithmic minimum-TTC axis, s: larger finite values are drawn at the
+/// ceiling; infinite ones (the cars never closed on each other) get a row of their own above
+/// it. The axis is logarithmic because both ends matter: 1 to 10 s is where safety is
+/// decided, while with a cooperative driver most trials' minima lie between a minute and
+/// hours, and the strategies differ there (a linear axis capped at 20 s drew them all on
+/// the cap).
+pub const TTC_AXIS_MAX: f64 = 1.0e4;
+
+/// Height of the infinite-TTC row, in log10 seconds (half a decade above the ceiling).
+const TTC_INF_ROW: f64 = 4.5;
+
+/// Where a minimum TTC (s) is drawn on the logarithmic axis, in log10 seconds.
+fn ttc_axis(ttc: f64) -> f64 {
+    if ttc == f64::INFINITY {
+        TTC_INF_ROW
+    } else {
+        ttc.clamp(TTC_AXIS_MIN, TTC_AXIS_MAX).log10()
+    }
+}
+
+/// Tick label of the logarithmic TTC axis at `y` log10 seconds: the decades and the
+/// infinite row; nothing in between.
+fn ttc_tick(y: f64) -> String {
+    if (y - TTC_INF_ROW).abs() < 1e-6 {
+        return "∞".to_string();
+    }
+    let d = y.round();
+    if (y - d).abs() > 1e-6 || d < TTC_AXIS_MIN.log10() - 1e-9 || d > TTC_AXIS_MAX.log10() + 1e-9 {
+        return String::new();
+    }
+    let v = 10f64.powi(d as i32);
+    if v < 1.0 {
+        format!("{v}")
+    } else {
+        format!("{v:.0}")
+    }
+}
 
 /// Trials drawn as points per box at most; above this an evenly spaced subset is drawn.
 pub const MAX_POINTS_PER_BOX: usize = 400;
@@ -413,7 +451,8 @@ pub fn estimation_pair_marked(
 /// Which per-trial metric a distribution plot shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Metric {
-    /// Minimum time-to-collision, capped at [`TTC_CAP`] for display.
+    /// Minimum time-to-collision, on a logarithmic axis from [`TTC_AXIS_MIN`] to
+    /// [`TTC_AXIS_MAX`] with a row for the infinite values.
     MinTtc,
     /// Time to merge, over the trials that merged.
     TimeToMerge,
@@ -422,7 +461,7 @@ pub enum Metric {
 impl Metric {
     fn values(self, records: &[&TrialRecord]) -> Vec<f64> {
         match self {
-            Metric::MinTtc => records.iter().map(|r| r.min_ttc.min(TTC_CAP)).collect(),
+            Metric::MinTtc => records.iter().map(|r| ttc_axis(r.min_ttc)).collect(),
             Metric::TimeToMerge => records.iter().filter_map(|r| r.time_to_merge).collect(),
         }
     }
@@ -490,12 +529,12 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         .build_cartesian_2d(-0.5..(n as f64 - 0.5), y_lo..y_top)
         .map_err(de)?;
     let y_desc = match metric {
-        Metric::MinTtc => format!("minimum TTC in the main lane (s), capped at {TTC_CAP} s"),
+        Metric::MinTtc => "minimum TTC in the main lane (s, log scale)".to_string(),
         Metric::TimeToMerge => "time to merge (s)".to_string(),
     };
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
+    let ttc_fmt = |y: &f64| ttc_tick(*y);
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_x_mesh()
         .x_labels(n)
         .x_label_formatter(&fmt)
         .x_desc("strategy")
@@ -504,13 +543,18 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         .axis_desc_style((FONT, 18))
         .light_line_style(RGBColor(238, 238, 238))
         .x_max_light_lines(1)
-        .y_max_light_lines(1)
-        .draw()
-        .map_err(de)?;
+        .y_max_light_lines(1);
     if metric == Metric::MinTtc {
+        // Ticks every half decade (labelled at the decades and the infinite row).
+        mesh.y_labels(16).y_label_formatter(&ttc_fmt);
+    }
+    mesh.draw().map_err(de)?;
+    if metric == Metric::MinTtc {
+        // Separates the finite values from the infinite row.
+        let sep = (TTC_AXIS_MAX.log10() + TTC_INF_ROW) / 2.0;
         chart
             .draw_series(LineSeries::new(
-                [(-0.5, TTC_CAP), (n as f64 - 0.5, TTC_CAP)],
+                [(-0.5, sep), (n as f64 - 0.5, sep)],
                 BLACK.mix(0.35).stroke_width(1),
             ))
             .map_err(de)?;
@@ -683,7 +727,7 @@ pub fn distributions(
     let all: Vec<&TrialRecord> = records.iter().collect();
     let vals = metric.values(&all);
     let y_range = match metric {
-        Metric::MinTtc => (0.0, TTC_CAP),
+        Metric::MinTtc => (TTC_AXIS_MIN.log10(), TTC_INF_ROW + 0.3),
         Metric::TimeToMerge => {
             let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -698,8 +742,10 @@ pub fn distributions(
     let caption = match metric {
         Metric::MinTtc => format!(
             "Minimum time-to-collision of the ego with the vehicle behind or ahead of it, from \
-             when it shares the main lane to the end. Values above {TTC_CAP} s and infinite \
-             ones (nobody closing) are drawn at the {TTC_CAP} s line."
+             when it shares the main lane to the end, on a logarithmic axis. Values below \
+             {TTC_AXIS_MIN} s (a collision) are drawn at {TTC_AXIS_MIN} s, finite values above \
+             {TTC_AXIS_MAX:.0} s at {TTC_AXIS_MAX:.0} s, infinite ones (nobody closing) in the \
+             ∞ row."
         ),
         Metric::TimeToMerge => {
             "Time for the ego to reach the merge point, over trials that merged.".to_string()

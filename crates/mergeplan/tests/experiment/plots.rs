@@ -327,3 +327,99 @@ fn estimation_plot_marks_the_merge_and_the_hard_brake_with_the_legend_off_the_cu
     }
     fs::remove_dir_all(dir).unwrap();
 }
+
+/// The y of each box's median line (black, stroke width 3, horizontal), left to right.
+fn median_ys(svg: &str) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = svg
+        .split("<polyline")
+        .skip(1)
+        .map(|el| &el[..el.find("/>").unwrap()])
+        .filter(|el| {
+            attr(el, "stroke").is_some_and(|c| c.eq_ignore_ascii_case("#000000"))
+                && attr(el, "stroke-width") == Some("3")
+        })
+        .filter_map(|el| {
+            let pts: Vec<(f64, f64)> = attr(el, "points")?
+                .split_whitespace()
+                .map(|p| {
+                    let (x, y) = p.split_once(',').unwrap();
+                    (x.parse().unwrap(), y.parse().unwrap())
+                })
+                .collect();
+            (pts.len() == 2 && (pts[0].1 - pts[1].1).abs() < 0.01)
+                .then(|| ((pts[0].0 + pts[1].0) / 2.0, pts[0].1))
+        })
+        .collect();
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+#[test]
+fn min_ttc_plot_separates_strategies_that_differ_far_above_ten_seconds() {
+    use mergeplan::record::StrategyName;
+    use mergeplan::record::TrialRecord;
+    // A cooperative-driver panel as the default experiment gives it: every minimum TTC is
+    // above a minute, and two strategies differ by a factor of 30 there; a third never
+    // closes on anyone (infinite TTC). A linear axis capped at 20 s drew all three on the cap.
+    let rec = |strategy: StrategyName, id: u64, ttc: f64| {
+        let spec = mergeplan::record::TrialSpec {
+            strategy,
+            c_true: 1.0,
+            trial_id: id,
+            seed: id,
+        };
+        let Ok(out) = synthetic_trial(&spec);
+        let mut r = out.record;
+        r.min_ttc = ttc;
+        r
+    };
+    let mut records: Vec<TrialRecord> = Vec::new();
+    for id in 0..9 {
+        let k = id as f64;
+        records.push(rec(StrategyName::Fixed0, id, 80.0 + k));
+        records.push(rec(StrategyName::Learned, id, 2400.0 + 10.0 * k));
+        records.push(rec(StrategyName::Oracle, id, f64::INFINITY));
+    }
+    let dir = tmp("ttc-log");
+    fs::create_dir_all(&dir).unwrap();
+    let stem = dir.join("min_ttc");
+    let order = [
+        StrategyName::Fixed0,
+        StrategyName::Learned,
+        StrategyName::Oracle,
+    ];
+    distributions(&stem, Metric::MinTtc, &records, &[], &order).unwrap();
+    let svg = fs::read_to_string(stem.with_extension("svg")).unwrap();
+    let tick = |t: &str| {
+        let ys = text_ys(&svg, t);
+        assert_eq!(ys.len(), 1, "one tick labelled {t:?}, got {ys:?}");
+        ys[0]
+    };
+    let (y10, y100, y1000, y10000, y_inf) = (
+        tick("10"),
+        tick("100"),
+        tick("1000"),
+        tick("10000"),
+        tick("∞"),
+    );
+    // Decades equally spaced (a log axis), the infinite row above the ceiling.
+    assert!(((y10 - y100) - (y1000 - y10000)).abs() < 2.0);
+    assert!(y_inf < y10000 - 10.0);
+    let medians = median_ys(&svg);
+    assert_eq!(medians.len(), 3, "{medians:?}");
+    // Median of fixed0 (84 s) between the 10 and 100 s ticks, near log10(84) = 1.92; of
+    // learned (2440 s) between 1000 and 10000 s; of oracle on the infinite row. Tick labels
+    // are centred on their value, so compare against the labels' y with a few pixels' slack.
+    let decade = y10 - y100;
+    let expect = |log10: f64| y10 - (log10 - 1.0) * decade;
+    assert!(
+        (medians[0].1 - expect(84f64.log10())).abs() < 4.0,
+        "{medians:?}"
+    );
+    assert!(
+        (medians[1].1 - expect(2440f64.log10())).abs() < 4.0,
+        "{medians:?}"
+    );
+    assert!((medians[2].1 - y_inf).abs() < 4.0, "{medians:?}");
+    fs::remove_dir_all(dir).unwrap();
+}
