@@ -23,7 +23,7 @@ installed() {
 
 if ! installed; then
   [ -x "$venv/bin/python" ] || "$python" -m venv "$venv"
-  "$venv/bin/python" -m pip install --quiet --disable-pip-version-check "eclipse-sumo==$version" >&2
+  "$venv/bin/python" -m pip install --quiet --no-cache-dir --disable-pip-version-check "eclipse-sumo==$version" >&2
 fi
 # SUMO_HOME as the wheel lays it out: <site-packages>/sumo, with bin/ and data/ inside.
 site_home="$("$venv/bin/python" -c 'import sumo, os; print(os.path.dirname(sumo.__file__))')"
@@ -38,7 +38,8 @@ if ldd "$home/bin/sumo" | grep -q "not found"; then
   ldd "$home/bin/sumo" | grep "not found" >&2
   exit 1
 fi
-"$home/bin/sumo" --version | head -n 1 >&2
+# sed reads to the end: head would close the pipe early and, under pipefail, fail the script.
+"$home/bin/sumo" --version | sed -n 1p >&2
 echo "SUMO $version is installed. Use it with:" >&2
 echo "  export SUMO_HOME=$home" >&2
 echo "(binaries: \$SUMO_HOME/bin/sumo and \$SUMO_HOME/bin/netconvert)" >&2

@@ -399,6 +399,7 @@ mod tests {
             hard_brake_time: None,
             collision: false,
             min_ttc: f64::INFINITY,
+            min_ttc_projected_all: f64::INFINITY,
             time_to_merge: ttm,
             discounted_return: 0.0,
             undiscounted_return: 0.0,
@@ -409,6 +410,19 @@ mod tests {
             plan_ms_max: 0.0,
             iterations_mean: 0.0,
             steps: 0,
+            driver: None,
+            driver_model: None,
+            driver_coop: None,
+            driver_v0: None,
+            driver_accel: None,
+            driver_decel: None,
+            driver_tau: None,
+            driver_min_gap: None,
+            driver_sigma: None,
+            driver_speed_factor: None,
+            gave_way: None,
+            speed_loss: None,
+            lane_change_time: None,
         }
     }
 

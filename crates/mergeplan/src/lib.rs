@@ -15,16 +15,19 @@
 //!
 //! ```text
 //! record:                                   # the trial spec and the rows a trial yields
+//! settings:                                 # `--set key=value` on a configuration's TOML
 //! plan: record                              # the [experiment] section, seeds, shards
+//! config: plan                              # the project configuration
 //! store: record                             # the results directory: files, formats, lock
 //! summary: plan record                      # the aggregate of trial records
 //! estimation: record summary                # the estimation benchmark of trial records
 //! plot: plan record summary                 # images of records and aggregates
 //! replay: plot                              # replays of vehicles per frame (GIF, HTML)
-//! report: estimation plan plot record store summary  # a directory's summary files and plots
+//! report: config estimation plan plot record store summary  # a directory's summary files and plots
 //! experiment: plan record report store summary  # the runner (run, synthetic)
 //! shards: plan record report store summary  # combining shard directories
-//! config: plan                              # the project configuration
+//! compare: plan record store summary        # two experiment directories side by side
+//! sweep: compare plot record settings summary # the comparison table and plots of a sweep
 //! driver: config                            # the driver parameters theta, prior, moves
 //! model: config driver                      # the merge POMDP
 //! estimator: config driver model            # the cooperation filters
@@ -32,6 +35,7 @@
 //! trace: model strategy                     # the per-step trace of one trial
 //! trial: config driver model record strategy trace  # one trial end to end
 //! playback: config plan plot record replay store trace trial  # a trial's replay files
+//! bench: config estimator model plan record strategy  # the planning benchmark
 //! ```
 //!
 //! The rules behind the table:
@@ -52,6 +56,8 @@
 
 #![warn(missing_docs)]
 
+pub mod bench;
+pub mod compare;
 pub mod config;
 pub mod driver;
 pub mod estimation;
@@ -64,9 +70,11 @@ pub mod plot;
 pub mod record;
 pub mod replay;
 pub mod report;
+pub mod settings;
 pub mod shards;
 pub mod store;
 pub mod strategy;
 pub mod summary;
+pub mod sweep;
 pub mod trace;
 pub mod trial;

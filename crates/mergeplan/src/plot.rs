@@ -4,7 +4,8 @@
 //! true value, [`estimation_single`]), and
 //! the distributions of minimum time-to-collision and of time to merge per strategy, one
 //! panel per true c, as box plots with the trials drawn as points (at most
-//! [`MAX_POINTS_PER_BOX`] per box) and the hard-brake rate written above each box.
+//! [`MAX_POINTS_PER_BOX`] per box) and the hard-brake rate written above each box; failed
+//! trials (left out of the boxes) are counted in each panel's title and under each box.
 //!
 //! DejaVu Sans is compiled into the binary (the `dejavu` crate) and registered with plotters
 //! by [`register_fonts`] (every plotting function calls it), so text renders on a machine
@@ -20,7 +21,9 @@
 //! ```
 
 use crate::plan::splitmix64;
-use crate::record::{DRIVER_PARAM_NAMES, EstimatePoint, EstimateRow, StrategyName, TrialRecord};
+use crate::record::{
+    DRIVER_PARAM_NAMES, EstimatePoint, EstimateRow, FailedRow, StrategyName, TrialRecord,
+};
 use crate::summary::{Quartiles, Z95, wilson_interval};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -29,9 +32,47 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-/// Display cap of the minimum TTC, s: larger values, and the infinite ones (the cars never
-/// closed on each other), are drawn at the cap.
-pub const TTC_CAP: f64 = 20.0;
+/// Floor of the logarithmic minimum-TTC axis, s: smaller values (a collision has TTC 0) are
+/// drawn at the floor.
+pub const TTC_AXIS_MIN: f64 = 0.1;
+
+/// Ceiling of the logarithmic minimum-TTC axis, s: larger finite values are drawn at the
+/// ceiling; infinite ones (the cars never closed on each other) get a row of their own above
+/// it. The axis is logarithmic because both ends matter: 1 to 10 s is where safety is
+/// decided, while with a cooperative driver most trials' minima lie between a minute and
+/// hours, and the strategies differ there (a linear axis capped at 20 s drew them all on
+/// the cap).
+pub const TTC_AXIS_MAX: f64 = 1.0e4;
+
+/// Height of the infinite-TTC row, in log10 seconds (half a decade above the ceiling).
+const TTC_INF_ROW: f64 = 4.5;
+
+/// Where a minimum TTC (s) is drawn on the logarithmic axis, in log10 seconds.
+fn ttc_axis(ttc: f64) -> f64 {
+    if ttc == f64::INFINITY {
+        TTC_INF_ROW
+    } else {
+        ttc.clamp(TTC_AXIS_MIN, TTC_AXIS_MAX).log10()
+    }
+}
+
+/// Tick label of the logarithmic TTC axis at `y` log10 seconds: the decades and the
+/// infinite row; nothing in between.
+fn ttc_tick(y: f64) -> String {
+    if (y - TTC_INF_ROW).abs() < 1e-6 {
+        return "∞".to_string();
+    }
+    let d = y.round();
+    if (y - d).abs() > 1e-6 || d < TTC_AXIS_MIN.log10() - 1e-9 || d > TTC_AXIS_MAX.log10() + 1e-9 {
+        return String::new();
+    }
+    let v = 10f64.powi(d as i32);
+    if v < 1.0 {
+        format!("{v}")
+    } else {
+        format!("{v:.0}")
+    }
+}
 
 /// Trials drawn as points per box at most; above this an evenly spaced subset is drawn.
 pub const MAX_POINTS_PER_BOX: usize = 400;
@@ -79,6 +120,13 @@ pub fn strategy_color(s: StrategyName) -> RGBColor {
         StrategyName::Learned => RGBColor(31, 119, 180),
         StrategyName::Fixed0 => RGBColor(44, 160, 44),
         StrategyName::Fixed1 => RGBColor(255, 127, 14),
+        // From fixed0's green (C = 0) to fixed1's orange (C = 1).
+        StrategyName::Fixed(c) => {
+            let (a, b) = ((44.0, 160.0, 44.0), (255.0, 127.0, 14.0));
+            let t = c.value();
+            let mix = |x: f64, y: f64| (x + t * (y - x)).round() as u8;
+            RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+        }
         StrategyName::Oracle => RGBColor(148, 103, 189),
         StrategyName::Sidm => RGBColor(140, 86, 75),
         StrategyName::OracleFull => RGBColor(227, 119, 194),
@@ -510,7 +558,8 @@ pub fn estimation_pair_marked(
 /// Which per-trial metric a distribution plot shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Metric {
-    /// Minimum time-to-collision, capped at [`TTC_CAP`] for display.
+    /// Minimum time-to-collision, on a logarithmic axis from [`TTC_AXIS_MIN`] to
+    /// [`TTC_AXIS_MAX`] with a row for the infinite values.
     MinTtc,
     /// Time to merge, over the trials that merged.
     TimeToMerge,
@@ -519,7 +568,7 @@ pub enum Metric {
 impl Metric {
     fn values(self, records: &[&TrialRecord]) -> Vec<f64> {
         match self {
-            Metric::MinTtc => records.iter().map(|r| r.min_ttc.min(TTC_CAP)).collect(),
+            Metric::MinTtc => records.iter().map(|r| ttc_axis(r.min_ttc)).collect(),
             Metric::TimeToMerge => records.iter().filter_map(|r| r.time_to_merge).collect(),
         }
     }
@@ -537,6 +586,7 @@ fn draw_distribution_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     metric: Metric,
     groups: &[(StrategyName, Vec<&TrialRecord>)],
+    failed: &[&FailedRow],
     c_true: f64,
     y_range: (f64, f64),
 ) -> DrawResult {
@@ -549,7 +599,26 @@ fn draw_distribution_panel<DB: DrawingBackend>(
     } else {
         "non-cooperative"
     };
-    let title = format!("true c_T = {c_true} ({kind} trailing driver)");
+    let mut title = format!("true c_T = {c_true} ({kind} trailing driver)");
+    if !failed.is_empty() {
+        let n = failed.len();
+        let plural = if n == 1 { "" } else { "s" };
+        title.push_str(&format!("; {n} failed trial{plural} left out"));
+    }
+    if n == 0 {
+        // Every trial of this panel failed: the title says so, there is nothing to draw.
+        let (w, h) = area.dim_in_pixel();
+        area.draw(&Text::new(
+            title,
+            (w as i32 / 2, h as i32 / 2),
+            (FONT, 20)
+                .into_font()
+                .color(&TRUE_RED)
+                .pos(Pos::new(HPos::Center, VPos::Center)),
+        ))
+        .map_err(de)?;
+        return Ok(());
+    }
     let names: Vec<String> = groups.iter().map(|(s, _)| s.to_string()).collect();
     let fmt = |x: &f64| {
         let i = x.round();
@@ -567,12 +636,12 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         .build_cartesian_2d(-0.5..(n as f64 - 0.5), y_lo..y_top)
         .map_err(de)?;
     let y_desc = match metric {
-        Metric::MinTtc => format!("minimum TTC (s), capped at {TTC_CAP} s"),
+        Metric::MinTtc => "minimum TTC in the main lane (s, log scale)".to_string(),
         Metric::TimeToMerge => "time to merge (s)".to_string(),
     };
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
+    let ttc_fmt = |y: &f64| ttc_tick(*y);
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_x_mesh()
         .x_labels(n)
         .x_label_formatter(&fmt)
         .x_desc("strategy")
@@ -581,13 +650,18 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         .axis_desc_style((FONT, 18))
         .light_line_style(RGBColor(238, 238, 238))
         .x_max_light_lines(1)
-        .y_max_light_lines(1)
-        .draw()
-        .map_err(de)?;
+        .y_max_light_lines(1);
     if metric == Metric::MinTtc {
+        // Ticks every half decade (labelled at the decades and the infinite row).
+        mesh.y_labels(16).y_label_formatter(&ttc_fmt);
+    }
+    mesh.draw().map_err(de)?;
+    if metric == Metric::MinTtc {
+        // Separates the finite values from the infinite row.
+        let sep = (TTC_AXIS_MAX.log10() + TTC_INF_ROW) / 2.0;
         chart
             .draw_series(LineSeries::new(
-                [(-0.5, TTC_CAP), (n as f64 - 0.5, TTC_CAP)],
+                [(-0.5, sep), (n as f64 - 0.5, sep)],
                 BLACK.mix(0.35).stroke_width(1),
             ))
             .map_err(de)?;
@@ -667,10 +741,14 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         };
         let centre = Pos::new(HPos::Center, VPos::Center);
         let line1 = format!("hard brake {:.1} %", 100.0 * rate);
-        let line2 = match metric {
+        let mut line2 = match metric {
             Metric::MinTtc => format!("CI [{:.1}, {:.1}], n = {trials}", 100.0 * lo, 100.0 * hi),
             Metric::TimeToMerge => format!("not merged {}", trials as usize - values.len()),
         };
+        let failed_here = failed.iter().filter(|f| f.strategy == *strategy).count();
+        if failed_here > 0 {
+            line2.push_str(&format!(", {failed_here} failed"));
+        }
         let y1 = y_hi + 0.115 * (y_hi - y_lo);
         let y2 = y_hi + 0.055 * (y_hi - y_lo);
         chart
@@ -697,12 +775,21 @@ fn draw_distribution_panel<DB: DrawingBackend>(
 /// The records of one panel: its true c and, per strategy, the trials.
 type Panel<'a> = (f64, Vec<(StrategyName, Vec<&'a TrialRecord>)>);
 
-/// Groups records by true c (descending, cooperative first) then strategy (given order).
-fn panels<'a>(records: &'a [TrialRecord], order: &[StrategyName]) -> Vec<Panel<'a>> {
+/// Groups records by true c (descending, cooperative first) then strategy (given order);
+/// a c whose trials all failed gets a panel without groups.
+fn panels<'a>(
+    records: &'a [TrialRecord],
+    failed: &[FailedRow],
+    order: &[StrategyName],
+) -> Vec<Panel<'a>> {
     let mut cs: Vec<f64> = Vec::new();
-    for r in records {
-        if !cs.contains(&r.c_true) {
-            cs.push(r.c_true);
+    for c in records
+        .iter()
+        .map(|r| r.c_true)
+        .chain(failed.iter().map(|f| f.c_true))
+    {
+        if !cs.contains(&c) {
+            cs.push(c);
         }
     }
     cs.sort_by(|a, b| b.total_cmp(a));
@@ -731,21 +818,23 @@ fn panels<'a>(records: &'a [TrialRecord], order: &[StrategyName]) -> Vec<Panel<'
 }
 
 /// Distribution plot of `metric` per strategy, one panel per true c, into `path_stem.png`
-/// and `path_stem.svg`.
+/// and `path_stem.svg`; the trials of `failed` (whose last attempt failed) are counted in
+/// the panels' titles and under the boxes.
 pub fn distributions(
     path_stem: &Path,
     metric: Metric,
     records: &[TrialRecord],
+    failed: &[FailedRow],
     order: &[StrategyName],
 ) -> Result<(), PlotError> {
-    let panels = panels(records, order);
+    let panels = panels(records, failed, order);
     if panels.is_empty() {
         return Err(PlotError::NoData("no trial records".into()));
     }
     let all: Vec<&TrialRecord> = records.iter().collect();
     let vals = metric.values(&all);
     let y_range = match metric {
-        Metric::MinTtc => (0.0, TTC_CAP),
+        Metric::MinTtc => (TTC_AXIS_MIN.log10(), TTC_INF_ROW + 0.3),
         Metric::TimeToMerge => {
             let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -759,8 +848,11 @@ pub fn distributions(
     };
     let caption = match metric {
         Metric::MinTtc => format!(
-            "Minimum time-to-collision between ego and trailing car per trial. Values above \
-             {TTC_CAP} s and infinite ones (never closing) are drawn at the {TTC_CAP} s line."
+            "Minimum time-to-collision of the ego with the vehicle behind or ahead of it, from \
+             when it shares the main lane to the end, on a logarithmic axis. Values below \
+             {TTC_AXIS_MIN} s (a collision) are drawn at {TTC_AXIS_MIN} s, finite values above \
+             {TTC_AXIS_MAX:.0} s at {TTC_AXIS_MAX:.0} s, infinite ones (nobody closing) in the \
+             ∞ row."
         ),
         Metric::TimeToMerge => {
             "Time for the ego to reach the merge point, over trials that merged.".to_string()
@@ -787,21 +879,24 @@ pub fn distributions(
         .map_err(de)?;
         let areas = body.split_evenly((1, panels.len()));
         for (area, (c, groups)) in areas.iter().zip(&panels) {
-            draw_distribution_panel(area, metric, groups, *c, y_range)?;
+            let failed_here: Vec<&FailedRow> = failed.iter().filter(|f| f.c_true == *c).collect();
+            draw_distribution_panel(area, metric, groups, &failed_here, *c, y_range)?;
         }
         Ok(())
     })
 }
 
 /// All plots of an experiment into the existing directory `out`: `estimation`, `min_ttc`,
-/// `time_to_merge` (each `.png` and `.svg`), from its trial `records`, the estimate `rows`
-/// and the report order of the strategies. The estimation plot uses the lowest-numbered
-/// `learned` trial of each true c that has a trace and a trial record; it is skipped when
-/// there is none, the distributions when there are no records. Returns the stems written.
+/// `time_to_merge` (each `.png` and `.svg`), from its trial `records`, the estimate `rows`,
+/// the standing failures `failed` and the report order of the strategies. The estimation
+/// plot uses the lowest-numbered `learned` trial of each true c that has a trace and a
+/// trial record; it is skipped when there is none, the distributions when there are
+/// neither records nor failures. Returns the stems written.
 pub fn experiment_plots(
     out: &Path,
     records: &[TrialRecord],
     rows: &[EstimateRow],
+    failed: &[FailedRow],
     strategies: &[StrategyName],
 ) -> Result<Vec<PathBuf>, PlotError> {
     let mut written = Vec::new();
@@ -858,13 +953,13 @@ pub fn experiment_plots(
         estimation_pair_marked(&stem, &traces, &marks)?;
         written.push(stem);
     }
-    if !records.is_empty() {
+    if !records.is_empty() || !failed.is_empty() {
         for (name, metric) in [
             ("min_ttc", Metric::MinTtc),
             ("time_to_merge", Metric::TimeToMerge),
         ] {
             let stem = out.join(name);
-            distributions(&stem, metric, records, strategies)?;
+            distributions(&stem, metric, records, failed, strategies)?;
             written.push(stem);
         }
     }

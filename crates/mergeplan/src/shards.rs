@@ -17,17 +17,18 @@
 //! ```
 
 use crate::plan::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials};
-use crate::record::{EstimateRow, TrialKey, TrialRecord, TrialSpec};
+use crate::record::{EstimateRow, FailedRow, TrialKey, TrialRecord, TrialSpec};
 use crate::report::{ReportError, write_report};
 use crate::store::{
-    self, CONFIG_TOML, DirLock, ESTIMATES_CSV, LockHolder, SHARD_TXT, StaleLock, StoreError,
-    TRIALS_CSV, config_differences, csv_bytes, io_err, read_estimates, read_shard_record,
-    read_trials, write_atomic, write_shard_record,
+    self, CONFIG_TOML, DirLock, ESTIMATES_CSV, FAILED_CSV, LockHolder, SHARD_TXT, StaleLock,
+    StoreError, TRIALS_CSV, config_differences, csv_bytes, current_failures, io_err,
+    read_estimates, read_failed, read_shard_record, read_trials, write_atomic, write_shard_record,
 };
 use crate::summary::Summary;
 use std::collections::{HashMap, HashSet};
 use std::fmt;
 use std::fs;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Why shards could not be combined.
@@ -83,6 +84,19 @@ pub enum ShardsError {
         /// count.
         shards: Vec<IncompleteShard>,
     },
+    /// Trials of the plan failed in the inputs that ran them (`failed.csv`) and
+    /// completeness was required; nothing was written.
+    #[error(
+        "incomplete study: {failed} of {planned} planned trials failed (listed with their \
+         reasons in the inputs' failed.csv); run their shards again with --resume, or change \
+         the configuration if the failures repeat"
+    )]
+    FailedTrials {
+        /// Planned trials whose last attempt failed.
+        failed: usize,
+        /// Trials of the whole plan.
+        planned: usize,
+    },
     /// A directory cannot be read or written, or the shards do not fit together.
     #[error(transparent)]
     Store(#[from] StoreError),
@@ -117,7 +131,8 @@ pub struct MergeOptions {
     pub force: bool,
     /// Draw the plots.
     pub plots: bool,
-    /// Fail with [`ShardsError::Incomplete`], writing nothing, when a planned trial is
+    /// Fail with [`ShardsError::Incomplete`] (or [`ShardsError::FailedTrials`]), writing
+    /// nothing, when a planned trial is
     /// missing.
     pub require_complete: bool,
 }
@@ -166,8 +181,10 @@ pub struct ShardsReport {
     pub inputs: Vec<PathBuf>,
     /// Trials in the combined directory.
     pub trials: usize,
-    /// Planned trials held by no input.
+    /// Planned trials held by no input and failed in none.
     pub missing: Vec<TrialSpec>,
+    /// Planned trials that failed in an input and succeeded in none (their last attempt).
+    pub failed: Vec<FailedRow>,
     /// The shards of the missing trials, in shard order; empty when nothing is missing or
     /// when the inputs do not all record one shard count.
     pub incomplete: Vec<IncompleteShard>,
@@ -247,6 +264,7 @@ pub fn combine_shards(
     let mut owner: HashMap<TrialKey, usize> = HashMap::new();
     let mut records: Vec<TrialRecord> = Vec::new();
     let mut estimates: Vec<EstimateRow> = Vec::new();
+    let mut failed_rows: Vec<FailedRow> = Vec::new();
     let mut torn = Vec::new();
     let mut wall = 0.0;
     for (i, d) in inputs.iter().enumerate() {
@@ -288,11 +306,23 @@ pub fn combine_shards(
             rows.into_iter()
                 .filter(|r| here.contains(&(r.strategy, r.trial_id))),
         );
+        let (failed, _) = read_failed(&d.join(FAILED_CSV))?;
+        failed_rows.extend(
+            failed
+                .into_iter()
+                .filter(|f| plan_map.contains_key(&f.key())),
+        );
         wall += store::stored_wall_seconds(d);
     }
+    let done: HashSet<TrialKey> = owner.keys().copied().collect();
+    let failed = current_failures(&failed_rows, &done);
+    let failed_keys: HashSet<TrialKey> = failed.iter().map(FailedRow::key).collect();
     let missing: Vec<TrialSpec> = plan
         .iter()
-        .filter(|s| !owner.contains_key(&(s.strategy, s.trial_id)))
+        .filter(|s| {
+            let key = (s.strategy, s.trial_id);
+            !owner.contains_key(&key) && !failed_keys.contains(&key)
+        })
         .copied()
         .collect();
     let incomplete = match common_shard_count(&shards) {
@@ -306,6 +336,12 @@ pub fn combine_shards(
             missing: missing.len(),
             planned: plan.len(),
             shards: incomplete,
+        });
+    }
+    if opts.require_complete && !failed.is_empty() {
+        return Err(ShardsError::FailedTrials {
+            failed: failed.len(),
+            planned: plan.len(),
         });
     }
 
@@ -330,6 +366,10 @@ pub fn combine_shards(
     write_atomic(&tp, &csv_bytes(&records, true, &tp)?)?;
     let ep = out.join(ESTIMATES_CSV);
     write_atomic(&ep, &csv_bytes(&estimates, true, &ep)?)?;
+    if !failed.is_empty() {
+        let fp = out.join(FAILED_CSV);
+        write_atomic(&fp, &csv_bytes(&failed, true, &fp)?)?;
+    }
     let (summary, plot_stems) = write_report(out, wall, opts.plots)?;
     let stale_lock = lock.took_over().cloned();
     drop(lock);
@@ -337,6 +377,7 @@ pub fn combine_shards(
         inputs: inputs.to_vec(),
         trials: records.len(),
         missing,
+        failed,
         incomplete,
         torn,
         stale_lock,
@@ -417,7 +458,8 @@ fn incomplete_shards(
 fn lock_output(out: &Path) -> Result<DirLock, StoreError> {
     let lock = DirLock::acquire(out)?;
     if let Some(stale) = lock.took_over() {
-        eprintln!("{stale}");
+        // Never a panic when stderr is gone (a closed pipe): the note is only a note.
+        let _ = writeln!(std::io::stderr(), "{stale}");
     }
     Ok(lock)
 }

@@ -5,6 +5,11 @@
 //! collision). The agent draws from the trial's `strategy` stream
 //! ([`traffic::rng::TrialStreams`]), never from the world's.
 //!
+//! The world is any [`Sim`] ([`run_in`], static dispatch); [`run_trial`] picks it by
+//! `world.kind`: the built-in [`World`], or SUMO ([`sumo_world::SumoWorld`], in the calling
+//! thread's SUMO process, reused across trials). The planner keeps its own model whatever
+//! the world.
+//!
 //! ```
 //! use mergeplan::config::Config;
 //! use mergeplan::record::{StrategyName, TrialSpec};
@@ -24,9 +29,11 @@ use crate::model::MergeObs;
 use crate::record::{EstimatePoint, StrategyName, TrialOutput, TrialRecord, TrialSpec};
 use crate::strategy::Agent;
 use crate::trace::TraceRow;
-use traffic::config::TrafficConfig;
+use sumo_world::{SumoWorld, SumoWorldSetup};
+use traffic::config::{TrafficConfig, WorldKind};
 use traffic::metrics::Termination;
 use traffic::rng::TrialStreams;
+use traffic::sim::Sim;
 use traffic::world::World;
 
 /// Why a trial could not run.
@@ -43,6 +50,37 @@ pub enum TrialError {
         /// What the world rejected.
         source: traffic::error::TrafficConfigError,
     },
+    /// The world cannot run trials here (for SUMO: not installed; the message says how to
+    /// install it).
+    #[error("{0}")]
+    WorldUnavailable(String),
+    /// The world could not run the trial (for SUMO: missing, died, hung, refused a command,
+    /// or a setting it cannot run; the message says which).
+    #[error("trial {trial_id}: {message}")]
+    World {
+        /// The trial.
+        trial_id: u64,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// Checks that the world of `cfg` can run trials at all, before the first: for SUMO, that
+/// `sumo` and `netconvert` are found and the network builds (the error says how to install
+/// SUMO); the built-in world always can.
+pub fn check_world(cfg: &Config) -> Result<(), TrialError> {
+    if cfg.world.kind != WorldKind::Sumo {
+        return Ok(());
+    }
+    let tc = TrafficConfig {
+        scenario: cfg.scenario,
+        world: cfg.world,
+        reward: cfg.reward,
+    };
+    let section = cfg.sumo.clone().unwrap_or_default();
+    SumoWorldSetup::new(&tc, &section)
+        .and_then(|s| s.preflight())
+        .map_err(|e| TrialError::WorldUnavailable(e.to_string()))
 }
 
 /// Everything one trial produced.
@@ -77,9 +115,9 @@ fn median_max(xs: &mut [f64]) -> (f64, f64) {
     (med, xs[n - 1])
 }
 
-/// Runs one trial. With `want_trace` the outcome carries one [`TraceRow`] per planner
-/// step. Same configuration and spec give the same outcome bit for bit, except the
-/// planning times (wall clock) unless a time budget is set.
+/// Runs one trial in the world of `world.kind`. With `want_trace` the outcome carries one
+/// [`TraceRow`] per planner step. Same configuration and spec give the same outcome bit for
+/// bit, except the planning times (wall clock) unless a time budget is set.
 pub fn run_trial(
     cfg: &Config,
     spec: &TrialSpec,
@@ -91,26 +129,60 @@ pub fn run_trial(
         world: cfg.world,
         reward: cfg.reward,
     };
-    let mut world = World::new(&tc, spec.c_true, spec.seed).map_err(|source| TrialError::Spec {
-        trial_id: spec.trial_id,
-        source,
-    })?;
+    match cfg.world.kind {
+        WorldKind::Builtin => {
+            let world =
+                World::new(&tc, spec.c_true, spec.seed).map_err(|source| TrialError::Spec {
+                    trial_id: spec.trial_id,
+                    source,
+                })?;
+            run_in(cfg, spec, world, want_trace)
+        }
+        WorldKind::Sumo => {
+            let fail = |e: sumo_world::Error| TrialError::World {
+                trial_id: spec.trial_id,
+                message: e.to_string(),
+            };
+            let section = cfg.sumo.clone().unwrap_or_default();
+            let setup = SumoWorldSetup::new(&tc, &section).map_err(fail)?;
+            sumo_world::with_thread_session(setup.work_dir(), |session| {
+                let world =
+                    SumoWorld::new(session, &setup, spec.c_true, spec.seed).map_err(fail)?;
+                run_in(cfg, spec, world, want_trace)
+            })
+            .map_err(fail)?
+        }
+    }
+}
+
+/// Runs one trial of `spec` in `world` (built for it: its c and seed), with the agent of
+/// `cfg`.
+pub fn run_in<W: Sim>(
+    cfg: &Config,
+    spec: &TrialSpec,
+    mut world: W,
+    want_trace: bool,
+) -> Result<TrialOutcome, TrialError> {
     let mut rng = TrialStreams::new(spec.seed).strategy;
-    let truth = world.trailing_driver().idm;
-    let mut agent = Agent::with_truth(
-        cfg,
-        spec.strategy,
-        spec.c_true,
-        Some(Theta::nominal(&truth)),
-    )?;
-    // The world's driver is C-IDM: its onset and strength are infinite.
+    // T's IDM parameters as the world reports them; its yield reaction is C-IDM's (onset
+    // and strength infinite), which is what oracle_full plans with.
+    let gt = world.ground_truth();
+    let theta_true = Theta {
+        v0: gt.desired_speed,
+        time_headway: gt.time_headway,
+        a_max: gt.accel,
+        b_comf: gt.decel,
+        onset_gap: f64::INFINITY,
+        strength: f64::INFINITY,
+    };
+    let mut agent = Agent::with_truth(cfg, spec.strategy, spec.c_true, Some(theta_true))?;
     let truth = [
-        truth.v0,
-        truth.time_headway,
-        truth.a_max,
-        truth.b_comf,
-        f64::INFINITY,
-        f64::INFINITY,
+        theta_true.v0,
+        theta_true.time_headway,
+        theta_true.a_max,
+        theta_true.b_comf,
+        theta_true.onset_gap,
+        theta_true.strength,
     ];
 
     let max_steps = (cfg.world.max_time / cfg.world.planner_dt).ceil() as usize + 1;
@@ -141,13 +213,19 @@ pub fn run_trial(
             iterations += d.iterations;
         }
         let snap = *world.snapshot();
-        let step = world.step_planner(d.command);
+        let step = world
+            .step_planner(d.command)
+            .map_err(|e| TrialError::World {
+                trial_id: spec.trial_id,
+                message: e.to_string(),
+            })?;
         if let Some(rows) = trace.as_mut() {
             rows.push(TraceRow::new(&snap, &obs, &d, step.reward));
         }
     }
 
     let m = world.metrics();
+    let truth = world.ground_truth();
     let planned = plan_ms.len();
     let (plan_ms_median, plan_ms_max) = median_max(&mut plan_ms);
     let record = TrialRecord {
@@ -159,6 +237,7 @@ pub fn run_trial(
         hard_brake_time: m.first_hard_brake_time,
         collision: m.collision.is_some(),
         min_ttc: m.min_ttc,
+        min_ttc_projected_all: m.min_ttc_projected_all,
         time_to_merge: m.time_to_merge,
         discounted_return: m.discounted_return,
         undiscounted_return: m.undiscounted_return,
@@ -173,6 +252,20 @@ pub fn run_trial(
             0.0
         },
         steps: m.planner_steps as u32,
+        // The world's ground truth of the trailing driver.
+        driver: truth.name,
+        driver_model: Some(truth.model),
+        driver_coop: Some(truth.cooperation),
+        driver_v0: Some(truth.desired_speed),
+        driver_accel: Some(truth.accel),
+        driver_decel: Some(truth.decel),
+        driver_tau: Some(truth.time_headway),
+        driver_min_gap: Some(truth.min_gap),
+        driver_sigma: truth.sigma,
+        driver_speed_factor: truth.speed_factor,
+        gave_way: truth.gave_way,
+        speed_loss: truth.speed_loss,
+        lane_change_time: truth.lane_change_time,
     };
     Ok(TrialOutcome {
         record,

@@ -36,30 +36,13 @@ use crate::road::{Lane, Road};
 use crate::scene::{Scene, SceneModel};
 use crate::sensor::{Observation, Sensor};
 use crate::sidm::NoiseState;
+use crate::sim::{DriverTruth, Sim};
 use crate::snapshot::Snapshot;
-use crate::vehicle::{Lon, VehicleId, VehicleState, point_mass_step};
+use crate::vehicle::{EgoLimits, Lon, VehicleId, VehicleState, point_mass_step};
 
-/// What the ego strategy commands for the next step(s). A NaN command is treated as zero
-/// jerk (`Jerk`) or as holding the current commanded acceleration (`Accel`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum EgoCommand {
-    /// Jerk in m/s^3 (clamped to the ego's jerk limits): the planner's action.
-    Jerk(f64),
-    /// Commanded acceleration in m/s^2 (clamped to the ego's acceleration limits), for
-    /// drivers such as the SIDM ego.
-    Accel(f64),
-}
-
-/// Result of one planner step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepResult {
-    /// The observation at the end of the step.
-    pub observation: Observation,
-    /// The paper's reward of the state reached.
-    pub reward: f64,
-    /// Set once the trial has ended.
-    pub termination: Option<Termination>,
-}
+/// The command and step result of the world interface, re-exported where they were first
+/// defined.
+pub use crate::sim::{EgoCommand, StepResult};
 
 /// Draws T's per-trial IDM parameters: v0, T, a_max and b each times a uniform scale factor
 /// on its range ([`crate::config::DriverVariation::ranges`]; four draws, in that order) when
@@ -277,6 +260,7 @@ impl World {
                 cfg.world.safety.d_safety,
                 cfg.reward.discount,
                 cfg.scenario.vehicle.length,
+                cfg.scenario.vehicle.width,
             ),
             done: None,
             pending: false,
@@ -413,34 +397,15 @@ impl World {
         let l_lon = point_mass_step(scene.lead, 0.0, dt);
 
         // Ego.
-        let lim = self.model.limits;
-        let a_cmd = match cmd {
-            EgoCommand::Jerk(j) => {
-                let j = if j.is_nan() {
-                    0.0
-                } else {
-                    j.clamp(lim.jerk_min, lim.jerk_max)
-                };
-                (prev.ego_accel_cmd + j * dt).clamp(lim.accel_min, lim.accel_max)
-            }
-            EgoCommand::Accel(a) => {
-                if a.is_nan() {
-                    prev.ego_accel_cmd
-                } else {
-                    a.clamp(lim.accel_min, lim.accel_max)
-                }
-            }
-        };
-        let target = if safety == Some(VehicleId::Ego) {
-            a_cmd.min(-wc.safety.b_hard)
-        } else {
-            a_cmd
-        };
-        let a_act = if wc.actuator_lag.enabled {
-            target + (prev.ego.a - target) * (-dt / wc.actuator_lag.time_constant).exp()
-        } else {
-            target
-        };
+        let (a_cmd, a_act) = ego_acceleration(
+            cmd,
+            &self.model.limits,
+            &wc,
+            prev.ego_accel_cmd,
+            prev.ego.a,
+            safety == Some(VehicleId::Ego),
+            dt,
+        );
         let e_s = prev.ego.s + prev.ego.v * dt;
         let e_v = (prev.ego.v + prev.ego.a * dt).max(0.0);
 
@@ -556,4 +521,103 @@ impl World {
     pub fn time(&self) -> f64 {
         self.snap.time
     }
+}
+
+/// The built-in world behind the world interface: its inherent methods, which never fail.
+impl Sim for World {
+    type Error = std::convert::Infallible;
+
+    fn observation(&self) -> &Observation {
+        World::observation(self)
+    }
+
+    fn snapshot(&self) -> &Snapshot {
+        World::snapshot(self)
+    }
+
+    fn step_planner(&mut self, cmd: EgoCommand) -> Result<StepResult, Self::Error> {
+        Ok(World::step_planner(self, cmd))
+    }
+
+    fn metrics(&self) -> &TrialMetrics {
+        World::metrics(self)
+    }
+
+    fn is_done(&self) -> bool {
+        World::is_done(self)
+    }
+
+    fn termination(&self) -> Option<Termination> {
+        World::termination(self)
+    }
+
+    fn time(&self) -> f64 {
+        World::time(self)
+    }
+
+    /// T's drawn C-IDM parameters and true c; the built-in world does not replay trials, so
+    /// whether T gave way is not known here.
+    fn ground_truth(&self) -> DriverTruth {
+        let idm = &self.driver.idm;
+        DriverTruth {
+            name: None,
+            model: "C-IDM".into(),
+            cooperation: self.driver.c,
+            desired_speed: idm.v0,
+            accel: idm.a_max,
+            decel: idm.b_comf,
+            time_headway: idm.time_headway,
+            min_gap: idm.s0,
+            sigma: None,
+            speed_factor: None,
+            gave_way: None,
+            speed_loss: None,
+            lane_change_time: None,
+        }
+    }
+}
+
+/// The ego's commanded and actual acceleration after one world step of `dt`: the command
+/// (a jerk integrated from the previous commanded acceleration, or an acceleration; NaN
+/// holds the previous command) clamped to the ego's limits, overridden by the safety
+/// layer's hard brake when it brakes the ego, then through the actuator lag from the
+/// previous actual acceleration. One definition for every world that moves the ego (the
+/// built-in world and the SUMO world), so their egos respond alike.
+pub fn ego_acceleration(
+    cmd: EgoCommand,
+    lim: &EgoLimits,
+    wc: &WorldConfig,
+    prev_cmd: f64,
+    prev_accel: f64,
+    safety_brakes_ego: bool,
+    dt: f64,
+) -> (f64, f64) {
+    let a_cmd = match cmd {
+        EgoCommand::Jerk(j) => {
+            let j = if j.is_nan() {
+                0.0
+            } else {
+                j.clamp(lim.jerk_min, lim.jerk_max)
+            };
+            (prev_cmd + j * dt).clamp(lim.accel_min, lim.accel_max)
+        }
+        EgoCommand::Accel(a) => {
+            if a.is_nan() {
+                prev_cmd
+            } else {
+                a.clamp(lim.accel_min, lim.accel_max)
+            }
+        }
+    };
+    let target = if safety_brakes_ego {
+        a_cmd.min(-wc.safety.b_hard)
+    } else {
+        a_cmd
+    };
+    let a_act = if wc.actuator_lag.enabled {
+        target + (prev_accel - target) * (-dt / wc.actuator_lag.time_constant).exp()
+    } else {
+        target
+    };
+    (a_cmd, a_act)
 }

@@ -262,8 +262,8 @@ fn joint_filter_recovers_a_driver_of_its_own_model() {
         ..DriverSection::default()
     };
     cfg.filter.particles = 2000;
-    cfg.filter.position_std = 0.05;
-    cfg.filter.speed_std = 0.02;
+    cfg.filter.position_std = mergeplan::config::Derivable::Value(0.05);
+    cfg.filter.speed_std = mergeplan::config::Derivable::Value(0.02);
     cfg.validate().unwrap();
     let model = MergePomdp::for_filter(&cfg).unwrap();
     let truth = Theta {

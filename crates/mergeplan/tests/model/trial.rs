@@ -67,6 +67,112 @@ fn same_seed_same_trial_bit_for_bit() {
     }
 }
 
+/// The jerks of a trial's trace, as bits (every step's decision).
+fn jerk_bits(o: &TrialOutcome) -> Vec<u64> {
+    o.trace
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|r| r.jerk.to_bits())
+        .collect()
+}
+
+/// `fixed:C` plans with c = C in every root state, whatever the true c: when C is the true
+/// c it is the oracle, decision for decision (an independent strategy with the same root
+/// belief); against another true c it is neither fixed0 nor fixed1 (the assumption is
+/// used), and `fixed:0` / `fixed:1` are the paper's fixed0 / fixed1 themselves.
+#[test]
+fn fixed_c_is_the_oracle_when_c_is_the_true_c() {
+    let cfg = fast();
+    let fixed: StrategyName = "fixed:0.3".parse().unwrap();
+    assert_eq!(fixed.fixed_c(), Some(0.3));
+    let trial = |strategy, c_true| {
+        let spec = TrialSpec {
+            strategy,
+            c_true,
+            trial_id: 2,
+            seed: 41,
+        };
+        without_times(run_trial(&cfg, &spec, true).unwrap())
+    };
+    let f = trial(fixed, 0.3);
+    let o = trial(StrategyName::Oracle, 0.3);
+    assert_eq!(f.record.strategy, fixed);
+    assert_eq!(jerk_bits(&f), jerk_bits(&o));
+    assert_eq!(
+        f.record,
+        mergeplan::record::TrialRecord {
+            strategy: fixed,
+            ..o.record
+        }
+    );
+    // The same trial with a true c of 1: fixed:0.3 keeps assuming 0.3.
+    let f1 = trial(fixed, 1.0);
+    let ends = [
+        jerk_bits(&trial(StrategyName::Fixed0, 1.0)),
+        jerk_bits(&trial(StrategyName::Fixed1, 1.0)),
+    ];
+    assert!(ends.iter().all(|e| *e != jerk_bits(&f1)));
+    for (name, end) in [
+        ("fixed:0", StrategyName::Fixed0),
+        ("fixed:1", StrategyName::Fixed1),
+    ] {
+        assert_eq!(name.parse::<StrategyName>().unwrap(), end);
+    }
+}
+
+/// `planner.obs_position_std`, `obs_speed_std`, `likelihood_position_std` and
+/// `likelihood_speed_std` do nothing for fixed0, fixed1 and oracle (as `mergeplan config`
+/// says): their root samples are identical and the model is deterministic, so every state in
+/// a tree node is the same and the weights only choose among copies of it. The same trial
+/// with all four changed must repeat bit for bit; for learned (whose root samples differ in
+/// c) the likelihood matters, which shows the test can fail.
+#[test]
+fn observation_settings_change_nothing_for_the_fixed_and_oracle_planners() {
+    use mergeplan::config::Derivable;
+    let base = fast();
+    let mut changed = base.clone();
+    changed.planner.obs_position_std = Derivable::Value(0.9);
+    changed.planner.obs_speed_std = Derivable::Value(0.7);
+    changed.planner.likelihood_position_std = Derivable::Value(2.0);
+    changed.planner.likelihood_speed_std = 0.5;
+    let trace_bits = |o: &TrialOutcome| -> Vec<u64> {
+        o.trace
+            .as_ref()
+            .unwrap()
+            .iter()
+            .flat_map(|r| [r.ego_s, r.ego_v, r.jerk, r.accel_cmd, r.trailing_s])
+            .map(f64::to_bits)
+            .collect()
+    };
+    let mut learned_differs = false;
+    for seed in [3, 11] {
+        for c in [0.0, 1.0] {
+            for strategy in StrategyName::ALL {
+                let spec = TrialSpec {
+                    strategy,
+                    c_true: c,
+                    trial_id: 0,
+                    seed,
+                };
+                let a = without_times(run_trial(&base, &spec, true).unwrap());
+                let b = without_times(run_trial(&changed, &spec, true).unwrap());
+                if strategy == StrategyName::Learned {
+                    learned_differs |= trace_bits(&a) != trace_bits(&b);
+                } else {
+                    assert_eq!(
+                        trace_bits(&a),
+                        trace_bits(&b),
+                        "{strategy} c {c} seed {seed}"
+                    );
+                    assert_eq!(a.record, b.record, "{strategy} c {c} seed {seed}");
+                }
+            }
+        }
+    }
+    assert!(learned_differs, "the settings do reach learned's planner");
+}
+
 #[test]
 fn record_is_consistent_with_trace() {
     let cfg = fast();

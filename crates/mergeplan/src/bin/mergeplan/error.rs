@@ -3,6 +3,7 @@
 //! line, the configuration or the choice of directory, 1 for a runtime failure. Each library
 //! error is sorted by an exhaustive `match`, so a new variant cannot slip through unsorted.
 
+use mergeplan::compare::CompareError;
 use mergeplan::config::ConfigError;
 use mergeplan::experiment::ExperimentError;
 use mergeplan::playback::PlaybackError;
@@ -136,7 +137,19 @@ impl From<ShardsError> for CliError {
             | ShardsError::Config(_) => Kind::Usage,
             // The study lacks trials (a shard failed, was cancelled or never ran): a runtime
             // failure upstream, not a mistake in this command line.
-            ShardsError::Incomplete { .. } => Kind::Runtime,
+            ShardsError::Incomplete { .. } | ShardsError::FailedTrials { .. } => Kind::Runtime,
+        };
+        CliError::of(kind, e)
+    }
+}
+
+impl From<CompareError> for CliError {
+    fn from(e: CompareError) -> Self {
+        let kind = match &e {
+            CompareError::Store(s) => store_kind(s),
+            CompareError::Config(_)
+            | CompareError::NotExperimentDir(_)
+            | CompareError::DuplicateTrial { .. } => Kind::Usage,
         };
         CliError::of(kind, e)
     }
@@ -151,7 +164,9 @@ impl From<ConfigError> for CliError {
 fn trial_kind(e: &TrialError) -> Kind {
     match e {
         TrialError::Config(_) => Kind::Usage,
-        TrialError::Spec { .. } => Kind::Runtime,
+        TrialError::Spec { .. } | TrialError::World { .. } | TrialError::WorldUnavailable(_) => {
+            Kind::Runtime
+        }
     }
 }
 
