@@ -1484,7 +1484,7 @@ mod docs {
         ),
         (
             "world.driver_variation.v0_scale",
-            "v0's own scale range [lo, hi] (absent: [scale_min, scale_max]); lo x v0 must exceed T's fastest start",
+            "v0's own scale range [lo, hi] (absent: [scale_min, scale_max]); trials drawing v0 at or below T's start fail (refused if all would, else warned)",
         ),
         (
             "world.driver_variation.time_headway_scale",

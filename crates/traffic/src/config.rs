@@ -340,7 +340,8 @@ impl ScenarioConfig {
 /// range (`v0_scale = [lo, hi]`, ...) replaces it for that parameter only, so wide draws of
 /// headway, acceleration and deceleration can keep the desired speed above the starting
 /// speed (a trial's lead car sits at T's equilibrium gap, which exists only below v0; the
-/// configuration check refuses ranges that could draw v0 at or below T's fastest start).
+/// configuration check refuses ranges for which every draw of v0 is at or below T's start,
+/// and warns with the fraction of failing trials when some are).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DriverVariation {
@@ -816,21 +817,10 @@ impl TrafficConfig {
         let t = &self.scenario.trailing;
         if dv.enabled {
             let ranges = dv.ranges();
-            let (v0_lo, b_hi) = (ranges[0].1[0], ranges[3].1[1]);
-            let fastest = t.speed + self.scenario.jitter.trailing_speed;
-            if self.scenario.lead.gap.is_none() && t.idm.v0 * v0_lo <= fastest {
-                return Err(TrafficConfigError::Inconsistent {
-                    field: "world.driver_variation.v0_scale".into(),
-                    value: v0_lo,
-                    reason: format!(
-                        "the lowest drawn v0 = {} x {} must exceed the trailing car's fastest \
-                         start {fastest} m/s (its lead car sits at the equilibrium gap, which \
-                         exists only below v0): raise v0_scale's lower end (or scale_min) or \
-                         set scenario.lead.gap",
-                        v0_lo, t.idm.v0
-                    ),
-                });
-            }
+            // A v0 range that could draw v0 at or below T's start makes those trials fail
+            // (no equilibrium gap for L): refused below when every trial would, otherwise
+            // warned with the fraction ([`TrafficConfig::infeasible_draw_fraction`]).
+            let b_hi = ranges[3].1[1];
             if t.idm.b_comf * b_hi > t.idm.b_max {
                 return Err(TrafficConfigError::Inconsistent {
                     field: "world.driver_variation.b_comf_scale".into(),
@@ -857,7 +847,7 @@ impl TrafficConfig {
             let t = &self.scenario.trailing;
             let dv = &self.world.driver_variation;
             let top = if dv.enabled {
-                t.idm.v0 * dv.scale_max
+                t.idm.v0 * dv.ranges()[0].1[1]
             } else {
                 t.idm.v0
             };
@@ -867,8 +857,9 @@ impl TrafficConfig {
                 reason: format!(
                     "every trial would fail: less scenario.jitter.trailing_speed = {} it is \
                      still at least the trailing driver's highest drawn desired speed \
-                     scenario.trailing.idm.v0 = {} x world.driver_variation.scale_max = {top} \
-                     (with the driver variation on), for which the lead car's equilibrium \
+                     scenario.trailing.idm.v0 = {} x the top of its scale range \
+                     (world.driver_variation.v0_scale, else scale_max) = {top} (with the \
+                     driver variation on), for which the lead car's equilibrium \
                      gap does not exist; lower the speed, raise v0 or set scenario.lead.gap",
                     self.scenario.jitter.trailing_speed, t.idm.v0
                 ),
@@ -899,7 +890,8 @@ impl TrafficConfig {
         let j = self.scenario.jitter.trailing_speed;
         let dv = &self.world.driver_variation;
         let (smin, smax) = if dv.enabled {
-            (dv.scale_min, dv.scale_max)
+            let [lo, hi] = dv.ranges()[0].1;
+            (lo, hi)
         } else {
             (1.0, 1.0)
         };

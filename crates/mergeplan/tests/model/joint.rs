@@ -467,8 +467,18 @@ fn wide_driver_configurations_draw_only_consistent_drivers() {
         tc.validate().unwrap();
         World::new(&tc, 0.0, 1).unwrap();
     }
+    // The wide configuration warns of nothing; a v0 range reaching below T's start makes
+    // some trials fail, which the check warns of (and refuses only when all would).
+    assert!(wide.warnings().is_empty(), "{:?}", wide.warnings());
     let mut bad = wide.clone();
     bad.world.driver_variation.v0_scale = Some([0.6, 1.4]);
+    bad.validate().unwrap();
+    let w = bad.warnings();
+    assert!(
+        w.iter().any(|l| l.contains("of the trials will fail")),
+        "{w:?}"
+    );
+    bad.world.driver_variation.v0_scale = Some([0.5, 0.7]);
     let err = bad.validate().unwrap_err().to_string();
-    assert!(err.contains("world.driver_variation.v0_scale"), "{err}");
+    assert!(err.contains("every trial would fail"), "{err}");
 }
