@@ -1033,7 +1033,10 @@ mod tests {
         );
         // Wide draws that could put v0 below T's start are refused, one v0 range fixes it.
         let wide = "[world.driver_variation]\nscale_min = 0.6\nscale_max = 1.4\n";
-        assert_eq!(err_field(wide), "world.driver_variation.v0_scale");
+        // v0 x U(0.6, 1.4) = U(18, 42) against T's start U(24, 26): some trials fail, so it
+        // is accepted with the failing fraction (P(v0 <= x) = (25 - 18) / 24 by hand).
+        let w = TrafficConfig::from_toml_str(wide).unwrap();
+        assert!((w.infeasible_draw_fraction() - 7.0 / 24.0).abs() < 1e-12);
         TrafficConfig::from_toml_str(&format!("{wide}v0_scale = [0.9, 1.4]")).unwrap();
         assert_eq!(
             err_field(&format!("{wide}v0_scale = [1.4, 0.9]")),
