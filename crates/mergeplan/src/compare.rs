@@ -16,8 +16,8 @@
 //! use mergeplan::record::{StrategyName, TrialRecord};
 //! # fn rec(id: u64, hard: bool, ret: f64) -> TrialRecord {
 //! #     TrialRecord { strategy: StrategyName::Learned, c_true: 0.0, trial_id: id, seed: id,
-//! #         hard_brake: hard, hard_brake_time: None, collision: false, min_ttc: 3.0,
-//! #         min_ttc_projected_all: 3.0,
+//! #         hard_brake: hard, hard_brake_time: None, collision: false, collision_with: None,
+//! #         min_ttc: 3.0, min_ttc_projected_all: 3.0,
 //! #         time_to_merge: Some(7.0), discounted_return: ret, undiscounted_return: ret,
 //! #         max_abs_accel: 1.0, max_abs_jerk: 0.6, final_c_estimate: None,
 //! #         plan_ms_median: 1.0, plan_ms_max: 2.0, iterations_mean: 100.0, steps: 50,

@@ -245,6 +245,11 @@ pub struct TrialRecord {
     pub hard_brake_time: Option<f64>,
     /// The vehicles' rectangles overlapped.
     pub collision: bool,
+    /// Which two collided first, `ego-trailing`, `ego-lead` or `trailing-lead` (empty
+    /// without a collision, and in files written before the column existed): a collision
+    /// with the lead car is outside the merge the planner plans.
+    #[serde(default)]
+    pub collision_with: Option<String>,
     /// Minimum time-to-collision of the ego in the main lane, s: to its neighbours in the
     /// lane order, from the first world step at which it shares the main lane to the end
     /// (docs/model.md section 5.3).
@@ -543,7 +548,8 @@ mod tests {
             seed: 42,
             hard_brake: true,
             hard_brake_time: Some(5.25),
-            collision: false,
+            collision: true,
+            collision_with: Some("ego-lead".into()),
             min_ttc: f64::INFINITY,
             min_ttc_projected_all: 3.5,
             time_to_merge: None,

@@ -212,6 +212,9 @@ pub fn run_in<W: Sim>(
         hard_brake: m.hard_brake,
         hard_brake_time: m.first_hard_brake_time,
         collision: m.collision.is_some(),
+        collision_with: m
+            .collision
+            .map(|c| format!("{}-{}", c.first.name(), c.second.name())),
         min_ttc: m.min_ttc,
         min_ttc_projected_all: m.min_ttc_projected_all,
         time_to_merge: m.time_to_merge,

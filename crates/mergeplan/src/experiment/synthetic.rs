@@ -67,6 +67,7 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
     } else {
         rng.random_range(40.0..60.0)
     };
+    let collision = hard_brake && rng.random_bool(0.01);
     let record = TrialRecord {
         strategy: spec.strategy,
         c_true: spec.c_true,
@@ -74,7 +75,8 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
         seed: spec.seed,
         hard_brake,
         hard_brake_time,
-        collision: hard_brake && rng.random_bool(0.01),
+        collision,
+        collision_with: collision.then(|| "ego-trailing".into()),
         min_ttc,
         min_ttc_projected_all: min_ttc.min(7.3),
         time_to_merge,

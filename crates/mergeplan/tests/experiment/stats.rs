@@ -286,6 +286,7 @@ fn record(
         hard_brake: hb,
         hard_brake_time: hb.then_some(5.0),
         collision: false,
+        collision_with: None,
         min_ttc: ttc,
         min_ttc_projected_all: ttc,
         time_to_merge: ttm,

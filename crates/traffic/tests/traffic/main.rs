@@ -3,6 +3,7 @@
 //! runs one of them.
 
 mod conflict;
+mod lead_overtakes;
 mod props;
 mod robust_config;
 mod robust_world;

@@ -159,7 +159,11 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     );
     say!(
         "collision:       {}",
-        if r.collision { "yes" } else { "no" }
+        match (&r.collision_with, r.collision) {
+            (Some(pair), _) => format!("yes ({pair})"),
+            (None, true) => "yes".into(),
+            (None, false) => "no".into(),
+        }
     );
     say!(
         "minimum TTC:     {:.2} s in the main lane ({:.2} s projected E-T over the whole trial)",
