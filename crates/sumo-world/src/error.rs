@@ -59,6 +59,18 @@ impl Error {
         }
     }
 
+    /// The error of SUMO step `step`, which started at simulated time `time` s: a SUMO
+    /// failure says when it happened ("stepping at t = 1.00 s (step 21)").
+    pub(crate) fn at_time(self, time: f64, step: u64) -> Self {
+        match self {
+            Error::Sumo { what, source } => Error::Sumo {
+                what: format!("{what} at t = {time:.2} s (step {step})"),
+                source,
+            },
+            other => other,
+        }
+    }
+
     /// A SUMO error while doing `what`.
     pub(crate) fn sumo(what: impl Into<String>) -> impl FnOnce(traci::Error) -> Self {
         let what = what.into();

@@ -803,7 +803,11 @@ impl<'s> SumoWorld<'s> {
         if self.done.is_some() {
             return Ok(());
         }
-        let r = self.step_inner(cmd);
+        // Where in the trial it failed: the reason in failed.csv says when, not only what.
+        let at = self.steps as f64 * self.setup.step;
+        let r = self
+            .step_inner(cmd)
+            .map_err(|e| e.at_time(at, self.steps + 1));
         if r.is_err() {
             self.session.mark_broken();
         }

@@ -41,9 +41,69 @@ fn verb(command: u8) -> &'static str {
     }
 }
 
+/// The name of variable `var` in the domain of `command`, for the variables this client
+/// uses (the codes of `api::var`, which this module sits below), so that a failure reads
+/// "set vehicle variable 0x40 (speed)" rather than a bare number.
+fn variable_name(command: u8, var: u8) -> Option<&'static str> {
+    let domain = command & 0x0f;
+    let set = command & 0xf0 == 0xc0;
+    Some(match (domain, var) {
+        // Simulation.
+        (0x0b, 0x23) => "collisions",
+        (0x0b, 0x66) => "time",
+        (0x0b, 0x74) => "departed ids",
+        (0x0b, 0x7a) => "arrived ids",
+        (0x0b, 0x7b) => "step length",
+        (0x0b, 0x7d) => "min expected vehicles",
+        (0x0b, 0x80) => "colliding number",
+        (0x0b, 0x81) => "colliding ids",
+        (0x0b, _) => return None,
+        // Vehicle-only state changes.
+        (0x04, 0x13) if set => "change lane",
+        (0x04, 0x14) if set => "slow down",
+        (0x04, 0x5c) if set => "move to",
+        (0x04, 0xb4) if set => "move to xy",
+        (0x04, 0x81) if set => "remove",
+        (0x04, 0x85) if set => "add",
+        (0x06, 0x80) if set => "add route",
+        // Vehicles, vehicle types and lanes share these codes.
+        (_, 0x00) => "id list",
+        (_, 0x01) => "id count",
+        (_, 0x40) => "speed",
+        (_, 0x41) => "max speed",
+        (_, 0x42) => "position",
+        (_, 0x43) => "angle",
+        (_, 0x44) => "length",
+        (_, 0x46) => "accel",
+        (_, 0x47) => "decel",
+        (_, 0x48) => "tau",
+        (_, 0x4c) => "min gap",
+        (_, 0x4d) => "width",
+        (_, 0x4e) => "shape",
+        (_, 0x4f) => "type",
+        (_, 0x50) => "road id",
+        (_, 0x51) => "lane id",
+        (_, 0x52) => "lane index",
+        (_, 0x53) => "route id",
+        (_, 0x56) => "lane position",
+        (_, 0x5d) => "imperfection (sigma)",
+        (_, 0x5e) => "speed factor",
+        (_, 0x68) => "leader",
+        (_, 0x72) => "acceleration",
+        (_, 0x7b) => "emergency decel",
+        (_, 0x7c) => "apparent decel",
+        (_, 0x7e) => "parameter",
+        (_, 0xb3) => "speed mode",
+        (_, 0xb6) => "lane change mode",
+        (_, 0xb8) => "lateral lane position",
+        _ => return None,
+    })
+}
+
 fn describe(command: u8, var: u8, object: &str) -> String {
+    let name = variable_name(command, var).map_or(String::new(), |n| format!(" ({n})"));
     format!(
-        "{} {} variable {var:#04x} of {object:?}",
+        "{} {} variable {var:#04x}{name} of {object:?}",
         verb(command),
         domain_name(command)
     )
@@ -307,5 +367,35 @@ impl Connection {
         let what = || "close".to_string();
         self.content.clear();
         self.exchange(cmd::CLOSE, &what).map(|_| ())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::describe;
+
+    #[test]
+    fn a_request_names_its_variable_in_its_domain() {
+        assert_eq!(
+            describe(0xc4, 0x40, "ego"),
+            "set vehicle variable 0x40 (speed) of \"ego\""
+        );
+        // The same code means different things in different domains.
+        assert_eq!(
+            describe(0xab, 0x7b, ""),
+            "get simulation variable 0x7b (step length) of \"\""
+        );
+        assert_eq!(
+            describe(0xa4, 0x7b, "t"),
+            "get vehicle variable 0x7b (emergency decel) of \"t\""
+        );
+        assert_eq!(
+            describe(0xc4, 0x85, "t"),
+            "set vehicle variable 0x85 (add) of \"t\""
+        );
+        assert_eq!(
+            describe(0xa4, 0x85, "t"),
+            "get vehicle variable 0x85 of \"t\""
+        );
     }
 }

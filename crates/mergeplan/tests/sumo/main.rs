@@ -336,11 +336,21 @@ fn a_sumo_killed_mid_trial_fails_that_trial_alone_and_resume_reruns_it() {
     assert_eq!(first.run.failed.len(), 1);
     let f = &first.run.failed[0];
     assert_eq!((f.spec.strategy, f.spec.trial_id), victim);
+    // The reason says what died, what the world was doing, when, and which request found
+    // it out: after 5 planner steps (20 SUMO steps of 0.05 s), at the 21st step's command.
     assert!(
-        f.error.contains("SUMO exited"),
-        "the reason names what failed: {}",
+        f.error.contains("SUMO exited (signal: 9")
+            && f.error
+                .contains("commanding the ego at t = 1.00 s (step 21): SUMO exited")
+            && f.error
+                .contains("set vehicle variable 0x40 (speed) of \"ego\""),
+        "the reason names what failed, when: {}",
         f.error
     );
+    // failed.csv holds that reason.
+    let (stored, _) = mergeplan::store::read_failed(&dir.join("failed.csv")).unwrap();
+    assert_eq!(stored.len(), 1);
+    assert_eq!(stored[0].error, f.error);
     // The failed trial is counted apart (failed.csv), not as missing.
     assert_eq!(
         (first.summary.trials_failed, first.summary.trials_missing),
