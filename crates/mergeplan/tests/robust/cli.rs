@@ -575,3 +575,39 @@ fn a_key_in_the_wrong_section_is_told_where_it_lives() {
     assert!(!out.exists());
     fs::remove_dir_all(d).unwrap();
 }
+
+/// A collision names the pair, in `run`'s summary and in the record: on the SUMO
+/// experiment's scenario (T 1-2 s behind) this trial ends with the lead car running into the
+/// ego (docs/model.md section 2.3), which "collision: yes" alone would not tell apart from
+/// the merge going wrong.
+#[test]
+fn a_collision_names_the_vehicles_that_collided() {
+    let d = tmp("pair");
+    let p = d.join("late-t.toml");
+    fs::write(
+        &p,
+        "[scenario.trailing]\nttm_offset_min = 1.0\nttm_offset_max = 2.0\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    let o = run(&[
+        "run",
+        "--strategy",
+        "sidm",
+        "--c",
+        "1",
+        "--seed",
+        "13399792675488815619",
+        "--config",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("collision:       yes (ego-lead)"), "{text}");
+    let json: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("trial.json")).unwrap()).unwrap();
+    assert_eq!(json["record"]["collision_with"], "ego-lead");
+    fs::remove_dir_all(d).unwrap();
+}
