@@ -398,6 +398,7 @@ mod tests {
             hard_brake: false,
             hard_brake_time: None,
             collision: false,
+            collision_with: None,
             min_ttc: f64::INFINITY,
             min_ttc_projected_all: f64::INFINITY,
             time_to_merge: ttm,
