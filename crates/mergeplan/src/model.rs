@@ -19,9 +19,14 @@
 //!   planner's instance uses `d_safety + planner.safety_margin` (default margin 2 m) so that
 //!   it does not plan to pass exactly at the world's threshold.
 //! - Terminal: the ego is `end_past_merge` metres past the merge point (the world's end).
-//! - Observation [`MergeObs`]: path positions and speeds of E, T, L with independent
-//!   Gaussian noise (`obs_noise`; a standard deviation of 0 draws nothing), and the ego's own
-//!   commanded acceleration, which the agent knows exactly.
+//! - Observation [`MergeObs`]: path positions and speeds of E, T, L and the ego's own
+//!   commanded acceleration, which the agent knows exactly. Generated observations
+//!   ([`MergePomdp::observe`]) carry independent Gaussian noise (`obs_noise`; a standard
+//!   deviation of 0 draws nothing) on the components the likelihood can read, T's position
+//!   and speed; the others are exact. The planner uses generated observations only through
+//!   the likelihood (its repeat check is off: continuous observations never repeat), so
+//!   drawing the unread components would change nothing but the cost.
+//!   [`Pomdp::step_observing`] skips the draw altogether when asked to.
 //! - Likelihood: the paper's `Z(x_T | x_T,i)`, the Gaussian density of the observed T
 //!   position given the predicted one (`likelihood.position_std`), optionally times the
 //!   density of T's observed speed (`likelihood.speed_std > 0`).
@@ -180,6 +185,97 @@ pub struct TrailingReach {
     pub free_road: bool,
 }
 
+/// [`TrailingReach`] loosened into closed form in the time `t` since T's known state, so that
+/// a rollout can test a step without stepping the bound through the steps before it
+/// ([`MergePomdp::trailing_bound`]): the lower end is braking at `b_max` to a stop (as
+/// [`TrailingReach`], in closed form); the upper end lets T's speed grow at most at the
+/// free-road acceleration of its known speed (the highest it will see, as its speed only
+/// grows towards `v0` and the free-road acceleration falls with speed), capped at
+/// `max(v, v0)`; without the free-road bound, at `a_max`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrailingBound {
+    /// T's known position, m.
+    pub s: f64,
+    /// T's known speed, m/s.
+    pub v: f64,
+    /// The upper end's acceleration, m/s^2 (>= 0).
+    pub a_hi: f64,
+    /// The upper end's speed cap, m/s (infinite without the free-road bound).
+    pub v_cap: f64,
+    /// When the upper end reaches `v_cap`, s after the known state.
+    pub t_cap: f64,
+    /// `b_max`, m/s^2.
+    pub b_max: f64,
+}
+
+impl TrailingBound {
+    /// Highest position T can have `t` seconds after its known state.
+    #[inline(always)]
+    pub fn hi_s(&self, t: f64) -> f64 {
+        if t <= self.t_cap {
+            self.s + t * (self.v + 0.5 * self.a_hi * t)
+        } else {
+            let tc = self.t_cap;
+            self.s + tc * (self.v + 0.5 * self.a_hi * tc) + (t - tc) * self.v_cap
+        }
+    }
+
+    /// Lowest position T can have `t` seconds after its known state.
+    #[inline(always)]
+    pub fn lo_s(&self, t: f64) -> f64 {
+        let stop = self.v / self.b_max;
+        let tb = t.min(stop);
+        self.s + tb * (self.v - 0.5 * self.b_max * tb)
+    }
+}
+
+/// The constants of [`MergePomdp::trailing_likelihood`] that do not depend on the states:
+/// the Gaussian densities as `norm * exp(-0.5 ((x - mu) * inv)^2)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LikelihoodTerms {
+    /// `1 / position_std`.
+    pos_inv: f64,
+    /// The product of the densities' normalising factors, `1 / (sigma sqrt(2 pi))` each.
+    norm: f64,
+    /// `1 / speed_std`; 0 when the speed is not used.
+    speed_inv: f64,
+}
+
+impl LikelihoodTerms {
+    fn new(l: Noise) -> Self {
+        let speed = l.speed_std > 0.0;
+        let mut norm = INV_SQRT_2PI / l.position_std;
+        if speed {
+            norm *= INV_SQRT_2PI / l.speed_std;
+        }
+        LikelihoodTerms {
+            pos_inv: 1.0 / l.position_std,
+            norm,
+            speed_inv: if speed { 1.0 / l.speed_std } else { 0.0 },
+        }
+    }
+}
+
+/// The highest speed `v` with `dt a_max delta v^(delta-1) <= v0^delta` (where the free-road
+/// step `v -> v + dt a_free(v)` has a derivative `>= 0` on `[0, v]`), 1e-9 relative below
+/// it for the rounding of the powers; infinite for `delta = 1` when `dt a_max <= v0`;
+/// `-inf` when no speed qualifies (`delta < 1`, or `delta = 1` with `dt a_max > v0`).
+fn free_road_speed(idm: &traffic::idm::IdmParams, dt: f64) -> f64 {
+    let k = dt * idm.a_max * idm.delta;
+    if idm.delta < 1.0 {
+        return f64::NEG_INFINITY;
+    }
+    if idm.delta == 1.0 {
+        return if k <= idm.v0 {
+            f64::INFINITY
+        } else {
+            f64::NEG_INFINITY
+        };
+    }
+    let v = (idm.v0.powf(idm.delta) / k).powf(1.0 / (idm.delta - 1.0));
+    v * (1.0 - 1e-9)
+}
+
 /// The merge POMDP. Cheap to copy except for the action list; holds only numbers.
 #[derive(Clone, Debug)]
 pub struct MergePomdp {
@@ -196,11 +292,16 @@ pub struct MergePomdp {
     /// Noise of generated observations (0 = exact, no random draw).
     pub obs_noise: Noise,
     /// Likelihood standard deviations (position must be > 0; speed 0 = not used).
-    pub likelihood: Noise,
+    likelihood: Noise,
+    /// The likelihood's constants, derived from `likelihood` once.
+    lik: LikelihoodTerms,
     /// The nominal initial scene (used by [`Pomdp::initial_state`]).
     pub initial_scene: Scene,
     actions: Vec<f64>,
     arc_offset: f64,
+    /// Highest speed up to which T's free-road step map increases (see
+    /// [`MergePomdp::trailing_reach`]); `-inf` when no speed qualifies.
+    free_road_speed: f64,
     jerk_min: f64,
     jerk_max: f64,
 }
@@ -280,6 +381,7 @@ impl MergePomdp {
             end_past_merge: cfg.world.end_past_merge,
             obs_noise,
             likelihood,
+            lik: LikelihoodTerms::new(likelihood),
             initial_scene,
             actions: cfg.planner.actions.clone(),
             arc_offset: {
@@ -289,6 +391,7 @@ impl MergePomdp {
             },
             jerk_min: sc.ego.jerk_min,
             jerk_max: sc.ego.jerk_max,
+            free_road_speed: free_road_speed(&scene_model.trailing_idm, cfg.world.planner_dt),
         })
     }
 
@@ -345,15 +448,8 @@ impl MergePomdp {
         // `v + dt a_free(v)` increases with v where `dt a_max delta v^(delta-1) <= v0^delta`
         // (delta >= 1), which covers every speed from here on (the free-road speed moves
         // towards v0). Then T is never ahead of the free-road car started from its state.
-        let v_max = t.v.max(idm.v0);
-        // powf would be the costliest call of a rollout; the default delta = 4 needs none.
-        let (v_max_pow, v0_pow) = if idm.delta == 4.0 {
-            let v0_sq = idm.v0 * idm.v0;
-            (v_max * v_max * v_max, v0_sq * v0_sq)
-        } else {
-            (v_max.powf(idm.delta - 1.0), idm.v0.powf(idm.delta))
-        };
-        let free_road = idm.delta >= 1.0 && self.dt * idm.a_max * idm.delta * v_max_pow <= v0_pow;
+        // The condition, solved for the speed once (`free_road_speed`), costs no powf here.
+        let free_road = t.v.max(idm.v0) <= self.free_road_speed;
         TrailingReach {
             lo_s: t.s,
             lo_v: t.v,
@@ -361,6 +457,45 @@ impl MergePomdp {
             hi_v: t.v,
             free_road,
         }
+    }
+
+    /// The [`TrailingBound`] of a trailing car known to be at `t`. Its upper end is above
+    /// [`TrailingReach`]'s at every step: with the free-road bound, the free-road step map
+    /// `v -> v + dt a_free(v)` is increasing up to `max(v, v0)` (what `free_road` checks), so
+    /// by induction T's speed after `k` steps is at most `min(max(v, v0), v + k dt
+    /// a_free(v))`, and the point-mass step's distance, the trapezoid of two such speeds, is
+    /// at most the integral of that concave bound.
+    #[inline]
+    pub fn trailing_bound(&self, t: &Lon) -> TrailingBound {
+        let idm = &self.scene_model.trailing_idm;
+        let free_road = t.v.max(idm.v0) <= self.free_road_speed;
+        let (a_hi, v_cap) = if free_road {
+            (idm.free_accel(t.v).max(0.0), t.v.max(idm.v0))
+        } else {
+            (idm.a_max, f64::INFINITY)
+        };
+        let t_cap = if a_hi > 0.0 && v_cap.is_finite() {
+            (v_cap - t.v) / a_hi
+        } else if v_cap.is_finite() {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+        TrailingBound {
+            s: t.s,
+            v: t.v,
+            a_hi,
+            v_cap,
+            t_cap,
+            b_max: idm.b_max,
+        }
+    }
+
+    /// The distance in path coordinates beyond which [`MergePomdp::surely_apart`] proves E and
+    /// T apart (d_safety, the arc's offset, the rounding allowance).
+    #[inline(always)]
+    pub fn apart_threshold(&self) -> f64 {
+        self.reward.d_safety + self.arc_x_offset() + REACH_SLACK
     }
 
     /// Advances `r` by one planner step: T's acceleration is at least `-b_max` (the IDM's
@@ -401,7 +536,7 @@ impl MergePomdp {
     /// with a margin for the rounding of the bounds).
     #[inline(always)]
     pub fn surely_apart(&self, ego_s: f64, r: &TrailingReach) -> bool {
-        let thr = self.reward.d_safety + self.arc_x_offset() + REACH_SLACK;
+        let thr = self.apart_threshold();
         ego_s >= -self.scene_model.road.merge_length()
             && (ego_s - r.hi_s > thr || r.lo_s - ego_s > thr)
     }
@@ -417,15 +552,24 @@ impl MergePomdp {
         self.scene_model.road.pose(Lane::Merge, s.scene.ego.s)
     }
 
+    /// The likelihood's standard deviations (position > 0; speed 0 = not used).
+    pub fn likelihood(&self) -> Noise {
+        self.likelihood
+    }
+
     /// The likelihood of the observed trailing position (and speed, if configured) given a
-    /// predicted trailing state.
+    /// predicted trailing state: the product of the Gaussian densities ([`gaussian_pdf`]),
+    /// with one exponential and the constant factors computed when the model was built.
     #[inline(always)]
     pub fn trailing_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
-        let mut l = gaussian_pdf(o.trailing_s, predicted.s, self.likelihood.position_std);
+        let t = &self.lik;
+        let zs = (o.trailing_s - predicted.s) * t.pos_inv;
+        let mut q = zs * zs;
         if self.likelihood.speed_std > 0.0 {
-            l *= gaussian_pdf(o.trailing_v, predicted.v, self.likelihood.speed_std);
+            let zv = (o.trailing_v - predicted.v) * t.speed_inv;
+            q += zv * zv;
         }
-        l
+        t.norm * (-0.5 * q).exp()
     }
 
     /// The natural log of [`MergePomdp::trailing_likelihood`], computed from the exponent
@@ -453,20 +597,17 @@ impl MergePomdp {
         }
     }
 
-    /// A generated observation of `s` (noise per `obs_noise`).
+    /// A generated observation of `s`: noise per `obs_noise` on what the likelihood can
+    /// read, T's position and speed (drawn in that order; the speed also when the likelihood
+    /// leaves it out, so that the random stream does not depend on the likelihood's
+    /// settings), every other component exact ([`MergeObs::exact`]).
     #[inline]
     pub fn observe<R: Rng + ?Sized>(&self, s: &MergeState, rng: &mut R) -> MergeObs {
         let sc = &s.scene;
-        let (p, v) = (self.obs_noise.position_std, self.obs_noise.speed_std);
-        MergeObs {
-            ego_s: Self::noisy(sc.ego.s, p, rng),
-            ego_v: Self::noisy(sc.ego.v, v, rng),
-            ego_a: sc.ego.a,
-            trailing_s: Self::noisy(sc.trailing.s, p, rng),
-            trailing_v: Self::noisy(sc.trailing.v, v, rng),
-            lead_s: Self::noisy(sc.lead.s, p, rng),
-            lead_v: Self::noisy(sc.lead.v, v, rng),
-        }
+        let mut o = MergeObs::exact(sc);
+        o.trailing_s = Self::noisy(sc.trailing.s, self.obs_noise.position_std, rng);
+        o.trailing_v = Self::noisy(sc.trailing.v, self.obs_noise.speed_std, rng);
+        o
     }
 }
 
@@ -505,6 +646,26 @@ impl Pomdp for MergePomdp {
         }
     }
 
+    /// The deterministic transition and its reward; the observation drawn (after them, as
+    /// [`Pomdp::step`] does) only when `observe` is true.
+    #[inline]
+    fn step_observing<R: Rng + ?Sized>(
+        &self,
+        s: &MergeState,
+        a: &f64,
+        observe: bool,
+        rng: &mut R,
+    ) -> Step<MergeState, Option<MergeObs>> {
+        let next = self.transition(s, *a);
+        let reward = self.state_reward(&next);
+        let obs = observe.then(|| self.observe(&next, rng));
+        Step {
+            state: next,
+            obs,
+            reward,
+        }
+    }
+
     #[inline]
     fn is_terminal(&self, s: &MergeState) -> bool {
         self.done(s)
@@ -523,5 +684,53 @@ impl ObservationModel for MergePomdp {
     #[inline]
     fn obs_likelihood(&self, _s: &MergeState, _a: &f64, sp: &MergeState, o: &MergeObs) -> f64 {
         self.trailing_likelihood(&sp.scene.trailing, o)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use traffic::idm::IdmParams;
+
+    /// `free_road_speed` solves the condition it replaces: just below it the condition
+    /// holds (computed with powf), just above it fails; delta = 1 and delta < 1 by hand.
+    #[test]
+    fn free_road_speed_solves_the_condition() {
+        let holds = |idm: &IdmParams, dt: f64, v: f64| {
+            dt * idm.a_max * idm.delta * v.powf(idm.delta - 1.0) <= idm.v0.powf(idm.delta)
+        };
+        for (delta, a_max, v0, dt) in [
+            (4.0, 2.0, 30.0, 0.2),
+            (2.0, 1.5, 25.0, 0.5),
+            (6.0, 3.0, 33.0, 0.1),
+            (1.5, 2.0, 10.0, 1.0),
+        ] {
+            let idm = IdmParams {
+                delta,
+                a_max,
+                v0,
+                ..IdmParams::default()
+            };
+            let v = free_road_speed(&idm, dt);
+            assert!(v.is_finite() && v > v0, "{delta}: {v}");
+            assert!(holds(&idm, dt, v), "{delta}: {v}");
+            assert!(!holds(&idm, dt, v * (1.0 + 1e-6)), "{delta}: {v}");
+        }
+        // Default: (30^4 / (0.2 * 2 * 4))^(1/3) = 506250^(1/3) = 79.699... m/s.
+        let v = free_road_speed(&IdmParams::default(), 0.2);
+        assert!((v - 506_250f64.cbrt()).abs() < 1e-6, "{v}");
+        let one = |a_max: f64| IdmParams {
+            delta: 1.0,
+            a_max,
+            ..IdmParams::default()
+        };
+        // delta = 1: dt a_max <= v0 (0.2 * 2 <= 30) for every speed, else for none.
+        assert_eq!(free_road_speed(&one(2.0), 0.2), f64::INFINITY);
+        assert_eq!(free_road_speed(&one(200.0), 0.2), f64::NEG_INFINITY);
+        let half = IdmParams {
+            delta: 0.5,
+            ..IdmParams::default()
+        };
+        assert_eq!(free_road_speed(&half, 0.2), f64::NEG_INFINITY);
     }
 }

@@ -122,7 +122,19 @@ impl MergeLeaf {
     #[inline(always)]
     fn jerk<R: Rng + ?Sized>(&self, m: &MergePomdp, ego: &Lon, rng: &mut R) -> f64 {
         match self.kind {
-            LeafKind::Hold | LeafKind::Zero => 0.0,
+            LeafKind::Random => {
+                let acts = m.actions();
+                acts[rng.random_range(0..acts.len())]
+            }
+            _ => self.deterministic_jerk(m, ego),
+        }
+    }
+
+    /// [`MergeLeaf::jerk`] of the policies that draw nothing (`random`: 0).
+    #[inline(always)]
+    fn deterministic_jerk(&self, m: &MergePomdp, ego: &Lon) -> f64 {
+        match self.kind {
+            LeafKind::Hold | LeafKind::Zero | LeafKind::Random => 0.0,
             LeafKind::Relax => {
                 let lim = &m.scene_model.limits;
                 (-ego.a / m.dt).clamp(lim.jerk_min, lim.jerk_max)
@@ -136,10 +148,6 @@ impl MergeLeaf {
                 } else {
                     (-a / m.dt).clamp(lim.jerk_min, lim.jerk_max)
                 }
-            }
-            LeafKind::Random => {
-                let acts = m.actions();
-                acts[rng.random_range(0..acts.len())]
             }
         }
     }
@@ -275,14 +283,268 @@ impl LeafEstimator<MergePomdp> for MergeLeaf {
     }
 }
 
-/// The planner's leaf estimator: [`MergeLeaf::rollout`] with its scratch buffer, counting
-/// the model steps the rollouts take (what a query costs beyond its steps in the tree).
+/// What of the model a rollout reads: cached rollouts are valid only for the model they
+/// were computed with (the leaf policy is the estimator's own and fixed).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct RolloutModel {
+    scene_model: traffic::scene::SceneModel,
+    reward: traffic::config::RewardConfig,
+    v_ref: f64,
+    dt: f64,
+    end_past_merge: f64,
+}
+
+impl RolloutModel {
+    fn of(m: &MergePomdp) -> Self {
+        RolloutModel {
+            scene_model: m.scene_model,
+            reward: m.reward,
+            v_ref: m.v_ref,
+            dt: m.dt,
+            end_past_merge: m.end_past_merge,
+        }
+    }
+}
+
+/// A fast hash of a key of bits (multiply-rotate; the tables need spread, not strength).
+#[inline(always)]
+fn hash_bits(key: &[u64]) -> u64 {
+    key.iter().fold(0u64, |h, &k| {
+        (h ^ k).wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(23)
+    })
+}
+
+/// Slot of [`EgoPaths`]' open-addressing table: the key (the ego's state as bits and the
+/// steps asked for) and where the path lies in the arena.
+#[derive(Clone, Copy, Debug, Default)]
+struct Slot {
+    key: [u64; 4],
+    /// Arena offset + 1 (0 = empty slot).
+    off: u32,
+    /// Steps the path takes (fewer than asked when the episode ends first).
+    n: u32,
+}
+
+/// Slots of [`EgoPaths`]' table (a power of two); it is emptied when half are used.
+const EGO_SLOTS: usize = 4096;
+
+/// The ego's part of the leaf rollouts, computed once per start state. The rollout policy
+/// looks at the ego alone, so the ego's states, the rewards without the hard-brake term and
+/// their discounted running sum are a function of the ego's start state and the steps asked
+/// for; in the search they repeat, since the ego has no noise and every root sample starts
+/// it from the observation: all states of a tree node share one ego state, and the root
+/// prior's draws share one per action. Kept in one arena; paths are found by exact key.
+#[derive(Clone, Debug)]
+struct EgoPaths {
+    slots: Vec<Slot>,
+    used: usize,
+    /// Ego after k steps (k = 0 ..= n) of each path, back to back.
+    ego: Vec<Lon>,
+    /// Reward of step k without the hard-brake term (k = 0 .. n; one unused entry per path
+    /// keeps the offsets common).
+    reward: Vec<f64>,
+    /// The rollout's running total after k steps when no step is penalised, summed as
+    /// [`MergeLeaf::rollout_reference`] sums.
+    prefix: Vec<f64>,
+    /// `gamma^k` as the reference's running product computes it.
+    disc: Vec<f64>,
+}
+
+impl EgoPaths {
+    fn new() -> Self {
+        EgoPaths {
+            slots: vec![Slot::default(); EGO_SLOTS],
+            used: 0,
+            ego: Vec::new(),
+            reward: Vec::new(),
+            prefix: Vec::new(),
+            disc: vec![1.0],
+        }
+    }
+
+    fn clear(&mut self) {
+        self.slots.fill(Slot::default());
+        self.used = 0;
+        self.ego.clear();
+        self.reward.clear();
+        self.prefix.clear();
+    }
+
+    /// The path of `leaf` (a deterministic policy) from `ego` over at most `steps` steps:
+    /// its arena offset and its length.
+    #[inline]
+    fn get(&mut self, leaf: &MergeLeaf, m: &MergePomdp, ego: Lon, steps: usize) -> (usize, usize) {
+        let key = [
+            ego.s.to_bits(),
+            ego.v.to_bits(),
+            ego.a.to_bits(),
+            steps as u64,
+        ];
+        let mask = EGO_SLOTS - 1;
+        let mut i = (hash_bits(&key) >> 40) as usize & mask;
+        loop {
+            let slot = self.slots[i];
+            if slot.off == 0 {
+                break;
+            }
+            if slot.key == key {
+                return (slot.off as usize - 1, slot.n as usize);
+            }
+            i = (i + 1) & mask;
+        }
+        if self.used >= EGO_SLOTS / 2 || self.ego.len() + steps + 1 >= u32::MAX as usize {
+            self.clear();
+            return self.get(leaf, m, ego, steps);
+        }
+        let off = self.ego.len();
+        let n = self.build(leaf, m, ego, steps);
+        self.slots[i] = Slot {
+            key,
+            off: off as u32 + 1,
+            n: n as u32,
+        };
+        self.used += 1;
+        (off, n)
+    }
+
+    /// Appends the path from `ego`; returns its steps.
+    fn build(&mut self, leaf: &MergeLeaf, m: &MergePomdp, ego: Lon, steps: usize) -> usize {
+        let gamma = m.discount();
+        while self.disc.len() <= steps {
+            let d = self.disc[self.disc.len() - 1] * gamma;
+            self.disc.push(d);
+        }
+        let (dt, limits) = (m.dt, &m.scene_model.limits);
+        let mut e = ego;
+        let mut total = 0.0;
+        self.ego.push(e);
+        self.prefix.push(total);
+        for k in 0..steps {
+            if e.s >= m.end_past_merge {
+                self.reward.push(0.0);
+                return k;
+            }
+            let j = leaf.deterministic_jerk(m, &e);
+            e = ego_jerk_step(e, j, dt, limits);
+            let r = m.reward.reward(e.v, e.a, f64::INFINITY, m.v_ref);
+            total += self.disc[k] * r;
+            self.ego.push(e);
+            self.reward.push(r);
+            self.prefix.push(total);
+        }
+        self.reward.push(0.0);
+        steps
+    }
+}
+
+/// Slots of [`RolloutMemo`]'s table (a power of two); it is emptied when half are used.
+const MEMO_SLOTS: usize = 1024;
+
+/// A memo slot: the start state as bits and the steps asked for, and what the rollout gave.
+#[derive(Clone, Copy, Debug, Default)]
+struct MemoSlot {
+    key: [u64; 11],
+    used: bool,
+    rollout: (f64, u32, u32),
+}
+
+/// Rollouts of a deterministic policy by exact start state. A rollout is a function of its
+/// start state and steps, and in a search whose root samples are all alike (`fixed0`,
+/// `fixed1`, `oracle`: the observed scene and one c) every state of a tree node is the same,
+/// so each node's later rollouts repeat its first.
+#[derive(Clone, Debug)]
+struct RolloutMemo {
+    slots: Vec<MemoSlot>,
+    used: usize,
+}
+
+impl RolloutMemo {
+    fn new() -> Self {
+        RolloutMemo {
+            slots: vec![MemoSlot::default(); MEMO_SLOTS],
+            used: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.slots.fill(MemoSlot::default());
+        self.used = 0;
+    }
+
+    #[inline(always)]
+    fn key(s: &MergeState, steps: usize) -> [u64; 11] {
+        let sc = &s.scene;
+        let (e, t, l) = (&sc.ego, &sc.trailing, &sc.lead);
+        [
+            e.s.to_bits(),
+            e.v.to_bits(),
+            e.a.to_bits(),
+            t.s.to_bits(),
+            t.v.to_bits(),
+            t.a.to_bits(),
+            l.s.to_bits(),
+            l.v.to_bits(),
+            l.a.to_bits(),
+            s.c.to_bits(),
+            steps as u64,
+        ]
+    }
+
+    /// The slot for `key`: `Ok` with the rollout if it is stored, else `Err` with the empty
+    /// slot to store it in.
+    #[inline]
+    fn find(&mut self, key: &[u64; 11]) -> Result<Rollout, usize> {
+        if self.used >= MEMO_SLOTS / 2 {
+            self.clear();
+        }
+        let mask = MEMO_SLOTS - 1;
+        let mut i = (hash_bits(key) >> 40) as usize & mask;
+        loop {
+            let slot = &self.slots[i];
+            if !slot.used {
+                return Err(i);
+            }
+            if slot.key == *key {
+                let (value, steps, trailing_steps) = slot.rollout;
+                return Ok(Rollout {
+                    value,
+                    steps: steps as usize,
+                    trailing_steps: trailing_steps as usize,
+                });
+            }
+            i = (i + 1) & mask;
+        }
+    }
+
+    #[inline]
+    fn store(&mut self, i: usize, key: [u64; 11], r: &Rollout) {
+        self.slots[i] = MemoSlot {
+            key,
+            used: true,
+            rollout: (r.value, r.steps as u32, r.trailing_steps as u32),
+        };
+        self.used += 1;
+    }
+}
+
+/// The planner's leaf estimator: the value of [`MergeLeaf::rollout_reference`], bit for
+/// bit, for less work. For the deterministic policies, rollouts are remembered by exact
+/// start state and computed on cached ego paths ([`PlannerLeaf::rollout`]); `random` runs
+/// [`MergeLeaf::rollout`]. It counts the model steps the rollouts take (what a query costs
+/// beyond its steps in the tree), a remembered rollout's steps again, and how many rollouts
+/// were remembered.
 #[derive(Clone, Debug)]
 pub struct PlannerLeaf {
     leaf: MergeLeaf,
     hist: Vec<Lon>,
+    /// The model the caches hold results of.
+    model: Option<RolloutModel>,
+    paths: EgoPaths,
+    memo: RolloutMemo,
     model_steps: u64,
     trailing_steps: u64,
+    rollouts: u64,
+    memo_hits: u64,
 }
 
 impl PlannerLeaf {
@@ -291,8 +553,127 @@ impl PlannerLeaf {
         PlannerLeaf {
             leaf,
             hist: Vec::new(),
+            model: None,
+            paths: EgoPaths::new(),
+            memo: RolloutMemo::new(),
             model_steps: 0,
             trailing_steps: 0,
+            rollouts: 0,
+            memo_hits: 0,
+        }
+    }
+
+    /// Empties the caches if `m` is not the model they were filled with.
+    #[inline]
+    fn check_model(&mut self, m: &MergePomdp) {
+        let model = RolloutModel::of(m);
+        if self.model != Some(model) {
+            self.paths.clear();
+            self.paths.disc.truncate(1);
+            self.memo.clear();
+            self.model = Some(model);
+        }
+    }
+
+    /// The rollout of a deterministic policy (not `random`, whose draws this does not
+    /// make) on the cached ego path, equal to [`MergeLeaf::rollout`] bit for bit, steps
+    /// included. While the ego is surely apart from every position T can have reached
+    /// ([`TrailingBound`] from T's last exactly computed state, then the tighter
+    /// [`TrailingReach`], stepped only when the former fails), the step's reward is the
+    /// path's; otherwise T and L catch up through the steps the full transition would have
+    /// taken, as in [`MergeLeaf::rollout`]. The total is the path's running sum until a
+    /// step's reward differs from the path's (a penalised step), then summed on from there
+    /// as the reference sums.
+    ///
+    /// [`TrailingBound`]: crate::model::TrailingBound
+    /// [`TrailingReach`]: crate::model::TrailingReach
+    #[inline]
+    pub fn rollout(&mut self, m: &MergePomdp, s: &MergeState, steps: usize) -> Rollout {
+        self.check_model(m);
+        let (off, n) = self.paths.get(&self.leaf, m, s.scene.ego, steps);
+        let p = &self.paths;
+        let ego = &p.ego[off..=off + n];
+        let mut out = Rollout {
+            value: 0.0,
+            steps: n,
+            trailing_steps: 0,
+        };
+        let dt = m.dt;
+        let thr = m.apart_threshold();
+        let merge_start = -m.scene_model.road.merge_length();
+        // T and L as of step `anchor`.
+        let (mut trailing, mut lead) = (s.scene.trailing, s.scene.lead);
+        let mut anchor = 0usize;
+        let mut bound = m.trailing_bound(&trailing);
+        let mut reach = m.trailing_reach(&trailing);
+        let mut reach_k = 0usize;
+        let mut total: Option<f64> = None;
+        for k in 0..n {
+            let e = ego[k + 1];
+            let since = k + 1 - anchor;
+            let t = since as f64 * dt;
+            let apart = e.s >= merge_start
+                && (e.s - bound.hi_s(t) > thr
+                    || bound.lo_s(t) - e.s > thr
+                    || (e.s - trailing.s > thr && {
+                        while reach_k < since {
+                            m.advance_reach(&mut reach);
+                            reach_k += 1;
+                        }
+                        e.s - reach.hi_s > thr
+                    }));
+            let r = if apart {
+                p.reward[off + k]
+            } else {
+                for e in &ego[anchor..=k] {
+                    let sc = Scene {
+                        ego: *e,
+                        trailing,
+                        lead,
+                    };
+                    let next = m.scene_model.step(&sc, s.c, 0.0, dt);
+                    (trailing, lead) = (next.trailing, next.lead);
+                }
+                out.trailing_steps += k + 1 - anchor;
+                anchor = k + 1;
+                bound = m.trailing_bound(&trailing);
+                reach = m.trailing_reach(&trailing);
+                reach_k = 0;
+                let scene = Scene {
+                    ego: e,
+                    trailing,
+                    lead,
+                };
+                m.state_reward(&MergeState { scene, c: s.c })
+            };
+            match &mut total {
+                Some(v) => *v += p.disc[k] * r,
+                None if r.to_bits() != p.reward[off + k].to_bits() => {
+                    total = Some(p.prefix[off + k] + p.disc[k] * r);
+                }
+                None => {}
+            }
+        }
+        out.value = total.unwrap_or(p.prefix[off + n]);
+        out
+    }
+
+    /// [`PlannerLeaf::rollout`] remembered by exact start state and steps (deterministic
+    /// policies only): computed once, then looked up.
+    #[inline]
+    pub fn remembered_rollout(&mut self, m: &MergePomdp, s: &MergeState, steps: usize) -> Rollout {
+        self.check_model(m);
+        let key = RolloutMemo::key(s, steps);
+        match self.memo.find(&key) {
+            Ok(r) => {
+                self.memo_hits += 1;
+                r
+            }
+            Err(i) => {
+                let r = self.rollout(m, s, steps);
+                self.memo.store(i, key, &r);
+                r
+            }
         }
     }
 
@@ -301,7 +682,7 @@ impl PlannerLeaf {
         &self.leaf
     }
 
-    /// Model steps taken by the rollouts so far.
+    /// Model steps taken by the rollouts so far (a remembered rollout's counted again).
     pub fn model_steps(&self) -> u64 {
         self.model_steps
     }
@@ -309,6 +690,11 @@ impl PlannerLeaf {
     /// Of [`PlannerLeaf::model_steps`], the steps for which T and L were simulated.
     pub fn trailing_steps(&self) -> u64 {
         self.trailing_steps
+    }
+
+    /// Rollouts so far, and of them those that were looked up instead of computed.
+    pub fn rollouts(&self) -> (u64, u64) {
+        (self.rollouts, self.memo_hits)
     }
 }
 
@@ -321,7 +707,14 @@ impl LeafEstimator<MergePomdp> for PlannerLeaf {
         steps: usize,
         rng: &mut R,
     ) -> f64 {
-        let r = self.leaf.rollout(m, s, steps, &mut self.hist, rng);
+        let r = match self.leaf.kind {
+            LeafKind::Zero => return 0.0,
+            LeafKind::Random => self.leaf.rollout(m, s, steps, &mut self.hist, rng),
+            LeafKind::Hold | LeafKind::Relax | LeafKind::Commit => {
+                self.remembered_rollout(m, s, steps)
+            }
+        };
+        self.rollouts += 1;
         self.model_steps += r.steps as u64;
         self.trailing_steps += r.trailing_steps as u64;
         r.value
@@ -634,6 +1027,14 @@ impl Agent {
         self.planner
             .as_ref()
             .map_or(0, |p| p.estimator().trailing_steps())
+    }
+
+    /// The planner's leaf rollouts so far (root prior included) and of them those that were
+    /// looked up, not computed (see [`PlannerLeaf`]); zeros for `sidm`.
+    pub fn leaf_rollouts(&self) -> (u64, u64) {
+        self.planner
+            .as_ref()
+            .map_or((0, 0), |p| p.estimator().rollouts())
     }
 
     /// Replaces the estimator (`learned`: a recorded belief to plan from; `None`: the next

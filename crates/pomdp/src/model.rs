@@ -71,6 +71,29 @@ pub trait Pomdp {
         rng: &mut R,
     ) -> Step<Self::State, Self::Obs>;
 
+    /// [`Pomdp::step`] for a caller that may not need the observation: `(s', r)` as `step`
+    /// draws them and, when `observe` is true, `o ~ Z(. | s, a, s')`; when false, `obs` is
+    /// `None`. The default runs `step` and drops the observation. A model whose observation
+    /// is drawn after the state (from `s'`) overrides it to skip that draw, and then must
+    /// give, with `observe` true, exactly what `step` gives from the same random stream.
+    /// POMCPOW calls it: once an action node is fully widened, the observation of a new
+    /// transition is never used.
+    #[inline]
+    fn step_observing<R: Rng + ?Sized>(
+        &self,
+        s: &Self::State,
+        a: &Self::Action,
+        observe: bool,
+        rng: &mut R,
+    ) -> Step<Self::State, Option<Self::Obs>> {
+        let step = self.step(s, a, rng);
+        Step {
+            state: step.state,
+            obs: observe.then_some(step.obs),
+            reward: step.reward,
+        }
+    }
+
     /// True when no further reward can be collected from `s`.
     fn is_terminal(&self, _s: &Self::State) -> bool {
         false

@@ -219,3 +219,78 @@ fn reward_shortcut_equals_full_computation() {
     }
     assert!(penalised > 10_000);
 }
+
+/// Generated observations: T's position carries N(0, obs_position_std) noise and T's speed
+/// N(0, obs_speed_std), whether the likelihood reads the speed or not, checked by the sample
+/// mean and variance against the configured values over 40,000 draws; every other component
+/// is the state's exact value. `step_observing` gives `step`'s state, reward and observation from
+/// the same stream when observing, and without observing draws nothing (the stream is
+/// where it was).
+#[test]
+fn observations_draw_what_the_likelihood_reads() {
+    for speed_std in [0.0, 0.4] {
+        let mut cfg = Config::default();
+        cfg.planner.obs_position_std = mergeplan::config::Derivable::Value(0.6);
+        cfg.planner.obs_speed_std = mergeplan::config::Derivable::Value(0.3);
+        cfg.planner.likelihood_speed_std = speed_std;
+        let m = MergePomdp::for_planner(&cfg).unwrap();
+        let s = state(0.5);
+        let sp = m.transition(&s, 0.3);
+        let exact = MergeObs::exact(&sp.scene);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let n = 40_000;
+        let (mut sum, mut sum2, mut sum_v, mut sum_v2) = (0.0, 0.0, 0.0, 0.0);
+        for _ in 0..n {
+            let o = m.observe(&sp, &mut rng);
+            assert_eq!(
+                MergeObs {
+                    trailing_s: exact.trailing_s,
+                    trailing_v: exact.trailing_v,
+                    ..o
+                },
+                exact
+            );
+            let (d, dv) = (
+                o.trailing_s - exact.trailing_s,
+                o.trailing_v - exact.trailing_v,
+            );
+            (sum, sum2, sum_v, sum_v2) = (sum + d, sum2 + d * d, sum_v + dv, sum_v2 + dv * dv);
+        }
+        let nf = n as f64;
+        // Mean: sd sigma / sqrt(n); variance: sd sigma^2 sqrt(2 / n); 5 sd each.
+        let check = |sum: f64, sum2: f64, sigma: f64| {
+            let (mean, var) = (sum / nf, sum2 / nf - (sum / nf).powi(2));
+            assert!(
+                mean.abs() < 5.0 * sigma / nf.sqrt(),
+                "mean {mean}, sigma {sigma}"
+            );
+            let var_sd = sigma * sigma * (2.0 / nf).sqrt();
+            assert!(
+                (var - sigma * sigma).abs() < 5.0 * var_sd,
+                "var {var}, sigma {sigma}"
+            );
+        };
+        check(sum, sum2, 0.6);
+        check(sum_v, sum_v2, 0.3);
+
+        for seed in 0..50 {
+            let mut a = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut b = a.clone();
+            let full = m.step(&s, &0.3, &mut a);
+            let lazy = m.step_observing(&s, &0.3, true, &mut b);
+            assert_eq!(
+                (lazy.state, lazy.reward, lazy.obs),
+                (full.state, full.reward, Some(full.obs))
+            );
+            assert_eq!(rand::Rng::next_u64(&mut a), rand::Rng::next_u64(&mut b));
+            let mut c = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let none = m.step_observing(&s, &0.3, false, &mut c);
+            assert_eq!(
+                (none.state, none.reward, none.obs),
+                (full.state, full.reward, None)
+            );
+            let fresh = rand::Rng::next_u64(&mut Xoshiro256PlusPlus::seed_from_u64(seed));
+            assert_eq!(rand::Rng::next_u64(&mut c), fresh);
+        }
+    }
+}

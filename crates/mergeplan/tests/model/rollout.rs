@@ -3,7 +3,7 @@
 
 use mergeplan::config::{Config, LeafKind};
 use mergeplan::model::{MergePomdp, MergeState, TrailingReach};
-use mergeplan::strategy::MergeLeaf;
+use mergeplan::strategy::{MergeLeaf, PlannerLeaf};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use traffic::scene::Scene;
@@ -162,4 +162,103 @@ fn trailing_reach_contains_every_trajectory() {
         "{}",
         reach.hi_s
     );
+}
+
+/// The planner's leaf estimator returns the reference rollout's value and steps bit for bit
+/// for the deterministic policies, whether a rollout is computed on a fresh ego path, on a
+/// cached one with other T and L (and c), or looked up: states are drawn in groups that
+/// share the ego's state, some repeated whole, over both sides of the merge point. A model
+/// with another reward, used afterwards by the same estimator, gets its own values.
+#[test]
+fn planner_leaf_equals_reference_bit_for_bit() {
+    let cfg = Config::default();
+    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let mut other = m.clone();
+    other.reward.d_safety += 6.0;
+    other.v_ref += 1.5;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(21);
+    let mut no_draws = Xoshiro256PlusPlus::seed_from_u64(0);
+    for kind in [LeafKind::Commit, LeafKind::Relax, LeafKind::Hold] {
+        let leaf = MergeLeaf {
+            kind,
+            commit_accel: 2.0,
+            commit_deadband: 0.05,
+        };
+        let mut planner_leaf = PlannerLeaf::new(leaf);
+        let (mut penalised, mut simulated) = (0usize, 0usize);
+        for model in [&m, &other, &m] {
+            for _ in 0..600 {
+                let base = random_state(&mut rng);
+                let steps = rng.random_range(0..46);
+                let mut group = vec![base];
+                for _ in 0..4 {
+                    let mut s = random_state(&mut rng);
+                    s.scene.ego = base.scene.ego;
+                    group.push(s);
+                }
+                group.push(base);
+                for s in &group {
+                    let (want, want_steps) = leaf.rollout_reference(model, s, steps, &mut no_draws);
+                    let fresh = planner_leaf.rollout(model, s, steps);
+                    let memo = planner_leaf.remembered_rollout(model, s, steps);
+                    for got in [fresh, memo] {
+                        assert_eq!(
+                            got.value.to_bits(),
+                            want.to_bits(),
+                            "{kind:?} {s:?} {steps}"
+                        );
+                        assert_eq!(got.steps, want_steps);
+                    }
+                    assert_eq!(memo, fresh);
+                    penalised += usize::from(want < -100.0);
+                    simulated += fresh.trailing_steps;
+                }
+            }
+        }
+        assert!(
+            penalised > 100 && simulated > 10_000,
+            "{penalised} {simulated}"
+        );
+        // Nearly every group's repeated state was looked up (the memo is emptied when half
+        // full, now and then between a state and its repeat).
+        assert!(
+            planner_leaf.rollouts().1 >= 3 * 500,
+            "{:?}",
+            planner_leaf.rollouts()
+        );
+    }
+}
+
+/// [`TrailingBound`]'s ends contain [`TrailingReach`]'s at every step (so everything the
+/// reach contains), and the lower end equals it: braking to a stop in closed form.
+#[test]
+fn trailing_bound_contains_the_reach() {
+    let m = MergePomdp::for_planner(&Config::default()).unwrap();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+    for i in 0..5000 {
+        let v = if i % 10 == 0 {
+            m.scene_model.trailing_idm.v0
+        } else {
+            rng.random_range(0.0..45.0)
+        };
+        let start = Lon {
+            s: rng.random_range(-200.0..50.0),
+            v,
+            a: 0.0,
+        };
+        let bound = m.trailing_bound(&start);
+        let mut reach = m.trailing_reach(&start);
+        for k in 1..=50 {
+            m.advance_reach(&mut reach);
+            let t = k as f64 * m.dt;
+            assert!(
+                bound.hi_s(t) >= reach.hi_s - 1e-9,
+                "{bound:?} {reach:?} {k}"
+            );
+            assert!(
+                (bound.lo_s(t) - reach.lo_s).abs() < 1e-9,
+                "{bound:?} {reach:?} {k}"
+            );
+        }
+    }
 }

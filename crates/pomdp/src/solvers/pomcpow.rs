@@ -153,7 +153,8 @@ impl PomcpowConfig {
 /// progressive widening. The generated `(s', o, r)` either opens a new observation child
 /// (while `|C(ha)| <= k_o N(ha)^alpha_o`; the new child's value is the leaf estimate from
 /// `s'`) or, once the widening limit is reached, is routed to an existing child drawn with
-/// probability `M(hao) / sum M`, taking that child's observation `o`. The generated `s'` and
+/// probability `M(hao) / sum M`, taking that child's observation `o` (the transition is
+/// then generated without one, [`Pomdp::step_observing`]). The generated `s'` and
 /// `r` join the child's bucket with weight `Z(o | s, a, s')`, and the simulation continues
 /// from a `(s', r)` drawn from the bucket by weight. A negative or non-finite likelihood
 /// counts as weight 0; if a bucket's weights are all 0 the newest entry is used.
@@ -373,20 +374,26 @@ where
             let tree = &mut self.core.tree;
             let ln_n = ucb_log(tree.node(h).n, offset);
             let an = select_ucb(tree.children(h), ln_n, c, rng);
-            let step = model.step(&s, tree.action(an), rng);
-
-            // Observations: a new child while widening allows, else a drawn one.
+            // Observations: a new child while widening allows, else a drawn one. Widening
+            // depends on the counts alone, so it is decided first and the model draws an
+            // observation only when it can be used.
             let anode = tree.anode(an);
-            let mut new = false;
-            let child = if self.core.obs_limits.allows(anode.num_children, anode.n) {
+            let widen = self.core.obs_limits.allows(anode.num_children, anode.n);
+            let step = model.step_observing(&s, tree.action(an), widen, rng);
+            let mut new = None;
+            let child = if widen {
+                let obs = step
+                    .obs
+                    .expect("step_observing gives the observation it is asked for");
                 let found = if repeat_obs {
-                    tree.find_child(an, &step.obs)
+                    tree.find_child(an, &obs)
                 } else {
                     None
                 };
                 let child = found.unwrap_or_else(|| {
-                    new = true;
-                    tree.add_child(an)
+                    let child = tree.add_child(an);
+                    new = Some(obs);
+                    child
                 });
                 tree.count_draw(an, child);
                 child
@@ -395,10 +402,10 @@ where
             };
 
             let a = tree.action(an);
-            let o = if new { &step.obs } else { tree.label(child) };
+            let o = new.as_ref().unwrap_or_else(|| tree.label(child));
             let w = sanitize_weight(model.obs_likelihood(&s, a, &step.state, o));
-            if new {
-                tree.label_new(child, step.obs, depth + 1);
+            if let Some(obs) = new {
+                tree.label_new(child, obs, depth + 1);
                 self.core.path.push((h, an, step.reward));
                 let remaining = cap - (depth + 1);
                 let v = if remaining > 0 && !model.is_terminal(&step.state) {

@@ -421,3 +421,118 @@ fn config_errors_name_field_value_and_range() {
     });
     assert_eq!(e, SolverConfigError::NoBudget);
 }
+
+/// [`Noisy`] with the observation drawn after the state, and only when asked for
+/// ([`Pomdp::step_observing`]), counting the draws.
+struct LazyNoisy {
+    obs_draws: std::cell::Cell<u64>,
+}
+
+impl Pomdp for LazyNoisy {
+    type State = f64;
+    type Action = u8;
+    type Obs = f64;
+    fn discount(&self) -> f64 {
+        Noisy.discount()
+    }
+    fn initial_state<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        Noisy.initial_state(rng)
+    }
+    fn step<R: Rng + ?Sized>(&self, s: &f64, a: &u8, rng: &mut R) -> Step<f64, f64> {
+        let step = self.step_observing(s, a, true, rng);
+        Step {
+            state: step.state,
+            obs: step.obs.unwrap(),
+            reward: step.reward,
+        }
+    }
+    fn step_observing<R: Rng + ?Sized>(
+        &self,
+        s: &f64,
+        a: &u8,
+        observe: bool,
+        rng: &mut R,
+    ) -> Step<f64, Option<f64>> {
+        let sp = s + MU[*a as usize] + 0.5 * std_normal(rng);
+        let obs = observe.then(|| {
+            self.obs_draws.set(self.obs_draws.get() + 1);
+            sp + std_normal(rng)
+        });
+        Step {
+            state: sp,
+            obs,
+            reward: sp,
+        }
+    }
+    fn actions(&self) -> &[u8] {
+        Noisy.actions()
+    }
+}
+
+impl ObservationModel for LazyNoisy {
+    fn obs_likelihood(&self, s: &f64, a: &u8, sp: &f64, o: &f64) -> f64 {
+        Noisy.obs_likelihood(s, a, sp, o)
+    }
+}
+
+/// The default `step_observing` is `step` with the observation kept or dropped, from the
+/// same random stream.
+#[test]
+fn default_step_observing_is_step() {
+    for seed in 0..20 {
+        let full = Noisy.step(&1.0, &1, &mut rng(seed));
+        let with = Noisy.step_observing(&1.0, &1, true, &mut rng(seed));
+        let without = Noisy.step_observing(&1.0, &1, false, &mut rng(seed));
+        assert_eq!(with.obs, Some(full.obs));
+        assert_eq!(without.obs, None);
+        for s in [&with, &without] {
+            assert_eq!((s.state, s.reward), (full.state, full.reward));
+        }
+    }
+}
+
+/// POMCPOW asks for an observation only where it opens a child: with the repeat check off,
+/// a model that draws observations lazily draws exactly one per observation node below the
+/// root, far fewer than its transitions. Its root values still match the exact expectation
+/// E[r | a] = 0.2 + MU[a] (as in
+/// `one_step_continuous_observation_root_values_match_exact_expectation`, 4 sd).
+#[test]
+fn observations_are_drawn_only_for_new_children() {
+    let config = PomcpowConfig {
+        search: SearchConfig {
+            exploration: 30.0,
+            max_depth: Some(1),
+            max_queries: Some(30_000),
+            ..Default::default()
+        },
+        obs_widening: Widening {
+            k: 30.0,
+            alpha: 0.5,
+        },
+        check_repeat_obs: false,
+        ..Default::default()
+    };
+    let model = LazyNoisy {
+        obs_draws: std::cell::Cell::new(0),
+    };
+    let mut p = Pomcpow::new(&model, config).unwrap();
+    for seed in 0..3 {
+        model.obs_draws.set(0);
+        let (a, info) = p.plan(&model, &NoisyPrior, &mut rng(seed));
+        assert_eq!(model.obs_draws.get(), info.obs_nodes as u64 - 1);
+        // k N^alpha children per action: about 30 sqrt(n) of the 30,000 transitions.
+        assert!(model.obs_draws.get() < info.iterations / 3, "{info:?}");
+        assert_eq!(a, 1);
+        for (k, stat) in info.root.iter().enumerate() {
+            let exact = 0.2 + MU[k];
+            let n = stat.n as f64;
+            let sd = (1.21 / (30.0 * n.sqrt()) + 1.21 / n).sqrt();
+            assert!(
+                (stat.q - exact).abs() < 4.0 * sd,
+                "seed {seed} action {k}: Q = {} vs {exact}, 4 sd = {}",
+                stat.q,
+                4.0 * sd
+            );
+        }
+    }
+}
