@@ -444,6 +444,7 @@ const MEMO_SLOTS: usize = 1024;
 #[derive(Clone, Copy, Debug, Default)]
 struct MemoSlot {
     key: [u64; 11],
+    hash: u64,
     used: bool,
     rollout: (f64, u32, u32),
 }
@@ -493,18 +494,18 @@ impl RolloutMemo {
     /// The slot for `key`: `Ok` with the rollout if it is stored, else `Err` with the empty
     /// slot to store it in.
     #[inline]
-    fn find(&mut self, key: &[u64; 11]) -> Result<Rollout, usize> {
+    fn find(&mut self, key: &[u64; 11], hash: u64) -> Result<Rollout, usize> {
         if self.used >= MEMO_SLOTS / 2 {
             self.clear();
         }
         let mask = MEMO_SLOTS - 1;
-        let mut i = (hash_bits(key) >> 40) as usize & mask;
+        let mut i = (hash >> 40) as usize & mask;
         loop {
             let slot = &self.slots[i];
             if !slot.used {
                 return Err(i);
             }
-            if slot.key == *key {
+            if slot.hash == hash && slot.key == *key {
                 let (value, steps, trailing_steps) = slot.rollout;
                 return Ok(Rollout {
                     value,
@@ -517,9 +518,10 @@ impl RolloutMemo {
     }
 
     #[inline]
-    fn store(&mut self, i: usize, key: [u64; 11], r: &Rollout) {
+    fn store(&mut self, i: usize, key: [u64; 11], hash: u64, r: &Rollout) {
         self.slots[i] = MemoSlot {
             key,
+            hash,
             used: true,
             rollout: (r.value, r.steps as u32, r.trailing_steps as u32),
         };
@@ -590,6 +592,12 @@ impl PlannerLeaf {
     #[inline]
     pub fn rollout(&mut self, m: &MergePomdp, s: &MergeState, steps: usize) -> Rollout {
         self.check_model(m);
+        self.rollout_checked(m, s, steps)
+    }
+
+    /// [`PlannerLeaf::rollout`] once the caches are known to hold `m`'s results.
+    #[inline]
+    fn rollout_checked(&mut self, m: &MergePomdp, s: &MergeState, steps: usize) -> Rollout {
         let (off, n) = self.paths.get(&self.leaf, m, s.scene.ego, steps);
         let p = &self.paths;
         let ego = &p.ego[off..=off + n];
@@ -664,14 +672,15 @@ impl PlannerLeaf {
     pub fn remembered_rollout(&mut self, m: &MergePomdp, s: &MergeState, steps: usize) -> Rollout {
         self.check_model(m);
         let key = RolloutMemo::key(s, steps);
-        match self.memo.find(&key) {
+        let hash = hash_bits(&key);
+        match self.memo.find(&key, hash) {
             Ok(r) => {
                 self.memo_hits += 1;
                 r
             }
             Err(i) => {
-                let r = self.rollout(m, s, steps);
-                self.memo.store(i, key, &r);
+                let r = self.rollout_checked(m, s, steps);
+                self.memo.store(i, key, hash, &r);
                 r
             }
         }

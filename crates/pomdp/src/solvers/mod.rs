@@ -403,6 +403,67 @@ where
     I: Iterator<Item = (u32, u32, f64)> + Clone,
     R: Rng + ?Sized,
 {
+    select_ucb_by(children, |n| c * (ln_n / n as f64).sqrt(), rng)
+}
+
+/// Counts below which [`UcbBonus`] keeps its factors in tables.
+const UCB_TABLE: usize = 2048;
+
+/// UCB's exploration bonus `c sqrt(ln(N + offset) / n)` computed as `c sqrt(ln(N +
+/// offset))` times `1 / sqrt(n)`, each factor taken from a table for counts below
+/// [`UCB_TABLE`] (computed once, for one `c` and offset), so that a selection costs no
+/// logarithm and no division or square root per child. The product rounds differently from
+/// the direct expression (by a few ulps), which can only move exact ties.
+#[derive(Clone, Debug)]
+pub(crate) struct UcbBonus {
+    c: f64,
+    offset: f64,
+    /// `c sqrt(ucb_log(N, offset))` for `N < UCB_TABLE`.
+    scale: Vec<f64>,
+    /// `1 / sqrt(n)` for `n < UCB_TABLE` (index 0 unused).
+    inv_sqrt: Vec<f64>,
+}
+
+impl UcbBonus {
+    pub(crate) fn new(c: f64, offset: f64) -> Self {
+        UcbBonus {
+            c,
+            offset,
+            scale: (0..UCB_TABLE as u32)
+                .map(|n| c * ucb_log(n, offset).sqrt())
+                .collect(),
+            inv_sqrt: (0..UCB_TABLE).map(|n| 1.0 / (n as f64).sqrt()).collect(),
+        }
+    }
+
+    /// `c sqrt(ln(N + offset))` for a parent with `total_n` visits.
+    #[inline(always)]
+    pub(crate) fn scale(&self, total_n: u32) -> f64 {
+        match self.scale.get(total_n as usize) {
+            Some(&s) => s,
+            None => self.c * ucb_log(total_n, self.offset).sqrt(),
+        }
+    }
+
+    /// `1 / sqrt(n)` for a child with `n > 0` visits.
+    #[inline(always)]
+    pub(crate) fn inv_sqrt(&self, n: u32) -> f64 {
+        match self.inv_sqrt.get(n as usize) {
+            Some(&s) => s,
+            None => 1.0 / (n as f64).sqrt(),
+        }
+    }
+}
+
+/// [`select_ucb`] with the exploration bonus of a child with `n > 0` visits given as
+/// `bonus(n)`: the score is `q + bonus(n)`.
+#[inline(always)]
+pub(crate) fn select_ucb_by<I, R, B>(children: I, bonus: B, rng: &mut R) -> u32
+where
+    I: Iterator<Item = (u32, u32, f64)> + Clone,
+    R: Rng + ?Sized,
+    B: Fn(u32) -> f64,
+{
     let mut untried = 0u32;
     let mut first = NONE;
     let mut best = NONE;
@@ -422,7 +483,7 @@ where
         if untried > 0 {
             continue;
         }
-        let score = q + c * (ln_n / n as f64).sqrt();
+        let score = q + bonus(n);
         if score > best_score || best == NONE {
             best_score = score;
             best = id;
@@ -530,6 +591,28 @@ mod tests {
         // 0.5 + 1.5*sqrt(ln4) = 2.2661 -> child 1, while ln 3 gives 2.1117 vs 2.0722 -> 0.
         assert_eq!(select_ucb(kids(&v), ucb_log(3, 1.0), 1.5, &mut rng), 1);
         assert_eq!(select_ucb(kids(&v), ucb_log(3, 0.0), 1.5, &mut rng), 0);
+    }
+
+    /// The tabled bonus equals the direct expression `c sqrt(ln(N + offset) / n)` to a few
+    /// ulps, inside and beyond the tables, with and without an offset.
+    #[test]
+    fn tabled_ucb_bonus_is_the_direct_expression() {
+        for (c, offset) in [(20.0, 0.0), (1.0, 1.0), (0.3, 2.5)] {
+            let b = UcbBonus::new(c, offset);
+            for total in (0..3000u32).chain([10_000, 1 << 20, u32::MAX]) {
+                for n in [1u32, 2, 3, 7, 50, 999, 2047, 2048, 5000, total.max(1)] {
+                    let direct = c * (ucb_log(total, offset) / n as f64).sqrt();
+                    let tabled = b.scale(total) * b.inv_sqrt(n);
+                    assert!(
+                        (tabled - direct).abs() <= 4.0 * f64::EPSILON * direct,
+                        "c {c} offset {offset} N {total} n {n}: {tabled} vs {direct}"
+                    );
+                }
+            }
+        }
+        // By hand: c = 2, N = 3, n = 2: 2 sqrt(ln 3 / 2) = 2 sqrt(0.549306) = 1.4823038...
+        let b = UcbBonus::new(2.0, 0.0);
+        assert!((b.scale(3) * b.inv_sqrt(2) - 1.482_303_807_4).abs() < 1e-9);
     }
 
     #[test]

@@ -6,8 +6,8 @@ mod tree;
 
 use super::{
     ActionPrior, ActionStat, Budget, LeafEstimator, NONE, NoPrior, PlanInfo, RandomRollout,
-    SearchConfig, SolverConfigError, checked_prior, sanitize_weight, select_final, select_ucb,
-    ucb_log,
+    SearchConfig, SolverConfigError, UcbBonus, checked_prior, sanitize_weight, select_final,
+    select_ucb_by,
 };
 use crate::model::{Belief, ObservationModel, Planner, Pomdp};
 use bounds::{Interval, check};
@@ -149,14 +149,16 @@ impl PomcpowConfig {
 /// POMCPOW, partially observable Monte Carlo planning with observation widening
 /// (Sunberg & Kochenderfer 2018, Algorithm 1 with the paper's `SIMULATE`).
 ///
-/// At an observation node the action is picked by MaxUCB, optionally after action
-/// progressive widening. The generated `(s', o, r)` either opens a new observation child
-/// (while `|C(ha)| <= k_o N(ha)^alpha_o`; the new child's value is the leaf estimate from
-/// `s'`) or, once the widening limit is reached, is routed to an existing child drawn with
-/// probability `M(hao) / sum M`, taking that child's observation `o` (the transition is
-/// then generated without one, [`Pomdp::step_observing`]). The generated `s'` and
-/// `r` join the child's bucket with weight `Z(o | s, a, s')`, and the simulation continues
-/// from a `(s', r)` drawn from the bucket by weight. A negative or non-finite likelihood
+/// At an observation node the action is picked by MaxUCB (the bonus `c sqrt(ln N / n)` as
+/// the product of two tabled factors, which rounds a few ulps apart from the direct
+/// expression), optionally after action progressive widening. The generated `(s', o, r)`
+/// either opens a new observation child (while `|C(ha)| <= k_o N(ha)^alpha_o`; the new
+/// child's value is the leaf estimate from `s'`) or, once the widening limit is reached,
+/// is routed to an existing child drawn with probability `M(hao) / sum M`, taking that
+/// child's observation `o` (the transition is then generated without one,
+/// [`Pomdp::step_observing`]). The generated `s'` and `r` join the child's bucket with
+/// weight `Z(o | s, a, s')`, and the simulation continues from a `(s', r)` drawn from the
+/// bucket by weight. A negative or non-finite likelihood
 /// counts as weight 0; if a bucket's weights are all 0 the newest entry is used.
 ///
 /// Observations need `PartialEq` only for `check_repeat_obs`, actions only for
@@ -233,6 +235,8 @@ struct Core<M: Pomdp> {
     /// `config`'s widening rules as tables.
     action_limits: Option<WideningLimits>,
     obs_limits: WideningLimits,
+    /// `config`'s UCB bonus, its factors tabled.
+    ucb: UcbBonus,
 }
 
 impl<M: Pomdp> Pomcpow<M, RandomRollout, NoPrior> {
@@ -259,6 +263,7 @@ impl<M: Pomdp, E, P> Pomcpow<M, E, P> {
                 path: Vec::with_capacity(depth_cap.min(4096)),
                 action_limits: config.action_widening.map(WideningLimits::new),
                 obs_limits: WideningLimits::new(config.obs_widening),
+                ucb: UcbBonus::new(config.search.exploration, config.search.ucb_log_offset),
                 config,
             },
             estimator,
@@ -339,7 +344,6 @@ where
     fn simulate<R: Rng + ?Sized>(&mut self, model: &M, s: M::State, rng: &mut R) {
         let gamma = model.discount();
         let config = &self.core.config;
-        let (c, offset) = (config.search.exploration, config.search.ucb_log_offset);
         let (repeat_obs, repeat_action) = (config.check_repeat_obs, config.check_repeat_action);
         let cap = self.core.depth_cap;
         self.core.path.clear();
@@ -372,8 +376,9 @@ where
                 }
             }
             let tree = &mut self.core.tree;
-            let ln_n = ucb_log(tree.node(h).n, offset);
-            let an = select_ucb(tree.children(h), ln_n, c, rng);
+            let ucb = &self.core.ucb;
+            let scale = ucb.scale(tree.node(h).n);
+            let an = select_ucb_by(tree.children(h), |n| scale * ucb.inv_sqrt(n), rng);
             // Observations: a new child while widening allows, else a drawn one. Widening
             // depends on the counts alone, so it is decided first and the model draws an
             // observation only when it can be used.
