@@ -326,7 +326,7 @@ struct Slot {
 }
 
 /// Slots of [`EgoPaths`]' table (a power of two); it is emptied when half are used.
-const EGO_SLOTS: usize = 4096;
+const EGO_SLOTS: usize = 1024;
 
 /// The ego's part of the leaf rollouts, computed once per start state. The rollout policy
 /// looks at the ego alone, so the ego's states, the rewards without the hard-brake term and
