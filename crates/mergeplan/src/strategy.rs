@@ -1022,8 +1022,9 @@ impl Agent {
     }
 
     /// Model steps the planner's leaf rollouts (root prior included) have taken so far;
-    /// 0 for `sidm`. The root prior's own first steps (one per draw and action) are not
-    /// rollouts and not counted.
+    /// 0 for `sidm`. A rollout looked up instead of computed counts the steps its value
+    /// stands for (see [`PlannerLeaf`]). The root prior's own first steps (one per draw and
+    /// action) are not rollouts and not counted.
     pub fn leaf_model_steps(&self) -> u64 {
         self.planner
             .as_ref()
