@@ -24,11 +24,42 @@ use traffic::road::{Lane as RoadLane, Road};
 
 const BIN: &str = env!("CARGO_BIN_EXE_mergeplan");
 
-fn tmp(name: &str) -> PathBuf {
+/// A test's scratch directory (replays are megabytes): removed when the test passes, kept
+/// for inspection when it fails.
+struct Scratch(PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+fn tmp(name: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!("mergeplan-replay-{}-{name}", std::process::id()));
     let _ = fs::remove_dir_all(&d);
     fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
 }
 
 fn small() -> Config {
@@ -48,7 +79,7 @@ fn spec(strategy: StrategyName, c: f64, seed: u64) -> TrialSpec {
 }
 
 /// A run directory written by the library as `run --out` writes it.
-fn run_dir(name: &str, cfg: &Config, s: &TrialSpec, opts: &ReplayOptions) -> PathBuf {
+fn run_dir(name: &str, cfg: &Config, s: &TrialSpec, opts: &ReplayOptions) -> Scratch {
     let dir = tmp(name);
     let out = run_trial(cfg, s, true).unwrap();
     playback::write_run_dir(&dir, cfg, s, &out, opts).unwrap();
