@@ -231,15 +231,7 @@ impl MergeLeaf {
                 hist.push(ego);
                 m.reward.reward(ego.v, ego.a, f64::INFINITY, m.v_ref)
             } else {
-                for e in hist.iter() {
-                    let sc = Scene {
-                        ego: *e,
-                        trailing,
-                        lead,
-                    };
-                    let next = m.scene_model.step(&sc, s.c, 0.0, dt);
-                    (trailing, lead) = (next.trailing, next.lead);
-                }
+                catch_up(m, hist, s.c, &mut trailing, &mut lead);
                 out.trailing_steps += hist.len();
                 hist.clear();
                 hist.push(ego);
@@ -255,6 +247,22 @@ impl MergeLeaf {
             disc *= gamma;
         }
         out
+    }
+}
+
+/// T and L advanced through the steps the ego took from each state of `egos` (the ego's
+/// state at the start of each step), exactly as the full transition would have moved them:
+/// how the lazy rollouts catch T and L up once they may be near the ego again.
+#[inline(always)]
+fn catch_up(m: &MergePomdp, egos: &[Lon], c: f64, trailing: &mut Lon, lead: &mut Lon) {
+    for e in egos {
+        let sc = Scene {
+            ego: *e,
+            trailing: *trailing,
+            lead: *lead,
+        };
+        let next = m.scene_model.step(&sc, c, 0.0, m.dt);
+        (*trailing, *lead) = (next.trailing, next.lead);
     }
 }
 
@@ -633,15 +641,7 @@ impl PlannerLeaf {
             let r = if apart {
                 p.reward[off + k]
             } else {
-                for e in &ego[anchor..=k] {
-                    let sc = Scene {
-                        ego: *e,
-                        trailing,
-                        lead,
-                    };
-                    let next = m.scene_model.step(&sc, s.c, 0.0, dt);
-                    (trailing, lead) = (next.trailing, next.lead);
-                }
+                catch_up(m, &ego[anchor..=k], s.c, &mut trailing, &mut lead);
                 out.trailing_steps += k + 1 - anchor;
                 anchor = k + 1;
                 bound = m.trailing_bound(&trailing);
