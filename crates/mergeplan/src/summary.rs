@@ -303,6 +303,15 @@ pub struct Summary {
     pub config_warnings: Vec<String>,
 }
 
+impl Summary {
+    /// The group of strategy `name` at true cooperation level `c`, if the data has it.
+    pub fn group(&self, name: StrategyName, c: f64) -> Option<&StrategySummary> {
+        self.strategies
+            .iter()
+            .find(|g| g.name == name && g.c_true == c)
+    }
+}
+
 fn mean(xs: &[f64]) -> f64 {
     xs.iter().sum::<f64>() / xs.len() as f64
 }
@@ -638,11 +647,7 @@ pub fn render_markdown(s: &Summary) -> String {
         }
     }
     cs.sort_by(|a, b| b.total_cmp(a));
-    let find = |name: StrategyName, c: f64| {
-        s.strategies
-            .iter()
-            .find(|g| g.name == name && g.c_true == c)
-    };
+    let find = |name: StrategyName, c: f64| s.group(name, c);
     let paper = s.paper_scenario_differences.is_empty();
     if s.dry_run {
         let _ = writeln!(
@@ -823,11 +828,7 @@ pub fn render_markdown(s: &Summary) -> String {
 /// ("**Differs**" lines, then one "Consistent" line). Only meaningful on the paper's
 /// scenario; [`render_markdown`] shows them only there.
 pub fn cell_notes(s: &Summary) -> Vec<String> {
-    let find = |name: StrategyName, c: f64| {
-        s.strategies
-            .iter()
-            .find(|g| g.name == name && g.c_true == c)
-    };
+    let find = |name: StrategyName, c: f64| s.group(name, c);
     let pct = |x: f64| format!("{:.1} %", 100.0 * x);
     let mut notes = Vec::new();
     let mut inside = Vec::new();
@@ -868,11 +869,7 @@ pub fn cell_notes(s: &Summary) -> Vec<String> {
 /// The paper's qualitative claims checked one by one on the data, each with its
 /// [`Verdict`] under [`DECISION_RULE`].
 pub fn claim_notes(s: &Summary) -> Vec<String> {
-    let find = |name: StrategyName, c: f64| {
-        s.strategies
-            .iter()
-            .find(|g| g.name == name && g.c_true == c)
-    };
+    let find = |name: StrategyName, c: f64| s.group(name, c);
     let pct = |x: f64| format!("{:.1} %", 100.0 * x);
     let mut notes = Vec::new();
     let diff = |a: &StrategySummary, b: &StrategySummary| {

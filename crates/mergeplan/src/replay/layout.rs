@@ -127,14 +127,11 @@ impl Prim {
         color: Rgb,
         anchor: Anchor,
     ) -> Self {
-        Prim::Text {
-            at,
-            text: text.into(),
-            size,
-            color,
-            anchor,
-            bold: true,
+        let mut p = Self::text(at, text, size, color, anchor);
+        if let Prim::Text { bold, .. } = &mut p {
+            *bold = true;
         }
+        p
     }
 
     fn rect(x0: f64, y0: f64, x1: f64, y1: f64, fill: Rgb) -> Self {
