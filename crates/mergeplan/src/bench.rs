@@ -35,11 +35,10 @@
 //! ```
 
 use crate::config::{Config, ConfigError};
-use crate::estimator::Estimator;
 use crate::model::{MergeObs, MergePomdp};
 use crate::plan::plan_trials;
 use crate::record::StrategyName;
-use crate::strategy::Agent;
+use crate::strategy::{Agent, AgentEstimator};
 use pomdp::Pomdp;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -120,7 +119,7 @@ pub struct BenchRoot {
     /// The observation of that step.
     pub obs: MergeObs,
     /// The estimator after that observation (`learned`).
-    pub estimator: Option<Estimator>,
+    pub estimator: Option<AgentEstimator>,
 }
 
 impl BenchRoot {
@@ -179,7 +178,7 @@ fn record_trial(
                 moment: m,
                 time: obs_w.time,
                 obs,
-                estimator: agent.estimator().cloned(),
+                estimator: agent.estimator(),
             });
             moments.next();
         }

@@ -42,6 +42,7 @@ use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal};
 use traffic::cidm::YieldShape;
 use traffic::idm::IdmParams;
+use traffic::scene::{Scene, SceneModel};
 
 /// Number of driver parameters in [`Theta`].
 pub const N_THETA: usize = 6;
@@ -139,6 +140,107 @@ impl Theta {
             onset_gap: self.onset_gap,
             strength: self.strength,
         }
+    }
+}
+
+/// What of the trailing driver a state of the merge POMDP carries
+/// ([`crate::model::MergeState`]'s `driver`), and how T is stepped with it: the paper's
+/// model carries nothing ([`Nominal`], zero-sized, T driven by the scene model's nominal
+/// driver), the joint model carries each state's own parameters ([`Theta`]). The choice is
+/// a type, so the paper's states keep their size (80 bytes) and its transition its
+/// arithmetic, and no state asks at run time which driver it has.
+///
+/// ```
+/// use mergeplan::driver::{DriverSlot, Nominal, Theta};
+/// use traffic::config::ScenarioConfig;
+/// use traffic::scene::SceneModel;
+///
+/// let m = SceneModel::from_config(&ScenarioConfig::default()).unwrap();
+/// let nominal = Theta::nominal(&m.trailing_idm);
+/// let lon = |s: f64| traffic::vehicle::Lon { s, v: 25.0, a: 0.0 };
+/// // E on the ramp behind T, L 60 m ahead of T.
+/// let sc = traffic::scene::Scene { ego: lon(-80.0), trailing: lon(-45.0), lead: lon(15.0) };
+/// // The nominal parameters step T as the scene model's own driver does.
+/// assert_eq!(Nominal.step(&m, &sc, 1.0, 0.3, 0.2), nominal.step(&m, &sc, 1.0, 0.3, 0.2));
+/// // A slot without parameters keeps nothing and takes no room.
+/// assert_eq!(Nominal::from_theta(nominal).theta(), None);
+/// assert_eq!(std::mem::size_of::<Nominal>(), 0);
+/// let soft = Theta { time_headway: 0.8, ..nominal };
+/// assert_eq!(Theta::from_theta(soft).theta(), Some(&soft));
+/// assert_ne!(soft.step(&m, &sc, 1.0, 0.3, 0.2), Nominal.step(&m, &sc, 1.0, 0.3, 0.2));
+/// ```
+pub trait DriverSlot: Copy + std::fmt::Debug + PartialEq + Default + Send + Sync + 'static {
+    /// Whether the slot carries parameters of its own (else the nominal driver applies).
+    const CARRIES_THETA: bool;
+
+    /// The slot of a state whose driver is `theta`; a slot without parameters ignores it
+    /// (its states are driven by the nominal driver).
+    fn from_theta(theta: Theta) -> Self;
+
+    /// The slot's own parameters (`None` without: T drives by the nominal driver).
+    fn theta(&self) -> Option<&Theta>;
+
+    /// The slot's own parameters, to change them (`None` without parameters).
+    fn theta_mut(&mut self) -> Option<&mut Theta>;
+
+    /// One deterministic step of `sc` under the ego's `jerk` with T of cooperation `c`
+    /// driven by this slot's driver.
+    fn step(&self, model: &SceneModel, sc: &Scene, c: f64, jerk: f64, dt: f64) -> Scene;
+}
+
+/// The paper's driver slot: no parameters, T driven by [`SceneModel::step`] (the scene
+/// model's nominal driver, C-IDM).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Nominal;
+
+impl DriverSlot for Nominal {
+    const CARRIES_THETA: bool = false;
+
+    #[inline(always)]
+    fn from_theta(_theta: Theta) -> Self {
+        Nominal
+    }
+
+    #[inline(always)]
+    fn theta(&self) -> Option<&Theta> {
+        None
+    }
+
+    #[inline(always)]
+    fn theta_mut(&mut self) -> Option<&mut Theta> {
+        None
+    }
+
+    #[inline(always)]
+    fn step(&self, model: &SceneModel, sc: &Scene, c: f64, jerk: f64, dt: f64) -> Scene {
+        model.step(sc, c, jerk, dt)
+    }
+}
+
+/// The joint model's driver slot: T driven by these parameters
+/// ([`SceneModel::step_with`]; with [`Theta::nominal`] the same numbers as [`Nominal`]).
+impl DriverSlot for Theta {
+    const CARRIES_THETA: bool = true;
+
+    #[inline(always)]
+    fn from_theta(theta: Theta) -> Self {
+        theta
+    }
+
+    #[inline(always)]
+    fn theta(&self) -> Option<&Theta> {
+        Some(self)
+    }
+
+    #[inline(always)]
+    fn theta_mut(&mut self) -> Option<&mut Theta> {
+        Some(self)
+    }
+
+    #[inline(always)]
+    fn step(&self, model: &SceneModel, sc: &Scene, c: f64, jerk: f64, dt: f64) -> Scene {
+        let idm = self.idm(&model.trailing_idm);
+        model.step_with(sc, c, &idm, &self.shape(), jerk, dt)
     }
 }
 

@@ -38,7 +38,7 @@
 //! ```
 
 use crate::config::{ConfigError, EstimatorKind, FilterSection, RecoveryKind, ThetaMove};
-use crate::driver::{DriverPrior, N_THETA, Theta};
+use crate::driver::{DriverPrior, DriverSlot, N_THETA, Nominal, Theta};
 use crate::model::{MergeObs, MergePomdp, MergeState};
 use pomdp::particle::{BootstrapFilter, FilterConfig, ParticleBelief, PostProcess, Recovery};
 use pomdp::{Belief, Updater};
@@ -95,11 +95,11 @@ impl DitherHook {
     }
 }
 
-impl PostProcess<MergePomdp> for DitherHook {
+impl<D: DriverSlot> PostProcess<MergePomdp<D>> for DitherHook {
     fn post_process<R: Rng + ?Sized>(
         &mut self,
-        _model: &MergePomdp,
-        belief: &mut ParticleBelief<MergeState>,
+        _model: &MergePomdp<D>,
+        belief: &mut ParticleBelief<MergeState<D>>,
         _action: &f64,
         obs: &MergeObs,
         rng: &mut R,
@@ -112,32 +112,43 @@ impl PostProcess<MergePomdp> for DitherHook {
         if let Some(prior) = self.prior.as_mut() {
             self.weights.clear();
             self.weights.extend_from_slice(belief.weights());
-            prior.apply_move(belief.particles_mut(), &self.weights, |p| &mut p.theta, rng);
+            // Only filters over states that carry theta are built with a prior.
+            prior.apply_move(
+                belief.particles_mut(),
+                &self.weights,
+                |p| {
+                    p.driver
+                        .theta_mut()
+                        .expect("a filter with a driver prior has states with theta")
+                },
+                rng,
+            );
         }
     }
 }
 
-/// The particle filter of Algorithm 1 (see the module documentation), optionally over
-/// (c, theta).
+/// The particle filter of Algorithm 1 (see the module documentation) over
+/// [`MergeState<D>`] particles: over c for the paper's [`Nominal`] states, optionally over
+/// (c, theta) for [`Theta`] states with a driver prior ([`ParticleEstimator::with_prior`]).
 #[derive(Clone, Debug)]
-pub struct ParticleEstimator {
-    filter: BootstrapFilter<MergeState, DitherHook>,
-    belief: ParticleBelief<MergeState>,
+pub struct ParticleEstimator<D = Nominal> {
+    filter: BootstrapFilter<MergeState<D>, DitherHook>,
+    belief: ParticleBelief<MergeState<D>>,
     scratch: Vec<(f64, f64)>,
 }
 
 impl ParticleEstimator {
-    /// K particles with c ~ U(0, 1) anchored on the first observation (the paper's filter;
-    /// the particles carry the default driver, which a model that does not learn the driver
-    /// never reads, see [`MergePomdp::driver_from_state`]).
+    /// K particles with c ~ U(0, 1) anchored on the first observation (the paper's filter).
     pub fn new<R: Rng + ?Sized>(
         cfg: &FilterSection,
         first: &MergeObs,
         rng: &mut R,
     ) -> Result<Self, ConfigError> {
-        Self::with_prior(cfg, None, first, Theta::default(), rng)
+        Self::with_driver(cfg, first, Nominal, rng)
     }
+}
 
+impl ParticleEstimator<Theta> {
     /// K particles anchored on the first observation: c ~ U(0, 1), then (with a driver
     /// prior) theta from the prior, per particle; without a prior every particle has
     /// `theta`.
@@ -152,8 +163,8 @@ impl ParticleEstimator {
         let particles = (0..cfg.particles)
             .map(|_| {
                 let c = rng.random::<f64>();
-                let theta = prior.as_ref().map_or(theta, |p| p.sample(rng));
-                MergeState { scene, c, theta }
+                let driver = prior.as_ref().map_or(theta, |p| p.sample(rng));
+                MergeState { scene, c, driver }
             })
             .collect();
         Self::from_particles(cfg, prior, particles)
@@ -164,7 +175,38 @@ impl ParticleEstimator {
     pub fn from_particles(
         cfg: &FilterSection,
         prior: Option<DriverPrior>,
-        particles: Vec<MergeState>,
+        particles: Vec<MergeState<Theta>>,
+    ) -> Result<Self, ConfigError> {
+        Self::build(cfg, prior, particles)
+    }
+}
+
+impl<D: DriverSlot> ParticleEstimator<D> {
+    /// K particles with c ~ U(0, 1) anchored on the first observation, every one with the
+    /// driver slot `driver` (c alone is learned).
+    pub fn with_driver<R: Rng + ?Sized>(
+        cfg: &FilterSection,
+        first: &MergeObs,
+        driver: D,
+        rng: &mut R,
+    ) -> Result<Self, ConfigError> {
+        let scene = first.scene();
+        let particles = (0..cfg.particles)
+            .map(|_| MergeState {
+                scene,
+                c: rng.random::<f64>(),
+                driver,
+            })
+            .collect();
+        Self::build(cfg, None, particles)
+    }
+
+    /// The filter from given particles; a prior only with states that carry theta (the
+    /// public constructors see to it).
+    fn build(
+        cfg: &FilterSection,
+        prior: Option<DriverPrior>,
+        particles: Vec<MergeState<D>>,
     ) -> Result<Self, ConfigError> {
         cfg.validate()?;
         let fc = FilterConfig {
@@ -203,7 +245,7 @@ impl ParticleEstimator {
     /// with a driver prior also draws theta afresh from it.
     pub fn update<R: Rng + ?Sized>(
         &mut self,
-        model: &MergePomdp,
+        model: &MergePomdp<D>,
         jerk: f64,
         obs: &MergeObs,
         rng: &mut R,
@@ -216,7 +258,9 @@ impl ParticleEstimator {
             && let Some(prior) = self.filter.hook().prior.clone()
         {
             for p in self.belief.particles_mut() {
-                p.theta = prior.sample(rng);
+                if let Some(theta) = p.driver.theta_mut() {
+                    *theta = prior.sample(rng);
+                }
             }
         }
     }
@@ -226,7 +270,7 @@ impl ParticleEstimator {
         self.estimate_of(|s| s.c)
     }
 
-    fn estimate_of<F: Fn(&MergeState) -> f64 + Copy>(&mut self, f: F) -> Estimate {
+    fn estimate_of<F: Fn(&MergeState<D>) -> f64 + Copy>(&mut self, f: F) -> Estimate {
         let mean = self.belief.mean(f);
         let q05 = self.belief.quantile_with(f, 0.05, &mut self.scratch);
         let q95 = self.belief.quantile_with(f, 0.95, &mut self.scratch);
@@ -239,13 +283,16 @@ impl ParticleEstimator {
         let dims = self.filter.hook().prior.as_ref()?.dims().to_vec();
         let mut out = [None; N_THETA];
         for d in dims {
-            out[d.index] = Some(self.estimate_of(move |s| s.theta.get(d.index)));
+            // With a prior the states carry theta.
+            let value =
+                move |s: &MergeState<D>| s.driver.theta().map_or(f64::NAN, |t| t.get(d.index));
+            out[d.index] = Some(self.estimate_of(value));
         }
         Some(out)
     }
 
     /// The particle belief (all particles share the last observed scene).
-    pub fn belief(&self) -> &ParticleBelief<MergeState> {
+    pub fn belief(&self) -> &ParticleBelief<MergeState<D>> {
         &self.belief
     }
 
@@ -331,15 +378,16 @@ impl GridEstimator {
         }
     }
 
-    /// Bayes update with the likelihood of `obs`, then the dithering transition.
-    pub fn update(&mut self, model: &MergePomdp, jerk: f64, obs: &MergeObs) {
+    /// Bayes update with the likelihood of `obs`, then the dithering transition (T driven
+    /// by the model's nominal driver).
+    pub fn update<D: DriverSlot>(&mut self, model: &MergePomdp<D>, jerk: f64, obs: &MergeObs) {
         let n = self.p.len();
         let mut max_ll = f64::NEG_INFINITY;
         for i in 0..n {
             let s = MergeState {
                 scene: self.scene,
                 c: self.point(i),
-                theta: model.nominal_theta,
+                driver: model.nominal_driver(),
             };
             let next = model.transition(&s, jerk);
             // Log space: the grid is the exact reference and must not underflow where the
@@ -529,21 +577,24 @@ impl JointGridEstimator {
         }
     }
 
-    /// Bayes update with the likelihood of `obs`, then the transition kernels.
-    pub fn update(&mut self, model: &MergePomdp, jerk: f64, obs: &MergeObs) {
+    /// Bayes update with the likelihood of `obs`, then the transition kernels. T is driven
+    /// by each grid point's theta whatever the model's driver slot (the model gives the
+    /// scene model, the step and the likelihood).
+    pub fn update<D: DriverSlot>(&mut self, model: &MergePomdp<D>, jerk: f64, obs: &MergeObs) {
         let (n_c, n_t) = (self.n_c, self.n_t);
         let mut max_ll = f64::NEG_INFINITY;
         for i in 0..n_c {
             for j in 0..n_t {
                 let k = i * n_t + j;
                 let ll = if self.p[k] > 0.0 {
-                    let s = MergeState {
-                        scene: self.scene,
-                        c: self.c_point(i),
-                        theta: self.thetas[j],
-                    };
-                    let next = model.transition(&s, jerk);
-                    self.p[k].ln() + model.trailing_log_likelihood(&next.scene.trailing, obs)
+                    let next = self.thetas[j].step(
+                        &model.scene_model,
+                        &self.scene,
+                        self.c_point(i),
+                        jerk,
+                        model.dt,
+                    );
+                    self.p[k].ln() + model.trailing_log_likelihood(&next.trailing, obs)
                 } else {
                     f64::NEG_INFINITY
                 };
@@ -674,35 +725,46 @@ impl JointGridEstimator {
     }
 }
 
-/// The estimator selected by `[filter] kind` and `[driver] learn`.
+/// The estimator selected by `[filter] kind` and `[driver] learn`, over states with driver
+/// slot `D` (`Estimator` is the paper's, over c; `Estimator<Theta>` can learn the driver).
 #[derive(Clone, Debug)]
-pub enum Estimator {
+pub enum Estimator<D = Nominal> {
     /// The particle filter (over c, or over (c, theta) with a driver prior).
-    Particle(ParticleEstimator),
+    Particle(ParticleEstimator<D>),
     /// The grid filter over c.
     Grid(GridEstimator),
     /// The grid filter over c and one driver parameter.
     JointGrid(JointGridEstimator),
 }
 
-impl Estimator {
+impl<D: DriverSlot> Estimator<D> {
     /// The configured estimator of c alone (the paper's), with the uniform prior, anchored
-    /// on the first observation.
+    /// on the first observation; particles carry the model's nominal driver.
     pub fn new<R: Rng + ?Sized>(
         cfg: &FilterSection,
-        model: &MergePomdp,
+        model: &MergePomdp<D>,
         first: &MergeObs,
         rng: &mut R,
     ) -> Result<Self, ConfigError> {
-        Self::with_driver(cfg, None, model, first, rng)
+        Ok(match cfg.kind {
+            EstimatorKind::Particle => Estimator::Particle(ParticleEstimator::with_driver(
+                cfg,
+                first,
+                model.nominal_driver(),
+                rng,
+            )?),
+            EstimatorKind::Grid => Estimator::Grid(GridEstimator::new(cfg, first)?),
+        })
     }
+}
 
+impl Estimator<Theta> {
     /// The configured estimator; with a driver prior (`[driver] learn = true`) over
     /// (c, theta).
     pub fn with_driver<R: Rng + ?Sized>(
         cfg: &FilterSection,
         prior: Option<DriverPrior>,
-        model: &MergePomdp,
+        model: &MergePomdp<Theta>,
         first: &MergeObs,
         rng: &mut R,
     ) -> Result<Self, ConfigError> {
@@ -720,11 +782,13 @@ impl Estimator {
             }
         })
     }
+}
 
+impl<D: DriverSlot> Estimator<D> {
     /// Conditions on having applied `jerk` and then observed `obs`.
     pub fn update<R: Rng + ?Sized>(
         &mut self,
-        model: &MergePomdp,
+        model: &MergePomdp<D>,
         jerk: f64,
         obs: &MergeObs,
         rng: &mut R,
@@ -763,7 +827,14 @@ impl Estimator {
             Estimator::Particle(p) => {
                 let s = p.belief.sample(rng);
                 let learned = p.filter.hook().prior.is_some();
-                (s.c, learned.then_some(s.theta))
+                (
+                    s.c,
+                    if learned {
+                        s.driver.theta().copied()
+                    } else {
+                        None
+                    },
+                )
             }
             Estimator::Grid(g) => (g.sample(rng), None),
             Estimator::JointGrid(g) => {

@@ -6,13 +6,17 @@
 //! - State [`MergeState`]: the three vehicles' longitudinal states in path coordinates
 //!   ([`traffic::scene::Scene`]: signed distance to the merge point, speed, acceleration; the
 //!   ego's `a` is its commanded acceleration) plus the trailing driver's cooperation level
-//!   `c`. The paper's `(x, y, heading)` are derived from the path coordinate by the road
-//!   ([`MergePomdp::pose`]), so the state is 7 `f64` and `Copy`.
+//!   `c`, and the trailing driver's slot `driver` (a type parameter, [`DriverSlot`]): the
+//!   paper's [`Nominal`] is zero-sized, the joint model's [`Theta`] carries T's parameters.
+//!   The paper's `(x, y, heading)` are derived from the path coordinate by the road
+//!   ([`MergePomdp::pose`]), so the paper's state is 10 `f64` (80 bytes) and `Copy`.
 //! - Action: the ego's jerk in m/s^3; a finite set (default {-0.6, -0.3, 0, 0.3, 0.6}) and,
 //!   for action widening, a uniform sampler on `[jerk_min, jerk_max]`.
 //! - Transition: exactly [`traffic::scene::SceneModel::step`] (C-IDM for T evaluated at the
 //!   start of the step, point mass; L at constant speed; explicit-Euler jerk step for E), the
-//!   same function the world runs with its fidelity features off. `c` does not change.
+//!   same function the world runs with its fidelity features off; with [`Theta`] states,
+//!   [`traffic::scene::SceneModel::step_with`] T's own parameters ([`DriverSlot::step`]).
+//!   `c` and the driver do not change.
 //! - Reward `r(s, a, s')` = the paper's `R(s')` ([`traffic::config::RewardConfig::reward`])
 //!   on the state reached: `-l1 |v_E - v_ref| - l2 |a_E| - l3 1[dist(E, T) < d_safety]`,
 //!   with `a_E` the commanded acceleration and `dist` the Euclidean centre distance. The
@@ -47,10 +51,11 @@
 //! ```
 
 use crate::config::{Config, ConfigError, NoiseModel, TreeLikelihood};
-use crate::driver::Theta;
+use crate::driver::{DriverSlot, Nominal, Theta};
 use pomdp::{ObservationModel, Pomdp, Step};
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal};
+use std::marker::PhantomData;
 use traffic::config::RewardConfig;
 use traffic::road::{Lane, Pose};
 use traffic::scene::{Scene, SceneModel};
@@ -60,16 +65,16 @@ use traffic::vehicle::{Lon, point_mass_step};
 const INV_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
 
 /// A state of the merge POMDP: the three vehicles, T's cooperation level and T's driver
-/// parameters (the nominal ones, [`MergePomdp::nominal_theta`], unless the estimator learns
-/// them).
+/// slot: nothing for the paper's model (`MergeState` is `MergeState<Nominal>`, T drives
+/// by the nominal driver), T's parameters with `MergeState<Theta>` (the joint model).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct MergeState {
+pub struct MergeState<D = Nominal> {
     /// Ego, trailing and lead vehicle in path coordinates.
     pub scene: Scene,
     /// Cooperation level of the trailing driver, in [0, 1].
     pub c: f64,
-    /// The trailing driver's IDM parameters and yield reaction.
-    pub theta: Theta,
+    /// The trailing driver's parameters, where the state carries them ([`DriverSlot`]).
+    pub driver: D,
 }
 
 /// An observation: noisy path positions (m) and speeds (m/s) of the three vehicles, and the
@@ -366,9 +371,12 @@ fn free_road_speed(idm: &traffic::idm::IdmParams, dt: f64) -> f64 {
     v * (1.0 - 1e-9)
 }
 
-/// The merge POMDP. Cheap to copy except for the action list; holds only numbers.
+/// The merge POMDP over states [`MergeState<D>`]: `MergePomdp` is the paper's model
+/// ([`Nominal`]), `MergePomdp<Theta>` the joint model whose states carry T's parameters
+/// ([`MergePomdp::with_driver`] turns one into the other). Cheap to copy except for the
+/// action list; holds only numbers.
 #[derive(Clone, Debug)]
-pub struct MergePomdp {
+pub struct MergePomdp<D = Nominal> {
     /// The point-mass scene model shared with the world.
     pub scene_model: SceneModel,
     /// Reward weights and discount.
@@ -390,10 +398,6 @@ pub struct MergePomdp {
     pub residual: ResidualModel,
     /// T's nominal driver: `scenario.trailing.idm`, C-IDM.
     pub nominal_theta: Theta,
-    /// Whether T drives by each state's own `theta` (`[driver] learn`, and the planner of
-    /// `oracle_full`); otherwise by the scene model's nominal driver, and `theta` is not
-    /// read (the paper's model, computed exactly as before the driver was learnable).
-    pub driver_from_state: bool,
     /// The nominal initial scene (used by [`Pomdp::initial_state`]).
     pub initial_scene: Scene,
     actions: Vec<f64>,
@@ -403,6 +407,7 @@ pub struct MergePomdp {
     free_road_speed: f64,
     jerk_min: f64,
     jerk_max: f64,
+    driver: PhantomData<D>,
 }
 
 impl MergePomdp {
@@ -505,7 +510,6 @@ impl MergePomdp {
             likelihood,
             residual: ResidualModel::GAUSSIAN,
             nominal_theta: Theta::nominal(&sc.trailing.idm),
-            driver_from_state: cfg.driver.learn,
             lik: LikelihoodTerms::new(likelihood),
             initial_scene,
             actions: cfg.planner.actions.clone(),
@@ -517,35 +521,63 @@ impl MergePomdp {
             jerk_min: sc.ego.jerk_min,
             jerk_max: sc.ego.jerk_max,
             free_road_speed: free_road_speed(&scene_model.trailing_idm, cfg.world.planner_dt),
+            driver: PhantomData,
         })
     }
+}
 
-    /// The nominal initial state with `c = 0.5` and the nominal driver.
-    pub fn nominal_state(&self) -> MergeState {
-        MergeState {
-            scene: self.initial_scene,
-            c: 0.5,
-            theta: self.nominal_theta,
+impl<D: DriverSlot> MergePomdp<D> {
+    /// The same model over states with driver slot `E` (for the joint model,
+    /// `MergePomdp::for_planner(cfg)?.with_driver::<Theta>()`).
+    pub fn with_driver<E: DriverSlot>(self) -> MergePomdp<E> {
+        MergePomdp {
+            scene_model: self.scene_model,
+            reward: self.reward,
+            v_ref: self.v_ref,
+            dt: self.dt,
+            end_past_merge: self.end_past_merge,
+            obs_noise: self.obs_noise,
+            likelihood: self.likelihood,
+            lik: self.lik,
+            residual: self.residual,
+            nominal_theta: self.nominal_theta,
+            initial_scene: self.initial_scene,
+            actions: self.actions,
+            arc_offset: self.arc_offset,
+            free_road_speed: self.free_road_speed,
+            jerk_min: self.jerk_min,
+            jerk_max: self.jerk_max,
+            driver: PhantomData,
         }
     }
 
-    /// The deterministic transition of the scene under jerk `jerk` (c and theta unchanged):
-    /// [`SceneModel::step`], or with [`MergePomdp::driver_from_state`] T driven by the
-    /// state's own parameters ([`SceneModel::step_with`]; with the nominal ones the same
-    /// numbers).
-    #[inline(always)]
-    pub fn transition(&self, s: &MergeState, jerk: f64) -> MergeState {
-        let scene = if self.driver_from_state {
-            let idm = s.theta.idm(&self.scene_model.trailing_idm);
-            self.scene_model
-                .step_with(&s.scene, s.c, &idm, &s.theta.shape(), jerk, self.dt)
-        } else {
-            self.scene_model.step(&s.scene, s.c, jerk, self.dt)
-        };
+    /// The slot of T's nominal driver ([`MergePomdp::nominal_theta`]).
+    #[inline]
+    pub fn nominal_driver(&self) -> D {
+        D::from_theta(self.nominal_theta)
+    }
+
+    /// The nominal initial state with `c = 0.5` and the nominal driver.
+    pub fn nominal_state(&self) -> MergeState<D> {
         MergeState {
-            scene,
+            scene: self.initial_scene,
+            c: 0.5,
+            driver: self.nominal_driver(),
+        }
+    }
+
+    /// The deterministic transition of the scene under jerk `jerk` (c and the driver
+    /// unchanged): T driven by the state's driver slot ([`DriverSlot::step`]:
+    /// [`SceneModel::step`] for [`Nominal`], [`SceneModel::step_with`] the state's own
+    /// parameters for [`Theta`]).
+    #[inline(always)]
+    pub fn transition(&self, s: &MergeState<D>, jerk: f64) -> MergeState<D> {
+        MergeState {
+            scene: s
+                .driver
+                .step(&self.scene_model, &s.scene, s.c, jerk, self.dt),
             c: s.c,
-            theta: s.theta,
+            driver: s.driver,
         }
     }
 
@@ -557,7 +589,7 @@ impl MergePomdp {
     /// `R (theta0 - sin theta0)`, and the lateral offset only adds distance. The result is
     /// the same as with the distance computed.
     #[inline(always)]
-    pub fn state_reward(&self, s: &MergeState) -> f64 {
+    pub fn state_reward(&self, s: &MergeState<D>) -> f64 {
         let sc = &s.scene;
         let far = sc.ego.s >= -self.scene_model.road.merge_length()
             && (sc.ego.s - sc.trailing.s).abs() > self.reward.d_safety + self.arc_x_offset();
@@ -680,12 +712,12 @@ impl MergePomdp {
 
     /// Whether the episode is over in `s` (the ego far enough past the merge point).
     #[inline(always)]
-    pub fn done(&self, s: &MergeState) -> bool {
+    pub fn done(&self, s: &MergeState<D>) -> bool {
         s.scene.ego.s >= self.end_past_merge
     }
 
     /// The ego's pose `(x, y, heading)` derived from its path coordinate.
-    pub fn pose(&self, s: &MergeState) -> Pose {
+    pub fn pose(&self, s: &MergeState<D>) -> Pose {
         self.scene_model.road.pose(Lane::Merge, s.scene.ego.s)
     }
 
@@ -739,7 +771,7 @@ impl MergePomdp {
     /// leaves it out, so that the random stream does not depend on the likelihood's
     /// settings), every other component exact ([`MergeObs::exact`]).
     #[inline]
-    pub fn observe<R: Rng + ?Sized>(&self, s: &MergeState, rng: &mut R) -> MergeObs {
+    pub fn observe<R: Rng + ?Sized>(&self, s: &MergeState<D>, rng: &mut R) -> MergeObs {
         let sc = &s.scene;
         let mut o = MergeObs::exact(sc);
         o.trailing_s = Self::noisy(sc.trailing.s, self.obs_noise.position_std, rng);
@@ -748,8 +780,8 @@ impl MergePomdp {
     }
 }
 
-impl Pomdp for MergePomdp {
-    type State = MergeState;
+impl<D: DriverSlot> Pomdp for MergePomdp<D> {
+    type State = MergeState<D>;
     type Action = f64;
     type Obs = MergeObs;
 
@@ -759,21 +791,21 @@ impl Pomdp for MergePomdp {
 
     /// The nominal scene with `c ~ U(0, 1)` (the estimator's prior; its recovery draws
     /// from here and then re-anchors the vehicles on the observation).
-    fn initial_state<R: Rng + ?Sized>(&self, rng: &mut R) -> MergeState {
+    fn initial_state<R: Rng + ?Sized>(&self, rng: &mut R) -> MergeState<D> {
         MergeState {
             scene: self.initial_scene,
             c: rng.random::<f64>(),
-            theta: self.nominal_theta,
+            driver: self.nominal_driver(),
         }
     }
 
     #[inline]
     fn step<R: Rng + ?Sized>(
         &self,
-        s: &MergeState,
+        s: &MergeState<D>,
         a: &f64,
         rng: &mut R,
-    ) -> Step<MergeState, MergeObs> {
+    ) -> Step<MergeState<D>, MergeObs> {
         let next = self.transition(s, *a);
         let reward = self.state_reward(&next);
         let obs = self.observe(&next, rng);
@@ -789,11 +821,11 @@ impl Pomdp for MergePomdp {
     #[inline]
     fn step_observing<R: Rng + ?Sized>(
         &self,
-        s: &MergeState,
+        s: &MergeState<D>,
         a: &f64,
         observe: bool,
         rng: &mut R,
-    ) -> Step<MergeState, Option<MergeObs>> {
+    ) -> Step<MergeState<D>, Option<MergeObs>> {
         let next = self.transition(s, *a);
         let reward = self.state_reward(&next);
         let obs = observe.then(|| self.observe(&next, rng));
@@ -805,7 +837,7 @@ impl Pomdp for MergePomdp {
     }
 
     #[inline]
-    fn is_terminal(&self, s: &MergeState) -> bool {
+    fn is_terminal(&self, s: &MergeState<D>) -> bool {
         self.done(s)
     }
 
@@ -818,9 +850,15 @@ impl Pomdp for MergePomdp {
     }
 }
 
-impl ObservationModel for MergePomdp {
+impl<D: DriverSlot> ObservationModel for MergePomdp<D> {
     #[inline]
-    fn obs_likelihood(&self, _s: &MergeState, _a: &f64, sp: &MergeState, o: &MergeObs) -> f64 {
+    fn obs_likelihood(
+        &self,
+        _s: &MergeState<D>,
+        _a: &f64,
+        sp: &MergeState<D>,
+        o: &MergeObs,
+    ) -> f64 {
         self.trailing_likelihood(&sp.scene.trailing, o)
     }
 }

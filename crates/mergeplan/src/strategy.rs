@@ -45,7 +45,7 @@
 //! ```
 
 use crate::config::{Config, ConfigError, LeafKind};
-use crate::driver::{DriverPrior, Theta};
+use crate::driver::{DriverPrior, DriverSlot, Nominal, Theta};
 use crate::estimator::{DriverEstimate, Estimate, Estimator};
 use crate::model::{MergeObs, MergePomdp, MergeState};
 use crate::record::{DriverPoint, StrategyName};
@@ -61,38 +61,38 @@ use traffic::world::EgoCommand;
 
 /// Where root states take their c from.
 #[derive(Clone, Copy, Debug)]
-pub enum CSource<'a> {
+pub enum CSource<'a, D = Nominal> {
     /// Always this value.
     Fixed(f64),
     /// Drawn from the estimator's posterior.
-    Estimator(&'a Estimator),
+    Estimator(&'a Estimator<D>),
 }
 
-/// The planner's root belief: the observed scene, c (and, from a learning estimator, the
-/// driver parameters) from `c`, optional extra noise.
+/// The planner's root belief over [`MergeState<D>`]: the observed scene, c (and, from a
+/// learning estimator, the driver parameters) from `c`, optional extra noise.
 #[derive(Clone, Copy, Debug)]
-pub struct RootBelief<'a> {
+pub struct RootBelief<'a, D = Nominal> {
     /// The scene taken from the last observation.
     pub scene: Scene,
     /// Source of c; an estimator that learns the driver also gives theta, drawn jointly.
-    pub c: CSource<'a>,
-    /// The driver parameters where the source does not give them (the planner's nominal
-    /// driver, or the true one for `oracle_full`).
-    pub theta: Theta,
+    pub c: CSource<'a, D>,
+    /// The driver slot where the source does not give one (the planner's nominal driver,
+    /// or for `oracle_full` the true parameters).
+    pub driver: D,
     /// Extra noise on T's and L's positions per root sample, m (0 = none).
     pub position_std: f64,
     /// Extra noise on T's and L's speeds per root sample, m/s (0 = none).
     pub speed_std: f64,
 }
 
-impl Belief<MergeState> for RootBelief<'_> {
+impl<D: DriverSlot> Belief<MergeState<D>> for RootBelief<'_, D> {
     #[inline]
-    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> MergeState {
-        let (c, theta) = match self.c {
-            CSource::Fixed(c) => (c, self.theta),
+    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> MergeState<D> {
+        let (c, driver) = match self.c {
+            CSource::Fixed(c) => (c, self.driver),
             CSource::Estimator(e) => {
                 let (c, th) = e.sample_driver(rng);
-                (c, th.unwrap_or(self.theta))
+                (c, th.map_or(self.driver, D::from_theta))
             }
         };
         let mut scene = self.scene;
@@ -103,7 +103,7 @@ impl Belief<MergeState> for RootBelief<'_> {
                 l.v = (l.v + self.speed_std * zv).max(0.0);
             }
         }
-        MergeState { scene, c, theta }
+        MergeState { scene, c, driver }
     }
 }
 
@@ -132,7 +132,12 @@ impl MergeLeaf {
     /// The rollout policy's jerk for an ego in state `ego` (every policy looks at the ego
     /// alone, which is what lets [`MergeLeaf::rollout`] leave T and L behind).
     #[inline(always)]
-    fn jerk<R: Rng + ?Sized>(&self, m: &MergePomdp, ego: &Lon, rng: &mut R) -> f64 {
+    fn jerk<D: DriverSlot, R: Rng + ?Sized>(
+        &self,
+        m: &MergePomdp<D>,
+        ego: &Lon,
+        rng: &mut R,
+    ) -> f64 {
         match self.kind {
             LeafKind::Random => {
                 let acts = m.actions();
@@ -144,7 +149,7 @@ impl MergeLeaf {
 
     /// [`MergeLeaf::jerk`] of the policies that draw nothing (`random`: 0).
     #[inline(always)]
-    fn deterministic_jerk(&self, m: &MergePomdp, ego: &Lon) -> f64 {
+    fn deterministic_jerk<D: DriverSlot>(&self, m: &MergePomdp<D>, ego: &Lon) -> f64 {
         match self.kind {
             LeafKind::Hold | LeafKind::Zero | LeafKind::Random => 0.0,
             LeafKind::Relax => {
@@ -168,10 +173,10 @@ impl MergeLeaf {
     /// most `steps` steps (fewer when the episode ends first), the discounted sum of the
     /// rewards of the states reached; and the number of steps taken (0 for `zero`).
     /// [`MergeLeaf::rollout`] computes the same value, bit for bit, with less work.
-    pub fn rollout_reference<R: Rng + ?Sized>(
+    pub fn rollout_reference<D: DriverSlot, R: Rng + ?Sized>(
         &self,
-        m: &MergePomdp,
-        s: &MergeState,
+        m: &MergePomdp<D>,
+        s: &MergeState<D>,
         steps: usize,
         rng: &mut R,
     ) -> (f64, usize) {
@@ -205,10 +210,10 @@ impl MergeLeaf {
     /// every number equals the reference's. `hist` is a scratch buffer (cleared here; kept
     /// by the caller for its capacity).
     #[inline]
-    pub fn rollout<R: Rng + ?Sized>(
+    pub fn rollout<D: DriverSlot, R: Rng + ?Sized>(
         &self,
-        m: &MergePomdp,
-        s: &MergeState,
+        m: &MergePomdp<D>,
+        s: &MergeState<D>,
         steps: usize,
         hist: &mut Vec<Lon>,
         rng: &mut R,
@@ -256,7 +261,7 @@ impl MergeLeaf {
                 m.state_reward(&MergeState {
                     scene,
                     c: s.c,
-                    theta: s.theta,
+                    driver: s.driver,
                 })
             };
             out.value += disc * r;
@@ -267,10 +272,18 @@ impl MergeLeaf {
 }
 
 /// T and L advanced through the steps the ego took from each state of `egos` (the ego's
-/// state at the start of each step), exactly as the full transition would have moved them:
-/// how the lazy rollouts catch T and L up once they may be near the ego again.
+/// state at the start of each step), exactly as the full transition of a [`Nominal`] state
+/// would have moved them: how the lazy rollouts catch T and L up once they may be near the
+/// ego again. T drives by the nominal driver whatever the states' slot, as the reach bounds
+/// ([`MergePomdp::trailing_reach`]) are the nominal IDM's.
 #[inline(always)]
-fn catch_up(m: &MergePomdp, egos: &[Lon], c: f64, trailing: &mut Lon, lead: &mut Lon) {
+fn catch_up<D: DriverSlot>(
+    m: &MergePomdp<D>,
+    egos: &[Lon],
+    c: f64,
+    trailing: &mut Lon,
+    lead: &mut Lon,
+) {
     for e in egos {
         let sc = Scene {
             ego: *e,
@@ -294,12 +307,12 @@ pub struct Rollout {
 }
 
 /// The leaf estimate by its definition ([`MergeLeaf::rollout_reference`]).
-impl LeafEstimator<MergePomdp> for MergeLeaf {
+impl<D: DriverSlot> LeafEstimator<MergePomdp<D>> for MergeLeaf {
     #[inline]
     fn estimate<R: Rng + ?Sized>(
         &mut self,
-        m: &MergePomdp,
-        s: &MergeState,
+        m: &MergePomdp<D>,
+        s: &MergeState<D>,
         steps: usize,
         rng: &mut R,
     ) -> f64 {
@@ -319,7 +332,7 @@ struct RolloutModel {
 }
 
 impl RolloutModel {
-    fn of(m: &MergePomdp) -> Self {
+    fn of<D: DriverSlot>(m: &MergePomdp<D>) -> Self {
         RolloutModel {
             scene_model: m.scene_model,
             reward: m.reward,
@@ -397,7 +410,13 @@ impl EgoPaths {
     /// The path of `leaf` (a deterministic policy) from `ego` over at most `steps` steps:
     /// its arena offset and its length.
     #[inline]
-    fn get(&mut self, leaf: &MergeLeaf, m: &MergePomdp, ego: Lon, steps: usize) -> (usize, usize) {
+    fn get<D: DriverSlot>(
+        &mut self,
+        leaf: &MergeLeaf,
+        m: &MergePomdp<D>,
+        ego: Lon,
+        steps: usize,
+    ) -> (usize, usize) {
         let key = [
             ego.s.to_bits(),
             ego.v.to_bits(),
@@ -432,7 +451,13 @@ impl EgoPaths {
     }
 
     /// Appends the path from `ego`; returns its steps.
-    fn build(&mut self, leaf: &MergeLeaf, m: &MergePomdp, ego: Lon, steps: usize) -> usize {
+    fn build<D: DriverSlot>(
+        &mut self,
+        leaf: &MergeLeaf,
+        m: &MergePomdp<D>,
+        ego: Lon,
+        steps: usize,
+    ) -> usize {
         let gamma = m.discount();
         while self.disc.len() <= steps {
             let d = self.disc[self.disc.len() - 1] * gamma;
@@ -497,7 +522,7 @@ impl RolloutMemo {
     }
 
     #[inline(always)]
-    fn key(s: &MergeState, steps: usize) -> [u64; 11] {
+    fn key<D>(s: &MergeState<D>, steps: usize) -> [u64; 11] {
         let sc = &s.scene;
         let (e, t, l) = (&sc.ego, &sc.trailing, &sc.lead);
         [
@@ -591,7 +616,7 @@ impl PlannerLeaf {
 
     /// Empties the caches if `m` is not the model they were filled with.
     #[inline]
-    fn check_model(&mut self, m: &MergePomdp) {
+    fn check_model<D: DriverSlot>(&mut self, m: &MergePomdp<D>) {
         let model = RolloutModel::of(m);
         if self.model != Some(model) {
             self.paths.clear();
@@ -614,14 +639,24 @@ impl PlannerLeaf {
     /// [`TrailingBound`]: crate::model::TrailingBound
     /// [`TrailingReach`]: crate::model::TrailingReach
     #[inline]
-    pub fn rollout(&mut self, m: &MergePomdp, s: &MergeState, steps: usize) -> Rollout {
+    pub fn rollout<D: DriverSlot>(
+        &mut self,
+        m: &MergePomdp<D>,
+        s: &MergeState<D>,
+        steps: usize,
+    ) -> Rollout {
         self.check_model(m);
         self.rollout_checked(m, s, steps)
     }
 
     /// [`PlannerLeaf::rollout`] once the caches are known to hold `m`'s results.
     #[inline]
-    fn rollout_checked(&mut self, m: &MergePomdp, s: &MergeState, steps: usize) -> Rollout {
+    fn rollout_checked<D: DriverSlot>(
+        &mut self,
+        m: &MergePomdp<D>,
+        s: &MergeState<D>,
+        steps: usize,
+    ) -> Rollout {
         let (off, n) = self.paths.get(&self.leaf, m, s.scene.ego, steps);
         let p = &self.paths;
         let ego = &p.ego[off..=off + n];
@@ -671,7 +706,7 @@ impl PlannerLeaf {
                 m.state_reward(&MergeState {
                     scene,
                     c: s.c,
-                    theta: s.theta,
+                    driver: s.driver,
                 })
             };
             match &mut total {
@@ -689,7 +724,12 @@ impl PlannerLeaf {
     /// [`PlannerLeaf::rollout`] remembered by exact start state and steps (deterministic
     /// policies only): computed once, then looked up.
     #[inline]
-    pub fn remembered_rollout(&mut self, m: &MergePomdp, s: &MergeState, steps: usize) -> Rollout {
+    pub fn remembered_rollout<D: DriverSlot>(
+        &mut self,
+        m: &MergePomdp<D>,
+        s: &MergeState<D>,
+        steps: usize,
+    ) -> Rollout {
         self.check_model(m);
         let key = RolloutMemo::key(s, steps);
         let hash = hash_bits(&key);
@@ -727,12 +767,12 @@ impl PlannerLeaf {
     }
 }
 
-impl LeafEstimator<MergePomdp> for PlannerLeaf {
+impl<D: DriverSlot> LeafEstimator<MergePomdp<D>> for PlannerLeaf {
     #[inline]
     fn estimate<R: Rng + ?Sized>(
         &mut self,
-        m: &MergePomdp,
-        s: &MergeState,
+        m: &MergePomdp<D>,
+        s: &MergeState<D>,
         steps: usize,
         rng: &mut R,
     ) -> f64 {
@@ -778,9 +818,9 @@ impl Default for RootPrior {
     }
 }
 
-impl pomdp::ActionPrior<MergePomdp> for RootPrior {
+impl<D: DriverSlot> pomdp::ActionPrior<MergePomdp<D>> for RootPrior {
     #[inline]
-    fn prior(&mut self, m: &MergePomdp, s: &MergeState, a: &f64) -> (u32, f64) {
+    fn prior(&mut self, m: &MergePomdp<D>, s: &MergeState<D>, a: &f64) -> (u32, f64) {
         if self.n0 == 0 || s.scene.ego != self.ego {
             return (0, 0.0);
         }
@@ -807,20 +847,20 @@ impl pomdp::ActionPrior<MergePomdp> for RootPrior {
 /// let m = MergePomdp::for_planner(&Config::default()).unwrap();
 /// let leaf = MergeLeaf { kind: LeafKind::Zero, commit_accel: 2.0, commit_deadband: 0.05 };
 /// let root = RootBelief {
-///     scene: m.initial_scene, c: CSource::Fixed(1.0), theta: m.nominal_theta,
+///     scene: m.initial_scene, c: CSource::Fixed(1.0), driver: m.nominal_driver(),
 ///     position_std: 0.0, speed_std: 0.0,
 /// };
 /// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0);
 /// let p = root_prior(&m, leaf, &root, 4, 40, &mut rng);
 /// // The zero leaf adds nothing: the value is the reward of the state reached.
-/// let s = MergeState { scene: m.initial_scene, c: 1.0, theta: m.nominal_theta };
+/// let s = MergeState { scene: m.initial_scene, c: 1.0, driver: m.nominal_driver() };
 /// assert_eq!(p.n0, 4);
 /// assert!((p.q[0] - m.state_reward(&m.transition(&s, m.actions()[0]))).abs() < 1e-12);
 /// ```
-pub fn root_prior<R: Rng + ?Sized>(
-    m: &MergePomdp,
+pub fn root_prior<D: DriverSlot, R: Rng + ?Sized>(
+    m: &MergePomdp<D>,
     mut leaf: MergeLeaf,
-    root: &RootBelief<'_>,
+    root: &RootBelief<'_, D>,
     samples: usize,
     depth_cap: usize,
     rng: &mut R,
@@ -829,10 +869,10 @@ pub fn root_prior<R: Rng + ?Sized>(
 }
 
 /// [`root_prior`] with any leaf estimator (the planner's own, see [`plan_step`]).
-pub fn root_prior_with<L: LeafEstimator<MergePomdp>, R: Rng + ?Sized>(
-    m: &MergePomdp,
+pub fn root_prior_with<D: DriverSlot, L: LeafEstimator<MergePomdp<D>>, R: Rng + ?Sized>(
+    m: &MergePomdp<D>,
     leaf: &mut L,
-    root: &RootBelief<'_>,
+    root: &RootBelief<'_, D>,
     samples: usize,
     depth_cap: usize,
     rng: &mut R,
@@ -863,11 +903,14 @@ pub fn root_prior_with<L: LeafEstimator<MergePomdp>, R: Rng + ?Sized>(
     prior
 }
 
-/// The POMCPOW planner used by the planning strategies.
-pub type MergePlanner = Pomcpow<MergePomdp, PlannerLeaf, RootPrior>;
+/// The POMCPOW planner used by the planning strategies, over [`MergeState<D>`].
+pub type MergePlanner<D = Nominal> = Pomcpow<MergePomdp<D>, PlannerLeaf, RootPrior>;
 
 /// The planner of `[planner]` for `model`, with the empty root prior.
-pub fn merge_planner(cfg: &Config, model: &MergePomdp) -> Result<MergePlanner, ConfigError> {
+pub fn merge_planner<D: DriverSlot>(
+    cfg: &Config,
+    model: &MergePomdp<D>,
+) -> Result<MergePlanner<D>, ConfigError> {
     Ok(Pomcpow::with_parts(
         model,
         cfg.planner.pomcpow(),
@@ -879,10 +922,10 @@ pub fn merge_planner(cfg: &Config, model: &MergePomdp) -> Result<MergePlanner, C
 /// One planning step from `root`: with `prior_samples > 0` the root prior over that many
 /// draws (rolled out by the planner's own leaf estimator), then the search. What
 /// [`Agent::act`] does after updating its estimator.
-pub fn plan_step<R: Rng + ?Sized>(
-    planner: &mut MergePlanner,
-    model: &MergePomdp,
-    root: &RootBelief<'_>,
+pub fn plan_step<D: DriverSlot, R: Rng + ?Sized>(
+    planner: &mut MergePlanner<D>,
+    model: &MergePomdp<D>,
+    root: &RootBelief<'_, D>,
     prior_samples: usize,
     rng: &mut R,
 ) -> (f64, pomdp::PlanInfo<f64>) {
@@ -932,17 +975,141 @@ pub fn driver_point(d: &DriverEstimate) -> DriverPoint {
     p
 }
 
+/// The parts of an agent whose type depends on the driver slot of its states: the models,
+/// the planner, the estimator and the root's driver.
+struct Parts<D: DriverSlot> {
+    plan_model: MergePomdp<D>,
+    filter_model: MergePomdp<D>,
+    planner: Option<MergePlanner<D>>,
+    estimator: Option<Estimator<D>>,
+    root_driver: D,
+}
+
+impl<D: DriverSlot> Parts<D> {
+    fn new(cfg: &Config, strategy: StrategyName, root: Option<Theta>) -> Result<Self, ConfigError> {
+        let plan_model = MergePomdp::for_planner(cfg)?.with_driver::<D>();
+        let filter_model = MergePomdp::for_filter(cfg)?.with_driver::<D>();
+        let planner = if strategy == StrategyName::Sidm {
+            None
+        } else {
+            Some(merge_planner(cfg, &plan_model)?)
+        };
+        let root_driver = D::from_theta(root.unwrap_or(plan_model.nominal_theta));
+        Ok(Parts {
+            plan_model,
+            filter_model,
+            planner,
+            estimator: None,
+            root_driver,
+        })
+    }
+
+    /// The estimator's update on `obs` (made by `start` at the first observation), and its
+    /// estimates of c and of the driver.
+    fn observe<R: Rng + ?Sized>(
+        &mut self,
+        last_jerk: Option<f64>,
+        obs: &MergeObs,
+        rng: &mut R,
+        start: impl FnOnce(&MergePomdp<D>, &mut R) -> Estimator<D>,
+    ) -> (Option<Estimate>, Option<DriverPoint>) {
+        match (&mut self.estimator, last_jerk) {
+            (Some(est), Some(j)) => est.update(&self.filter_model, j, obs, rng),
+            _ => self.estimator = Some(start(&self.filter_model, rng)),
+        }
+        let estimate = self.estimator.as_mut().map(|e| e.estimate());
+        let driver = self
+            .estimator
+            .as_mut()
+            .and_then(|e| e.driver_estimate())
+            .map(|d| driver_point(&d));
+        (estimate, driver)
+    }
+
+    fn plan<R: Rng + ?Sized>(
+        &mut self,
+        obs: &MergeObs,
+        c_fixed: f64,
+        noise: (f64, f64),
+        root_prior_samples: usize,
+        rng: &mut R,
+    ) -> (f64, pomdp::PlanInfo<f64>) {
+        let c = match &self.estimator {
+            Some(e) => CSource::Estimator(e),
+            None => CSource::Fixed(c_fixed),
+        };
+        let root = RootBelief {
+            scene: obs.scene(),
+            c,
+            driver: self.root_driver,
+            position_std: noise.0,
+            speed_std: noise.1,
+        };
+        let prior_samples = if self.estimator.is_some() {
+            root_prior_samples
+        } else {
+            0
+        };
+        let planner = self
+            .planner
+            .as_mut()
+            .expect("planning strategies own a planner");
+        plan_step(planner, &self.plan_model, &root, prior_samples, rng)
+    }
+
+    fn leaf(&self) -> Option<&PlannerLeaf> {
+        self.planner.as_ref().map(|p| p.estimator())
+    }
+}
+
+/// The agent's instantiation, chosen once at construction: the paper's model, or the joint
+/// one whose states carry T's parameters (`learned` with `[driver] learn = true`, and
+/// `oracle_full`).
+enum Instance {
+    Nominal(Parts<Nominal>),
+    Theta(Parts<Theta>),
+}
+
+/// Runs `$body` on the agent's parts `$p`, of whichever instantiation.
+macro_rules! with_parts {
+    ($instance:expr, $p:ident => $body:expr) => {
+        match $instance {
+            Instance::Nominal($p) => $body,
+            Instance::Theta($p) => $body,
+        }
+    };
+}
+
+/// An agent's estimator, of the instantiation the agent plans with (a copy, to plan from
+/// again later, see [`Agent::set_estimator`]).
+#[derive(Clone, Debug)]
+pub enum AgentEstimator {
+    /// Over c, the paper's states.
+    Nominal(Estimator),
+    /// Over states that carry T's parameters (`[driver] learn = true`).
+    Theta(Estimator<Theta>),
+}
+
+impl AgentEstimator {
+    /// Degenerate-weight recoveries so far.
+    pub fn recoveries(&self) -> u64 {
+        match self {
+            AgentEstimator::Nominal(e) => e.recoveries(),
+            AgentEstimator::Theta(e) => e.recoveries(),
+        }
+    }
+}
+
 /// An ego strategy with its planner, estimator and buffers (reused across steps).
 pub struct Agent {
     strategy: StrategyName,
-    plan_model: MergePomdp,
-    filter_model: MergePomdp,
-    planner: Option<MergePlanner>,
-    estimator: Option<Estimator>,
+    /// The planner's model as the paper's instantiation (what [`Agent::planner_model`]
+    /// shows and the `sidm` ego reads).
+    paper_model: MergePomdp,
+    instance: Instance,
     filter_cfg: crate::config::FilterSection,
     driver_prior: Option<DriverPrior>,
     c_fixed: f64,
-    theta_root: Theta,
     root_position_std: f64,
     root_speed_std: f64,
     last_jerk: Option<f64>,
@@ -962,7 +1129,9 @@ impl Agent {
     }
 
     /// [`Agent::new`] with T's true driver parameters, which `oracle_full` plans with (the
-    /// other strategies ignore them).
+    /// other strategies ignore them). `learned` with `[driver] learn = true` and
+    /// `oracle_full` plan over states that carry T's parameters (`MergeState<Theta>`),
+    /// every other strategy over the paper's states.
     pub fn with_truth(
         cfg: &Config,
         strategy: StrategyName,
@@ -970,32 +1139,22 @@ impl Agent {
         theta_true: Option<Theta>,
     ) -> Result<Self, ConfigError> {
         cfg.validate()?;
-        let plan_model = MergePomdp::for_planner(cfg)?;
-        let filter_model = MergePomdp::for_filter(cfg)?;
-        let planner = if strategy == StrategyName::Sidm {
-            None
-        } else {
-            Some(merge_planner(cfg, &plan_model)?)
-        };
+        let paper_model = MergePomdp::for_planner(cfg)?;
         let c_fixed = strategy.fixed_c().unwrap_or_else(|| c_true.clamp(0.0, 1.0));
-        let theta_root = match (strategy, theta_true) {
-            (StrategyName::OracleFull, Some(t)) => t,
-            _ => plan_model.nominal_theta,
+        let instance = match strategy {
+            StrategyName::OracleFull => Instance::Theta(Parts::new(cfg, strategy, theta_true)?),
+            StrategyName::Learned if cfg.driver.learn => {
+                Instance::Theta(Parts::new(cfg, strategy, None)?)
+            }
+            _ => Instance::Nominal(Parts::new(cfg, strategy, None)?),
         };
-        let mut plan_model = plan_model;
-        if strategy == StrategyName::OracleFull {
-            plan_model.driver_from_state = true;
-        }
         Ok(Agent {
             strategy,
-            plan_model,
-            filter_model,
-            planner,
-            estimator: None,
+            paper_model,
+            instance,
             filter_cfg: cfg.filter.clone(),
             driver_prior: DriverPrior::new(&cfg.driver, &cfg.scenario.trailing.idm),
             c_fixed,
-            theta_root,
             root_position_std: cfg.planner.root_position_std,
             root_speed_std: cfg.planner.root_speed_std,
             last_jerk: None,
@@ -1011,14 +1170,28 @@ impl Agent {
         self.strategy
     }
 
-    /// The planner's model.
+    /// The planner's model, as the paper's instantiation (the same numbers; an agent that
+    /// plans over states with T's parameters runs it as `MergePomdp<Theta>`).
     pub fn planner_model(&self) -> &MergePomdp {
-        &self.plan_model
+        &self.paper_model
     }
 
-    /// The estimator (`learned`, after the first observation).
-    pub fn estimator(&self) -> Option<&Estimator> {
-        self.estimator.as_ref()
+    /// Whether the agent's states carry T's parameters (`MergeState<Theta>`).
+    pub fn carries_theta(&self) -> bool {
+        matches!(self.instance, Instance::Theta(_))
+    }
+
+    /// A copy of the estimator (`learned`, after the first observation).
+    pub fn estimator(&self) -> Option<AgentEstimator> {
+        match &self.instance {
+            Instance::Nominal(p) => p.estimator.clone().map(AgentEstimator::Nominal),
+            Instance::Theta(p) => p.estimator.clone().map(AgentEstimator::Theta),
+        }
+    }
+
+    /// Degenerate-weight recoveries of the estimator so far (0 without one).
+    pub fn filter_recoveries(&self) -> u64 {
+        with_parts!(&self.instance, p => p.estimator.as_ref().map_or(0, |e| e.recoveries()))
     }
 
     /// Updates on `obs` (the observation at the start of the coming planner step) and
@@ -1028,30 +1201,21 @@ impl Agent {
         if self.strategy == StrategyName::Sidm {
             return self.act_sidm(&scene, rng);
         }
-        let mut estimate = None;
-        let mut driver = None;
+        let (mut estimate, mut driver) = (None, None);
         if self.strategy == StrategyName::Learned {
-            match (&mut self.estimator, self.last_jerk) {
-                (Some(est), Some(j)) => est.update(&self.filter_model, j, obs, rng),
-                _ => {
-                    self.estimator = Some(
-                        Estimator::with_driver(
-                            &self.filter_cfg,
-                            self.driver_prior.clone(),
-                            &self.filter_model,
-                            obs,
-                            rng,
-                        )
-                        .expect("the filter section was validated with the configuration"),
-                    );
+            let (cfg, last) = (&self.filter_cfg, self.last_jerk);
+            const VALID: &str = "the filter section was validated with the configuration";
+            (estimate, driver) = match &mut self.instance {
+                Instance::Nominal(p) => p.observe(last, obs, rng, |m, rng| {
+                    Estimator::new(cfg, m, obs, rng).expect(VALID)
+                }),
+                Instance::Theta(p) => {
+                    let prior = self.driver_prior.clone();
+                    p.observe(last, obs, rng, |m, rng| {
+                        Estimator::with_driver(cfg, prior, m, obs, rng).expect(VALID)
+                    })
                 }
-            }
-            estimate = self.estimator.as_mut().map(|e| e.estimate());
-            driver = self
-                .estimator
-                .as_mut()
-                .and_then(|e| e.driver_estimate())
-                .map(|d| driver_point(&d));
+            };
         }
         let (jerk, info) = self.plan(obs, rng);
         self.last_jerk = Some(jerk);
@@ -1073,27 +1237,9 @@ impl Agent {
         obs: &MergeObs,
         rng: &mut R,
     ) -> (f64, pomdp::PlanInfo<f64>) {
-        let c = match &self.estimator {
-            Some(e) => CSource::Estimator(e),
-            None => CSource::Fixed(self.c_fixed),
-        };
-        let root = RootBelief {
-            scene: obs.scene(),
-            c,
-            theta: self.theta_root,
-            position_std: self.root_position_std,
-            speed_std: self.root_speed_std,
-        };
-        let prior_samples = if self.estimator.is_some() {
-            self.root_prior_samples
-        } else {
-            0
-        };
-        let planner = self
-            .planner
-            .as_mut()
-            .expect("planning strategies own a planner");
-        plan_step(planner, &self.plan_model, &root, prior_samples, rng)
+        let noise = (self.root_position_std, self.root_speed_std);
+        let (c, samples) = (self.c_fixed, self.root_prior_samples);
+        with_parts!(&mut self.instance, p => p.plan(obs, c, noise, samples, rng))
     }
 
     /// Model steps the planner's leaf rollouts (root prior included) have taken so far;
@@ -1101,41 +1247,42 @@ impl Agent {
     /// stands for (see [`PlannerLeaf`]). The root prior's own first steps (one per draw and
     /// action) are not rollouts and not counted.
     pub fn leaf_model_steps(&self) -> u64 {
-        self.planner
-            .as_ref()
-            .map_or(0, |p| p.estimator().model_steps())
+        with_parts!(&self.instance, p => p.leaf().map_or(0, |l| l.model_steps()))
     }
 
     /// Of [`Agent::leaf_model_steps`], the steps for which the rollouts simulated T and L
     /// (see [`MergeLeaf::rollout`]).
     pub fn leaf_trailing_steps(&self) -> u64 {
-        self.planner
-            .as_ref()
-            .map_or(0, |p| p.estimator().trailing_steps())
+        with_parts!(&self.instance, p => p.leaf().map_or(0, |l| l.trailing_steps()))
     }
 
     /// The planner's leaf rollouts so far (root prior included) and of them those that were
     /// looked up, not computed (see [`PlannerLeaf`]); zeros for `sidm`.
     pub fn leaf_rollouts(&self) -> (u64, u64) {
-        self.planner
-            .as_ref()
-            .map_or((0, 0), |p| p.estimator().rollouts())
+        with_parts!(&self.instance, p => p.leaf().map_or((0, 0), |l| l.rollouts()))
     }
 
     /// Replaces the estimator (`learned`: a recorded belief to plan from; `None`: the next
-    /// [`Agent::act`] starts a new one from the prior).
-    pub fn set_estimator(&mut self, estimator: Option<Estimator>) {
-        self.estimator = estimator;
+    /// [`Agent::act`] starts a new one from the prior). Panics if the estimator is of the
+    /// other instantiation than the agent's (recorded under another `[driver] learn`).
+    pub fn set_estimator(&mut self, estimator: Option<AgentEstimator>) {
+        match (&mut self.instance, estimator) {
+            (Instance::Nominal(p), None) => p.estimator = None,
+            (Instance::Theta(p), None) => p.estimator = None,
+            (Instance::Nominal(p), Some(AgentEstimator::Nominal(e))) => p.estimator = Some(e),
+            (Instance::Theta(p), Some(AgentEstimator::Theta(e))) => p.estimator = Some(e),
+            _ => panic!("an estimator of another driver slot than the agent's"),
+        }
     }
 
     fn act_sidm<R: Rng + ?Sized>(&mut self, scene: &Scene, rng: &mut R) -> Decision {
-        let sm = &self.plan_model.scene_model;
+        let sm = &self.paper_model.scene_model;
         let leader = sm.ego_leader(scene);
         let a_idm = self.ego_idm.accel(scene.ego.v, leader);
         let active = leader.is_none_or(|l| l.gap >= self.ego_idm.s0);
         let a =
             self.noise_state
-                .noisy_accel(&self.ego_noise, a_idm, self.plan_model.dt, active, rng);
+                .noisy_accel(&self.ego_noise, a_idm, self.paper_model.dt, active, rng);
         Decision {
             command: EgoCommand::Accel(a),
             jerk: f64::NAN,

@@ -274,7 +274,7 @@ pub fn run_in<W: Sim>(
         record,
         estimates,
         trace,
-        filter_recoveries: agent.estimator().map_or(0, |e| e.recoveries()),
+        filter_recoveries: agent.filter_recoveries(),
         termination: world.termination(),
         end_time: world.time(),
     })

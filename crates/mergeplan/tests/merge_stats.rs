@@ -216,10 +216,25 @@ fn median_p99(xs: &mut [f64]) -> (f64, f64) {
 #[ignore]
 fn cost_of_the_joint_model_side_by_side() {
     use mergeplan::driver::DriverPrior;
+    use mergeplan::driver::{DriverSlot, Theta};
     use mergeplan::estimator::Estimator;
     use mergeplan::model::MergePomdp;
     use rand::SeedableRng;
     use std::time::Instant;
+    fn time_updates<D: DriverSlot>(
+        mut est: Estimator<D>,
+        model: &MergePomdp<D>,
+        rows: &[mergeplan::trace::TraceRow],
+        rng: &mut rand_xoshiro::Xoshiro256PlusPlus,
+        out: &mut Vec<f64>,
+    ) {
+        for t in 1..rows.len() {
+            let o = rows[t].observation();
+            let start = Instant::now();
+            est.update(model, rows[t - 1].jerk, &o, rng);
+            out.push(start.elapsed().as_secs_f64() * 1e6);
+        }
+    }
     let n = seeds().min(20);
     for (label, file) in [
         ("today (c only)", "wide-drivers-today.toml"),
@@ -241,14 +256,21 @@ fn cost_of_the_joint_model_side_by_side() {
                 plan_ms.extend(rows.iter().map(|r| r.plan_ms));
                 let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(k);
                 let first = rows[0].observation();
-                let mut est =
-                    Estimator::with_driver(&cfg.filter, prior.clone(), &model, &first, &mut rng)
-                        .unwrap();
-                for t in 1..rows.len() {
-                    let o = rows[t].observation();
-                    let start = Instant::now();
-                    est.update(&model, rows[t - 1].jerk, &o, &mut rng);
-                    update_us.push(start.elapsed().as_secs_f64() * 1e6);
+                // The agent's instantiation: the paper's states unless the driver is learned.
+                if cfg.driver.learn {
+                    let model = model.clone().with_driver::<Theta>();
+                    let est = Estimator::with_driver(
+                        &cfg.filter,
+                        prior.clone(),
+                        &model,
+                        &first,
+                        &mut rng,
+                    )
+                    .unwrap();
+                    time_updates(est, &model, &rows, &mut rng, &mut update_us);
+                } else {
+                    let est = Estimator::new(&cfg.filter, &model, &first, &mut rng).unwrap();
+                    time_updates(est, &model, &rows, &mut rng, &mut update_us);
                 }
             }
         }

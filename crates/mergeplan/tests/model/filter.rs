@@ -45,7 +45,7 @@ fn brute_force(
                 let s = MergeState {
                     scene: obs[t].scene(),
                     c: i as f64 / (n - 1) as f64,
-                    theta: model.nominal_theta,
+                    driver: model.nominal_driver(),
                 };
                 let next = model.transition(&s, jerks[t]);
                 p *= model.trailing_likelihood(&next.scene.trailing, &obs[t + 1]);

@@ -85,8 +85,7 @@ fn total_variation(a: &[f64], b: &[f64]) -> f64 {
 #[test]
 fn joint_particle_filter_agrees_with_joint_grid_on_recorded_trials() {
     let cfg = grid_config();
-    let model = MergePomdp::for_filter(&cfg).unwrap();
-    assert!(model.driver_from_state);
+    let model = MergePomdp::for_filter(&cfg).unwrap().with_driver::<Theta>();
     let prior = DriverPrior::new(&cfg.driver, &cfg.scenario.trailing.idm).unwrap();
     assert_eq!(prior.dims().len(), 1);
     let dim = prior.dims()[0];
@@ -101,13 +100,17 @@ fn joint_particle_filter_agrees_with_joint_grid_on_recorded_trials() {
             let first = rows[0].observation();
             let n_t = cfg.filter.grid_theta_points;
             let scene = first.scene();
-            let particles: Vec<MergeState> = (0..cfg.filter.particles)
+            let particles: Vec<MergeState<Theta>> = (0..cfg.filter.particles)
                 .map(|_| {
                     let c = rng.random::<f64>();
                     let j = rng.random_range(0..n_t);
                     let mut theta = prior.fixed();
                     theta.set(dim.index, dim.from_unit(j as f64 / (n_t - 1) as f64));
-                    MergeState { scene, c, theta }
+                    MergeState {
+                        scene,
+                        c,
+                        driver: theta,
+                    }
                 })
                 .collect();
             let mut pf =
@@ -152,7 +155,7 @@ fn joint_particle_filter_agrees_with_joint_grid_on_recorded_trials() {
 /// A scene where no driver parameter but the headway and v0 matters: the ego is far past
 /// the merge point, T follows L at L's speed at exactly its equilibrium gap, so T's IDM
 /// acceleration is 0 whatever a_max and b_comf are (docs/model.md section 1.1).
-fn steady_scene(model: &MergePomdp) -> Scene {
+fn steady_scene(model: &MergePomdp<Theta>) -> Scene {
     let idm = model.scene_model.trailing_idm;
     let v = 25.0;
     let gap = idm.equilibrium_gap(v).unwrap();
@@ -193,13 +196,13 @@ fn uninformed_parameters_do_not_drift_on_a_long_trace() {
     };
     cfg.filter.particles = 4000;
     cfg.validate().unwrap();
-    let model = MergePomdp::for_filter(&cfg).unwrap();
+    let model = MergePomdp::for_filter(&cfg).unwrap().with_driver::<Theta>();
     let prior = DriverPrior::new(&cfg.driver, &idm).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(77);
     let mut s = MergeState {
         scene: steady_scene(&model),
         c: 0.5,
-        theta: model.nominal_theta,
+        driver: model.nominal_theta,
     };
     let mut est = Estimator::with_driver(
         &cfg.filter,
@@ -222,7 +225,8 @@ fn uninformed_parameters_do_not_drift_on_a_long_trace() {
     let tol = 4.0 * (((steps as f64) * (1.0 - a * a) / k).sqrt() + k.sqrt().recip());
     for d in prior.dims() {
         let b = pf.belief();
-        let x = |st: &MergeState| mergeplan::driver::probit(d.to_unit(st.theta.get(d.index)));
+        let x =
+            |st: &MergeState<Theta>| mergeplan::driver::probit(d.to_unit(st.driver.get(d.index)));
         let m = b.mean(x);
         let sd = b.variance(x).sqrt();
         println!(
@@ -265,7 +269,7 @@ fn joint_filter_recovers_a_driver_of_its_own_model() {
     cfg.filter.position_std = mergeplan::config::Derivable::Value(0.05);
     cfg.filter.speed_std = mergeplan::config::Derivable::Value(0.02);
     cfg.validate().unwrap();
-    let model = MergePomdp::for_filter(&cfg).unwrap();
+    let model = MergePomdp::for_filter(&cfg).unwrap().with_driver::<Theta>();
     let truth = Theta {
         b_comf: 3.5,
         time_headway: 1.0,
@@ -274,7 +278,7 @@ fn joint_filter_recovers_a_driver_of_its_own_model() {
     let mut s = MergeState {
         scene: model.initial_scene,
         c: 1.0,
-        theta: truth,
+        driver: truth,
     };
     // L at the true driver's equilibrium gap, so the driver's headway shows in its
     // steady following too.
@@ -352,7 +356,7 @@ fn root_states_take_c_and_theta_jointly_from_the_posterior() {
     cfg.driver.yield_model = YieldModelKind::Shaped;
     cfg.filter.particles = 50;
     cfg.validate().unwrap();
-    let model = MergePomdp::for_filter(&cfg).unwrap();
+    let model = MergePomdp::for_filter(&cfg).unwrap().with_driver::<Theta>();
     let prior = DriverPrior::new(&cfg.driver, &cfg.scenario.trailing.idm).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
     let obs = MergeObs::exact(&model.initial_scene);
@@ -364,7 +368,7 @@ fn root_states_take_c_and_theta_jointly_from_the_posterior() {
         .belief()
         .particles()
         .iter()
-        .map(|p| (p.c, p.theta))
+        .map(|p| (p.c, p.driver))
         .collect();
     let marker = Theta {
         v0: -1.0,
@@ -373,20 +377,20 @@ fn root_states_take_c_and_theta_jointly_from_the_posterior() {
     let root = RootBelief {
         scene: obs.scene(),
         c: CSource::Estimator(&est),
-        theta: marker,
+        driver: marker,
         position_std: 0.0,
         speed_std: 0.0,
     };
     for _ in 0..200 {
         let s = root.sample(&mut rng);
-        assert!(particles.contains(&(s.c, s.theta)), "{s:?}");
+        assert!(particles.contains(&(s.c, s.driver)), "{s:?}");
     }
     let plain = Estimator::new(&cfg.filter, &model, &obs, &mut rng).unwrap();
     let root = RootBelief {
         c: CSource::Estimator(&plain),
         ..root
     };
-    assert_eq!(root.sample(&mut rng).theta, marker);
+    assert_eq!(root.sample(&mut rng).driver, marker);
 }
 
 /// `oracle_full` knows the drawn driver; with the driver draw off, the truth is the nominal

@@ -31,7 +31,7 @@ fn state(c: f64) -> MergeState {
             },
         },
         c,
-        theta: Default::default(),
+        driver: Default::default(),
     }
 }
 
@@ -173,7 +173,7 @@ fn model_transition_equals_ideal_world_step() {
         let mut s = MergeState {
             scene: world.scene(),
             c,
-            theta: Default::default(),
+            driver: Default::default(),
         };
         let jerks = [0.6, 0.6, 0.3, 0.0, -0.3, -0.6, -0.6, 0.0, 0.3, 0.6];
         let mut k = 0;

@@ -2,7 +2,7 @@
 //! on against simulated trailing cars.
 
 use mergeplan::config::{Config, LeafKind};
-use mergeplan::driver::Theta;
+use mergeplan::driver::Nominal;
 use mergeplan::model::{MergePomdp, MergeState, TrailingReach};
 use mergeplan::strategy::{MergeLeaf, PlannerLeaf};
 use rand::{RngExt, SeedableRng};
@@ -37,9 +37,8 @@ fn random_state(rng: &mut Xoshiro256PlusPlus) -> MergeState {
             },
         },
         c,
-        // The paper's driver: the fast rollout reads only c (the model drives T by its
-        // nominal driver unless `driver_from_state`).
-        theta: Theta::nominal(&Config::default().scenario.trailing.idm),
+        // The paper's driver slot: T driven by the model's nominal driver.
+        driver: Nominal,
     }
 }
 

@@ -348,7 +348,7 @@ fn root_prior_is_the_mean_first_visit_value_over_draws_shared_by_all_actions() {
     let root = RootBelief {
         scene: obs.scene(),
         c: CSource::Estimator(&est),
-        theta: fm.nominal_theta,
+        driver: fm.nominal_driver(),
         position_std: 0.0,
         speed_std: 0.0,
     };
@@ -384,7 +384,7 @@ fn root_prior_is_the_mean_first_visit_value_over_draws_shared_by_all_actions() {
     let at_root = MergeState {
         scene: root.scene,
         c: 0.3,
-        theta: m.nominal_theta,
+        driver: m.nominal_driver(),
     };
     assert_eq!(pr.prior(&m, &at_root, &m.actions()[2]), (n as u32, p.q[2]));
     let deeper = m.transition(&at_root, 0.3);

@@ -82,7 +82,7 @@ fn cooperative_observations(model: &MergePomdp, n: usize) -> Vec<MergeObs> {
     let mut s = MergeState {
         scene: model.initial_scene,
         c: 1.0,
-        theta: model.nominal_theta,
+        driver: model.nominal_driver(),
     };
     let mut out = vec![MergeObs::exact(&s.scene)];
     for _ in 0..n {
@@ -176,7 +176,7 @@ fn observation_far_from_every_grid_point_is_weighed_exactly_in_log_space() {
                 &MergeState {
                     scene: obs[11].scene(),
                     c,
-                    theta: model.nominal_theta,
+                    driver: model.nominal_driver(),
                 },
                 0.0,
             );
@@ -372,7 +372,7 @@ fn stopped_vehicles_plan_and_run_without_nan() {
         &MergeState {
             scene: still,
             c: 0.5,
-            theta: model.nominal_theta,
+            driver: model.nominal_driver(),
         },
         0.0,
     );

@@ -180,7 +180,7 @@ pub fn step_numbers(data: &[u8]) {
     let state = MergeState {
         scene,
         c,
-        theta: model.nominal_theta,
+        driver: model.nominal_driver(),
     };
     let step = model.step(&state, &jerk, &mut rng);
     let o = obs(&mut n);
