@@ -8,6 +8,9 @@
 //!   ([`traffic::cidm::YieldShape`]). [`Theta::nominal`] is the paper's driver:
 //!   `scenario.trailing.idm` and C-IDM (infinite onset and strength); a state with it
 //!   steps exactly as before the parameters were learnable.
+//! - [`DriverSlot`]: what a state of the merge POMDP carries of T's driver, as a type:
+//!   [`Nominal`] (nothing, zero-sized; the paper's model, T driven by the scene model's
+//!   nominal driver) or [`Theta`] (T driven by the state's own parameters).
 //! - [`DriverPrior`]: each learned parameter (prior `min < max`) is drawn uniformly or
 //!   log-uniformly on its range; a parameter with `min == max` is fixed there. Moves work
 //!   in *unit coordinates* `u in [0, 1]` (the prior's CDF: linear, or linear in `ln`), where

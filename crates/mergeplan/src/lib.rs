@@ -28,14 +28,14 @@
 //! shards: plan record report store summary  # combining shard directories
 //! compare: plan record store summary        # two experiment directories side by side
 //! sweep: compare plot record settings summary # the comparison table and plots of a sweep
-//! driver: config                            # the driver parameters theta, prior, moves
+//! driver: config                            # the driver parameters theta, state slots, prior, moves
 //! model: config driver                      # the merge POMDP
 //! estimator: config driver model            # the cooperation filters
 //! strategy: config driver estimator model record  # the strategies
 //! trace: model strategy                     # the per-step trace of one trial
 //! trial: config driver model record strategy trace  # one trial end to end
 //! playback: config plan plot record replay store trace trial  # a trial's replay files
-//! bench: config estimator model plan record strategy  # the planning benchmark
+//! bench: config model plan record strategy  # the planning benchmark
 //! ```
 //!
 //! The rules behind the table:

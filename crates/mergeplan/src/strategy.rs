@@ -209,6 +209,10 @@ impl MergeLeaf {
     /// the full transition would have taken (the same function on the same ego states), so
     /// every number equals the reference's. `hist` is a scratch buffer (cleared here; kept
     /// by the caller for its capacity).
+    ///
+    /// T is driven by the nominal driver whatever the state's slot (the reach bounds are the
+    /// nominal IDM's): for [`Theta`] states with other parameters than the nominal ones the
+    /// rollout is the nominal driver's, not [`MergeLeaf::rollout_reference`]'s.
     #[inline]
     pub fn rollout<D: DriverSlot, R: Rng + ?Sized>(
         &self,

@@ -72,9 +72,10 @@ pub struct ConfigArgs {
 /// Arguments of `mergeplan bench`.
 #[derive(Args, Debug, Clone)]
 pub struct BenchArgs {
-    /// Configuration file (TOML); absent: the defaults.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// The configuration to record and time the roots with (e.g. --set driver.learn=true
+    /// for the joint model's planner).
+    #[command(flatten)]
+    pub config: ConfigArgs,
     /// Tree queries per planning step, comma-separated; one measurement each.
     #[arg(long, value_delimiter = ',', default_value = "1000,10000")]
     pub queries: Vec<u64>,
@@ -489,6 +490,28 @@ mod tests {
             parse(&["replay", "d", "--trial", "3"]).is_err(),
             "--trial needs --strategy"
         );
+    }
+
+    #[test]
+    fn bench_takes_a_configuration_and_settings() {
+        let Command::Bench(b) = parse(&[
+            "bench",
+            "--config",
+            "c.toml",
+            "--set",
+            "driver.learn=true",
+            "--queries",
+            "1000",
+        ])
+        .unwrap()
+        .command
+        else {
+            panic!("not the bench command")
+        };
+        assert_eq!(b.config.config, Some(PathBuf::from("c.toml")));
+        let sets: Vec<String> = b.config.set.iter().map(|s| s.to_string()).collect();
+        assert_eq!(sets, ["driver.learn=true"]);
+        assert_eq!((b.queries, b.reps), (vec![1000], 7));
     }
 
     #[test]

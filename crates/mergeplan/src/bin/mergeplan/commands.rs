@@ -602,10 +602,7 @@ pub fn estimation(args: &EstimationArgs) -> Result<(), CliError> {
 /// `mergeplan bench`: record the roots, then time them (or, with `--profile`, only plan).
 pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     use mergeplan::bench::{BenchOptions, markdown, profile_run, record_roots, run_bench};
-    let cfg = load_config(&ConfigArgs {
-        config: args.config.clone(),
-        set: Vec::new(),
-    })?;
+    let cfg = load_config(&args.config)?;
     let Some(&first) = args.queries.first() else {
         return Err(CliError::usage(anyhow::anyhow!(
             "--queries needs at least one budget"
