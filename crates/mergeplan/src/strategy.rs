@@ -90,6 +90,8 @@ impl<D: DriverSlot> Belief<MergeState<D>> for RootBelief<'_, D> {
     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> MergeState<D> {
         let (c, driver) = match self.c {
             CSource::Fixed(c) => (c, self.driver),
+            // The same draw either way; without a slot for theta, nothing to take from it.
+            CSource::Estimator(e) if !D::CARRIES_THETA => (e.sample_c(rng), self.driver),
             CSource::Estimator(e) => {
                 let (c, th) = e.sample_driver(rng);
                 (c, th.map_or(self.driver, D::from_theta))
