@@ -486,3 +486,36 @@ fn wide_driver_configurations_draw_only_consistent_drivers() {
     let err = bad.validate().unwrap_err().to_string();
     assert!(err.contains("every trial would fail"), "{err}");
 }
+
+/// The agent picks its states' driver slot once: T's parameters only where they are read
+/// (`learned` with `[driver] learn = true`, and `oracle_full`), the paper's states otherwise,
+/// the `learned` one's estimator then over c alone.
+#[test]
+fn agents_carry_theta_only_where_it_is_read() {
+    use mergeplan::strategy::{Agent, AgentEstimator};
+    let mut cfg = Config::default();
+    cfg.planner.search.max_queries = Some(20);
+    let carries = |cfg: &Config, s| Agent::new(cfg, s, 1.0).unwrap().carries_theta();
+    for learn in [false, true] {
+        cfg.driver.learn = learn;
+        assert_eq!(carries(&cfg, StrategyName::Learned), learn);
+        assert!(carries(&cfg, StrategyName::OracleFull));
+        for s in [
+            StrategyName::Fixed0,
+            StrategyName::Fixed1,
+            StrategyName::Oracle,
+            StrategyName::Sidm,
+        ] {
+            assert!(!carries(&cfg, s), "{s} with learn = {learn}");
+        }
+        let mut agent = Agent::new(&cfg, StrategyName::Learned, 1.0).unwrap();
+        let obs = MergeObs::exact(&agent.planner_model().initial_scene);
+        let d = agent.act(&obs, &mut Xoshiro256PlusPlus::seed_from_u64(1));
+        assert_eq!(d.driver.is_some(), learn);
+        match agent.estimator() {
+            Some(AgentEstimator::Nominal(_)) => assert!(!learn),
+            Some(AgentEstimator::Theta(_)) => assert!(learn),
+            None => panic!("learned has an estimator after its first observation"),
+        }
+    }
+}

@@ -296,3 +296,50 @@ fn observations_draw_what_the_likelihood_reads() {
         }
     }
 }
+
+/// The paper's state carries no driver: 10 f64 (E, T, L as s, v, a, and c), 80 bytes, the
+/// size the planner was tuned at; the joint model's adds T's 6 parameters (128 bytes).
+/// Over the joint model's states with T's nominal parameters every step (state, reward and
+/// observation, from the same random stream) is the paper's bit for bit, and a driver with
+/// another headway changes T alone.
+#[test]
+fn driver_slot_costs_no_room_and_nominal_theta_steps_as_the_paper() {
+    use mergeplan::driver::{Nominal, Theta};
+    assert_eq!(std::mem::size_of::<MergeState>(), 80);
+    assert_eq!(std::mem::size_of::<MergeState<Nominal>>(), 80);
+    assert_eq!(std::mem::size_of::<MergeState<Theta>>(), 128);
+    let m = MergePomdp::for_planner(&Config::default()).unwrap();
+    let mj = m.clone().with_driver::<Theta>();
+    let (mut rng, mut rng_j) = (
+        Xoshiro256PlusPlus::seed_from_u64(3),
+        Xoshiro256PlusPlus::seed_from_u64(3),
+    );
+    for c in [0.0, 0.3, 1.0] {
+        let (mut s, mut sj) = (
+            state(c),
+            MergeState {
+                scene: state(c).scene,
+                c,
+                driver: mj.nominal_theta,
+            },
+        );
+        for k in 0..40 {
+            let jerk = [-0.6, 0.0, 0.6][k % 3];
+            let (a, b) = (m.step(&s, &jerk, &mut rng), mj.step(&sj, &jerk, &mut rng_j));
+            assert_eq!(a.state.scene, b.state.scene, "c {c} step {k}");
+            assert_eq!(a.reward.to_bits(), b.reward.to_bits(), "c {c} step {k}");
+            assert_eq!(a.obs, b.obs, "c {c} step {k}");
+            (s, sj) = (a.state, b.state);
+        }
+        let close = MergeState {
+            driver: Theta {
+                time_headway: 0.8,
+                ..mj.nominal_theta
+            },
+            ..sj
+        };
+        let (a, b) = (m.transition(&s, 0.3), mj.transition(&close, 0.3));
+        assert_eq!((a.scene.ego, a.scene.lead), (b.scene.ego, b.scene.lead));
+        assert_ne!(a.scene.trailing, b.scene.trailing, "c {c}");
+    }
+}
