@@ -768,8 +768,9 @@ impl FilterSection {
 pub enum YieldModelKind {
     /// The paper's C-IDM: react from the first moment, brake as IDM toward the ego says.
     Cidm,
-    /// React only once the gap to the ego's projection is below `onset_gap`, brake at most
-    /// `strength * b_comf` for the ego (`traffic::cidm::YieldShape`).
+    /// React only once the ego's time to the merge point is at most `onset_time`, brake at
+    /// most `c * strength * b_comf` for the ego: c sets how much of its comfortable
+    /// deceleration the driver spends on the ego (`traffic::cidm::YieldShape`).
     Shaped,
 }
 
@@ -801,6 +802,14 @@ impl ParamPrior {
             min,
             max,
             shape: PriorShape::LogUniform,
+        }
+    }
+
+    const fn uniform(min: f64, max: f64) -> Self {
+        ParamPrior {
+            min,
+            max,
+            shape: PriorShape::Uniform,
         }
     }
 
@@ -844,9 +853,11 @@ pub struct DriverSection {
     pub a_max: ParamPrior,
     /// Comfortable deceleration, m/s^2.
     pub b_comf: ParamPrior,
-    /// `shaped`: largest gap to the ego's projection at which T reacts, m.
-    pub onset_gap: ParamPrior,
-    /// `shaped`: bound on the yielding deceleration as a multiple of b_comf.
+    /// `shaped`: the ego's time to the merge point below which T reacts, s (0: only once
+    /// the ego is at the merge point or beside T on an acceleration lane).
+    pub onset_time: ParamPrior,
+    /// `shaped`: bound on the yielding deceleration as a multiple of `c * b_comf` (fixed at 1
+    /// by default: with c free the two explain the same braking).
     pub strength: ParamPrior,
     /// The move step after resampling.
     pub theta_move: ThetaMove,
@@ -855,6 +866,14 @@ pub struct DriverSection {
     /// `dither`: the step as a fraction of the prior's range (a multiple of the grid
     /// spacing `1 / (filter.grid_theta_points - 1)` for the grid filter).
     pub dither_fraction: f64,
+    /// The prior's assumption that T was in steady following before the trial: each
+    /// particle's driver is weighted by a normal density, of this standard deviation
+    /// (m/s^2), of the IDM acceleration its parameters give toward L at the first
+    /// observation. The parameters of headway, desired speed and acceleration that would
+    /// have T closing on or falling back from L are then unlikely from the start; without it
+    /// a non-yielding driver with a longer headway, opening its gap to L, explains a
+    /// yielding driver's braking. 0: off (the plain prior).
+    pub steady_start_std: f64,
 }
 
 impl Default for DriverSection {
@@ -866,11 +885,12 @@ impl Default for DriverSection {
             time_headway: ParamPrior::log(0.5, 2.5),
             a_max: ParamPrior::log(0.8, 4.0),
             b_comf: ParamPrior::log(0.8, 5.0),
-            onset_gap: ParamPrior::log(5.0, 80.0),
-            strength: ParamPrior::log(0.3, 3.0),
+            onset_time: ParamPrior::uniform(0.0, 8.0),
+            strength: ParamPrior::uniform(1.0, 1.0),
             theta_move: ThetaMove::LiuWest,
             liu_west_delta: 0.98,
             dither_fraction: 0.05,
+            steady_start_std: 0.25,
         }
     }
 }
@@ -888,7 +908,7 @@ impl DriverSection {
             ("time_headway", self.time_headway),
             ("a_max", self.a_max),
             ("b_comf", self.b_comf),
-            ("onset_gap", self.onset_gap),
+            ("onset_time", self.onset_time),
             ("strength", self.strength),
         ]
     }
@@ -900,7 +920,7 @@ impl DriverSection {
             Interval::closed(0.0, 10.0),
             Interval::closed(0.01, 20.0),
             Interval::closed(0.01, 20.0),
-            Interval::closed(0.0, 1000.0),
+            Interval::closed(0.0, 100.0),
             Interval::closed(0.01, 100.0),
         ];
         for ((name, p), lim) in self.priors().into_iter().zip(limits) {
@@ -953,6 +973,12 @@ impl DriverSection {
             self.dither_fraction,
             Interval::closed(0.0, 1.0),
         )?;
+        check_in(
+            "driver",
+            "steady_start_std",
+            self.steady_start_std,
+            Interval::closed(0.0, 10.0),
+        )?;
         Ok(())
     }
 }
@@ -1003,7 +1029,7 @@ impl Config {
                 .filter(|p| !p.1.is_fixed())
                 .count();
             let yield_fixed = self.driver.yield_model == YieldModelKind::Cidm
-                || (self.driver.onset_gap.is_fixed() && self.driver.strength.is_fixed());
+                || (self.driver.onset_time.is_fixed() && self.driver.strength.is_fixed());
             if learned > 1 || !yield_fixed {
                 return Err(RangeError::new(
                     "driver",
@@ -1798,7 +1824,7 @@ mod docs {
         ),
         (
             "driver.yield_model",
-            "yield model of filter and planner: \"cidm\" (the paper) or \"shaped\" (onset_gap, strength; needs learn = true)",
+            "yield model of filter and planner: \"cidm\" (the paper) or \"shaped\" (onset_time, strength; needs learn = true)",
         ),
         (
             "driver.theta_move",
@@ -1811,6 +1837,10 @@ mod docs {
         (
             "driver.dither_fraction",
             "dither: step as a fraction of the prior range (a multiple of 1/(filter.grid_theta_points - 1) for the grid); [0, 1]",
+        ),
+        (
+            "driver.steady_start_std",
+            "prior: T was in steady following before the trial; each particle's driver weighted by N(0, this) of its IDM acceleration toward L at the first observation, m/s^2 (0 = off); [0, 10]",
         ),
         (
             "driver.v0",
@@ -1829,12 +1859,12 @@ mod docs {
             "prior of the comfortable deceleration, m/s^2; in [0.01, 20], max <= scenario.trailing.idm.b_max: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
         ),
         (
-            "driver.onset_gap",
-            "prior of shaped: the gap to the ego's projection below which T reacts, m; in [0, 1000]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
+            "driver.onset_time",
+            "prior of shaped: the ego's time to the merge point at or below which T reacts, s (0: only once the ego is at the merge point or beside T); in [0, 100]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
         ),
         (
             "driver.strength",
-            "prior of shaped: the bound on the yielding braking, multiple of b_comf; in [0.01, 100]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
+            "prior of shaped: the bound on the yielding braking, multiple of c * b_comf (default fixed at 1: c alone sets the share of b_comf, the two would otherwise explain the same braking); in [0.01, 100]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
         ),
         (
             "driver.v0.min",
@@ -1873,17 +1903,17 @@ mod docs {
             "\"uniform\" or \"log_uniform\" (min > 0)",
         ),
         (
-            "driver.onset_gap.min",
-            "prior of the shaped: gap to the ego's projection below which T reacts, m: lower end (min = max fixes it); [0, 1000]",
+            "driver.onset_time.min",
+            "prior of shaped: the ego's time to the merge point at or below which T reacts, s: lower end (min = max fixes it); [0, 100]",
         ),
-        ("driver.onset_gap.max", "upper end, >= min"),
+        ("driver.onset_time.max", "upper end, >= min"),
         (
-            "driver.onset_gap.shape",
+            "driver.onset_time.shape",
             "\"uniform\" or \"log_uniform\" (min > 0)",
         ),
         (
             "driver.strength.min",
-            "prior of the shaped: bound on the yielding braking, multiple of b_comf, -: lower end (min = max fixes it); [0.01, 100]",
+            "prior of shaped: the bound on the yielding braking, multiple of c * b_comf: lower end (min = max fixes it); [0.01, 100]",
         ),
         ("driver.strength.max", "upper end, >= min"),
         (
@@ -1929,6 +1959,7 @@ mod docs {
         ("driver", "theta_move", "\"liu_west\""),
         ("driver", "liu_west_delta", "0.98"),
         ("driver", "dither_fraction", "0.05"),
+        ("driver", "steady_start_std", "0.25"),
         (
             "driver",
             "v0",
@@ -1951,7 +1982,7 @@ mod docs {
         ),
         (
             "driver",
-            "onset_gap",
+            "onset_time",
             "{ min = 5.0, max = 80.0, shape = \"log_uniform\" }",
         ),
         (

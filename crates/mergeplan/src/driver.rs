@@ -33,7 +33,7 @@
 //! let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
 //! let th = prior.sample(&mut rng);
 //! assert!((0.5..=2.5).contains(&th.time_headway));
-//! assert_eq!(th.onset_gap, f64::INFINITY); // C-IDM: no onset gate
+//! assert_eq!(th.onset_time, f64::INFINITY); // C-IDM: no onset gate
 //! assert_eq!(Theta::nominal(&nominal).idm(&nominal), nominal);
 //! ```
 
@@ -58,7 +58,7 @@ pub struct Theta {
     /// Comfortable deceleration, m/s^2.
     pub b_comf: f64,
     /// Largest gap to the ego's projection at which T reacts, m (infinite: C-IDM).
-    pub onset_gap: f64,
+    pub onset_time: f64,
     /// Bound on the yielding deceleration, multiple of `b_comf` (infinite: C-IDM).
     pub strength: f64,
 }
@@ -78,7 +78,7 @@ impl Theta {
         "time_headway",
         "a_max",
         "b_comf",
-        "onset_gap",
+        "onset_time",
         "strength",
     ];
 
@@ -89,7 +89,7 @@ impl Theta {
             time_headway: idm.time_headway,
             a_max: idm.a_max,
             b_comf: idm.b_comf,
-            onset_gap: f64::INFINITY,
+            onset_time: f64::INFINITY,
             strength: f64::INFINITY,
         }
     }
@@ -102,7 +102,7 @@ impl Theta {
             1 => self.time_headway,
             2 => self.a_max,
             3 => self.b_comf,
-            4 => self.onset_gap,
+            4 => self.onset_time,
             _ => self.strength,
         }
     }
@@ -115,7 +115,7 @@ impl Theta {
             1 => self.time_headway = v,
             2 => self.a_max = v,
             3 => self.b_comf = v,
-            4 => self.onset_gap = v,
+            4 => self.onset_time = v,
             _ => self.strength = v,
         }
     }
@@ -136,7 +136,7 @@ impl Theta {
     #[inline(always)]
     pub fn shape(&self) -> YieldShape {
         YieldShape {
-            onset_gap: self.onset_gap,
+            onset_time: self.onset_time,
             strength: self.strength,
         }
     }
@@ -195,6 +195,8 @@ pub struct DriverPrior {
     shrink: f64,
     spread: f64,
     dither: f64,
+    steady_start_std: f64,
+    base: IdmParams,
     // Scratch: per learned dimension, the cloud's mean and standard deviation.
     moments: Vec<(f64, f64)>,
 }
@@ -231,7 +233,41 @@ impl DriverPrior {
             shrink: a,
             spread: (1.0 - a * a).max(0.0).sqrt(),
             dither: section.dither_fraction,
+            steady_start_std: section.steady_start_std,
+            base: *idm,
         })
+    }
+
+    /// The weight of the assumption that T was in steady following before the trial
+    /// (`[driver] steady_start_std`): the normal density (unnormalised, 1 at zero) of the
+    /// IDM acceleration that driver `theta` has at speed `v` behind a leader at bumper gap
+    /// `gap` with speed `v_lead`; 1 when the assumption is off or there is no leader ahead.
+    ///
+    /// ```
+    /// use mergeplan::config::DriverSection;
+    /// use mergeplan::driver::{DriverPrior, Theta};
+    /// use traffic::idm::IdmParams;
+    /// let idm = IdmParams::default();
+    /// let prior = DriverPrior::new(&DriverSection { learn: true, ..Default::default() }, &idm).unwrap();
+    /// // The nominal driver at 25 m/s sits still at its own equilibrium gap ...
+    /// let gap = idm.equilibrium_gap(25.0).unwrap();
+    /// let nominal = Theta::nominal(&idm);
+    /// assert!((prior.steady_weight(&nominal, 25.0, Some(gap), 25.0) - 1.0).abs() < 1e-9);
+    /// // ... while a driver with twice the headway would brake hard there.
+    /// let long = Theta { time_headway: 3.0, ..nominal };
+    /// assert!(prior.steady_weight(&long, 25.0, Some(gap), 25.0) < 1e-6);
+    /// ```
+    pub fn steady_weight(&self, theta: &Theta, v: f64, gap: Option<f64>, v_lead: f64) -> f64 {
+        match gap {
+            Some(gap) if self.steady_start_std > 0.0 => {
+                let a = theta
+                    .idm(&self.base)
+                    .accel(v, Some(traffic::idm::Leader { gap, v: v_lead }));
+                let z = a / self.steady_start_std;
+                (-0.5 * z * z).exp()
+            }
+            _ => 1.0,
+        }
     }
 
     /// The learned parameters (prior `min < max`), in index order.
@@ -393,9 +429,11 @@ mod tests {
         assert_eq!(th.shape(), YieldShape::CIDM);
         s.yield_model = YieldModelKind::Shaped;
         let p = DriverPrior::new(&s, &IdmParams::default()).unwrap();
-        assert_eq!(p.dims().len(), 5);
+        // The onset is learned, the strength fixed at 1 by default.
+        assert_eq!(p.dims().len(), 4);
+        assert_eq!(p.dims()[3].index, 4);
         let th = p.sample(&mut rng);
-        assert!((5.0..=80.0).contains(&th.onset_gap) && (0.3..=3.0).contains(&th.strength));
+        assert!((0.0..=8.0).contains(&th.onset_time) && th.strength == 1.0);
         assert!(DriverPrior::new(&DriverSection::default(), &IdmParams::default()).is_none());
     }
 

@@ -6,7 +6,9 @@
 //!
 //! Per instant ("at t" = the last estimate at or before t, in trials whose trace reaches t;
 //! "at merge" = the last estimate at or before the trial's time to merge, or its last
-//! estimate when the ego never reached the merge point):
+//! estimate when the ego never reached the merge point; in a world with an acceleration
+//! lane also "at lane change" = the last estimate at or before the ego's lane change onto
+//! the main lane, in trials that made it):
 //!
 //! - the AUC between the estimates of c of the cooperative (true c > 1/2) and the
 //!   non-cooperative (true c < 1/2) trials: the Mann-Whitney probability that a cooperative
@@ -263,6 +265,11 @@ pub fn evaluate(
         .filter(|r| r.strategy == strategy)
         .map(|r| (r.trial_id, (r.c_true, r.time_to_merge)))
         .collect();
+    let lane_change: BTreeMap<u64, f64> = records
+        .iter()
+        .filter(|r| r.strategy == strategy)
+        .filter_map(|r| r.lane_change_time.map(|t| (r.trial_id, t)))
+        .collect();
     let mut traces: BTreeMap<u64, Vec<EstimatePoint>> = BTreeMap::new();
     for r in rows.iter().filter(|r| r.strategy == strategy) {
         if merge.contains_key(&r.trial_id) {
@@ -297,6 +304,18 @@ pub fn evaluate(
         })
         .collect();
     instants.push(instant("merge".into(), &picked));
+    if !lane_change.is_empty() {
+        // A world with an acceleration lane: the ego joins T's lane at its lane change,
+        // after the merge point; what T did while the ego drove beside it is known then.
+        let picked: Vec<(f64, EstimatePoint)> = traces
+            .iter()
+            .filter_map(|(id, pts)| {
+                let t = lane_change.get(id)?;
+                at_time(pts, *t).map(|p| (merge[id].0, *p))
+            })
+            .collect();
+        instants.push(instant("lane change".into(), &picked));
+    }
     EstimationReport {
         strategy,
         trials: traces.len(),

@@ -159,6 +159,27 @@ impl ParticleEstimator {
         Self::from_particles(cfg, prior, particles)
     }
 
+    /// Weights each particle by [`DriverPrior::steady_weight`] at the first observation
+    /// `first` (T steady behind L before the trial); unchanged when every weight is 0.
+    pub fn condition_on_steady_start(
+        &mut self,
+        prior: &DriverPrior,
+        first: &MergeObs,
+        length: f64,
+    ) {
+        let gap =
+            (first.lead_s > first.trailing_s).then_some(first.lead_s - first.trailing_s - length);
+        let weights: Vec<f64> = self
+            .belief
+            .particles()
+            .iter()
+            .map(|p| prior.steady_weight(&p.theta, first.trailing_v, gap, first.lead_v))
+            .collect();
+        if let Ok(b) = ParticleBelief::from_weighted(self.belief.particles().to_vec(), weights) {
+            self.belief = b;
+        }
+    }
+
     /// The filter from given particles (equal weights), e.g. a prior on a grid of theta
     /// for the comparison with [`JointGridEstimator`]. `particles` must not be empty.
     pub fn from_particles(
@@ -678,7 +699,7 @@ impl JointGridEstimator {
 #[derive(Clone, Debug)]
 pub enum Estimator {
     /// The particle filter (over c, or over (c, theta) with a driver prior).
-    Particle(ParticleEstimator),
+    Particle(Box<ParticleEstimator>),
     /// The grid filter over c.
     Grid(GridEstimator),
     /// The grid filter over c and one driver parameter.
@@ -707,13 +728,15 @@ impl Estimator {
         rng: &mut R,
     ) -> Result<Self, ConfigError> {
         Ok(match (cfg.kind, prior) {
-            (EstimatorKind::Particle, prior) => Estimator::Particle(ParticleEstimator::with_prior(
-                cfg,
-                prior,
-                first,
-                model.nominal_theta,
-                rng,
-            )?),
+            (EstimatorKind::Particle, prior) => {
+                let steady = prior.clone();
+                let mut p =
+                    ParticleEstimator::with_prior(cfg, prior, first, model.nominal_theta, rng)?;
+                if let Some(prior) = steady {
+                    p.condition_on_steady_start(&prior, first, model.scene_model.length);
+                }
+                Estimator::Particle(Box::new(p))
+            }
             (EstimatorKind::Grid, None) => Estimator::Grid(GridEstimator::new(cfg, first)?),
             (EstimatorKind::Grid, Some(p)) => {
                 Estimator::JointGrid(JointGridEstimator::new(cfg, &p, first)?)

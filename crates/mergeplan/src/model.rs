@@ -394,6 +394,12 @@ pub struct MergePomdp {
     /// `oracle_full`); otherwise by the scene model's nominal driver, and `theta` is not
     /// read (the paper's model, computed exactly as before the driver was learnable).
     pub driver_from_state: bool,
+    /// This step's observation of T says nothing about its driver: the filter's likelihood
+    /// is flat (1) and the particles only move. Set by the agent for a step in which the
+    /// world's safety layer may have braked T (the ego within d_safety of it) or the ego
+    /// changed lanes in front of it, braking the driver model does not explain and would
+    /// otherwise read as cooperation. The planner's model never sets it.
+    pub observation_silent: bool,
     /// The nominal initial scene (used by [`Pomdp::initial_state`]).
     pub initial_scene: Scene,
     actions: Vec<f64>,
@@ -506,6 +512,7 @@ impl MergePomdp {
             residual: ResidualModel::GAUSSIAN,
             nominal_theta: Theta::nominal(&sc.trailing.idm),
             driver_from_state: cfg.driver.learn,
+            observation_silent: false,
             lik: LikelihoodTerms::new(likelihood),
             initial_scene,
             actions: cfg.planner.actions.clone(),
@@ -716,6 +723,9 @@ impl MergePomdp {
     /// (no underflow for far outliers).
     #[inline]
     pub fn trailing_log_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
+        if self.observation_silent {
+            return 0.0;
+        }
         let log_pdf = |x: f64, mu: f64, sigma: f64| self.residual.log_density(x, mu, sigma);
         let mut ll = log_pdf(o.trailing_s, predicted.s, self.likelihood.position_std);
         if self.likelihood.speed_std > 0.0 {
@@ -821,6 +831,9 @@ impl Pomdp for MergePomdp {
 impl ObservationModel for MergePomdp {
     #[inline]
     fn obs_likelihood(&self, _s: &MergeState, _a: &f64, sp: &MergeState, o: &MergeObs) -> f64 {
+        if self.observation_silent {
+            return 1.0;
+        }
         self.trailing_likelihood(&sp.scene.trailing, o)
     }
 }

@@ -211,7 +211,7 @@ fn driver_point(r: &TraceRow) -> Option<DriverPoint> {
         r.time_headway_mean,
         r.a_max_mean,
         r.b_comf_mean,
-        r.onset_gap_mean,
+        r.onset_time_mean,
         r.strength_mean,
     ];
     mean.iter().any(|m| m.is_finite()).then_some(DriverPoint {
@@ -221,7 +221,7 @@ fn driver_point(r: &TraceRow) -> Option<DriverPoint> {
             r.time_headway_q05,
             r.a_max_q05,
             r.b_comf_q05,
-            r.onset_gap_q05,
+            r.onset_time_q05,
             r.strength_q05,
         ],
         q95: [
@@ -229,7 +229,7 @@ fn driver_point(r: &TraceRow) -> Option<DriverPoint> {
             r.time_headway_q95,
             r.a_max_q95,
             r.b_comf_q95,
-            r.onset_gap_q95,
+            r.onset_time_q95,
             r.strength_q95,
         ],
         truth: [
@@ -237,7 +237,7 @@ fn driver_point(r: &TraceRow) -> Option<DriverPoint> {
             r.time_headway_true,
             r.a_max_true,
             r.b_comf_true,
-            r.onset_gap_true,
+            r.onset_time_true,
             r.strength_true,
         ],
     })

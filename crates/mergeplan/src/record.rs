@@ -395,7 +395,7 @@ pub const DRIVER_PARAM_NAMES: [&str; DRIVER_PARAMS] = [
     "time_headway",
     "a_max",
     "b_comf",
-    "onset_gap",
+    "onset_time",
     "strength",
 ];
 
@@ -492,10 +492,10 @@ impl TrialOutput {
                     b_comf_q05: finite_or_none(d.q05[3]),
                     b_comf_q95: finite_or_none(d.q95[3]),
                     b_comf_true: finite_or_none(d.truth[3]),
-                    onset_gap_mean: finite_or_none(d.mean[4]),
-                    onset_gap_q05: finite_or_none(d.q05[4]),
-                    onset_gap_q95: finite_or_none(d.q95[4]),
-                    onset_gap_true: finite_or_none(d.truth[4]),
+                    onset_time_mean: finite_or_none(d.mean[4]),
+                    onset_time_q05: finite_or_none(d.q05[4]),
+                    onset_time_q95: finite_or_none(d.q95[4]),
+                    onset_time_true: finite_or_none(d.truth[4]),
                     strength_mean: finite_or_none(d.mean[5]),
                     strength_q05: finite_or_none(d.q05[5]),
                     strength_q95: finite_or_none(d.q95[5]),
@@ -573,18 +573,18 @@ pub struct EstimateRow {
     /// `b_comf`: true value (empty unless learned / known).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub b_comf_true: Option<f64>,
-    /// `onset_gap`: posterior mean (empty unless learned).
+    /// `onset_time`: posterior mean (empty unless learned).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub onset_gap_mean: Option<f64>,
-    /// `onset_gap`: 5 % quantile (empty unless learned).
+    pub onset_time_mean: Option<f64>,
+    /// `onset_time`: 5 % quantile (empty unless learned).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub onset_gap_q05: Option<f64>,
-    /// `onset_gap`: 95 % quantile (empty unless learned).
+    pub onset_time_q05: Option<f64>,
+    /// `onset_time`: 95 % quantile (empty unless learned).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub onset_gap_q95: Option<f64>,
-    /// `onset_gap`: true value (empty unless learned / known).
+    pub onset_time_q95: Option<f64>,
+    /// `onset_time`: true value (empty unless learned / known).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub onset_gap_true: Option<f64>,
+    pub onset_time_true: Option<f64>,
     /// `strength`: posterior mean (empty unless learned).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strength_mean: Option<f64>,
@@ -608,7 +608,7 @@ impl EstimateRow {
             self.time_headway_mean,
             self.a_max_mean,
             self.b_comf_mean,
-            self.onset_gap_mean,
+            self.onset_time_mean,
             self.strength_mean,
         ];
         let driver = means.iter().any(Option::is_some).then(|| DriverPoint {
@@ -618,7 +618,7 @@ impl EstimateRow {
                 self.time_headway_q05,
                 self.a_max_q05,
                 self.b_comf_q05,
-                self.onset_gap_q05,
+                self.onset_time_q05,
                 self.strength_q05,
             ]
             .map(nan),
@@ -627,7 +627,7 @@ impl EstimateRow {
                 self.time_headway_q95,
                 self.a_max_q95,
                 self.b_comf_q95,
-                self.onset_gap_q95,
+                self.onset_time_q95,
                 self.strength_q95,
             ]
             .map(nan),
@@ -636,7 +636,7 @@ impl EstimateRow {
                 self.time_headway_true,
                 self.a_max_true,
                 self.b_comf_true,
-                self.onset_gap_true,
+                self.onset_time_true,
                 self.strength_true,
             ]
             .map(nan),

@@ -221,6 +221,16 @@ impl MergeLeaf {
         if self.kind == LeafKind::Zero {
             return out;
         }
+        if m.driver_from_state {
+            // The reach bounds and the catch-up steps assume the nominal driver; a state's
+            // own driver needs the full transition.
+            let (value, n) = self.rollout_reference(m, s, steps, rng);
+            return Rollout {
+                value,
+                steps: n,
+                trailing_steps: n,
+            };
+        }
         let gamma = m.discount();
         let (dt, limits) = (m.dt, &m.scene_model.limits);
         let mut ego = s.scene.ego;
@@ -739,6 +749,8 @@ impl LeafEstimator<MergePomdp> for PlannerLeaf {
         let r = match self.leaf.kind {
             LeafKind::Zero => return 0.0,
             LeafKind::Random => self.leaf.rollout(m, s, steps, &mut self.hist, rng),
+            // The memo's key and the cached paths' bounds hold for the nominal driver only.
+            _ if m.driver_from_state => self.leaf.rollout(m, s, steps, &mut self.hist, rng),
             LeafKind::Hold | LeafKind::Relax | LeafKind::Commit => {
                 self.remembered_rollout(m, s, steps)
             }
@@ -946,6 +958,15 @@ pub struct Agent {
     root_position_std: f64,
     root_speed_std: f64,
     last_jerk: Option<f64>,
+    // Whether the ego was beside the main lane at the last observation the filter took
+    // (the state its next prediction starts from) and at the coming one.
+    ego_beside_last: bool,
+    ego_beside_next: bool,
+    // With a learned driver: the E-T distance below which the world's safety layer may
+    // brake T (its d_safety plus three standard deviations of an observed distance), and
+    // the scene the filter's next prediction starts from.
+    silence_distance: Option<f64>,
+    last_scene: Option<Scene>,
     root_prior_samples: usize,
     // SIDM ego.
     ego_idm: IdmParams,
@@ -999,6 +1020,13 @@ impl Agent {
             root_position_std: cfg.planner.root_position_std,
             root_speed_std: cfg.planner.root_speed_std,
             last_jerk: None,
+            ego_beside_last: false,
+            ego_beside_next: false,
+            silence_distance: cfg
+                .driver
+                .learn
+                .then(|| cfg.world.safety.d_safety + 3.0 * cfg.derived().filter_position_std),
+            last_scene: None,
             root_prior_samples: cfg.planner.root_prior_samples as usize,
             ego_idm: cfg.scenario.ego.idm,
             ego_noise: cfg.scenario.ego.sidm,
@@ -1021,6 +1049,15 @@ impl Agent {
         self.estimator.as_ref()
     }
 
+    /// Tells the agent whether, at the observation the next [`Agent::act`] receives, the
+    /// ego is past the merge point but still beside the main lane (on an acceleration
+    /// lane; [`traffic::sensor::Observation::ego_beside`]). A learning filter then predicts
+    /// T's step from that observation as [`traffic::cidm::Cidm::accel_beside`] says instead
+    /// of with the ego as T's leader. Worlds without an acceleration lane never need it.
+    pub fn observe_ego_lane(&mut self, beside: bool) {
+        self.ego_beside_next = beside;
+    }
+
     /// Updates on `obs` (the observation at the start of the coming planner step) and
     /// decides the command for that step.
     pub fn act<R: Rng + ?Sized>(&mut self, obs: &MergeObs, rng: &mut R) -> Decision {
@@ -1031,6 +1068,16 @@ impl Agent {
         let mut estimate = None;
         let mut driver = None;
         if self.strategy == StrategyName::Learned {
+            self.filter_model.scene_model.ego_beside = self.ego_beside_last;
+            if let Some(d) = self.silence_distance {
+                let m = &self.filter_model.scene_model;
+                let near = |sc: &Scene| m.distance_et(sc) < d;
+                self.filter_model.observation_silent = self.ego_beside_last != self.ego_beside_next
+                    || near(&scene)
+                    || self.last_scene.as_ref().is_some_and(near);
+                self.last_scene = Some(scene);
+            }
+            self.ego_beside_last = self.ego_beside_next;
             match (&mut self.estimator, self.last_jerk) {
                 (Some(est), Some(j)) => est.update(&self.filter_model, j, obs, rng),
                 _ => {

@@ -14,7 +14,7 @@
 //!
 //! With `[driver] learn = true` the last columns hold each driver parameter's estimate
 //! (`NAME_mean`, `NAME_q05`, `NAME_q95`) and the world's true value (`NAME_true`), NAME in
-//! `v0`, `time_headway`, `a_max`, `b_comf`, `onset_gap`, `strength`; NaN where not learned.
+//! `v0`, `time_headway`, `a_max`, `b_comf`, `onset_time`, `strength`; NaN where not learned.
 //!
 //! ```
 //! use mergeplan::config::Config;
@@ -266,18 +266,18 @@ pub struct TraceRow {
     /// Driver parameter `b_comf`: true value (NaN unless learned; the truth is the world's).
     #[serde(default = "nan")]
     pub b_comf_true: f64,
-    /// Driver parameter `onset_gap`: posterior mean (NaN unless learned; the truth is the world's).
+    /// Driver parameter `onset_time`: posterior mean (NaN unless learned; the truth is the world's).
     #[serde(default = "nan")]
-    pub onset_gap_mean: f64,
-    /// Driver parameter `onset_gap`: 5 % quantile (NaN unless learned; the truth is the world's).
+    pub onset_time_mean: f64,
+    /// Driver parameter `onset_time`: 5 % quantile (NaN unless learned; the truth is the world's).
     #[serde(default = "nan")]
-    pub onset_gap_q05: f64,
-    /// Driver parameter `onset_gap`: 95 % quantile (NaN unless learned; the truth is the world's).
+    pub onset_time_q05: f64,
+    /// Driver parameter `onset_time`: 95 % quantile (NaN unless learned; the truth is the world's).
     #[serde(default = "nan")]
-    pub onset_gap_q95: f64,
-    /// Driver parameter `onset_gap`: true value (NaN unless learned; the truth is the world's).
+    pub onset_time_q95: f64,
+    /// Driver parameter `onset_time`: true value (NaN unless learned; the truth is the world's).
     #[serde(default = "nan")]
-    pub onset_gap_true: f64,
+    pub onset_time_true: f64,
     /// Driver parameter `strength`: posterior mean (NaN unless learned; the truth is the world's).
     #[serde(default = "nan")]
     pub strength_mean: f64,
@@ -364,10 +364,10 @@ impl TraceRow {
             b_comf_q05: drv.q05[3],
             b_comf_q95: drv.q95[3],
             b_comf_true: drv.truth[3],
-            onset_gap_mean: drv.mean[4],
-            onset_gap_q05: drv.q05[4],
-            onset_gap_q95: drv.q95[4],
-            onset_gap_true: drv.truth[4],
+            onset_time_mean: drv.mean[4],
+            onset_time_q05: drv.q05[4],
+            onset_time_q95: drv.q95[4],
+            onset_time_true: drv.truth[4],
             strength_mean: drv.mean[5],
             strength_q05: drv.q05[5],
             strength_q95: drv.q95[5],

@@ -172,7 +172,7 @@ pub fn run_in<W: Sim>(
         time_headway: gt.time_headway,
         a_max: gt.accel,
         b_comf: gt.decel,
-        onset_gap: f64::INFINITY,
+        onset_time: f64::INFINITY,
         strength: f64::INFINITY,
     };
     let mut agent = Agent::with_truth(cfg, spec.strategy, spec.c_true, Some(theta_true))?;
@@ -181,7 +181,7 @@ pub fn run_in<W: Sim>(
         theta_true.time_headway,
         theta_true.a_max,
         theta_true.b_comf,
-        theta_true.onset_gap,
+        theta_true.onset_time,
         theta_true.strength,
     ];
 
@@ -195,6 +195,7 @@ pub fn run_in<W: Sim>(
         let obs_w = *world.observation();
         let obs = MergeObs::from(&obs_w);
         let time = obs_w.time;
+        agent.observe_ego_lane(obs_w.ego_beside);
         let mut d = agent.act(&obs, &mut rng);
         if let Some(p) = d.driver.as_mut() {
             p.truth = truth;

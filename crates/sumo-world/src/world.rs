@@ -767,7 +767,7 @@ impl<'s> SumoWorld<'s> {
     fn observe_now(&mut self) -> Observation {
         let s = &self.snap;
         let road = self.setup.road;
-        self.sensor.observe_on(
+        let mut o = self.sensor.observe_on(
             |lane, x| road.pose(lane, x),
             s.time,
             &s.ego,
@@ -775,7 +775,11 @@ impl<'s> SumoWorld<'s> {
             &s.trailing,
             &s.lead,
             &mut self.rng_sensor,
-        )
+        );
+        // The acceleration lane: past the merge point the ego is beside the main lane
+        // until SUMO's lane-change model moves it across.
+        o.ego_beside = s.ego.lane == Lane::Merge && s.ego.s >= 0.0;
+        o
     }
 
     fn check_termination(&mut self) {
@@ -1153,5 +1157,6 @@ fn empty_observation() -> Observation {
         ego_accel_cmd: 0.0,
         trailing: o,
         lead: o,
+        ego_beside: false,
     }
 }

@@ -165,15 +165,25 @@ impl Cidm {
     }
 }
 
-/// How a yielding driver gives way, beyond the C-IDM decision: when the reaction starts and
-/// how hard it may be. [`YieldShape::CIDM`] (both infinite) is the paper's C-IDM exactly.
+/// How a driver gives way, beyond the paper's C-IDM: when the reaction starts and how
+/// hard it may be. [`YieldShape::CIDM`] (both infinite) is the paper's C-IDM exactly; any
+/// finite shape is the *shaped* rule of [`Cidm::accel_shaped`], where c no longer times the
+/// reaction but sets its size.
 ///
-/// - `onset_gap`: T reacts to the ego only while the bumper gap from T to the ego's
-///   projection, `s_E - s_T - length`, is below this (m). Real drivers give way once the
-///   merging car is a near neighbour, not 140 m out; infinite: from the first moment.
-/// - `strength`: the braking toward the ego's projection is bounded by `strength * b_comf`
-///   (the driver's own comfortable deceleration times this factor); infinite: unbounded
-///   (C-IDM, down to `-b_max`). The real leader's IDM is never bounded.
+/// - `onset_time`: T reacts to the ego only once the ego's time to the merge point,
+///   TTM(E), is at most this (s). C-IDM's driver reacts from the first moment its rule
+///   says so, with the ego 140 m out; SUMO's cooperative drivers react once the merging
+///   car is about to merge: 0 means only when the ego reaches the merge point or drives
+///   beside T on an acceleration lane ([`Cidm::accel_beside`]).
+/// - `strength`: the braking for the ego is bounded by `c * strength * b_comf`: a fully
+///   cooperative driver (c = 1, strength 1) spends up to its own comfortable deceleration
+///   on letting the ego in, c = 0 nothing. The real leader's IDM is never bounded.
+///
+/// Why c sets the size and not the timing in the shaped rule: in C-IDM a small c already
+/// means a late reaction (`TTM(E) < c TTM(T)` holds only close to the merge point), so a
+/// late onset and a small c explain the same trajectory and a cooperative driver who
+/// reacts late is read as barely cooperative. With the onset carrying the timing, c is
+/// what the braking says it is.
 ///
 /// # Example
 /// ```
@@ -187,11 +197,13 @@ impl Cidm {
 ///     t.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &YieldShape::CIDM),
 ///     t.accel(args.0, args.1, args.2, args.3, args.4, args.5)
 /// );
-/// // Braking bounded by one comfortable deceleration (2 m/s^2).
-/// let soft = YieldShape { onset_gap: f64::INFINITY, strength: 1.0 };
+/// // Braking bounded by one comfortable deceleration (2 m/s^2), half of it at c = 0.5.
+/// let soft = YieldShape { onset_time: f64::INFINITY, strength: 1.0 };
 /// assert_eq!(t.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &soft), -2.0);
-/// // The ego's projection is 36.75 m ahead: no reaction with a 30 m onset.
-/// let late = YieldShape { onset_gap: 30.0, strength: f64::INFINITY };
+/// let half = Cidm { c: 0.5, ..t };
+/// assert_eq!(half.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &soft), -1.0);
+/// // The ego is 140 m / 20 m/s = 7 s from the merge point: no reaction with a 5 s onset.
+/// let late = YieldShape { onset_time: 5.0, strength: 1.0 };
 /// assert_eq!(
 ///     t.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &late),
 ///     t.idm.accel(25.0, lead)
@@ -199,23 +211,23 @@ impl Cidm {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct YieldShape {
-    /// Largest bumper gap to the ego's projection at which T reacts, m (infinite: always).
-    pub onset_gap: f64,
-    /// Bound on the yielding deceleration as a multiple of `b_comf` (infinite: none).
+    /// The ego's time to the merge point at or below which T reacts, s (infinite: always).
+    pub onset_time: f64,
+    /// Bound on the braking for the ego, as a multiple of `c * b_comf` (infinite: none).
     pub strength: f64,
 }
 
 impl YieldShape {
     /// The paper's C-IDM: no onset gate, no bound on the yielding deceleration.
     pub const CIDM: YieldShape = YieldShape {
-        onset_gap: f64::INFINITY,
+        onset_time: f64::INFINITY,
         strength: f64::INFINITY,
     };
 
     /// True for [`YieldShape::CIDM`].
     #[inline]
     pub fn is_cidm(&self) -> bool {
-        self.onset_gap == f64::INFINITY && self.strength == f64::INFINITY
+        self.onset_time == f64::INFINITY && self.strength == f64::INFINITY
     }
 }
 
@@ -226,12 +238,12 @@ impl Default for YieldShape {
 }
 
 impl Cidm {
-    /// T's acceleration under the C-IDM decision with the yield reaction shaped by `shape`:
-    /// yield iff [`decide`] says so *and* the gap to the ego's projection is below
-    /// `shape.onset_gap`; the yielding term is `max(IDM toward the projection,
-    /// -strength * b_comf)`, then the minimum with the real leader's IDM as in
-    /// [`Cidm::accel`]. With [`YieldShape::CIDM`] this is [`Cidm::accel`] bit for bit
-    /// (`gap < inf` holds and `max(x, -inf) = x`).
+    /// T's acceleration under the yield reaction `shape`. [`YieldShape::CIDM`]:
+    /// [`Cidm::accel`]. Otherwise the shaped rule: T gives way iff `c > 0`, the ego would
+    /// reach the merge point first (C-IDM's decision at c = 1: [`decide`] yields) and
+    /// `TTM(E) <= shape.onset_time`; the yielding term is `max(IDM toward the ego's
+    /// projection, -c * strength * b_comf)`, then the minimum with the real leader's IDM as
+    /// in [`Cidm::accel`].
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn accel_shaped(
@@ -244,16 +256,69 @@ impl Cidm {
         length: f64,
         shape: &YieldShape,
     ) -> f64 {
+        if shape.is_cidm() {
+            return self.accel(s_t, v_t, s_e, v_e, leader, length);
+        }
         let base = self.idm.accel(v_t, leader);
-        let gap = s_e - s_t - length;
-        if self.decide(s_t, v_t, s_e, v_e).yields() && gap < shape.onset_gap {
-            let toward_ego = self
-                .idm
-                .accel(v_t, Some(Leader { gap, v: v_e }))
-                .max(-shape.strength * self.idm.b_comf);
-            base.min(toward_ego)
+        if self.c > 0.0
+            && decide(1.0, s_e, v_e, s_t, v_t).yields()
+            && ttm(s_e, v_e) <= shape.onset_time
+        {
+            base.min(self.toward_ego(v_t, s_e - s_t - length, v_e, shape))
         } else {
             base
+        }
+    }
+
+    /// T's acceleration while the ego is *beside* it: past the merge point on an
+    /// acceleration lane, not yet in T's lane (`leader` is T's leader on its own lane, which
+    /// is not the ego). The ego merges where it is, so its time to the conflict is 0: under
+    /// C-IDM's rule `TTM(E) < c TTM(T)` every driver with `c > 0` gives way to an ego ahead
+    /// of it and `c = 0` never does, and the shaped rule's onset has passed. Yielding is
+    /// bounded as in [`Cidm::accel_shaped`] (unbounded for [`YieldShape::CIDM`]).
+    ///
+    /// # Example
+    /// ```
+    /// use traffic::cidm::{Cidm, YieldShape};
+    /// use traffic::idm::{IdmParams, Leader};
+    /// let lead = Some(Leader { gap: 60.0, v: 25.0 });
+    /// let t = Cidm { idm: IdmParams::default(), c: 0.2 };
+    /// let shape = YieldShape { onset_time: 0.0, strength: 1.0 };
+    /// // The ego 20 m ahead of T's front: T brakes, at most c b_comf = 0.4 m/s^2.
+    /// assert_eq!(t.accel_beside(-10.0, 25.0, 14.5, 22.0, lead, 4.5, &shape), -0.4);
+    /// // c = 0 keeps following its own leader.
+    /// let t0 = Cidm { c: 0.0, ..t };
+    /// assert_eq!(t0.accel_beside(-10.0, 25.0, 14.5, 22.0, lead, 4.5, &shape), t0.idm.accel(25.0, lead));
+    /// ```
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn accel_beside(
+        &self,
+        s_t: f64,
+        v_t: f64,
+        s_e: f64,
+        v_e: f64,
+        leader: Option<Leader>,
+        length: f64,
+        shape: &YieldShape,
+    ) -> f64 {
+        let base = self.idm.accel(v_t, leader);
+        if self.c > 0.0 && s_e > s_t {
+            base.min(self.toward_ego(v_t, s_e - s_t - length, v_e, shape))
+        } else {
+            base
+        }
+    }
+
+    /// The IDM toward the ego's projection at bumper gap `gap`, bounded by
+    /// `c * strength * b_comf` (no bound for C-IDM's infinite strength).
+    #[inline(always)]
+    fn toward_ego(&self, v_t: f64, gap: f64, v_e: f64, shape: &YieldShape) -> f64 {
+        let a = self.idm.accel(v_t, Some(Leader { gap, v: v_e }));
+        if shape.strength == f64::INFINITY {
+            a
+        } else {
+            a.max(-self.c * shape.strength * self.idm.b_comf)
         }
     }
 }
@@ -356,21 +421,22 @@ mod tests {
         let hard = d.accel(-181.25, 25.0, -140.0, 20.0, lead, 4.5);
         assert!(hard < -5.0);
         let gate = |onset: f64| YieldShape {
-            onset_gap: onset,
+            onset_time: onset,
             strength: f64::INFINITY,
         };
-        // Onset strictly above the gap reacts, at or below it does not.
+        // TTM(E) = 140 / 20 = 7 s: an onset at 7 s reacts, one an ulp below does not.
         assert_eq!(
-            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, lead, 4.5, &gate(36.76)),
+            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, lead, 4.5, &gate(7.0)),
             hard
         );
+        let below = f64::from_bits(7.0f64.to_bits() - 1);
         assert_eq!(
-            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, lead, 4.5, &gate(36.75)),
+            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, lead, 4.5, &gate(below)),
             free
         );
         // Strength 0.5: at most 0.5 * b_comf = 1 m/s^2 of braking for the ego.
         let half = YieldShape {
-            onset_gap: f64::INFINITY,
+            onset_time: f64::INFINITY,
             strength: 0.5,
         };
         assert_eq!(
@@ -414,5 +480,32 @@ mod tests {
         // If the lead car is the tighter constraint, it wins.
         let tight = Some(Leader { gap: 5.0, v: 10.0 });
         assert_eq!(d.accel(-181.25, 25.0, -140.0, 20.0, tight, 4.5), -8.0);
+    }
+
+    #[test]
+    fn beside_the_ego_every_positive_c_gives_way_to_an_ego_ahead() {
+        let lead = Some(Leader { gap: 60.0, v: 25.0 });
+        let cidm = YieldShape::CIDM;
+        for c in [0.0, 1e-9, 0.3, 1.0] {
+            let d = Cidm {
+                idm: IdmParams::default(),
+                c,
+            };
+            let base = d.idm.accel(25.0, lead);
+            // Ego 20 m (bumper gap) ahead at 27 m/s: hand IDM toward it,
+            // s* = 2 + 37.5 - 25 * 2 / 4 = 27, a = 2 (1 - (25/30)^4 - (27/20)^2) = -2.61.
+            let hand = 2.0 * (1.0 - (25.0f64 / 30.0).powi(4) - (27.0f64 / 20.0).powi(2));
+            let a = d.accel_beside(-10.0, 25.0, 14.5, 27.0, lead, 4.5, &cidm);
+            if c > 0.0 {
+                assert!((a - hand.min(base)).abs() < 1e-12, "c {c}: {a} vs {hand}");
+            } else {
+                assert_eq!(a, base);
+            }
+            // An ego behind T (T has passed it) is not given way to.
+            assert_eq!(
+                d.accel_beside(-10.0, 25.0, -12.0, 22.0, lead, 4.5, &cidm),
+                base
+            );
+        }
     }
 }

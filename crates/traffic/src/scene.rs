@@ -55,6 +55,12 @@ pub struct SceneModel {
     pub length: f64,
     /// Ego jerk and acceleration limits.
     pub limits: EgoLimits,
+    /// The ego is past the merge point but not yet in T's lane (beside it, on an
+    /// acceleration lane): read by the `_with` steps only, where T then treats the ego as
+    /// [`Cidm::accel_beside`] says and not as its leader. The built-in road has no
+    /// acceleration lane (the ego is in T's lane from the merge point on), so the world
+    /// never sets it; an estimator sets it from what it observes of the ego's lane.
+    pub ego_beside: bool,
 }
 
 impl SceneModel {
@@ -66,6 +72,7 @@ impl SceneModel {
             trailing_idm: cfg.trailing.idm,
             length: cfg.vehicle.length,
             limits: cfg.ego.limits(),
+            ego_beside: false,
         })
     }
 
@@ -128,8 +135,10 @@ impl SceneModel {
 
     /// T's acceleration with cooperation level `c`, T's IDM parameters `idm` (instead of the
     /// model's) and the yield reaction `shape` ([`Cidm::accel_shaped`]). With
-    /// `idm == self.trailing_idm` and [`YieldShape::CIDM`] it equals
-    /// [`SceneModel::trailing_accel`] bit for bit.
+    /// `idm == self.trailing_idm`, [`YieldShape::CIDM`] and `ego_beside` false it equals
+    /// [`SceneModel::trailing_accel`] bit for bit. With [`SceneModel::ego_beside`] and the
+    /// ego past the merge point, T's leader is L alone and the ego is yielded to as
+    /// [`Cidm::accel_beside`] says.
     #[inline]
     pub fn trailing_accel_with(
         &self,
@@ -138,7 +147,23 @@ impl SceneModel {
         idm: &IdmParams,
         shape: &YieldShape,
     ) -> f64 {
-        Cidm { idm: *idm, c }.accel_shaped(
+        let t = Cidm { idm: *idm, c };
+        if self.ego_beside && sc.ego.s >= 0.0 {
+            let lead = (sc.lead.s > sc.trailing.s).then_some(Leader {
+                gap: sc.lead.s - sc.trailing.s - self.length,
+                v: sc.lead.v,
+            });
+            return t.accel_beside(
+                sc.trailing.s,
+                sc.trailing.v,
+                sc.ego.s,
+                sc.ego.v,
+                lead,
+                self.length,
+                shape,
+            );
+        }
+        t.accel_shaped(
             sc.trailing.s,
             sc.trailing.v,
             sc.ego.s,

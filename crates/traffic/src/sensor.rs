@@ -45,6 +45,10 @@ pub struct Observation {
     pub trailing: ObservedVehicle,
     /// The lead vehicle.
     pub lead: ObservedVehicle,
+    /// The ego is past the merge point but not yet in the main lane (beside it, on an
+    /// acceleration lane; exact: the ego knows its own lane). Always false on the built-in
+    /// road, where the merge lane joins the main lane at the merge point.
+    pub ego_beside: bool,
 }
 
 impl Observation {
@@ -171,6 +175,7 @@ impl Sensor {
             ego_accel_cmd,
             trailing: self.one(&pose, trailing.lane, trailing.s, trailing.v, rng),
             lead: self.one(&pose, lead.lane, lead.s, lead.v, rng),
+            ego_beside: false,
         }
     }
 }

@@ -255,6 +255,7 @@ impl World {
                     heading: 0.0,
                     v: 0.0,
                 },
+                ego_beside: false,
             },
             recorder: MetricsRecorder::new(
                 cfg.world.safety.d_safety,

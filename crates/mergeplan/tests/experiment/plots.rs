@@ -88,7 +88,7 @@ fn single_estimation_plot_writes_png_and_svg() {
     for text in ["time_headway", "a_max", "b_comf"] {
         assert!(svg.contains(text), "svg lacks {text}");
     }
-    assert!(!svg.contains("onset_gap"));
+    assert!(!svg.contains("onset_time"));
     assert!(matches!(
         distributions(&dir.join("d"), Metric::MinTtc, &[], &[], &[]),
         Err(PlotError::NoData(_))
