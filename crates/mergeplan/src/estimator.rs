@@ -170,6 +170,27 @@ impl ParticleEstimator<Theta> {
         Self::from_particles(cfg, prior, particles)
     }
 
+    /// Weights each particle by [`DriverPrior::steady_weight`] at the first observation
+    /// `first` (T steady behind L before the trial); unchanged when every weight is 0.
+    pub fn condition_on_steady_start(
+        &mut self,
+        prior: &DriverPrior,
+        first: &MergeObs,
+        length: f64,
+    ) {
+        let gap =
+            (first.lead_s > first.trailing_s).then_some(first.lead_s - first.trailing_s - length);
+        let weights: Vec<f64> = self
+            .belief
+            .particles()
+            .iter()
+            .map(|p| prior.steady_weight(&p.driver, first.trailing_v, gap, first.lead_v))
+            .collect();
+        if let Ok(b) = ParticleBelief::from_weighted(self.belief.particles().to_vec(), weights) {
+            self.belief = b;
+        }
+    }
+
     /// The filter from given particles (equal weights), e.g. a prior on a grid of theta
     /// for the comparison with [`JointGridEstimator`]. `particles` must not be empty.
     pub fn from_particles(
@@ -730,7 +751,7 @@ impl JointGridEstimator {
 #[derive(Clone, Debug)]
 pub enum Estimator<D = Nominal> {
     /// The particle filter (over c, or over (c, theta) with a driver prior).
-    Particle(ParticleEstimator<D>),
+    Particle(Box<ParticleEstimator<D>>),
     /// The grid filter over c.
     Grid(GridEstimator),
     /// The grid filter over c and one driver parameter.
@@ -747,12 +768,9 @@ impl<D: DriverSlot> Estimator<D> {
         rng: &mut R,
     ) -> Result<Self, ConfigError> {
         Ok(match cfg.kind {
-            EstimatorKind::Particle => Estimator::Particle(ParticleEstimator::with_driver(
-                cfg,
-                first,
-                model.nominal_driver(),
-                rng,
-            )?),
+            EstimatorKind::Particle => Estimator::Particle(Box::new(
+                ParticleEstimator::with_driver(cfg, first, model.nominal_driver(), rng)?,
+            )),
             EstimatorKind::Grid => Estimator::Grid(GridEstimator::new(cfg, first)?),
         })
     }
@@ -769,13 +787,15 @@ impl Estimator<Theta> {
         rng: &mut R,
     ) -> Result<Self, ConfigError> {
         Ok(match (cfg.kind, prior) {
-            (EstimatorKind::Particle, prior) => Estimator::Particle(ParticleEstimator::with_prior(
-                cfg,
-                prior,
-                first,
-                model.nominal_theta,
-                rng,
-            )?),
+            (EstimatorKind::Particle, prior) => {
+                let steady = prior.clone();
+                let mut p =
+                    ParticleEstimator::with_prior(cfg, prior, first, model.nominal_theta, rng)?;
+                if let Some(prior) = steady {
+                    p.condition_on_steady_start(&prior, first, model.scene_model.length);
+                }
+                Estimator::Particle(Box::new(p))
+            }
             (EstimatorKind::Grid, None) => Estimator::Grid(GridEstimator::new(cfg, first)?),
             (EstimatorKind::Grid, Some(p)) => {
                 Estimator::JointGrid(JointGridEstimator::new(cfg, &p, first)?)

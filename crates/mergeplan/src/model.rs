@@ -398,6 +398,12 @@ pub struct MergePomdp<D = Nominal> {
     pub residual: ResidualModel,
     /// T's nominal driver: `scenario.trailing.idm`, C-IDM.
     pub nominal_theta: Theta,
+    /// This step's observation of T says nothing about its driver: the filter's likelihood
+    /// is flat (1) and the particles only move. Set by the agent for a step in which the
+    /// world's safety layer may have braked T (the ego within d_safety of it) or the ego
+    /// changed lanes in front of it, braking the driver model does not explain and would
+    /// otherwise read as cooperation. The planner's model never sets it.
+    pub observation_silent: bool,
     /// The nominal initial scene (used by [`Pomdp::initial_state`]).
     pub initial_scene: Scene,
     actions: Vec<f64>,
@@ -510,6 +516,7 @@ impl MergePomdp {
             likelihood,
             residual: ResidualModel::GAUSSIAN,
             nominal_theta: Theta::nominal(&sc.trailing.idm),
+            observation_silent: false,
             lik: LikelihoodTerms::new(likelihood),
             initial_scene,
             actions: cfg.planner.actions.clone(),
@@ -541,6 +548,7 @@ impl<D: DriverSlot> MergePomdp<D> {
             lik: self.lik,
             residual: self.residual,
             nominal_theta: self.nominal_theta,
+            observation_silent: self.observation_silent,
             initial_scene: self.initial_scene,
             actions: self.actions,
             arc_offset: self.arc_offset,
@@ -748,6 +756,9 @@ impl<D: DriverSlot> MergePomdp<D> {
     /// (no underflow for far outliers).
     #[inline]
     pub fn trailing_log_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
+        if self.observation_silent {
+            return 0.0;
+        }
         let log_pdf = |x: f64, mu: f64, sigma: f64| self.residual.log_density(x, mu, sigma);
         let mut ll = log_pdf(o.trailing_s, predicted.s, self.likelihood.position_std);
         if self.likelihood.speed_std > 0.0 {
@@ -859,6 +870,9 @@ impl<D: DriverSlot> ObservationModel for MergePomdp<D> {
         sp: &MergeState<D>,
         o: &MergeObs,
     ) -> f64 {
+        if self.observation_silent {
+            return 1.0;
+        }
         self.trailing_likelihood(&sp.scene.trailing, o)
     }
 }

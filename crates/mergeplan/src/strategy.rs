@@ -212,9 +212,9 @@ impl MergeLeaf {
     /// every number equals the reference's. `hist` is a scratch buffer (cleared here; kept
     /// by the caller for its capacity).
     ///
-    /// T is driven by the nominal driver whatever the state's slot (the reach bounds are the
-    /// nominal IDM's): for [`Theta`] states with other parameters than the nominal ones the
-    /// rollout is the nominal driver's, not [`MergeLeaf::rollout_reference`]'s.
+    /// The reach bounds and the catch-up steps are the nominal driver's, so states that
+    /// carry their own driver ([`Theta`]) take the full transition
+    /// ([`MergeLeaf::rollout_reference`], every step simulating T).
     #[inline]
     pub fn rollout<D: DriverSlot, R: Rng + ?Sized>(
         &self,
@@ -231,6 +231,16 @@ impl MergeLeaf {
         };
         if self.kind == LeafKind::Zero {
             return out;
+        }
+        if D::CARRIES_THETA {
+            // The reach bounds and the catch-up steps assume the nominal driver; a state's
+            // own driver needs the full transition.
+            let (value, n) = self.rollout_reference(m, s, steps, rng);
+            return Rollout {
+                value,
+                steps: n,
+                trailing_steps: n,
+            };
         }
         let gamma = m.discount();
         let (dt, limits) = (m.dt, &m.scene_model.limits);
@@ -280,8 +290,8 @@ impl MergeLeaf {
 /// T and L advanced through the steps the ego took from each state of `egos` (the ego's
 /// state at the start of each step), exactly as the full transition of a [`Nominal`] state
 /// would have moved them: how the lazy rollouts catch T and L up once they may be near the
-/// ego again. T drives by the nominal driver whatever the states' slot, as the reach bounds
-/// ([`MergePomdp::trailing_reach`]) are the nominal IDM's.
+/// ego again (only for [`Nominal`] states: the reach bounds, [`MergePomdp::trailing_reach`],
+/// are the nominal IDM's).
 #[inline(always)]
 fn catch_up<D: DriverSlot>(
     m: &MergePomdp<D>,
@@ -785,6 +795,8 @@ impl<D: DriverSlot> LeafEstimator<MergePomdp<D>> for PlannerLeaf {
         let r = match self.leaf.kind {
             LeafKind::Zero => return 0.0,
             LeafKind::Random => self.leaf.rollout(m, s, steps, &mut self.hist, rng),
+            // The memo's key and the cached paths' bounds hold for the nominal driver only.
+            _ if D::CARRIES_THETA => self.leaf.rollout(m, s, steps, &mut self.hist, rng),
             LeafKind::Hold | LeafKind::Relax | LeafKind::Commit => {
                 self.remembered_rollout(m, s, steps)
             }
@@ -1119,6 +1131,15 @@ pub struct Agent {
     root_position_std: f64,
     root_speed_std: f64,
     last_jerk: Option<f64>,
+    // Whether the ego was beside the main lane at the last observation the filter took
+    // (the state its next prediction starts from) and at the coming one.
+    ego_beside_last: bool,
+    ego_beside_next: bool,
+    // With a learned driver: the E-T distance below which the world's safety layer may
+    // brake T (its d_safety plus three standard deviations of an observed distance), and
+    // the scene the filter's next prediction starts from.
+    silence_distance: Option<f64>,
+    last_scene: Option<Scene>,
     root_prior_samples: usize,
     // SIDM ego.
     ego_idm: IdmParams,
@@ -1164,6 +1185,13 @@ impl Agent {
             root_position_std: cfg.planner.root_position_std,
             root_speed_std: cfg.planner.root_speed_std,
             last_jerk: None,
+            ego_beside_last: false,
+            ego_beside_next: false,
+            silence_distance: cfg
+                .driver
+                .learn
+                .then(|| cfg.world.safety.d_safety + 3.0 * cfg.derived().filter_position_std),
+            last_scene: None,
             root_prior_samples: cfg.planner.root_prior_samples as usize,
             ego_idm: cfg.scenario.ego.idm,
             ego_noise: cfg.scenario.ego.sidm,
@@ -1200,6 +1228,15 @@ impl Agent {
         with_parts!(&self.instance, p => p.estimator.as_ref().map_or(0, |e| e.recoveries()))
     }
 
+    /// Tells the agent whether, at the observation the next [`Agent::act`] receives, the
+    /// ego is past the merge point but still beside the main lane (on an acceleration
+    /// lane; [`traffic::sensor::Observation::ego_beside`]). A learning filter then predicts
+    /// T's step from that observation as [`traffic::cidm::Cidm::accel_beside`] says instead
+    /// of with the ego as T's leader. Worlds without an acceleration lane never need it.
+    pub fn observe_ego_lane(&mut self, beside: bool) {
+        self.ego_beside_next = beside;
+    }
+
     /// Updates on `obs` (the observation at the start of the coming planner step) and
     /// decides the command for that step.
     pub fn act<R: Rng + ?Sized>(&mut self, obs: &MergeObs, rng: &mut R) -> Decision {
@@ -1209,6 +1246,23 @@ impl Agent {
         }
         let (mut estimate, mut driver) = (None, None);
         if self.strategy == StrategyName::Learned {
+            let (beside_last, beside_next) = (self.ego_beside_last, self.ego_beside_next);
+            let (silence, last_scene) = (self.silence_distance, self.last_scene);
+            with_parts!(&mut self.instance, p => {
+                let fm = &mut p.filter_model;
+                fm.scene_model.ego_beside = beside_last;
+                if let Some(d) = silence {
+                    let m = &fm.scene_model;
+                    let near = |sc: &Scene| m.distance_et(sc) < d;
+                    fm.observation_silent = beside_last != beside_next
+                        || near(&scene)
+                        || last_scene.as_ref().is_some_and(near);
+                }
+            });
+            if silence.is_some() {
+                self.last_scene = Some(scene);
+            }
+            self.ego_beside_last = beside_next;
             let (cfg, last) = (&self.filter_cfg, self.last_jerk);
             const VALID: &str = "the filter section was validated with the configuration";
             (estimate, driver) = match &mut self.instance {
