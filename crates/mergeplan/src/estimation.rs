@@ -508,5 +508,20 @@ mod tests {
         let md = render_markdown(&r);
         assert!(md.contains("| merge | 2 / 2 | 0.875"), "{md}");
         assert!(md.contains("time_headway"));
+        // No lane changes recorded (the built-in road): no such instant.
+        assert_eq!(r.instants.len(), 3);
+
+        // With an acceleration lane: trial 0 changes lanes at 4.6 s (its estimate at 4.5 s,
+        // 1.0625), trial 2 at 3.2 s (0.125 at 3.0 s); trials 1 and 3 never did and are left
+        // out. One pair, 1.0625 > 0.125: AUC 1.
+        let mut records = records;
+        records[0].lane_change_time = Some(4.6);
+        records[2].lane_change_time = Some(3.2);
+        let r = evaluate(&records, &rows, StrategyName::Learned, &[1.0]);
+        let l = r.instants.last().unwrap();
+        assert_eq!(l.when, "lane change");
+        assert_eq!((l.n_coop, l.n_non), (1, 1));
+        assert_eq!((l.median_coop, l.median_non), (1.0625, 0.125));
+        assert_eq!(l.auc, 1.0);
     }
 }

@@ -361,4 +361,49 @@ mod tests {
             }
         }
     }
+
+    /// On an acceleration lane the ego past the merge point is not T's leader: T follows L
+    /// and, with c > 0, gives way to the ego ahead as `Cidm::accel_beside` says; the
+    /// nominal step (the paper's model) never reads the flag.
+    #[test]
+    fn ego_beside_is_not_the_leader() {
+        let mut m = model();
+        let sc = Scene {
+            ego: Lon {
+                s: 10.0,
+                v: 20.0,
+                a: 0.0,
+            },
+            trailing: Lon {
+                s: -15.0,
+                v: 25.0,
+                a: 0.0,
+            },
+            lead: Lon {
+                s: 50.0,
+                v: 25.0,
+                a: 0.0,
+            },
+        };
+        let idm = m.trailing_idm;
+        let shape = YieldShape {
+            onset_time: 0.0,
+            strength: 1.0,
+        };
+        let lead_gap = 50.0 + 15.0 - m.length;
+        let follow_l = idm.accel(25.0, Some(Leader { gap: lead_gap, v: 25.0 }));
+        let in_lane = m.trailing_accel_with(&sc, 0.0, &idm, &shape);
+        // In T's lane the ego (25 m ahead) is T's leader, for every c.
+        let follow_e = idm.accel(25.0, Some(Leader { gap: 25.0 - m.length, v: 20.0 }));
+        assert_eq!(in_lane, follow_e);
+        m.ego_beside = true;
+        assert_eq!(m.trailing_accel_with(&sc, 0.0, &idm, &shape), follow_l);
+        // c = 0.5: braking for the ego bounded by 0.5 b_comf = 1 m/s^2.
+        assert!(follow_e < -1.0);
+        assert_eq!(m.trailing_accel_with(&sc, 0.5, &idm, &shape), -1.0);
+        // The paper's step ignores the flag.
+        let mut plain = m;
+        plain.ego_beside = false;
+        assert_eq!(m.step(&sc, 0.5, 0.0, 0.2), plain.step(&sc, 0.5, 0.0, 0.2));
+    }
 }
