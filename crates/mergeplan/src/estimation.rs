@@ -270,6 +270,12 @@ pub fn evaluate(
         .filter(|r| r.strategy == strategy)
         .filter_map(|r| r.lane_change_time.map(|t| (r.trial_id, t)))
         .collect();
+    // The world's ground truth (SUMO's no-ego replay): did T give way in this trial?
+    let gave_way: BTreeMap<u64, bool> = records
+        .iter()
+        .filter(|r| r.strategy == strategy)
+        .filter_map(|r| r.gave_way.map(|g| (r.trial_id, g)))
+        .collect();
     let mut traces: BTreeMap<u64, Vec<EstimatePoint>> = BTreeMap::new();
     for r in rows.iter().filter(|r| r.strategy == strategy) {
         if merge.contains_key(&r.trial_id) {
@@ -307,14 +313,26 @@ pub fn evaluate(
     if !lane_change.is_empty() {
         // A world with an acceleration lane: the ego joins T's lane at its lane change,
         // after the merge point; what T did while the ego drove beside it is known then.
-        let picked: Vec<(f64, EstimatePoint)> = traces
+        let picked: Vec<(u64, (f64, EstimatePoint))> = traces
             .iter()
             .filter_map(|(id, pts)| {
                 let t = lane_change.get(id)?;
-                at_time(pts, *t).map(|p| (merge[id].0, *p))
+                at_time(pts, *t).map(|p| (*id, (merge[id].0, *p)))
             })
             .collect();
-        instants.push(instant("lane change".into(), &picked));
+        let all: Vec<(f64, EstimatePoint)> = picked.iter().map(|(_, p)| *p).collect();
+        instants.push(instant("lane change".into(), &all));
+        if !gave_way.is_empty() {
+            // What behaviour can show: cooperative drivers that gave way against the
+            // non-cooperative ones (a cooperative driver that never gave way in the trial
+            // drove as a non-cooperative one does).
+            let shown: Vec<(f64, EstimatePoint)> = picked
+                .iter()
+                .filter(|(id, (c, _))| *c < 0.5 || gave_way.get(id) == Some(&true))
+                .map(|(_, p)| *p)
+                .collect();
+            instants.push(instant("lane change, gave way vs non-coop.".into(), &shown));
+        }
     }
     EstimationReport {
         strategy,

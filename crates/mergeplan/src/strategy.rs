@@ -1100,6 +1100,12 @@ impl Agent {
                 .and_then(|e| e.driver_estimate())
                 .map(|d| driver_point(&d));
         }
+        if self.plan_model.driver_from_state {
+            // A planner whose T drives by its own parameters also knows the ego's lane (the
+            // tree then keeps the ego beside the main lane for the whole horizon: when SUMO's
+            // lane-change model moves it across is not the planner's to predict).
+            self.plan_model.scene_model.ego_beside = self.ego_beside_next;
+        }
         let (jerk, info) = self.plan(obs, rng);
         self.last_jerk = Some(jerk);
         Decision {

@@ -391,10 +391,22 @@ mod tests {
             strength: 1.0,
         };
         let lead_gap = 50.0 + 15.0 - m.length;
-        let follow_l = idm.accel(25.0, Some(Leader { gap: lead_gap, v: 25.0 }));
+        let follow_l = idm.accel(
+            25.0,
+            Some(Leader {
+                gap: lead_gap,
+                v: 25.0,
+            }),
+        );
         let in_lane = m.trailing_accel_with(&sc, 0.0, &idm, &shape);
         // In T's lane the ego (25 m ahead) is T's leader, for every c.
-        let follow_e = idm.accel(25.0, Some(Leader { gap: 25.0 - m.length, v: 20.0 }));
+        let follow_e = idm.accel(
+            25.0,
+            Some(Leader {
+                gap: 25.0 - m.length,
+                v: 20.0,
+            }),
+        );
         assert_eq!(in_lane, follow_e);
         m.ego_beside = true;
         assert_eq!(m.trailing_accel_with(&sc, 0.0, &idm, &shape), follow_l);

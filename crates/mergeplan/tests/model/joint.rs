@@ -34,7 +34,8 @@ fn fixed(v: f64) -> ParamPrior {
 /// [1, 3] m/s^2, the grid's dither kernel on it (one cell of 21 points); the world draws
 /// b_comf from +-40 % around the nominal 2 m/s^2 (so T's braking differs from trial to
 /// trial), and the recording planner runs 100 queries per step (only the ego's path matters).
-fn grid_config() -> Config {
+/// `shaped`: the shaped yield rule with the onset fixed at 3 s (strength 1) instead of C-IDM.
+fn grid_config(shaped: bool) -> Config {
     let mut cfg = Config::default();
     cfg.world.driver_variation.b_comf_scale = Some([0.6, 1.4]);
     cfg.planner.search.max_queries = Some(100);
@@ -53,6 +54,10 @@ fn grid_config() -> Config {
         dither_fraction: 0.05,
         ..DriverSection::default()
     };
+    if shaped {
+        cfg.driver.yield_model = YieldModelKind::Shaped;
+        cfg.driver.onset_time = fixed(3.0);
+    }
     cfg.filter.grid_points = 501;
     cfg.filter.grid_theta_points = 21;
     cfg.filter.particles = 2000;
@@ -84,7 +89,17 @@ fn total_variation(a: &[f64], b: &[f64]) -> f64 {
 /// so 2000 particles estimate its mean less closely than c's (worst seen 0.26).
 #[test]
 fn joint_particle_filter_agrees_with_joint_grid_on_recorded_trials() {
-    let cfg = grid_config();
+    particle_filter_agrees_with_grid(false);
+}
+
+/// The same on the shaped yield rule (the onset fixed at 3 s, c setting the braking).
+#[test]
+fn joint_particle_filter_agrees_with_joint_grid_under_the_shaped_yield_rule() {
+    particle_filter_agrees_with_grid(true);
+}
+
+fn particle_filter_agrees_with_grid(shaped: bool) {
+    let cfg = grid_config(shaped);
     let model = MergePomdp::for_filter(&cfg).unwrap();
     assert!(model.driver_from_state);
     let prior = DriverPrior::new(&cfg.driver, &cfg.scenario.trailing.idm).unwrap();
