@@ -1277,6 +1277,13 @@ impl Agent {
                 }
             };
         }
+        if let Instance::Theta(p) = &mut self.instance {
+            // A planner whose T drives by its own parameters also knows the ego's lane (the
+            // tree then keeps the ego beside the main lane for the whole horizon: when SUMO's
+            // lane-change model moves it across is not the planner's to predict). The paper's
+            // step never reads the flag.
+            p.plan_model.scene_model.ego_beside = self.ego_beside_next;
+        }
         let (jerk, info) = self.plan(obs, rng);
         self.last_jerk = Some(jerk);
         Decision {
