@@ -238,7 +238,10 @@ fn cost_of_the_joint_model_side_by_side() {
     let n = seeds().min(20);
     for (label, file) in [
         ("today (c only)", "wide-drivers-today.toml"),
-        ("joint (c, v0, T, a_max, b_comf, onset; shaped yield)", "wide-drivers.toml"),
+        (
+            "joint (c, v0, T, a_max, b_comf, onset; shaped yield)",
+            "wide-drivers.toml",
+        ),
     ] {
         let cfg = shipped(file);
         let model = MergePomdp::for_filter(&cfg).unwrap();
