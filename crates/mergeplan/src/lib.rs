@@ -20,20 +20,22 @@
 //! config: plan                              # the project configuration
 //! store: record                             # the results directory: files, formats, lock
 //! summary: plan record                      # the aggregate of trial records
+//! estimation: record summary                # the estimation benchmark of trial records
 //! plot: plan record summary                 # images of records and aggregates
 //! replay: plot                              # replays of vehicles per frame (GIF, HTML)
-//! report: config plan plot record store summary  # a directory's summary files and plots
+//! report: config estimation plan plot record store summary  # a directory's summary files and plots
 //! experiment: plan record report store summary  # the runner (run, synthetic)
 //! shards: plan record report store summary  # combining shard directories
 //! compare: plan record store summary        # two experiment directories side by side
 //! sweep: compare plot record settings summary # the comparison table and plots of a sweep
-//! model: config                             # the merge POMDP
-//! estimator: config model                   # the cooperation filters
-//! strategy: config estimator model record   # the five strategies
+//! driver: config                            # the driver parameters theta, state slots, prior, moves
+//! model: config driver                      # the merge POMDP
+//! estimator: config driver model            # the cooperation filters
+//! strategy: config driver estimator model record  # the strategies
 //! trace: model strategy                     # the per-step trace of one trial
-//! trial: config model record strategy trace # one trial end to end
+//! trial: config driver model record strategy trace  # one trial end to end
 //! playback: config plan plot record replay store trace trial  # a trial's replay files
-//! bench: config estimator model plan record strategy  # the planning benchmark
+//! bench: config model plan record strategy  # the planning benchmark
 //! ```
 //!
 //! The rules behind the table:
@@ -57,6 +59,8 @@
 pub mod bench;
 pub mod compare;
 pub mod config;
+pub mod driver;
+pub mod estimation;
 pub mod estimator;
 pub mod experiment;
 pub mod model;

@@ -6,13 +6,17 @@
 //! - State [`MergeState`]: the three vehicles' longitudinal states in path coordinates
 //!   ([`traffic::scene::Scene`]: signed distance to the merge point, speed, acceleration; the
 //!   ego's `a` is its commanded acceleration) plus the trailing driver's cooperation level
-//!   `c`. The paper's `(x, y, heading)` are derived from the path coordinate by the road
-//!   ([`MergePomdp::pose`]), so the state is 7 `f64` and `Copy`.
+//!   `c`, and the trailing driver's slot `driver` (a type parameter, [`DriverSlot`]): the
+//!   paper's [`Nominal`] is zero-sized, the joint model's [`Theta`] carries T's parameters.
+//!   The paper's `(x, y, heading)` are derived from the path coordinate by the road
+//!   ([`MergePomdp::pose`]), so the paper's state is 10 `f64` (80 bytes) and `Copy`.
 //! - Action: the ego's jerk in m/s^3; a finite set (default {-0.6, -0.3, 0, 0.3, 0.6}) and,
 //!   for action widening, a uniform sampler on `[jerk_min, jerk_max]`.
 //! - Transition: exactly [`traffic::scene::SceneModel::step`] (C-IDM for T evaluated at the
 //!   start of the step, point mass; L at constant speed; explicit-Euler jerk step for E), the
-//!   same function the world runs with its fidelity features off. `c` does not change.
+//!   same function the world runs with its fidelity features off; with [`Theta`] states,
+//!   [`traffic::scene::SceneModel::step_with`] T's own parameters ([`DriverSlot::step`]).
+//!   `c` and the driver do not change.
 //! - Reward `r(s, a, s')` = the paper's `R(s')` ([`traffic::config::RewardConfig::reward`])
 //!   on the state reached: `-l1 |v_E - v_ref| - l2 |a_E| - l3 1[dist(E, T) < d_safety]`,
 //!   with `a_E` the commanded acceleration and `dist` the Euclidean centre distance. The
@@ -46,10 +50,12 @@
 //! assert_eq!(step.state.c, 1.0);
 //! ```
 
-use crate::config::{Config, ConfigError};
+use crate::config::{Config, ConfigError, NoiseModel, TreeLikelihood};
+use crate::driver::{DriverSlot, Nominal, Theta};
 use pomdp::{ObservationModel, Pomdp, Step};
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal};
+use std::marker::PhantomData;
 use traffic::config::RewardConfig;
 use traffic::road::{Lane, Pose};
 use traffic::scene::{Scene, SceneModel};
@@ -58,13 +64,17 @@ use traffic::vehicle::{Lon, point_mass_step};
 /// `1 / sqrt(2 pi)`.
 const INV_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
 
-/// A state of the merge POMDP: the three vehicles and T's cooperation level.
+/// A state of the merge POMDP: the three vehicles, T's cooperation level and T's driver
+/// slot: nothing for the paper's model (`MergeState` is `MergeState<Nominal>`, T drives
+/// by the nominal driver), T's parameters with `MergeState<Theta>` (the joint model).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct MergeState {
+pub struct MergeState<D = Nominal> {
     /// Ego, trailing and lead vehicle in path coordinates.
     pub scene: Scene,
     /// Cooperation level of the trailing driver, in [0, 1].
     pub c: f64,
+    /// The trailing driver's parameters, where the state carries them ([`DriverSlot`]).
+    pub driver: D,
 }
 
 /// An observation: noisy path positions (m) and speeds (m/s) of the three vehicles, and the
@@ -148,6 +158,91 @@ pub struct Noise {
     pub position_std: f64,
     /// Speed standard deviation, m/s.
     pub speed_std: f64,
+}
+
+/// The shape of the likelihood of one residual (`[filter] noise_model` and its
+/// parameters), with the normalising constants computed once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResidualModel {
+    /// The shape.
+    pub kind: NoiseModel,
+    /// Student-t degrees of freedom.
+    pub nu: f64,
+    /// Mixture: weight of the outlier component.
+    pub outlier_weight: f64,
+    /// Mixture: the outlier component's scale, multiple of sigma.
+    pub outlier_scale: f64,
+    /// `ln` of the Student-t normalising constant `Gamma((nu+1)/2) / (Gamma(nu/2) sqrt(nu pi))`.
+    ln_t_const: f64,
+}
+
+impl ResidualModel {
+    /// The Gaussian of the paper.
+    pub const GAUSSIAN: ResidualModel = ResidualModel {
+        kind: NoiseModel::Gaussian,
+        nu: 0.0,
+        outlier_weight: 0.0,
+        outlier_scale: 1.0,
+        ln_t_const: 0.0,
+    };
+
+    /// A residual model of the given shape and parameters.
+    pub fn new(kind: NoiseModel, nu: f64, outlier_weight: f64, outlier_scale: f64) -> Self {
+        use statrs::function::gamma::ln_gamma;
+        ResidualModel {
+            kind,
+            nu,
+            outlier_weight,
+            outlier_scale,
+            ln_t_const: ln_gamma(0.5 * (nu + 1.0))
+                - ln_gamma(0.5 * nu)
+                - 0.5 * (nu * std::f64::consts::PI).ln(),
+        }
+    }
+
+    /// The log-density of residual `x - mu` at scale `sigma > 0`.
+    ///
+    /// ```
+    /// use mergeplan::config::NoiseModel;
+    /// use mergeplan::model::ResidualModel;
+    /// // nu = 1 is the Cauchy density 1 / (pi sigma (1 + z^2)).
+    /// let t = ResidualModel::new(NoiseModel::StudentT, 1.0, 0.0, 1.0);
+    /// let hand = (1.0 / (std::f64::consts::PI * 2.0 * (1.0 + 0.25))).ln();
+    /// assert!((t.log_density(1.0, 0.0, 2.0) - hand).abs() < 1e-12);
+    /// ```
+    #[inline]
+    pub fn log_density(&self, x: f64, mu: f64, sigma: f64) -> f64 {
+        let z = (x - mu) / sigma;
+        match self.kind {
+            NoiseModel::Gaussian => -0.5 * z * z - (sigma / INV_SQRT_2PI).ln(),
+            NoiseModel::StudentT => {
+                self.ln_t_const - sigma.ln() - 0.5 * (self.nu + 1.0) * (z * z / self.nu).ln_1p()
+            }
+            NoiseModel::Mixture => {
+                let (w, k) = (self.outlier_weight, self.outlier_scale);
+                let zk = z / k;
+                // log((1 - w) phi(z) + (w / k) phi(z / k)) by log-sum-exp.
+                let a = (1.0 - w).ln() - 0.5 * z * z;
+                let b = (w / k).ln() - 0.5 * zk * zk;
+                let m = a.max(b);
+                let lse = if m == f64::NEG_INFINITY {
+                    m
+                } else {
+                    m + ((a - m).exp() + (b - m).exp()).ln()
+                };
+                lse - (sigma / INV_SQRT_2PI).ln()
+            }
+        }
+    }
+
+    /// The density of residual `x - mu` at scale `sigma`.
+    #[inline]
+    pub fn density(&self, x: f64, mu: f64, sigma: f64) -> f64 {
+        match self.kind {
+            NoiseModel::Gaussian => gaussian_pdf(x, mu, sigma),
+            _ => self.log_density(x, mu, sigma).exp(),
+        }
+    }
 }
 
 /// Gaussian density of `x` for mean `mu` and standard deviation `sigma > 0`.
@@ -276,9 +371,12 @@ fn free_road_speed(idm: &traffic::idm::IdmParams, dt: f64) -> f64 {
     v * (1.0 - 1e-9)
 }
 
-/// The merge POMDP. Cheap to copy except for the action list; holds only numbers.
+/// The merge POMDP over states [`MergeState<D>`]: `MergePomdp` is the paper's model
+/// ([`Nominal`]), `MergePomdp<Theta>` the joint model whose states carry T's parameters
+/// ([`MergePomdp::with_driver`] turns one into the other). Cheap to copy except for the
+/// action list; holds only numbers.
 #[derive(Clone, Debug)]
-pub struct MergePomdp {
+pub struct MergePomdp<D = Nominal> {
     /// The point-mass scene model shared with the world.
     pub scene_model: SceneModel,
     /// Reward weights and discount.
@@ -295,6 +393,17 @@ pub struct MergePomdp {
     likelihood: Noise,
     /// The likelihood's constants, derived from `likelihood` once.
     lik: LikelihoodTerms,
+    /// The likelihood's shape per residual (Gaussian unless `[filter] noise_model` says
+    /// otherwise).
+    pub residual: ResidualModel,
+    /// T's nominal driver: `scenario.trailing.idm`, C-IDM.
+    pub nominal_theta: Theta,
+    /// This step's observation of T says nothing about its driver: the filter's likelihood
+    /// is flat (1) and the particles only move. Set by the agent for a step in which the
+    /// world's safety layer may have braked T (the ego within d_safety of it) or the ego
+    /// changed lanes in front of it, braking the driver model does not explain and would
+    /// otherwise read as cooperation. The planner's model never sets it.
+    pub observation_silent: bool,
     /// The nominal initial scene (used by [`Pomdp::initial_state`]).
     pub initial_scene: Scene,
     actions: Vec<f64>,
@@ -304,23 +413,32 @@ pub struct MergePomdp {
     free_road_speed: f64,
     jerk_min: f64,
     jerk_max: f64,
+    driver: PhantomData<D>,
 }
 
 impl MergePomdp {
     /// The planner's model: observation noise and likelihood from `[planner]`.
     pub fn for_planner(cfg: &Config) -> Result<Self, ConfigError> {
         let d = cfg.derived();
-        let mut m = Self::build(
-            cfg,
-            Noise {
-                position_std: d.obs_position_std,
-                speed_std: d.obs_speed_std,
-            },
-            Noise {
-                position_std: d.likelihood_position_std,
-                speed_std: cfg.planner.likelihood_speed_std,
-            },
-        )?;
+        let obs_noise = Noise {
+            position_std: d.obs_position_std,
+            speed_std: d.obs_speed_std,
+        };
+        let mut m = match cfg.planner.tree_likelihood {
+            TreeLikelihood::Planner => Self::build(
+                cfg,
+                obs_noise,
+                Noise {
+                    position_std: d.likelihood_position_std,
+                    speed_std: cfg.planner.likelihood_speed_std,
+                },
+            )?,
+            TreeLikelihood::Filter => {
+                let mut m = Self::build(cfg, obs_noise, Self::filter_noise(cfg))?;
+                m.residual = Self::filter_residual(cfg);
+                m
+            }
+        };
         m.reward.d_safety += cfg.planner.safety_margin;
         Ok(m)
     }
@@ -328,17 +446,32 @@ impl MergePomdp {
     /// The estimator's model: no observation noise (the filter never uses generated
     /// observations), the likelihood from `[filter]`.
     pub fn for_filter(cfg: &Config) -> Result<Self, ConfigError> {
-        Self::build(
+        let mut m = Self::build(
             cfg,
             Noise {
                 position_std: 0.0,
                 speed_std: 0.0,
             },
-            Noise {
-                position_std: cfg.derived().filter_position_std,
-                speed_std: cfg.derived().filter_speed_std,
-            },
-        )
+            Self::filter_noise(cfg),
+        )?;
+        m.residual = Self::filter_residual(cfg);
+        Ok(m)
+    }
+
+    fn filter_noise(cfg: &Config) -> Noise {
+        let d = cfg.derived();
+        Noise {
+            position_std: d.filter_position_std,
+            speed_std: d.filter_speed_std,
+        }
+    }
+
+    fn filter_residual(cfg: &Config) -> ResidualModel {
+        let f = &cfg.filter;
+        match f.noise_model {
+            NoiseModel::Gaussian => ResidualModel::GAUSSIAN,
+            k => ResidualModel::new(k, f.student_nu, f.outlier_weight, f.outlier_scale),
+        }
     }
 
     fn build(cfg: &Config, obs_noise: Noise, likelihood: Noise) -> Result<Self, ConfigError> {
@@ -381,6 +514,9 @@ impl MergePomdp {
             end_past_merge: cfg.world.end_past_merge,
             obs_noise,
             likelihood,
+            residual: ResidualModel::GAUSSIAN,
+            nominal_theta: Theta::nominal(&sc.trailing.idm),
+            observation_silent: false,
             lik: LikelihoodTerms::new(likelihood),
             initial_scene,
             actions: cfg.planner.actions.clone(),
@@ -392,23 +528,64 @@ impl MergePomdp {
             jerk_min: sc.ego.jerk_min,
             jerk_max: sc.ego.jerk_max,
             free_road_speed: free_road_speed(&scene_model.trailing_idm, cfg.world.planner_dt),
+            driver: PhantomData,
         })
     }
+}
 
-    /// The nominal initial state with `c = 0.5`.
-    pub fn nominal_state(&self) -> MergeState {
-        MergeState {
-            scene: self.initial_scene,
-            c: 0.5,
+impl<D: DriverSlot> MergePomdp<D> {
+    /// The same model over states with driver slot `E` (for the joint model,
+    /// `MergePomdp::for_planner(cfg)?.with_driver::<Theta>()`).
+    pub fn with_driver<E: DriverSlot>(self) -> MergePomdp<E> {
+        MergePomdp {
+            scene_model: self.scene_model,
+            reward: self.reward,
+            v_ref: self.v_ref,
+            dt: self.dt,
+            end_past_merge: self.end_past_merge,
+            obs_noise: self.obs_noise,
+            likelihood: self.likelihood,
+            lik: self.lik,
+            residual: self.residual,
+            nominal_theta: self.nominal_theta,
+            observation_silent: self.observation_silent,
+            initial_scene: self.initial_scene,
+            actions: self.actions,
+            arc_offset: self.arc_offset,
+            free_road_speed: self.free_road_speed,
+            jerk_min: self.jerk_min,
+            jerk_max: self.jerk_max,
+            driver: PhantomData,
         }
     }
 
-    /// The deterministic transition of the scene under jerk `jerk` (c unchanged).
-    #[inline(always)]
-    pub fn transition(&self, s: &MergeState, jerk: f64) -> MergeState {
+    /// The slot of T's nominal driver ([`MergePomdp::nominal_theta`]).
+    #[inline]
+    pub fn nominal_driver(&self) -> D {
+        D::from_theta(self.nominal_theta)
+    }
+
+    /// The nominal initial state with `c = 0.5` and the nominal driver.
+    pub fn nominal_state(&self) -> MergeState<D> {
         MergeState {
-            scene: self.scene_model.step(&s.scene, s.c, jerk, self.dt),
+            scene: self.initial_scene,
+            c: 0.5,
+            driver: self.nominal_driver(),
+        }
+    }
+
+    /// The deterministic transition of the scene under jerk `jerk` (c and the driver
+    /// unchanged): T driven by the state's driver slot ([`DriverSlot::step`]:
+    /// [`SceneModel::step`] for [`Nominal`], [`SceneModel::step_with`] the state's own
+    /// parameters for [`Theta`]).
+    #[inline(always)]
+    pub fn transition(&self, s: &MergeState<D>, jerk: f64) -> MergeState<D> {
+        MergeState {
+            scene: s
+                .driver
+                .step(&self.scene_model, &s.scene, s.c, jerk, self.dt),
             c: s.c,
+            driver: s.driver,
         }
     }
 
@@ -420,7 +597,7 @@ impl MergePomdp {
     /// `R (theta0 - sin theta0)`, and the lateral offset only adds distance. The result is
     /// the same as with the distance computed.
     #[inline(always)]
-    pub fn state_reward(&self, s: &MergeState) -> f64 {
+    pub fn state_reward(&self, s: &MergeState<D>) -> f64 {
         let sc = &s.scene;
         let far = sc.ego.s >= -self.scene_model.road.merge_length()
             && (sc.ego.s - sc.trailing.s).abs() > self.reward.d_safety + self.arc_x_offset();
@@ -543,12 +720,12 @@ impl MergePomdp {
 
     /// Whether the episode is over in `s` (the ego far enough past the merge point).
     #[inline(always)]
-    pub fn done(&self, s: &MergeState) -> bool {
+    pub fn done(&self, s: &MergeState<D>) -> bool {
         s.scene.ego.s >= self.end_past_merge
     }
 
     /// The ego's pose `(x, y, heading)` derived from its path coordinate.
-    pub fn pose(&self, s: &MergeState) -> Pose {
+    pub fn pose(&self, s: &MergeState<D>) -> Pose {
         self.scene_model.road.pose(Lane::Merge, s.scene.ego.s)
     }
 
@@ -562,6 +739,9 @@ impl MergePomdp {
     /// with one exponential and the constant factors computed when the model was built.
     #[inline(always)]
     pub fn trailing_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
+        if self.residual.kind != NoiseModel::Gaussian {
+            return self.trailing_log_likelihood(predicted, o).exp();
+        }
         let t = &self.lik;
         let zs = (o.trailing_s - predicted.s) * t.pos_inv;
         let mut q = zs * zs;
@@ -576,10 +756,10 @@ impl MergePomdp {
     /// (no underflow for far outliers).
     #[inline]
     pub fn trailing_log_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
-        let log_pdf = |x: f64, mu: f64, sigma: f64| {
-            let z = (x - mu) / sigma;
-            -0.5 * z * z - (sigma / INV_SQRT_2PI).ln()
-        };
+        if self.observation_silent {
+            return 0.0;
+        }
+        let log_pdf = |x: f64, mu: f64, sigma: f64| self.residual.log_density(x, mu, sigma);
         let mut ll = log_pdf(o.trailing_s, predicted.s, self.likelihood.position_std);
         if self.likelihood.speed_std > 0.0 {
             ll += log_pdf(o.trailing_v, predicted.v, self.likelihood.speed_std);
@@ -602,7 +782,7 @@ impl MergePomdp {
     /// leaves it out, so that the random stream does not depend on the likelihood's
     /// settings), every other component exact ([`MergeObs::exact`]).
     #[inline]
-    pub fn observe<R: Rng + ?Sized>(&self, s: &MergeState, rng: &mut R) -> MergeObs {
+    pub fn observe<R: Rng + ?Sized>(&self, s: &MergeState<D>, rng: &mut R) -> MergeObs {
         let sc = &s.scene;
         let mut o = MergeObs::exact(sc);
         o.trailing_s = Self::noisy(sc.trailing.s, self.obs_noise.position_std, rng);
@@ -611,8 +791,8 @@ impl MergePomdp {
     }
 }
 
-impl Pomdp for MergePomdp {
-    type State = MergeState;
+impl<D: DriverSlot> Pomdp for MergePomdp<D> {
+    type State = MergeState<D>;
     type Action = f64;
     type Obs = MergeObs;
 
@@ -622,20 +802,21 @@ impl Pomdp for MergePomdp {
 
     /// The nominal scene with `c ~ U(0, 1)` (the estimator's prior; its recovery draws
     /// from here and then re-anchors the vehicles on the observation).
-    fn initial_state<R: Rng + ?Sized>(&self, rng: &mut R) -> MergeState {
+    fn initial_state<R: Rng + ?Sized>(&self, rng: &mut R) -> MergeState<D> {
         MergeState {
             scene: self.initial_scene,
             c: rng.random::<f64>(),
+            driver: self.nominal_driver(),
         }
     }
 
     #[inline]
     fn step<R: Rng + ?Sized>(
         &self,
-        s: &MergeState,
+        s: &MergeState<D>,
         a: &f64,
         rng: &mut R,
-    ) -> Step<MergeState, MergeObs> {
+    ) -> Step<MergeState<D>, MergeObs> {
         let next = self.transition(s, *a);
         let reward = self.state_reward(&next);
         let obs = self.observe(&next, rng);
@@ -651,11 +832,11 @@ impl Pomdp for MergePomdp {
     #[inline]
     fn step_observing<R: Rng + ?Sized>(
         &self,
-        s: &MergeState,
+        s: &MergeState<D>,
         a: &f64,
         observe: bool,
         rng: &mut R,
-    ) -> Step<MergeState, Option<MergeObs>> {
+    ) -> Step<MergeState<D>, Option<MergeObs>> {
         let next = self.transition(s, *a);
         let reward = self.state_reward(&next);
         let obs = observe.then(|| self.observe(&next, rng));
@@ -667,7 +848,7 @@ impl Pomdp for MergePomdp {
     }
 
     #[inline]
-    fn is_terminal(&self, s: &MergeState) -> bool {
+    fn is_terminal(&self, s: &MergeState<D>) -> bool {
         self.done(s)
     }
 
@@ -680,9 +861,18 @@ impl Pomdp for MergePomdp {
     }
 }
 
-impl ObservationModel for MergePomdp {
+impl<D: DriverSlot> ObservationModel for MergePomdp<D> {
     #[inline]
-    fn obs_likelihood(&self, _s: &MergeState, _a: &f64, sp: &MergeState, o: &MergeObs) -> f64 {
+    fn obs_likelihood(
+        &self,
+        _s: &MergeState<D>,
+        _a: &f64,
+        sp: &MergeState<D>,
+        o: &MergeObs,
+    ) -> f64 {
+        if self.observation_silent {
+            return 1.0;
+        }
         self.trailing_likelihood(&sp.scene.trailing, o)
     }
 }

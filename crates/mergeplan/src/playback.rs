@@ -29,7 +29,7 @@ use crate::plan::plan_trials;
 use crate::plot::{
     PlotError, TrajectoryPoint, TrialMarks, estimation_marked, register_fonts, trajectory,
 };
-use crate::record::{EstimatePoint, StrategyName, TrialRecord, TrialSpec};
+use crate::record::{DriverPoint, EstimatePoint, StrategyName, TrialRecord, TrialSpec};
 use crate::replay::{
     self, Band, Command, Event, Frame, Landmark, Lane, ReplayError, ReplayOptions, Scene, Vehicle,
 };
@@ -199,8 +199,48 @@ pub fn estimates(rows: &[TraceRow]) -> Vec<EstimatePoint> {
             mean: r.c_mean,
             q05: r.c_q05,
             q95: r.c_q95,
+            driver: driver_point(r),
         })
         .collect()
+}
+
+/// The learned driver parameters of a trace row (`None` when none is learned).
+fn driver_point(r: &TraceRow) -> Option<DriverPoint> {
+    let mean = [
+        r.v0_mean,
+        r.time_headway_mean,
+        r.a_max_mean,
+        r.b_comf_mean,
+        r.onset_time_mean,
+        r.strength_mean,
+    ];
+    mean.iter().any(|m| m.is_finite()).then_some(DriverPoint {
+        mean,
+        q05: [
+            r.v0_q05,
+            r.time_headway_q05,
+            r.a_max_q05,
+            r.b_comf_q05,
+            r.onset_time_q05,
+            r.strength_q05,
+        ],
+        q95: [
+            r.v0_q95,
+            r.time_headway_q95,
+            r.a_max_q95,
+            r.b_comf_q95,
+            r.onset_time_q95,
+            r.strength_q95,
+        ],
+        truth: [
+            r.v0_true,
+            r.time_headway_true,
+            r.a_max_true,
+            r.b_comf_true,
+            r.onset_time_true,
+            r.strength_true,
+        ],
+    })
 }
 
 /// Why a trial ended, in words, e.g. `merged and cleared (ego 60 m past the merge point)`.

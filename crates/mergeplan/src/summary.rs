@@ -478,6 +478,7 @@ pub fn paper_label(s: StrategyName) -> std::borrow::Cow<'static, str> {
         StrategyName::Fixed(c) => format!("Fixed c = {}", c.value()).into(),
         StrategyName::Oracle => "Oracle (true c)".into(),
         StrategyName::Sidm => "SIDM".into(),
+        StrategyName::OracleFull => "Oracle (true c and driver)".into(),
     }
 }
 
@@ -989,6 +990,45 @@ pub fn claim_notes(s: &Summary) -> Vec<String> {
              {:.0} points above every other strategy's): {}{detail}.",
             100.0 * RATE_MARGIN,
             verdict.as_str()
+        ));
+    }
+    // Against the oracle that knows c and the driver's parameters (issue 11's targets).
+    // The issue states these two as point checks (an interval that reaches 0, a ratio
+    // within 2 %), so they hold or not; no inconclusive outcome.
+    let full = StrategyName::OracleFull;
+    let learned = StrategyName::Learned;
+    let verdict = |ok: bool| {
+        if ok {
+            Verdict::Holds.as_str()
+        } else {
+            Verdict::DoesNotHold.as_str()
+        }
+    };
+    if let (Some(l), Some(o)) = (find(learned, 0.0), find(full, 0.0)) {
+        let d = diff(l, o);
+        let ok = d.0 <= 0.0 && (l.hard_brake_rate <= 0.05 || o.hard_brake_rate > 0.05);
+        notes.push(format!(
+            "Check \"learned is as safe as oracle_full against a non-cooperative driver\" (the \
+             difference's 95 % interval reaches 0 or below, and learned's rate is at most 5 % \
+             unless oracle_full's is above): {} ({} vs {}, {}).",
+            verdict(ok),
+            pct(l.hard_brake_rate),
+            pct(o.hard_brake_rate),
+            fmt_diff(d)
+        ));
+    }
+    if let (Some(l), Some(o)) = (find(learned, 1.0), find(full, 1.0))
+        && let (Some(tl), Some(to)) = (l.time_to_merge, o.time_to_merge)
+    {
+        let ratio = tl.median / to.median;
+        notes.push(format!(
+            "Check \"learned is as efficient as oracle_full with a cooperative driver\" \
+             (learned's median time to merge within 2 % of oracle_full's): {} ({} s vs {} s, \
+             {:+.1} %).",
+            verdict((ratio - 1.0).abs() <= 0.02),
+            fmt_s(tl.median),
+            fmt_s(to.median),
+            100.0 * (ratio - 1.0)
         ));
     }
     if notes.is_empty() {

@@ -12,6 +12,10 @@
 //! `trailing_a`; the reward is that of the state the step reached (the paper's reward, the
 //! one [`crate::trial`] sums into the returns).
 //!
+//! With `[driver] learn = true` the last columns hold each driver parameter's estimate
+//! (`NAME_mean`, `NAME_q05`, `NAME_q95`) and the world's true value (`NAME_true`), NAME in
+//! `v0`, `time_headway`, `a_max`, `b_comf`, `onset_time`, `strength`; NaN where not learned.
+//!
 //! ```
 //! use mergeplan::config::Config;
 //! use mergeplan::record::{StrategyName, TrialSpec};
@@ -214,12 +218,89 @@ pub struct TraceRow {
     pub collision: bool,
     /// The paper's reward of the state this step reached.
     pub reward: f64,
+    /// Driver parameter `v0`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub v0_mean: f64,
+    /// Driver parameter `v0`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub v0_q05: f64,
+    /// Driver parameter `v0`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub v0_q95: f64,
+    /// Driver parameter `v0`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub v0_true: f64,
+    /// Driver parameter `time_headway`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub time_headway_mean: f64,
+    /// Driver parameter `time_headway`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub time_headway_q05: f64,
+    /// Driver parameter `time_headway`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub time_headway_q95: f64,
+    /// Driver parameter `time_headway`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub time_headway_true: f64,
+    /// Driver parameter `a_max`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub a_max_mean: f64,
+    /// Driver parameter `a_max`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub a_max_q05: f64,
+    /// Driver parameter `a_max`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub a_max_q95: f64,
+    /// Driver parameter `a_max`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub a_max_true: f64,
+    /// Driver parameter `b_comf`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub b_comf_mean: f64,
+    /// Driver parameter `b_comf`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub b_comf_q05: f64,
+    /// Driver parameter `b_comf`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub b_comf_q95: f64,
+    /// Driver parameter `b_comf`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub b_comf_true: f64,
+    /// Driver parameter `onset_time`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub onset_time_mean: f64,
+    /// Driver parameter `onset_time`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub onset_time_q05: f64,
+    /// Driver parameter `onset_time`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub onset_time_q95: f64,
+    /// Driver parameter `onset_time`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub onset_time_true: f64,
+    /// Driver parameter `strength`: posterior mean (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub strength_mean: f64,
+    /// Driver parameter `strength`: 5 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub strength_q05: f64,
+    /// Driver parameter `strength`: 95 % quantile (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub strength_q95: f64,
+    /// Driver parameter `strength`: true value (NaN unless learned; the truth is the world's).
+    #[serde(default = "nan")]
+    pub strength_true: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 impl TraceRow {
     /// The row of a step that started in `snap`, observed `obs`, decided `d` and earned
     /// `reward`.
     pub fn new(snap: &Snapshot, obs: &MergeObs, d: &Decision, reward: f64) -> Self {
+        let drv = d.driver.unwrap_or_default();
         let (c_mean, c_q05, c_q95) = match d.estimate {
             Some(e) => (e.mean, e.q05, e.q95),
             None => (f64::NAN, f64::NAN, f64::NAN),
@@ -267,6 +348,30 @@ impl TraceRow {
             safety: SafetyState::of(snap.safety),
             collision: snap.collision.is_some(),
             reward,
+            v0_mean: drv.mean[0],
+            v0_q05: drv.q05[0],
+            v0_q95: drv.q95[0],
+            v0_true: drv.truth[0],
+            time_headway_mean: drv.mean[1],
+            time_headway_q05: drv.q05[1],
+            time_headway_q95: drv.q95[1],
+            time_headway_true: drv.truth[1],
+            a_max_mean: drv.mean[2],
+            a_max_q05: drv.q05[2],
+            a_max_q95: drv.q95[2],
+            a_max_true: drv.truth[2],
+            b_comf_mean: drv.mean[3],
+            b_comf_q05: drv.q05[3],
+            b_comf_q95: drv.q95[3],
+            b_comf_true: drv.truth[3],
+            onset_time_mean: drv.mean[4],
+            onset_time_q05: drv.q05[4],
+            onset_time_q95: drv.q95[4],
+            onset_time_true: drv.truth[4],
+            strength_mean: drv.mean[5],
+            strength_q05: drv.q05[5],
+            strength_q95: drv.q95[5],
+            strength_true: drv.truth[5],
         }
     }
 

@@ -24,6 +24,7 @@
 //! ```
 
 use crate::config::{Config, ConfigError};
+use crate::driver::Theta;
 use crate::model::MergeObs;
 use crate::record::{EstimatePoint, StrategyName, TrialOutput, TrialRecord, TrialSpec};
 use crate::strategy::Agent;
@@ -163,7 +164,26 @@ pub fn run_in<W: Sim>(
     want_trace: bool,
 ) -> Result<TrialOutcome, TrialError> {
     let mut rng = TrialStreams::new(spec.seed).strategy;
-    let mut agent = Agent::new(cfg, spec.strategy, spec.c_true)?;
+    // T's IDM parameters as the world reports them; its yield reaction is C-IDM's (onset
+    // and strength infinite), which is what oracle_full plans with.
+    let gt = world.ground_truth();
+    let theta_true = Theta {
+        v0: gt.desired_speed,
+        time_headway: gt.time_headway,
+        a_max: gt.accel,
+        b_comf: gt.decel,
+        onset_time: f64::INFINITY,
+        strength: f64::INFINITY,
+    };
+    let mut agent = Agent::with_truth(cfg, spec.strategy, spec.c_true, Some(theta_true))?;
+    let truth = [
+        theta_true.v0,
+        theta_true.time_headway,
+        theta_true.a_max,
+        theta_true.b_comf,
+        theta_true.onset_time,
+        theta_true.strength,
+    ];
 
     let max_steps = (cfg.world.max_time / cfg.world.planner_dt).ceil() as usize + 1;
     let mut estimates = Vec::new();
@@ -175,13 +195,18 @@ pub fn run_in<W: Sim>(
         let obs_w = *world.observation();
         let obs = MergeObs::from(&obs_w);
         let time = obs_w.time;
-        let d = agent.act(&obs, &mut rng);
+        agent.observe_ego_lane(obs_w.ego_beside);
+        let mut d = agent.act(&obs, &mut rng);
+        if let Some(p) = d.driver.as_mut() {
+            p.truth = truth;
+        }
         if let Some(e) = d.estimate {
             estimates.push(EstimatePoint {
                 time,
                 mean: e.mean,
                 q05: e.q05,
                 q95: e.q95,
+                driver: d.driver,
             });
         }
         if spec.strategy != StrategyName::Sidm {
@@ -250,7 +275,7 @@ pub fn run_in<W: Sim>(
         record,
         estimates,
         trace,
-        filter_recoveries: agent.estimator().map_or(0, |e| e.recoveries()),
+        filter_recoveries: agent.filter_recoveries(),
         termination: world.termination(),
         end_time: world.time(),
     })

@@ -8,7 +8,7 @@
 //! vehicle ahead of T, i.e. L, or E once it has merged ahead of T), then point mass;
 //! L at constant speed; E by the explicit-Euler jerk step ([`crate::vehicle`]).
 
-use crate::cidm::{Cidm, Decision, decide};
+use crate::cidm::{Cidm, Decision, YieldShape, decide};
 use crate::config::ScenarioConfig;
 use crate::error::TrafficConfigError;
 use crate::idm::{IdmParams, Leader};
@@ -55,6 +55,12 @@ pub struct SceneModel {
     pub length: f64,
     /// Ego jerk and acceleration limits.
     pub limits: EgoLimits,
+    /// The ego is past the merge point but not yet in T's lane (beside it, on an
+    /// acceleration lane): read by the `_with` steps only, where T then treats the ego as
+    /// [`Cidm::accel_beside`] says and not as its leader. The built-in road has no
+    /// acceleration lane (the ego is in T's lane from the merge point on), so the world
+    /// never sets it; an estimator sets it from what it observes of the ego's lane.
+    pub ego_beside: bool,
 }
 
 impl SceneModel {
@@ -66,6 +72,7 @@ impl SceneModel {
             trailing_idm: cfg.trailing.idm,
             length: cfg.vehicle.length,
             limits: cfg.ego.limits(),
+            ego_beside: false,
         })
     }
 
@@ -126,10 +133,73 @@ impl SceneModel {
         )
     }
 
+    /// T's acceleration with cooperation level `c`, T's IDM parameters `idm` (instead of the
+    /// model's) and the yield reaction `shape` ([`Cidm::accel_shaped`]). With
+    /// `idm == self.trailing_idm`, [`YieldShape::CIDM`] and `ego_beside` false it equals
+    /// [`SceneModel::trailing_accel`] bit for bit. With [`SceneModel::ego_beside`] and the
+    /// ego past the merge point, T's leader is L alone and the ego is yielded to as
+    /// [`Cidm::accel_beside`] says.
+    #[inline]
+    pub fn trailing_accel_with(
+        &self,
+        sc: &Scene,
+        c: f64,
+        idm: &IdmParams,
+        shape: &YieldShape,
+    ) -> f64 {
+        let t = Cidm { idm: *idm, c };
+        if self.ego_beside && sc.ego.s >= 0.0 {
+            let lead = (sc.lead.s > sc.trailing.s).then_some(Leader {
+                gap: sc.lead.s - sc.trailing.s - self.length,
+                v: sc.lead.v,
+            });
+            return t.accel_beside(
+                sc.trailing.s,
+                sc.trailing.v,
+                sc.ego.s,
+                sc.ego.v,
+                lead,
+                self.length,
+                shape,
+            );
+        }
+        t.accel_shaped(
+            sc.trailing.s,
+            sc.trailing.v,
+            sc.ego.s,
+            sc.ego.v,
+            self.trailing_leader(sc),
+            self.length,
+            shape,
+        )
+    }
+
     /// One step of the point-mass model with jerk `jerk` over `dt`.
     #[inline(always)]
     pub fn step(&self, sc: &Scene, c: f64, jerk: f64, dt: f64) -> Scene {
         let a_t = self.trailing_accel(sc, c);
+        self.step_given(sc, a_t, jerk, dt)
+    }
+
+    /// [`SceneModel::step`] with T driven by `idm` and `shape`
+    /// ([`SceneModel::trailing_accel_with`]): a driver whose parameters differ from the
+    /// model's nominal ones.
+    #[inline]
+    pub fn step_with(
+        &self,
+        sc: &Scene,
+        c: f64,
+        idm: &IdmParams,
+        shape: &YieldShape,
+        jerk: f64,
+        dt: f64,
+    ) -> Scene {
+        let a_t = self.trailing_accel_with(sc, c, idm, shape);
+        self.step_given(sc, a_t, jerk, dt)
+    }
+
+    #[inline(always)]
+    fn step_given(&self, sc: &Scene, a_t: f64, jerk: f64, dt: f64) -> Scene {
         Scene {
             ego: ego_jerk_step(sc.ego, jerk, dt, &self.limits),
             trailing: point_mass_step(sc.trailing, a_t, dt),
@@ -254,5 +324,98 @@ mod tests {
                 }
             );
         }
+    }
+
+    #[test]
+    fn step_with_nominal_driver_is_step() {
+        let m = model();
+        let idm = m.trailing_idm;
+        for i in 0..30 {
+            for k in 0..30 {
+                let sc = Scene {
+                    ego: Lon {
+                        s: -150.0 + 5.0 * i as f64,
+                        v: 18.0 + 0.1 * k as f64,
+                        a: 0.3,
+                    },
+                    trailing: Lon {
+                        s: -190.0 + 6.0 * k as f64,
+                        v: 25.0,
+                        a: 0.0,
+                    },
+                    lead: Lon {
+                        s: -120.0 + 6.0 * k as f64,
+                        v: 25.0,
+                        a: 0.0,
+                    },
+                };
+                for c in [0.0, 0.4, 1.0] {
+                    let a = m.step(&sc, c, 0.3, 0.2);
+                    let b = m.step_with(&sc, c, &idm, &YieldShape::CIDM, 0.3, 0.2);
+                    assert_eq!(a, b);
+                    // A different driver changes T only.
+                    let soft = IdmParams { b_comf: 1.0, ..idm };
+                    let d = m.step_with(&sc, c, &soft, &YieldShape::CIDM, 0.3, 0.2);
+                    assert_eq!((d.ego, d.lead), (a.ego, a.lead));
+                }
+            }
+        }
+    }
+
+    /// On an acceleration lane the ego past the merge point is not T's leader: T follows L
+    /// and, with c > 0, gives way to the ego ahead as `Cidm::accel_beside` says; the
+    /// nominal step (the paper's model) never reads the flag.
+    #[test]
+    fn ego_beside_is_not_the_leader() {
+        let mut m = model();
+        let sc = Scene {
+            ego: Lon {
+                s: 10.0,
+                v: 20.0,
+                a: 0.0,
+            },
+            trailing: Lon {
+                s: -15.0,
+                v: 25.0,
+                a: 0.0,
+            },
+            lead: Lon {
+                s: 50.0,
+                v: 25.0,
+                a: 0.0,
+            },
+        };
+        let idm = m.trailing_idm;
+        let shape = YieldShape {
+            onset_time: 0.0,
+            strength: 1.0,
+        };
+        let lead_gap = 50.0 + 15.0 - m.length;
+        let follow_l = idm.accel(
+            25.0,
+            Some(Leader {
+                gap: lead_gap,
+                v: 25.0,
+            }),
+        );
+        let in_lane = m.trailing_accel_with(&sc, 0.0, &idm, &shape);
+        // In T's lane the ego (25 m ahead) is T's leader, for every c.
+        let follow_e = idm.accel(
+            25.0,
+            Some(Leader {
+                gap: 25.0 - m.length,
+                v: 20.0,
+            }),
+        );
+        assert_eq!(in_lane, follow_e);
+        m.ego_beside = true;
+        assert_eq!(m.trailing_accel_with(&sc, 0.0, &idm, &shape), follow_l);
+        // c = 0.5: braking for the ego bounded by 0.5 b_comf = 1 m/s^2.
+        assert!(follow_e < -1.0);
+        assert_eq!(m.trailing_accel_with(&sc, 0.5, &idm, &shape), -1.0);
+        // The paper's step ignores the flag.
+        let mut plain = m;
+        plain.ego_beside = false;
+        assert_eq!(m.step(&sc, 0.5, 0.0, 0.2), plain.step(&sc, 0.5, 0.0, 0.2));
     }
 }

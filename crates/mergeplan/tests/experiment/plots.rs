@@ -7,7 +7,7 @@ use mergeplan::plot::{
     Metric, PlotError, TrajectoryPoint, TrialMarks, distributions, estimation_marked,
     estimation_single, register_fonts, trajectory,
 };
-use mergeplan::record::EstimatePoint;
+use mergeplan::record::{DriverPoint, EstimatePoint};
 use plotters::style::{FontDesc, FontFamily, FontStyle};
 use std::fs;
 
@@ -49,6 +49,7 @@ fn single_estimation_plot_writes_png_and_svg() {
                 mean: m,
                 q05: m - 0.1,
                 q95: (m + 0.1).min(1.0),
+                driver: None,
             }
         })
         .collect();
@@ -63,6 +64,31 @@ fn single_estimation_plot_writes_png_and_svg() {
         estimation_single(&stem, &[], 1.0),
         Err(PlotError::NoData(_))
     ));
+    // Three learned driver parameters: two rows of panels below c, each titled by its name.
+    let learned: Vec<EstimatePoint> = pts
+        .iter()
+        .map(|p| {
+            let mut d = DriverPoint::default();
+            for (i, v) in [(1usize, 1.5), (2, 0.8), (3, 2.0)] {
+                d.mean[i] = v + 0.01 * p.time;
+                d.q05[i] = v - 0.2;
+                d.q95[i] = v + 0.3;
+                d.truth[i] = v + 0.1;
+            }
+            EstimatePoint {
+                driver: Some(d),
+                ..*p
+            }
+        })
+        .collect();
+    estimation_single(&stem, &learned, 1.0).unwrap();
+    let png = fs::read(stem.with_extension("png")).unwrap();
+    assert_eq!(png_size(&png), (900, 500 + 2 * 300));
+    let svg = fs::read_to_string(stem.with_extension("svg")).unwrap();
+    for text in ["time_headway", "a_max", "b_comf"] {
+        assert!(svg.contains(text), "svg lacks {text}");
+    }
+    assert!(!svg.contains("onset_time"));
     assert!(matches!(
         distributions(&dir.join("d"), Metric::MinTtc, &[], &[], &[]),
         Err(PlotError::NoData(_))
@@ -285,6 +311,7 @@ fn estimation_plot_marks_the_merge_and_the_hard_brake_with_the_legend_off_the_cu
                 mean: m,
                 q05: (m - 0.1).max(0.0),
                 q95: m,
+                driver: None,
             }
         })
         .collect();

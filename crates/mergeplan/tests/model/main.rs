@@ -3,6 +3,7 @@
 //! binary for the group: linking one binary instead of one per file.
 
 mod filter;
+mod joint;
 mod pomdp;
 mod rollout;
 mod trial;

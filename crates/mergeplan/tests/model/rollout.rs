@@ -2,6 +2,7 @@
 //! on against simulated trailing cars.
 
 use mergeplan::config::{Config, LeafKind};
+use mergeplan::driver::Nominal;
 use mergeplan::model::{MergePomdp, MergeState, TrailingReach};
 use mergeplan::strategy::{MergeLeaf, PlannerLeaf};
 use rand::{RngExt, SeedableRng};
@@ -36,6 +37,8 @@ fn random_state(rng: &mut Xoshiro256PlusPlus) -> MergeState {
             },
         },
         c,
+        // The paper's driver slot: T driven by the model's nominal driver.
+        driver: Nominal,
     }
 }
 

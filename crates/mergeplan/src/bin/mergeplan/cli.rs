@@ -49,6 +49,10 @@ pub enum Command {
     /// Time the planner on root beliefs recorded from real trials (queries per second,
     /// model steps per query, milliseconds per planning step).
     Bench(BenchArgs),
+    /// The estimation benchmark of an experiment directory: the AUC between cooperative and
+    /// non-cooperative drivers, the 90 % band's coverage of the true c and the errors of the
+    /// learned driver parameters, at fixed times and when the ego reaches the merge point.
+    Estimation(EstimationArgs),
 }
 
 /// Where the configuration comes from: a file, then `--set` settings on top of it.
@@ -68,9 +72,10 @@ pub struct ConfigArgs {
 /// Arguments of `mergeplan bench`.
 #[derive(Args, Debug, Clone)]
 pub struct BenchArgs {
-    /// Configuration file (TOML); absent: the defaults.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// The configuration to record and time the roots with (e.g. --set driver.learn=true
+    /// for the joint model's planner).
+    #[command(flatten)]
+    pub config: ConfigArgs,
     /// Tree queries per planning step, comma-separated; one measurement each.
     #[arg(long, value_delimiter = ',', default_value = "1000,10000")]
     pub queries: Vec<u64>,
@@ -89,10 +94,27 @@ pub struct BenchArgs {
     pub profile: Option<usize>,
 }
 
+/// Arguments of `mergeplan estimation`.
+#[derive(Args, Debug, Clone)]
+pub struct EstimationArgs {
+    /// Experiment directory (from `experiment` or `merge`).
+    pub dir: PathBuf,
+    /// The strategy whose estimates are evaluated.
+    #[arg(long, default_value = "learned")]
+    pub strategy: StrategyName,
+    /// Times (s) at which to read the estimates, besides the merge point.
+    #[arg(long, value_delimiter = ',', default_values_t = [2.0, 4.0, 6.0])]
+    pub at: Vec<f64>,
+    /// Print JSON instead of Markdown.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// Arguments of `mergeplan run`.
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
-    /// Strategy: learned, fixed0, fixed1, oracle, sidm, or fixed:C for any C in [0, 1].
+    /// Strategy: learned, fixed0, fixed1, oracle, sidm, oracle_full, or fixed:C for any C
+    /// in [0, 1].
     #[arg(long)]
     pub strategy: StrategyName,
     /// True cooperation level of the trailing driver, in [0, 1].
@@ -468,6 +490,28 @@ mod tests {
             parse(&["replay", "d", "--trial", "3"]).is_err(),
             "--trial needs --strategy"
         );
+    }
+
+    #[test]
+    fn bench_takes_a_configuration_and_settings() {
+        let Command::Bench(b) = parse(&[
+            "bench",
+            "--config",
+            "c.toml",
+            "--set",
+            "driver.learn=true",
+            "--queries",
+            "1000",
+        ])
+        .unwrap()
+        .command
+        else {
+            panic!("not the bench command")
+        };
+        assert_eq!(b.config.config, Some(PathBuf::from("c.toml")));
+        let sets: Vec<String> = b.config.set.iter().map(|s| s.to_string()).collect();
+        assert_eq!(sets, ["driver.learn=true"]);
+        assert_eq!((b.queries, b.reps), (vec![1000], 7));
     }
 
     #[test]

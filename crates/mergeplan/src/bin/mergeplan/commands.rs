@@ -2,8 +2,8 @@
 //! [`crate::out`], so a reader closing the pipe early costs no result).
 
 use crate::cli::{
-    BenchArgs, CompareArgs, ConfigArgs, ExperimentArgs, MergeArgs, ReplayArgs, ReportArgs, RunArgs,
-    SweepArgs,
+    BenchArgs, CompareArgs, ConfigArgs, EstimationArgs, ExperimentArgs, MergeArgs, ReplayArgs,
+    ReportArgs, RunArgs, SweepArgs,
 };
 use crate::error::CliError;
 use crate::out::say;
@@ -580,13 +580,29 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// `mergeplan estimation`: the estimation benchmark of a directory, on stdout.
+pub fn estimation(args: &EstimationArgs) -> Result<(), CliError> {
+    if let Some(t) = args.at.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+        return Err(CliError::usage(anyhow::anyhow!(
+            "--at = {t} is out of range; allowed: finite times >= 0 s"
+        )));
+    }
+    let r = mergeplan::report::estimation_dir(&args.dir, args.strategy, &args.at)?;
+    if args.json {
+        let json = serde_json::to_string_pretty(&r)
+            .context("writing JSON")
+            .map_err(CliError::runtime)?;
+        println!("{json}");
+    } else {
+        print!("{}", mergeplan::estimation::render_markdown(&r));
+    }
+    Ok(())
+}
+
 /// `mergeplan bench`: record the roots, then time them (or, with `--profile`, only plan).
 pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     use mergeplan::bench::{BenchOptions, markdown, profile_run, record_roots, run_bench};
-    let cfg = load_config(&ConfigArgs {
-        config: args.config.clone(),
-        set: Vec::new(),
-    })?;
+    let cfg = load_config(&args.config)?;
     let Some(&first) = args.queries.first() else {
         return Err(CliError::usage(anyhow::anyhow!(
             "--queries needs at least one budget"

@@ -2,10 +2,10 @@
 //! estimation plot on disk), run the whole `experiment` (table and plots), `sweep` one or two
 //! settings over a grid of experiments, `compare` two experiment directories, `merge` (alias
 //! `combine`) the directories of experiment shards, redraw the `report` of a directory,
-//! write a trial's `replay`, print the `config`, time the planner
-//! (`bench`). Exit codes: 0 success, 1 runtime failure,
-//! 2 usage or configuration error, decided here once from the command's [`error::CliError`];
-//! 141 when the reader of stdout closed the pipe early (see [`out`]).
+//! write a trial's `replay`, print the `config`, time the planner (`bench`), evaluate the
+//! `estimation` of a directory. Exit codes: 0 success, 1 runtime failure, 2 usage or
+//! configuration error, decided here once from the command's [`error::CliError`]; 141 when
+//! the reader of stdout closed the pipe early (see [`out`]).
 
 mod cli;
 mod commands;
@@ -35,6 +35,7 @@ fn main() -> ExitCode {
         Command::Report(args) => commands::report(args),
         Command::Replay(args) => commands::replay(args),
         Command::Bench(args) => commands::bench(args),
+        Command::Estimation(args) => commands::estimation(args),
     };
     let stdout_failure = out::finish();
     match (result, stdout_failure) {
