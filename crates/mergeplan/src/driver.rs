@@ -48,7 +48,7 @@ use traffic::idm::IdmParams;
 use traffic::scene::{Scene, SceneModel};
 
 /// Number of driver parameters in [`Theta`].
-pub const N_THETA: usize = 6;
+pub const N_THETA: usize = crate::record::DRIVER_PARAMS;
 
 /// The trailing driver's learnable parameters (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -77,14 +77,7 @@ impl Default for Theta {
 impl Theta {
     /// The parameter names, in index order (also the `[driver]` keys and the column
     /// prefixes of `trace.csv` and `estimates.csv`).
-    pub const NAMES: [&'static str; N_THETA] = [
-        "v0",
-        "time_headway",
-        "a_max",
-        "b_comf",
-        "onset_time",
-        "strength",
-    ];
+    pub const NAMES: [&'static str; N_THETA] = crate::record::DRIVER_PARAM_NAMES;
 
     /// The paper's driver: the IDM parameters of `idm`, C-IDM's yield reaction.
     pub fn nominal(idm: &IdmParams) -> Self {

@@ -371,7 +371,7 @@ impl GridEstimator {
             scene: first.scene(),
             recoveries: 0,
         };
-        g.rebuild_cum();
+        cumulate(&g.p, &mut g.cum);
         Ok(g)
     }
 
@@ -389,14 +389,6 @@ impl GridEstimator {
     /// Degenerate updates (all likelihoods zero or not finite) so far.
     pub fn recoveries(&self) -> u64 {
         self.recoveries
-    }
-
-    fn rebuild_cum(&mut self) {
-        let mut acc = 0.0;
-        for (c, &p) in self.cum.iter_mut().zip(&self.p) {
-            acc += p;
-            *c = acc;
-        }
     }
 
     /// Bayes update with the likelihood of `obs`, then the dithering transition (T driven
@@ -423,37 +415,22 @@ impl GridEstimator {
                 max_ll = ll;
             }
         }
-        let mut total = 0.0;
-        if max_ll.is_finite() {
-            for v in self.buf.iter_mut() {
-                *v = (*v - max_ll).exp();
-                total += *v;
-            }
-        }
-        if total > 0.0 && total.is_finite() {
-            for (p, v) in self.p.iter_mut().zip(&self.buf) {
-                *p = v / total;
-            }
-        } else {
+        if !normalise_log_weights(&mut self.buf, max_ll, &mut self.p) {
             self.recoveries += 1;
             if self.recovery == RecoveryKind::Reinitialize {
                 self.p.fill(1.0 / n as f64);
             }
         }
-        // Dithering kernel: 1/3 stays, 1/3 to i - m, 1/3 to i + m, clamped to the ends.
-        let m = self.dither_cells;
-        if m > 0 {
-            self.buf.fill(0.0);
-            for i in 0..n {
-                let third = self.p[i] / 3.0;
-                self.buf[i] += third;
-                self.buf[i.saturating_sub(m)] += third;
-                self.buf[(i + m).min(n - 1)] += third;
-            }
-            std::mem::swap(&mut self.p, &mut self.buf);
-        }
+        dither_kernel(
+            &mut self.p,
+            &mut self.buf,
+            n,
+            1,
+            Axis::Outer,
+            self.dither_cells,
+        );
         self.scene = obs.scene();
-        self.rebuild_cum();
+        cumulate(&self.p, &mut self.cum);
     }
 
     /// Mean and 5 % / 95 % quantiles (smallest grid value with cumulative >= q).
@@ -495,6 +472,81 @@ impl GridEstimator {
         let i = self.cum.partition_point(|&c| c <= u);
         self.point(i.min(self.p.len() - 1))
     }
+}
+
+/// `cum[i] = p[0] + ... + p[i]`, summed left to right (the grids' inverse-CDF table).
+fn cumulate(p: &[f64], cum: &mut [f64]) {
+    let mut acc = 0.0;
+    for (c, &p) in cum.iter_mut().zip(p) {
+        acc += p;
+        *c = acc;
+    }
+}
+
+/// Turns the log weights in `logw` (largest `max_ll`) into probabilities in `p`, by
+/// subtracting the largest before exponentiating; `false` (and `p` unchanged) when they are
+/// degenerate: all zero, or not finite.
+fn normalise_log_weights(logw: &mut [f64], max_ll: f64, p: &mut [f64]) -> bool {
+    let mut total = 0.0;
+    if max_ll.is_finite() {
+        for v in logw.iter_mut() {
+            *v = (*v - max_ll).exp();
+            total += *v;
+        }
+    }
+    if !(total > 0.0 && total.is_finite()) {
+        return false;
+    }
+    for (p, v) in p.iter_mut().zip(logw.iter()) {
+        *p = v / total;
+    }
+    true
+}
+
+/// Which index of a grid `p[i * n_inner + j]` a [`dither_kernel`] moves along.
+#[derive(Clone, Copy)]
+enum Axis {
+    /// `i` (c in both grids).
+    Outer,
+    /// `j` (theta in the joint grid).
+    Inner,
+}
+
+/// The grids' dithering kernel along `axis`: of each point's mass 1/3 stays, 1/3 moves
+/// `m` cells down and 1/3 `m` cells up, clamped to the ends; `buf` is scratch of `p`'s
+/// length. `m = 0`: no move.
+fn dither_kernel(
+    p: &mut Vec<f64>,
+    buf: &mut Vec<f64>,
+    n_outer: usize,
+    n_inner: usize,
+    axis: Axis,
+    m: usize,
+) {
+    if m == 0 {
+        return;
+    }
+    buf.fill(0.0);
+    for i in 0..n_outer {
+        for j in 0..n_inner {
+            let k = i * n_inner + j;
+            let (down, up) = match axis {
+                Axis::Outer => (
+                    i.saturating_sub(m) * n_inner + j,
+                    (i + m).min(n_outer - 1) * n_inner + j,
+                ),
+                Axis::Inner => (
+                    i * n_inner + j.saturating_sub(m),
+                    i * n_inner + (j + m).min(n_inner - 1),
+                ),
+            };
+            let third = p[k] / 3.0;
+            buf[k] += third;
+            buf[down] += third;
+            buf[up] += third;
+        }
+    }
+    std::mem::swap(p, buf);
 }
 
 /// The exact Bayes filter on the joint grid of c (`filter.grid_points`) and the one learned
@@ -565,7 +617,7 @@ impl JointGridEstimator {
             scene: first.scene(),
             recoveries: 0,
         };
-        g.rebuild_cum();
+        cumulate(&g.p, &mut g.cum);
         Ok(g)
     }
 
@@ -588,14 +640,6 @@ impl JointGridEstimator {
     /// Degenerate updates so far.
     pub fn recoveries(&self) -> u64 {
         self.recoveries
-    }
-
-    fn rebuild_cum(&mut self) {
-        let mut acc = 0.0;
-        for (c, &p) in self.cum.iter_mut().zip(&self.p) {
-            acc += p;
-            *c = acc;
-        }
     }
 
     /// Bayes update with the likelihood of `obs`, then the transition kernels. T is driven
@@ -623,52 +667,31 @@ impl JointGridEstimator {
                 max_ll = max_ll.max(ll);
             }
         }
-        let mut total = 0.0;
-        if max_ll.is_finite() {
-            for v in self.buf.iter_mut() {
-                *v = (*v - max_ll).exp();
-                total += *v;
-            }
-        }
-        if total > 0.0 && total.is_finite() {
-            for (p, v) in self.p.iter_mut().zip(&self.buf) {
-                *p = v / total;
-            }
-        } else {
+        if !normalise_log_weights(&mut self.buf, max_ll, &mut self.p) {
             self.recoveries += 1;
             if self.recovery == RecoveryKind::Reinitialize {
                 self.p.fill(1.0 / (n_c * n_t) as f64);
             }
         }
-        // c kernel along i, then theta kernel along j: 1/3 stays, 1/3 to each side.
-        let m = self.c_cells;
-        if m > 0 {
-            self.buf.fill(0.0);
-            for i in 0..n_c {
-                for j in 0..n_t {
-                    let third = self.p[i * n_t + j] / 3.0;
-                    self.buf[i * n_t + j] += third;
-                    self.buf[i.saturating_sub(m) * n_t + j] += third;
-                    self.buf[(i + m).min(n_c - 1) * n_t + j] += third;
-                }
-            }
-            std::mem::swap(&mut self.p, &mut self.buf);
-        }
-        let m = self.t_cells;
-        if m > 0 {
-            self.buf.fill(0.0);
-            for i in 0..n_c {
-                for j in 0..n_t {
-                    let third = self.p[i * n_t + j] / 3.0;
-                    self.buf[i * n_t + j] += third;
-                    self.buf[i * n_t + j.saturating_sub(m)] += third;
-                    self.buf[i * n_t + (j + m).min(n_t - 1)] += third;
-                }
-            }
-            std::mem::swap(&mut self.p, &mut self.buf);
-        }
+        // c kernel along i, then theta kernel along j.
+        dither_kernel(
+            &mut self.p,
+            &mut self.buf,
+            n_c,
+            n_t,
+            Axis::Outer,
+            self.c_cells,
+        );
+        dither_kernel(
+            &mut self.p,
+            &mut self.buf,
+            n_c,
+            n_t,
+            Axis::Inner,
+            self.t_cells,
+        );
         self.scene = obs.scene();
-        self.rebuild_cum();
+        cumulate(&self.p, &mut self.cum);
     }
 
     /// The marginal of c on its grid, written into `out`.

@@ -28,7 +28,7 @@
 //! shards: plan record report store summary  # combining shard directories
 //! compare: plan record store summary        # two experiment directories side by side
 //! sweep: compare plot record settings summary # the comparison table and plots of a sweep
-//! driver: config                            # the driver parameters theta, state slots, prior, moves
+//! driver: config record                     # the driver parameters theta, state slots, prior, moves
 //! model: config driver                      # the merge POMDP
 //! estimator: config driver model            # the cooperation filters
 //! strategy: config driver estimator model record  # the strategies

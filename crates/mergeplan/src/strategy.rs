@@ -1135,10 +1135,10 @@ pub struct Agent {
     // (the state its next prediction starts from) and at the coming one.
     ego_beside_last: bool,
     ego_beside_next: bool,
-    // With a learned driver: the E-T distance below which the world's safety layer may
-    // brake T (its d_safety plus three standard deviations of an observed distance), and
-    // the scene the filter's next prediction starts from.
-    silence_distance: Option<f64>,
+    // The E-T distance below which the world's safety layer may brake T (its d_safety
+    // plus three standard deviations of an observed distance), and the scene the filter's
+    // next prediction starts from (read by the joint filter only).
+    silence_distance: f64,
     last_scene: Option<Scene>,
     root_prior_samples: usize,
     // SIDM ego.
@@ -1187,10 +1187,7 @@ impl Agent {
             last_jerk: None,
             ego_beside_last: false,
             ego_beside_next: false,
-            silence_distance: cfg
-                .driver
-                .learn
-                .then(|| cfg.world.safety.d_safety + 3.0 * cfg.derived().filter_position_std),
+            silence_distance: cfg.world.safety.d_safety + 3.0 * cfg.derived().filter_position_std,
             last_scene: None,
             root_prior_samples: cfg.planner.root_prior_samples as usize,
             ego_idm: cfg.scenario.ego.idm,
@@ -1246,23 +1243,19 @@ impl Agent {
         }
         let (mut estimate, mut driver) = (None, None);
         if self.strategy == StrategyName::Learned {
-            let (beside_last, beside_next) = (self.ego_beside_last, self.ego_beside_next);
-            let (silence, last_scene) = (self.silence_distance, self.last_scene);
-            with_parts!(&mut self.instance, p => {
+            // Only the joint model reads the lane and the silence (the paper's filter is
+            // exactly the paper's).
+            if let Instance::Theta(p) = &mut self.instance {
                 let fm = &mut p.filter_model;
-                fm.scene_model.ego_beside = beside_last;
-                if let Some(d) = silence {
-                    let m = &fm.scene_model;
-                    let near = |sc: &Scene| m.distance_et(sc) < d;
-                    fm.observation_silent = beside_last != beside_next
-                        || near(&scene)
-                        || last_scene.as_ref().is_some_and(near);
-                }
-            });
-            if silence.is_some() {
-                self.last_scene = Some(scene);
+                fm.scene_model.ego_beside = self.ego_beside_last;
+                let near = |sc: &Scene| fm.scene_model.distance_et(sc) < self.silence_distance;
+                let silent = self.ego_beside_last != self.ego_beside_next
+                    || near(&scene)
+                    || self.last_scene.as_ref().is_some_and(near);
+                fm.observation_silent = silent;
             }
-            self.ego_beside_last = beside_next;
+            self.last_scene = Some(scene);
+            self.ego_beside_last = self.ego_beside_next;
             let (cfg, last) = (&self.filter_cfg, self.last_jerk);
             const VALID: &str = "the filter section was validated with the configuration";
             (estimate, driver) = match &mut self.instance {

@@ -79,12 +79,18 @@ impl SceneModel {
     /// T's real leader: the nearest main-lane vehicle ahead of T (L, or E once merged).
     #[inline(always)]
     pub fn trailing_leader(&self, sc: &Scene) -> Option<Leader> {
+        self.leader_in_lane(sc, sc.ego.s >= 0.0)
+    }
+
+    /// T's nearest leader on its lane, the ego counted only when `ego_in_lane`.
+    #[inline(always)]
+    fn leader_in_lane(&self, sc: &Scene, ego_in_lane: bool) -> Option<Leader> {
         let t = sc.trailing.s;
         let mut best: Option<Lon> = None;
         if sc.lead.s > t {
             best = Some(sc.lead);
         }
-        if sc.ego.s >= 0.0 && sc.ego.s > t && best.is_none_or(|b| sc.ego.s < b.s) {
+        if ego_in_lane && sc.ego.s > t && best.is_none_or(|b| sc.ego.s < b.s) {
             best = Some(sc.ego);
         }
         best.map(|b| Leader {
@@ -149,16 +155,12 @@ impl SceneModel {
     ) -> f64 {
         let t = Cidm { idm: *idm, c };
         if self.ego_beside && sc.ego.s >= 0.0 {
-            let lead = (sc.lead.s > sc.trailing.s).then_some(Leader {
-                gap: sc.lead.s - sc.trailing.s - self.length,
-                v: sc.lead.v,
-            });
             return t.accel_beside(
                 sc.trailing.s,
                 sc.trailing.v,
                 sc.ego.s,
                 sc.ego.v,
-                lead,
+                self.leader_in_lane(sc, false),
                 self.length,
                 shape,
             );
