@@ -2,8 +2,8 @@
 """What the trailing driver actually did, from the ground-truth columns of an experiment's
 trials.csv (SUMO world): per strategy, c_true and driver type, the number of trials, how
 often the driver gave way (its speed fell more than sumo.gave_way_threshold below the same
-trial replayed without the ego) with a Wilson 95 % interval, the median largest speed loss,
-and how often the ego changed onto the main lane (and when, median), as a Markdown table.
+trial replayed without the ego) with a Wilson 95 % interval, the median largest speed loss
+over all trials and over those in which it gave way, and how often the ego changed onto the main lane (and when, median), as a Markdown table.
 
     python3 scripts/ground_truth.py runs/sumo-idm [runs/sumo-krauss ...]
 """
@@ -36,19 +36,21 @@ def main(dirs):
                 order.append(key)
             groups[key].append(r)
     print("| driver | strategy | c | n | gave way % [95 % CI] | median max speed loss, m/s "
-          "| ego changed lanes % | median lane-change time, s |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|")
+          "| of those that gave way | ego changed lanes % | median lane-change time, s |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for key in sorted(order, key=lambda k: (k[0], order.index(k))):
         rows = groups[key]
         n = len(rows)
         gave = [r for r in rows if r["gave_way"] == "true"]
         lo, hi = wilson(len(gave), n)
         losses = [float(r["speed_loss"]) for r in rows if r["speed_loss"]]
+        gave_losses = [float(r["speed_loss"]) for r in gave if r["speed_loss"]]
         lc = [float(r["lane_change_time"]) for r in rows if r["lane_change_time"]]
         print(
             f"| {key[0]} | {key[1]} | {key[2]:g} | {n} | {100 * len(gave) / n:.1f} "
             f"[{100 * lo:.1f}, {100 * hi:.1f}] | "
             f"{statistics.median(losses) if losses else float('nan'):.2f} | "
+            f"{statistics.median(gave_losses) if gave_losses else float('nan'):.2f} | "
             f"{100 * len(lc) / n:.1f} | {statistics.median(lc) if lc else float('nan'):.2f} |"
         )
 
