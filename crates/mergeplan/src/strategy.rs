@@ -1226,10 +1226,11 @@ impl Agent {
     }
 
     /// Tells the agent whether, at the observation the next [`Agent::act`] receives, the
-    /// ego is past the merge point but still beside the main lane (on an acceleration
-    /// lane; [`traffic::sensor::Observation::ego_beside`]). A learning filter then predicts
-    /// T's step from that observation as [`traffic::cidm::Cidm::accel_beside`] says instead
-    /// of with the ego as T's leader. Worlds without an acceleration lane never need it.
+    /// ego is on a lane that runs on beside the main lane past the merge point and has not
+    /// changed into the main lane yet ([`traffic::sensor::Observation::ego_beside`]). The
+    /// joint model's filter and planner then predict T, once the ego is past the merge
+    /// point, as [`traffic::cidm::Cidm::accel_beside`] says instead of with the ego as T's
+    /// leader. Worlds without an acceleration lane never need it.
     pub fn observe_ego_lane(&mut self, beside: bool) {
         self.ego_beside_next = beside;
     }

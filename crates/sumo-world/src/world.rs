@@ -17,8 +17,10 @@
 //!
 //! Each SUMO step (`sumo.step_length`, `world.dt` by default; a planner step is
 //! `world.planner_dt / step` of them), on the state at its start, as the built-in world:
-//! - *safety layer*: with the E-T centre distance below `d_safety`, the vehicle behind in
-//!   path order (E on a tie) brakes at `b_hard` or harder. For E the world's own command
+//! - *safety layer*: with the E-T centre distance below `d_safety` while the ego is in T's
+//!   lane (on the main lane; on the acceleration lane beside T, T passing it is no
+//!   conflict: SUMO's lane-change model keeps the ego there until the gap is safe), the
+//!   vehicle behind in path order (E on a tie) brakes at `b_hard` or harder. For E the world's own command
 //!   does it; T is commanded `v - b_hard dt` with SUMO's safe-speed check kept (so its own
 //!   harder braking wins) and its deceleration bound off, and handed back to its driver
 //!   when the layer releases;
@@ -581,12 +583,19 @@ impl<'s> SumoWorld<'s> {
             max_steps,
             snap: empty_snapshot(),
             observation: empty_observation(),
-            recorder: MetricsRecorder::new(
-                wc.safety.d_safety,
-                setup.traffic.reward.discount,
-                length,
-                setup.traffic.scenario.vehicle.width,
-            ),
+            recorder: {
+                let r = MetricsRecorder::new(
+                    wc.safety.d_safety,
+                    setup.traffic.reward.discount,
+                    length,
+                    setup.traffic.scenario.vehicle.width,
+                );
+                if setup.sumo.accel_lane > 0.0 {
+                    r.with_acceleration_lane()
+                } else {
+                    r
+                }
+            },
             done: None,
             pending: false,
             t_braked: false,
@@ -777,8 +786,9 @@ impl<'s> SumoWorld<'s> {
             &mut self.rng_sensor,
         );
         // The acceleration lane: past the merge point the ego is beside the main lane
-        // until SUMO's lane-change model moves it across.
-        o.ego_beside = s.ego.lane == Lane::Merge && s.ego.s >= 0.0;
+        // until SUMO's lane-change model moves it across. Said before the merge point too,
+        // so that the models predict the ego beside T there, not in T's lane.
+        o.ego_beside = self.setup.sumo.accel_lane > 0.0 && s.ego.lane == Lane::Merge;
         o
     }
 
@@ -824,7 +834,11 @@ impl<'s> SumoWorld<'s> {
         let dt = self.setup.step;
         let prev = self.snap;
 
-        let safety = if wc.safety.enabled && prev.distance_et < wc.safety.d_safety {
+        // Beside an acceleration lane the ego is in T's lane only after its lane change:
+        // T passing it one lane over is no conflict, and braking T for it would be the
+        // layer, not SUMO's driver, deciding.
+        let in_t_lane = self.setup.sumo.accel_lane <= 0.0 || prev.ego.lane == Lane::Main;
+        let safety = if wc.safety.enabled && in_t_lane && prev.distance_et < wc.safety.d_safety {
             Some(if prev.ego.s <= prev.trailing.s {
                 VehicleId::Ego
             } else {

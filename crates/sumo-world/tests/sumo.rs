@@ -205,6 +205,74 @@ fn cooperative_sumo_driver_gives_way_and_a_non_cooperative_one_does_not() {
     );
 }
 
+/// On the acceleration lane the ego is beside T, not in its lane: the observation says so
+/// from the start (on the ramp too) until the lane change, and T passing the ego there is
+/// neither a hard brake nor a reason for the safety layer to brake T. An ego at constant
+/// speed against a non-cooperative SUMO IDM (seeds 1-5): T passes it on the acceleration
+/// lane (lane change after T is ahead), and every layer firing and the first hard brake come
+/// at or after the lane change.
+#[test]
+fn beside_the_main_lane_until_the_lane_change_and_no_conflict_there() {
+    let t = require_sumo!("beside_the_main_lane_until_the_lane_change_and_no_conflict_there");
+    let tc = probe_traffic();
+    assert!(tc.world.safety.enabled);
+    let setup = SumoWorldSetup::new(&tc, &section(&t)).unwrap();
+    let mut passed_beside = 0;
+    for seed in 1..=5 {
+        with_thread_session(setup.work_dir(), |session| {
+            let mut w = SumoWorld::new(session, &setup, 0.0, seed).unwrap();
+            let mut lane_change = None;
+            let mut closest_beside = f64::INFINITY;
+            while !w.is_done() {
+                let before = *w.snapshot();
+                let r = w.step_planner(EgoCommand::Accel(0.0)).unwrap();
+                let s = w.snapshot();
+                assert_eq!(
+                    r.observation.ego_beside,
+                    s.ego.lane == Lane::Merge,
+                    "t = {}: beside flag against lane {:?}",
+                    s.time,
+                    s.ego.lane
+                );
+                if s.ego.lane == Lane::Merge {
+                    closest_beside = closest_beside.min(s.distance_et);
+                } else if lane_change.is_none() {
+                    lane_change = Some(s.time);
+                    if before.trailing.s > before.ego.s {
+                        passed_beside += 1;
+                    }
+                }
+            }
+            let lc = lane_change.expect("the ego changed lanes");
+            let m = w.metrics();
+            for e in &m.safety_events {
+                assert!(
+                    e.start >= lc - 1e-9,
+                    "layer fired at {} before the lane change at {lc}",
+                    e.start
+                );
+            }
+            if let Some(hb) = m.first_hard_brake_time {
+                assert!(
+                    hb >= lc - 1e-9,
+                    "hard brake at {hb} before the lane change at {lc}"
+                );
+            }
+            eprintln!(
+                "seed {seed}: lane change at {lc:.2} s, closest beside {closest_beside:.1} m, \
+                 hard brake {:?}",
+                m.first_hard_brake_time
+            );
+        })
+        .unwrap();
+    }
+    // The case the test is about: T came within d_safety of the ego beside it.
+    assert!(
+        passed_beside >= 3,
+        "T passed the ego beside in only {passed_beside} of 5"
+    );
+}
+
 /// The project's nominal IDM as a SUMO vehicle type (SUMO's IDM has no `sigma`; 0 anyway).
 fn nominal_idm() -> DriverType {
     let p = IdmParams::default();

@@ -6,7 +6,12 @@
 //! Definitions as implemented:
 //! - *hard brake*: the E-T centre distance fell below `d_safety` at some world step
 //!   (with the safety layer on, exactly when the layer fired); `safety_events` lists each
-//!   firing of the layer with its braking vehicle, start and end time.
+//!   firing of the layer with its braking vehicle, start and end time. On a road with an
+//!   acceleration lane ([`MetricsRecorder::with_acceleration_lane`]) only while the ego is
+//!   in T's lane: before its lane change the ego drives one lane beside T, and T passing it
+//!   there is closeness, not a conflict (nobody has to brake for it; the lane-change model
+//!   keeps the ego out of T's lane until the gap is safe). Where the merge lane joins the
+//!   main lane directly (the built-in road) the two converge and every approach counts.
 //! - *projected TTC* of two vehicles on the main-lane projection:
 //!   `gap = |s_a - s_b| - length`; `gap / (v_behind - v_front)` while closing, infinite
 //!   otherwise, 0 when the projections overlap.
@@ -15,7 +20,8 @@
 //!   overlaps the main-lane vehicles' laterally, `|y_E| < width`, or it has passed the
 //!   merge point) to the end of the trial. `lane_ttc` is the projected TTC between the ego
 //!   and its neighbours in the lane order: the nearest main-lane vehicle (T or L) behind it
-//!   and the nearest ahead of it. Infinite when nobody closes in that window, and when the
+//!   and the nearest ahead of it. On a road with an acceleration lane the window opens with
+//!   the ego's lane change. Infinite when nobody closes in that window, and when the
 //!   ego never reached the main lane. Before that window the two lanes are apart and the
 //!   projected E-T TTC is set by the initial placement (the scenario puts E and T on an
 //!   intercept course), not by what the strategy did.
@@ -31,6 +37,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::road::Lane;
 use crate::snapshot::Snapshot;
 use crate::vehicle::VehicleId;
 
@@ -207,6 +214,7 @@ pub struct MetricsRecorder {
     discount: f64,
     length: f64,
     width: f64,
+    acceleration_lane: bool,
     weight: f64,
     m: TrialMetrics,
 }
@@ -221,6 +229,7 @@ impl MetricsRecorder {
             discount,
             length,
             width,
+            acceleration_lane: false,
             weight: 1.0,
             m: TrialMetrics {
                 hard_brake: false,
@@ -243,10 +252,31 @@ impl MetricsRecorder {
         }
     }
 
+    /// The recorder of a road with an acceleration lane beside T's: the ego shares T's
+    /// lane, for the hard-brake indicator and the TTC window, only once it is on the main
+    /// lane ([`Lane::Main`]), not when it is merely past the merge point.
+    ///
+    /// # Example
+    /// ```
+    /// use traffic::metrics::MetricsRecorder;
+    /// let rec = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane();
+    /// assert!(rec.metrics().min_ttc.is_infinite());
+    /// ```
+    pub fn with_acceleration_lane(mut self) -> Self {
+        self.acceleration_lane = true;
+        self
+    }
+
+    /// Whether the ego is in T's lane (or, on the built-in road, converging on it).
+    fn in_t_lane(&self, s: &Snapshot) -> bool {
+        !self.acceleration_lane || s.ego.lane == Lane::Main
+    }
+
     fn observe_state(&mut self, s: &Snapshot) {
+        let in_lane = self.in_t_lane(s);
         let m = &mut self.m;
         m.min_distance = m.min_distance.min(s.distance_et);
-        if s.distance_et < self.d_safety && !m.hard_brake {
+        if in_lane && s.distance_et < self.d_safety && !m.hard_brake {
             m.hard_brake = true;
             m.first_hard_brake_time = Some(s.time);
         }
@@ -254,7 +284,12 @@ impl MetricsRecorder {
         m.min_ttc_projected_all = m.min_ttc_projected_all.min(t);
         // The ego's path only ever approaches the main lane, so the window, once open,
         // stays open.
-        if m.ttc_window_start.is_none() && (s.ego.s >= 0.0 || s.ego.y.abs() < self.width) {
+        let shares = if self.acceleration_lane {
+            s.ego.lane == Lane::Main
+        } else {
+            s.ego.s >= 0.0 || s.ego.y.abs() < self.width
+        };
+        if m.ttc_window_start.is_none() && shares {
             m.ttc_window_start = Some(s.time);
         }
         if m.ttc_window_start.is_some() {
@@ -467,6 +502,40 @@ mod tests {
         assert_eq!(rec.metrics().ttc_window_start, Some(0.5));
         assert_eq!(rec.metrics().min_ttc, 2.05);
         assert_eq!(rec.metrics().min_ttc_projected_all, 2.05);
+    }
+
+    #[test]
+    fn acceleration_lane_counts_closeness_only_in_t_lane() {
+        // T passes the ego one lane over (E on the acceleration lane past s = 0, 8 m apart):
+        // a hard brake on the built-in road, none beside an acceleration lane; once the ego
+        // has changed onto the main lane, 12 m behind T, it is one.
+        let close = |time: f64, lane: Lane, d: f64| Snapshot {
+            ego: veh(
+                lane,
+                30.0,
+                if lane == Lane::Main { 0.0 } else { -3.2 },
+                20.0,
+            ),
+            distance_et: d,
+            ..snap(time, (30.0, 0.0, 20.0), (22.0, 25.0), (200.0, 25.0))
+        };
+        let beside = close(0.0, Lane::Merge, 8.0);
+        let mut plain = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8);
+        plain.record_initial(&beside);
+        assert!(plain.metrics().hard_brake);
+        let mut acc = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane();
+        acc.record_initial(&beside);
+        assert!(!acc.metrics().hard_brake);
+        assert_eq!(acc.metrics().min_distance, 8.0);
+        // Past the merge point but beside: the TTC window stays shut (it opens at s = 0 on
+        // the built-in road).
+        assert_eq!(acc.metrics().ttc_window_start, None);
+        assert_eq!(plain.metrics().ttc_window_start, Some(0.0));
+        let merged = close(1.0, Lane::Main, 12.0);
+        acc.record_step(&beside, &merged);
+        assert!(acc.metrics().hard_brake);
+        assert_eq!(acc.metrics().first_hard_brake_time, Some(1.0));
+        assert_eq!(acc.metrics().ttc_window_start, Some(1.0));
     }
 
     #[test]

@@ -55,9 +55,10 @@ pub struct SceneModel {
     pub length: f64,
     /// Ego jerk and acceleration limits.
     pub limits: EgoLimits,
-    /// The ego is past the merge point but not yet in T's lane (beside it, on an
-    /// acceleration lane): read by the `_with` steps only, where T then treats the ego as
-    /// [`Cidm::accel_beside`] says and not as its leader. The built-in road has no
+    /// The ego's lane runs on beside T's past the merge point (an acceleration lane) and the
+    /// ego has not changed into T's lane yet: read by the `_with` steps only, where T then
+    /// treats an ego past the merge point as [`Cidm::accel_beside`] says and not as its
+    /// leader. The built-in road has no
     /// acceleration lane (the ego is in T's lane from the merge point on), so the world
     /// never sets it; an estimator sets it from what it observes of the ego's lane.
     pub ego_beside: bool,

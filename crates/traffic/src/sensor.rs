@@ -45,9 +45,12 @@ pub struct Observation {
     pub trailing: ObservedVehicle,
     /// The lead vehicle.
     pub lead: ObservedVehicle,
-    /// The ego is past the merge point but not yet in the main lane (beside it, on an
-    /// acceleration lane; exact: the ego knows its own lane). Always false on the built-in
-    /// road, where the merge lane joins the main lane at the merge point.
+    /// The ego's lane runs on beside the main lane past the merge point (an acceleration
+    /// lane) and the ego has not changed into the main lane yet: true on the ramp and on the
+    /// acceleration lane, false from the lane change on (exact: the ego knows its own
+    /// lane). The models then predict the ego beside T past the merge point, not in T's
+    /// lane. Always false on the built-in road, where the merge lane joins the main lane at
+    /// the merge point.
     pub ego_beside: bool,
 }
 
