@@ -784,7 +784,58 @@ pub enum PriorShape {
     LogUniform,
 }
 
-/// The prior of one driver parameter. `min == max` fixes the parameter at that value.
+/// Completes the `[driver]` priors given in part: a table without some of `min`, `max`,
+/// `shape` (`onset_time = { min = 0.0 }`, or `--set driver.onset_time.min=0`) takes them from
+/// that parameter's default prior, and a bare number fixes the parameter at it
+/// (`onset_time = 0` is `{ min = 0, max = 0, shape = "uniform" }`). True when it changed
+/// anything.
+fn complete_driver_priors(table: &mut toml::Table) -> bool {
+    let Some(toml::Value::Table(driver)) = table.get_mut("driver") else {
+        return false;
+    };
+    let mut changed = false;
+    for (name, prior) in DriverSection::default().priors() {
+        let Some(given) = driver.get_mut(name) else {
+            continue;
+        };
+        let Ok(toml::Value::Table(full)) = toml::Value::try_from(prior) else {
+            unreachable!("a prior serialises to a table");
+        };
+        let number = match given {
+            toml::Value::Float(x) => Some(*x),
+            toml::Value::Integer(i) => Some(*i as f64),
+            _ => None,
+        };
+        if let Some(x) = number {
+            let mut t = toml::Table::new();
+            t.insert("min".into(), toml::Value::Float(x));
+            t.insert("max".into(), toml::Value::Float(x));
+            t.insert("shape".into(), toml::Value::String("uniform".into()));
+            *given = toml::Value::Table(t);
+            changed = true;
+        } else if let toml::Value::Table(t) = given {
+            for (k, v) in full {
+                if !t.contains_key(&k) {
+                    // An integer where a float is meant (`min = 0`) is read as one below.
+                    t.insert(k, v);
+                    changed = true;
+                }
+            }
+            for k in ["min", "max"] {
+                if let Some(toml::Value::Integer(i)) = t.get(k) {
+                    let x = *i as f64;
+                    t.insert(k.into(), toml::Value::Float(x));
+                    changed = true;
+                }
+            }
+        }
+    }
+    changed
+}
+
+/// The prior of one driver parameter. `min == max` fixes the parameter at that value. In a
+/// file or a `--set`, a prior given in part takes its other fields from the parameter's
+/// default prior, and a bare number fixes it (`onset_time = 0`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParamPrior {
@@ -1275,8 +1326,14 @@ impl Config {
     /// With `world.kind = "sumo"` an absent `[sumo]` becomes its defaults, so that the
     /// configuration written out records them.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let mut cfg: Config =
-            toml::from_str(text).map_err(|e| ConfigError::Parse(suggest_key(&e.to_string())))?;
+        let parse = |e: toml::de::Error| ConfigError::Parse(suggest_key(&e.to_string()));
+        let mut table: toml::Table = toml::from_str(text).map_err(parse)?;
+        // Parsed from the text when nothing was completed, so that errors keep its lines.
+        let mut cfg: Config = if complete_driver_priors(&mut table) {
+            table.try_into().map_err(parse)?
+        } else {
+            toml::from_str(text).map_err(parse)?
+        };
         if cfg.world.kind == WorldKind::Sumo && cfg.sumo.is_none() {
             cfg.sumo = Some(SumoSection::default());
         }
@@ -1868,7 +1925,7 @@ mod docs {
         ),
         (
             "driver.v0.min",
-            "prior of the desired speed v0, m/s: lower end (min = max fixes it); [0.1, 100]",
+            "prior of the desired speed v0, m/s: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0.1, 100]",
         ),
         ("driver.v0.max", "upper end, >= min"),
         (
@@ -1877,7 +1934,7 @@ mod docs {
         ),
         (
             "driver.time_headway.min",
-            "prior of the desired time headway, s: lower end (min = max fixes it); [0, 10]",
+            "prior of the desired time headway, s: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0, 10]",
         ),
         ("driver.time_headway.max", "upper end, >= min"),
         (
@@ -1886,7 +1943,7 @@ mod docs {
         ),
         (
             "driver.a_max.min",
-            "prior of the maximum acceleration, m/s^2: lower end (min = max fixes it); [0.01, 20]",
+            "prior of the maximum acceleration, m/s^2: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0.01, 20]",
         ),
         ("driver.a_max.max", "upper end, >= min"),
         (
@@ -1895,7 +1952,7 @@ mod docs {
         ),
         (
             "driver.b_comf.min",
-            "prior of the comfortable deceleration, m/s^2: lower end (min = max fixes it); [0.01, 20], max <= scenario.trailing.idm.b_max",
+            "prior of the comfortable deceleration, m/s^2: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0.01, 20], max <= scenario.trailing.idm.b_max",
         ),
         ("driver.b_comf.max", "upper end, >= min"),
         (
@@ -1904,7 +1961,7 @@ mod docs {
         ),
         (
             "driver.onset_time.min",
-            "prior of shaped: the ego's time to the merge point at or below which T reacts, s: lower end (min = max fixes it); [0, 100]",
+            "prior of shaped: the ego's time to the merge point at or below which T reacts, s: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0, 100]",
         ),
         ("driver.onset_time.max", "upper end, >= min"),
         (
@@ -1913,7 +1970,7 @@ mod docs {
         ),
         (
             "driver.strength.min",
-            "prior of shaped: the bound on the yielding braking, multiple of c * b_comf: lower end (min = max fixes it); [0.01, 100]",
+            "prior of shaped: the bound on the yielding braking, multiple of c * b_comf: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0.01, 100]",
         ),
         ("driver.strength.max", "upper end, >= min"),
         (
@@ -2115,6 +2172,54 @@ mod docs {
 mod tests {
     use super::*;
     use std::time::Duration;
+
+    /// A driver prior given in part takes the rest from that parameter's default prior; a
+    /// bare number fixes it; what is given wins; bad values are still named.
+    #[test]
+    fn partial_driver_priors_are_completed_from_the_defaults() {
+        let d = DriverSection::default();
+        let cfg = |extra: &str| {
+            Config::from_toml_str(&format!(
+                "[driver]\nlearn = true\nyield_model = \"shaped\"\n{extra}"
+            ))
+        };
+        // Only min: max and shape are onset_time's default (uniform on [0, 8]).
+        let c = cfg("onset_time = { min = 2 }").unwrap();
+        assert_eq!(
+            c.driver.onset_time,
+            ParamPrior::uniform(2.0, d.onset_time.max)
+        );
+        // A number fixes the parameter (shape uniform, so that 0 is allowed).
+        let c = cfg("onset_time = 0").unwrap();
+        assert_eq!(c.driver.onset_time, ParamPrior::uniform(0.0, 0.0));
+        assert!(c.driver.onset_time.is_fixed());
+        let c = cfg("b_comf = 3.5").unwrap();
+        assert_eq!(c.driver.b_comf, ParamPrior::uniform(3.5, 3.5));
+        // Only max of a log-uniform default: min and shape kept.
+        let c = cfg("a_max = { max = 3.0 }").unwrap();
+        assert_eq!(c.driver.a_max, ParamPrior::log(d.a_max.min, 3.0));
+        // Everything given: as given; nothing given: the defaults.
+        let c = cfg("v0 = { min = 25.0, max = 30.0, shape = \"uniform\" }").unwrap();
+        assert_eq!(c.driver.v0, ParamPrior::uniform(25.0, 30.0));
+        assert_eq!(c.driver.time_headway, d.time_headway);
+        // Completed but out of range: the error names the field and its range.
+        let e = cfg("a_max = { max = 50.0 }").unwrap_err().to_string();
+        assert!(e.contains("driver.a_max") && e.contains("max"), "{e}");
+        let e = cfg("b_comf = { min = 0 }").unwrap_err().to_string();
+        assert!(e.contains("driver.b_comf") && e.contains("min"), "{e}");
+        // Not a number or a table: a parse error.
+        assert!(cfg("v0 = \"fast\"").is_err());
+        // The same through `--set`, which writes `driver.onset_time.min = 0` into the table.
+        let mut t: toml::Table =
+            toml::from_str("[driver]\nlearn = true\nyield_model = \"shaped\"").unwrap();
+        let set: crate::settings::Setting = "driver.onset_time.max=3".parse().unwrap();
+        set.apply(&mut t).unwrap();
+        let c = Config::from_toml_str(&t.to_string()).unwrap();
+        assert_eq!(
+            c.driver.onset_time,
+            ParamPrior::uniform(d.onset_time.min, 3.0)
+        );
+    }
 
     /// `[planner]` as files were written before its search settings became the solver's
     /// [`SearchConfig`]: the same keys with the same values and TOML types, so that an
