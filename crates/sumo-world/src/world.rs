@@ -62,7 +62,7 @@ use traci::{
 use traffic::cidm::Decision;
 use traffic::config::TrafficConfig;
 use traffic::geometry::Rect;
-use traffic::metrics::{MetricsRecorder, Termination, TrialMetrics};
+use traffic::metrics::{AccelerationLane, MetricsRecorder, Termination, TrialMetrics};
 use traffic::rng::TrialStreams;
 use traffic::road::Lane;
 use traffic::scene::Scene;
@@ -484,6 +484,8 @@ pub struct SumoWorld<'s> {
     session: &'s mut Session,
     setup: SumoWorldSetup,
     lanes: LaneMap,
+    /// The acceleration lane, if the road has one (where E and T are in conflict).
+    accel_lane: Option<AccelerationLane>,
     sensor: Sensor,
     rng_sensor: Xoshiro256PlusPlus,
     driver: DrawnDriver,
@@ -570,10 +572,20 @@ impl<'s> SumoWorld<'s> {
         };
         let wc = &setup.traffic.world;
         let length = setup.length();
+        let accel_lane = if setup.sumo.accel_lane > 0.0 {
+            Some(AccelerationLane {
+                end_s: lanes.end_s(lanes::ACCEL)?,
+                b_hard: wc.safety.b_hard,
+                half_length: length / 2.0,
+            })
+        } else {
+            None
+        };
         let mut w = SumoWorld {
             session,
             setup: setup.clone(),
             lanes,
+            accel_lane,
             sensor: Sensor::new(wc.sensor),
             rng_sensor: streams.sensor,
             truth: driver.truth(setup.sumo.speed_limit),
@@ -590,10 +602,9 @@ impl<'s> SumoWorld<'s> {
                     length,
                     setup.traffic.scenario.vehicle.width,
                 );
-                if setup.sumo.accel_lane > 0.0 {
-                    r.with_acceleration_lane()
-                } else {
-                    r
+                match accel_lane {
+                    Some(l) => r.with_acceleration_lane(l),
+                    None => r,
                 }
             },
             done: None,
@@ -837,7 +848,7 @@ impl<'s> SumoWorld<'s> {
         // Beside an acceleration lane the ego is in T's lane only after its lane change:
         // T passing it one lane over is no conflict, and braking T for it would be the
         // layer, not SUMO's driver, deciding.
-        let in_t_lane = self.setup.sumo.accel_lane <= 0.0 || prev.ego.lane == Lane::Main;
+        let in_t_lane = self.accel_lane.is_none_or(|l| l.in_t_lane(&prev));
         let safety = if wc.safety.enabled && in_t_lane && prev.distance_et < wc.safety.d_safety {
             Some(if prev.ego.s <= prev.trailing.s {
                 VehicleId::Ego
@@ -955,6 +966,12 @@ impl<'s> SumoWorld<'s> {
             reward,
             termination: self.done,
         }
+    }
+
+    /// The acceleration lane as the safety layer and the metrics see it (its end where
+    /// netconvert drew it), if the road has one.
+    pub fn acceleration_lane(&self) -> Option<AccelerationLane> {
+        self.accel_lane
     }
 
     /// The trailing driver of this trial.

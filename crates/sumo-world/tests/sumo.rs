@@ -209,8 +209,9 @@ fn cooperative_sumo_driver_gives_way_and_a_non_cooperative_one_does_not() {
 /// from the start (on the ramp too) until the lane change, and T passing the ego there is
 /// neither a hard brake nor a reason for the safety layer to brake T. An ego at constant
 /// speed against a non-cooperative SUMO IDM (seeds 1-5): T passes it on the acceleration
-/// lane (lane change after T is ahead), and every layer firing and the first hard brake come
-/// at or after the lane change.
+/// lane (lane change after T is ahead), and the layer fires and a hard brake counts only once
+/// the ego is in T's lane or so close to the lane's end that it cannot stop before it
+/// (`AccelerationLane::ego_committed`, with the lane's end as the world read it from SUMO).
 #[test]
 fn beside_the_main_lane_until_the_lane_change_and_no_conflict_there() {
     let t = require_sumo!("beside_the_main_lane_until_the_lane_change_and_no_conflict_there");
@@ -221,11 +222,17 @@ fn beside_the_main_lane_until_the_lane_change_and_no_conflict_there() {
     for seed in 1..=5 {
         with_thread_session(setup.work_dir(), |session| {
             let mut w = SumoWorld::new(session, &setup, 0.0, seed).unwrap();
+            let lane = w.acceleration_lane().expect("the road has an acceleration lane");
+            assert_eq!(lane.b_hard, tc.world.safety.b_hard);
+            assert!((lane.end_s - setup.sumo().accel_lane).abs() < 20.0, "{lane:?}");
             let mut lane_change = None;
             let mut closest_beside = f64::INFINITY;
+            let mut committed = None;
             while !w.is_done() {
                 let before = *w.snapshot();
-                let r = w.step_planner(EgoCommand::Accel(0.0)).unwrap();
+                // World step by world step, so that every snapshot the metrics see is seen.
+                w.step(EgoCommand::Accel(0.0)).unwrap();
+                let r = w.finish_planner_step();
                 let s = w.snapshot();
                 assert_eq!(
                     r.observation.ego_beside,
@@ -234,6 +241,12 @@ fn beside_the_main_lane_until_the_lane_change_and_no_conflict_there() {
                     s.time,
                     s.ego.lane
                 );
+                if committed.is_none() && lane.ego_committed(s.ego.lane, s.ego.s, s.ego.v) {
+                    committed = Some(s.time);
+                }
+                if committed.is_none() {
+                    assert_eq!(s.safety, None, "t = {}: the layer fired beside T", s.time);
+                }
                 if s.ego.lane == Lane::Merge {
                     closest_beside = closest_beside.min(s.distance_et);
                 } else if lane_change.is_none() {
@@ -244,22 +257,13 @@ fn beside_the_main_lane_until_the_lane_change_and_no_conflict_there() {
                 }
             }
             let lc = lane_change.expect("the ego changed lanes");
+            let from = committed.expect("the ego reached T's lane");
             let m = w.metrics();
-            for e in &m.safety_events {
-                assert!(
-                    e.start >= lc - 1e-9,
-                    "layer fired at {} before the lane change at {lc}",
-                    e.start
-                );
-            }
             if let Some(hb) = m.first_hard_brake_time {
-                assert!(
-                    hb >= lc - 1e-9,
-                    "hard brake at {hb} before the lane change at {lc}"
-                );
+                assert!(hb >= from - 1e-9, "hard brake at {hb}, in T's lane from {from}");
             }
             eprintln!(
-                "seed {seed}: lane change at {lc:.2} s, closest beside {closest_beside:.1} m, \
+                "seed {seed}: in T's lane from {from:.2} s, lane change at {lc:.2} s, closest beside {closest_beside:.1} m, \
                  hard brake {:?}",
                 m.first_hard_brake_time
             );

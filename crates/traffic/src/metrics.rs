@@ -206,6 +206,48 @@ pub struct TrialMetrics {
     pub termination: Option<Termination>,
 }
 
+/// An acceleration lane beside T's lane, from the merge point to `end_s` (path coordinate
+/// of its end), where a car still on it is moved across.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AccelerationLane {
+    /// Path coordinate of the lane's end, m.
+    pub end_s: f64,
+    /// The safety layer's braking, m/s^2.
+    pub b_hard: f64,
+    /// Half the vehicle length (path coordinates are centres), m.
+    pub half_length: f64,
+}
+
+impl AccelerationLane {
+    /// Whether E and T are in one lane, for the safety layer and the hard-brake indicator:
+    /// the ego has changed onto the main lane, or it is on the acceleration lane so close
+    /// to its end that braking at `b_hard` would not stop it there (it will be moved across,
+    /// wherever T is). Before that the ego drives beside T: T passing it one lane over is
+    /// closeness, not a conflict, and the lane-change model keeps the ego out of T's lane
+    /// until the gap is safe.
+    ///
+    /// # Example
+    /// ```
+    /// use traffic::metrics::AccelerationLane;
+    /// use traffic::road::Lane;
+    /// let lane = AccelerationLane { end_s: 200.0, b_hard: 6.0, half_length: 2.25 };
+    /// // At 18 m/s the ego needs 18^2 / 12 = 27 m to stop: committed from s = 170.75 on.
+    /// assert!(!lane.ego_committed(Lane::Merge, 170.0, 18.0));
+    /// assert!(lane.ego_committed(Lane::Merge, 171.0, 18.0));
+    /// assert!(lane.ego_committed(Lane::Main, 50.0, 18.0));
+    /// ```
+    #[inline]
+    pub fn in_t_lane(&self, s: &Snapshot) -> bool {
+        self.ego_committed(s.ego.lane, s.ego.s, s.ego.v)
+    }
+
+    /// [`AccelerationLane::in_t_lane`] from the ego's lane, path coordinate and speed.
+    #[inline]
+    pub fn ego_committed(&self, lane: Lane, s: f64, v: f64) -> bool {
+        lane == Lane::Main || s + self.half_length + v * v / (2.0 * self.b_hard) >= self.end_s
+    }
+}
+
 /// Accumulates [`TrialMetrics`] from world snapshots. The world owns one and feeds it;
 /// it is public so that other loops can record the same metrics.
 #[derive(Debug, Clone, PartialEq)]
@@ -214,7 +256,7 @@ pub struct MetricsRecorder {
     discount: f64,
     length: f64,
     width: f64,
-    acceleration_lane: bool,
+    acceleration_lane: Option<AccelerationLane>,
     weight: f64,
     m: TrialMetrics,
 }
@@ -229,7 +271,7 @@ impl MetricsRecorder {
             discount,
             length,
             width,
-            acceleration_lane: false,
+            acceleration_lane: None,
             weight: 1.0,
             m: TrialMetrics {
                 hard_brake: false,
@@ -252,24 +294,26 @@ impl MetricsRecorder {
         }
     }
 
-    /// The recorder of a road with an acceleration lane beside T's: the ego shares T's
-    /// lane, for the hard-brake indicator and the TTC window, only once it is on the main
-    /// lane ([`Lane::Main`]), not when it is merely past the merge point.
+    /// The recorder of a road with an acceleration lane beside T's: the hard-brake
+    /// indicator counts only while [`AccelerationLane::in_t_lane`], and the TTC window
+    /// opens at the ego's lane change ([`Lane::Main`]), not when it is merely past the
+    /// merge point.
     ///
     /// # Example
     /// ```
-    /// use traffic::metrics::MetricsRecorder;
-    /// let rec = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane();
+    /// use traffic::metrics::{AccelerationLane, MetricsRecorder};
+    /// let lane = AccelerationLane { end_s: 200.0, b_hard: 6.0, half_length: 2.25 };
+    /// let rec = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
     /// assert!(rec.metrics().min_ttc.is_infinite());
     /// ```
-    pub fn with_acceleration_lane(mut self) -> Self {
-        self.acceleration_lane = true;
+    pub fn with_acceleration_lane(mut self, lane: AccelerationLane) -> Self {
+        self.acceleration_lane = Some(lane);
         self
     }
 
     /// Whether the ego is in T's lane (or, on the built-in road, converging on it).
     fn in_t_lane(&self, s: &Snapshot) -> bool {
-        !self.acceleration_lane || s.ego.lane == Lane::Main
+        self.acceleration_lane.is_none_or(|l| l.in_t_lane(s))
     }
 
     fn observe_state(&mut self, s: &Snapshot) {
@@ -284,7 +328,7 @@ impl MetricsRecorder {
         m.min_ttc_projected_all = m.min_ttc_projected_all.min(t);
         // The ego's path only ever approaches the main lane, so the window, once open,
         // stays open.
-        let shares = if self.acceleration_lane {
+        let shares = if self.acceleration_lane.is_some() {
             s.ego.lane == Lane::Main
         } else {
             s.ego.s >= 0.0 || s.ego.y.abs() < self.width
@@ -523,7 +567,12 @@ mod tests {
         let mut plain = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8);
         plain.record_initial(&beside);
         assert!(plain.metrics().hard_brake);
-        let mut acc = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane();
+        let lane = AccelerationLane {
+            end_s: 200.0,
+            b_hard: 6.0,
+            half_length: 2.25,
+        };
+        let mut acc = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
         acc.record_initial(&beside);
         assert!(!acc.metrics().hard_brake);
         assert_eq!(acc.metrics().min_distance, 8.0);
@@ -536,6 +585,16 @@ mod tests {
         assert!(acc.metrics().hard_brake);
         assert_eq!(acc.metrics().first_hard_brake_time, Some(1.0));
         assert_eq!(acc.metrics().ttc_window_start, Some(1.0));
+        // Beside T near the lane's end, too fast to stop before it (20 m/s: 33.3 m to stop,
+        // from s = 170): it will be moved across, so closeness counts.
+        let mut end = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
+        let near_end = Snapshot {
+            ego: veh(Lane::Merge, 170.0, -3.2, 20.0),
+            ..beside
+        };
+        assert!(lane.in_t_lane(&near_end) && !lane.in_t_lane(&beside));
+        end.record_initial(&near_end);
+        assert!(end.metrics().hard_brake);
     }
 
     #[test]
