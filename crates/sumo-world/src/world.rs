@@ -576,6 +576,7 @@ impl<'s> SumoWorld<'s> {
             Some(AccelerationLane {
                 end_s: lanes.end_s(lanes::ACCEL)?,
                 b_hard: wc.safety.b_hard,
+                d_safety: wc.safety.d_safety,
                 half_length: length / 2.0,
             })
         } else {

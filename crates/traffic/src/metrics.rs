@@ -214,6 +214,8 @@ pub struct AccelerationLane {
     pub end_s: f64,
     /// The safety layer's braking, m/s^2.
     pub b_hard: f64,
+    /// The safety layer's E-T distance, m.
+    pub d_safety: f64,
     /// Half the vehicle length (path coordinates are centres), m.
     pub half_length: f64,
 }
@@ -221,20 +223,26 @@ pub struct AccelerationLane {
 impl AccelerationLane {
     /// Whether E and T are in one lane, for the safety layer and the hard-brake indicator:
     /// the ego has changed onto the main lane, or it is on the acceleration lane so close
-    /// to its end that braking at `b_hard` would not stop it there (it will be moved across,
-    /// wherever T is). Before that the ego drives beside T: T passing it one lane over is
-    /// closeness, not a conflict, and the lane-change model keeps the ego out of T's lane
-    /// until the gap is safe.
+    /// to its end that it will be moved across wherever T is and the layer must act now: the
+    /// ego's front is within `max(v^2 / (2 b_hard), v sqrt(2 d_safety / b_hard))` of the end
+    /// (it can no longer stop before it, or the end is nearer in time than the layer needs
+    /// to open `d_safety` between two cars side by side by braking one at `b_hard`). Before
+    /// that the ego drives beside T: T passing it one lane over is closeness, not a conflict,
+    /// and the lane-change model keeps the ego out of T's lane until the gap is safe.
     ///
     /// # Example
     /// ```
     /// use traffic::metrics::AccelerationLane;
     /// use traffic::road::Lane;
-    /// let lane = AccelerationLane { end_s: 200.0, b_hard: 6.0, half_length: 2.25 };
-    /// // At 18 m/s the ego needs 18^2 / 12 = 27 m to stop: committed from s = 170.75 on.
-    /// assert!(!lane.ego_committed(Lane::Merge, 170.0, 18.0));
-    /// assert!(lane.ego_committed(Lane::Merge, 171.0, 18.0));
+    /// let lane = AccelerationLane { end_s: 200.0, b_hard: 6.0, d_safety: 15.0, half_length: 2.25 };
+    /// // At 18 m/s: 27 m to stop, 18 sqrt(5) = 40.25 m in the layer's time: committed once
+    /// // the front is 40.25 m from the end, the centre at s = 157.5.
+    /// assert!(!lane.ego_committed(Lane::Merge, 157.4, 18.0));
+    /// assert!(lane.ego_committed(Lane::Merge, 157.6, 18.0));
     /// assert!(lane.ego_committed(Lane::Main, 50.0, 18.0));
+    /// // Slow: 0.33 m to stop at 2 m/s, 2 sqrt(5) = 4.47 m in the layer's time.
+    /// assert!(!lane.ego_committed(Lane::Merge, 193.2, 2.0));
+    /// assert!(lane.ego_committed(Lane::Merge, 193.3, 2.0));
     /// ```
     #[inline]
     pub fn in_t_lane(&self, s: &Snapshot) -> bool {
@@ -244,7 +252,9 @@ impl AccelerationLane {
     /// [`AccelerationLane::in_t_lane`] from the ego's lane, path coordinate and speed.
     #[inline]
     pub fn ego_committed(&self, lane: Lane, s: f64, v: f64) -> bool {
-        lane == Lane::Main || s + self.half_length + v * v / (2.0 * self.b_hard) >= self.end_s
+        let reach =
+            (v * v / (2.0 * self.b_hard)).max(v * (2.0 * self.d_safety / self.b_hard).sqrt());
+        lane == Lane::Main || s + self.half_length + reach >= self.end_s
     }
 }
 
@@ -302,7 +312,7 @@ impl MetricsRecorder {
     /// # Example
     /// ```
     /// use traffic::metrics::{AccelerationLane, MetricsRecorder};
-    /// let lane = AccelerationLane { end_s: 200.0, b_hard: 6.0, half_length: 2.25 };
+    /// let lane = AccelerationLane { end_s: 200.0, b_hard: 6.0, d_safety: 15.0, half_length: 2.25 };
     /// let rec = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
     /// assert!(rec.metrics().min_ttc.is_infinite());
     /// ```
@@ -570,6 +580,7 @@ mod tests {
         let lane = AccelerationLane {
             end_s: 200.0,
             b_hard: 6.0,
+            d_safety: 15.0,
             half_length: 2.25,
         };
         let mut acc = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
@@ -585,8 +596,8 @@ mod tests {
         assert!(acc.metrics().hard_brake);
         assert_eq!(acc.metrics().first_hard_brake_time, Some(1.0));
         assert_eq!(acc.metrics().ttc_window_start, Some(1.0));
-        // Beside T near the lane's end, too fast to stop before it (20 m/s: 33.3 m to stop,
-        // from s = 170): it will be moved across, so closeness counts.
+        // Beside T near the lane's end (20 m/s: the layer needs 20 sqrt(2 15 / 6) = 44.7 m,
+        // from s = 153): it will be moved across, so closeness counts.
         let mut end = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
         let near_end = Snapshot {
             ego: veh(Lane::Merge, 170.0, -3.2, 20.0),
