@@ -17,8 +17,10 @@
 //!
 //! Each SUMO step (`sumo.step_length`, `world.dt` by default; a planner step is
 //! `world.planner_dt / step` of them), on the state at its start, as the built-in world:
-//! - *safety layer*: with the E-T centre distance below `d_safety`, the vehicle behind in
-//!   path order (E on a tie) brakes at `b_hard` or harder. For E the world's own command
+//! - *safety layer*: with the E-T centre distance below `d_safety` while the ego is in T's
+//!   lane (on the main lane; on the acceleration lane beside T, T passing it is no
+//!   conflict: SUMO's lane-change model keeps the ego there until the gap is safe), the
+//!   vehicle behind in path order (E on a tie) brakes at `b_hard` or harder. For E the world's own command
 //!   does it; T is commanded `v - b_hard dt` with SUMO's safe-speed check kept (so its own
 //!   harder braking wins) and its deceleration bound off, and handed back to its driver
 //!   when the layer releases;
@@ -60,7 +62,7 @@ use traci::{
 use traffic::cidm::Decision;
 use traffic::config::TrafficConfig;
 use traffic::geometry::Rect;
-use traffic::metrics::{MetricsRecorder, Termination, TrialMetrics};
+use traffic::metrics::{AccelerationLane, MetricsRecorder, Termination, TrialMetrics};
 use traffic::rng::TrialStreams;
 use traffic::road::Lane;
 use traffic::scene::Scene;
@@ -482,6 +484,8 @@ pub struct SumoWorld<'s> {
     session: &'s mut Session,
     setup: SumoWorldSetup,
     lanes: LaneMap,
+    /// The acceleration lane, if the road has one (where E and T are in conflict).
+    accel_lane: Option<AccelerationLane>,
     sensor: Sensor,
     rng_sensor: Xoshiro256PlusPlus,
     driver: DrawnDriver,
@@ -568,10 +572,21 @@ impl<'s> SumoWorld<'s> {
         };
         let wc = &setup.traffic.world;
         let length = setup.length();
+        let accel_lane = if setup.sumo.accel_lane > 0.0 {
+            Some(AccelerationLane {
+                end_s: lanes.end_s(lanes::ACCEL)?,
+                b_hard: wc.safety.b_hard,
+                d_safety: wc.safety.d_safety,
+                half_length: length / 2.0,
+            })
+        } else {
+            None
+        };
         let mut w = SumoWorld {
             session,
             setup: setup.clone(),
             lanes,
+            accel_lane,
             sensor: Sensor::new(wc.sensor),
             rng_sensor: streams.sensor,
             truth: driver.truth(setup.sumo.speed_limit),
@@ -581,12 +596,18 @@ impl<'s> SumoWorld<'s> {
             max_steps,
             snap: empty_snapshot(),
             observation: empty_observation(),
-            recorder: MetricsRecorder::new(
-                wc.safety.d_safety,
-                setup.traffic.reward.discount,
-                length,
-                setup.traffic.scenario.vehicle.width,
-            ),
+            recorder: {
+                let r = MetricsRecorder::new(
+                    wc.safety.d_safety,
+                    setup.traffic.reward.discount,
+                    length,
+                    setup.traffic.scenario.vehicle.width,
+                );
+                match accel_lane {
+                    Some(l) => r.with_acceleration_lane(l),
+                    None => r,
+                }
+            },
             done: None,
             pending: false,
             t_braked: false,
@@ -777,8 +798,9 @@ impl<'s> SumoWorld<'s> {
             &mut self.rng_sensor,
         );
         // The acceleration lane: past the merge point the ego is beside the main lane
-        // until SUMO's lane-change model moves it across.
-        o.ego_beside = s.ego.lane == Lane::Merge && s.ego.s >= 0.0;
+        // until SUMO's lane-change model moves it across. Said before the merge point too,
+        // so that the models predict the ego beside T there, not in T's lane.
+        o.ego_beside = self.setup.sumo.accel_lane > 0.0 && s.ego.lane == Lane::Merge;
         o
     }
 
@@ -824,7 +846,11 @@ impl<'s> SumoWorld<'s> {
         let dt = self.setup.step;
         let prev = self.snap;
 
-        let safety = if wc.safety.enabled && prev.distance_et < wc.safety.d_safety {
+        // Beside an acceleration lane the ego is in T's lane only after its lane change:
+        // T passing it one lane over is no conflict, and braking T for it would be the
+        // layer, not SUMO's driver, deciding.
+        let in_t_lane = self.accel_lane.is_none_or(|l| l.in_t_lane(&prev));
+        let safety = if wc.safety.enabled && in_t_lane && prev.distance_et < wc.safety.d_safety {
             Some(if prev.ego.s <= prev.trailing.s {
                 VehicleId::Ego
             } else {
@@ -941,6 +967,12 @@ impl<'s> SumoWorld<'s> {
             reward,
             termination: self.done,
         }
+    }
+
+    /// The acceleration lane as the safety layer and the metrics see it (its end where
+    /// netconvert drew it), if the road has one.
+    pub fn acceleration_lane(&self) -> Option<AccelerationLane> {
+        self.accel_lane
     }
 
     /// The trailing driver of this trial.
