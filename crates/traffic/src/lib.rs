@@ -28,7 +28,7 @@
 //! scene: cidm config error idm road vehicle             # the planner's point-mass model
 //! sensor: config road scene vehicle
 //! snapshot: cidm vehicle                                # one instant of any world
-//! metrics: snapshot vehicle                             # fed snapshots and rewards only
+//! metrics: road snapshot vehicle                        # fed snapshots and rewards only
 //! sim: metrics sensor snapshot                          # the world interface a trial loop drives
 //! world: cidm config error geometry idm metrics rng road scene sensor sidm sim snapshot vehicle
 //! ego: config scene sensor sidm sim
