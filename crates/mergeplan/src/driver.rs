@@ -4,7 +4,7 @@
 //!
 //! - [`Theta`]: T's desired speed, time headway, maximum acceleration and comfortable
 //!   deceleration (the IDM parameters that shape T's reaction; `s0`, `delta` and `b_max`
-//!   stay those of `scenario.trailing.idm`) and the yield reaction's onset gap and strength
+//!   stay those of `scenario.trailing.idm`) and the yield reaction's onset time and strength
 //!   ([`traffic::cidm::YieldShape`]). [`Theta::nominal`] is the paper's driver:
 //!   `scenario.trailing.idm` and C-IDM (infinite onset and strength); a state with it
 //!   steps exactly as before the parameters were learnable.
@@ -314,10 +314,8 @@ impl DriverPrior {
             if i >= 4 && !shaped {
                 continue; // C-IDM: onset and strength stay infinite
             }
-            if p.is_fixed() {
-                fixed.set(i, p.min);
-            } else {
-                fixed.set(i, p.min);
+            fixed.set(i, p.min);
+            if !p.is_fixed() {
                 dims.push(LearnedDim { index: i, prior: p });
             }
         }

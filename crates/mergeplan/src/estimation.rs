@@ -31,7 +31,7 @@
 //! ```
 
 use crate::record::{DRIVER_PARAM_NAMES, EstimatePoint, EstimateRow, StrategyName, TrialRecord};
-use crate::summary::{Z95, quantile_sorted, wilson_interval};
+use crate::summary::{Quartiles, Z95, wilson_interval};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -186,9 +186,7 @@ pub struct EstimationReport {
 }
 
 fn median(xs: &[f64]) -> f64 {
-    let mut v = xs.to_vec();
-    v.sort_by(f64::total_cmp);
-    quantile_sorted(&v, 0.5).unwrap_or(f64::NAN)
+    Quartiles::of(xs).map_or(f64::NAN, |q| q.median)
 }
 
 /// The last point at or before `t` of a time-ordered trace.
@@ -260,25 +258,14 @@ pub fn evaluate(
     strategy: StrategyName,
     times: &[f64],
 ) -> EstimationReport {
-    let merge: BTreeMap<u64, (f64, Option<f64>)> = records
+    let trials: BTreeMap<u64, &TrialRecord> = records
         .iter()
         .filter(|r| r.strategy == strategy)
-        .map(|r| (r.trial_id, (r.c_true, r.time_to_merge)))
-        .collect();
-    let lane_change: BTreeMap<u64, f64> = records
-        .iter()
-        .filter(|r| r.strategy == strategy)
-        .filter_map(|r| r.lane_change_time.map(|t| (r.trial_id, t)))
-        .collect();
-    // The world's ground truth (SUMO's no-ego replay): did T give way in this trial?
-    let gave_way: BTreeMap<u64, bool> = records
-        .iter()
-        .filter(|r| r.strategy == strategy)
-        .filter_map(|r| r.gave_way.map(|g| (r.trial_id, g)))
+        .map(|r| (r.trial_id, r))
         .collect();
     let mut traces: BTreeMap<u64, Vec<EstimatePoint>> = BTreeMap::new();
     for r in rows.iter().filter(|r| r.strategy == strategy) {
-        if merge.contains_key(&r.trial_id) {
+        if trials.contains_key(&r.trial_id) {
             traces.entry(r.trial_id).or_default().push(r.point());
         }
     }
@@ -290,7 +277,7 @@ pub fn evaluate(
         let picked: Vec<(f64, EstimatePoint)> = traces
             .iter()
             .filter(|(_, pts)| pts.last().is_some_and(|p| p.time >= t - TIME_EPS))
-            .filter_map(|(id, pts)| at_time(pts, t).map(|p| (merge[id].0, *p)))
+            .filter_map(|(id, pts)| at_time(pts, t).map(|p| (trials[id].c_true, *p)))
             .collect();
         instants.push(instant(format!("t = {t:.1} s"), &picked));
     }
@@ -298,8 +285,8 @@ pub fn evaluate(
     let picked: Vec<(f64, EstimatePoint)> = traces
         .iter()
         .filter_map(|(id, pts)| {
-            let (c, ttm) = merge[id];
-            let p = match ttm {
+            let c = trials[id].c_true;
+            let p = match trials[id].time_to_merge {
                 Some(t) => at_time(pts, t),
                 None => {
                     not_merged += 1;
@@ -310,25 +297,26 @@ pub fn evaluate(
         })
         .collect();
     instants.push(instant("merge".into(), &picked));
-    if !lane_change.is_empty() {
+    if trials.values().any(|r| r.lane_change_time.is_some()) {
         // A world with an acceleration lane: the ego joins T's lane at its lane change,
         // after the merge point; what T did while the ego drove beside it is known then.
         let picked: Vec<(u64, (f64, EstimatePoint))> = traces
             .iter()
             .filter_map(|(id, pts)| {
-                let t = lane_change.get(id)?;
-                at_time(pts, *t).map(|p| (*id, (merge[id].0, *p)))
+                let t = trials[id].lane_change_time?;
+                at_time(pts, t).map(|p| (*id, (trials[id].c_true, *p)))
             })
             .collect();
         let all: Vec<(f64, EstimatePoint)> = picked.iter().map(|(_, p)| *p).collect();
         instants.push(instant("lane change".into(), &all));
-        if !gave_way.is_empty() {
+        // The world's ground truth (SUMO's no-ego replay): did T give way in this trial?
+        if trials.values().any(|r| r.gave_way.is_some()) {
             // What behaviour can show: cooperative drivers that gave way against the
             // non-cooperative ones (a cooperative driver that never gave way in the trial
             // drove as a non-cooperative one does).
             let shown: Vec<(f64, EstimatePoint)> = picked
                 .iter()
-                .filter(|(id, (c, _))| *c < 0.5 || gave_way.get(id) == Some(&true))
+                .filter(|(id, (c, _))| *c < 0.5 || trials[id].gave_way == Some(true))
                 .map(|(_, p)| *p)
                 .collect();
             instants.push(instant("lane change, gave way vs non-coop.".into(), &shown));

@@ -170,14 +170,13 @@ impl ParticleEstimator<Theta> {
         Self::from_particles(cfg, prior, particles)
     }
 
-    /// Weights each particle by [`DriverPrior::steady_weight`] at the first observation
-    /// `first` (T steady behind L before the trial); unchanged when every weight is 0.
-    pub fn condition_on_steady_start(
-        &mut self,
-        prior: &DriverPrior,
-        first: &MergeObs,
-        length: f64,
-    ) {
+    /// Weights each particle by the filter's [`DriverPrior::steady_weight`] at the first
+    /// observation `first` (T steady behind L before the trial); unchanged when every weight
+    /// is 0 or the filter has no driver prior.
+    pub fn condition_on_steady_start(&mut self, first: &MergeObs, length: f64) {
+        let Some(prior) = self.filter.hook().prior.as_ref() else {
+            return;
+        };
         let gap =
             (first.lead_s > first.trailing_s).then_some(first.lead_s - first.trailing_s - length);
         let weights: Vec<f64> = self
@@ -276,7 +275,7 @@ impl<D: DriverSlot> ParticleEstimator<D> {
         let reinit = self.filter.config().recovery == Recovery::Reinitialize;
         if reinit
             && self.filter.stats().recoveries > before
-            && let Some(prior) = self.filter.hook().prior.clone()
+            && let Some(prior) = self.filter.hook().prior.as_ref()
         {
             for p in self.belief.particles_mut() {
                 if let Some(theta) = p.driver.theta_mut() {
@@ -301,9 +300,10 @@ impl<D: DriverSlot> ParticleEstimator<D> {
     /// Mean and 90 % band of each learned driver parameter (`None` for the fixed ones, and
     /// `None` overall without a driver prior).
     pub fn driver_estimate(&mut self) -> Option<DriverEstimate> {
-        let dims = self.filter.hook().prior.as_ref()?.dims().to_vec();
+        let n = self.filter.hook().prior.as_ref()?.dims().len();
         let mut out = [None; N_THETA];
-        for d in dims {
+        for k in 0..n {
+            let d = self.filter.hook().prior.as_ref()?.dims()[k];
             // With a prior the states carry theta.
             let value =
                 move |s: &MergeState<D>| s.driver.theta().map_or(f64::NAN, |t| t.get(d.index));
@@ -811,12 +811,9 @@ impl Estimator<Theta> {
     ) -> Result<Self, ConfigError> {
         Ok(match (cfg.kind, prior) {
             (EstimatorKind::Particle, prior) => {
-                let steady = prior.clone();
                 let mut p =
                     ParticleEstimator::with_prior(cfg, prior, first, model.nominal_theta, rng)?;
-                if let Some(prior) = steady {
-                    p.condition_on_steady_start(&prior, first, model.scene_model.length);
-                }
+                p.condition_on_steady_start(first, model.scene_model.length);
                 Estimator::Particle(Box::new(p))
             }
             (EstimatorKind::Grid, None) => Estimator::Grid(GridEstimator::new(cfg, first)?),

@@ -739,6 +739,9 @@ impl<D: DriverSlot> MergePomdp<D> {
     /// with one exponential and the constant factors computed when the model was built.
     #[inline(always)]
     pub fn trailing_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
+        if self.observation_silent {
+            return 1.0;
+        }
         if self.residual.kind != NoiseModel::Gaussian {
             return self.trailing_log_likelihood(predicted, o).exp();
         }
@@ -870,9 +873,6 @@ impl<D: DriverSlot> ObservationModel for MergePomdp<D> {
         sp: &MergeState<D>,
         o: &MergeObs,
     ) -> f64 {
-        if self.observation_silent {
-            return 1.0;
-        }
         self.trailing_likelihood(&sp.scene.trailing, o)
     }
 }

@@ -1263,12 +1263,11 @@ impl Agent {
                 Instance::Nominal(p) => p.observe(last, obs, rng, |m, rng| {
                     Estimator::new(cfg, m, obs, rng).expect(VALID)
                 }),
-                Instance::Theta(p) => {
-                    let prior = self.driver_prior.clone();
-                    p.observe(last, obs, rng, |m, rng| {
-                        Estimator::with_driver(cfg, prior, m, obs, rng).expect(VALID)
-                    })
-                }
+                // The prior is cloned only when the estimator is made (the first step).
+                Instance::Theta(p) => p.observe(last, obs, rng, |m, rng| {
+                    Estimator::with_driver(cfg, self.driver_prior.clone(), m, obs, rng)
+                        .expect(VALID)
+                }),
             };
         }
         if let Instance::Theta(p) = &mut self.instance {

@@ -176,14 +176,7 @@ pub fn run_in<W: Sim>(
         strength: f64::INFINITY,
     };
     let mut agent = Agent::with_truth(cfg, spec.strategy, spec.c_true, Some(theta_true))?;
-    let truth = [
-        theta_true.v0,
-        theta_true.time_headway,
-        theta_true.a_max,
-        theta_true.b_comf,
-        theta_true.onset_time,
-        theta_true.strength,
-    ];
+    let truth: [f64; crate::driver::N_THETA] = std::array::from_fn(|i| theta_true.get(i));
 
     let max_steps = (cfg.world.max_time / cfg.world.planner_dt).ceil() as usize + 1;
     let mut estimates = Vec::new();

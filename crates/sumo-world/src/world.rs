@@ -18,10 +18,11 @@
 //! Each SUMO step (`sumo.step_length`, `world.dt` by default; a planner step is
 //! `world.planner_dt / step` of them), on the state at its start, as the built-in world:
 //! - *safety layer*: with the E-T centre distance below `d_safety` while the ego is in T's
-//!   lane (on the main lane; on the acceleration lane beside T, T passing it is no
+//!   lane (on the main lane, or near the acceleration lane's end where it will be moved
+//!   across: [`AccelerationLane::ego_committed`]; beside T before that, T passing it is no
 //!   conflict: SUMO's lane-change model keeps the ego there until the gap is safe), the
-//!   vehicle behind in path order (E on a tie) brakes at `b_hard` or harder. For E the world's own command
-//!   does it; T is commanded `v - b_hard dt` with SUMO's safe-speed check kept (so its own
+//!   vehicle behind in path order (E on a tie) brakes at `b_hard` or harder. For E the
+//!   world's own command does it; T is commanded `v - b_hard dt` with SUMO's safe-speed check kept (so its own
 //!   harder braking wins) and its deceleration bound off, and handed back to its driver
 //!   when the layer releases;
 //! - *ego*: the strategy's command, the actuator lag and the speed update of the built-in
@@ -800,7 +801,7 @@ impl<'s> SumoWorld<'s> {
         // The acceleration lane: past the merge point the ego is beside the main lane
         // until SUMO's lane-change model moves it across. Said before the merge point too,
         // so that the models predict the ego beside T there, not in T's lane.
-        o.ego_beside = self.setup.sumo.accel_lane > 0.0 && s.ego.lane == Lane::Merge;
+        o.ego_beside = self.accel_lane.is_some() && s.ego.lane == Lane::Merge;
         o
     }
 
@@ -846,9 +847,10 @@ impl<'s> SumoWorld<'s> {
         let dt = self.setup.step;
         let prev = self.snap;
 
-        // Beside an acceleration lane the ego is in T's lane only after its lane change:
-        // T passing it one lane over is no conflict, and braking T for it would be the
-        // layer, not SUMO's driver, deciding.
+        // Beside an acceleration lane the ego is in T's lane only after its lane change or
+        // near the lane's end (`AccelerationLane::ego_committed`): T passing it one lane
+        // over is no conflict, and braking T for it would be the layer, not SUMO's driver,
+        // deciding.
         let in_t_lane = self.accel_lane.is_none_or(|l| l.in_t_lane(&prev));
         let safety = if wc.safety.enabled && in_t_lane && prev.distance_et < wc.safety.d_safety {
             Some(if prev.ego.s <= prev.trailing.s {
