@@ -1,6 +1,7 @@
 //! Two experiments side by side (`mergeplan compare DIR_A DIR_B`): per strategy and true c,
-//! the difference of the hard-brake rates B - A with Newcombe's 95 % interval (the two
-//! samples taken as independent), and on the trials both directories ran (same strategy,
+//! the differences of the close-approach rates (the paper's hard-brake indicator) and of the
+//! hard-brake rates B - A with Newcombe's 95 % interval (the two samples taken as
+//! independent), and on the trials both directories ran (same strategy,
 //! trial_id, seed and true c: under common random numbers the same situation) the paired
 //! differences B - A of the discounted return, the time to merge and the minimum TTC, each a
 //! mean with its 95 % Student-t interval. A pure function of the records ([`compare`]) and
@@ -16,7 +17,8 @@
 //! use mergeplan::record::{StrategyName, TrialRecord};
 //! # fn rec(id: u64, hard: bool, ret: f64) -> TrialRecord {
 //! #     TrialRecord { strategy: StrategyName::Learned, c_true: 0.0, trial_id: id, seed: id,
-//! #         hard_brake: hard, hard_brake_time: None, collision: false, collision_with: None,
+//! #         close_approach: hard, close_approach_time: None, hard_brake: hard,
+//! #         hard_brake_time: None, failed_merge: false, collision: false, collision_with: None,
 //! #         min_ttc: 3.0, min_ttc_projected_all: 3.0,
 //! #         time_to_merge: Some(7.0), discounted_return: ret, undiscounted_return: ret,
 //! #         max_abs_accel: 1.0, max_abs_jerk: 0.6, final_c_estimate: None,
@@ -30,7 +32,7 @@
 //! let b = [rec(0, false, -9.0), rec(1, false, -10.0)];
 //! let c = compare(&a, &b, &[StrategyName::Learned]).unwrap();
 //! let g = &c.groups[0];
-//! assert_eq!(g.hard_brake_difference, -0.5);
+//! assert_eq!(g.close_approaches.difference, -0.5);
 //! let r = g.discounted_return.as_ref().unwrap();
 //! assert_eq!((r.pairs, r.mean_difference), (2, 1.5)); // (1 + 2) / 2
 //! ```
@@ -161,14 +163,10 @@ pub struct GroupComparison {
     pub trials_a: u64,
     /// Trials of B.
     pub trials_b: u64,
-    /// Hard brakes in A.
-    pub hard_brakes_a: u64,
-    /// Hard brakes in B.
-    pub hard_brakes_b: u64,
-    /// Rate of B minus rate of A.
-    pub hard_brake_difference: f64,
-    /// Newcombe's 95 % interval of that difference.
-    pub hard_brake_difference_ci95: [f64; 2],
+    /// Close approaches (the paper's hard-brake indicator) in A and B.
+    pub close_approaches: RateDifference,
+    /// Hard brakes (a main-lane driver braking at b_hard because of the ego) in A and B.
+    pub hard_brakes: RateDifference,
     /// Trials present in both with the same trial_id, seed and true c.
     pub paired_trials: u64,
     /// Whether A and B hold exactly the same trials (every trial paired).
@@ -179,6 +177,35 @@ pub struct GroupComparison {
     pub time_to_merge: Option<PairedDifference>,
     /// Paired difference of the minimum TTC, s (pairs where both are finite).
     pub min_ttc: Option<PairedDifference>,
+}
+
+/// A count of trials in A and in B and the difference of their rates.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct RateDifference {
+    /// Trials with the event in A.
+    pub a: u64,
+    /// Trials with the event in B.
+    pub b: u64,
+    /// Rate of B minus rate of A.
+    pub difference: f64,
+    /// Newcombe's 95 % interval of that difference.
+    pub ci95: [f64; 2],
+}
+
+impl RateDifference {
+    /// The difference of the rates of the trials of `a` and of `b` for which `event` holds.
+    fn of(a: &[&TrialRecord], b: &[&TrialRecord], event: fn(&TrialRecord) -> bool) -> Self {
+        let count = |rs: &[&TrialRecord]| rs.iter().filter(|r| event(r)).count() as u64;
+        let (na, nb) = (a.len() as u64, b.len() as u64);
+        let (ka, kb) = (count(a), count(b));
+        let (lo, hi) = newcombe_difference(kb, nb, ka, na, Z95);
+        RateDifference {
+            a: ka,
+            b: kb,
+            difference: kb as f64 / nb as f64 - ka as f64 / na as f64,
+            ci95: [lo, hi],
+        }
+    }
 }
 
 /// The comparison of two sets of trial records.
@@ -254,10 +281,7 @@ pub fn compare(
 }
 
 fn compare_cell(cell: &Cell, a: &[&TrialRecord], b: &[&TrialRecord]) -> GroupComparison {
-    let hard = |rs: &[&TrialRecord]| rs.iter().filter(|r| r.hard_brake).count() as u64;
     let (na, nb) = (a.len() as u64, b.len() as u64);
-    let (ka, kb) = (hard(a), hard(b));
-    let (lo, hi) = newcombe_difference(kb, nb, ka, na, Z95);
     let b_by_id: HashMap<u64, &TrialRecord> = b.iter().map(|r| (r.trial_id, *r)).collect();
     // Sorted by trial so the sums, and so the digits printed, do not depend on file order.
     let mut pairs: Vec<(&TrialRecord, &TrialRecord)> = a
@@ -280,10 +304,8 @@ fn compare_cell(cell: &Cell, a: &[&TrialRecord], b: &[&TrialRecord]) -> GroupCom
         c_true: f64::from_bits(cell.1),
         trials_a: na,
         trials_b: nb,
-        hard_brakes_a: ka,
-        hard_brakes_b: kb,
-        hard_brake_difference: kb as f64 / nb as f64 - ka as f64 / na as f64,
-        hard_brake_difference_ci95: [lo, hi],
+        close_approaches: RateDifference::of(a, b, |r| r.close_approach),
+        hard_brakes: RateDifference::of(a, b, |r| r.hard_brake),
         paired_trials: paired,
         same_trials: paired == na && paired == nb,
         discounted_return: metric(&|r| r.discounted_return),
@@ -327,29 +349,37 @@ pub fn render_markdown(
     );
     let _ = writeln!(
         md,
-        "Hard brakes: rates in %, B - A in points with Newcombe's 95 % interval (independent \
-         samples). The other columns: mean of the paired differences B - A over the trials both \
+        "Close approaches (the paper's hard-brake indicator) and hard brakes (a main-lane \
+         driver braking at b_hard because of the ego): rates in % with the counts, B - A in \
+         points with Newcombe's 95 % interval (independent samples). The other columns: mean of the paired differences B - A over the trials both \
          ran (same trial_id, seed and true c), with its 95 % t interval and the number of pairs \
          used (time to merge: both merged; min TTC: both finite).\n"
     );
     let _ = writeln!(
         md,
-        "| strategy | c_T | hard brakes A | hard brakes B | B - A (points) | paired trials | return B - A | time to merge B - A (s) | min TTC B - A (s) |"
+        "| strategy | c_T | close approaches A → B | B - A (points) | hard brakes A → B | B - A (points) | paired trials | return B - A | time to merge B - A (s) | min TTC B - A (s) |"
     );
-    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let pct = |k: u64, n: u64| format!("{:.1} ({k}/{n})", 100.0 * k as f64 / n as f64);
+    let cells = |d: &RateDifference, na: u64, nb: u64| {
+        let [lo, hi] = d.ci95;
+        format!(
+            "{} → {} | {:+.1} [{:+.1}, {:+.1}]",
+            pct(d.a, na),
+            pct(d.b, nb),
+            100.0 * d.difference,
+            100.0 * lo,
+            100.0 * hi
+        )
+    };
     for g in &c.groups {
-        let [lo, hi] = g.hard_brake_difference_ci95;
         let _ = writeln!(
             md,
-            "| {} | {:.1} | {} | {} | {:+.1} [{:+.1}, {:+.1}] | {} (A {}, B {}) | {} | {} | {} |",
+            "| {} | {:.1} | {} | {} | {} (A {}, B {}) | {} | {} | {} |",
             g.strategy,
             g.c_true,
-            pct(g.hard_brakes_a, g.trials_a),
-            pct(g.hard_brakes_b, g.trials_b),
-            100.0 * g.hard_brake_difference,
-            100.0 * lo,
-            100.0 * hi,
+            cells(&g.close_approaches, g.trials_a, g.trials_b),
+            cells(&g.hard_brakes, g.trials_a, g.trials_b),
             g.paired_trials,
             g.trials_a,
             g.trials_b,
@@ -363,7 +393,7 @@ pub fn render_markdown(
         if g.paired_trials == 0 {
             notes.push(format!(
                 "{} at c_T = {:.1}: A and B share no trial (different seeds or trial ids), so \
-                 there are no paired differences; only the hard-brake rates are compared.",
+                 there are no paired differences; only the rates are compared.",
                 g.strategy, g.c_true
             ));
         } else if !g.same_trials {

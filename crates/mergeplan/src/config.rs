@@ -314,6 +314,14 @@ pub struct PlannerConfig {
     /// `likelihood_position_std` / `likelihood_speed_std`, Gaussian) or `filter` (the
     /// `[filter]` likelihood: the same standard deviations and noise model as the filter).
     pub tree_likelihood: TreeLikelihood,
+    /// The planner's episode ends once the ego is in T's lane this far past the merge point,
+    /// m; from then on the ego follows its leader by its IDM (`scenario.ego.idm`). The
+    /// planner's horizon alone: the trial runs on as `[world]` says.
+    pub end_past_merge: f64,
+    /// On a road with an acceleration lane, the planner's model of the lane change: the
+    /// ego takes a gap in T's lane when neither the car that would follow it nor itself
+    /// would brake harder than this (MOBIL's safety criterion), m/s^2.
+    pub lane_change_b_safe: f64,
 }
 
 /// Which likelihood weights the planner's tree.
@@ -356,6 +364,8 @@ impl Default for PlannerConfig {
             root_speed_std: 0.0,
             root_prior_samples: 50,
             tree_likelihood: TreeLikelihood::Planner,
+            end_past_merge: 60.0,
+            lane_change_b_safe: 4.0,
         }
     }
 }
@@ -412,6 +422,18 @@ impl PlannerConfig {
             "safety_margin",
             self.safety_margin,
             Interval::closed(0.0, 100.0),
+        )?;
+        check_in(
+            P,
+            "end_past_merge",
+            self.end_past_merge,
+            Interval::closed(0.0, 5000.0),
+        )?;
+        check_in(
+            P,
+            "lane_change_b_safe",
+            self.lane_change_b_safe,
+            Interval::open_closed(0.0, 50.0),
         )?;
         let accel = Interval::closed(0.0, 50.0);
         check_in(P, "commit_accel", self.commit_accel, accel)?;
@@ -517,6 +539,8 @@ planner_own_keys!(
     root_position_std,
     root_speed_std,
     root_prior_samples,
+    end_past_merge,
+    lane_change_b_safe,
 );
 
 /// Every key of `[planner]`: the search's, then the planner's own.
@@ -1547,7 +1571,11 @@ mod docs {
         ("world.max_time", "trial time limit, s; (0, 3600]"),
         (
             "world.end_past_merge",
-            "the trial ends when the ego is this far past the merge point, m; [0, 5000]",
+            "the trial ends only once the ego is at least this far past the merge point (and observe_after_merge has passed), m; [0, 5000]",
+        ),
+        (
+            "world.observe_after_merge",
+            "the trial runs on this long after the ego has entered T's lane (its lane change beside an acceleration lane), so that T's reaction is seen, s; [0, 3600]",
         ),
         (
             "world.terminate_on_collision",
@@ -1698,6 +1726,14 @@ mod docs {
         (
             "planner.leaf",
             "leaf estimate, a rollout to the depth cap: \"commit\" (ramp the acceleration in its sign to commit_accel until merged, then relax), \"relax\" (steer a to 0), \"hold\" (jerk 0), \"random\", \"zero\"",
+        ),
+        (
+            "planner.end_past_merge",
+            "the planner's episode ends once the ego is in T's lane this far past the merge point; then the ego follows its leader by scenario.ego.idm, m; [0, 5000]",
+        ),
+        (
+            "planner.lane_change_b_safe",
+            "beside an acceleration lane, the planner's model takes a gap in T's lane when neither the new follower nor the ego would brake harder than this (MOBIL), m/s^2; (0, 50]",
         ),
         (
             "planner.safety_margin",
@@ -2253,6 +2289,8 @@ mod tests {
             root_position_std = 0.0
             root_speed_std = 0.0
             root_prior_samples = 50
+            end_past_merge = 60.0
+            lane_change_b_safe = 4.0
             "#,
         )
         .unwrap();

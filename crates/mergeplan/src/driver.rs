@@ -182,6 +182,17 @@ pub trait DriverSlot: Copy + std::fmt::Debug + PartialEq + Default + Send + Sync
     /// One deterministic step of `sc` under the ego's `jerk` with T of cooperation `c`
     /// driven by this slot's driver.
     fn step(&self, model: &SceneModel, sc: &Scene, c: f64, jerk: f64, dt: f64) -> Scene;
+
+    /// [`DriverSlot::step`] of a scene whose ego is still beside T on an acceleration lane
+    /// ([`SceneModel::step_beside`]), and whether it still is after the step.
+    fn step_beside(
+        &self,
+        model: &SceneModel,
+        sc: &Scene,
+        c: f64,
+        jerk: f64,
+        dt: f64,
+    ) -> (Scene, bool);
 }
 
 /// The paper's driver slot: no parameters, T driven by [`SceneModel::step`] (the scene
@@ -211,6 +222,19 @@ impl DriverSlot for Nominal {
     fn step(&self, model: &SceneModel, sc: &Scene, c: f64, jerk: f64, dt: f64) -> Scene {
         model.step(sc, c, jerk, dt)
     }
+
+    #[inline]
+    fn step_beside(
+        &self,
+        model: &SceneModel,
+        sc: &Scene,
+        c: f64,
+        jerk: f64,
+        dt: f64,
+    ) -> (Scene, bool) {
+        let idm = model.trailing_idm;
+        model.step_beside(sc, c, &idm, &YieldShape::CIDM, jerk, dt)
+    }
 }
 
 /// The joint model's driver slot: T driven by these parameters
@@ -237,6 +261,19 @@ impl DriverSlot for Theta {
     fn step(&self, model: &SceneModel, sc: &Scene, c: f64, jerk: f64, dt: f64) -> Scene {
         let idm = self.idm(&model.trailing_idm);
         model.step_with(sc, c, &idm, &self.shape(), jerk, dt)
+    }
+
+    #[inline]
+    fn step_beside(
+        &self,
+        model: &SceneModel,
+        sc: &Scene,
+        c: f64,
+        jerk: f64,
+        dt: f64,
+    ) -> (Scene, bool) {
+        let idm = self.idm(&model.trailing_idm);
+        model.step_beside(sc, c, &idm, &self.shape(), jerk, dt)
     }
 }
 

@@ -107,6 +107,7 @@ impl<D: DriverSlot> PostProcess<MergePomdp<D>> for DitherHook {
         let scene = obs.scene();
         for p in belief.particles_mut() {
             p.scene = scene;
+            p.beside = obs.ego_beside;
             p.c = dither(p.c, self.step, rng);
         }
         if let Some(prior) = self.prior.as_mut() {
@@ -164,7 +165,12 @@ impl ParticleEstimator<Theta> {
             .map(|_| {
                 let c = rng.random::<f64>();
                 let driver = prior.as_ref().map_or(theta, |p| p.sample(rng));
-                MergeState { scene, c, driver }
+                MergeState {
+                    scene,
+                    c,
+                    driver,
+                    beside: first.ego_beside,
+                }
             })
             .collect();
         Self::from_particles(cfg, prior, particles)
@@ -216,6 +222,7 @@ impl<D: DriverSlot> ParticleEstimator<D> {
                 scene,
                 c: rng.random::<f64>(),
                 driver,
+                beside: first.ego_beside,
             })
             .collect();
         Self::build(cfg, None, particles)
@@ -354,6 +361,7 @@ pub struct GridEstimator {
     /// Cumulative probabilities (for quantiles and sampling).
     cum: Vec<f64>,
     scene: Scene,
+    beside: bool,
     recoveries: u64,
 }
 
@@ -369,6 +377,7 @@ impl GridEstimator {
             buf: vec![0.0; n],
             cum: vec![0.0; n],
             scene: first.scene(),
+            beside: first.ego_beside,
             recoveries: 0,
         };
         cumulate(&g.p, &mut g.cum);
@@ -401,6 +410,7 @@ impl GridEstimator {
                 scene: self.scene,
                 c: self.point(i),
                 driver: model.nominal_driver(),
+                beside: self.beside,
             };
             let next = model.transition(&s, jerk);
             // Log space: the grid is the exact reference and must not underflow where the
@@ -430,6 +440,7 @@ impl GridEstimator {
             self.dither_cells,
         );
         self.scene = obs.scene();
+        self.beside = obs.ego_beside;
         cumulate(&self.p, &mut self.cum);
     }
 
@@ -571,6 +582,7 @@ pub struct JointGridEstimator {
     buf: Vec<f64>,
     cum: Vec<f64>,
     scene: Scene,
+    beside: bool,
     recoveries: u64,
 }
 
@@ -615,6 +627,7 @@ impl JointGridEstimator {
             buf: vec![0.0; total],
             cum: vec![0.0; total],
             scene: first.scene(),
+            beside: first.ego_beside,
             recoveries: 0,
         };
         cumulate(&g.p, &mut g.cum);
@@ -652,13 +665,12 @@ impl JointGridEstimator {
             for j in 0..n_t {
                 let k = i * n_t + j;
                 let ll = if self.p[k] > 0.0 {
-                    let next = self.thetas[j].step(
-                        &model.scene_model,
-                        &self.scene,
-                        self.c_point(i),
-                        jerk,
-                        model.dt,
-                    );
+                    let (theta, sm, c) = (&self.thetas[j], &model.scene_model, self.c_point(i));
+                    let next = if self.beside {
+                        theta.step_beside(sm, &self.scene, c, jerk, model.dt).0
+                    } else {
+                        theta.step(sm, &self.scene, c, jerk, model.dt)
+                    };
                     self.p[k].ln() + model.trailing_log_likelihood(&next.trailing, obs)
                 } else {
                     f64::NEG_INFINITY
@@ -691,6 +703,7 @@ impl JointGridEstimator {
             self.t_cells,
         );
         self.scene = obs.scene();
+        self.beside = obs.ego_beside;
         cumulate(&self.p, &mut self.cum);
     }
 

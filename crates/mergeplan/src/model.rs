@@ -22,7 +22,16 @@
 //!   with `a_E` the commanded acceleration and `dist` the Euclidean centre distance. The
 //!   planner's instance uses `d_safety + planner.safety_margin` (default margin 2 m) so that
 //!   it does not plan to pass exactly at the world's threshold.
-//! - Terminal: the ego is `end_past_merge` metres past the merge point (the world's end).
+//! - The acceleration lane: a state also says whether its ego is still `beside` T on an
+//!   acceleration lane (the road of a world that has one, [`SceneModel::accel_lane`];
+//!   never on the built-in road). Such a state steps by
+//!   [`traffic::scene::SceneModel::step_beside`] ([`DriverSlot::step_beside`]): the ego
+//!   changes into T's lane when the gap is safe, T does not follow an ego beside it, and
+//!   the lane's end is a wall. T passing the ego one lane over is no conflict: the reward's
+//!   indicator counts only once the ego is in T's lane, as the worlds' metric does.
+//! - Terminal: the ego is in T's lane `end_past_merge` metres past the merge point
+//!   (`planner.end_past_merge`, the planner's own horizon; the world's trial runs on until
+//!   the interaction is over, `world.end_past_merge` and `world.observe_after_merge`).
 //! - Observation [`MergeObs`]: path positions and speeds of E, T, L and the ego's own
 //!   commanded acceleration, which the agent knows exactly. Generated observations
 //!   ([`MergePomdp::observe`]) carry independent Gaussian noise (`obs_noise`; a standard
@@ -75,6 +84,9 @@ pub struct MergeState<D = Nominal> {
     pub c: f64,
     /// The trailing driver's parameters, where the state carries them ([`DriverSlot`]).
     pub driver: D,
+    /// The ego is still on an acceleration lane beside T's (it has not changed lanes yet);
+    /// always false on a road without one.
+    pub beside: bool,
 }
 
 /// An observation: noisy path positions (m) and speeds (m/s) of the three vehicles, and the
@@ -95,6 +107,9 @@ pub struct MergeObs {
     pub lead_s: f64,
     /// Lead vehicle speed.
     pub lead_v: f64,
+    /// The ego is on an acceleration lane beside T's, not yet in T's lane (exact: the ego
+    /// knows its lane; never on the built-in road).
+    pub ego_beside: bool,
 }
 
 impl From<&traffic::sensor::Observation> for MergeObs {
@@ -107,12 +122,14 @@ impl From<&traffic::sensor::Observation> for MergeObs {
             trailing_v: o.trailing.v,
             lead_s: o.lead.s,
             lead_v: o.lead.v,
+            ego_beside: o.ego_accel_lane.is_some(),
         }
     }
 }
 
 impl MergeObs {
-    /// The observation without noise of a scene.
+    /// The observation without noise of a scene whose ego is in T's lane (or before the
+    /// merge point on a road without an acceleration lane).
     #[inline]
     pub fn exact(sc: &Scene) -> Self {
         MergeObs {
@@ -123,6 +140,7 @@ impl MergeObs {
             trailing_v: sc.trailing.v,
             lead_s: sc.lead.s,
             lead_v: sc.lead.v,
+            ego_beside: false,
         }
     }
 
@@ -385,7 +403,7 @@ pub struct MergePomdp<D = Nominal> {
     pub v_ref: f64,
     /// Planner step, s.
     pub dt: f64,
-    /// The episode ends when the ego is this far past the merge point, m.
+    /// The episode ends when the ego is in T's lane this far past the merge point, m.
     pub end_past_merge: f64,
     /// Noise of generated observations (0 = exact, no random draw).
     pub obs_noise: Noise,
@@ -511,7 +529,7 @@ impl MergePomdp {
             reward: cfg.reward,
             v_ref: sc.ego.v_ref,
             dt: cfg.world.planner_dt,
-            end_past_merge: cfg.world.end_past_merge,
+            end_past_merge: cfg.planner.end_past_merge,
             obs_noise,
             likelihood,
             residual: ResidualModel::GAUSSIAN,
@@ -571,21 +589,42 @@ impl<D: DriverSlot> MergePomdp<D> {
             scene: self.initial_scene,
             c: 0.5,
             driver: self.nominal_driver(),
+            beside: false,
         }
     }
 
     /// The deterministic transition of the scene under jerk `jerk` (c and the driver
     /// unchanged): T driven by the state's driver slot ([`DriverSlot::step`]:
     /// [`SceneModel::step`] for [`Nominal`], [`SceneModel::step_with`] the state's own
-    /// parameters for [`Theta`]).
+    /// parameters for [`Theta`]; [`DriverSlot::step_beside`] while the ego is beside T).
     #[inline(always)]
     pub fn transition(&self, s: &MergeState<D>, jerk: f64) -> MergeState<D> {
+        if s.beside {
+            return self.transition_beside(s, jerk);
+        }
         MergeState {
             scene: s
                 .driver
                 .step(&self.scene_model, &s.scene, s.c, jerk, self.dt),
             c: s.c,
             driver: s.driver,
+            beside: false,
+        }
+    }
+
+    /// [`MergePomdp::transition`] of a state whose ego is beside T: out of line, so that
+    /// the search over the built-in road, where no state is, inlines only the paper's step.
+    #[inline(never)]
+    #[cold]
+    fn transition_beside(&self, s: &MergeState<D>, jerk: f64) -> MergeState<D> {
+        let (scene, beside) = s
+            .driver
+            .step_beside(&self.scene_model, &s.scene, s.c, jerk, self.dt);
+        MergeState {
+            scene,
+            c: s.c,
+            driver: s.driver,
+            beside,
         }
     }
 
@@ -596,11 +635,15 @@ impl<D: DriverSlot> MergePomdp<D> {
     /// (and after the merge point) the ego's x differs from its path coordinate by at most
     /// `R (theta0 - sin theta0)`, and the lateral offset only adds distance. The result is
     /// the same as with the distance computed.
+    ///
+    /// An ego beside T on an acceleration lane is in no conflict with it (the indicator is
+    /// 0 there, as in the worlds' metric).
     #[inline(always)]
     pub fn state_reward(&self, s: &MergeState<D>) -> f64 {
         let sc = &s.scene;
-        let far = sc.ego.s >= -self.scene_model.road.merge_length()
-            && (sc.ego.s - sc.trailing.s).abs() > self.reward.d_safety + self.arc_x_offset();
+        let far = s.beside
+            || sc.ego.s >= -self.scene_model.road.merge_length()
+                && (sc.ego.s - sc.trailing.s).abs() > self.reward.d_safety + self.arc_x_offset();
         let dist = if far {
             f64::INFINITY
         } else {
@@ -718,10 +761,11 @@ impl<D: DriverSlot> MergePomdp<D> {
             && (ego_s - r.hi_s > thr || r.lo_s - ego_s > thr)
     }
 
-    /// Whether the episode is over in `s` (the ego far enough past the merge point).
+    /// Whether the episode is over in `s` (the ego in T's lane, far enough past the merge
+    /// point).
     #[inline(always)]
     pub fn done(&self, s: &MergeState<D>) -> bool {
-        s.scene.ego.s >= self.end_past_merge
+        !s.beside && s.scene.ego.s >= self.end_past_merge
     }
 
     /// The ego's pose `(x, y, heading)` derived from its path coordinate.
@@ -788,6 +832,7 @@ impl<D: DriverSlot> MergePomdp<D> {
     pub fn observe<R: Rng + ?Sized>(&self, s: &MergeState<D>, rng: &mut R) -> MergeObs {
         let sc = &s.scene;
         let mut o = MergeObs::exact(sc);
+        o.ego_beside = s.beside;
         o.trailing_s = Self::noisy(sc.trailing.s, self.obs_noise.position_std, rng);
         o.trailing_v = Self::noisy(sc.trailing.v, self.obs_noise.speed_std, rng);
         o
@@ -810,6 +855,7 @@ impl<D: DriverSlot> Pomdp for MergePomdp<D> {
             scene: self.initial_scene,
             c: rng.random::<f64>(),
             driver: self.nominal_driver(),
+            beside: false,
         }
     }
 

@@ -413,12 +413,25 @@ pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[Trace
             label: "merged".into(),
         });
     }
+    if let Some(t) = record.lane_change_time {
+        events.push(Event {
+            time: t,
+            label: "lane change".into(),
+        });
+    }
+    if let Some(t) = record.close_approach_time {
+        events.push(Event {
+            time: t,
+            label: "close approach".into(),
+        });
+    }
     if let Some(t) = record.hard_brake_time {
         events.push(Event {
             time: t,
             label: "hard brake".into(),
         });
     }
+    events.sort_by(|a, b| a.time.total_cmp(&b.time));
     Scene {
         title: format!(
             "{}, true c = {}, seed {}, trial #{}",

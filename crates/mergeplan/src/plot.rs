@@ -732,15 +732,16 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         }
         let trials = recs.len() as u64;
         let hb = recs.iter().filter(|r| r.hard_brake).count() as u64;
+        let close = recs.iter().filter(|r| r.close_approach).count() as u64;
         let (lo, hi) = wilson_interval(hb, trials, Z95);
-        let rate = hb as f64 / trials.max(1) as f64;
+        let rate = |k: u64| 100.0 * k as f64 / trials.max(1) as f64;
         let hb_color = if hb > 0 {
             TRUE_RED
         } else {
             RGBColor(90, 90, 90)
         };
         let centre = Pos::new(HPos::Center, VPos::Center);
-        let line1 = format!("hard brake {:.1} %", 100.0 * rate);
+        let line1 = format!("hard brake {:.1} %, close {:.1} %", rate(hb), rate(close));
         let mut line2 = match metric {
             Metric::MinTtc => format!("CI [{:.1}, {:.1}], n = {trials}", 100.0 * lo, 100.0 * hi),
             Metric::TimeToMerge => format!("not merged {}", trials as usize - values.len()),

@@ -257,10 +257,20 @@ pub struct TrialRecord {
     pub trial_id: u64,
     /// World seed of the trial.
     pub seed: u64,
-    /// The safety layer fired or the ego-trailing distance fell below d_safety.
+    /// The ego-trailing centre distance fell below d_safety with the ego in T's lane (with
+    /// the safety layer on, exactly when the layer fired): the paper's hard-brake indicator,
+    /// its Table II.
+    pub close_approach: bool,
+    /// Time of the first close approach, s.
+    pub close_approach_time: Option<f64>,
+    /// A main-lane driver braked at b_hard or harder because of the ego (its deceleration
+    /// against its deceleration without the ego, or the safety layer braked it).
     pub hard_brake: bool,
-    /// Time of the first hard brake, s.
+    /// End of the first world step with a hard brake, s.
     pub hard_brake_time: Option<f64>,
+    /// The ego stood still at the end of its acceleration lane before it could change
+    /// lanes (always false on the built-in road, which has none).
+    pub failed_merge: bool,
     /// The vehicles' rectangles overlapped.
     pub collision: bool,
     /// Which two collided first, `ego-trailing`, `ego-lead` or `trailing-lead` (empty
@@ -756,8 +766,11 @@ mod tests {
             c_true: 0.0,
             trial_id: 7,
             seed: 42,
+            close_approach: true,
+            close_approach_time: Some(5.25),
             hard_brake: true,
             hard_brake_time: Some(5.25),
+            failed_merge: false,
             collision: true,
             collision_with: Some("ego-lead".into()),
             min_ttc: f64::INFINITY,
@@ -808,10 +821,11 @@ mod tests {
 
     #[test]
     fn rows_without_the_ground_truth_columns_read_with_them_empty() {
-        let text = "strategy,c_true,trial_id,seed,hard_brake,hard_brake_time,collision,min_ttc,\
+        let text = "strategy,c_true,trial_id,seed,close_approach,close_approach_time,hard_brake,\
+hard_brake_time,failed_merge,collision,min_ttc,\
 min_ttc_projected_all,time_to_merge,discounted_return,undiscounted_return,max_abs_accel,max_abs_jerk,final_c_estimate,\
 plan_ms_median,plan_ms_max,iterations_mean,steps\n\
-learned,1.0,3,9,false,,false,inf,inf,6.9,-40.5,-80.25,1.5,0.6,0.8,2.0,7.5,1000.0,50\n";
+learned,1.0,3,9,false,,false,,false,false,inf,inf,6.9,-40.5,-80.25,1.5,0.6,0.8,2.0,7.5,1000.0,50\n";
         let mut r = csv::Reader::from_reader(text.as_bytes());
         let back: TrialRecord = r.deserialize().next().unwrap().unwrap();
         assert_eq!((back.trial_id, back.steps), (3, 50));

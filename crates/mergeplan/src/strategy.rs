@@ -53,8 +53,9 @@ use pomdp::solvers::LeafEstimator;
 use pomdp::{Belief, Planner, Pomcpow, Pomdp};
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal};
+use traffic::accel_lane::AccelerationLane;
 use traffic::idm::IdmParams;
-use traffic::scene::Scene;
+use traffic::scene::{LaneModel, Scene};
 use traffic::sidm::{NoiseParams, NoiseState};
 use traffic::vehicle::{Lon, ego_jerk_step};
 use traffic::world::EgoCommand;
@@ -83,6 +84,8 @@ pub struct RootBelief<'a, D = Nominal> {
     pub position_std: f64,
     /// Extra noise on T's and L's speeds per root sample, m/s (0 = none).
     pub speed_std: f64,
+    /// The ego is still beside T on an acceleration lane (from the observation).
+    pub beside: bool,
 }
 
 impl<D: DriverSlot> Belief<MergeState<D>> for RootBelief<'_, D> {
@@ -105,7 +108,12 @@ impl<D: DriverSlot> Belief<MergeState<D>> for RootBelief<'_, D> {
                 l.v = (l.v + self.speed_std * zv).max(0.0);
             }
         }
-        MergeState { scene, c, driver }
+        MergeState {
+            scene,
+            c,
+            driver,
+            beside: self.beside,
+        }
     }
 }
 
@@ -242,6 +250,10 @@ impl MergeLeaf {
                 trailing_steps: n,
             };
         }
+        if s.beside {
+            // An ego beside T changes lanes by where T and L are: no path of its own.
+            return full_rollout(self, m, s, steps, rng);
+        }
         let gamma = m.discount();
         let (dt, limits) = (m.dt, &m.scene_model.limits);
         let mut ego = s.scene.ego;
@@ -278,12 +290,33 @@ impl MergeLeaf {
                     scene,
                     c: s.c,
                     driver: s.driver,
+                    beside: false,
                 })
             };
             out.value += disc * r;
             disc *= gamma;
         }
         out
+    }
+}
+
+/// [`MergeLeaf::rollout_reference`] as a [`Rollout`], out of line: the rollout of a state
+/// whose ego is beside T, which the built-in road never has, kept out of the inlined
+/// search.
+#[inline(never)]
+#[cold]
+fn full_rollout<D: DriverSlot, R: Rng + ?Sized>(
+    leaf: &MergeLeaf,
+    m: &MergePomdp<D>,
+    s: &MergeState<D>,
+    steps: usize,
+    rng: &mut R,
+) -> Rollout {
+    let (value, n) = leaf.rollout_reference(m, s, steps, rng);
+    Rollout {
+        value,
+        steps: n,
+        trailing_steps: n,
     }
 }
 
@@ -348,6 +381,16 @@ struct RolloutModel {
 }
 
 impl RolloutModel {
+    /// Whether this is [`RolloutModel::of`] `m`.
+    #[inline(always)]
+    fn is_of<D: DriverSlot>(&self, m: &MergePomdp<D>) -> bool {
+        self.scene_model == m.scene_model
+            && self.reward == m.reward
+            && self.v_ref == m.v_ref
+            && self.dt == m.dt
+            && self.end_past_merge == m.end_past_merge
+    }
+
     fn of<D: DriverSlot>(m: &MergePomdp<D>) -> Self {
         RolloutModel {
             scene_model: m.scene_model,
@@ -633,12 +676,12 @@ impl PlannerLeaf {
     /// Empties the caches if `m` is not the model they were filled with.
     #[inline]
     fn check_model<D: DriverSlot>(&mut self, m: &MergePomdp<D>) {
-        let model = RolloutModel::of(m);
-        if self.model != Some(model) {
+        // Compared in place: this runs once per rollout.
+        if !self.model.as_ref().is_some_and(|k| k.is_of(m)) {
             self.paths.clear();
             self.paths.disc.truncate(1);
             self.memo.clear();
-            self.model = Some(model);
+            self.model = Some(RolloutModel::of(m));
         }
     }
 
@@ -723,6 +766,7 @@ impl PlannerLeaf {
                     scene,
                     c: s.c,
                     driver: s.driver,
+                    beside: false,
                 })
             };
             match &mut total {
@@ -784,7 +828,7 @@ impl PlannerLeaf {
 }
 
 impl<D: DriverSlot> LeafEstimator<MergePomdp<D>> for PlannerLeaf {
-    #[inline]
+    #[inline(always)]
     fn estimate<R: Rng + ?Sized>(
         &mut self,
         m: &MergePomdp<D>,
@@ -795,8 +839,10 @@ impl<D: DriverSlot> LeafEstimator<MergePomdp<D>> for PlannerLeaf {
         let r = match self.leaf.kind {
             LeafKind::Zero => return 0.0,
             LeafKind::Random => self.leaf.rollout(m, s, steps, &mut self.hist, rng),
-            // The memo's key and the cached paths' bounds hold for the nominal driver only.
+            // The memo's key and the cached paths' bounds hold for the nominal driver with
+            // the ego in T's lane (or before the merge point) only.
             _ if D::CARRIES_THETA => self.leaf.rollout(m, s, steps, &mut self.hist, rng),
+            _ if s.beside => full_rollout(&self.leaf, m, s, steps, rng),
             LeafKind::Hold | LeafKind::Relax | LeafKind::Commit => {
                 self.remembered_rollout(m, s, steps)
             }
@@ -866,12 +912,12 @@ impl<D: DriverSlot> pomdp::ActionPrior<MergePomdp<D>> for RootPrior {
 /// let leaf = MergeLeaf { kind: LeafKind::Zero, commit_accel: 2.0, commit_deadband: 0.05 };
 /// let root = RootBelief {
 ///     scene: m.initial_scene, c: CSource::Fixed(1.0), driver: m.nominal_driver(),
-///     position_std: 0.0, speed_std: 0.0,
+///     position_std: 0.0, speed_std: 0.0, beside: false,
 /// };
 /// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0);
 /// let p = root_prior(&m, leaf, &root, 4, 40, &mut rng);
 /// // The zero leaf adds nothing: the value is the reward of the state reached.
-/// let s = MergeState { scene: m.initial_scene, c: 1.0, driver: m.nominal_driver() };
+/// let s = MergeState { scene: m.initial_scene, c: 1.0, driver: m.nominal_driver(), beside: false };
 /// assert_eq!(p.n0, 4);
 /// assert!((p.q[0] - m.state_reward(&m.transition(&s, m.actions()[0]))).abs() < 1e-12);
 /// ```
@@ -978,6 +1024,9 @@ pub struct Decision {
     /// The learned driver parameters' estimates (`learned` with `[driver] learn`; truth
     /// NaN, the trial fills it in).
     pub driver: Option<DriverPoint>,
+    /// The command came from the planner (false for `sidm` and once the planner's episode
+    /// is over).
+    pub planned: bool,
 }
 
 /// The driver parameters' estimates as a record (NaN where not learned; truth NaN).
@@ -1062,6 +1111,7 @@ impl<D: DriverSlot> Parts<D> {
             driver: self.root_driver,
             position_std: noise.0,
             speed_std: noise.1,
+            beside: obs.ego_beside,
         };
         let prior_samples = if self.estimator.is_some() {
             root_prior_samples
@@ -1132,9 +1182,12 @@ pub struct Agent {
     root_speed_std: f64,
     last_jerk: Option<f64>,
     // Whether the ego was beside the main lane at the last observation the filter took
-    // (the state its next prediction starts from) and at the coming one.
+    // (the state its next prediction starts from).
     ego_beside_last: bool,
-    ego_beside_next: bool,
+    // The planner's model of an acceleration lane once the ego has been seen on one: the
+    // gap acceptance's b_safe, the guard's b_hard, the ego's IDM.
+    lane_change_b_safe: f64,
+    b_hard: f64,
     // The E-T distance below which the world's safety layer may brake T (its d_safety
     // plus three standard deviations of an observed distance), and the scene the filter's
     // next prediction starts from (read by the joint filter only).
@@ -1186,7 +1239,8 @@ impl Agent {
             root_speed_std: cfg.planner.root_speed_std,
             last_jerk: None,
             ego_beside_last: false,
-            ego_beside_next: false,
+            lane_change_b_safe: cfg.planner.lane_change_b_safe,
+            b_hard: cfg.world.safety.b_hard,
             silence_distance: cfg.world.safety.d_safety + 3.0 * cfg.derived().filter_position_std,
             last_scene: None,
             root_prior_samples: cfg.planner.root_prior_samples as usize,
@@ -1225,14 +1279,26 @@ impl Agent {
         with_parts!(&self.instance, p => p.estimator.as_ref().map_or(0, |e| e.recoveries()))
     }
 
-    /// Tells the agent whether, at the observation the next [`Agent::act`] receives, the
-    /// ego is on a lane that runs on beside the main lane past the merge point and has not
-    /// changed into the main lane yet ([`traffic::sensor::Observation::ego_beside`]). The
-    /// joint model's filter and planner then predict T, once the ego is past the merge
-    /// point, as [`traffic::cidm::Cidm::accel_beside`] says instead of with the ego as T's
-    /// leader. Worlds without an acceleration lane never need it.
-    pub fn observe_ego_lane(&mut self, beside: bool) {
-        self.ego_beside_next = beside;
+    /// Tells the agent the acceleration lane the ego is on at the observation the next
+    /// [`Agent::act`] receives, while its lane runs on beside the main lane past the merge
+    /// point and it has not changed into the main lane yet
+    /// ([`traffic::sensor::Observation::ego_accel_lane`]; the observation itself says
+    /// only whether the ego is beside T, [`MergeObs::ego_beside`]). The planner's model
+    /// then knows where the lane ends and when the ego takes a gap
+    /// ([`traffic::scene::LaneModel`]); the model keeps it after the lane change (its
+    /// states in T's lane never read it). Worlds without an acceleration lane never need
+    /// it.
+    pub fn observe_ego_lane(&mut self, lane: Option<AccelerationLane>) {
+        let Some(lane) = lane else {
+            return;
+        };
+        let model = LaneModel {
+            lane,
+            b_safe: self.lane_change_b_safe,
+            b_hard: self.b_hard,
+            ego_idm: self.ego_idm,
+        };
+        with_parts!(&mut self.instance, p => p.plan_model.scene_model.accel_lane = Some(model));
     }
 
     /// Updates on `obs` (the observation at the start of the coming planner step) and
@@ -1244,19 +1310,17 @@ impl Agent {
         }
         let (mut estimate, mut driver) = (None, None);
         if self.strategy == StrategyName::Learned {
-            // Only the joint model reads the lane and the silence (the paper's filter is
-            // exactly the paper's).
+            // Only the joint model reads the silence (the paper's filter weighs every step).
             if let Instance::Theta(p) = &mut self.instance {
                 let fm = &mut p.filter_model;
-                fm.scene_model.ego_beside = self.ego_beside_last;
                 let near = |sc: &Scene| fm.scene_model.distance_et(sc) < self.silence_distance;
-                let silent = self.ego_beside_last != self.ego_beside_next
+                let silent = self.ego_beside_last != obs.ego_beside
                     || near(&scene)
                     || self.last_scene.as_ref().is_some_and(near);
                 fm.observation_silent = silent;
             }
             self.last_scene = Some(scene);
-            self.ego_beside_last = self.ego_beside_next;
+            self.ego_beside_last = obs.ego_beside;
             let (cfg, last) = (&self.filter_cfg, self.last_jerk);
             const VALID: &str = "the filter section was validated with the configuration";
             (estimate, driver) = match &mut self.instance {
@@ -1270,12 +1334,14 @@ impl Agent {
                 }),
             };
         }
-        if let Instance::Theta(p) = &mut self.instance {
-            // A planner whose T drives by its own parameters also knows the ego's lane (the
-            // tree then keeps the ego beside the main lane for the whole horizon: when SUMO's
-            // lane-change model moves it across is not the planner's to predict). The paper's
-            // step never reads the flag.
-            p.plan_model.scene_model.ego_beside = self.ego_beside_next;
+        let root = MergeState::<Nominal> {
+            scene,
+            beside: obs.ego_beside,
+            ..Default::default()
+        };
+        if self.paper_model.done(&root) {
+            // The planner's episode is over: the ego follows its leader.
+            return self.act_after_episode(&scene, estimate, driver);
         }
         let (jerk, info) = self.plan(obs, rng);
         self.last_jerk = Some(jerk);
@@ -1286,6 +1352,31 @@ impl Agent {
             iterations: info.iterations,
             estimate,
             driver,
+            planned: true,
+        }
+    }
+
+    /// The command once the planner's episode is over (the ego in T's lane
+    /// `planner.end_past_merge` past the merge point): the ego's IDM (`scenario.ego.idm`,
+    /// no noise) behind the nearest of T and L ahead of it, as a driver's adaptive cruise
+    /// control would take over after the merge.
+    fn act_after_episode(
+        &mut self,
+        scene: &Scene,
+        estimate: Option<Estimate>,
+        driver: Option<DriverPoint>,
+    ) -> Decision {
+        let leader = self.paper_model.scene_model.ego_leader(scene);
+        // The filter predicts T from the state at the step's start, whatever the ego does.
+        self.last_jerk = Some(0.0);
+        Decision {
+            command: EgoCommand::Accel(self.ego_idm.accel(scene.ego.v, leader)),
+            jerk: f64::NAN,
+            plan_ms: 0.0,
+            iterations: 0,
+            estimate,
+            driver,
+            planned: false,
         }
     }
 
@@ -1350,6 +1441,7 @@ impl Agent {
             iterations: 0,
             estimate: None,
             driver: None,
+            planned: false,
         }
     }
 }

@@ -1,6 +1,7 @@
-//! Aggregation of trial records: per (strategy, true c) the hard-brake rate with a Wilson
-//! 95 % interval, collisions, quartiles of minimum TTC and of time to merge, mean return with
-//! its standard error and planning-time figures ([`Summary`], the content of
+//! Aggregation of trial records: per (strategy, true c) the rates of close approaches (the
+//! paper's hard-brake indicator), hard brakes (decelerations), collisions and critical TTCs
+//! with Wilson 95 % intervals, failed merges, quartiles of minimum TTC, of time to merge and
+//! of the lane change, mean return with its standard error and planning-time figures ([`Summary`], the content of
 //! `DIR/summary.json`), and its Markdown rendering ([`render_markdown`], `DIR/summary.md`:
 //! the paper's Table II beside ours, the other metrics, and a generated account of where our
 //! figures differ from the paper's). Pure functions of the records and the plan: the files
@@ -13,7 +14,8 @@
 //! The paper's claims are judged on 95 % intervals with a margin ([`Verdict`]): a claim
 //! holds when its interval lies on the claim's side, does not hold when it lies on the other
 //! side of the margin, and is *inconclusive at this n* when it straddles (the rule is
-//! written out in the report, [`DECISION_RULE`]). Differences of hard-brake rates use
+//! written out in the report, [`DECISION_RULE`]); the paper's hard brakes are our close
+//! approaches, so its claims are judged on those. Differences of rates use
 //! [`newcombe_difference`] (overlapping Wilson intervals alone would call 10/20 and 2/20
 //! alike). The paper's columns and the cell-by-cell comparison appear only when the
 //! configuration is the paper's scenario (`Summary::paper_scenario_differences` empty).
@@ -129,7 +131,14 @@ pub struct StrategySummary {
     pub c_true: f64,
     /// Trials in the group.
     pub trials: u64,
-    /// Trials with a hard brake.
+    /// Trials with a close approach (the E-T centres closer than d_safety with the ego in
+    /// T's lane: the paper's hard-brake indicator, its Table II).
+    pub close_approaches: u64,
+    /// close_approaches / trials.
+    pub close_approach_rate: f64,
+    /// Wilson 95 % interval of the rate.
+    pub close_approach_ci95: [f64; 2],
+    /// Trials in which a main-lane driver braked at b_hard or harder because of the ego.
     pub hard_brakes: u64,
     /// hard_brakes / trials.
     pub hard_brake_rate: f64,
@@ -137,10 +146,20 @@ pub struct StrategySummary {
     pub hard_brake_ci95: [f64; 2],
     /// Trials with a collision.
     pub collisions: u64,
+    /// Wilson 95 % interval of the collision rate.
+    pub collision_ci95: [f64; 2],
+    /// Trials in which the ego stood at the end of its acceleration lane (a failed merge).
+    pub failed_merges: u64,
     /// Quartiles of the minimum TTC in the main lane, s (`null` entries mean +inf).
     pub min_ttc: Quartiles,
     /// Trials whose minimum TTC is infinite (nobody closing in the lane).
     pub min_ttc_infinite: u64,
+    /// Trials whose minimum TTC is below [`TTC_CRITICAL`].
+    pub min_ttc_critical: u64,
+    /// min_ttc_critical / trials.
+    pub min_ttc_critical_rate: f64,
+    /// Wilson 95 % interval of the rate.
+    pub min_ttc_critical_ci95: [f64; 2],
     /// Quartiles of the minimum projected E-T TTC over the whole trial (the older
     /// definition), s.
     pub min_ttc_projected_all: Quartiles,
@@ -154,6 +173,13 @@ pub struct StrategySummary {
     pub merged: u64,
     /// Trials that did not reach the merge point.
     pub not_merged: u64,
+    /// Quartiles of the time of the ego's lane change, over trials that changed lanes (a
+    /// world with an acceleration lane), s.
+    pub lane_change: Option<Quartiles>,
+    /// Mean time of the lane change, s.
+    pub lane_change_mean: Option<f64>,
+    /// Its standard error (`null` below two lane changes).
+    pub lane_change_se: Option<f64>,
     /// Mean discounted return.
     pub mean_return: f64,
     /// Standard error of `mean_return`.
@@ -359,12 +385,26 @@ fn ordered_key(x: f64) -> i64 {
     bits ^ (((bits >> 63) as u64) >> 1) as i64
 }
 
+/// The minimum TTC below which a trial counts as critical, s: the usual threshold of a
+/// serious conflict in traffic-conflict studies (Hayward 1972; Minderhoud and Bovy 2001 take
+/// 1.5 s among the thresholds of their TTC measures).
+pub const TTC_CRITICAL: f64 = 1.5;
+
 fn summarise_group(g: &[&TrialRecord]) -> StrategySummary {
     let n = g.len() as u64;
-    let hard_brakes = g.iter().filter(|r| r.hard_brake).count() as u64;
-    let (lo, hi) = wilson_interval(hard_brakes, n, Z95);
+    let count = |f: &dyn Fn(&TrialRecord) -> bool| g.iter().filter(|r| f(r)).count() as u64;
+    let ci = |k: u64| {
+        let (lo, hi) = wilson_interval(k, n, Z95);
+        [lo, hi]
+    };
+    let close_approaches = count(&|r| r.close_approach);
+    let hard_brakes = count(&|r| r.hard_brake);
+    let collisions = count(&|r| r.collision);
+    let critical = count(&|r| r.min_ttc < TTC_CRITICAL);
     let ttc: Vec<f64> = g.iter().map(|r| r.min_ttc).collect();
     let ttm: Vec<f64> = g.iter().filter_map(|r| r.time_to_merge).collect();
+    let lane_change: Vec<f64> = g.iter().filter_map(|r| r.lane_change_time).collect();
+    let lane_change_mean = (!lane_change.is_empty()).then(|| mean(&lane_change));
     let returns: Vec<f64> = g.iter().map(|r| r.discounted_return).collect();
     let mean_return = mean(&returns);
     let return_se = standard_error(&returns, mean_return);
@@ -382,18 +422,29 @@ fn summarise_group(g: &[&TrialRecord]) -> StrategySummary {
         name: g[0].strategy,
         c_true: g[0].c_true,
         trials: n,
+        close_approaches,
+        close_approach_rate: close_approaches as f64 / n as f64,
+        close_approach_ci95: ci(close_approaches),
         hard_brakes,
         hard_brake_rate: hard_brakes as f64 / n as f64,
-        hard_brake_ci95: [lo, hi],
-        collisions: g.iter().filter(|r| r.collision).count() as u64,
+        hard_brake_ci95: ci(hard_brakes),
+        collisions,
+        collision_ci95: ci(collisions),
+        failed_merges: count(&|r| r.failed_merge),
         min_ttc: Quartiles::of(&ttc).expect("groups are never empty"),
         min_ttc_infinite: ttc.iter().filter(|x| x.is_infinite()).count() as u64,
+        min_ttc_critical: critical,
+        min_ttc_critical_rate: critical as f64 / n as f64,
+        min_ttc_critical_ci95: ci(critical),
         min_ttc_projected_all: Quartiles::of(&ttc_all).expect("groups are never empty"),
         time_to_merge: Quartiles::of(&ttm),
         time_to_merge_mean: ttm_mean,
         time_to_merge_se: ttm_mean.and_then(|m| standard_error(&ttm, m)),
         merged: ttm.len() as u64,
         not_merged: n - ttm.len() as u64,
+        lane_change: Quartiles::of(&lane_change),
+        lane_change_mean,
+        lane_change_se: lane_change_mean.and_then(|m| standard_error(&lane_change, m)),
         mean_return,
         return_se,
         final_c_mean_abs_error: (!c_err.is_empty()).then(|| mean(&c_err)),
@@ -498,15 +549,33 @@ fn fmt_c(c: f64) -> String {
     format!("{c:.1}")
 }
 
-/// The hard-brake cell: rate % with its 95 % interval.
-fn fmt_rate(g: &StrategySummary) -> String {
+/// A rate cell of Table II: rate % with its 95 % interval and the group's size.
+fn fmt_rate(rate: f64, ci: [f64; 2], n: u64) -> String {
     format!(
-        "{:.1} [{:.1}, {:.1}] (n = {})",
-        100.0 * g.hard_brake_rate,
-        100.0 * g.hard_brake_ci95[0],
-        100.0 * g.hard_brake_ci95[1],
-        g.trials
+        "{:.1} [{:.1}, {:.1}] (n = {n})",
+        100.0 * rate,
+        100.0 * ci[0],
+        100.0 * ci[1],
     )
+}
+
+/// A count with its rate % and 95 % interval.
+fn fmt_count(k: u64, ci: [f64; 2], n: u64) -> String {
+    format!(
+        "{k} ({:.1} [{:.1}, {:.1}])",
+        100.0 * k as f64 / n as f64,
+        100.0 * ci[0],
+        100.0 * ci[1]
+    )
+}
+
+/// A mean with its 95 % interval (normal, from the standard error), s.
+fn fmt_mean(mean: Option<f64>, se: Option<f64>) -> String {
+    match (mean, se) {
+        (Some(m), Some(se)) => format!("{m:.2} [{:.2}, {:.2}]", m - Z95 * se, m + Z95 * se),
+        (Some(m), None) => format!("{m:.2}"),
+        _ => "–".into(),
+    }
 }
 
 /// The margin of the verdicts on hard-brake rates, as a fraction (5 percentage points).
@@ -669,18 +738,23 @@ pub fn render_markdown(s: &Summary) -> String {
     for w in &s.config_warnings {
         let _ = writeln!(md, "**Warning**: {w}\n");
     }
+    let definitions = "A *close approach* is the paper's hard-brake indicator: the ego and the \
+         trailing car closer than d_safety between centres with the ego in T's lane (with the \
+         safety layer on, exactly when the layer fired). A *hard brake* is a deceleration: a \
+         main-lane driver braking at b_hard or harder because of the ego (harder than it would \
+         have without the ego, or braked by the safety layer). Rates in %, with Wilson 95 % \
+         intervals";
     if paper {
         let _ = writeln!(
             md,
-            "Hard-brake rates in %, with Wilson 95 % intervals; the paper's figures (Table II) \
-             beside ours.\n"
+            "{definitions}; the paper's figures (Table II, its hard brakes: our close \
+             approaches) beside ours.\n"
         );
     } else {
         let _ = writeln!(
             md,
-            "Hard-brake rates in %, with Wilson 95 % intervals. **Not the paper's scenario**: \
-             it differs at {}; the paper's figures are left out, as they were measured on \
-             another scenario.\n",
+            "{definitions}. **Not the paper's scenario**: it differs at {}; the paper's \
+             figures are left out, as they were measured on another scenario.\n",
             s.paper_scenario_differences.join(", ")
         );
     }
@@ -693,7 +767,7 @@ pub fn render_markdown(s: &Summary) -> String {
     }
     let _ = writeln!(
         md,
-        "## Hard-brake rate{}\n",
+        "## Close approaches{}, and hard brakes\n",
         if paper { " (the paper's Table II)" } else { "" }
     );
     let mut header = String::from("| Driving strategy |");
@@ -702,21 +776,26 @@ pub fn render_markdown(s: &Summary) -> String {
         if paper {
             let _ = write!(
                 header,
-                " c_T = {} (ours) | c_T = {} (paper) |",
+                " close approach c_T = {} (ours) | c_T = {} (paper) |",
                 fmt_c(c),
                 fmt_c(c)
             );
             rule.push_str("---:|---:|");
         } else {
-            let _ = write!(header, " c_T = {} |", fmt_c(c));
+            let _ = write!(header, " close approach c_T = {} |", fmt_c(c));
             rule.push_str("---:|");
         }
+        let _ = write!(header, " hard brake c_T = {} |", fmt_c(c));
+        rule.push_str("---:|");
     }
     let _ = writeln!(md, "{header}\n{rule}");
     for &name in &order {
         let mut row = format!("| {} |", paper_label(name));
         for &c in &cs {
-            let ours = find(name, c).map_or("–".to_string(), fmt_rate);
+            let g = find(name, c);
+            let ours = g.map_or("–".to_string(), |g| {
+                fmt_rate(g.close_approach_rate, g.close_approach_ci95, g.trials)
+            });
             if paper {
                 let p =
                     paper_rate(name, c).map_or("not in paper".to_string(), |p| format!("{p:.1}"));
@@ -724,6 +803,10 @@ pub fn render_markdown(s: &Summary) -> String {
             } else {
                 let _ = write!(row, " {ours} |");
             }
+            let hard = g.map_or("–".to_string(), |g| {
+                fmt_rate(g.hard_brake_rate, g.hard_brake_ci95, g.trials)
+            });
+            let _ = write!(row, " {hard} |");
         }
         let _ = writeln!(md, "{row}");
     }
@@ -757,38 +840,66 @@ pub fn render_markdown(s: &Summary) -> String {
         }
     }
 
-    let _ = writeln!(md, "\n## Other metrics\n");
+    let _ = writeln!(md, "\n## Safety\n");
     let _ = writeln!(
         md,
-        "Quartiles as median [q25, q75]. Min TTC in s: the minimum time-to-collision of the \
-         ego in the main lane, with the vehicle directly behind or ahead of it, from when it \
-         first shares the lane (its footprint overlaps the main lane laterally) to the end of \
-         the trial (∞: nobody closed on it there); TTC ∞ counts those trials. Time to merge in \
-         s over trials that merged; return = discounted return, mean ± standard error; ĉ \
+        "Counts with their rate in % and Wilson 95 % interval; quartiles as median [q25, q75]. \
+         Min TTC in s: the minimum time-to-collision of the ego in the main lane, with the \
+         vehicle directly behind or ahead of it, from when it first shares the lane (on an \
+         acceleration lane: its lane change) to the end of the trial (∞: nobody closed on it \
+         there); TTC ∞ counts those trials, TTC < {TTC_CRITICAL} s the critical ones. A failed \
+         merge: the ego stood at the end of its acceleration lane.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| Strategy | c_T | trials | close approaches | hard brakes | collisions | failed merges | min TTC (s) | TTC < {TTC_CRITICAL} s | TTC ∞ |"
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for g in &s.strategies {
+        let n = g.trials;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {n} | {} | {} | {} | {} | {} | {} | {} |",
+            g.name,
+            fmt_c(g.c_true),
+            fmt_count(g.close_approaches, g.close_approach_ci95, n),
+            fmt_count(g.hard_brakes, g.hard_brake_ci95, n),
+            fmt_count(g.collisions, g.collision_ci95, n),
+            g.failed_merges,
+            fmt_q(&g.min_ttc),
+            fmt_count(g.min_ttc_critical, g.min_ttc_critical_ci95, n),
+            g.min_ttc_infinite,
+        );
+    }
+
+    let _ = writeln!(md, "\n## Efficiency and cost\n");
+    let _ = writeln!(
+        md,
+        "Time to merge (the ego at the merge point) in s over trials that merged, and time of \
+         the lane change (a world with an acceleration lane), each as its mean with a 95 % \
+         interval and its quartiles; return = discounted return, mean ± standard error; ĉ \
          error = mean |final estimate - true c|; plan ms = median of per-trial median planning \
          time per step, and 99th percentile of per-trial maxima.\n"
     );
     let _ = writeln!(
         md,
-        "| Strategy | c_T | trials | hard brakes | collisions | min TTC (s) | TTC ∞ | time to merge (s) | not merged | return | ĉ error | plan ms median | plan ms p99 |"
+        "| Strategy | c_T | time to merge (s) | quartiles | not merged | lane change (s) | quartiles | return | ĉ error | plan ms median | plan ms p99 |"
     );
     let _ = writeln!(
         md,
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for g in &s.strategies {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} ± {} | {} | {:.2} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2} ± {} | {} | {:.2} | {:.2} |",
             g.name,
             fmt_c(g.c_true),
-            g.trials,
-            g.hard_brakes,
-            g.collisions,
-            fmt_q(&g.min_ttc),
-            g.min_ttc_infinite,
+            fmt_mean(g.time_to_merge_mean, g.time_to_merge_se),
             g.time_to_merge.as_ref().map_or("–".into(), fmt_q),
             g.not_merged,
+            fmt_mean(g.lane_change_mean, g.lane_change_se),
+            g.lane_change.as_ref().map_or("–".into(), fmt_q),
             g.mean_return,
             g.return_se.map_or("–".into(), |x| format!("{x:.2}")),
             g.final_c_mean_abs_error
@@ -799,7 +910,11 @@ pub fn render_markdown(s: &Summary) -> String {
     }
 
     let _ = writeln!(md, "\n## The paper's claims, checked\n");
-    let _ = writeln!(md, "{DECISION_RULE}\n");
+    let _ = writeln!(
+        md,
+        "The paper's hard brakes are our close approaches: its claims are judged on those. \
+         {DECISION_RULE}\n"
+    );
     for line in claim_notes(s) {
         let _ = writeln!(md, "- {line}");
     }
@@ -816,9 +931,9 @@ pub fn render_markdown(s: &Summary) -> String {
             "\nStructural reasons for differences in level (not in ordering): our world is a \
              simplified simulator, not the Applied Intuition engine the paper used (driver \
              parameters, sensor noise, actuator lag and initial conditions are our choices, see \
-             docs/model.md section 2); a hard brake here is defined by our safety layer (ego and trailing \
-             car closer than d_safety between centres, or the layer firing), which need not match \
-             the paper's detector; and the paper reports no intervals, so a paper figure outside \
+             docs/model.md section 2); the paper's hard brake is our close approach (ego and \
+             trailing car closer than d_safety between centres, or the layer firing), which need \
+             not match the paper's detector; and the paper reports no intervals, so a paper figure outside \
              our 95 % interval is a real difference only if their sample was like ours."
         );
     }
@@ -838,7 +953,8 @@ pub fn cell_notes(s: &Summary) -> Vec<String> {
             let (Some(g), Some(p)) = (find(name, c), paper_rate(name, c)) else {
                 continue;
             };
-            let (lo, hi) = (100.0 * g.hard_brake_ci95[0], 100.0 * g.hard_brake_ci95[1]);
+            let ci = g.close_approach_ci95;
+            let (lo, hi) = (100.0 * ci[0], 100.0 * ci[1]);
             if p >= lo - 1e-9 && p <= hi + 1e-9 {
                 inside.push(format!("{name} at c_T = {}", fmt_c(c)));
             } else {
@@ -846,10 +962,10 @@ pub fn cell_notes(s: &Summary) -> Vec<String> {
                     "**Differs**: {name} at c_T = {}: ours {} [{:.1}, {:.1}], paper {p:.1} % \
                      ({} the paper's).",
                     fmt_c(c),
-                    pct(g.hard_brake_rate),
+                    pct(g.close_approach_rate),
                     lo,
                     hi,
-                    if 100.0 * g.hard_brake_rate > p {
+                    if 100.0 * g.close_approach_rate > p {
                         "above"
                     } else {
                         "below"
@@ -874,7 +990,13 @@ pub fn claim_notes(s: &Summary) -> Vec<String> {
     let pct = |x: f64| format!("{:.1} %", 100.0 * x);
     let mut notes = Vec::new();
     let diff = |a: &StrategySummary, b: &StrategySummary| {
-        newcombe_difference(a.hard_brakes, a.trials, b.hard_brakes, b.trials, Z95)
+        newcombe_difference(
+            a.close_approaches,
+            a.trials,
+            b.close_approaches,
+            b.trials,
+            Z95,
+        )
     };
     let fmt_diff = |(lo, hi): (f64, f64)| {
         format!(
@@ -892,19 +1014,19 @@ pub fn claim_notes(s: &Summary) -> Vec<String> {
             "Claim \"assuming cooperation is unsafe against a non-cooperative driver\" (fixed1 \
              brakes hard more often than fixed0 at c_T = 0): {} ({} vs {}, {}).",
             Verdict::above_zero(d, RATE_MARGIN).as_str(),
-            pct(f1.hard_brake_rate),
-            pct(f0.hard_brake_rate),
+            pct(f1.close_approach_rate),
+            pct(f0.close_approach_rate),
             fmt_diff(d)
         ));
     }
     if let Some(sidm) = find(StrategyName::Sidm, 0.0) {
-        let ci = (sidm.hard_brake_ci95[0], sidm.hard_brake_ci95[1]);
+        let ci = (sidm.close_approach_ci95[0], sidm.close_approach_ci95[1]);
         notes.push(format!(
             "Claim \"SIDM brakes hard in (nearly) every trial against a non-cooperative \
              driver\" (rate at least {}): {} (SIDM {}, Wilson 95 % interval [{}, {}]).",
             pct(NEARLY_EVERY),
             Verdict::at_least(ci, NEARLY_EVERY).as_str(),
-            pct(sidm.hard_brake_rate),
+            pct(sidm.close_approach_rate),
             pct(ci.0),
             pct(ci.1)
         ));
@@ -919,8 +1041,8 @@ pub fn claim_notes(s: &Summary) -> Vec<String> {
              (learned's hard-brake rate at most {:.0} points above fixed0's): {} ({} vs {}, {}).",
             100.0 * RATE_MARGIN,
             Verdict::at_most(d, RATE_MARGIN).as_str(),
-            pct(l.hard_brake_rate),
-            pct(f0.hard_brake_rate),
+            pct(l.close_approach_rate),
+            pct(f0.close_approach_rate),
             fmt_diff(d)
         ));
     }
@@ -992,9 +1114,9 @@ pub fn claim_notes(s: &Summary) -> Vec<String> {
             verdict.as_str()
         ));
     }
-    // Against the oracle that knows c and the driver's parameters (issue 11's targets).
-    // The issue states these two as point checks (an interval that reaches 0, a ratio
-    // within 2 %), so they hold or not; no inconclusive outcome.
+    // Against the oracle that knows c and the driver's parameters: two point checks (an
+    // interval that reaches 0, a ratio within 2 %), so they hold or not; no inconclusive
+    // outcome.
     let full = StrategyName::OracleFull;
     let learned = StrategyName::Learned;
     let verdict = |ok: bool| {
@@ -1006,14 +1128,14 @@ pub fn claim_notes(s: &Summary) -> Vec<String> {
     };
     if let (Some(l), Some(o)) = (find(learned, 0.0), find(full, 0.0)) {
         let d = diff(l, o);
-        let ok = d.0 <= 0.0 && (l.hard_brake_rate <= 0.05 || o.hard_brake_rate > 0.05);
+        let ok = d.0 <= 0.0 && (l.close_approach_rate <= 0.05 || o.close_approach_rate > 0.05);
         notes.push(format!(
             "Check \"learned is as safe as oracle_full against a non-cooperative driver\" (the \
              difference's 95 % interval reaches 0 or below, and learned's rate is at most 5 % \
              unless oracle_full's is above): {} ({} vs {}, {}).",
             verdict(ok),
-            pct(l.hard_brake_rate),
-            pct(o.hard_brake_rate),
+            pct(l.close_approach_rate),
+            pct(o.close_approach_rate),
             fmt_diff(d)
         ));
     }

@@ -290,6 +290,10 @@ pub struct TraceRow {
     /// Driver parameter `strength`: true value (NaN unless learned; the truth is the world's).
     #[serde(default = "nan")]
     pub strength_true: f64,
+    /// The observation said the ego was beside T on an acceleration lane (false in files
+    /// written before the column existed, all of the built-in road).
+    #[serde(default)]
+    pub obs_ego_beside: bool,
 }
 
 fn nan() -> f64 {
@@ -327,6 +331,7 @@ impl TraceRow {
             obs_trailing_v: obs.trailing_v,
             obs_lead_s: obs.lead_s,
             obs_lead_v: obs.lead_v,
+            obs_ego_beside: obs.ego_beside,
             jerk: d.jerk,
             accel_cmd: match d.command {
                 EgoCommand::Accel(a) => a,
@@ -385,6 +390,7 @@ impl TraceRow {
             trailing_v: self.obs_trailing_v,
             lead_s: self.obs_lead_s,
             lead_v: self.obs_lead_v,
+            ego_beside: self.obs_ego_beside,
         }
     }
 }

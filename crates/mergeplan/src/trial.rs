@@ -26,7 +26,7 @@
 use crate::config::{Config, ConfigError};
 use crate::driver::Theta;
 use crate::model::MergeObs;
-use crate::record::{EstimatePoint, StrategyName, TrialOutput, TrialRecord, TrialSpec};
+use crate::record::{EstimatePoint, TrialOutput, TrialRecord, TrialSpec};
 use crate::strategy::Agent;
 use crate::trace::TraceRow;
 use sumo_world::{SumoWorld, SumoWorldSetup};
@@ -188,7 +188,7 @@ pub fn run_in<W: Sim>(
         let obs_w = *world.observation();
         let obs = MergeObs::from(&obs_w);
         let time = obs_w.time;
-        agent.observe_ego_lane(obs_w.ego_beside);
+        agent.observe_ego_lane(obs_w.ego_accel_lane);
         let mut d = agent.act(&obs, &mut rng);
         if let Some(p) = d.driver.as_mut() {
             p.truth = truth;
@@ -202,7 +202,7 @@ pub fn run_in<W: Sim>(
                 driver: d.driver,
             });
         }
-        if spec.strategy != StrategyName::Sidm {
+        if d.planned {
             plan_ms.push(d.plan_ms);
             iterations += d.iterations;
         }
@@ -227,8 +227,11 @@ pub fn run_in<W: Sim>(
         c_true: spec.c_true,
         trial_id: spec.trial_id,
         seed: spec.seed,
+        close_approach: m.close_approach,
+        close_approach_time: m.first_close_approach_time,
         hard_brake: m.hard_brake,
         hard_brake_time: m.first_hard_brake_time,
+        failed_merge: m.failed_merge,
         collision: m.collision.is_some(),
         collision_with: m
             .collision

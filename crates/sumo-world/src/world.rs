@@ -60,10 +60,11 @@ use traci::routes::{Route, VehicleType, write_routes};
 use traci::{
     LaneChangeMode, NewVehicle, SimulationSetup, SpeedMode, SubscriptionResult, Sumo, Value, var,
 };
+use traffic::accel_lane::AccelerationLane;
 use traffic::cidm::Decision;
 use traffic::config::TrafficConfig;
 use traffic::geometry::Rect;
-use traffic::metrics::{AccelerationLane, MetricsRecorder, Termination, TrialMetrics};
+use traffic::metrics::{MetricsRecorder, Termination, TrialMetrics};
 use traffic::rng::TrialStreams;
 use traffic::road::Lane;
 use traffic::scene::Scene;
@@ -71,7 +72,7 @@ use traffic::sensor::{Observation, Sensor};
 use traffic::sim::{DriverTruth, EgoCommand, Sim, StepResult};
 use traffic::snapshot::Snapshot;
 use traffic::vehicle::{VehicleId, VehicleState};
-use traffic::world::{ego_acceleration, sample_initial_scene};
+use traffic::world::{ego_acceleration, interaction_over, sample_initial_scene};
 
 use crate::config::{StepMethod, SumoSection};
 use crate::driver::DrawnDriver;
@@ -501,7 +502,6 @@ pub struct SumoWorld<'s> {
     pending: bool,
     t_braked: bool,
     t_braked_once: bool,
-    ego_forced: bool,
     speed_loss: f64,
     fronts: [(f64, f64); 3],
 }
@@ -514,6 +514,20 @@ impl std::fmt::Debug for SumoWorld<'_> {
             .field("snapshot", &self.snap)
             .finish_non_exhaustive()
     }
+}
+
+/// What the world itself did in a step, which SUMO's report of the vehicles does not say.
+#[derive(Clone, Copy)]
+struct StepFacts {
+    /// The ego's actual and commanded acceleration.
+    ego_a: f64,
+    ego_a_cmd: f64,
+    /// The vehicle the safety layer braked.
+    safety: Option<VehicleId>,
+    /// T against its no-ego replay (`None` without the replay).
+    decision: Option<Decision>,
+    /// T's acceleration in the replay (0 without it).
+    trailing_accel_free: f64,
 }
 
 /// A SUMO step's record of the three vehicles.
@@ -576,9 +590,6 @@ impl<'s> SumoWorld<'s> {
         let accel_lane = if setup.sumo.accel_lane > 0.0 {
             Some(AccelerationLane {
                 end_s: lanes.end_s(lanes::ACCEL)?,
-                b_hard: wc.safety.b_hard,
-                d_safety: wc.safety.d_safety,
-                half_length: length / 2.0,
             })
         } else {
             None
@@ -600,6 +611,7 @@ impl<'s> SumoWorld<'s> {
             recorder: {
                 let r = MetricsRecorder::new(
                     wc.safety.d_safety,
+                    wc.safety.b_hard,
                     setup.traffic.reward.discount,
                     length,
                     setup.traffic.scenario.vehicle.width,
@@ -613,7 +625,6 @@ impl<'s> SumoWorld<'s> {
             pending: false,
             t_braked: false,
             t_braked_once: false,
-            ego_forced: false,
             speed_loss: 0.0,
             fronts: [(0.0, 0.0); 3],
         };
@@ -649,7 +660,14 @@ impl<'s> SumoWorld<'s> {
             );
         }
         let three = three(&subs, 0.0)?;
-        let snap = self.snapshot_of(&three, 0.0, scene.ego.a, scene.ego.a, None, None)?;
+        let initial = StepFacts {
+            ego_a: scene.ego.a,
+            ego_a_cmd: scene.ego.a,
+            safety: None,
+            decision: None,
+            trailing_accel_free: 0.0,
+        };
+        let snap = self.snapshot_of(&three, 0.0, &initial)?;
         for (name, got, want, v, v_want) in [
             ("ego", snap.ego.s, scene.ego.s, snap.ego.v, scene.ego.v),
             (
@@ -705,11 +723,15 @@ impl<'s> SumoWorld<'s> {
         &mut self,
         three: &Three,
         time: f64,
-        ego_a: f64,
-        ego_a_cmd: f64,
-        safety: Option<VehicleId>,
-        decision: Option<Decision>,
+        step: &StepFacts,
     ) -> Result<Snapshot, Error> {
+        let StepFacts {
+            ego_a,
+            ego_a_cmd,
+            safety,
+            decision,
+            trailing_accel_free,
+        } = *step;
         self.fronts = [
             (three.ego.x, three.ego.y),
             (three.trailing.x, three.trailing.y),
@@ -724,6 +746,7 @@ impl<'s> SumoWorld<'s> {
             ego,
             ego_accel_cmd: ego_a_cmd,
             trailing,
+            trailing_accel_free,
             lead,
             distance_et,
             safety,
@@ -801,7 +824,7 @@ impl<'s> SumoWorld<'s> {
         // The acceleration lane: past the merge point the ego is beside the main lane
         // until SUMO's lane-change model moves it across. Said before the merge point too,
         // so that the models predict the ego beside T there, not in T's lane.
-        o.ego_beside = self.accel_lane.is_some() && s.ego.lane == Lane::Merge;
+        o.ego_accel_lane = self.accel_lane.filter(|_| s.ego.lane == Lane::Merge);
         o
     }
 
@@ -812,7 +835,7 @@ impl<'s> SumoWorld<'s> {
         let w = &self.setup.traffic.world;
         let t = if self.snap.collision.is_some() && w.terminate_on_collision {
             Some(Termination::Collision)
-        } else if self.snap.ego.lane == Lane::Main && self.snap.ego.s >= w.end_past_merge {
+        } else if interaction_over(w, self.recorder.metrics(), self.snap.ego.s, self.snap.time) {
             Some(Termination::PastMerge)
         } else if self.steps >= self.max_steps {
             Some(Termination::TimeLimit)
@@ -847,12 +870,14 @@ impl<'s> SumoWorld<'s> {
         let dt = self.setup.step;
         let prev = self.snap;
 
-        // Beside an acceleration lane the ego is in T's lane only after its lane change or
-        // near the lane's end (`AccelerationLane::ego_committed`): T passing it one lane
-        // over is no conflict, and braking T for it would be the layer, not SUMO's driver,
-        // deciding.
-        let in_t_lane = self.accel_lane.is_none_or(|l| l.in_t_lane(&prev));
-        let safety = if wc.safety.enabled && in_t_lane && prev.distance_et < wc.safety.d_safety {
+        // Beside an acceleration lane the ego is in T's lane only after its lane change: T
+        // passing it one lane over is no conflict, and braking T for it would be the
+        // layer, not SUMO's driver, deciding.
+        let on_accel_lane = self.accel_lane.filter(|_| prev.ego.lane == Lane::Merge);
+        let safety = if wc.safety.enabled
+            && on_accel_lane.is_none()
+            && prev.distance_et < wc.safety.d_safety
+        {
             Some(if prev.ego.s <= prev.trailing.s {
                 VehicleId::Ego
             } else {
@@ -860,6 +885,16 @@ impl<'s> SumoWorld<'s> {
             })
         } else {
             None
+        };
+        // The end of the acceleration lane is a wall: the guard brakes the ego for it as a
+        // last resort, and no speed is set that would carry its front past it.
+        let half = 0.5 * self.setup.length();
+        let guard = on_accel_lane
+            .and_then(|l| l.guard_decel(prev.ego.s, prev.ego.v, half, wc.safety.b_hard));
+        let layer = (safety == Some(VehicleId::Ego)).then_some(wc.safety.b_hard);
+        let brake = match (layer, guard) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            (a, b) => a.or(b),
         };
 
         // The ego: the built-in world's command, lag and speed update.
@@ -869,14 +904,21 @@ impl<'s> SumoWorld<'s> {
             &wc,
             prev.ego_accel_cmd,
             prev.ego.a,
-            safety == Some(VehicleId::Ego),
+            brake,
             dt,
         );
-        let v_next = (prev.ego.v + prev.ego.a * dt).max(0.0);
+        let mut v_next = (prev.ego.v + prev.ego.a * dt).max(0.0);
+        if let Some(l) = on_accel_lane {
+            let room_speed = l.wall_speed(prev.ego.s, half, dt);
+            v_next = v_next.min(match self.setup.sumo.step_method {
+                // SUMO moves the car by the new speed, or by the mean of the two.
+                StepMethod::Euler => room_speed,
+                StepMethod::Ballistic => (2.0 * room_speed - prev.ego.v).max(0.0),
+            });
+        }
 
         let brake_t = safety == Some(VehicleId::Trailing);
         let release_t = !brake_t && self.t_braked;
-        let force = !self.ego_forced && self.at_lane_end(v_next * dt)?;
         let v_t = (prev.trailing.v - wc.safety.b_hard * dt).max(0.0);
         let t_braked = self.t_braked;
         let sumo = self.sumo()?;
@@ -895,35 +937,46 @@ impl<'s> SumoWorld<'s> {
                 .and_then(|_| v.set_speed_mode(ids::TRAILING, SpeedMode::DEFAULT))
                 .map_err(Error::sumo("releasing the trailing car"))?;
         }
-        if force {
-            v.set_lane_change_mode(ids::EGO, LaneChangeMode::ONLY_TRACI_UNCHECKED)
-                .and_then(|_| v.change_lane(ids::EGO, 1, dt))
-                .map_err(Error::sumo(
-                    "moving the ego off the end of the acceleration lane",
-                ))?;
-        }
         let subs = sumo.step().map_err(Error::sumo("stepping"))?;
         self.t_braked = brake_t;
         self.t_braked_once |= brake_t;
-        self.ego_forced |= force;
         self.steps += 1;
         self.pending = true;
         let time = self.steps as f64 * dt;
         let three = three(&subs, time)?;
 
-        let decision = self.replay.as_ref().map(|r| {
-            let k = (self.steps as usize).min(r.len() - 1);
-            let loss = r[k] - three.trailing.v;
-            if !self.t_braked_once {
-                self.speed_loss = self.speed_loss.max(loss);
-            }
-            if loss > self.setup.sumo.gave_way_threshold {
+        // T against its no-ego replay at this step: whether it is giving way, and the
+        // acceleration it would have driven at without the ego.
+        let k = self.steps as usize;
+        let replay = self.replay.as_ref().map(|r| {
+            let at = |i: usize| r[i.min(r.len() - 1)];
+            (at(k), (at(k) - at(k.saturating_sub(1))) / dt)
+        });
+        let decision = replay.map(|(v_free, _)| {
+            if v_free - three.trailing.v > self.setup.sumo.gave_way_threshold {
                 Decision::Yield
             } else {
                 Decision::NoYield
             }
         });
-        let next = self.snapshot_of(&three, time, a_act, a_cmd, safety, decision)?;
+        let a_free = replay.map_or(0.0, |(_, a)| a);
+        let facts = StepFacts {
+            ego_a: a_act,
+            ego_a_cmd: a_cmd,
+            safety,
+            decision,
+            trailing_accel_free: a_free,
+        };
+        let next = self.snapshot_of(&three, time, &facts)?;
+        if let Some((v_free, _)) = replay {
+            // Giving way is slowing for an ego not yet ahead of T in its lane: behind an ego
+            // that has merged ahead, T slowing is following it, and before the layer ever
+            // braked T (its braking is not T's choice).
+            let following = next.ego.lane == Lane::Main && next.ego.s > next.trailing.s;
+            if !self.t_braked_once && !following {
+                self.speed_loss = self.speed_loss.max(v_free - next.trailing.v);
+            }
+        }
         if self.truth.lane_change_time.is_none()
             && prev.ego.lane == Lane::Merge
             && next.ego.lane == Lane::Main
@@ -934,16 +987,6 @@ impl<'s> SumoWorld<'s> {
         self.recorder.record_step(&prev, &next);
         self.check_termination();
         Ok(())
-    }
-
-    /// True when the ego is on the acceleration lane and its front will pass the lane's
-    /// end (where netconvert ends it, [`LaneMap::end_s`]) within `ahead` m plus half a metre.
-    fn at_lane_end(&self, ahead: f64) -> Result<bool, Error> {
-        if self.snap.ego.lane != Lane::Merge || self.setup.sumo.accel_lane <= 0.0 {
-            return Ok(false);
-        }
-        let front = self.snap.ego.s + self.setup.traffic.scenario.vehicle.length / 2.0;
-        Ok(front >= 0.0 && front + ahead + 0.5 >= self.lanes.end_s(lanes::ACCEL)?)
     }
 
     /// Closes a planner step made of explicit [`SumoWorld::step`] calls: the reward of the
@@ -1168,6 +1211,7 @@ fn empty_snapshot() -> Snapshot {
         ego: v,
         ego_accel_cmd: 0.0,
         trailing: v,
+        trailing_accel_free: 0.0,
         lead: v,
         distance_et: f64::INFINITY,
         safety: None,
@@ -1191,6 +1235,6 @@ fn empty_observation() -> Observation {
         ego_accel_cmd: 0.0,
         trailing: o,
         lead: o,
-        ego_beside: false,
+        ego_accel_lane: None,
     }
 }

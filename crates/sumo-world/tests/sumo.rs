@@ -207,11 +207,10 @@ fn cooperative_sumo_driver_gives_way_and_a_non_cooperative_one_does_not() {
 
 /// On the acceleration lane the ego is beside T, not in its lane: the observation says so
 /// from the start (on the ramp too) until the lane change, and T passing the ego there is
-/// neither a hard brake nor a reason for the safety layer to brake T. An ego at constant
+/// neither a close approach nor a reason for the safety layer to brake T. An ego at constant
 /// speed against a non-cooperative SUMO IDM (seeds 1-5): T passes it on the acceleration
-/// lane (lane change after T is ahead), and the layer fires and a hard brake counts only once
-/// the ego is in T's lane or so close to the lane's end that it cannot stop before it
-/// (`AccelerationLane::ego_committed`, with the lane's end as the world read it from SUMO).
+/// lane (lane change after T is ahead), and the layer fires and a close approach counts only
+/// once the ego is in T's lane (the lane's end as the world read it from SUMO).
 #[test]
 fn beside_the_main_lane_until_the_lane_change_and_no_conflict_there() {
     let t = require_sumo!("beside_the_main_lane_until_the_lane_change_and_no_conflict_there");
@@ -222,12 +221,15 @@ fn beside_the_main_lane_until_the_lane_change_and_no_conflict_there() {
     for seed in 1..=5 {
         with_thread_session(setup.work_dir(), |session| {
             let mut w = SumoWorld::new(session, &setup, 0.0, seed).unwrap();
-            let lane = w.acceleration_lane().expect("the road has an acceleration lane");
-            assert_eq!(lane.b_hard, tc.world.safety.b_hard);
-            assert!((lane.end_s - setup.sumo().accel_lane).abs() < 20.0, "{lane:?}");
+            let lane = w
+                .acceleration_lane()
+                .expect("the road has an acceleration lane");
+            assert!(
+                (lane.end_s - setup.sumo().accel_lane).abs() < 20.0,
+                "{lane:?}"
+            );
             let mut lane_change = None;
             let mut closest_beside = f64::INFINITY;
-            let mut committed = None;
             while !w.is_done() {
                 let before = *w.snapshot();
                 // World step by world step, so that every snapshot the metrics see is seen.
@@ -235,16 +237,13 @@ fn beside_the_main_lane_until_the_lane_change_and_no_conflict_there() {
                 let r = w.finish_planner_step();
                 let s = w.snapshot();
                 assert_eq!(
-                    r.observation.ego_beside,
-                    s.ego.lane == Lane::Merge,
+                    r.observation.ego_accel_lane,
+                    (s.ego.lane == Lane::Merge).then_some(lane),
                     "t = {}: beside flag against lane {:?}",
                     s.time,
                     s.ego.lane
                 );
-                if committed.is_none() && lane.ego_committed(s.ego.lane, s.ego.s, s.ego.v) {
-                    committed = Some(s.time);
-                }
-                if committed.is_none() {
+                if s.ego.lane == Lane::Merge {
                     assert_eq!(s.safety, None, "t = {}: the layer fired beside T", s.time);
                 }
                 if s.ego.lane == Lane::Merge {
@@ -257,15 +256,14 @@ fn beside_the_main_lane_until_the_lane_change_and_no_conflict_there() {
                 }
             }
             let lc = lane_change.expect("the ego changed lanes");
-            let from = committed.expect("the ego reached T's lane");
             let m = w.metrics();
-            if let Some(hb) = m.first_hard_brake_time {
-                assert!(hb >= from - 1e-9, "hard brake at {hb}, in T's lane from {from}");
+            if let Some(t) = m.first_close_approach_time {
+                assert!(t >= lc - 1e-9, "close approach at {t}, lane change at {lc}");
             }
             eprintln!(
-                "seed {seed}: in T's lane from {from:.2} s, lane change at {lc:.2} s, closest beside {closest_beside:.1} m, \
-                 hard brake {:?}",
-                m.first_hard_brake_time
+                "seed {seed}: lane change at {lc:.2} s, closest beside {closest_beside:.1} m, \
+                 close approach {:?}, hard brake {:?}, failed merge {}",
+                m.first_close_approach_time, m.first_hard_brake_time, m.failed_merge
             );
         })
         .unwrap();

@@ -76,7 +76,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     w.step_planner(cmd);
                 }
                 let m = w.metrics();
-                close += usize::from(m.hard_brake);
+                close += usize::from(m.close_approach);
                 coll += usize::from(m.collision.is_some());
                 tb += usize::from(
                     m.safety_events

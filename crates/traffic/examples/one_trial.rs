@@ -88,11 +88,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     out.flush()?;
     let m = world.metrics();
     eprintln!(
-        "wrote {}; hard brake: {} (first at {:?} s), collision: {:?}, min distance {:.2} m, \
+        "wrote {}; close approach: {} (first at {:?} s), collision: {:?}, min distance {:.2} m, \
          min TTC {:.2} s, time to merge {:?} s, return {:.2} (discounted {:.2}), ended: {:?}",
         args.out.display(),
-        m.hard_brake,
-        m.first_hard_brake_time,
+        m.close_approach,
+        m.first_close_approach_time,
         m.collision,
         m.min_distance,
         m.min_ttc,

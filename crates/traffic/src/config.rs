@@ -535,8 +535,15 @@ pub struct WorldConfig {
     pub planner_dt: f64,
     /// Trial length limit in s.
     pub max_time: f64,
-    /// The trial ends when the ego is this far past the merge point, in m.
+    /// The trial ends only once the ego is at least this far past the merge point, in m
+    /// (and [`WorldConfig::observe_after_merge`] has passed). The world's end alone: the
+    /// planner's episode has its own (`planner.end_past_merge`).
     pub end_past_merge: f64,
+    /// How long the trial runs on after the ego has entered T's lane (on the built-in road
+    /// where its lane joins the main lane, beside an acceleration lane at its lane change),
+    /// in s: the interaction is over only once T's reaction to the ego in its lane has been
+    /// seen, so the trial ends when both this and [`WorldConfig::end_past_merge`] hold.
+    pub observe_after_merge: f64,
     /// End the trial at the first collision.
     pub terminate_on_collision: bool,
     /// Per-trial draw of T's parameters.
@@ -559,6 +566,7 @@ impl Default for WorldConfig {
             planner_dt: 0.2,
             max_time: 20.0,
             end_past_merge: 60.0,
+            observe_after_merge: 5.0,
             terminate_on_collision: true,
             driver_variation: DriverVariation::default(),
             trailing_noise: TrailingNoise::default(),
@@ -637,6 +645,12 @@ impl WorldConfig {
             "end_past_merge",
             self.end_past_merge,
             Interval::closed(0.0, 5000.0),
+        )?;
+        check_in(
+            p,
+            "observe_after_merge",
+            self.observe_after_merge,
+            Interval::closed(0.0, 3600.0),
         )?;
         let dv = &self.driver_variation;
         check_in(

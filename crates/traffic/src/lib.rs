@@ -24,11 +24,12 @@
 //! road: error
 //! cidm: idm
 //! vehicle: road
+//! accel_lane: idm vehicle                               # an acceleration lane's end, gap acceptance
 //! config: error idm road sidm vehicle
-//! scene: cidm config error idm road vehicle             # the planner's point-mass model
-//! sensor: config road scene vehicle
+//! scene: accel_lane cidm config error idm road vehicle  # the planner's point-mass model
+//! sensor: accel_lane config road scene vehicle
 //! snapshot: cidm vehicle                                # one instant of any world
-//! metrics: road snapshot vehicle                        # fed snapshots and rewards only
+//! metrics: accel_lane road snapshot vehicle            # fed snapshots and rewards only
 //! sim: metrics sensor snapshot                          # the world interface a trial loop drives
 //! world: cidm config error geometry idm metrics rng road scene sensor sidm sim snapshot vehicle
 //! ego: config scene sensor sidm sim
@@ -36,6 +37,7 @@
 
 #![warn(missing_docs)]
 
+pub mod accel_lane;
 pub mod cidm;
 pub mod config;
 pub mod ego;

@@ -4,14 +4,23 @@
 //! paper's reward. Also the Wilson score interval used to report rates.
 //!
 //! Definitions as implemented:
-//! - *hard brake*: the E-T centre distance fell below `d_safety` at some world step
-//!   (with the safety layer on, exactly when the layer fired); `safety_events` lists each
-//!   firing of the layer with its braking vehicle, start and end time. On a road with an
-//!   acceleration lane ([`MetricsRecorder::with_acceleration_lane`]) only while the ego is
-//!   in T's lane: before its lane change the ego drives one lane beside T, and T passing it
-//!   there is closeness, not a conflict (nobody has to brake for it; the lane-change model
-//!   keeps the ego out of T's lane until the gap is safe). Where the merge lane joins the
-//!   main lane directly (the built-in road) the two converge and every approach counts.
+//! - *close approach* (the paper's hard-brake indicator, its Table II): the E-T centre
+//!   distance fell below `d_safety` at some world step (with the safety layer on, exactly
+//!   when the layer fired); `safety_events` lists each firing of the layer with its braking
+//!   vehicle, start and end time. On a road with an acceleration lane
+//!   ([`MetricsRecorder::with_acceleration_lane`]) only while the ego is in T's lane: before
+//!   its lane change the ego drives one lane beside T, and T passing it there is closeness,
+//!   not a conflict. Where the merge lane joins the main lane directly (the built-in road)
+//!   the two converge and every approach counts.
+//! - *hard brake* (the paper's words: "an uncomfortably abrupt deceleration that can be
+//!   applied to prevent a collision"): a main-lane driver decelerated at `b_hard` or harder
+//!   during a world step *because of the ego*: T's acceleration was at most `-b_hard` while
+//!   its acceleration without the ego ([`Snapshot::trailing_accel_free`]) was above it, or
+//!   the safety layer braked T. L drives at constant speed in every world and never
+//!   brakes. A deceleration, not a distance: an ego that merges behind a faster T closes
+//!   in on nobody, however near the gap it takes.
+//! - *failed merge*: on a road with an acceleration lane, the ego stood still at the lane's
+//!   end before it changed lanes ([`AccelerationLane::stands_at_end`]).
 //! - *projected TTC* of two vehicles on the main-lane projection:
 //!   `gap = |s_a - s_b| - length`; `gap / (v_behind - v_front)` while closing, infinite
 //!   otherwise, 0 when the projections overlap.
@@ -37,6 +46,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::accel_lane::AccelerationLane;
 use crate::road::Lane;
 use crate::snapshot::Snapshot;
 use crate::vehicle::VehicleId;
@@ -168,10 +178,17 @@ pub enum Termination {
 /// The metrics of one trial.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialMetrics {
-    /// The E-T distance fell below `d_safety` at some world step.
-    pub hard_brake: bool,
+    /// The E-T distance fell below `d_safety` at some world step while the ego was in T's
+    /// lane (the paper's hard-brake indicator).
+    pub close_approach: bool,
     /// First time it did.
+    pub first_close_approach_time: Option<f64>,
+    /// A main-lane driver braked at `b_hard` or harder because of the ego.
+    pub hard_brake: bool,
+    /// The end of the first world step in which it did, s.
     pub first_hard_brake_time: Option<f64>,
+    /// The ego stood still at the end of its acceleration lane before changing lanes.
+    pub failed_merge: bool,
     /// Firings of the safety layer.
     pub safety_events: Vec<HardBrakeEvent>,
     /// The first collision, if any.
@@ -180,7 +197,9 @@ pub struct TrialMetrics {
     /// at which the ego shares the main lane to the end; infinite if nobody closes then or
     /// the ego never got there).
     pub min_ttc: f64,
-    /// Time the window of `min_ttc` opened (the ego first shared the main lane), s.
+    /// Time the window of `min_ttc` opened (the ego first shared the main lane), s: the
+    /// ego's entry into T's lane, from which the worlds also time the end of the trial
+    /// (`world.observe_after_merge`).
     pub ttc_window_start: Option<f64>,
     /// Minimum projected E-T TTC over the whole trial from the initial state, s (infinite if
     /// never closing): the definition `min_ttc` had before, set by the initial placement
@@ -206,63 +225,12 @@ pub struct TrialMetrics {
     pub termination: Option<Termination>,
 }
 
-/// An acceleration lane beside T's lane, from the merge point to `end_s` (path coordinate
-/// of its end), where a car still on it is moved across.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AccelerationLane {
-    /// Path coordinate of the lane's end, m.
-    pub end_s: f64,
-    /// The safety layer's braking, m/s^2.
-    pub b_hard: f64,
-    /// The safety layer's E-T distance, m.
-    pub d_safety: f64,
-    /// Half the vehicle length (path coordinates are centres), m.
-    pub half_length: f64,
-}
-
-impl AccelerationLane {
-    /// Whether E and T are in one lane, for the safety layer and the hard-brake indicator:
-    /// the ego has changed onto the main lane, or it is on the acceleration lane so close
-    /// to its end that it will be moved across wherever T is and the layer must act now: the
-    /// ego's front is within `max(v^2 / (2 b_hard), v sqrt(2 d_safety / b_hard))` of the end
-    /// (it can no longer stop before it, or the end is nearer in time than the layer needs
-    /// to open `d_safety` between two cars side by side by braking one at `b_hard`). Before
-    /// that the ego drives beside T: T passing it one lane over is closeness, not a conflict,
-    /// and the lane-change model keeps the ego out of T's lane until the gap is safe.
-    ///
-    /// # Example
-    /// ```
-    /// use traffic::metrics::AccelerationLane;
-    /// use traffic::road::Lane;
-    /// let lane = AccelerationLane { end_s: 200.0, b_hard: 6.0, d_safety: 15.0, half_length: 2.25 };
-    /// // At 18 m/s: 27 m to stop, 18 sqrt(5) = 40.25 m in the layer's time: committed once
-    /// // the front is 40.25 m from the end, the centre at s = 157.5.
-    /// assert!(!lane.ego_committed(Lane::Merge, 157.4, 18.0));
-    /// assert!(lane.ego_committed(Lane::Merge, 157.6, 18.0));
-    /// assert!(lane.ego_committed(Lane::Main, 50.0, 18.0));
-    /// // Slow: 0.33 m to stop at 2 m/s, 2 sqrt(5) = 4.47 m in the layer's time.
-    /// assert!(!lane.ego_committed(Lane::Merge, 193.2, 2.0));
-    /// assert!(lane.ego_committed(Lane::Merge, 193.3, 2.0));
-    /// ```
-    #[inline]
-    pub fn in_t_lane(&self, s: &Snapshot) -> bool {
-        self.ego_committed(s.ego.lane, s.ego.s, s.ego.v)
-    }
-
-    /// [`AccelerationLane::in_t_lane`] from the ego's lane, path coordinate and speed.
-    #[inline]
-    pub fn ego_committed(&self, lane: Lane, s: f64, v: f64) -> bool {
-        let reach =
-            (v * v / (2.0 * self.b_hard)).max(v * (2.0 * self.d_safety / self.b_hard).sqrt());
-        lane == Lane::Main || s + self.half_length + reach >= self.end_s
-    }
-}
-
 /// Accumulates [`TrialMetrics`] from world snapshots. The world owns one and feeds it;
 /// it is public so that other loops can record the same metrics.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MetricsRecorder {
     d_safety: f64,
+    b_hard: f64,
     discount: f64,
     length: f64,
     width: f64,
@@ -272,20 +240,24 @@ pub struct MetricsRecorder {
 }
 
 impl MetricsRecorder {
-    /// A recorder for threshold `d_safety`, discount `discount` and the vehicles'
-    /// `length` and `width` (the ego shares the main lane once its lateral offset is below
-    /// the width).
-    pub fn new(d_safety: f64, discount: f64, length: f64, width: f64) -> Self {
+    /// A recorder for the close-approach threshold `d_safety`, the hard-brake deceleration
+    /// `b_hard` (m/s^2, positive), discount `discount` and the vehicles' `length` and
+    /// `width` (the ego shares the main lane once its lateral offset is below the width).
+    pub fn new(d_safety: f64, b_hard: f64, discount: f64, length: f64, width: f64) -> Self {
         Self {
             d_safety,
+            b_hard,
             discount,
             length,
             width,
             acceleration_lane: None,
             weight: 1.0,
             m: TrialMetrics {
+                close_approach: false,
+                first_close_approach_time: None,
                 hard_brake: false,
                 first_hard_brake_time: None,
+                failed_merge: false,
                 safety_events: Vec::new(),
                 collision: None,
                 min_ttc: f64::INFINITY,
@@ -304,17 +276,17 @@ impl MetricsRecorder {
         }
     }
 
-    /// The recorder of a road with an acceleration lane beside T's: the hard-brake
-    /// indicator counts only while [`AccelerationLane::in_t_lane`], and the TTC window
-    /// opens at the ego's lane change ([`Lane::Main`]), not when it is merely past the
-    /// merge point.
+    /// The recorder of a road with an acceleration lane beside T's: the close-approach
+    /// indicator counts only once the ego is in T's lane ([`Lane::Main`]), the TTC window
+    /// opens at the ego's lane change (not when it is merely past the merge point), and an
+    /// ego that stands at the lane's end before that is a failed merge.
     ///
     /// # Example
     /// ```
     /// use traffic::metrics::{AccelerationLane, MetricsRecorder};
-    /// let lane = AccelerationLane { end_s: 200.0, b_hard: 6.0, d_safety: 15.0, half_length: 2.25 };
-    /// let rec = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
-    /// assert!(rec.metrics().min_ttc.is_infinite());
+    /// let lane = AccelerationLane { end_s: 200.0 };
+    /// let rec = MetricsRecorder::new(15.0, 6.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
+    /// assert!(rec.metrics().min_ttc.is_infinite() && !rec.metrics().failed_merge);
     /// ```
     pub fn with_acceleration_lane(mut self, lane: AccelerationLane) -> Self {
         self.acceleration_lane = Some(lane);
@@ -323,16 +295,23 @@ impl MetricsRecorder {
 
     /// Whether the ego is in T's lane (or, on the built-in road, converging on it).
     fn in_t_lane(&self, s: &Snapshot) -> bool {
-        self.acceleration_lane.is_none_or(|l| l.in_t_lane(s))
+        self.acceleration_lane.is_none() || s.ego.lane == Lane::Main
     }
 
     fn observe_state(&mut self, s: &Snapshot) {
         let in_lane = self.in_t_lane(s);
+        let half = 0.5 * self.length;
         let m = &mut self.m;
         m.min_distance = m.min_distance.min(s.distance_et);
-        if in_lane && s.distance_et < self.d_safety && !m.hard_brake {
-            m.hard_brake = true;
-            m.first_hard_brake_time = Some(s.time);
+        if in_lane && s.distance_et < self.d_safety && !m.close_approach {
+            m.close_approach = true;
+            m.first_close_approach_time = Some(s.time);
+        }
+        if let Some(lane) = self.acceleration_lane
+            && s.ego.lane == Lane::Merge
+            && lane.stands_at_end(s.ego.s, s.ego.v, half)
+        {
+            m.failed_merge = true;
         }
         let t = projected_ttc(s.ego.s, s.ego.v, s.trailing.s, s.trailing.v, self.length);
         m.min_ttc_projected_all = m.min_ttc_projected_all.min(t);
@@ -375,6 +354,10 @@ impl MetricsRecorder {
     /// during that step).
     pub fn record_step(&mut self, prev: &Snapshot, next: &Snapshot) {
         self.observe_state(next);
+        if !self.m.hard_brake && self.ego_braked_trailing(next) {
+            self.m.hard_brake = true;
+            self.m.first_hard_brake_time = Some(next.time);
+        }
         let dt = next.time - prev.time;
         if dt > 0.0 {
             let j = (next.ego.a - prev.ego.a).abs() / dt;
@@ -409,6 +392,15 @@ impl MetricsRecorder {
             }
             (None, None) => {}
         }
+    }
+
+    /// Whether T braked at `b_hard` or harder during the step that led to `next` because of
+    /// the ego: the safety layer braked it, or it decelerated that hard while without the
+    /// ego it would not have.
+    fn ego_braked_trailing(&self, next: &Snapshot) -> bool {
+        let hard = -self.b_hard;
+        next.safety == Some(VehicleId::Trailing)
+            || (next.trailing.a <= hard && next.trailing_accel_free > hard)
     }
 
     /// Records the reward of one planner step.
@@ -480,6 +472,7 @@ mod tests {
             ego: veh(Lane::Merge, ego.0, ego.1, ego.2),
             ego_accel_cmd: 0.0,
             trailing: veh(Lane::Main, t.0, 0.0, t.1),
+            trailing_accel_free: 0.0,
             lead: veh(Lane::Main, l.0, 0.0, l.1),
             distance_et: 100.0,
             safety: None,
@@ -515,7 +508,7 @@ mod tests {
     #[test]
     fn min_ttc_counts_only_from_when_the_ego_shares_the_lane() {
         // Width 1.8 m: the window opens at the first snapshot with |y_E| < 1.8 or s_E >= 0.
-        let mut rec = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8);
+        let mut rec = MetricsRecorder::new(15.0, 6.0, 0.95, 4.5, 1.8);
         // t = 0: ego's projection 36.5 m ahead of a T 5 m/s faster, lanes apart (y = -10):
         // projected TTC (41 - 4.5) / 5 = 7.3 s, outside the window.
         let s0 = snap(0.0, (-140.0, -10.0, 20.0), (-181.0, 25.0), (-100.0, 25.0));
@@ -546,7 +539,7 @@ mod tests {
     fn min_ttc_window_opens_at_the_merge_point_without_lateral_overlap() {
         // A road whose lane never comes within the width laterally (y = -5 throughout, a
         // constructed case): the window opens when the ego passes s = 0.
-        let mut rec = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8);
+        let mut rec = MetricsRecorder::new(15.0, 6.0, 0.95, 4.5, 1.8);
         let s0 = snap(0.0, (-10.0, -5.0, 20.0), (-40.0, 30.0), (200.0, 30.0));
         rec.record_initial(&s0);
         assert_eq!(rec.metrics().min_ttc, f64::INFINITY);
@@ -561,51 +554,94 @@ mod tests {
     #[test]
     fn acceleration_lane_counts_closeness_only_in_t_lane() {
         // T passes the ego one lane over (E on the acceleration lane past s = 0, 8 m apart):
-        // a hard brake on the built-in road, none beside an acceleration lane; once the ego
-        // has changed onto the main lane, 12 m behind T, it is one.
-        let close = |time: f64, lane: Lane, d: f64| Snapshot {
-            ego: veh(
-                lane,
-                30.0,
-                if lane == Lane::Main { 0.0 } else { -3.2 },
-                20.0,
-            ),
+        // a close approach on the built-in road, none beside an acceleration lane, even at
+        // the lane's very end; once the ego has changed onto the main lane, 12 m behind T,
+        // it is one.
+        let close = |time: f64, lane: Lane, s: f64, d: f64| Snapshot {
+            ego: veh(lane, s, if lane == Lane::Main { 0.0 } else { -3.2 }, 20.0),
             distance_et: d,
-            ..snap(time, (30.0, 0.0, 20.0), (22.0, 25.0), (200.0, 25.0))
+            ..snap(time, (s, 0.0, 20.0), (22.0, 25.0), (200.0, 25.0))
         };
-        let beside = close(0.0, Lane::Merge, 8.0);
-        let mut plain = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8);
+        let beside = close(0.0, Lane::Merge, 30.0, 8.0);
+        let mut plain = MetricsRecorder::new(15.0, 6.0, 0.95, 4.5, 1.8);
         plain.record_initial(&beside);
-        assert!(plain.metrics().hard_brake);
-        let lane = AccelerationLane {
-            end_s: 200.0,
-            b_hard: 6.0,
-            d_safety: 15.0,
-            half_length: 2.25,
-        };
-        let mut acc = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
+        assert!(plain.metrics().close_approach);
+        let lane = AccelerationLane { end_s: 200.0 };
+        let mut acc = MetricsRecorder::new(15.0, 6.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
         acc.record_initial(&beside);
-        assert!(!acc.metrics().hard_brake);
+        assert!(!acc.metrics().close_approach);
         assert_eq!(acc.metrics().min_distance, 8.0);
         // Past the merge point but beside: the TTC window stays shut (it opens at s = 0 on
         // the built-in road).
         assert_eq!(acc.metrics().ttc_window_start, None);
         assert_eq!(plain.metrics().ttc_window_start, Some(0.0));
-        let merged = close(1.0, Lane::Main, 12.0);
-        acc.record_step(&beside, &merged);
-        assert!(acc.metrics().hard_brake);
-        assert_eq!(acc.metrics().first_hard_brake_time, Some(1.0));
+        let near_end = close(0.5, Lane::Merge, 190.0, 8.0);
+        acc.record_step(&beside, &near_end);
+        assert!(!acc.metrics().close_approach);
+        let merged = close(1.0, Lane::Main, 30.0, 12.0);
+        acc.record_step(&near_end, &merged);
+        assert!(acc.metrics().close_approach);
+        assert_eq!(acc.metrics().first_close_approach_time, Some(1.0));
         assert_eq!(acc.metrics().ttc_window_start, Some(1.0));
-        // Beside T near the lane's end (20 m/s: the layer needs 20 sqrt(2 15 / 6) = 44.7 m,
-        // from s = 153): it will be moved across, so closeness counts.
-        let mut end = MetricsRecorder::new(15.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
-        let near_end = Snapshot {
-            ego: veh(Lane::Merge, 170.0, -3.2, 20.0),
-            ..beside
+        // Nobody braked: a close approach is not a hard brake.
+        assert!(!acc.metrics().hard_brake && !acc.metrics().failed_merge);
+    }
+
+    #[test]
+    fn hard_brake_is_braking_the_ego_caused() {
+        // b_hard = 6. Each case: T's acceleration in the step, its acceleration without the
+        // ego, the safety layer's vehicle; whether that is a hard brake.
+        let cases = [
+            (-6.0, 0.0, None, true),                      // exactly b_hard, caused
+            (-5.999, 0.0, None, false),                   // just softer
+            (-9.0, -7.0, None, false),                    // as hard without the ego
+            (-9.0, -5.9, None, true),                     // the ego made it hard
+            (-2.0, 0.0, Some(VehicleId::Trailing), true), // the layer braked T
+            (-8.0, 0.0, Some(VehicleId::Ego), true),      // T braked itself
+            (-1.0, 0.0, Some(VehicleId::Ego), false),     // the layer braked the ego only
+        ];
+        for (i, (a, free, safety, want)) in cases.into_iter().enumerate() {
+            let mut rec = MetricsRecorder::new(15.0, 6.0, 0.95, 4.5, 1.8);
+            let s0 = snap(0.0, (-100.0, -5.0, 20.0), (-150.0, 25.0), (-80.0, 25.0));
+            rec.record_initial(&s0);
+            let mut s1 = snap(0.05, (-99.0, -5.0, 20.0), (-149.0, 25.0), (-79.0, 25.0));
+            s1.trailing.a = a;
+            s1.trailing_accel_free = free;
+            s1.safety = safety;
+            rec.record_step(&s0, &s1);
+            assert_eq!(rec.metrics().hard_brake, want, "case {i}");
+            assert_eq!(
+                rec.metrics().first_hard_brake_time,
+                want.then_some(0.05),
+                "case {i}"
+            );
+            // Far apart (100 m): none of them is a close approach.
+            assert!(!rec.metrics().close_approach);
+        }
+    }
+
+    #[test]
+    fn failed_merge_is_standing_at_the_lane_end() {
+        let lane = AccelerationLane { end_s: 200.0 };
+        let at = |s: f64, v: f64| Snapshot {
+            ego: veh(Lane::Merge, s, -3.2, v),
+            ..snap(1.0, (s, -3.2, v), (0.0, 25.0), (300.0, 25.0))
         };
-        assert!(lane.in_t_lane(&near_end) && !lane.in_t_lane(&beside));
-        end.record_initial(&near_end);
-        assert!(end.metrics().hard_brake);
+        for (s, v, want) in [
+            (196.5, 0.0, true),  // front 1.25 m from the end, still
+            (196.5, 0.2, false), // still rolling
+            (195.0, 0.0, false), // stopped 2.75 m short: not at the end
+            (197.25, 0.0, true), // front at the margin
+        ] {
+            let mut rec =
+                MetricsRecorder::new(15.0, 6.0, 0.95, 4.5, 1.8).with_acceleration_lane(lane);
+            rec.record_initial(&at(s, v));
+            assert_eq!(rec.metrics().failed_merge, want, "s = {s}, v = {v}");
+        }
+        // Without an acceleration lane nothing is a failed merge.
+        let mut plain = MetricsRecorder::new(15.0, 6.0, 0.95, 4.5, 1.8);
+        plain.record_initial(&at(196.5, 0.0));
+        assert!(!plain.metrics().failed_merge);
     }
 
     #[test]

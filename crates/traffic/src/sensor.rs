@@ -10,6 +10,7 @@
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::accel_lane::AccelerationLane;
 use crate::config::SensorConfig;
 use crate::road::{Lane, Pose, Road};
 use crate::scene::Scene;
@@ -45,13 +46,14 @@ pub struct Observation {
     pub trailing: ObservedVehicle,
     /// The lead vehicle.
     pub lead: ObservedVehicle,
-    /// The ego's lane runs on beside the main lane past the merge point (an acceleration
-    /// lane) and the ego has not changed into the main lane yet: true on the ramp and on the
-    /// acceleration lane, false from the lane change on (exact: the ego knows its own
-    /// lane). The models then predict the ego beside T past the merge point, not in T's
-    /// lane. Always false on the built-in road, where the merge lane joins the main lane at
-    /// the merge point.
-    pub ego_beside: bool,
+    /// The acceleration lane the ego is on, while its lane runs on beside the main lane
+    /// past the merge point and it has not changed into the main lane yet: `Some` on the
+    /// ramp and on the acceleration lane, `None` from the lane change on (exact: the ego
+    /// knows its own lane and the map where it ends). The models then predict the ego
+    /// beside T past the merge point, not in T's lane, and stopping at the lane's end.
+    /// Always `None` on the built-in road, where the merge lane joins the main lane at the
+    /// merge point.
+    pub ego_accel_lane: Option<AccelerationLane>,
 }
 
 impl Observation {
@@ -178,7 +180,7 @@ impl Sensor {
             ego_accel_cmd,
             trailing: self.one(&pose, trailing.lane, trailing.s, trailing.v, rng),
             lead: self.one(&pose, lead.lane, lead.s, lead.v, rng),
-            ego_beside: false,
+            ego_accel_lane: None,
         }
     }
 }

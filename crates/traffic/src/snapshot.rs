@@ -18,8 +18,14 @@ pub struct Snapshot {
     pub ego: VehicleState,
     /// The ego's commanded acceleration.
     pub ego_accel_cmd: f64,
-    /// The trailing vehicle.
+    /// The trailing vehicle (its `a` is the acceleration it drove at during the step that
+    /// led here).
     pub trailing: VehicleState,
+    /// T's acceleration during that step had the ego not been there, m/s^2: the built-in
+    /// world's IDM toward T's own leader without the ego, SUMO's no-ego replay of the trial
+    /// (0 where the world cannot tell). Braking T does only because of the ego is the
+    /// difference (the hard-brake metric, [`crate::metrics`]).
+    pub trailing_accel_free: f64,
     /// The lead vehicle.
     pub lead: VehicleState,
     /// E-T centre distance in m.

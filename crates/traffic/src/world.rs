@@ -209,6 +209,7 @@ impl World {
             ego,
             ego_accel_cmd: scene.ego.a,
             trailing,
+            trailing_accel_free: 0.0,
             lead,
             distance_et: road.merge_main_distance(ego.s, trailing.s),
             safety: None,
@@ -255,10 +256,11 @@ impl World {
                     heading: 0.0,
                     v: 0.0,
                 },
-                ego_beside: false,
+                ego_accel_lane: None,
             },
             recorder: MetricsRecorder::new(
                 cfg.world.safety.d_safety,
+                cfg.world.safety.b_hard,
                 cfg.reward.discount,
                 cfg.scenario.vehicle.length,
                 cfg.scenario.vehicle.width,
@@ -321,7 +323,12 @@ impl World {
         }
         let t = if self.snap.collision.is_some() && self.cfg.world.terminate_on_collision {
             Some(Termination::Collision)
-        } else if self.snap.ego.s >= self.cfg.world.end_past_merge {
+        } else if interaction_over(
+            &self.cfg.world,
+            self.recorder.metrics(),
+            self.snap.ego.s,
+            self.snap.time,
+        ) {
             Some(Termination::PastMerge)
         } else if self.steps >= self.max_steps {
             Some(Termination::TimeLimit)
@@ -371,6 +378,10 @@ impl World {
         // Trailing vehicle.
         let leader = self.model.trailing_leader(&scene);
         let decision = self.model.decision(&scene, self.driver.c);
+        let a_free = self
+            .driver
+            .idm
+            .accel(scene.trailing.v, self.model.leader_in_lane(&scene, false));
         let mut a_t = self.driver.accel(
             scene.trailing.s,
             scene.trailing.v,
@@ -404,7 +415,7 @@ impl World {
             &wc,
             prev.ego_accel_cmd,
             prev.ego.a,
-            safety == Some(VehicleId::Ego),
+            (safety == Some(VehicleId::Ego)).then_some(wc.safety.b_hard),
             dt,
         );
         let e_s = prev.ego.s + prev.ego.v * dt;
@@ -421,6 +432,7 @@ impl World {
             ego,
             ego_accel_cmd: a_cmd,
             trailing,
+            trailing_accel_free: a_free,
             lead,
             distance_et: road.merge_main_distance(e_s, t_lon.s),
             safety,
@@ -578,19 +590,31 @@ impl Sim for World {
     }
 }
 
+/// Whether the interaction of a trial is over: the ego has been in T's lane (since
+/// [`TrialMetrics::ttc_window_start`]) for `world.observe_after_merge` and is at least
+/// `world.end_past_merge` past the merge point at `time`. One rule for every world, so
+/// that a trial measures T's reaction to the ego in its lane wherever it runs.
+pub fn interaction_over(w: &WorldConfig, m: &TrialMetrics, ego_s: f64, time: f64) -> bool {
+    // Half a world step of slack: times are step counts times dt.
+    ego_s >= w.end_past_merge
+        && m.ttc_window_start
+            .is_some_and(|t0| time - t0 >= w.observe_after_merge - 0.5 * w.dt)
+}
+
 /// The ego's commanded and actual acceleration after one world step of `dt`: the command
 /// (a jerk integrated from the previous commanded acceleration, or an acceleration; NaN
-/// holds the previous command) clamped to the ego's limits, overridden by the safety
-/// layer's hard brake when it brakes the ego, then through the actuator lag from the
-/// previous actual acceleration. One definition for every world that moves the ego (the
-/// built-in world and the SUMO world), so their egos respond alike.
+/// holds the previous command) clamped to the ego's limits, overridden by a layer's brake
+/// (`brake`: the deceleration, positive, at which the safety layer or the lane-end guard
+/// brakes the ego; never softening a harder command), then through the actuator lag from
+/// the previous actual acceleration. One definition for every world that moves the ego
+/// (the built-in world and the SUMO world), so their egos respond alike.
 pub fn ego_acceleration(
     cmd: EgoCommand,
     lim: &EgoLimits,
     wc: &WorldConfig,
     prev_cmd: f64,
     prev_accel: f64,
-    safety_brakes_ego: bool,
+    brake: Option<f64>,
     dt: f64,
 ) -> (f64, f64) {
     let a_cmd = match cmd {
@@ -610,11 +634,7 @@ pub fn ego_acceleration(
             }
         }
     };
-    let target = if safety_brakes_ego {
-        a_cmd.min(-wc.safety.b_hard)
-    } else {
-        a_cmd
-    };
+    let target = brake.map_or(a_cmd, |b| a_cmd.min(-b));
     let a_act = if wc.actuator_lag.enabled {
         target + (prev_accel - target) * (-dt / wc.actuator_lag.time_constant).exp()
     } else {

@@ -27,9 +27,10 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
         (StrategyName::Sidm, true) => 0.04,
         _ => 0.0,
     };
-    let hard_brake = rng.random_bool(p_brake);
-    let hard_brake_time = hard_brake.then(|| rng.random_range(4.0..8.0));
-    let min_ttc = if hard_brake {
+    // One draw stands for both indicators: in a stand-in, a close approach is braked for.
+    let close_approach = rng.random_bool(p_brake);
+    let close_approach_time = close_approach.then(|| rng.random_range(4.0..8.0));
+    let min_ttc = if close_approach {
         rng.random_range(0.5..3.0)
     } else if rng.random_bool(0.25) {
         f64::INFINITY
@@ -68,20 +69,23 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
     } else {
         rng.random_range(40.0..60.0)
     };
-    let collision = hard_brake && rng.random_bool(0.01);
+    let collision = close_approach && rng.random_bool(0.01);
     let record = TrialRecord {
         strategy: spec.strategy,
         c_true: spec.c_true,
         trial_id: spec.trial_id,
         seed: spec.seed,
-        hard_brake,
-        hard_brake_time,
+        close_approach,
+        close_approach_time,
+        hard_brake: close_approach,
+        hard_brake_time: close_approach_time,
+        failed_merge: false,
         collision,
         collision_with: collision.then(|| "ego-trailing".into()),
         min_ttc,
         min_ttc_projected_all: min_ttc.min(7.3),
         time_to_merge,
-        discounted_return: -rng.random_range(20.0..60.0) - if hard_brake { 100.0 } else { 0.0 },
+        discounted_return: -rng.random_range(20.0..60.0) - if close_approach { 100.0 } else { 0.0 },
         undiscounted_return: -rng.random_range(60.0..120.0),
         max_abs_accel: rng.random_range(0.5..3.0),
         max_abs_jerk: rng.random_range(0.3..0.6),

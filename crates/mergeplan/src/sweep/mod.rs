@@ -63,7 +63,13 @@ pub struct SweepRow {
     pub c_true: f64,
     /// Trials.
     pub trials: u64,
-    /// Trials with a hard brake.
+    /// Trials with a close approach (the paper's hard-brake indicator).
+    pub close_approaches: u64,
+    /// close_approaches / trials.
+    pub close_approach_rate: f64,
+    /// Wilson 95 % interval of the rate.
+    pub close_approach_ci95: [f64; 2],
+    /// Trials with a hard brake (a main-lane driver braking at b_hard because of the ego).
     pub hard_brakes: u64,
     /// hard_brakes / trials.
     pub hard_brake_rate: f64,
@@ -133,6 +139,9 @@ impl SweepTable {
                         strategy: g.name,
                         c_true: g.c_true,
                         trials: g.trials,
+                        close_approaches: g.close_approaches,
+                        close_approach_rate: g.close_approach_rate,
+                        close_approach_ci95: g.close_approach_ci95,
                         hard_brakes: g.hard_brakes,
                         hard_brake_rate: g.hard_brake_rate,
                         hard_brake_ci95: g.hard_brake_ci95,
@@ -173,8 +182,9 @@ impl SweepTable {
         let _ = writeln!(md, "# Sweep over {}{synthetic}\n", self.keys.join(", "));
         let _ = writeln!(
             md,
-            "{} points, one experiment directory each. Hard-brake rate in % with its Wilson 95 % \
-             interval; time to merge in s, median [q25, q75] over the trials that merged; return \
+            "{} points, one experiment directory each. Close-approach rate (the paper's \
+             hard-brake indicator) and hard-brake rate (a main-lane driver braking at b_hard \
+             because of the ego) in % with their Wilson 95 % intervals; time to merge in s, median [q25, q75] over the trials that merged; return \
              = mean discounted return with its 95 % t interval; plan ms = median of the \
              per-trial median planning time per step (p99 of per-trial maxima).\n",
             self.points.len()
@@ -200,16 +210,18 @@ impl SweepTable {
             rule.push_str("---:|");
         }
         header.push_str(
-            " strategy | c_T | n | hard brake % | time to merge (s) | return | plan ms (p99) |",
+            " strategy | c_T | n | close approach % | hard brake % | time to merge (s) | return | plan ms (p99) |",
         );
-        rule.push_str("---|---:|---:|---:|---:|---:|---:|");
+        rule.push_str("---|---:|---:|---:|---:|---:|---:|---:|");
         let _ = writeln!(md, "{header}\n{rule}");
         for r in &self.rows {
             let mut line = String::from("|");
             for v in &r.values {
                 let _ = write!(line, " {} |", value_label(v));
             }
-            let [lo, hi] = r.hard_brake_ci95;
+            let rate = |k: f64, [lo, hi]: [f64; 2]| {
+                format!("{:.1} [{:.1}, {:.1}]", 100.0 * k, 100.0 * lo, 100.0 * hi)
+            };
             let ttm = r.time_to_merge.map_or("–".into(), |q| {
                 format!("{:.2} [{:.2}, {:.2}]", q.median, q.q25, q.q75)
             });
@@ -219,13 +231,12 @@ impl SweepTable {
             };
             let _ = writeln!(
                 line,
-                " {} | {:.1} | {} | {:.1} [{:.1}, {:.1}] | {ttm} | {ret} | {:.2} ({:.2}) |",
+                " {} | {:.1} | {} | {} | {} | {ttm} | {ret} | {:.2} ({:.2}) |",
                 r.strategy,
                 r.c_true,
                 r.trials,
-                100.0 * r.hard_brake_rate,
-                100.0 * lo,
-                100.0 * hi,
+                rate(r.close_approach_rate, r.close_approach_ci95),
+                rate(r.hard_brake_rate, r.hard_brake_ci95),
                 r.plan_ms_median,
                 r.plan_ms_p99
             );
@@ -245,6 +256,10 @@ impl SweepTable {
                 "strategy",
                 "c_true",
                 "trials",
+                "close_approaches",
+                "close_approach_rate",
+                "close_approach_ci95_lo",
+                "close_approach_ci95_hi",
                 "hard_brakes",
                 "hard_brake_rate",
                 "hard_brake_ci95_lo",
@@ -271,6 +286,10 @@ impl SweepTable {
                 r.strategy.to_string(),
                 r.c_true.to_string(),
                 r.trials.to_string(),
+                r.close_approaches.to_string(),
+                r.close_approach_rate.to_string(),
+                r.close_approach_ci95[0].to_string(),
+                r.close_approach_ci95[1].to_string(),
                 r.hard_brakes.to_string(),
                 r.hard_brake_rate.to_string(),
                 r.hard_brake_ci95[0].to_string(),

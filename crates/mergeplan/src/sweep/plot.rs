@@ -23,7 +23,11 @@ const FONT: &str = "sans-serif";
 /// A metric of the sweep plots.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SweepMetric {
-    /// Hard-brake rate, %, with its Wilson 95 % interval.
+    /// Close-approach rate (the paper's hard-brake indicator), %, with its Wilson 95 %
+    /// interval.
+    CloseApproach,
+    /// Hard-brake rate (a main-lane driver braking at b_hard because of the ego), %, with
+    /// its Wilson 95 % interval.
     HardBrake,
     /// Time to merge, median with the quartiles, s.
     TimeToMerge,
@@ -35,7 +39,8 @@ pub enum SweepMetric {
 
 impl SweepMetric {
     /// Every metric, in file order.
-    pub const ALL: [SweepMetric; 4] = [
+    pub const ALL: [SweepMetric; 5] = [
+        SweepMetric::CloseApproach,
         SweepMetric::HardBrake,
         SweepMetric::TimeToMerge,
         SweepMetric::Return,
@@ -45,6 +50,7 @@ impl SweepMetric {
     /// The file stem of the metric's plot.
     pub fn stem(self) -> &'static str {
         match self {
+            SweepMetric::CloseApproach => "sweep_close_approach",
             SweepMetric::HardBrake => "sweep_hard_brake",
             SweepMetric::TimeToMerge => "sweep_time_to_merge",
             SweepMetric::Return => "sweep_return",
@@ -54,6 +60,7 @@ impl SweepMetric {
 
     fn label(self) -> &'static str {
         match self {
+            SweepMetric::CloseApproach => "close-approach rate (%), Wilson 95 % interval",
             SweepMetric::HardBrake => "hard-brake rate (%), Wilson 95 % interval",
             SweepMetric::TimeToMerge => "time to merge (s), median and quartiles",
             SweepMetric::Return => "mean discounted return, 95 % interval",
@@ -64,6 +71,11 @@ impl SweepMetric {
     /// (low, value, high) of a row; `None` where the metric is undefined.
     fn of(self, r: &SweepRow) -> Option<(f64, f64, f64)> {
         match self {
+            SweepMetric::CloseApproach => Some((
+                100.0 * r.close_approach_ci95[0],
+                100.0 * r.close_approach_rate,
+                100.0 * r.close_approach_ci95[1],
+            )),
             SweepMetric::HardBrake => Some((
                 100.0 * r.hard_brake_ci95[0],
                 100.0 * r.hard_brake_rate,
@@ -393,11 +405,11 @@ fn draw_panel<DB: DrawingBackend>(
         (y_lo, y_hi) = (0.0, 1.0);
     }
     match metric {
-        SweepMetric::HardBrake => (y_lo, y_hi) = (0.0, 100.0),
+        SweepMetric::CloseApproach | SweepMetric::HardBrake => (y_lo, y_hi) = (0.0, 100.0),
         SweepMetric::PlanMs => y_lo = 0.0,
         SweepMetric::TimeToMerge | SweepMetric::Return => {}
     }
-    let pad = if metric == SweepMetric::HardBrake {
+    let pad = if matches!(metric, SweepMetric::CloseApproach | SweepMetric::HardBrake) {
         2.0
     } else {
         ((y_hi - y_lo) * 0.08).max(1e-3)

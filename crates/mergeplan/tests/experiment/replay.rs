@@ -107,7 +107,8 @@ trailing_a,lead_s,lead_v,distance_et,obs_ego_s,obs_ego_v,obs_ego_a,obs_trailing_
 obs_trailing_v,obs_lead_s,obs_lead_v,jerk,accel_cmd,c_mean,c_q05,c_q95,plan_ms,iterations";
     let new = "trailing_x,trailing_y,trailing_heading,lead_x,lead_y,lead_heading,\
 trailing_yields,trailing_decision,safety,collision,reward";
-    // Then the driver parameters' columns (issue 11), NaN unless learned.
+    // Then the driver parameters' columns, NaN unless learned, then the ego's lane as
+    // observed.
     let driver: Vec<String> = mergeplan::record::DRIVER_PARAM_NAMES
         .iter()
         .flat_map(|n| ["mean", "q05", "q95", "true"].map(|k| format!("{n}_{k}")))
@@ -117,6 +118,7 @@ trailing_yields,trailing_decision,safety,collision,reward";
         .chain(new.split(','))
         .map(String::from)
         .chain(driver)
+        .chain(["obs_ego_beside".to_string()])
         .collect();
     assert_eq!(header(&dir.join(TRACE_CSV)), want);
 }
@@ -165,10 +167,10 @@ fn trace_columns_agree_with_the_road_the_record_and_the_driver_model() {
         let x0 = &rows[0];
         let d0 = traffic::cidm::decide(c, x0.ego_s, x0.ego_v, x0.trailing_s, x0.trailing_v);
         assert_eq!(x0.trailing_decision, YieldDecision::from(d0));
-        // The safety layer brakes only in trials with a hard brake, first within one
+        // The safety layer brakes only in trials with a close approach, first within one
         // planner step of it (it acts in the world step after the distance fell short).
         let first = rows.iter().find(|x| x.safety.braking()).map(|x| x.time);
-        match r.hard_brake_time {
+        match r.close_approach_time {
             None => assert_eq!(first, None),
             Some(t) => {
                 let f = first.expect("the layer braked");

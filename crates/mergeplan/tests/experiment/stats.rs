@@ -283,8 +283,11 @@ fn record(
         c_true: 0.0,
         trial_id: id,
         seed: id,
+        close_approach: hb,
+        close_approach_time: hb.then_some(5.0),
         hard_brake: hb,
         hard_brake_time: hb.then_some(5.0),
+        failed_merge: false,
         collision: false,
         collision_with: None,
         min_ttc: ttc,
@@ -405,7 +408,9 @@ fn markdown_report_sets_our_rates_beside_the_papers_and_flags_differences() {
     );
     assert!(md.contains(&cell), "{md}");
     assert!(
-        md.contains("| SIDM | – | 4.0 | 100.0 [98.5, 100.0] (n = 250) | 100.0 |"),
+        md.contains(
+            "| SIDM | – | 4.0 | – | 100.0 [98.5, 100.0] (n = 250) | 100.0 | 100.0 [98.5, 100.0] (n = 250) |"
+        ),
         "{md}"
     );
     let notes = comparison_notes(&s);
@@ -440,7 +445,7 @@ fn markdown_report_sets_our_rates_beside_the_papers_and_flags_differences() {
         .iter_mut()
         .filter(|r| r.strategy == Learned && r.c_true == 0.0)
     {
-        r.hard_brake = r.trial_id % 4 == 0;
+        r.close_approach = r.trial_id % 4 == 0;
     }
     let s2 = Summary {
         strategies: aggregate(&worse, &order),
@@ -511,7 +516,7 @@ fn small_samples_are_inconclusive_and_the_paper_is_shown_only_on_its_scenario() 
     // A rate clearly below 90 % does not hold: 150/250 = 60 %, Wilson [53.8, 65.9].
     let mut low = big.clone();
     for r in low.iter_mut().filter(|r| r.strategy == Sidm) {
-        r.hard_brake = r.trial_id % 5 < 3;
+        r.close_approach = r.trial_id % 5 < 3;
     }
     let s_low = Summary {
         strategies: aggregate(&low, &order),
@@ -546,7 +551,10 @@ fn small_samples_are_inconclusive_and_the_paper_is_shown_only_on_its_scenario() 
         md.contains("**Not the paper's scenario**: it differs at world.sensor.position_std"),
         "{md}"
     );
-    assert!(md.contains("| Driving strategy | c_T = 0.0 |"), "{md}");
+    assert!(
+        md.contains("| Driving strategy | close approach c_T = 0.0 | hard brake c_T = 0.0 |"),
+        "{md}"
+    );
     // The claims are still checked, by the same rule.
     assert!(md.contains("## The paper's claims, checked"), "{md}");
     // A dry run says so in its title.

@@ -303,14 +303,22 @@ fn compare_matches_a_computation_by_hand_from_the_two_trial_files() {
         };
         let (ca, cb) = (cell(&ra), cell(&rb));
         assert_eq!((ca.len(), cb.len()), (3, 3));
-        let hard = |rs: &[TrialRecord]| rs.iter().filter(|r| r.hard_brake).count() as u64;
-        assert_eq!(g["hard_brakes_a"].as_u64(), Some(hard(&ca)));
-        assert_eq!(g["hard_brakes_b"].as_u64(), Some(hard(&cb)));
-        let diff = (hard(&cb) as f64 - hard(&ca) as f64) / 3.0;
-        assert!((g["hard_brake_difference"].as_f64().unwrap() - diff).abs() < 1e-12);
-        let ci = &g["hard_brake_difference_ci95"];
-        let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
-        assert!(lo <= diff && diff <= hi && -1.0 <= lo && hi <= 1.0, "{g}");
+        type Event = fn(&TrialRecord) -> bool;
+        let events: [(&str, Event); 2] = [
+            ("close_approaches", |r| r.close_approach),
+            ("hard_brakes", |r| r.hard_brake),
+        ];
+        for (name, event) in events {
+            let count = |rs: &[TrialRecord]| rs.iter().filter(|r| event(r)).count() as u64;
+            let d = &g[name];
+            assert_eq!(d["a"].as_u64(), Some(count(&ca)), "{name}");
+            assert_eq!(d["b"].as_u64(), Some(count(&cb)), "{name}");
+            let diff = (count(&cb) as f64 - count(&ca) as f64) / 3.0;
+            assert!((d["difference"].as_f64().unwrap() - diff).abs() < 1e-12);
+            let ci = &d["ci95"];
+            let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+            assert!(lo <= diff && diff <= hi && -1.0 <= lo && hi <= 1.0, "{g}");
+        }
         assert_eq!(g["paired_trials"].as_u64(), Some(3));
         assert_eq!(g["same_trials"].as_bool(), Some(true));
         // The paired return difference, trial by trial (both sides sorted by trial).

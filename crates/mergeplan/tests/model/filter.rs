@@ -46,6 +46,7 @@ fn brute_force(
                     scene: obs[t].scene(),
                     c: i as f64 / (n - 1) as f64,
                     driver: model.nominal_driver(),
+                    beside: false,
                 };
                 let next = model.transition(&s, jerks[t]);
                 p *= model.trailing_likelihood(&next.scene.trailing, &obs[t + 1]);

@@ -125,6 +125,7 @@ fn particle_filter_agrees_with_grid(shaped: bool) {
                         scene,
                         c,
                         driver: theta,
+                        beside: false,
                     }
                 })
                 .collect();
@@ -218,6 +219,7 @@ fn uninformed_parameters_do_not_drift_on_a_long_trace() {
         scene: steady_scene(&model),
         c: 0.5,
         driver: model.nominal_theta,
+        beside: false,
     };
     let mut est = Estimator::with_driver(
         &cfg.filter,
@@ -294,6 +296,7 @@ fn joint_filter_recovers_a_driver_of_its_own_model() {
         scene: model.initial_scene,
         c: 1.0,
         driver: truth,
+        beside: false,
     };
     // L at the true driver's equilibrium gap, so the driver's headway shows in its
     // steady following too.
@@ -395,6 +398,7 @@ fn root_states_take_c_and_theta_jointly_from_the_posterior() {
         driver: marker,
         position_std: 0.0,
         speed_std: 0.0,
+        beside: false,
     };
     for _ in 0..200 {
         let s = root.sample(&mut rng);

@@ -32,6 +32,7 @@ fn state(c: f64) -> MergeState {
         },
         c,
         driver: Default::default(),
+        beside: false,
     }
 }
 
@@ -174,6 +175,7 @@ fn model_transition_equals_ideal_world_step() {
             scene: world.scene(),
             c,
             driver: Default::default(),
+            beside: false,
         };
         let jerks = [0.6, 0.6, 0.3, 0.0, -0.3, -0.6, -0.6, 0.0, 0.3, 0.6];
         let mut k = 0;
@@ -297,17 +299,20 @@ fn observations_draw_what_the_likelihood_reads() {
     }
 }
 
-/// The paper's state carries no driver: 10 f64 (E, T, L as s, v, a, and c), 80 bytes, the
-/// size the planner was tuned at; the joint model's adds T's 6 parameters (128 bytes).
+/// The paper's state carries no driver: 10 f64 (E, T, L as s, v, a, and c) and the lane
+/// flag of a road with an acceleration lane, 88 bytes (80 before the flag, the size the
+/// planner was tuned at: the flag costs about 4 % more instructions per query in
+/// `mergeplan bench --profile`, no difference in wall time beyond the machine's noise); the
+/// joint model's adds T's 6 parameters (136 bytes).
 /// Over the joint model's states with T's nominal parameters every step (state, reward and
 /// observation, from the same random stream) is the paper's bit for bit, and a driver with
 /// another headway changes T alone.
 #[test]
 fn driver_slot_costs_no_room_and_nominal_theta_steps_as_the_paper() {
     use mergeplan::driver::{Nominal, Theta};
-    assert_eq!(std::mem::size_of::<MergeState>(), 80);
-    assert_eq!(std::mem::size_of::<MergeState<Nominal>>(), 80);
-    assert_eq!(std::mem::size_of::<MergeState<Theta>>(), 128);
+    assert_eq!(std::mem::size_of::<MergeState>(), 88);
+    assert_eq!(std::mem::size_of::<MergeState<Nominal>>(), 88);
+    assert_eq!(std::mem::size_of::<MergeState<Theta>>(), 136);
     let m = MergePomdp::for_planner(&Config::default()).unwrap();
     let mj = m.clone().with_driver::<Theta>();
     let (mut rng, mut rng_j) = (
@@ -321,6 +326,7 @@ fn driver_slot_costs_no_room_and_nominal_theta_steps_as_the_paper() {
                 scene: state(c).scene,
                 c,
                 driver: mj.nominal_theta,
+                beside: false,
             },
         );
         for k in 0..40 {

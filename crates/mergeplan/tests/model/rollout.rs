@@ -39,6 +39,7 @@ fn random_state(rng: &mut Xoshiro256PlusPlus) -> MergeState {
         c,
         // The paper's driver slot: T driven by the model's nominal driver.
         driver: Nominal,
+        beside: false,
     }
 }
 

@@ -351,6 +351,7 @@ fn root_prior_is_the_mean_first_visit_value_over_draws_shared_by_all_actions() {
         driver: fm.nominal_driver(),
         position_std: 0.0,
         speed_std: 0.0,
+        beside: false,
     };
     let (n, cap) = (7, 40);
     let p = root_prior(&m, leaf, &root, n, cap, &mut Rng::seed_from_u64(11));
@@ -385,6 +386,7 @@ fn root_prior_is_the_mean_first_visit_value_over_draws_shared_by_all_actions() {
         scene: root.scene,
         c: 0.3,
         driver: m.nominal_driver(),
+        beside: false,
     };
     assert_eq!(pr.prior(&m, &at_root, &m.actions()[2]), (n as u32, p.q[2]));
     let deeper = m.transition(&at_root, 0.3);

@@ -83,6 +83,7 @@ fn cooperative_observations(model: &MergePomdp, n: usize) -> Vec<MergeObs> {
         scene: model.initial_scene,
         c: 1.0,
         driver: model.nominal_driver(),
+        beside: false,
     };
     let mut out = vec![MergeObs::exact(&s.scene)];
     for _ in 0..n {
@@ -177,6 +178,7 @@ fn observation_far_from_every_grid_point_is_weighed_exactly_in_log_space() {
                     scene: obs[11].scene(),
                     c,
                     driver: model.nominal_driver(),
+                    beside: false,
                 },
                 0.0,
             );
@@ -373,6 +375,7 @@ fn stopped_vehicles_plan_and_run_without_nan() {
             scene: still,
             c: 0.5,
             driver: model.nominal_driver(),
+            beside: false,
         },
         0.0,
     );
@@ -403,7 +406,9 @@ fn vehicles_starting_overlapped_end_the_trial_at_once_as_a_collision() {
         assert!(out.trace.unwrap().is_empty());
         assert_eq!((r.discounted_return, r.undiscounted_return), (0.0, 0.0));
         assert_eq!(r.min_ttc, 0.0);
-        assert!(r.hard_brake && r.hard_brake_time == Some(0.0));
+        assert!(r.close_approach && r.close_approach_time == Some(0.0));
+        // Nobody braked: the trial ended before its first step.
+        assert!(!r.hard_brake);
         assert_eq!(r.time_to_merge, None);
         assert_eq!((r.plan_ms_median, r.iterations_mean), (0.0, 0.0));
         assert_eq!(r.final_c_estimate, None);

@@ -25,7 +25,7 @@ fn close_count(ego0: SimpleEgo, c: f64, trials: u64) -> usize {
                 );
                 w.step_planner(cmd);
             }
-            w.metrics().hard_brake
+            w.metrics().close_approach
         })
         .count()
 }
@@ -70,7 +70,7 @@ fn pulse_counts(half: f64, c: f64, trials: u64) -> (usize, usize) {
             assert_eq!(cmd, traffic::world::EgoCommand::Jerk(j));
             w.step_planner(cmd);
         }
-        close += usize::from(w.metrics().hard_brake);
+        close += usize::from(w.metrics().close_approach);
         collide += usize::from(w.metrics().collision.is_some());
     }
     (close, collide)

@@ -73,6 +73,7 @@ fn metrics_sane(w: &World) -> bool {
         && m.duration.is_finite()
         && m.time_to_merge.is_none_or(f64::is_finite)
         && m.first_hard_brake_time.is_none_or(f64::is_finite)
+        && m.first_close_approach_time.is_none_or(f64::is_finite)
 }
 
 #[test]
@@ -100,7 +101,7 @@ fn all_speeds_zero_never_merges_and_returns_the_closed_form() {
     assert_eq!(m.termination, Some(Termination::TimeLimit));
     assert_eq!(m.time_to_merge, None);
     assert_eq!(m.min_ttc, f64::INFINITY);
-    assert!(!m.hard_brake && m.collision.is_none());
+    assert!(!m.close_approach && !m.hard_brake && m.collision.is_none());
     // Nobody moved, so the reward is -lambda_speed * v_ref at every step.
     assert_eq!(w.snapshot().ego.s, -140.0);
     assert_eq!(w.snapshot().trailing.s, -300.0);
@@ -165,7 +166,9 @@ fn ego_and_trailing_starting_overlapped_end_the_trial_at_time_zero() {
     assert_eq!(m.min_distance, 0.0);
     assert_eq!(m.min_ttc, 0.0); // gap <= 0
     assert_eq!(m.time_to_merge, Some(0.0)); // the ego starts at the merge point
-    assert!(m.hard_brake && m.first_hard_brake_time == Some(0.0));
+    assert!(m.close_approach && m.first_close_approach_time == Some(0.0));
+    // Nobody has braked in a trial that ended before its first step.
+    assert!(!m.hard_brake);
     // Stepping a finished trial changes nothing and gives reward 0.
     let before = *w.snapshot();
     let r = w.step_planner(EgoCommand::Jerk(0.6));

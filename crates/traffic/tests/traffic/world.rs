@@ -253,6 +253,10 @@ fn safety_layer_brakes_the_vehicle_behind() {
     // T's IDM behind the ego at bumper gap 5.5 and equal speeds: s* = 32, a = 2(1 - 0.1975 - 33.85) < -6: clamp -8.
     assert_eq!(s.trailing.a, -8.0);
     assert_eq!(s.ego.a, 0.0);
+    // A hard brake: T brakes at 8 because of the ego; without it T would follow L 105 m
+    // ahead at its speed and accelerate.
+    assert!(s.trailing_accel_free > 0.0);
+    assert!(w.metrics().hard_brake && w.metrics().first_hard_brake_time == Some(0.05));
     // With a larger gap where IDM brakes softly the layer imposes exactly -6.
     let sc = scene((-2.0, 30.0), (-14.0, 10.0), (100.0, 20.0));
     let mut w = world_from(&cfg, 0.0, sc);
@@ -266,6 +270,8 @@ fn safety_layer_brakes_the_vehicle_behind() {
     let s = *w.snapshot();
     assert_eq!(s.safety, Some(VehicleId::Ego));
     assert_eq!((s.ego.a, s.ego_accel_cmd), (-6.0, 1.0));
+    // The layer braked the ego, not T: a close approach, no main-lane hard brake.
+    assert!(w.metrics().close_approach && !w.metrics().hard_brake);
     // The ego's speed falls by 6 dt per step from the next step (explicit Euler).
     w.step(EgoCommand::Accel(1.0));
     assert_eq!(w.snapshot().ego.v, 20.0 - 6.0 * 0.05);
@@ -274,7 +280,7 @@ fn safety_layer_brakes_the_vehicle_behind() {
         w.step(EgoCommand::Accel(0.0));
     }
     let m = w.metrics();
-    assert!(m.hard_brake);
+    assert!(m.close_approach && !m.hard_brake);
     assert_eq!(m.safety_events.len(), 1);
     let ev = m.safety_events[0];
     assert_eq!((ev.vehicle, ev.start), (VehicleId::Ego, 0.0));
@@ -285,7 +291,7 @@ fn safety_layer_brakes_the_vehicle_behind() {
     let mut w = world_from(&cfg, 0.0, sc);
     w.step(EgoCommand::Accel(1.0));
     assert_eq!(w.snapshot().safety, None);
-    assert!(w.metrics().hard_brake && w.metrics().safety_events.is_empty());
+    assert!(w.metrics().close_approach && w.metrics().safety_events.is_empty());
 }
 
 #[test]
@@ -337,7 +343,7 @@ fn termination_and_metrics_for_a_constant_speed_ego() {
     assert_eq!(m.planner_steps, 50);
     assert!((m.time_to_merge.unwrap() - 7.0).abs() < 1e-9);
     assert_eq!(
-        (m.max_abs_accel, m.max_abs_jerk, m.hard_brake),
+        (m.max_abs_accel, m.max_abs_jerk, m.close_approach),
         (0.0, 0.0, false)
     );
     assert!(rewards.iter().all(|&r| r == 0.0));
@@ -571,5 +577,40 @@ fn infeasible_draw_fraction_matches_the_worlds_failing_draws() {
             (seen - expected).abs() < 4.5 * se,
             "speed {speed}: {seen} of the draws failed, expected {expected} +- {se}"
         );
+    }
+}
+
+/// The trial runs on past the merge point until T's reaction has been seen: it ends once
+/// the ego has been in T's lane for `world.observe_after_merge` and is `end_past_merge`
+/// past the merge point, whichever comes later; with no observation time it ends where it
+/// always did, at the first world step 60 m past the merge point.
+#[test]
+fn trial_ends_once_the_interaction_has_been_observed() {
+    let cfg = TrafficConfig::default();
+    for (observe, c) in [(5.0, 0.0), (5.0, 1.0), (0.0, 0.0), (12.0, 1.0)] {
+        let mut cfg = cfg;
+        cfg.world.observe_after_merge = observe;
+        let mut w = World::new(&cfg, c, 7).unwrap();
+        let mut last_s = f64::NEG_INFINITY;
+        while !w.is_done() {
+            last_s = w.snapshot().ego.s;
+            w.step_planner(EgoCommand::Jerk(0.0));
+        }
+        let m = w.metrics();
+        assert_eq!(w.termination(), Some(Termination::PastMerge), "{observe}");
+        let entry = m.ttc_window_start.unwrap();
+        let end = w.time();
+        let s = w.snapshot().ego.s;
+        assert!(s >= cfg.world.end_past_merge && end - entry >= observe - 1e-9);
+        // One planner step earlier neither had held together (the world steps are inside it).
+        let one_before = end - cfg.world.planner_dt;
+        assert!(
+            last_s < cfg.world.end_past_merge || one_before - entry < observe - 1e-9,
+            "{observe}: {last_s} at {one_before}"
+        );
+        if observe == 0.0 {
+            // The old end: the first planner step at or past 60 m.
+            assert!(last_s < cfg.world.end_past_merge);
+        }
     }
 }

@@ -151,12 +151,24 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         }
     );
     say!("time to merge:   {}", fmt_opt(r.time_to_merge, "s"));
+    let at = |t: Option<f64>| t.map_or(String::new(), |t| format!(" (first at {t:.2} s)"));
+    let yes = |b: bool| if b { "yes" } else { "no" };
     say!(
-        "hard brake:      {}{}",
-        if r.hard_brake { "yes" } else { "no" },
-        r.hard_brake_time
-            .map_or(String::new(), |t| format!(" (first at {t:.2} s)"))
+        "close approach:  {}{} (centres closer than d_safety in T's lane)",
+        yes(r.close_approach),
+        at(r.close_approach_time)
     );
+    say!(
+        "hard brake:      {}{} (T braked at b_hard or harder because of the ego)",
+        yes(r.hard_brake),
+        at(r.hard_brake_time)
+    );
+    if let Some(t) = r.lane_change_time {
+        say!("lane change:     at {t:.2} s");
+    }
+    if r.failed_merge {
+        say!("failed merge:    the ego stood at the end of its acceleration lane");
+    }
     say!(
         "collision:       {}",
         match (&r.collision_with, r.collision) {

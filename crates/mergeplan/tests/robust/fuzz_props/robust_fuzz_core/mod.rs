@@ -113,6 +113,7 @@ fn obs(n: &mut Numbers) -> MergeObs {
         trailing_v: n.next_f64(),
         lead_s: n.next_f64(),
         lead_v: n.next_f64(),
+        ego_beside: false,
     }
 }
 
@@ -181,6 +182,7 @@ pub fn step_numbers(data: &[u8]) {
         scene,
         c,
         driver: model.nominal_driver(),
+        beside: false,
     };
     let step = model.step(&state, &jerk, &mut rng);
     let o = obs(&mut n);
@@ -220,9 +222,11 @@ pub fn step_numbers(data: &[u8]) {
     let mut agent = Agent::new(&full, strategy, c_true).expect("the small config is valid");
     for o in [first, second] {
         let d = agent.act(&o, &mut rng);
-        if strategy == StrategyName::Sidm {
-            // The SIDM ego commands an acceleration; the world maps NaN to "hold".
+        if strategy == StrategyName::Sidm || !d.planned {
+            // The SIDM ego, and any ego once the planner's episode is over, commands an
+            // acceleration; the world maps NaN to "hold".
             assert!(matches!(d.command, EgoCommand::Accel(_)));
+            assert_eq!(d.iterations, 0);
         } else {
             assert!(
                 full.planner.actions.contains(&d.jerk),
