@@ -26,7 +26,7 @@
 //! #         driver: None, driver_model: None, driver_coop: None, driver_v0: None,
 //! #         driver_accel: None, driver_decel: None, driver_tau: None, driver_min_gap: None,
 //! #         driver_sigma: None, driver_speed_factor: None, gave_way: None, speed_loss: None,
-//! #         lane_change_time: None }
+//! #         lane_change_time: None, world_warnings: 0 }
 //! # }
 //! let a = [rec(0, true, -10.0), rec(1, false, -12.0)];
 //! let b = [rec(0, false, -9.0), rec(1, false, -10.0)];

@@ -249,40 +249,118 @@ fn instant(when: String, picked: &[(f64, EstimatePoint)]) -> InstantFigures {
     }
 }
 
-/// The benchmark of `strategy` over `records` and their estimation `rows` at `times` (s) and
-/// at the merge point. Rows of other strategies are ignored; a trial without a record is
-/// skipped.
+/// Why a strategy's estimation cannot be evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EstimationError {
+    /// The strategy has no trial in the records.
+    #[error("strategy {strategy} is not in this run; its strategies: {present}")]
+    NotInRun {
+        /// The strategy asked for.
+        strategy: StrategyName,
+        /// The strategies that are, comma-separated.
+        present: String,
+    },
+    /// The strategy ran but wrote no estimates (only `learned` estimates c).
+    #[error(
+        "strategy {strategy} has no estimates in this run (only learned estimates the \
+         cooperation level); strategies with estimates: {with}"
+    )]
+    NoEstimates {
+        /// The strategy asked for.
+        strategy: StrategyName,
+        /// The strategies with estimates, comma-separated (`none` when none).
+        with: String,
+    },
+}
+
+/// The strategies of `xs` in their order, once each, comma-separated (`none` when empty).
+fn names(xs: impl Iterator<Item = StrategyName>) -> String {
+    let mut seen: Vec<StrategyName> = Vec::new();
+    for s in xs {
+        if !seen.contains(&s) {
+            seen.push(s);
+        }
+    }
+    seen.sort();
+    if seen.is_empty() {
+        return "none".into();
+    }
+    seen.iter()
+        .map(|s| s.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The figures of `picked` (trial, (true c, estimate)) at `when`, and, where the world knows
+/// whether T gave way in each trial (SUMO's no-ego replay), the same split by what behaviour
+/// can show: the cooperative drivers that gave way against the non-cooperative ones (a
+/// cooperative driver that never gave way drove as a non-cooperative one does).
+fn instants_at(
+    out: &mut Vec<InstantFigures>,
+    when: &str,
+    picked: &[(u64, (f64, EstimatePoint))],
+    trials: &BTreeMap<u64, &TrialRecord>,
+) {
+    let all: Vec<(f64, EstimatePoint)> = picked.iter().map(|(_, p)| *p).collect();
+    out.push(instant(when.to_string(), &all));
+    if trials.values().any(|r| r.gave_way.is_some()) {
+        let shown: Vec<(f64, EstimatePoint)> = picked
+            .iter()
+            .filter(|(id, (c, _))| *c < 0.5 || trials[id].gave_way == Some(true))
+            .map(|(_, p)| *p)
+            .collect();
+        out.push(instant(format!("{when}, gave way vs non-coop."), &shown));
+    }
+}
+
+/// The benchmark of `strategy` over `records` and their estimation `rows` at `times` (s),
+/// at the merge point and (a world with an acceleration lane) at the lane change, each also
+/// split by the world's ground truth where it has one ([`instants_at`]). Rows of other
+/// strategies are ignored; a trial without a record is skipped. A strategy not in the
+/// records, or without estimates, is an error.
 pub fn evaluate(
     records: &[TrialRecord],
     rows: &[EstimateRow],
     strategy: StrategyName,
     times: &[f64],
-) -> EstimationReport {
+) -> Result<EstimationReport, EstimationError> {
     let trials: BTreeMap<u64, &TrialRecord> = records
         .iter()
         .filter(|r| r.strategy == strategy)
         .map(|r| (r.trial_id, r))
         .collect();
+    if trials.is_empty() {
+        return Err(EstimationError::NotInRun {
+            strategy,
+            present: names(records.iter().map(|r| r.strategy)),
+        });
+    }
     let mut traces: BTreeMap<u64, Vec<EstimatePoint>> = BTreeMap::new();
     for r in rows.iter().filter(|r| r.strategy == strategy) {
         if trials.contains_key(&r.trial_id) {
             traces.entry(r.trial_id).or_default().push(r.point());
         }
     }
+    if traces.is_empty() {
+        return Err(EstimationError::NoEstimates {
+            strategy,
+            with: names(rows.iter().map(|r| r.strategy)),
+        });
+    }
     for t in traces.values_mut() {
         t.sort_by(|a, b| a.time.total_cmp(&b.time));
     }
     let mut instants = Vec::new();
     for &t in times {
-        let picked: Vec<(f64, EstimatePoint)> = traces
+        let picked: Vec<(u64, (f64, EstimatePoint))> = traces
             .iter()
             .filter(|(_, pts)| pts.last().is_some_and(|p| p.time >= t - TIME_EPS))
-            .filter_map(|(id, pts)| at_time(pts, t).map(|p| (trials[id].c_true, *p)))
+            .filter_map(|(id, pts)| at_time(pts, t).map(|p| (*id, (trials[id].c_true, *p))))
             .collect();
-        instants.push(instant(format!("t = {t:.1} s"), &picked));
+        instants_at(&mut instants, &format!("t = {t:.1} s"), &picked, &trials);
     }
     let mut not_merged = 0;
-    let picked: Vec<(f64, EstimatePoint)> = traces
+    let picked: Vec<(u64, (f64, EstimatePoint))> = traces
         .iter()
         .filter_map(|(id, pts)| {
             let c = trials[id].c_true;
@@ -293,10 +371,10 @@ pub fn evaluate(
                     pts.last()
                 }
             };
-            p.map(|p| (c, *p))
+            p.map(|p| (*id, (c, *p)))
         })
         .collect();
-    instants.push(instant("merge".into(), &picked));
+    instants_at(&mut instants, "merge", &picked, &trials);
     if trials.values().any(|r| r.lane_change_time.is_some()) {
         // A world with an acceleration lane: the ego joins T's lane at its lane change,
         // after the merge point; what T did while the ego drove beside it is known then.
@@ -307,27 +385,14 @@ pub fn evaluate(
                 at_time(pts, t).map(|p| (*id, (trials[id].c_true, *p)))
             })
             .collect();
-        let all: Vec<(f64, EstimatePoint)> = picked.iter().map(|(_, p)| *p).collect();
-        instants.push(instant("lane change".into(), &all));
-        // The world's ground truth (SUMO's no-ego replay): did T give way in this trial?
-        if trials.values().any(|r| r.gave_way.is_some()) {
-            // What behaviour can show: cooperative drivers that gave way against the
-            // non-cooperative ones (a cooperative driver that never gave way in the trial
-            // drove as a non-cooperative one does).
-            let shown: Vec<(f64, EstimatePoint)> = picked
-                .iter()
-                .filter(|(id, (c, _))| *c < 0.5 || trials[id].gave_way == Some(true))
-                .map(|(_, p)| *p)
-                .collect();
-            instants.push(instant("lane change, gave way vs non-coop.".into(), &shown));
-        }
+        instants_at(&mut instants, "lane change", &picked, &trials);
     }
-    EstimationReport {
+    Ok(EstimationReport {
         strategy,
         trials: traces.len(),
         not_merged,
         instants,
-    }
+    })
 }
 
 /// The report as Markdown: one table for c, one for the driver parameters.
@@ -452,6 +517,7 @@ mod tests {
             gave_way: None,
             speed_loss: None,
             lane_change_time: None,
+            world_warnings: 0,
         }
     }
 
@@ -481,6 +547,7 @@ mod tests {
             TrialOutput {
                 record: record(id, c, ttm),
                 estimates,
+                warnings: Vec::new(),
             }
         };
         let outs = [
@@ -492,7 +559,7 @@ mod tests {
         ];
         let records: Vec<TrialRecord> = outs.iter().map(|o| o.record.clone()).collect();
         let rows: Vec<EstimateRow> = outs.iter().flat_map(|o| o.estimate_rows()).collect();
-        let r = evaluate(&records, &rows, StrategyName::Learned, &[1.0, 9.0]);
+        let r = evaluate(&records, &rows, StrategyName::Learned, &[1.0, 9.0]).unwrap();
         assert_eq!((r.trials, r.not_merged), (4, 1));
         // t = 1: coop 0.625, 0.515625; non 0.375, 0.5390625: 0.625 > both, 0.515625 > 0.375
         // only: 3/4.
@@ -526,11 +593,67 @@ mod tests {
         let mut records = records;
         records[0].lane_change_time = Some(4.6);
         records[2].lane_change_time = Some(3.2);
-        let r = evaluate(&records, &rows, StrategyName::Learned, &[1.0]);
+        let r = evaluate(&records, &rows, StrategyName::Learned, &[1.0]).unwrap();
         let l = r.instants.last().unwrap();
         assert_eq!(l.when, "lane change");
         assert_eq!((l.n_coop, l.n_non), (1, 1));
         assert_eq!((l.median_coop, l.median_non), (1.0625, 0.125));
         assert_eq!(l.auc, 1.0);
+
+        // With the world's ground truth: trial 0 gave way, trial 1 did not; every instant
+        // gets its split, which leaves trial 1 (cooperative, never gave way) out. At t = 1:
+        // coop 0.625 (trial 0) against non 0.375 and 0.5390625: AUC 1.
+        records[0].gave_way = Some(true);
+        records[1].gave_way = Some(false);
+        let r = evaluate(&records, &rows, StrategyName::Learned, &[1.0]).unwrap();
+        let whens: Vec<&str> = r.instants.iter().map(|i| i.when.as_str()).collect();
+        assert_eq!(
+            whens,
+            [
+                "t = 1.0 s",
+                "t = 1.0 s, gave way vs non-coop.",
+                "merge",
+                "merge, gave way vs non-coop.",
+                "lane change",
+                "lane change, gave way vs non-coop.",
+            ]
+        );
+        let split = &r.instants[1];
+        assert_eq!((split.n_coop, split.n_non), (1, 2));
+        assert_eq!((split.median_coop, split.auc), (0.625, 1.0));
+    }
+
+    /// A strategy that is not in the run, or ran without estimates, is refused with the
+    /// strategies that could be asked for.
+    #[test]
+    fn strategies_without_estimates_are_refused() {
+        let mut fixed = record(0, 1.0, Some(4.0));
+        fixed.strategy = StrategyName::Fixed0;
+        let learned = record(1, 0.0, Some(4.0));
+        let row = TrialOutput {
+            record: learned.clone(),
+            estimates: vec![EstimatePoint {
+                time: 0.0,
+                mean: 0.5,
+                q05: 0.1,
+                q95: 0.9,
+                driver: None,
+            }],
+            warnings: Vec::new(),
+        }
+        .estimate_rows();
+        let records = [fixed, learned];
+        let e = evaluate(&records, &row, StrategyName::Fixed0, &[]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "strategy fixed0 has no estimates in this run (only learned estimates the \
+             cooperation level); strategies with estimates: learned"
+        );
+        let e = evaluate(&records, &row, StrategyName::Oracle, &[]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "strategy oracle is not in this run; its strategies: learned, fixed0"
+        );
+        assert!(evaluate(&records, &row, StrategyName::Learned, &[]).is_ok());
     }
 }

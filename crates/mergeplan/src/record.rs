@@ -349,6 +349,10 @@ pub struct TrialRecord {
     /// geometry at s = 0, `time_to_merge`).
     #[serde(default)]
     pub lane_change_time: Option<f64>,
+    /// Warnings the world's simulator gave during the trial (SUMO's; their text is in
+    /// `warnings.csv`).
+    #[serde(default)]
+    pub world_warnings: u32,
 }
 
 /// Reads a TTC that JSON wrote as `null` (its encoding of +inf) back as +inf; CSV's `inf`
@@ -460,17 +464,49 @@ fn finite_or_none(x: f64) -> Option<f64> {
 /// Identifies a trial within an experiment: strategy and trial index.
 pub type TrialKey = (StrategyName, u64);
 
-/// What a trial function returns: the summary row and the estimation trace (empty for
-/// strategies without an estimator).
+/// What a trial function returns: the summary row, the estimation trace (empty for
+/// strategies without an estimator) and the world's warnings (empty but for SUMO's).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrialOutput {
     /// The row for `trials.csv`.
     pub record: TrialRecord,
     /// The cooperation estimate per planner step, for `estimates.csv`.
     pub estimates: Vec<EstimatePoint>,
+    /// The world's warnings, for `warnings.csv`.
+    pub warnings: Vec<String>,
+}
+
+/// One line of `warnings.csv`: a warning the world's simulator gave during a trial.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WarningRow {
+    /// Strategy of the trial.
+    pub strategy: StrategyName,
+    /// True c of the trial.
+    pub c_true: f64,
+    /// Trial index.
+    pub trial_id: u64,
+    /// World seed of the trial.
+    pub seed: u64,
+    /// The message.
+    pub message: String,
 }
 
 impl TrialOutput {
+    /// The rows of `warnings.csv` for this trial.
+    pub fn warning_rows(&self) -> Vec<WarningRow> {
+        let r = &self.record;
+        self.warnings
+            .iter()
+            .map(|m| WarningRow {
+                strategy: r.strategy,
+                c_true: r.c_true,
+                trial_id: r.trial_id,
+                seed: r.seed,
+                message: m.clone(),
+            })
+            .collect()
+    }
+
     /// The rows of `estimates.csv` for this trial, in time order.
     pub fn estimate_rows(&self) -> Vec<EstimateRow> {
         let r = &self.record;
@@ -798,6 +834,7 @@ mod tests {
             gave_way: Some(false),
             speed_loss: Some(0.25),
             lane_change_time: None,
+            world_warnings: 0,
         };
         let mut w = csv::Writer::from_writer(Vec::new());
         w.serialize(&rec).unwrap();

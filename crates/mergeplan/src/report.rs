@@ -37,6 +37,14 @@ pub enum ReportError {
     /// The directory has no `config.toml`.
     #[error("{0} is not an experiment directory (no {CONFIG_TOML})")]
     NotExperimentDir(PathBuf),
+    /// The estimation benchmark cannot evaluate the strategy asked for.
+    #[error("{}: {source}", .dir.display())]
+    Estimation {
+        /// The directory.
+        dir: PathBuf,
+        /// Why.
+        source: crate::estimation::EstimationError,
+    },
 }
 
 /// The stored configuration of `dir`: its text and its `[experiment]` section.
@@ -167,5 +175,8 @@ pub fn estimation_dir(
     }
     let records = read_unique_trials(dir)?;
     let (rows, _) = read_estimates(&dir.join(ESTIMATES_CSV))?;
-    Ok(evaluate(&records, &rows, strategy, times))
+    evaluate(&records, &rows, strategy, times).map_err(|source| ReportError::Estimation {
+        dir: dir.to_path_buf(),
+        source,
+    })
 }

@@ -17,12 +17,13 @@
 //! ```
 
 use crate::plan::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials};
-use crate::record::{EstimateRow, FailedRow, TrialKey, TrialRecord, TrialSpec};
+use crate::record::{EstimateRow, FailedRow, TrialKey, TrialRecord, TrialSpec, WarningRow};
 use crate::report::{ReportError, write_report};
 use crate::store::{
     self, CONFIG_TOML, DirLock, ESTIMATES_CSV, FAILED_CSV, LockHolder, SHARD_TXT, StaleLock,
-    StoreError, TRIALS_CSV, config_differences, csv_bytes, current_failures, io_err,
-    read_estimates, read_failed, read_shard_record, read_trials, write_atomic, write_shard_record,
+    StoreError, TRIALS_CSV, WARNINGS_CSV, config_differences, csv_bytes, current_failures, io_err,
+    read_estimates, read_failed, read_shard_record, read_trials, read_warnings, write_atomic,
+    write_shard_record,
 };
 use crate::summary::Summary;
 use std::collections::{HashMap, HashSet};
@@ -265,6 +266,7 @@ pub fn combine_shards(
     let mut records: Vec<TrialRecord> = Vec::new();
     let mut estimates: Vec<EstimateRow> = Vec::new();
     let mut failed_rows: Vec<FailedRow> = Vec::new();
+    let mut warnings: Vec<WarningRow> = Vec::new();
     let mut torn = Vec::new();
     let mut wall = 0.0;
     for (i, d) in inputs.iter().enumerate() {
@@ -303,6 +305,11 @@ pub fn combine_shards(
         }
         let (rows, _) = read_estimates(&d.join(ESTIMATES_CSV))?;
         estimates.extend(
+            rows.into_iter()
+                .filter(|r| here.contains(&(r.strategy, r.trial_id))),
+        );
+        let (rows, _) = read_warnings(&d.join(WARNINGS_CSV))?;
+        warnings.extend(
             rows.into_iter()
                 .filter(|r| here.contains(&(r.strategy, r.trial_id))),
         );
@@ -360,6 +367,7 @@ pub fn combine_shards(
     records.sort_by_key(|r| (rank(r.strategy), r.trial_id));
     // Stable: within a trial the rows keep their time order.
     estimates.sort_by_key(|r| (rank(r.strategy), r.trial_id));
+    warnings.sort_by_key(|r| (rank(r.strategy), r.trial_id));
     write_atomic(&out.join(CONFIG_TOML), config_text.as_bytes())?;
     write_shard_record(out, &Shard::WHOLE.to_string())?;
     let tp = out.join(TRIALS_CSV);
@@ -369,6 +377,10 @@ pub fn combine_shards(
     if !failed.is_empty() {
         let fp = out.join(FAILED_CSV);
         write_atomic(&fp, &csv_bytes(&failed, true, &fp)?)?;
+    }
+    if !warnings.is_empty() {
+        let wp = out.join(WARNINGS_CSV);
+        write_atomic(&wp, &csv_bytes(&warnings, true, &wp)?)?;
     }
     let (summary, plot_stems) = write_report(out, wall, opts.plots)?;
     let stale_lock = lock.took_over().cloned();

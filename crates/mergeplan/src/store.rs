@@ -9,6 +9,8 @@
 //! - `DIR/estimates.csv`: the estimation trace ([`EstimateRow`]) of every trial that returned
 //!   one (the `learned` strategy), written *before* its trial line, so a line in `trials.csv`
 //!   marks its trace complete;
+//! - `DIR/warnings.csv`: the world's warnings ([`WarningRow`], SUMO's) of the trials that
+//!   gave any, written before their trial lines like the traces;
 //! - `DIR/failed.csv`: one [`FailedRow`] per failed attempt at a trial (an error or a
 //!   panic), with its reason; a trial that later succeeds (on `--resume`) has its line in
 //!   `trials.csv` too, which supersedes its failures ([`current_failures`]);
@@ -36,7 +38,7 @@
 //! ```
 
 use crate::record::{
-    EstimateRow, FailedRow, StrategyName, TrialKey, TrialOutput, TrialRecord, TrialSpec,
+    EstimateRow, FailedRow, StrategyName, TrialKey, TrialOutput, TrialRecord, TrialSpec, WarningRow,
 };
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet, HashSet};
@@ -55,6 +57,9 @@ pub const ESTIMATES_CSV: &str = "estimates.csv";
 pub const DRY_RUN_KEY: &str = "dry_run";
 /// Name of the failed-attempts file inside an experiment directory.
 pub const FAILED_CSV: &str = "failed.csv";
+/// Name of the file of the world's warnings inside an experiment directory (written at the
+/// first warning, like `failed.csv`).
+pub const WARNINGS_CSV: &str = "warnings.csv";
 /// Name of the configuration copy inside an experiment directory.
 pub const CONFIG_TOML: &str = "config.toml";
 /// File name of the JSON summary.
@@ -70,10 +75,11 @@ pub const SHARD_TXT: &str = "shard.txt";
 
 /// Files the harness and the report own inside an experiment directory (removed by
 /// `--force`, with [`PLOTS_DIR`]; nothing else is touched).
-pub const OWNED_FILES: [&str; 7] = [
+pub const OWNED_FILES: [&str; 8] = [
     TRIALS_CSV,
     ESTIMATES_CSV,
     FAILED_CSV,
+    WARNINGS_CSV,
     CONFIG_TOML,
     SHARD_TXT,
     SUMMARY_JSON,
@@ -276,6 +282,11 @@ pub fn current_failures(failed: &[FailedRow], done: &HashSet<TrialKey>) -> Vec<F
         }
     }
     last.into_values().cloned().collect()
+}
+
+/// Reads `warnings.csv` (complete lines only; a missing file holds no warnings).
+pub fn read_warnings(path: &Path) -> Result<(Vec<WarningRow>, bool), StoreError> {
+    read_complete(path)
 }
 
 /// Reads `estimates.csv` (complete lines only).
@@ -550,6 +561,17 @@ pub fn prepare_run_dir(
             let bytes = csv_bytes(&kept, true, &est_path)?;
             write_atomic(&est_path, &bytes)?;
         }
+        // Their warnings likewise.
+        let warnings_path = dir.join(WARNINGS_CSV);
+        let (rows, _) = read_warnings(&warnings_path)?;
+        let kept: Vec<&WarningRow> = rows
+            .iter()
+            .filter(|r| prepared.done.contains(&(r.strategy, r.trial_id)))
+            .collect();
+        if kept.len() != rows.len() {
+            let bytes = csv_bytes(&kept, true, &warnings_path)?;
+            write_atomic(&warnings_path, &bytes)?;
+        }
         prepared.failed = read_failed(&failed_path)?.0;
     }
     write_atomic(&config_path, config_toml.as_bytes())?;
@@ -598,31 +620,57 @@ pub struct TrialAppender {
     estimates_header: bool,
     failed: Option<(File, bool)>,
     failed_path: PathBuf,
+    warnings: Option<(File, bool)>,
+    warnings_path: PathBuf,
+}
+
+/// Opens `path` for appending, creating it; whether it was empty (a header is due).
+fn open_append(path: &Path) -> Result<(File, bool), StoreError> {
+    let f = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(io_err(path))?;
+    let empty = f.metadata().map_err(io_err(path))?.len() == 0;
+    Ok((f, empty))
+}
+
+/// Appends `rows` to the file of `slot` at `path` as whole lines (opening it at the first
+/// rows, so that a run without any leaves no file), the header first into an empty file.
+fn append_rows<T: Serialize>(
+    slot: &mut Option<(File, bool)>,
+    path: &Path,
+    rows: &[T],
+) -> Result<(), StoreError> {
+    if slot.is_none() {
+        *slot = Some(open_append(path)?);
+    }
+    let (file, header) = slot.as_mut().expect("opened above");
+    let bytes = csv_bytes(rows, *header, path)?;
+    file.write_all(&bytes)
+        .and_then(|_| file.flush())
+        .map_err(io_err(path))?;
+    *header = false;
+    Ok(())
 }
 
 impl TrialAppender {
     /// Opens (creating if needed) the two files of `dir` for appending; a header line is
-    /// written first into a file that is empty.
+    /// written first into a file that is empty. `failed.csv` and `warnings.csv` are
+    /// opened at their first line, so that a run without any leaves no such file.
     pub fn open(dir: &Path) -> Result<TrialAppender, StoreError> {
-        let open = |p: &Path| -> Result<(File, bool), StoreError> {
-            let f = OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(p)
-                .map_err(io_err(p))?;
-            let empty = f.metadata().map_err(io_err(p))?.len() == 0;
-            Ok((f, empty))
-        };
         let trials_path = dir.join(TRIALS_CSV);
         let estimates_path = dir.join(ESTIMATES_CSV);
-        let (trials, trials_header) = open(&trials_path)?;
-        let (estimates, estimates_header) = open(&estimates_path)?;
-        // Opened at the first failure, so that a run without failures leaves no file.
+        let (trials, trials_header) = open_append(&trials_path)?;
+        let (estimates, estimates_header) = open_append(&estimates_path)?;
         let failed_path = dir.join(FAILED_CSV);
-        let failed = if failed_path.exists() {
-            Some(open(&failed_path)?)
-        } else {
-            None
+        let warnings_path = dir.join(WARNINGS_CSV);
+        let existing = |p: &Path| -> Result<Option<(File, bool)>, StoreError> {
+            if p.exists() {
+                open_append(p).map(Some)
+            } else {
+                Ok(None)
+            }
         };
         Ok(TrialAppender {
             trials,
@@ -631,33 +679,28 @@ impl TrialAppender {
             estimates,
             estimates_path,
             estimates_header,
-            failed,
+            failed: existing(&failed_path)?,
             failed_path,
+            warnings: existing(&warnings_path)?,
+            warnings_path,
         })
     }
 
     /// Appends one failed attempt to `failed.csv` (one flushed line).
     pub fn append_failure(&mut self, row: &FailedRow) -> Result<(), StoreError> {
-        if self.failed.is_none() {
-            let f = OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(&self.failed_path)
-                .map_err(io_err(&self.failed_path))?;
-            let empty = f.metadata().map_err(io_err(&self.failed_path))?.len() == 0;
-            self.failed = Some((f, empty));
-        }
-        let (file, header) = self.failed.as_mut().expect("opened above");
-        let bytes = csv_bytes(std::slice::from_ref(row), *header, &self.failed_path)?;
-        file.write_all(&bytes)
-            .and_then(|_| file.flush())
-            .map_err(io_err(&self.failed_path))?;
-        *header = false;
-        Ok(())
+        append_rows(
+            &mut self.failed,
+            &self.failed_path,
+            std::slice::from_ref(row),
+        )
     }
 
-    /// Appends one trial: its estimate rows (if any), then its trial line.
+    /// Appends one trial: its estimate rows and its warnings (if any), then its trial line
+    /// (which marks the other two complete).
     pub fn append(&mut self, out: &TrialOutput) -> Result<(), StoreError> {
+        if !out.warnings.is_empty() {
+            append_rows(&mut self.warnings, &self.warnings_path, &out.warning_rows())?;
+        }
         if !out.estimates.is_empty() {
             let rows = out.estimate_rows();
             let bytes = csv_bytes(&rows, self.estimates_header, &self.estimates_path)?;

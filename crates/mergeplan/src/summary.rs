@@ -186,6 +186,11 @@ pub struct StrategySummary {
     pub return_se: Option<f64>,
     /// Mean |final estimate of c - true c| over trials with an estimate.
     pub final_c_mean_abs_error: Option<f64>,
+    /// Trials in which the world's simulator warned (SUMO; the messages are in
+    /// `warnings.csv`).
+    pub trials_with_warnings: u64,
+    /// Its warnings in all.
+    pub world_warnings: u64,
     /// Median over trials of the per-trial median planning time, ms.
     pub plan_ms_median: f64,
     /// 99th percentile over trials of the per-trial maximum planning time, ms.
@@ -448,6 +453,8 @@ fn summarise_group(g: &[&TrialRecord]) -> StrategySummary {
         mean_return,
         return_se,
         final_c_mean_abs_error: (!c_err.is_empty()).then(|| mean(&c_err)),
+        trials_with_warnings: count(&|r| r.world_warnings > 0),
+        world_warnings: g.iter().map(|r| u64::from(r.world_warnings)).sum(),
         plan_ms_median: quantile_sorted(&plan_med, 0.5).unwrap_or(f64::NAN),
         plan_ms_p99: quantile_sorted(&plan_max, 0.99).unwrap_or(f64::NAN),
     }
@@ -869,6 +876,29 @@ pub fn render_markdown(s: &Summary) -> String {
             fmt_q(&g.min_ttc),
             fmt_count(g.min_ttc_critical, g.min_ttc_critical_ci95, n),
             g.min_ttc_infinite,
+        );
+    }
+
+    let warned: Vec<String> = s
+        .strategies
+        .iter()
+        .filter(|g| g.world_warnings > 0)
+        .map(|g| {
+            format!(
+                "{} at c_T = {}: {} warnings in {} of {} trials",
+                g.name,
+                fmt_c(g.c_true),
+                g.world_warnings,
+                g.trials_with_warnings,
+                g.trials
+            )
+        })
+        .collect();
+    if !warned.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nThe world's simulator warned (the messages, per trial, are in warnings.csv): {}.",
+            warned.join("; ")
         );
     }
 

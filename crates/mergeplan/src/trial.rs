@@ -98,6 +98,8 @@ pub struct TrialOutcome {
     pub termination: Option<Termination>,
     /// Simulated time at the end of the trial, s.
     pub end_time: f64,
+    /// The world's warnings ([`Sim::warnings`]).
+    pub warnings: Vec<String>,
 }
 
 /// The median and maximum of `xs` (0, 0 when empty); sorts `xs`.
@@ -266,6 +268,7 @@ pub fn run_in<W: Sim>(
         gave_way: truth.gave_way,
         speed_loss: truth.speed_loss,
         lane_change_time: truth.lane_change_time,
+        world_warnings: world.warnings().len() as u32,
     };
     Ok(TrialOutcome {
         record,
@@ -274,6 +277,7 @@ pub fn run_in<W: Sim>(
         filter_recoveries: agent.filter_recoveries(),
         termination: world.termination(),
         end_time: world.time(),
+        warnings: world.warnings().to_vec(),
     })
 }
 
@@ -282,6 +286,7 @@ impl From<TrialOutcome> for TrialOutput {
         TrialOutput {
             record: o.record,
             estimates: o.estimates,
+            warnings: o.warnings,
         }
     }
 }

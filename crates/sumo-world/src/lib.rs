@@ -40,5 +40,5 @@ pub mod world;
 
 pub use config::{DriverType, Param, StepMethod, SumoSection};
 pub use error::{Error, SumoConfigError};
-pub use session::{Session, with_thread_session};
+pub use session::{Session, remove_session_dirs, with_thread_session};
 pub use world::{SumoWorld, SumoWorldSetup, TrailingPoint, run_without_ego};

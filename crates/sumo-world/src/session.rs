@@ -6,10 +6,17 @@
 //! A SUMO that fails (exits, hangs past the timeout, breaks the connection, refuses a
 //! command) fails its trial, and the session drops that process: the next trial on the thread
 //! starts a fresh one. A panic inside a trial drops the session with its process.
+//!
+//! Work directories: a session removes its own when it is dropped, but a worker thread's
+//! session lives as long as the thread, and the threads of a pool are not joined before a
+//! process exits, so a command ends with [`remove_session_dirs`] (also what an interrupt
+//! handler calls). A session started while the directories of a process that no longer
+//! runs are still there (it was killed) removes them.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
@@ -33,12 +40,64 @@ pub struct Session {
 
 static NEXT_SESSION: AtomicU64 = AtomicU64::new(0);
 
+/// The work directories of this process's sessions that have not been removed yet.
+static SESSION_DIRS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// The prefix of a session directory's name, before `{pid}-{n}`.
+const SESSION_PREFIX: &str = "session-";
+
+/// Removes the work directories of every session of this process that is still there
+/// (their SUMO processes end with their connections when this process exits). For the end
+/// of a command and for an interrupt handler: a session used after it recreates nothing,
+/// so call it last.
+pub fn remove_session_dirs() {
+    // An interrupt can come while a thread holds the lock: take what is there.
+    let dirs = match SESSION_DIRS.lock() {
+        Ok(mut d) => std::mem::take(&mut *d),
+        Err(p) => std::mem::take(&mut *p.into_inner()),
+    };
+    for d in dirs {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// Whether process `pid` still runs (where the system says; elsewhere assumed so).
+fn process_alive(pid: u32) -> bool {
+    let proc_dir = Path::new("/proc");
+    !proc_dir.is_dir() || proc_dir.join(pid.to_string()).exists()
+}
+
+/// Removes the session directories under `work_dir` of processes that no longer run.
+fn remove_stale_sessions(work_dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(work_dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(SESSION_PREFIX)) else {
+            continue;
+        };
+        let pid = rest.split('-').next().and_then(|p| p.parse::<u32>().ok());
+        if let Some(pid) = pid
+            && pid != std::process::id()
+            && !process_alive(pid)
+        {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 impl Session {
-    /// A session without a process yet, its files in a fresh directory under `work_dir`.
+    /// A session without a process yet, its files in a fresh directory under `work_dir`
+    /// (where it first removes the directories that killed processes left).
     pub fn new(work_dir: &Path) -> Result<Self, Error> {
+        remove_stale_sessions(work_dir);
         let n = NEXT_SESSION.fetch_add(1, Ordering::Relaxed);
-        let dir = work_dir.join(format!("session-{}-{n}", std::process::id()));
+        let dir = work_dir.join(format!("{SESSION_PREFIX}{}-{n}", std::process::id()));
         std::fs::create_dir_all(&dir).map_err(|e| Error::file(&dir, e))?;
+        if let Ok(mut d) = SESSION_DIRS.lock() {
+            d.push(dir.clone());
+        }
         Ok(Session {
             sumo: None,
             started_with: None,
@@ -133,6 +192,14 @@ impl Session {
         self.sumo.as_ref().map(Sumo::stderr).unwrap_or_default()
     }
 
+    /// What SUMO wrote to standard error since the last call ([`Sumo::take_stderr`]).
+    pub(crate) fn take_stderr(&self) -> String {
+        self.sumo
+            .as_ref()
+            .map(Sumo::take_stderr)
+            .unwrap_or_default()
+    }
+
     fn drop_broken(&mut self) {
         if self.broken {
             self.sumo = None;
@@ -145,6 +212,9 @@ impl Drop for Session {
     fn drop(&mut self) {
         self.sumo = None;
         let _ = std::fs::remove_dir_all(&self.dir);
+        if let Ok(mut d) = SESSION_DIRS.lock() {
+            d.retain(|x| *x != self.dir);
+        }
     }
 }
 

@@ -504,6 +504,7 @@ pub struct SumoWorld<'s> {
     t_braked_once: bool,
     speed_loss: f64,
     fronts: [(f64, f64); 3],
+    warnings: Vec<String>,
 }
 
 impl std::fmt::Debug for SumoWorld<'_> {
@@ -565,6 +566,8 @@ impl<'s> SumoWorld<'s> {
         mut streams: TrialStreams,
     ) -> Result<Self, Error> {
         let seed = streams.world.next_u32() >> 1;
+        // What SUMO wrote before this trial is not this trial's.
+        let _ = session.take_stderr();
         let sim = setup.trial_files(session, &driver, seed)?;
         let max_steps = setup.max_steps();
         let run = |session: &mut Session| -> Result<(LaneMap, Option<Vec<f64>>), Error> {
@@ -627,6 +630,7 @@ impl<'s> SumoWorld<'s> {
             t_braked_once: false,
             speed_loss: 0.0,
             fronts: [(0.0, 0.0); 3],
+            warnings: Vec::new(),
         };
         let first = w.read_initial(&scene);
         let first = match first {
@@ -845,6 +849,7 @@ impl<'s> SumoWorld<'s> {
         if let Some(t) = t {
             self.done = Some(t);
             self.recorder.record_termination(t);
+            self.warnings = sumo_warnings(&self.session.take_stderr());
         }
     }
 
@@ -1042,6 +1047,25 @@ impl<'s> SumoWorld<'s> {
     }
 }
 
+/// SUMO's warnings (and errors) in what it wrote to standard error, one message each: a
+/// line that starts with `Warning:` or `Error:` and the lines that continue it.
+fn sumo_warnings(stderr: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for line in stderr.lines() {
+        let line = line.trim_end();
+        if line.starts_with("Warning:") || line.starts_with("Error:") {
+            out.push(line.to_string());
+        } else if let Some(last) = out.last_mut()
+            && !line.is_empty()
+            && line.starts_with(' ')
+        {
+            last.push(' ');
+            last.push_str(line.trim_start());
+        }
+    }
+    out
+}
+
 fn on_merge_lane(lane: &str) -> bool {
     lane == lanes::RAMP || lane == lanes::ACCEL || lane.starts_with(":join_0")
 }
@@ -1184,6 +1208,10 @@ impl Sim for SumoWorld<'_> {
 
     fn time(&self) -> f64 {
         self.snap.time
+    }
+
+    fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     fn ground_truth(&self) -> DriverTruth {

@@ -402,6 +402,17 @@ impl Sumo {
         stderr_text(&self.stderr)
     }
 
+    /// What SUMO has written to standard error since the last call (at most its last
+    /// 4 KiB), emptying the buffer: the messages of one piece of work, such as one trial.
+    /// SUMO writes them as it works, so what it wrote during a command has arrived once the
+    /// command's reply has, give or take the reader thread's scheduling.
+    pub fn take_stderr(&self) -> String {
+        let mut b = self.stderr.lock().unwrap_or_else(|e| e.into_inner());
+        let text = String::from_utf8_lossy(&b).into_owned();
+        b.clear();
+        text
+    }
+
     /// One simulation step; returns the values of all subscriptions for the new time.
     pub fn step(&mut self) -> Result<Vec<crate::SubscriptionResult>> {
         self.checked(|s| s.conn.step(0.0))

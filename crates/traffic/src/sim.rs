@@ -129,4 +129,11 @@ pub trait Sim {
 
     /// What the world knows of the trailing driver.
     fn ground_truth(&self) -> DriverTruth;
+
+    /// What the world's simulator warned of during the trial, one message each (SUMO's
+    /// warnings, such as a vehicle type it corrected); none from the built-in world. Read
+    /// once the trial has ended.
+    fn warnings(&self) -> &[String] {
+        &[]
+    }
 }

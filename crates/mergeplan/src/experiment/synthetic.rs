@@ -111,6 +111,11 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
         gave_way: None,
         speed_loss: None,
         lane_change_time: None,
+        world_warnings: 0,
     };
-    Ok(TrialOutput { record, estimates })
+    Ok(TrialOutput {
+        record,
+        estimates,
+        warnings: Vec::new(),
+    })
 }

@@ -315,6 +315,7 @@ fn record(
         gave_way: None,
         speed_loss: None,
         lane_change_time: None,
+        world_warnings: 0,
     }
 }
 

@@ -91,7 +91,9 @@ fn store_kind(e: &StoreError) -> Kind {
 fn report_kind(e: &ReportError) -> Kind {
     match e {
         ReportError::Store(s) => store_kind(s),
-        ReportError::Config(_) | ReportError::NotExperimentDir(_) => Kind::Usage,
+        ReportError::Config(_)
+        | ReportError::NotExperimentDir(_)
+        | ReportError::Estimation { .. } => Kind::Usage,
         ReportError::Json(_) | ReportError::Plot(_) => Kind::Runtime,
     }
 }

@@ -25,6 +25,16 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
+    // An interrupt ends the process at once: the SUMO sessions' work directories go with it
+    // (their SUMO processes end with their connections), and the user is told what stays.
+    let _ = ctrlc::set_handler(|| {
+        sumo_world::remove_session_dirs();
+        out::err_line(format_args!(
+            "interrupted: what was written so far is kept (an experiment continues with \
+             --resume)"
+        ));
+        std::process::exit(130);
+    });
     let result = match &cli.command {
         Command::Config(args) => commands::config(args),
         Command::Run(args) => commands::run(args),
@@ -37,6 +47,9 @@ fn main() -> ExitCode {
         Command::Bench(args) => commands::bench(args),
         Command::Estimation(args) => commands::estimation(args),
     };
+    // The worker threads' SUMO sessions outlive the command (a pool's threads are not
+    // joined): their work directories are removed here.
+    sumo_world::remove_session_dirs();
     let stdout_failure = out::finish();
     match (result, stdout_failure) {
         // The command's own error says more than a lost stdout.
