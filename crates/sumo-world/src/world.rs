@@ -18,32 +18,36 @@
 //! Each SUMO step (`sumo.step_length`, `world.dt` by default; a planner step is
 //! `world.planner_dt / step` of them), on the state at its start, as the built-in world:
 //! - *safety layer*: with the E-T centre distance below `d_safety` while the ego is in T's
-//!   lane (on the main lane, or near the acceleration lane's end where it will be moved
-//!   across: [`AccelerationLane::ego_committed`]; beside T before that, T passing it is no
-//!   conflict: SUMO's lane-change model keeps the ego there until the gap is safe), the
-//!   vehicle behind in path order (E on a tie) brakes at `b_hard` or harder. For E the
+//!   lane (after its lane change; beside T before that, T passing it is no conflict: SUMO's
+//!   lane-change model keeps the ego there until the gap is safe), the vehicle behind in path order (E on a tie) brakes at `b_hard` or harder. For E the
 //!   world's own command does it; T is commanded `v - b_hard dt` with SUMO's safe-speed check kept (so its own
 //!   harder braking wins) and its deceleration bound off, and handed back to its driver
 //!   when the layer releases;
 //! - *ego*: the strategy's command, the actuator lag and the speed update of the built-in
 //!   world (`v' = max(0, v + a dt)` with the actual acceleration `a` at the start), set as
 //!   its speed with every SUMO check off (speed mode 32); SUMO moves it (`x' = x + v' dt`
-//!   with SUMO's Euler, or ballistic) and detects collisions;
+//!   with SUMO's Euler, or ballistic) and detects collisions. On the acceleration lane its
+//!   end is a wall ([`traffic::accel_lane`]): the lane-end guard brakes the ego as a last
+//!   resort ([`AccelerationLane::guard_decel`], through the same lag) and its speed is
+//!   capped so that the step never carries its front past the end;
 //! - *lateral*: SUMO's lane-change model moves the ego from the acceleration lane onto the
 //!   main lane (strategic changes only, respecting the gaps of others: lane-change mode
 //!   513). That is where SUMO's cooperation lives: a main-lane driver gives way (by its
 //!   `lcCooperative`) to a car that *wants* to change into its lane. The strategies
-//!   command only the longitudinal motion (the paper's action is jerk). A car still on the
-//!   acceleration lane at its end is moved across with SUMO's checks off; any overlap there
-//!   is a collision;
+//!   command only the longitudinal motion (the paper's action is jerk). Nothing else moves
+//!   the ego across: one that gets no gap stands at the lane's end (a failed merge) until
+//!   SUMO finds one;
 //! - *L* drives at its initial speed (speed mode 32, no lane changes); *T* is SUMO's driver;
 //! - collisions: SUMO's (`--collision.action warn`, checked on junctions, only physical
 //!   contact: `--collision.mingap-factor 0`), read whenever two cars are within 10 m, and the
 //!   built-in world's footprint overlap (which also sees cars side by side).
 //!
-//! The trial ends as the built-in one: at a collision (`world.terminate_on_collision`), when
-//! the ego has changed onto the main lane and is `world.end_past_merge` past the merge point,
-//! or at `world.max_time`.
+//! The trial ends as the built-in one ([`interaction_over`]): at a collision
+//! (`world.terminate_on_collision`), once the ego has been in T's lane (since its lane
+//! change) for `world.observe_after_merge` and is `world.end_past_merge` past the merge
+//! point, or at `world.max_time`. T's hard brakes are judged against the no-ego replay
+//! (`Snapshot::trailing_accel_free`), and what SUMO warned of during the trial is kept
+//! ([`Sim::warnings`]).
 //!
 //! The snapshot's `decision` is SUMO's T seen from outside: `Yield` while T drives more than
 //! `sumo.gave_way_threshold` below its no-ego replay, `NoYield` otherwise (and always without
@@ -1264,5 +1268,28 @@ fn empty_observation() -> Observation {
         trailing: o,
         lead: o,
         ego_accel_lane: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sumo_warnings;
+
+    #[test]
+    fn warnings_are_the_warning_and_error_lines_with_their_continuations() {
+        let stderr = "Loading net-file from 'x.net.xml' ... done (3ms).\n\
+Warning: Vehicle type 'driver_type' has a emergencyDecel of 4.00 which is lower than its\n  decel of 4.50.\n\
+Step #0.00\n\
+Error: something failed\n\
+Warning: Teleporting vehicle 'ego'; waited too long.\n";
+        assert_eq!(
+            sumo_warnings(stderr),
+            [
+                "Warning: Vehicle type 'driver_type' has a emergencyDecel of 4.00 which is lower than its decel of 4.50.",
+                "Error: something failed",
+                "Warning: Teleporting vehicle 'ego'; waited too long.",
+            ]
+        );
+        assert!(sumo_warnings("Loading done.\n").is_empty());
     }
 }

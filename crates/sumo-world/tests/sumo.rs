@@ -606,3 +606,214 @@ fn missing_sumo_is_one_line_saying_how_to_install_it() {
         );
     }
 }
+
+/// The trial runs on past the lane change until T's reaction to the ego in its lane has been
+/// seen (`world.observe_after_merge`): an ego at constant speed against a cooperative SUMO
+/// IDM (seeds 1-5) changes lanes, and the trial keeps going for at least that long after
+/// it, with the TTC window open from the lane change and T's speed still changing in it.
+/// Before, the trial ended at the lane-change step.
+#[test]
+fn the_trial_runs_past_the_lane_change_and_sees_t_react() {
+    let t = require_sumo!("the_trial_runs_past_the_lane_change_and_sees_t_react");
+    let tc = probe_traffic();
+    let observe = tc.world.observe_after_merge;
+    assert!(observe >= 1.0);
+    let setup = SumoWorldSetup::new(&tc, &section(&t)).unwrap();
+    let mut t_ahead_reacted = 0;
+    for seed in 1..=5 {
+        with_thread_session(setup.work_dir(), |session| {
+            let mut w = SumoWorld::new(session, &setup, 1.0, seed).unwrap();
+            let mut after: Vec<(f64, f64, bool)> = Vec::new();
+            let mut lane_change = None;
+            while !w.is_done() {
+                w.step(EgoCommand::Accel(0.0)).unwrap();
+                w.finish_planner_step();
+                let s = *w.snapshot();
+                if s.ego.lane == Lane::Main {
+                    lane_change.get_or_insert(s.time);
+                    after.push((s.time, s.trailing.v, s.trailing.s < s.ego.s));
+                }
+            }
+            let lc = lane_change.expect("the ego changed lanes");
+            let m = w.metrics();
+            assert_eq!(
+                w.termination(),
+                Some(traffic::metrics::Termination::PastMerge)
+            );
+            assert_eq!(m.ttc_window_start, Some(lc));
+            let end = w.time();
+            assert!(end - lc >= observe - 1e-9, "ended {end}, lane change {lc}");
+            assert_eq!(w.ground_truth().lane_change_time, Some(lc));
+            // T behind the ego in its lane after the lane change: its speed is seen to change.
+            let (lo, hi) = after
+                .iter()
+                .filter(|x| x.2)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                    (lo.min(x.1), hi.max(x.1))
+                });
+            if hi - lo > 0.5 {
+                t_ahead_reacted += 1;
+            }
+            eprintln!(
+                "seed {seed}: lane change {lc:.2} s, end {end:.2} s, T's speed behind the \
+                 ego {lo:.2}..{hi:.2} m/s, min TTC {:.2} s",
+                m.min_ttc
+            );
+        })
+        .unwrap();
+    }
+    assert!(t_ahead_reacted >= 2, "T reacted in {t_ahead_reacted} of 5");
+}
+
+/// The end of the acceleration lane is a wall: an ego that reaches the end of a short
+/// acceleration lane (30 m) beside a slow queue (L and T at 4 m/s, no gap between them) is
+/// braked by the lane-end guard (at b_hard or harder, at most 1 g), stands at the end (a
+/// failed merge) with its front never past it, is not moved across, collides with nothing,
+/// and changes lanes once T has gone by.
+#[test]
+fn an_ego_without_a_gap_stops_at_the_lane_end() {
+    let t = require_sumo!("an_ego_without_a_gap_stops_at_the_lane_end");
+    let mut tc = probe_traffic();
+    tc.world.max_time = 30.0;
+    let sumo = SumoSection {
+        accel_lane: 30.0,
+        ..section(&t)
+    };
+    let setup = SumoWorldSetup::new(&tc, &sumo).unwrap();
+    let lon = |s: f64, v: f64| Lon { s, v, a: 0.0 };
+    let driver = DrawnDriver::draw(
+        &[DriverType::default()],
+        0.0,
+        &mut TrialStreams::new(1).params,
+    );
+    // A slow queue on the main lane that reaches the end of a short acceleration lane with
+    // the ego: L at 4 m/s and T behind it at its equilibrium gap, 16 m ahead of the ego's
+    // projection at the start. The ego (16 m/s, its command held) must stop at the end
+    // beside them, with no gap between them, and waits until both have gone by.
+    let v = 4.0;
+    let gap = driver
+        .gap_model(setup.sumo().speed_limit)
+        .equilibrium_gap(v)
+        .unwrap();
+    let lead_s = -4.0;
+    let scene = Scene {
+        ego: lon(-100.0, 16.0),
+        trailing: lon(lead_s - tc.scenario.vehicle.length - gap, v),
+        lead: lon(lead_s, v),
+    };
+    with_thread_session(setup.work_dir(), |session| {
+        let mut w =
+            SumoWorld::with_initial(session, &setup, driver, scene, TrialStreams::new(1)).unwrap();
+        let lane = w.acceleration_lane().unwrap();
+        let half = tc.scenario.vehicle.length / 2.0;
+        let b_hard = tc.world.safety.b_hard;
+        let (mut hardest, mut stood, mut changed) = (0.0f64, None, None);
+        while !w.is_done() {
+            w.step(EgoCommand::Accel(0.0)).unwrap();
+            w.finish_planner_step();
+            let s = *w.snapshot();
+            if s.ego.lane == Lane::Merge {
+                assert!(
+                    s.ego.s + half <= lane.end_s + 1e-6,
+                    "t = {}: the ego's front at {} past the lane's end {}",
+                    s.time,
+                    s.ego.s + half,
+                    lane.end_s
+                );
+                hardest = hardest.min(s.ego.a);
+                if s.ego.v < 0.1 && stood.is_none() {
+                    stood = Some(s.time);
+                }
+            } else {
+                changed.get_or_insert(s.time);
+            }
+        }
+        let m = w.metrics();
+        let stood = stood.expect("the ego stood at the lane's end");
+        assert!(m.failed_merge);
+        assert!(m.collision.is_none(), "{:?}", m.collision);
+        assert!(
+            hardest <= -b_hard + 1e-9 && hardest >= -traffic::accel_lane::MAX_BRAKE - 1e-9,
+            "hardest braking {hardest}"
+        );
+        assert!(m.max_abs_accel.is_finite());
+        let changed = changed.expect("the ego changed lanes once T had gone");
+        assert!(changed > stood);
+        eprintln!(
+            "stood at {stood:.2} s, lane change at {changed:.2} s, hardest braking \
+             {hardest:.2} m/s^2, lane end {:.2} m",
+            lane.end_s
+        );
+    })
+    .unwrap();
+}
+
+/// Giving way is slowing for an ego not yet ahead in T's lane: an ego that changes lanes far
+/// ahead of T on an empty main lane (L far ahead) and then slows to 14 m/s makes T slow
+/// down behind it (following, more than the threshold below its no-ego replay), and that is
+/// not recorded as giving way, whatever T's lcCooperative.
+#[test]
+fn following_a_merged_ego_is_not_giving_way() {
+    let t = require_sumo!("following_a_merged_ego_is_not_giving_way");
+    let mut tc = probe_traffic();
+    tc.world.safety.enabled = false;
+    tc.world.max_time = 40.0;
+    tc.world.observe_after_merge = 40.0;
+    let setup = SumoWorldSetup::new(&tc, &section(&t)).unwrap();
+    let threshold = setup.sumo().gave_way_threshold;
+    let lon = |s: f64, v: f64| Lon { s, v, a: 0.0 };
+    let scene = Scene {
+        ego: lon(-100.0, 19.5),
+        trailing: lon(-270.0, 24.0),
+        lead: lon(-10.0, 24.0),
+    };
+    for c in [0.0, 1.0] {
+        let driver = DrawnDriver::draw(
+            &[DriverType::default()],
+            c,
+            &mut TrialStreams::new(4).params,
+        );
+        with_thread_session(setup.work_dir(), |session| {
+            let mut w =
+                SumoWorld::with_initial(session, &setup, driver, scene, TrialStreams::new(4))
+                    .unwrap();
+            let mut followed = 0.0f64;
+            let mut k = 0usize;
+            while !w.is_done() {
+                let s = *w.snapshot();
+                let cmd = if s.ego.lane == Lane::Main && s.ego.v > 14.0 {
+                    -1.0
+                } else {
+                    0.0
+                };
+                w.step(EgoCommand::Accel(cmd)).unwrap();
+                w.finish_planner_step();
+                k += 1;
+                let s = *w.snapshot();
+                let replay = w.replay().unwrap();
+                let free = replay[k.min(replay.len() - 1)];
+                if s.ego.lane == Lane::Main && s.ego.s > s.trailing.s {
+                    followed = followed.max(free - s.trailing.v);
+                }
+            }
+            assert!(
+                w.metrics().collision.is_none(),
+                "{:?}",
+                w.metrics().collision
+            );
+            let truth = w.ground_truth();
+            assert!(
+                followed > threshold,
+                "c = {c}: T slowed only {followed:.2} m/s behind the ego"
+            );
+            assert_eq!(truth.gave_way, Some(false), "c = {c}: {truth:?}");
+            assert!(truth.speed_loss.unwrap() <= threshold);
+            eprintln!(
+                "c = {c}: T {followed:.2} m/s below its replay behind the merged ego, speed \
+                 loss counted {:.2} m/s",
+                truth.speed_loss.unwrap()
+            );
+        })
+        .unwrap();
+    }
+}

@@ -25,6 +25,10 @@ pub const END_MARGIN: f64 = 0.5;
 /// An ego slower than this, m/s, stands still (a failed merge when it stands at the end).
 pub const STANDSTILL_SPEED: f64 = 0.1;
 
+/// The hardest braking the lane-end guard asks for, m/s^2: 1 g, about what tyres on dry
+/// asphalt give. An ego that even this does not stop in time is held by the wall.
+pub const MAX_BRAKE: f64 = 9.81;
+
 /// An acceleration lane from the merge point to its end.
 ///
 /// # Example
@@ -61,7 +65,7 @@ impl AccelerationLane {
     /// reaches `b_hard`: before that a softer stop is still possible, and it is the
     /// planner's to plan. Braking at it keeps it constant (it rises when the braking lags),
     /// so the guard, once engaged, holds on to the stop, and a last-resort stop is always a
-    /// hard one.
+    /// hard one. It asks for at most [`MAX_BRAKE`].
     #[inline]
     pub fn guard_decel(&self, s: f64, v: f64, half_length: f64, b_hard: f64) -> Option<f64> {
         if v <= 0.0 {
@@ -73,7 +77,7 @@ impl AccelerationLane {
         } else {
             f64::INFINITY
         };
-        (need >= b_hard).then_some(need)
+        (need >= b_hard).then_some(need.min(MAX_BRAKE))
     }
 
     /// The highest speed at which an ego whose centre is at `s` may move for `dt` without
@@ -164,7 +168,7 @@ mod tests {
             for _ in 0..2000 {
                 let a = match lane.guard_decel(s, v, half, b) {
                     Some(d) => {
-                        assert!(d >= b);
+                        assert!((b..=MAX_BRAKE).contains(&d));
                         engaged = true;
                         -d
                     }

@@ -167,6 +167,19 @@ fn sumo_processes_with(needle: &str) -> Vec<u32> {
     pids
 }
 
+/// The SUMO sessions' work directories under `work` (`session-PID-N`).
+fn session_dirs(work: &Path) -> Vec<String> {
+    let mut v: Vec<String> = fs::read_dir(work)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("session-"))
+        .collect();
+    v.sort();
+    v
+}
+
 #[test]
 fn sumo_experiment_same_at_any_thread_count_and_after_kill_and_resume() {
     let t = require_sumo!("sumo_experiment_same_at_any_thread_count_and_after_kill_and_resume");
@@ -203,6 +216,9 @@ fn sumo_experiment_same_at_any_thread_count_and_after_kill_and_resume() {
     }
     let summary = fs::read_to_string(one.join("summary.md")).unwrap();
     assert!(summary.contains("learned"), "{summary}");
+    // The run's SUMO sessions left no work directory behind (the network cache stays).
+    assert_eq!(session_dirs(&work), Vec::<String>::new());
+    assert!(work.is_dir());
 
     let two = d.join("two");
     let out = experiment(&cfg, &two, 2, false).output().unwrap();
@@ -252,6 +268,8 @@ fn sumo_experiment_same_at_any_thread_count_and_after_kill_and_resume() {
         Vec::<u32>::new(),
         "SUMO outlived its runner"
     );
+    // A killed run cannot clean up: its sessions' directories stay until the next run.
+    assert!(!session_dirs(&work).is_empty());
     let out = experiment(&cfg, &killed, 2, true).output().unwrap();
     assert!(
         out.status.success(),
@@ -259,6 +277,30 @@ fn sumo_experiment_same_at_any_thread_count_and_after_kill_and_resume() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert_eq!(rows(&trials), reference, "resumed set differs");
+    // ... which removes them (their process no longer runs) and its own.
+    assert_eq!(session_dirs(&work), Vec::<String>::new());
+
+    // Interrupted (Ctrl-C, SIGINT): it says so, exits 130 and removes its directories.
+    let interrupted = d.join("interrupted");
+    let trials = interrupted.join("trials.csv");
+    let count = || fs::read(&trials).map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count());
+    let mut child = experiment(&cfg, &interrupted, 2, false).spawn().unwrap();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while count() < 4 && child.try_wait().unwrap().is_none() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(child.try_wait().unwrap().is_none(), "finished first");
+    let ok = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok);
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    assert_eq!(session_dirs(&work), Vec::<String>::new());
     eprintln!(
         "SUMO experiment: 20 trials in {:.1} s at one thread, {} rows at the kill, test {:.1} s",
         one_thread.as_secs_f64(),
