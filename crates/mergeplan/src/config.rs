@@ -1863,7 +1863,7 @@ mod docs {
         ),
         (
             "sumo.drivers.model",
-            "SUMO's carFollowModel: IDM, Krauss, EIDM, IDMM, ACC, ...",
+            "SUMO's carFollowModel: Krauss, KraussOrig1, KraussPS, KraussX, SmartSK, Daniel1, IDM, IDMM, EIDM, PWagner2009, BKerner, Wiedemann, W99, Rail, ACC, CACC, CC, NaSch",
         ),
         (
             "sumo.drivers.max_speed",
@@ -1885,11 +1885,11 @@ mod docs {
         ),
         (
             "sumo.drivers.sigma",
-            "sigma, driver imperfection (Krauss family; SUMO's IDM has none); [0, 1]",
+            "sigma, driver imperfection, only for the models that read it (the Krauss family, SmartSK, Daniel1, PWagner2009, NaSch; refused for the others, e.g. IDM); absent = SUMO's 0.5; [0, 1]",
         ),
         (
             "sumo.drivers.attrs",
-            "further numeric vType attributes written as given, e.g. { delta = 4.0, emergencyDecel = 9.0 }",
+            "further numeric vType attributes written as given, e.g. { delta = 4.0, emergencyDecel = 9.0 }: each must be a parameter of the driver's model or a general vType, lane-change (lc*) or junction (jm*) attribute (the error lists them)",
         ),
         (
             "filter.noise_model",

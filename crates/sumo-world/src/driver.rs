@@ -13,12 +13,15 @@ use traci::routes::VehicleType;
 use traffic::idm::IdmParams;
 use traffic::sim::DriverTruth;
 
-use crate::config::DriverType;
+pub use crate::config::RESERVED_ATTRS;
+use crate::config::{DEFAULT_SIGMA, DriverType, Param};
 
 /// The models of SUMO's IDM family (their equilibrium gap is IDM's).
 const IDM_FAMILY: &[&str] = &["IDM", "IDMM", "EIDM"];
 
-/// The models that use `sigma` (SUMO ignores it for the others, e.g. IDM).
+/// The models that use `sigma` (SUMO 1.28 ignores it for the others, e.g. IDM, EIDM,
+/// BKerner, Wiedemann: it is not written for them); the models of
+/// [`crate::config::CAR_FOLLOWING_MODELS`] whose parameters include it.
 const SIGMA_MODELS: &[&str] = &[
     "Krauss",
     "KraussOrig1",
@@ -27,26 +30,7 @@ const SIGMA_MODELS: &[&str] = &[
     "SmartSK",
     "Daniel1",
     "PWagner2009",
-    "BKerner",
-    "Wiedemann",
-];
-
-/// The vType attributes the world writes itself (not allowed in `attrs`).
-pub const RESERVED_ATTRS: &[&str] = &[
-    "id",
-    "vClass",
-    "carFollowModel",
-    "maxSpeed",
-    "speedFactor",
-    "speedDev",
-    "accel",
-    "decel",
-    "tau",
-    "minGap",
-    "sigma",
-    "length",
-    "width",
-    "lcCooperative",
+    "NaSch",
 ];
 
 /// One trial's trailing driver: a driver type with every parameter drawn.
@@ -102,7 +86,7 @@ impl DrawnDriver {
             decel: d.decel.at(draws[3]),
             tau: d.tau.at(draws[4]),
             min_gap: d.min_gap.at(draws[5]),
-            sigma: d.sigma.at(draws[6]),
+            sigma: d.sigma.unwrap_or(Param::Fixed(DEFAULT_SIGMA)).at(draws[6]),
             attrs: d.attrs.clone(),
         }
     }
@@ -210,7 +194,7 @@ mod tests {
                 name: "b".into(),
                 weight: 1.0,
                 model: "Krauss".into(),
-                sigma: Param::Uniform(0.0, 0.5),
+                sigma: Some(Param::Uniform(0.0, 0.5)),
                 ..DriverType::default()
             },
         ]
@@ -276,5 +260,31 @@ mod tests {
                 .iter()
                 .any(|(n, _)| n == "sigma")
         );
+    }
+
+    #[test]
+    fn sigma_is_written_for_the_models_of_the_table_that_read_it() {
+        let from_table: Vec<&str> = crate::config::CAR_FOLLOWING_MODELS
+            .iter()
+            .filter(|m| m.uses_sigma())
+            .map(|m| m.name)
+            .collect();
+        assert_eq!(from_table, SIGMA_MODELS);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        for model in crate::config::MODELS {
+            let d = DriverType {
+                model: model.to_string(),
+                ..DriverType::default()
+            };
+            let drawn = DrawnDriver::draw(&[d], 0.5, &mut rng);
+            let written = drawn
+                .vtype("T", 4.5, 1.8)
+                .attrs
+                .iter()
+                .any(|(n, _)| n == "sigma");
+            let reads = SIGMA_MODELS.contains(model);
+            assert_eq!(written, reads, "{model}");
+            assert_eq!(drawn.truth(30.0).sigma, reads.then_some(0.5), "{model}");
+        }
     }
 }

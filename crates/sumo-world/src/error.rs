@@ -22,6 +22,35 @@ pub enum SumoConfigError {
         /// Why the SUMO world cannot use it.
         reason: String,
     },
+    /// A vehicle-type attribute that the driver type's SUMO car-following model does not
+    /// read: SUMO 1.28 ignores it without a word, so the driver would silently keep SUMO's
+    /// default (the message names the attribute, the model and what it does read).
+    #[error(
+        "{field}: \"{attribute}\" is not a parameter of SUMO's {model} car-following model{}; \
+         allowed: {allowed}",
+        read_by_note(.read_by)
+    )]
+    NotAModelParameter {
+        /// Dotted path of the field (`sumo.drivers[0].attrs.delta`, `sumo.drivers[0].sigma`).
+        field: String,
+        /// The vType attribute.
+        attribute: String,
+        /// The driver type's `carFollowModel`.
+        model: String,
+        /// The models that do read it (empty: none, e.g. a misspelt name).
+        read_by: Vec<String>,
+        /// What the model accepts instead.
+        allowed: String,
+    },
+}
+
+/// `" (a parameter of IDM, EIDM)"`, or nothing for an attribute no model reads.
+fn read_by_note(models: &[String]) -> String {
+    if models.is_empty() {
+        String::new()
+    } else {
+        format!(" (a parameter of {})", models.join(", "))
+    }
 }
 
 /// Why a SUMO world could not be built or stepped.

@@ -275,7 +275,7 @@ fn beside_the_main_lane_until_the_lane_change_and_no_conflict_there() {
     );
 }
 
-/// The project's nominal IDM as a SUMO vehicle type (SUMO's IDM has no `sigma`; 0 anyway).
+/// The project's nominal IDM as a SUMO vehicle type (SUMO's IDM has no `sigma`).
 fn nominal_idm() -> DriverType {
     let p = IdmParams::default();
     DriverType {
@@ -286,7 +286,7 @@ fn nominal_idm() -> DriverType {
         decel: Param::Fixed(p.b_comf),
         tau: Param::Fixed(p.time_headway),
         min_gap: Param::Fixed(p.s0),
-        sigma: Param::Fixed(0.0),
+        sigma: None,
         attrs: [("delta".to_string(), p.delta)].into_iter().collect(),
         ..DriverType::default()
     }
@@ -449,7 +449,7 @@ fn same_seed_same_trial_in_a_reused_and_in_a_fresh_sumo() {
         drivers: vec![DriverType {
             name: "krauss".into(),
             model: "Krauss".into(),
-            sigma: Param::Fixed(0.5),
+            sigma: Some(Param::Fixed(0.5)),
             tau: Param::Uniform(0.8, 1.5),
             ..DriverType::default()
         }],

@@ -372,7 +372,10 @@ fn every_sumo_field_rejects_bad_values_by_name() {
             expect(&t, format!("{leaf} = {x}"), leaf);
         }
     }
-    let d0 = driver(&mut base.clone());
+    // A Krauss driver: the one with every key, sigma included.
+    let mut d0 = driver(&mut base.clone());
+    d0.insert("model".into(), Value::String("Krauss".into()));
+    d0.insert("sigma".into(), Value::Float(0.5));
     for key in [
         "weight",
         "max_speed",
