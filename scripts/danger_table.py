@@ -22,20 +22,10 @@ import os
 import statistics
 import sys
 
-from ground_truth import wilson  # the scripts' Wilson interval (same directory)
+from ground_truth import newcombe, wilson  # the scripts' intervals (same directory)
 
 Z = 1.959963984540054
 CRITICAL_TTC = 1.5
-
-
-def newcombe(k1, n1, k2, n2):
-    """Newcombe's (1998) hybrid score interval of p1 - p2."""
-    p1, p2 = k1 / n1, k2 / n2
-    (l1, u1), (l2, u2) = wilson(k1, n1), wilson(k2, n2)
-    d = p1 - p2
-    return d - math.sqrt((p1 - l1) ** 2 + (u2 - p2) ** 2), d + math.sqrt(
-        (u1 - p1) ** 2 + (p2 - l2) ** 2
-    )
 
 
 def rate(k, n):

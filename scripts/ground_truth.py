@@ -25,6 +25,16 @@ def wilson(k, n):
     return (max(0.0, c - h), min(1.0, c + h))
 
 
+def newcombe(k1, n1, k2, n2):
+    """Newcombe's (1998) hybrid score interval of p1 - p2 (method 10), from Wilson's."""
+    p1, p2 = k1 / n1, k2 / n2
+    (l1, u1), (l2, u2) = wilson(k1, n1), wilson(k2, n2)
+    d = p1 - p2
+    return d - math.sqrt((p1 - l1) ** 2 + (u2 - p2) ** 2), d + math.sqrt(
+        (u1 - p1) ** 2 + (p2 - l2) ** 2
+    )
+
+
 def main(dirs):
     groups = {}
     order = []

@@ -7,7 +7,9 @@
 //! (`scripts/install-sumo.sh`). Without it every test here prints one line naming itself and
 //! how to enable it, and passes; `SUMO_REQUIRED=1` (set by `.ci/run`) makes that a failure.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::{Tools, tools};
+
 use std::time::{Duration, Instant};
 
 use sumo_world::config::{DriverType, Param, StepMethod};
@@ -23,50 +25,6 @@ use traffic::road::Lane;
 use traffic::scene::Scene;
 use traffic::sim::{EgoCommand, Sim};
 use traffic::vehicle::{Lon, point_mass_step};
-
-/// The SUMO binaries a test uses.
-struct Tools {
-    sumo: PathBuf,
-    netconvert: PathBuf,
-}
-
-/// SUMO, or `None` after printing which test is skipped and how to enable it (a panic with
-/// `SUMO_REQUIRED=1`).
-fn tools(test: &str) -> Option<Tools> {
-    let venv_bin = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv-sumo/sumo-home/bin");
-    let find = |name: &'static str| {
-        traci::find_program(name)
-            .ok()
-            .or_else(|| Some(venv_bin.join(name)).filter(|p| p.is_file()))
-    };
-    match (find("sumo"), find("netconvert")) {
-        (Some(sumo), Some(netconvert)) => Some(Tools { sumo, netconvert }),
-        _ => {
-            if std::env::var("SUMO_REQUIRED").is_ok_and(|v| v == "1") {
-                panic!(
-                    "{test}: SUMO_REQUIRED=1 but SUMO was not found (install: scripts/install-sumo.sh)"
-                );
-            }
-            // Uncaptured: libtest hides the stderr of passing tests.
-            use std::io::Write;
-            let _ = writeln!(
-                std::io::stderr(),
-                "skipped sumo-world {test}: SUMO not found (install: scripts/install-sumo.sh, \
-                 then export SUMO_HOME=\"$(scripts/install-sumo.sh --print-home)\")"
-            );
-            None
-        }
-    }
-}
-
-macro_rules! require_sumo {
-    ($name:expr) => {
-        match tools($name) {
-            Some(t) => t,
-            None => return,
-        }
-    };
-}
 
 /// The `[sumo]` defaults with the found binaries and a work directory shared by the tests
 /// of this process (networks are cached there; sessions make their own subdirectories).

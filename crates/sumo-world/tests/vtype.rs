@@ -11,6 +11,9 @@
 //! `.venv-sumo` (`scripts/install-sumo.sh`); without it each prints one line naming itself
 //! and how to enable it, and passes; `SUMO_REQUIRED=1` makes that a failure.
 
+mod common;
+use common::Tools;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -175,50 +178,6 @@ fn a_refused_attribute_is_named_through_the_world_setup_too() {
         ),
         "{e}"
     );
-}
-
-/// The SUMO binaries a test uses.
-struct Tools {
-    sumo: PathBuf,
-    netconvert: PathBuf,
-}
-
-/// SUMO, or `None` after printing which test is skipped and how to enable it (a panic with
-/// `SUMO_REQUIRED=1`).
-fn tools(test: &str) -> Option<Tools> {
-    let venv_bin = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv-sumo/sumo-home/bin");
-    let find = |name: &'static str| {
-        traci::find_program(name)
-            .ok()
-            .or_else(|| Some(venv_bin.join(name)).filter(|p| p.is_file()))
-    };
-    match (find("sumo"), find("netconvert")) {
-        (Some(sumo), Some(netconvert)) => Some(Tools { sumo, netconvert }),
-        _ => {
-            if std::env::var("SUMO_REQUIRED").is_ok_and(|v| v == "1") {
-                panic!(
-                    "{test}: SUMO_REQUIRED=1 but SUMO was not found (install: scripts/install-sumo.sh)"
-                );
-            }
-            // Uncaptured: libtest hides the stderr of passing tests.
-            use std::io::Write;
-            let _ = writeln!(
-                std::io::stderr(),
-                "skipped sumo-world {test}: SUMO not found (install: scripts/install-sumo.sh, \
-                 then export SUMO_HOME=\"$(scripts/install-sumo.sh --print-home)\")"
-            );
-            None
-        }
-    }
-}
-
-macro_rules! require_sumo {
-    ($name:expr) => {
-        match tools($name) {
-            Some(t) => t,
-            None => return,
-        }
-    };
 }
 
 /// This process's scratch directory, with the on-ramp network built once.
