@@ -70,14 +70,14 @@ def counts(rows):
     flag = lambda col: sum(r.get(col) == "true" for r in rows)
     ttc = [float(r["min_ttc"]) for r in rows]
     # Files written before the close-approach column: their hard_brake was the distance
-    # indicator, and no deceleration was measured.
+    # indicator, and neither decelerations nor failed merges were measured.
     old = "close_approach" not in rows[0]
     return {
         "n": n,
         "hard": None if old else flag("hard_brake"),
         "close": flag("hard_brake" if old else "close_approach"),
         "coll": flag("collision"),
-        "failed": flag("failed_merge"),
+        "failed": None if old else flag("failed_merge"),
         "critical": sum(t < CRITICAL_TTC for t in ttc),
         "ttc_median": statistics.median(ttc),
         "ttm": [float(r["time_to_merge"]) for r in rows if r["time_to_merge"]],
