@@ -349,3 +349,67 @@ fn driver_slot_costs_no_room_and_nominal_theta_steps_as_the_paper() {
         assert_ne!(a.scene.trailing, b.scene.trailing, "c {c}");
     }
 }
+
+/// A state whose ego is beside T on an acceleration lane: never terminal however far past
+/// the merge point (the planner's episode ends in T's lane only), no closeness indicator
+/// (T one lane over is no conflict), stepped by the lane model (`SceneModel::step_beside`:
+/// the guard and the wall at the lane's end), and in T's lane once the gap is safe; the
+/// generated observation carries the flag.
+#[test]
+fn beside_states_step_by_the_lane_model() {
+    use traffic::accel_lane::AccelerationLane;
+    use traffic::cidm::YieldShape;
+    use traffic::scene::LaneModel;
+    let mut m = MergePomdp::for_planner(&Config::default()).unwrap();
+    let lane = LaneModel {
+        lane: AccelerationLane { end_s: 200.0 },
+        b_safe: 4.0,
+        b_hard: 6.0,
+        ego_idm: m.scene_model.trailing_idm,
+    };
+    m.scene_model.accel_lane = Some(lane);
+    let lon = |s: f64, v: f64| Lon { s, v, a: 0.0 };
+    // Level with T at 25 m/s, 100 m past the merge point, L far ahead.
+    let mut s = MergeState {
+        scene: Scene {
+            ego: lon(100.0, 25.0),
+            trailing: lon(100.0, 25.0),
+            lead: lon(400.0, 25.0),
+        },
+        beside: true,
+        ..state(0.0)
+    };
+    assert!(m.end_past_merge < 100.0);
+    assert!(!m.done(&s));
+    let in_lane = MergeState { beside: false, ..s };
+    assert!(m.done(&in_lane));
+    // 0 m apart: in T's lane the indicator costs lambda_hard_brake, beside it nothing.
+    let r_beside = m.state_reward(&s);
+    let r_in = m.state_reward(&in_lane);
+    assert_eq!(r_beside - r_in, m.reward.lambda_hard_brake);
+    // The transition is the lane model's, whatever the slot.
+    let next = m.transition(&s, 0.0);
+    let (want, beside) = m.scene_model.step_beside(
+        &s.scene,
+        0.0,
+        &m.scene_model.trailing_idm,
+        &YieldShape::CIDM,
+        0.0,
+        m.dt,
+    );
+    assert_eq!((next.scene, next.beside), (want, beside));
+    assert!(next.beside);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    assert!(m.observe(&next, &mut rng).ego_beside);
+    // Held level with T, the ego stops at the wall and stays beside.
+    for _ in 0..100 {
+        s.scene.trailing.s = s.scene.ego.s;
+        s = m.transition(&s, 0.0);
+        assert!(s.beside && s.scene.ego.s + 2.25 <= 200.0 + 1e-9);
+    }
+    assert_eq!(s.scene.ego.v, 0.0);
+    // T far behind: the gap is safe and the ego changes lanes in one step.
+    s.scene.trailing = lon(s.scene.ego.s - 150.0, 25.0);
+    s.scene.ego.v = 20.0;
+    assert!(!m.transition(&s, 0.0).beside);
+}

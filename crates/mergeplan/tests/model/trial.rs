@@ -2,6 +2,7 @@
 //! configuration's round trips and its errors.
 
 use mergeplan::config::{Config, ConfigError};
+use mergeplan::model::MergePomdp;
 use mergeplan::record::{StrategyName, TrialSpec};
 use mergeplan::trial::{TrialOutcome, run_trial};
 
@@ -395,4 +396,44 @@ fn root_prior_is_the_mean_first_visit_value_over_draws_shared_by_all_actions() {
     assert_eq!(RootPrior::default().prior(&m, &at_root, &0.3), (0, 0.0));
     // No samples: the empty prior.
     assert_eq!(root_prior(&m, leaf, &root, 0, cap, &mut rng).n0, 0);
+}
+
+/// Once the planner's episode is over (the ego in T's lane `planner.end_past_merge` past the
+/// merge point) the ego follows its leader by its IDM, and the world runs the trial on until
+/// T's reaction has been seen: the steps after the planner's end plan nothing and command
+/// the IDM's acceleration on the observation, and the trial goes on past 60 m.
+#[test]
+fn after_the_planners_episode_the_ego_follows_by_its_idm() {
+    let cfg = fast();
+    let spec = mergeplan::record::TrialSpec {
+        strategy: StrategyName::Fixed0,
+        c_true: 0.0,
+        trial_id: 0,
+        seed: 3,
+    };
+    let out = run_trial(&cfg, &spec, true).unwrap();
+    let rows = out.trace.unwrap();
+    let end = cfg.planner.end_past_merge;
+    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let (mut planned, mut cruised) = (0, 0);
+    for r in &rows {
+        if r.obs_ego_s >= end {
+            cruised += 1;
+            assert_eq!(r.iterations, 0, "t = {}", r.time);
+            assert!(r.jerk.is_nan());
+            let o = r.observation();
+            let leader = m.scene_model.ego_leader(&o.scene());
+            let want = cfg.scenario.ego.idm.accel(o.ego_v.max(0.0), leader);
+            assert_eq!(r.accel_cmd, want, "t = {}", r.time);
+        } else {
+            planned += 1;
+            assert!(r.iterations > 0 && r.accel_cmd.is_nan(), "t = {}", r.time);
+        }
+    }
+    // Steps past 60 m at all: the trial did not end there.
+    assert!(planned > 0 && cruised > 0, "{planned} {cruised}");
+    assert_eq!(
+        out.termination,
+        Some(traffic::metrics::Termination::PastMerge)
+    );
 }
