@@ -112,13 +112,13 @@ fn strategy_table() {
     let mut plan_ms: Vec<f64> = Vec::new();
     let mut hb = std::collections::BTreeMap::new();
     println!(
-        "strategy | c | hard brake (95 % Wilson) | collisions | time to merge mean (sd) | disc. return mean"
+        "strategy | c | close approach, the paper's hard brake (95 % Wilson) | collisions | time to merge mean (sd) | disc. return mean"
     );
     for strategy in strategies() {
         for c in [0.0, 1.0] {
             let outs = run_many(&cfg, strategy, c, true);
             let n = outs.len();
-            let k = outs.iter().filter(|o| o.record.hard_brake).count();
+            let k = outs.iter().filter(|o| o.record.close_approach).count();
             let coll = outs.iter().filter(|o| o.record.collision).count();
             let ttm: Vec<f64> = outs.iter().filter_map(|o| o.record.time_to_merge).collect();
             let mean = ttm.iter().sum::<f64>() / ttm.len() as f64;
@@ -134,7 +134,9 @@ fn strategy_table() {
             hb.insert((strategy, c as u8), (k, n, mean));
             if strategy != StrategyName::Sidm {
                 for o in &outs {
-                    plan_ms.extend(o.trace.as_ref().unwrap().iter().map(|r| r.plan_ms));
+                    // The steps it planned (not those after the planner's episode).
+                    let steps = o.trace.as_ref().unwrap().iter();
+                    plan_ms.extend(steps.filter(|r| r.iterations > 0).map(|r| r.plan_ms));
                 }
             }
         }
@@ -165,7 +167,7 @@ fn strategy_table() {
 
 /// Scenario check with open-loop egos at c = 0 and c = 1: a constant-speed ego (jerk 0)
 /// and an ego that ramps its jerk to +0.6 for the whole trial (the fastest escape ahead of
-/// a non-cooperative T). Prints the hard-brake rates; the scenario is meant to make the
+/// a non-cooperative T). Prints the close-approach rates (the paper's hard brakes); the scenario is meant to make the
 /// first conflict with c = 0 in nearly every trial while the second avoids it.
 #[test]
 #[ignore]
@@ -185,10 +187,13 @@ fn scenario_conflict_exists() {
                     while !w.is_done() {
                         w.step_planner(traffic::world::EgoCommand::Jerk(jerk));
                     }
-                    w.metrics().hard_brake
+                    w.metrics().close_approach
                 })
                 .count();
-            println!("{name} ego, c = {c}: hard brake {}", rate(k, n as usize));
+            println!(
+                "{name} ego, c = {c}: close approach {}",
+                rate(k, n as usize)
+            );
         }
     }
 }
