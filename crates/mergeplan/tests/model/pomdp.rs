@@ -301,8 +301,9 @@ fn observations_draw_what_the_likelihood_reads() {
 
 /// The paper's state carries no driver: 10 f64 (E, T, L as s, v, a, and c) and the lane
 /// flag of a road with an acceleration lane, 88 bytes (80 before the flag, the size the
-/// planner was tuned at: the flag costs about 4 % more instructions per query in
-/// `mergeplan bench --profile`, no difference in wall time beyond the machine's noise); the
+/// planner was tuned at: the flag and its branches cost 2.3 % more instructions in planning,
+/// `mergeplan bench --profile 3` minus `--profile 0` under callgrind, 183.7 M against
+/// 179.5 M, no difference in wall time beyond the machine's noise); the
 /// joint model's adds T's 6 parameters (136 bytes).
 /// Over the joint model's states with T's nominal parameters every step (state, reward and
 /// observation, from the same random stream) is the paper's bit for bit, and a driver with
