@@ -82,7 +82,7 @@ fn total_variation(a: &[f64], b: &[f64]) -> f64 {
 /// 10 recorded trials with c = 0 and 10 with c = 1 (T's b_comf drawn from [1.2, 2.8]):
 /// the joint particle filter (K = 2000, b_comf on the grid's 21 points, the grid's kernels)
 /// stays within 0.05 of the exact grid's posterior mean of c and within total variation
-/// 0.1 of its c histogram on 20 bins at every step (issue 11's targets); its posterior mean
+/// 0.1 of its c histogram on 20 bins at every step; its posterior mean
 /// of b_comf within 0.3 m/s^2 (15 % of the prior's range) of the grid's. b_comf's posterior
 /// is broad and, after T's first braking, split between a yielding driver and a
 /// non-yielding one opening its gap (see `joint_filter_recovers_a_driver_of_its_own_model`),
@@ -271,7 +271,7 @@ fn uninformed_parameters_do_not_drift_on_a_long_trace() {
 /// and its band above 0.5. b_comf's band only has to contain the truth: for the first 15
 /// steps a non-yielding driver with a longer headway, opening its gap to L, explains T's
 /// braking as well as a yielding one (c's mean stays near 0.4 meanwhile), so the braking
-/// pins b_comf down only jointly with that alternative (the confusion issue 11 describes).
+/// pins b_comf down only jointly with that alternative (the confusion of the two).
 #[test]
 fn joint_filter_recovers_a_driver_of_its_own_model() {
     let mut cfg = Config::default();
