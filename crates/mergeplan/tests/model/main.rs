@@ -1,9 +1,11 @@
 //! One trial's pipeline against independent references: the merge POMDP (`pomdp`), the
-//! cooperation filters (`filter`), the fast leaf rollout (`rollout`) and whole trials of every strategy (`trial`). One test
+//! cooperation filters (`filter`), the fast leaf rollout (`rollout`), whole trials of every strategy (`trial`) and the
+//! paper's story on a few hundred of them (`story`). One test
 //! binary for the group: linking one binary instead of one per file.
 
 mod filter;
 mod joint;
 mod pomdp;
 mod rollout;
+mod story;
 mod trial;
