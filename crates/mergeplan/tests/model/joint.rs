@@ -538,3 +538,106 @@ fn agents_carry_theta_only_where_it_is_read() {
         }
     }
 }
+
+/// The silent-step rule: a step in which the world's safety layer may have braked T (the
+/// observed E-T distance at either end of it below `d_safety + 3 filter.position_std`) or in
+/// which the ego changed lanes says nothing of T's driver, so the joint filter must not weigh
+/// it: two agents fed the same observations but for T's position at that step (2 m apart)
+/// end it with the same estimate, bit for bit. Far from T the same difference must be
+/// weighed and changes the estimate. The paper's filter weighs every step.
+#[test]
+fn steps_the_safety_layer_or_a_lane_change_shaped_are_not_weighed() {
+    let mut cfg = Config::default();
+    cfg.planner.search.max_queries = Some(20);
+    let spec = TrialSpec {
+        strategy: StrategyName::Learned,
+        c_true: 1.0,
+        trial_id: 0,
+        seed: 5,
+    };
+    let rows: Vec<TraceRow> = run_trial(&cfg, &spec, true).unwrap().trace.unwrap();
+    let obs: Vec<MergeObs> = rows[..12].iter().map(|r| r.observation()).collect();
+    let silence = cfg.world.safety.d_safety + 3.0 * cfg.derived().filter_position_std;
+    // The estimate after step k of an agent fed `obs` with step k's observation replaced by
+    // `at_k`; `learn` picks the joint filter or the paper's.
+    let estimate_after = |learn: bool, k: usize, at_k: MergeObs| -> (f64, f64) {
+        let mut cfg = cfg.clone();
+        cfg.driver.learn = learn;
+        let mut agent = mergeplan::strategy::Agent::new(&cfg, StrategyName::Learned, 1.0).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let mut last = (f64::NAN, f64::NAN);
+        for (i, o) in obs[..=k].iter().enumerate() {
+            let o = if i == k { at_k } else { *o };
+            let e = agent.act(&o, &mut rng).estimate.unwrap();
+            last = (e.mean, e.q95);
+        }
+        last
+    };
+    let k = 8;
+    let shifted = |o: MergeObs, ds: f64| MergeObs {
+        trailing_s: o.trailing_s + ds,
+        ..o
+    };
+    // Far apart (the trace's own step): the 2 m are weighed.
+    let far = obs[k];
+    assert!(
+        (far.ego_s - far.trailing_s).abs() > silence + 5.0,
+        "{far:?}"
+    );
+    assert_ne!(
+        estimate_after(true, k, far),
+        estimate_after(true, k, shifted(far, 2.0))
+    );
+    // The ego within the layer's reach of T at the step's end (2 m ahead of T's projection
+    // on its ramp, 13.6 m from it): not weighed.
+    let near = MergeObs {
+        ego_s: far.trailing_s + 2.0,
+        ..far
+    };
+    let m = MergePomdp::for_filter(&cfg).unwrap();
+    assert!(m.scene_model.distance_et(&near.scene()) < silence);
+    assert_eq!(
+        estimate_after(true, k, near),
+        estimate_after(true, k, shifted(near, 2.0))
+    );
+    // The paper's filter weighs it.
+    assert_ne!(
+        estimate_after(false, k, near),
+        estimate_after(false, k, shifted(near, 2.0))
+    );
+    // The ego changed lanes in the step (beside T before it, in its lane after): not weighed,
+    // although T is far.
+    let beside_before: Vec<MergeObs> = obs
+        .iter()
+        .map(|o| MergeObs {
+            ego_beside: true,
+            ..*o
+        })
+        .collect();
+    let estimate_lane = |at_k: MergeObs| -> (f64, f64) {
+        let mut cfg = cfg.clone();
+        cfg.driver.learn = true;
+        let mut agent = mergeplan::strategy::Agent::new(&cfg, StrategyName::Learned, 1.0).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let mut last = (f64::NAN, f64::NAN);
+        for (i, o) in beside_before[..=k].iter().enumerate() {
+            let o = if i == k { at_k } else { *o };
+            let e = agent.act(&o, &mut rng).estimate.unwrap();
+            last = (e.mean, e.q95);
+        }
+        last
+    };
+    let changed = MergeObs {
+        ego_beside: false,
+        ..far
+    };
+    assert_eq!(estimate_lane(changed), estimate_lane(shifted(changed, 2.0)));
+    let still_beside = MergeObs {
+        ego_beside: true,
+        ..far
+    };
+    assert_ne!(
+        estimate_lane(still_beside),
+        estimate_lane(shifted(still_beside, 2.0))
+    );
+}
