@@ -469,3 +469,46 @@ fn rewrite_report_rebuilds_summary_and_plots_from_the_files() {
         fs::remove_dir_all(d).unwrap();
     }
 }
+
+/// Real trials of the built-in world (every strategy, and learned with the joint estimator),
+/// through the harness at 1 and at 2 threads: the same records (planning wall times aside)
+/// and the same estimation rows. A trial whose outcome depended on which worker ran it would
+/// differ here.
+#[test]
+fn real_trials_do_not_depend_on_thread_count() {
+    use mergeplan::config::Config;
+    use mergeplan::record::StrategyName;
+    use mergeplan::trial::experiment_trial;
+    for learn in [false, true] {
+        let mut cfg = Config::default();
+        cfg.planner.search.max_queries = Some(60);
+        cfg.filter.particles = 200;
+        cfg.driver.learn = learn;
+        cfg.experiment.trials = 8;
+        if learn {
+            cfg.experiment.strategies = vec![StrategyName::Learned];
+        }
+        let specs = plan_trials(&cfg.experiment);
+        let run = |threads: usize| {
+            let dir = tmp(&format!("real-{learn}-{threads}"));
+            let opts = RunOptions {
+                threads: Some(threads),
+                ..RunOptions::new(&dir, cfg.to_toml_string())
+            };
+            let r = run_experiment(&specs, |s| experiment_trial(&cfg, s), &opts).unwrap();
+            assert_eq!(r.completed, specs.len());
+            let mut recs = sorted_trials(&dir);
+            for r in &mut recs {
+                r.plan_ms_median = 0.0;
+                r.plan_ms_max = 0.0;
+            }
+            let est = sorted_estimate_lines(&dir);
+            fs::remove_dir_all(&dir).unwrap();
+            (recs, est)
+        };
+        let (one, two) = (run(1), run(2));
+        assert_eq!(one.0.len(), specs.len());
+        assert!(!one.1.is_empty());
+        assert_eq!(one, two, "learn = {learn}");
+    }
+}
