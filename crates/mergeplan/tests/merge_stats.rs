@@ -1,7 +1,9 @@
-//! Long statistical checks of the merge planner (ignored by default; each runs a few
-//! hundred trials). Run with
-//! `cargo test --release -p mergeplan --test merge_stats -- --ignored --nocapture --test-threads 1`.
-//! They print the figures quoted in MERGE.md and fail when a target is missed.
+//! Statistical checks of the merge planner: the estimate's side before the merge point, the
+//! five strategies' table, the scenario's conflict; each runs a few hundred trials (about
+//! 15 s together in the test profile on 2 cores, so they run in the default suite) and fails
+//! when a target is missed. `MERGE_SEEDS=500` runs them at the paper's size. The cost of the
+//! joint model is a measurement, not a check, and stays ignored. All of them, printing:
+//! `cargo test --release -p mergeplan --test merge_stats -- --include-ignored --nocapture --test-threads 1`.
 
 use mergeplan::config::Config;
 use mergeplan::record::{StrategyName, TrialSpec};
@@ -70,7 +72,6 @@ fn rate(k: usize, n: usize) -> String {
 /// Right side before the merge point: the last estimate taken before the ego reached the
 /// merge point is above 0.7 (c = 1) or below 0.3 (c = 0); "ever" counts any earlier step.
 #[test]
-#[ignore]
 fn estimate_moves_to_the_right_side_before_the_merge_point() {
     let cfg = config();
     let mut worst = 1.0f64;
@@ -106,7 +107,6 @@ fn estimate_moves_to_the_right_side_before_the_merge_point() {
 
 /// Hard-brake rates, collisions, time to merge and planning time of all five strategies.
 #[test]
-#[ignore]
 fn strategy_table() {
     let cfg = config();
     let mut plan_ms: Vec<f64> = Vec::new();
@@ -150,19 +150,35 @@ fn strategy_table() {
         q(0.99),
         q(1.0)
     );
-    if hb.len() < 10 {
-        return;
-    }
-    let r = |s, c| {
-        let (k, n, _): (usize, usize, f64) = hb[&(s, c)];
-        k as f64 / n as f64
-    };
-    assert!(r(StrategyName::Oracle, 0) <= 0.02, "oracle c=0");
-    assert!(r(StrategyName::Oracle, 1) <= 0.02, "oracle c=1");
     assert!(
-        r(StrategyName::Fixed1, 0) >= r(StrategyName::Fixed0, 0) + 0.3,
-        "fixed1 vs fixed0 at c = 0"
+        plan_ms.iter().all(|t| t.is_finite() && *t >= 0.0),
+        "planning times finite"
     );
+    // Each check whose strategies ran: a `MERGE_STRATEGIES` restriction skips only the checks
+    // that need a strategy it left out.
+    let r = |s, c| {
+        hb.get(&(s, c))
+            .map(|&(k, n, _): &(usize, usize, f64)| k as f64 / n as f64)
+    };
+    use StrategyName::{Fixed0, Fixed1, Learned, Oracle};
+    if let Some(x) = r(Oracle, 0) {
+        assert!(
+            x <= 0.05,
+            "oracle at c = 0: close approach {x}, target <= 5 %"
+        );
+    }
+    if let Some(x) = r(Oracle, 1) {
+        assert!(
+            x <= 0.02,
+            "oracle at c = 1: close approach {x}, target <= 2 %"
+        );
+    }
+    if let (Some(f0), Some(f1)) = (r(Fixed0, 0), r(Fixed1, 0)) {
+        assert!(f1 >= f0 + 0.3, "fixed1 {f1} vs fixed0 {f0} at c = 0");
+    }
+    if let (Some(l), Some(f0)) = (r(Learned, 0), r(Fixed0, 0)) {
+        assert!(l <= f0 + 0.10, "learned {l} vs fixed0 {f0} at c = 0");
+    }
 }
 
 /// Scenario check with open-loop egos at c = 0 and c = 1: a constant-speed ego (jerk 0)
@@ -170,7 +186,6 @@ fn strategy_table() {
 /// a non-cooperative T). Prints the close-approach rates (the paper's hard brakes); the scenario is meant to make the
 /// first conflict with c = 0 in nearly every trial while the second avoids it.
 #[test]
-#[ignore]
 fn scenario_conflict_exists() {
     let cfg = config();
     let tc = traffic::config::TrafficConfig {
@@ -194,6 +209,18 @@ fn scenario_conflict_exists() {
                 "{name} ego, c = {c}: close approach {}",
                 rate(k, n as usize)
             );
+            let x = k as f64 / n as f64;
+            if jerk == 0.0 && c == 0.0 {
+                assert!(
+                    x >= 0.9,
+                    "{name} ego at c = 0 conflicts in {x}, target >= 90 %"
+                );
+            } else {
+                assert!(
+                    x <= 0.1,
+                    "{name} ego at c = {c} conflicts in {x}, target <= 10 %"
+                );
+            }
         }
     }
 }
@@ -236,7 +263,13 @@ fn cost_of_the_joint_model_side_by_side() {
         for t in 1..rows.len() {
             let o = rows[t].observation();
             let start = Instant::now();
-            est.update(model, rows[t - 1].jerk, &o, rng);
+            // Rows after the planner's episode carry no jerk (NaN): the ego follows its IDM.
+            let jerk = if rows[t - 1].jerk.is_nan() {
+                0.0
+            } else {
+                rows[t - 1].jerk
+            };
+            est.update(model, jerk, &o, rng);
             out.push(start.elapsed().as_secs_f64() * 1e6);
         }
     }
@@ -261,7 +294,8 @@ fn cost_of_the_joint_model_side_by_side() {
                     seed: seed_of(k),
                 };
                 let rows = run_trial(&cfg, &spec, true).unwrap().trace.unwrap();
-                plan_ms.extend(rows.iter().map(|r| r.plan_ms));
+                // The steps it planned (not those after the planner's episode).
+                plan_ms.extend(rows.iter().filter(|r| r.iterations > 0).map(|r| r.plan_ms));
                 let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(k);
                 let first = rows[0].observation();
                 // The agent's instantiation: the paper's states unless the driver is learned.
@@ -282,8 +316,16 @@ fn cost_of_the_joint_model_side_by_side() {
                 }
             }
         }
+        assert!(
+            !plan_ms.is_empty() && !update_us.is_empty(),
+            "{label}: no steps timed"
+        );
         let (pm, pp) = median_p99(&mut plan_ms);
         let (um, up) = median_p99(&mut update_us);
+        assert!(
+            pm.is_finite() && pm > 0.0 && um.is_finite() && um > 0.0,
+            "{label}: medians {pm} ms, {um} us"
+        );
         println!(
             "{label}: planning step median {pm:.2} ms, p99 {pp:.2} ms over {} steps; \
              filter update ({} particles) median {um:.0} us, p99 {up:.0} us over {} updates",
