@@ -45,6 +45,21 @@ pub mod lanes {
     pub const MAIN_BESIDE: &str = "main_acc_1";
     /// The ramp's lane.
     pub const RAMP: &str = "ramp_0";
+
+    /// Whether a vehicle on `lane` is on the project's merge lane ([`Lane::Merge`]): the
+    /// ramp, the junction lane that joins it to the acceleration lane, and the acceleration
+    /// lane. Every other lane of the network is the main road.
+    ///
+    /// [`Lane::Merge`]: traffic::road::Lane::Merge
+    ///
+    /// ```
+    /// use sumo_world::network::lanes;
+    /// assert!(lanes::is_merge_lane(lanes::ACCEL));
+    /// assert!(!lanes::is_merge_lane(lanes::MAIN_BESIDE));
+    /// ```
+    pub fn is_merge_lane(lane: &str) -> bool {
+        lane == RAMP || lane == ACCEL || lane.starts_with(":join_0")
+    }
 }
 
 /// The numbers of the on-ramp for a configuration ([`OnRamp`] with the main road's lengths
@@ -181,6 +196,9 @@ impl Network {
     }
 }
 
+/// A lane's id, shape (points x, y) and length, as SUMO reports them.
+type LaneGeometry = (String, Vec<(f64, f64)>, f64);
+
 /// Path coordinate of a lane position: `s_front = offset + p` for every lane SUMO has, with
 /// `offset = x_end - length` (see the module documentation).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -198,7 +216,7 @@ impl LaneMap {
             move |source| Error::Sumo { what, source }
         };
         let ids = sumo.lane().ids().map_err(sumo_err("reading the lanes"))?;
-        let mut offsets = HashMap::with_capacity(ids.len());
+        let mut lanes = Vec::with_capacity(ids.len());
         for id in ids {
             let shape = sumo
                 .lane()
@@ -208,6 +226,61 @@ impl LaneMap {
                 .lane()
                 .length(&id)
                 .map_err(sumo_err("reading a lane length"))?;
+            lanes.push((id, shape, length));
+        }
+        Self::from_lanes(lanes)
+    }
+
+    /// The map of the network file at `path`, as [`LaneMap::read`] would read it from a SUMO
+    /// that loaded it: for checking a network without running SUMO.
+    pub fn from_net_file(path: &Path) -> Result<Self, Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, e))?;
+        Self::from_net_xml(&text).map_err(|e| Error::Setup(format!("{}: {e}", path.display())))
+    }
+
+    /// The map of a `.net.xml` text: every `<lane>` element's `id`, `length` and `shape`
+    /// (`"x,y x,y ..."`), the numbers SUMO reports for the lane over TraCI.
+    ///
+    /// ```
+    /// use sumo_world::network::LaneMap;
+    /// let net = r#"<net><edge id="e"><lane id="e_0" index="0" length="100.00"
+    ///     shape="-50.00,0.00 50.00,0.00"/></edge></net>"#;
+    /// let map = LaneMap::from_net_xml(net).unwrap();
+    /// assert_eq!(map.front_s("e_0", 0.0).unwrap(), -50.0);
+    /// assert_eq!(map.end_s("e_0").unwrap(), 50.0);
+    /// ```
+    pub fn from_net_xml(text: &str) -> Result<Self, String> {
+        let mut lanes = Vec::new();
+        for element in text.split("<lane ").skip(1) {
+            let end = element
+                .find('>')
+                .ok_or("a <lane> element without its closing '>'")?;
+            let element = &element[..end];
+            let id = xml_attr(element, "id").ok_or("a <lane> element without an id")?;
+            let length = xml_attr(element, "length")
+                .and_then(|v| v.parse::<f64>().ok())
+                .ok_or_else(|| format!("lane {id}: no numeric length"))?;
+            let shape = xml_attr(element, "shape")
+                .ok_or_else(|| format!("lane {id}: no shape"))?
+                .split_whitespace()
+                .map(|pt| {
+                    let (x, y) = pt.split_once(',')?;
+                    Some((x.parse::<f64>().ok()?, y.parse::<f64>().ok()?))
+                })
+                .collect::<Option<Vec<_>>>()
+                .ok_or_else(|| format!("lane {id}: a shape point that is not \"x,y\""))?;
+            lanes.push((id.to_string(), shape, length));
+        }
+        if lanes.is_empty() {
+            return Err("no <lane> elements".into());
+        }
+        Self::from_lanes(lanes).map_err(|e| e.to_string())
+    }
+
+    /// The map of lanes given as `(id, shape, length)`, with the check of [`LaneMap::read`].
+    fn from_lanes(lanes: Vec<LaneGeometry>) -> Result<Self, Error> {
+        let mut offsets = HashMap::with_capacity(lanes.len());
+        for (id, shape, length) in lanes {
             let (Some(&(x0, y0)), Some(&(x1, y1))) = (shape.first(), shape.last()) else {
                 return Err(Error::Setup(format!("lane {id} has no shape")));
             };
@@ -246,6 +319,29 @@ impl LaneMap {
     /// The lane position of path coordinate `s_front` on `lane` (for inserting vehicles).
     pub fn lane_pos(&self, lane: &str, s_front: f64) -> Result<f64, Error> {
         self.front_s(lane, 0.0).map(|o| s_front - o)
+    }
+
+    /// The lane ids of the map, sorted.
+    pub fn lane_ids(&self) -> Vec<&str> {
+        let mut ids: Vec<&str> = self.offsets.keys().map(String::as_str).collect();
+        ids.sort_unstable();
+        ids
+    }
+}
+
+/// The value of attribute `name` in the attribute text of one XML element (`a="1" b="2"`).
+fn xml_attr<'a>(element: &'a str, name: &str) -> Option<&'a str> {
+    let mut rest = element;
+    loop {
+        let at = rest.find(name)?;
+        let before = rest[..at].chars().next_back();
+        let after = &rest[at + name.len()..];
+        if before.is_none_or(char::is_whitespace)
+            && let Some(value) = after.strip_prefix("=\"")
+        {
+            return value.find('"').map(|end| &value[..end]);
+        }
+        rest = after;
     }
 }
 

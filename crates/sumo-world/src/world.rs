@@ -702,23 +702,13 @@ impl<'s> SumoWorld<'s> {
     /// except during the step of a lane change, which SUMO draws with the car turned by a
     /// cosmetic angle; the pose keeps the footprint on the lane instead.
     fn vehicle_state(&self, r: &Raw, is_ego: bool, a: f64) -> Result<VehicleState, Error> {
-        let half = self.setup.traffic.scenario.vehicle.length / 2.0;
-        let s = self.lanes.front_s(&r.lane, r.lane_pos)? - half;
-        let lane = if is_ego && on_merge_lane(&r.lane) {
-            Lane::Merge
-        } else {
-            Lane::Main
-        };
-        let p = self.setup.road.pose(lane, s);
-        Ok(VehicleState {
-            lane,
-            s,
-            x: p.x,
-            y: p.y,
-            heading: p.heading,
-            v: r.v,
-            a,
-        })
+        let length = self.setup.traffic.scenario.vehicle.length;
+        vehicle_state(&self.lanes, &self.setup.road, length, r, is_ego, a)
+    }
+
+    /// The lane map SUMO's network gave this world (read from the running SUMO).
+    pub fn lane_map(&self) -> &LaneMap {
+        &self.lanes
     }
 
     /// SUMO's front-bumper positions (network coordinates) of the ego, T and L after the last
@@ -1070,8 +1060,33 @@ fn sumo_warnings(stderr: &str) -> Vec<String> {
     out
 }
 
-fn on_merge_lane(lane: &str) -> bool {
-    lane == lanes::RAMP || lane == lanes::ACCEL || lane.starts_with(":join_0")
+/// The state of a vehicle of length `length` that SUMO reports as `r`, on `road` through
+/// `map`. Only the ego is ever on the merge lane: T and L drive the main road, and so does a
+/// car SUMO reports on a main-road lane whatever its lateral offset.
+fn vehicle_state(
+    map: &LaneMap,
+    road: &SumoRoad,
+    length: f64,
+    r: &Raw,
+    is_ego: bool,
+    a: f64,
+) -> Result<VehicleState, Error> {
+    let s = map.front_s(&r.lane, r.lane_pos)? - length / 2.0;
+    let lane = if is_ego && lanes::is_merge_lane(&r.lane) {
+        Lane::Merge
+    } else {
+        Lane::Main
+    };
+    let p = road.pose(lane, s);
+    Ok(VehicleState {
+        lane,
+        s,
+        x: p.x,
+        y: p.y,
+        heading: p.heading,
+        v: r.v,
+        a,
+    })
 }
 
 fn three(subs: &[SubscriptionResult], time: f64) -> Result<Three, Error> {
@@ -1273,7 +1288,164 @@ fn empty_observation() -> Observation {
 
 #[cfg(test)]
 mod tests {
-    use super::sumo_warnings;
+    use super::{Raw, sumo_warnings, vehicle_state};
+    use crate::config::SumoSection;
+    use crate::network::{LaneMap, SumoRoad, lanes};
+    use traffic::config::TrafficConfig;
+    use traffic::road::Lane;
+
+    /// The default configuration's network as netconvert 1.28 builds it (committed; the SUMO
+    /// test `lane_map_of_a_running_sumo_is_the_net_files_and_the_fixture_is_todays_network`
+    /// checks that SUMO reads the same map from it and that it is still today's network).
+    fn fixture() -> LaneMap {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/onramp-default.net.xml"
+        );
+        LaneMap::from_net_file(std::path::Path::new(path)).unwrap()
+    }
+
+    fn raw(lane: &str, lane_pos: f64) -> Raw {
+        Raw {
+            lane: lane.into(),
+            lane_pos,
+            x: f64::NAN,
+            y: f64::NAN,
+            v: 20.0,
+            a: 0.0,
+        }
+    }
+
+    #[test]
+    fn lane_map_of_the_default_network_puts_the_merge_point_at_zero() {
+        let map = fixture();
+        let tc = TrafficConfig::default();
+        let sumo = SumoSection::default();
+        assert_eq!(
+            map.lane_ids(),
+            [
+                ":acc_end_0_0",
+                ":join_0_0",
+                ":join_1_0",
+                "main_acc_0",
+                "main_acc_1",
+                "main_down_0",
+                "main_up_0",
+                "ramp_0"
+            ]
+        );
+        // The ramp is the merge lane's arc: it starts merge_length before the merge point
+        // (its last 1.5 m are the junction's), to the 0.01 m the file rounds to.
+        let ramp_start = map.front_s(lanes::RAMP, 0.0).unwrap();
+        assert!(
+            (ramp_start + tc.scenario.road.merge_length).abs() < 0.01,
+            "{ramp_start}"
+        );
+        // The acceleration lane and the main lane beside it run from the junction's end to
+        // accel_lane past the merge point, less the 4 m of the lane drop's junction.
+        for lane in [lanes::ACCEL, lanes::MAIN_BESIDE] {
+            assert_eq!(map.front_s(lane, 0.0).unwrap(), 1.5, "{lane}");
+            assert_eq!(map.end_s(lane).unwrap(), sumo.accel_lane - 4.0, "{lane}");
+            assert_eq!(map.front_s(lane, 10.0).unwrap(), 11.5, "{lane}");
+            assert_eq!(map.lane_pos(lane, 11.5).unwrap(), 10.0, "{lane}");
+        }
+        // Each lane ends where the next on a route begins: s runs on across lanes.
+        for (from, to) in [
+            ("main_up_0", ":join_1_0"),
+            (":join_1_0", "main_acc_1"),
+            ("main_acc_1", ":acc_end_0_0"),
+            (":acc_end_0_0", "main_down_0"),
+            ("ramp_0", ":join_0_0"),
+            (":join_0_0", "main_acc_0"),
+        ] {
+            let (end, start) = (map.end_s(from).unwrap(), map.front_s(to, 0.0).unwrap());
+            assert!(
+                (end - start).abs() < 1e-9,
+                "{from} ends at {end}, {to} starts at {start}"
+            );
+        }
+        assert!(map.front_s("nowhere_0", 0.0).is_err());
+    }
+
+    #[test]
+    fn only_the_ramp_its_junction_and_the_acceleration_lane_are_the_merge_lane() {
+        let merge = [lanes::RAMP, ":join_0_0", lanes::ACCEL];
+        for id in fixture().lane_ids() {
+            assert_eq!(lanes::is_merge_lane(id), merge.contains(&id), "{id}");
+        }
+    }
+
+    #[test]
+    fn vehicle_state_takes_s_from_the_lane_and_the_lane_from_who_drives_it() {
+        let map = fixture();
+        let tc = TrafficConfig::default();
+        let road = SumoRoad::new(&tc.scenario, &SumoSection::default()).unwrap();
+        let len = tc.scenario.vehicle.length;
+        let state = |lane: &str, p: f64, is_ego: bool| {
+            vehicle_state(&map, &road, len, &raw(lane, p), is_ego, 0.5).unwrap()
+        };
+        // The ego 50 m along the ramp: its front at 50 - 200 m, its centre half a car back.
+        let e = state(lanes::RAMP, 50.0, true);
+        let want_s = map.front_s(lanes::RAMP, 0.0).unwrap() + 50.0 - len / 2.0;
+        assert_eq!((e.lane, e.s, e.v, e.a), (Lane::Merge, want_s, 20.0, 0.5));
+        let p = road.pose(Lane::Merge, want_s);
+        assert_eq!((e.x, e.y, e.heading), (p.x, p.y, p.heading));
+        assert!(e.y < -3.0, "the ramp is below the main road: y = {}", e.y);
+        // On the acceleration lane: still the merge lane, one lane width beside the main road.
+        let e = state(lanes::ACCEL, 30.0, true);
+        assert_eq!((e.lane, e.s), (Lane::Merge, 31.5 - len / 2.0));
+        assert_eq!(e.y, -SumoSection::default().lane_width);
+        // After the lane change, beside the acceleration lane: the main road.
+        let e = state(lanes::MAIN_BESIDE, 30.0, true);
+        assert_eq!((e.lane, e.s, e.y), (Lane::Main, 31.5 - len / 2.0, 0.0));
+        // T and L are on the main road wherever SUMO reports them.
+        for lane in [lanes::ACCEL, lanes::MAIN_BESIDE, "main_up_0"] {
+            assert_eq!(state(lane, 5.0, false).lane, Lane::Main, "{lane}");
+        }
+        let t = state("main_up_0", 100.0, false);
+        assert_eq!(t.s, -300.0 + 100.0 - len / 2.0);
+        assert!(
+            vehicle_state(&map, &road, len, &raw("nowhere_0", 1.0), true, 0.0).is_err(),
+            "an unknown lane is an error, not s = 0"
+        );
+    }
+
+    #[test]
+    fn a_net_file_that_is_not_the_on_ramp_is_refused_with_the_lane_and_the_reason() {
+        let lane = |id: &str, length: &str, shape: &str| {
+            format!(r#"<lane id="{id}" index="0" length="{length}" shape="{shape}"/>"#)
+        };
+        let err = |text: &str| LaneMap::from_net_xml(text).unwrap_err();
+        let bent = lane("main_up_0", "10.00", "0.00,0.00 10.00,5.00");
+        assert!(
+            err(&bent).contains("main_up_0 is not straight"),
+            "{}",
+            err(&bent)
+        );
+        let short = lane("main_up_0", "11.00", "0.00,0.00 10.00,0.00");
+        assert!(
+            err(&short).contains("main_up_0 is not straight"),
+            "{}",
+            err(&short)
+        );
+        let no_len = lane("a_0", "x", "0.00,0.00 10.00,0.00");
+        assert_eq!(err(&no_len), "lane a_0: no numeric length");
+        let bad_pt = lane("a_0", "10.00", "0.00,0.00 10.00");
+        assert!(
+            err(&bad_pt).starts_with("lane a_0: a shape point"),
+            "{}",
+            err(&bad_pt)
+        );
+        assert_eq!(err("<net></net>"), "no <lane> elements");
+        assert!(err("<net><lane id=\"a\"").contains("closing"));
+        // The ramp bends: accepted, its offset from its end point.
+        let ramp = lane(lanes::RAMP, "20.00", "-20.00,-5.00 -10.00,-1.00 0.00,0.00");
+        let map = LaneMap::from_net_xml(&ramp).unwrap();
+        assert_eq!(map.front_s(lanes::RAMP, 0.0).unwrap(), -20.0);
+        let missing = std::path::Path::new("/nonexistent/onramp.net.xml");
+        let e = LaneMap::from_net_file(missing).unwrap_err().to_string();
+        assert!(e.contains("/nonexistent/onramp.net.xml"), "{e}");
+    }
 
     #[test]
     fn warnings_are_the_warning_and_error_lines_with_their_continuations() {

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use sumo_world::config::{DriverType, Param, StepMethod};
 use sumo_world::driver::DrawnDriver;
-use sumo_world::network::SumoRoad;
+use sumo_world::network::{LaneMap, SumoRoad};
 use sumo_world::{
     Error, SumoSection, SumoWorld, SumoWorldSetup, run_without_ego, with_thread_session,
 };
@@ -774,4 +774,34 @@ fn following_a_merged_ego_is_not_giving_way() {
         })
         .unwrap();
     }
+}
+
+/// The committed network of the default configuration, which the tests of the lane map and
+/// lane predicates read without SUMO (`src/world.rs`, `src/network.rs`).
+const DEFAULT_NET_FIXTURE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/data/onramp-default.net.xml"
+);
+
+#[test]
+fn lane_map_of_a_running_sumo_is_the_net_files_and_the_fixture_is_todays_network() {
+    let t = require_sumo!(
+        "lane_map_of_a_running_sumo_is_the_net_files_and_the_fixture_is_todays_network"
+    );
+    let tc = TrafficConfig::default();
+    let setup = SumoWorldSetup::new(&tc, &section(&t)).unwrap();
+    let net = &setup.network().net_file;
+    with_thread_session(setup.work_dir(), |session| {
+        let w = SumoWorld::new(session, &setup, 0.0, 1).unwrap();
+        let from_sumo = w.lane_map().clone();
+        assert_eq!(from_sumo, LaneMap::from_net_file(net).unwrap());
+        let fixture = LaneMap::from_net_file(std::path::Path::new(DEFAULT_NET_FIXTURE));
+        assert!(
+            fixture.as_ref().is_ok_and(|f| *f == from_sumo),
+            "the fixture is not the default network ({:?}): cp {} {DEFAULT_NET_FIXTURE}",
+            fixture.err(),
+            net.display()
+        );
+    })
+    .unwrap();
 }
