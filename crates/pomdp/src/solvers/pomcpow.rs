@@ -109,7 +109,11 @@ pub struct PomcpowConfig {
     pub obs_widening: Widening,
     /// When widening, reuse an existing observation child equal to the new observation
     /// instead of adding a duplicate (default true; costs a linear scan of the children,
-    /// which are few; needed for discrete observations).
+    /// which are few; needed for discrete observations). The simulation then goes on below
+    /// a child drawn by the counts, as POMCPOW.jl does, not necessarily the repeated one: the
+    /// paper's pseudo-code puts the state that generated a repeated observation into that
+    /// observation's bucket, weighted by the observation's likelihood, and so weighs the
+    /// observation twice (the bucket holds the posterior squared).
     pub check_repeat_obs: bool,
     /// With action widening, skip a sampled action already among the children (default
     /// true).
@@ -395,13 +399,23 @@ where
                 } else {
                     None
                 };
-                let child = found.unwrap_or_else(|| {
-                    let child = tree.add_child(an);
-                    new = Some(obs);
-                    child
-                });
-                tree.count_draw(an, child);
-                child
+                match found {
+                    // A repeat counts for its child, and then the child the simulation
+                    // follows is drawn by the counts, as when not widening: putting `sp`
+                    // into the bucket of the observation it generated, weighted by that
+                    // observation's likelihood, would count the observation twice (the
+                    // bucket's posterior squared). POMCPOW.jl draws here too.
+                    Some(child) => {
+                        tree.count_draw(an, child);
+                        tree.draw_child(an, rng)
+                    }
+                    None => {
+                        let child = tree.add_child(an);
+                        new = Some(obs);
+                        tree.count_draw(an, child);
+                        child
+                    }
+                }
             } else {
                 tree.draw_child(an, rng)
             };
