@@ -62,6 +62,33 @@ impl ObservationModel for Tiger {
     }
 }
 
+/// Checks a search of `model` (spinning) stopped by the time `budget` within its last
+/// simulation: that simulation began before the deadline, so the overrun past the budget is
+/// shorter than the time from its start to the return of `plan` at `returned`, whatever
+/// the load. A planner that read the clock every k simulations would start up to k - 1 of
+/// them after the deadline and fail this. The overrun itself is bounded too: the last
+/// simulation spins 3 x 100 us, so it is under a millisecond unless the thread was
+/// descheduled; 20 ms allows for that on a loaded machine.
+pub fn assert_stopped_within_one_simulation(
+    model: &Counting,
+    budget: Duration,
+    elapsed: Duration,
+    returned: Instant,
+) {
+    let last = model.last_root_step.get().expect("at least one simulation");
+    let overrun = elapsed.saturating_sub(budget);
+    let last_to_return = returned - last;
+    assert!(
+        overrun < last_to_return,
+        "overran the budget by {overrun:?}, more than the {last_to_return:?} from the last \
+         simulation's start to the return: a simulation began after the deadline"
+    );
+    assert!(
+        overrun < Duration::from_millis(20),
+        "overran by {overrun:?}"
+    );
+}
+
 /// A belief over a boolean state: true with probability `p`.
 pub struct Bern(pub f64);
 
@@ -89,12 +116,15 @@ pub fn std_normal<R: Rng + ?Sized>(rng: &mut R) -> f64 {
 
 /// A model whose state is the number of steps taken since the root: it records every
 /// call to `step` and the deepest state it was called from. Rewards are random in [0, 1),
-/// observations random in {0, 1, 2}, two actions. Optionally spins `spin` per step.
+/// observations random in {0, 1, 2}, two actions. Optionally spins `spin` per step. When
+/// it spins it also records when the last step from the root state began (a simulation's
+/// start).
 pub struct Counting {
     pub gamma: f64,
     pub steps: Cell<u64>,
     pub deepest: Cell<u32>,
     pub spin: Duration,
+    pub last_root_step: Cell<Option<Instant>>,
 }
 
 impl Counting {
@@ -104,6 +134,7 @@ impl Counting {
             steps: Cell::new(0),
             deepest: Cell::new(0),
             spin: Duration::ZERO,
+            last_root_step: Cell::new(None),
         }
     }
 }
@@ -123,6 +154,9 @@ impl Pomdp for Counting {
         self.deepest.set(self.deepest.get().max(*s));
         if !self.spin.is_zero() {
             let t = Instant::now();
+            if *s == 0 {
+                self.last_root_step.set(Some(t));
+            }
             while t.elapsed() < self.spin {
                 std::hint::spin_loop();
             }

@@ -148,14 +148,10 @@ fn time_budget_stops_the_search() {
     };
     let mut p = Pomcp::new(&model, config).unwrap();
     let (_, info) = p.plan(&model, &Point(0u32), &mut rng(5));
+    let returned = std::time::Instant::now();
     assert_eq!(info.stopped_by, StopReason::Time);
     assert!(info.elapsed >= budget, "{:?}", info.elapsed);
-    // Generous: one overrunning iteration takes 0.3 ms; allow for a loaded machine.
-    assert!(
-        info.elapsed < budget + Duration::from_millis(1000),
-        "{:?}",
-        info.elapsed
-    );
+    assert_stopped_within_one_simulation(&model, budget, info.elapsed, returned);
     assert!(info.iterations >= 1);
     assert_eq!(model.steps.get(), 3 * info.iterations);
     // Every iteration spun at least 300 us, so no more iterations than time allows.

@@ -179,13 +179,10 @@ fn time_budget_stops_the_search() {
     };
     let mut p = Pomcpow::new(&model, config).unwrap();
     let (_, info) = p.plan(&model, &Point(0u32), &mut rng(5));
+    let returned = std::time::Instant::now();
     assert_eq!(info.stopped_by, StopReason::Time);
     assert!(info.elapsed >= budget, "{:?}", info.elapsed);
-    assert!(
-        info.elapsed < budget + Duration::from_millis(1000),
-        "{:?}",
-        info.elapsed
-    );
+    assert_stopped_within_one_simulation(&model, budget, info.elapsed, returned);
     assert!(info.iterations >= 1);
     assert_eq!(model.steps.get(), 3 * info.iterations);
     let spun = Duration::from_micros(300) * info.iterations as u32;
