@@ -64,37 +64,44 @@ fn search(depth: usize, queries: u64, exploration: f64) -> SearchConfig {
 /// 1 + 0.5 + 0.25 + 0.125 = 1.875. Q(root) is their mean, 13.125 / 4 = 3.28125.
 const LINE_ROOT_Q: [f64; 4] = [5.0, 4.25, 3.75, 3.28125];
 
+/// A leaf worth 8 that records where it was called: (state, steps to go).
+fn recording_leaf(
+    calls: &RefCell<Vec<(u32, usize)>>,
+) -> ValueFunction<impl FnMut(&Line, &u32, usize) -> f64 + '_> {
+    ValueFunction(move |_: &Line, s: &u32, steps: usize| {
+        calls.borrow_mut().push((*s, steps));
+        8.0
+    })
+}
+
 #[test]
 fn line_root_value_is_the_hand_calculated_discounted_return_at_each_depth() {
     for queries in 1..=4u64 {
+        let want = LINE_ROOT_Q[queries as usize - 1];
+        let opened: Vec<(u32, usize)> = (1..=queries.min(3) as u32)
+            .map(|k| (k, 4 - k as usize))
+            .collect();
+
         let calls = RefCell::new(Vec::new());
-        let leaf = ValueFunction(|_: &Line, s: &u32, steps: usize| {
-            calls.borrow_mut().push((*s, steps));
-            8.0
-        });
         let config = PomcpConfig {
             search: search(4, queries, 1.0),
             ..Default::default()
         };
-        let mut p = Pomcp::new(&Line, config).unwrap().with_estimator(leaf);
+        let mut p = Pomcp::new(&Line, config)
+            .unwrap()
+            .with_estimator(recording_leaf(&calls));
         let (_, info) = p.plan(&Line, &Point(0u32), &mut rng(1));
-        let want = LINE_ROOT_Q[queries as usize - 1];
         assert_eq!(info.root[0].q, want, "POMCP, {queries} queries");
-        let opened: Vec<(u32, usize)> = (1..=queries.min(3) as u32)
-            .map(|k| (k, 4 - k as usize))
-            .collect();
         assert_eq!(*calls.borrow(), opened, "POMCP leaf calls");
 
         let calls = RefCell::new(Vec::new());
-        let leaf = ValueFunction(|_: &Line, s: &u32, steps: usize| {
-            calls.borrow_mut().push((*s, steps));
-            8.0
-        });
         let config = PomcpowConfig {
             search: search(4, queries, 1.0),
             ..Default::default()
         };
-        let mut p = Pomcpow::new(&Line, config).unwrap().with_estimator(leaf);
+        let mut p = Pomcpow::new(&Line, config)
+            .unwrap()
+            .with_estimator(recording_leaf(&calls));
         let (_, info) = p.plan(&Line, &Point(0u32), &mut rng(1));
         assert_eq!(info.root[0].q, want, "POMCPOW, {queries} queries");
         assert_eq!(*calls.borrow(), opened, "POMCPOW leaf calls");
