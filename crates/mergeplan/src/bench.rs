@@ -18,7 +18,7 @@
 //!   ([`Agent::leaf_model_steps`]) plus the root prior's first steps (one per draw and
 //!   action), all of repetition 0; and the share of the rollout steps that simulated the
 //!   trailing and lead cars ([`Agent::leaf_trailing_steps`]; the rest skipped them, see
-//!   [`crate::strategy::MergeLeaf::rollout`]).
+//!   [`merge_planner::strategy::MergeLeaf::rollout`]).
 //!
 //! ```
 //! use mergeplan::bench::{record_roots, run_bench, BenchOptions};
@@ -35,10 +35,10 @@
 //! ```
 
 use crate::config::{Config, ConfigError};
-use crate::model::{MergeObs, MergePomdp};
 use crate::plan::plan_trials;
 use crate::record::StrategyName;
-use crate::strategy::{Agent, AgentEstimator};
+use merge_planner::model::{MergeObs, MergePomdp};
+use merge_planner::strategy::{Agent, AgentEstimator};
 use pomdp::Pomdp;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -65,6 +65,12 @@ pub enum BenchError {
     /// A benchmark option is out of range.
     #[error(transparent)]
     Range(#[from] bounds::RangeError),
+}
+
+impl From<merge_planner::config::ConfigError> for BenchError {
+    fn from(e: merge_planner::config::ConfigError) -> Self {
+        BenchError::Config(e.into())
+    }
 }
 
 /// When in a trial a root is taken.
@@ -162,7 +168,7 @@ fn record_trial(
     };
     let mut world = World::new(&tc, c_true, seed)?;
     let mut rng = TrialStreams::new(seed).strategy;
-    let mut agent = Agent::new(cfg, strategy, c_true)?;
+    let mut agent = Agent::new(&cfg.agent(), strategy, c_true)?;
     let mut moments = Moment::ALL.iter().peekable();
     while !world.is_done() {
         let obs_w = *world.observation();
@@ -236,7 +242,7 @@ pub struct BenchRow {
 }
 
 fn agent_for(cfg: &Config, root: &BenchRoot) -> Result<Agent, BenchError> {
-    let mut agent = Agent::new(cfg, root.strategy, root.c_true)?;
+    let mut agent = Agent::new(&cfg.agent(), root.strategy, root.c_true)?;
     agent.set_estimator(root.estimator.clone());
     Ok(agent)
 }
@@ -260,7 +266,7 @@ pub fn run_bench(
     for &queries in &opts.budgets {
         bounds::check_int("--queries", queries, 1, 100_000_000)?;
         let bcfg = with_budget(cfg, queries);
-        let model = MergePomdp::for_planner(&bcfg)?;
+        let model = MergePomdp::for_planner(&bcfg.agent())?;
         let mut agents = roots
             .iter()
             .map(|r| agent_for(&bcfg, r))

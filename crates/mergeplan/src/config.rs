@@ -17,14 +17,17 @@
 //! ```
 
 use crate::plan::ExperimentConfig;
-use bounds::{Interval, RangeError, check_in, check_int};
-use pomdp::{FinalAction, SearchConfig};
-use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, Visitor};
-use serde::ser::{SerializeStruct, Serializer};
+use bounds::RangeError;
 use serde::{Deserialize, Serialize};
-use std::sync::LazyLock;
 use sumo_world::{SumoConfigError, SumoSection, SumoWorldSetup};
 use traffic::config::{RewardConfig, ScenarioConfig, TrafficConfig, WorldConfig, WorldKind};
+
+pub use merge_planner::config::{
+    AgentConfig, Derivable, DerivedSettings, DriverSection, EstimatorKind, FilterSection, LeafKind,
+    NoiseModel, ParamPrior, PlannerConfig, PriorShape, RecoveryKind, ThetaMove, TreeLikelihood,
+    YieldModelKind,
+};
+use merge_planner::config::{sensor_noise, speed_innovation_std};
 
 /// A configuration that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -49,6 +52,18 @@ pub enum ConfigError {
     /// field).
     #[error(transparent)]
     Sumo(#[from] SumoConfigError),
+}
+
+/// The agent's errors are the study's, variant for variant.
+impl From<merge_planner::config::ConfigError> for ConfigError {
+    fn from(e: merge_planner::config::ConfigError) -> Self {
+        use merge_planner::config::ConfigError as Agent;
+        match e {
+            Agent::Traffic(e) => ConfigError::Traffic(e),
+            Agent::OutOfRange(e) => ConfigError::OutOfRange(e),
+            Agent::Solver(e) => ConfigError::Solver(e),
+        }
+    }
 }
 
 /// Adds "did you mean `key`?" to an unknown-key message of the TOML parser, naming the
@@ -152,662 +167,6 @@ fn edit_distance(a: &str, b: &str) -> usize {
     d[a.len() * w + b.len()]
 }
 
-/// A setting derived from others unless it is given: `"auto"` (or the key left out) takes
-/// the value [`Config::derived`] computes from the world's settings, a number overrides it.
-///
-/// ```
-/// use mergeplan::config::{Config, Derivable};
-/// let cfg = Config::from_toml_str("[filter]\nposition_std = 0.6\nspeed_std = \"auto\"").unwrap();
-/// assert_eq!(cfg.filter.position_std, Derivable::Value(0.6));
-/// assert_eq!(cfg.filter.speed_std, Derivable::Auto);
-/// assert_eq!(cfg.derived().filter_speed_std, 0.35);
-/// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Derivable {
-    /// Derived from the world's settings.
-    Auto,
-    /// Given explicitly.
-    Value(f64),
-}
-
-impl Derivable {
-    /// The given value, or `derived`.
-    pub fn or(self, derived: f64) -> f64 {
-        match self {
-            Derivable::Auto => derived,
-            Derivable::Value(v) => v,
-        }
-    }
-}
-
-impl Serialize for Derivable {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match self {
-            Derivable::Auto => s.serialize_str("auto"),
-            Derivable::Value(v) => s.serialize_f64(*v),
-        }
-    }
-}
-
-impl<'de> Deserialize<'de> for Derivable {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl Visitor<'_> for V {
-            type Value = Derivable;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a number or \"auto\"")
-            }
-            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Derivable, E> {
-                Ok(Derivable::Value(v))
-            }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Derivable, E> {
-                Ok(Derivable::Value(v as f64))
-            }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Derivable, E> {
-                Ok(Derivable::Value(v as f64))
-            }
-            fn visit_str<E: de::Error>(self, v: &str) -> Result<Derivable, E> {
-                if v == "auto" {
-                    Ok(Derivable::Auto)
-                } else {
-                    Err(E::invalid_value(de::Unexpected::Str(v), &self))
-                }
-            }
-        }
-        d.deserialize_any(V)
-    }
-}
-
-/// The effective values of the derivable settings ([`Config::derived`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DerivedSettings {
-    /// `filter.position_std`, m.
-    pub filter_position_std: f64,
-    /// `filter.speed_std`, m/s.
-    pub filter_speed_std: f64,
-    /// `planner.obs_position_std`, m.
-    pub obs_position_std: f64,
-    /// `planner.obs_speed_std`, m/s.
-    pub obs_speed_std: f64,
-    /// `planner.likelihood_position_std`, m.
-    pub likelihood_position_std: f64,
-}
-
-/// The leaf value estimate of the planner.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LeafKind {
-    /// Roll out holding the jerk at 0 (constant acceleration) to the depth cap.
-    Hold,
-    /// Roll out with the jerk that brings the acceleration back to 0 as fast as the jerk
-    /// limits allow, then holds it (a cruise-at-current-speed policy).
-    Relax,
-    /// Commit to the current direction: full jerk in the sign of the ego's acceleration
-    /// until |a| reaches `planner.commit_accel` (while the ego has not merged), then relax.
-    /// Values a branch that starts accelerating (or braking) as if it kept at it, which
-    /// is what escaping ahead of (or dropping behind) a non-yielding T takes.
-    Commit,
-    /// Roll out uniformly random jerks from the action set.
-    Random,
-    /// No leaf estimate (0).
-    Zero,
-}
-
-/// `[planner]`: POMCPOW budget and parameters, the action set and the planner's
-/// observation model.
-///
-/// The search settings are the solver's own [`SearchConfig`] (field `search`), whose keys
-/// sit in the same table as the others, as they always have: `max_queries` (0 = none, only
-/// with a time budget), `max_time_ms` (0 = none), `exploration`, `max_depth`, `eps` (0 =
-/// off), `final_action` and the optional `ucb_log_offset` (absent = 0). The table is read
-/// and written by hand (see the `Deserialize` impl) because serde's `flatten` cannot share
-/// a table with `deny_unknown_fields`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PlannerConfig {
-    /// Budget, UCB constants, depth cap and final-action rule of the search.
-    pub search: SearchConfig,
-    /// Observation widening scale k_o.
-    pub k_o: f64,
-    /// Observation widening exponent alpha_o.
-    pub alpha_o: f64,
-    /// Action progressive widening with continuous jerks (off: the discrete set).
-    pub action_widening: bool,
-    /// Action widening scale k_a.
-    pub k_a: f64,
-    /// Action widening exponent alpha_a.
-    pub alpha_a: f64,
-    /// The discrete jerk set, m/s^3.
-    pub actions: Vec<f64>,
-    /// Leaf estimator.
-    pub leaf: LeafKind,
-    /// Margin added to `reward.d_safety` in the planner's reward only, m: the planner
-    /// otherwise plans to pass exactly at d_safety, and the world's model mismatch
-    /// (drawn driver parameters, noise, actuator lag) then crosses it.
-    pub safety_margin: f64,
-    /// Acceleration magnitude the `commit` rollout ramps to, m/s^2.
-    pub commit_accel: f64,
-    /// |a| below which the `commit` rollout treats the ego as not committed, m/s^2.
-    pub commit_deadband: f64,
-    /// Position noise of the planner's generated observations, m (0 = exact; auto = the
-    /// world's sensor noise).
-    pub obs_position_std: Derivable,
-    /// Speed noise of the planner's generated observations, m/s (0 = exact; auto = the
-    /// world's sensor noise).
-    pub obs_speed_std: Derivable,
-    /// Likelihood standard deviation on T's position inside the tree, m (auto = the
-    /// filter's).
-    pub likelihood_position_std: Derivable,
-    /// Likelihood standard deviation on T's speed inside the tree, m/s (0 = not used).
-    pub likelihood_speed_std: f64,
-    /// Extra Gaussian noise on T's and L's observed positions per root sample, m (0 = the
-    /// observation is taken as the state).
-    pub root_position_std: f64,
-    /// Extra Gaussian noise on T's and L's observed speeds per root sample, m/s.
-    pub root_speed_std: f64,
-    /// `learned` only: draws of c from the posterior that start every root action at the
-    /// same value (common random numbers): each root action begins with this many
-    /// pseudo-visits at the mean, over the shared draws, of its reward plus the leaf
-    /// estimate (0 = off). Without it each root action's first visit draws its own c and
-    /// under a wide posterior UCB locks onto the action that happened to draw a yielding T.
-    pub root_prior_samples: u64,
-    /// The likelihood that weights the tree's belief: `planner` (its own
-    /// `likelihood_position_std` / `likelihood_speed_std`, Gaussian) or `filter` (the
-    /// `[filter]` likelihood: the same standard deviations and noise model as the filter).
-    pub tree_likelihood: TreeLikelihood,
-    /// The planner's episode ends once the ego is in T's lane this far past the merge point,
-    /// m; from then on the ego follows its leader by its IDM (`scenario.ego.idm`). The
-    /// planner's horizon alone: the trial runs on as `[world]` says.
-    pub end_past_merge: f64,
-    /// On a road with an acceleration lane, the planner's model of the lane change: the
-    /// ego takes a gap in T's lane when neither the car that would follow it nor itself
-    /// would brake harder than this (MOBIL's safety criterion), m/s^2.
-    pub lane_change_b_safe: f64,
-}
-
-/// Which likelihood weights the planner's tree.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TreeLikelihood {
-    /// `planner.likelihood_position_std` / `likelihood_speed_std`, Gaussian.
-    Planner,
-    /// The `[filter]` likelihood.
-    Filter,
-}
-
-impl Default for PlannerConfig {
-    fn default() -> Self {
-        PlannerConfig {
-            search: SearchConfig {
-                max_queries: Some(1000),
-                max_time: None,
-                exploration: 20.0,
-                ucb_log_offset: 0.0,
-                max_depth: Some(40),
-                eps: None,
-                final_action: FinalAction::BestQ,
-            },
-            k_o: 2.0,
-            alpha_o: 0.1,
-            action_widening: false,
-            k_a: 2.0,
-            alpha_a: 0.3,
-            actions: vec![-0.6, -0.3, 0.0, 0.3, 0.6],
-            leaf: LeafKind::Commit,
-            safety_margin: 2.0,
-            commit_accel: 2.0,
-            commit_deadband: 0.05,
-            obs_position_std: Derivable::Auto,
-            obs_speed_std: Derivable::Auto,
-            likelihood_position_std: Derivable::Auto,
-            likelihood_speed_std: 0.0,
-            root_position_std: 0.0,
-            root_speed_std: 0.0,
-            root_prior_samples: 50,
-            tree_likelihood: TreeLikelihood::Planner,
-            end_past_merge: 60.0,
-            lane_change_b_safe: 4.0,
-        }
-    }
-}
-
-impl PlannerConfig {
-    /// Checks the fields against the project's limits (tighter than the solver's, to catch
-    /// absurd values); the solver checks the search settings again against the model when
-    /// the planner is built.
-    /// A derivable width is checked here when given; [`Config::validate`] checks the
-    /// effective values.
-    pub fn validate(&self, scenario: &ScenarioConfig) -> Result<(), ConfigError> {
-        const P: &str = "planner";
-        let s = &self.search;
-        let queries = s.max_queries.unwrap_or(0);
-        if s.max_time.is_some() {
-            check_int("planner.max_queries", queries, 0, 100_000_000)
-                .map_err(|e| e.note("0 = none"))?;
-        } else {
-            check_int("planner.max_queries", queries, 1, 100_000_000)
-                .map_err(|e| e.note("0 only with a time budget max_time_ms > 0"))?;
-        }
-        let time_ms = s.max_time.map_or(0.0, |d| d.as_nanos() as f64 / 1e6);
-        check_in(P, "max_time_ms", time_ms, Interval::closed(0.0, 60_000.0))
-            .map_err(|e| e.note("0 = none"))?;
-        check_in(P, "exploration", s.exploration, Interval::closed(0.0, 1e6))?;
-        check_in(
-            P,
-            "ucb_log_offset",
-            s.ucb_log_offset,
-            Interval::closed(0.0, 1e6),
-        )?;
-        check_int("planner.max_depth", s.max_depth.unwrap_or(0), 1, 10_000)?;
-        check_int(
-            "planner.root_prior_samples",
-            self.root_prior_samples,
-            0,
-            100_000,
-        )?;
-        check_in(
-            P,
-            "eps",
-            s.eps.unwrap_or(0.0),
-            Interval::closed_open(0.0, 1.0),
-        )
-        .map_err(|e| e.note("0 = off"))?;
-        let widening = Interval::closed(0.0, 1e6);
-        let exponent = Interval::closed(0.0, 1.0);
-        check_in(P, "k_o", self.k_o, widening)?;
-        check_in(P, "alpha_o", self.alpha_o, exponent)?;
-        check_in(P, "k_a", self.k_a, widening)?;
-        check_in(P, "alpha_a", self.alpha_a, exponent)?;
-        check_in(
-            P,
-            "safety_margin",
-            self.safety_margin,
-            Interval::closed(0.0, 100.0),
-        )?;
-        check_in(
-            P,
-            "end_past_merge",
-            self.end_past_merge,
-            Interval::closed(0.0, 5000.0),
-        )?;
-        check_in(
-            P,
-            "lane_change_b_safe",
-            self.lane_change_b_safe,
-            Interval::open_closed(0.0, 50.0),
-        )?;
-        let accel = Interval::closed(0.0, 50.0);
-        check_in(P, "commit_accel", self.commit_accel, accel)?;
-        check_in(P, "commit_deadband", self.commit_deadband, accel)?;
-        if self.actions.is_empty() {
-            return Err(RangeError::new("planner.actions", "[]", "at least one jerk").into());
-        }
-        let (lo, hi) = (scenario.ego.jerk_min, scenario.ego.jerk_max);
-        for (i, &j) in self.actions.iter().enumerate() {
-            let field = format!("planner.actions[{i}]");
-            bounds::check(&field, j, Interval::closed(lo, hi))
-                .map_err(|e| e.note("scenario.ego.jerk_min ..= jerk_max"))?;
-            if self.actions[..i].contains(&j) {
-                return Err(RangeError::new(field, j, "distinct values").into());
-            }
-        }
-        let std = Interval::closed(0.0, 100.0);
-        let given = |d: Derivable| d.or(0.0);
-        for (name, v) in [
-            ("obs_position_std", given(self.obs_position_std)),
-            ("obs_speed_std", given(self.obs_speed_std)),
-            ("likelihood_speed_std", self.likelihood_speed_std),
-            ("root_position_std", self.root_position_std),
-            ("root_speed_std", self.root_speed_std),
-        ] {
-            check_in(P, name, v, std)?;
-        }
-        if let Derivable::Value(v) = self.likelihood_position_std {
-            check_in(
-                P,
-                "likelihood_position_std",
-                v,
-                Interval::open_closed(0.0, 100.0),
-            )?;
-        }
-        Ok(())
-    }
-
-    /// The solver's configuration.
-    pub fn pomcpow(&self) -> pomdp::PomcpowConfig {
-        pomdp::PomcpowConfig {
-            search: self.search.clone(),
-            action_widening: self.action_widening.then_some(pomdp::Widening {
-                k: self.k_a,
-                alpha: self.alpha_a,
-            }),
-            obs_widening: pomdp::Widening {
-                k: self.k_o,
-                alpha: self.alpha_o,
-            },
-            // Continuous observations never repeat: skip the scan.
-            check_repeat_obs: false,
-            check_repeat_action: true,
-            ..pomdp::PomcpowConfig::default()
-        }
-    }
-}
-
-/// Declares `[planner]`'s own keys (those besides [`SearchConfig::FIELDS`]) once, for
-/// reading, writing and the unknown-key check, so the three cannot drift apart.
-macro_rules! planner_own_keys {
-    ($($key:ident),+ $(,)?) => {
-        impl PlannerConfig {
-            /// The keys of the fields outside `search`, in the order they are written.
-            const OWN_KEYS: &'static [&'static str] = &[$(stringify!($key)),+];
-
-            /// Reads `key`'s value into its field; false if `key` is not one of `OWN_KEYS`.
-            fn deserialize_own<'de, A: MapAccess<'de>>(
-                &mut self,
-                key: &str,
-                map: &mut A,
-            ) -> Result<bool, A::Error> {
-                match key {
-                    $(stringify!($key) => self.$key = map.next_value()?,)+
-                    _ => return Ok(false),
-                }
-                Ok(true)
-            }
-
-            fn serialize_own<S: SerializeStruct>(&self, s: &mut S) -> Result<(), S::Error> {
-                $(s.serialize_field(stringify!($key), &self.$key)?;)+
-                Ok(())
-            }
-        }
-    };
-}
-
-planner_own_keys!(
-    k_o,
-    alpha_o,
-    action_widening,
-    k_a,
-    alpha_a,
-    actions,
-    leaf,
-    safety_margin,
-    commit_accel,
-    commit_deadband,
-    obs_position_std,
-    obs_speed_std,
-    likelihood_position_std,
-    likelihood_speed_std,
-    root_position_std,
-    root_speed_std,
-    root_prior_samples,
-    end_past_merge,
-    lane_change_b_safe,
-);
-
-/// Every key of `[planner]`: the search's, then the planner's own.
-static PLANNER_KEYS: LazyLock<Vec<&'static str>> = LazyLock::new(|| {
-    SearchConfig::FIELDS
-        .iter()
-        .chain(PlannerConfig::OWN_KEYS)
-        .chain(&["tree_likelihood"])
-        .copied()
-        .collect()
-});
-
-/// A key of a table with the known keys `.0`, checked while it is read: the TOML parser then
-/// reports an unknown key at its line and column, with the list of valid keys that
-/// [`suggest_key`] picks the nearest from (the same message a derived `deny_unknown_fields`
-/// gives).
-struct KnownKey(&'static [&'static str]);
-
-impl<'de> DeserializeSeed<'de> for KnownKey {
-    type Value = String;
-    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<String, D::Error> {
-        let key = String::deserialize(d)?;
-        if self.0.contains(&key.as_str()) {
-            Ok(key)
-        } else {
-            Err(de::Error::unknown_field(&key, self.0))
-        }
-    }
-}
-
-impl Serialize for PlannerConfig {
-    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let len = self.search.serialized_len() + Self::OWN_KEYS.len();
-        let mut s = serializer.serialize_struct("PlannerConfig", len)?;
-        self.search.serialize_fields(&mut s)?;
-        self.serialize_own(&mut s)?;
-        // Written only when set, so that the default table is the one written before.
-        if self.tree_likelihood != TreeLikelihood::Planner {
-            s.serialize_field("tree_likelihood", &self.tree_likelihood)?;
-        }
-        s.end()
-    }
-}
-
-/// Reads the table key by key: an unknown key is an error at its position, a search key goes
-/// to [`SearchConfig::deserialize_field`], the others to their fields; absent keys keep
-/// [`PlannerConfig::default`].
-impl<'de> Deserialize<'de> for PlannerConfig {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct Table;
-        impl<'de> Visitor<'de> for Table {
-            type Value = PlannerConfig;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("the [planner] table")
-            }
-            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<PlannerConfig, A::Error> {
-                let mut cfg = PlannerConfig::default();
-                while let Some(key) = map.next_key_seed(KnownKey(&PLANNER_KEYS))? {
-                    if key == "tree_likelihood" {
-                        cfg.tree_likelihood = map.next_value()?;
-                    } else if !cfg.search.deserialize_field(&key, &mut map)? {
-                        cfg.deserialize_own(&key, &mut map)?;
-                    }
-                }
-                Ok(cfg)
-            }
-        }
-        d.deserialize_struct("PlannerConfig", &PLANNER_KEYS, Table)
-    }
-}
-
-/// Which cooperation estimator the `learned` strategy uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EstimatorKind {
-    /// The paper's particle filter (Algorithm 1).
-    Particle,
-    /// The exact Bayes filter on a grid of c.
-    Grid,
-}
-
-/// What the particle filter does with degenerate weights.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RecoveryKind {
-    /// Restart from the uniform prior.
-    Reinitialize,
-    /// Ignore the observation (keep the prior weights).
-    KeepPrevious,
-}
-
-/// `[filter]`: the cooperation estimator.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct FilterSection {
-    /// Particle filter or exact grid filter.
-    pub kind: EstimatorKind,
-    /// Number of particles K.
-    pub particles: usize,
-    /// Grid points of the grid filter (including 0 and 1).
-    pub grid_points: usize,
-    /// Dithering step: c <- clamp(c + U{-d, 0, +d}, 0, 1).
-    pub dither: f64,
-    /// Resample when ESS < threshold * K (1 = every step, the paper; 0 = never).
-    pub resample_threshold: f64,
-    /// Recovery from degenerate weights.
-    pub recovery: RecoveryKind,
-    /// Likelihood standard deviation of T's observed position, m (auto = derived from the
-    /// sensor noise, [`Config::derived`]).
-    pub position_std: Derivable,
-    /// Likelihood standard deviation of T's observed speed, m/s (0 = position only, the
-    /// paper; auto = derived from the sensor noise and T's acceleration noise).
-    pub speed_std: Derivable,
-    // The keys below are written only when they differ from their defaults, so that the
-    // paper's configuration writes the `config.toml` (and `summary.json`) it wrote before
-    // they existed.
-    /// Shape of the likelihood of each residual (position, speed).
-    #[serde(skip_serializing_if = "FilterSection::is_default_noise_model")]
-    pub noise_model: NoiseModel,
-    /// `student_t`: degrees of freedom nu.
-    #[serde(skip_serializing_if = "FilterSection::is_default_student_nu")]
-    pub student_nu: f64,
-    /// `mixture`: weight of the broad outlier component.
-    #[serde(skip_serializing_if = "FilterSection::is_default_outlier_weight")]
-    pub outlier_weight: f64,
-    /// `mixture`: standard deviation of the outlier component, as a multiple of the
-    /// residual's standard deviation.
-    #[serde(skip_serializing_if = "FilterSection::is_default_outlier_scale")]
-    pub outlier_scale: f64,
-    /// Grid filter with `[driver] learn = true`: points of the grid of the one learned
-    /// driver parameter (its prior range, end points included).
-    #[serde(skip_serializing_if = "FilterSection::is_default_grid_theta_points")]
-    pub grid_theta_points: usize,
-}
-
-/// The shape of the likelihood of a residual `x - mu` with scale `sigma`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum NoiseModel {
-    /// Gaussian (the paper).
-    Gaussian,
-    /// Student-t with `filter.student_nu` degrees of freedom and scale sigma: heavy tails,
-    /// so one residual the model cannot explain does not decide the posterior.
-    StudentT,
-    /// `(1 - w) N(0, sigma^2) + w N(0, (k sigma)^2)`, `w = filter.outlier_weight`,
-    /// `k = filter.outlier_scale`: an explicit outlier component.
-    Mixture,
-}
-
-impl Default for FilterSection {
-    fn default() -> Self {
-        FilterSection {
-            kind: EstimatorKind::Particle,
-            particles: 500,
-            grid_points: 1001,
-            dither: 0.05,
-            resample_threshold: 1.0,
-            recovery: RecoveryKind::Reinitialize,
-            position_std: Derivable::Auto,
-            speed_std: Derivable::Auto,
-            noise_model: NoiseModel::Gaussian,
-            student_nu: 4.0,
-            outlier_weight: 0.05,
-            outlier_scale: 10.0,
-            grid_theta_points: 21,
-        }
-    }
-}
-
-impl FilterSection {
-    /// Checks the fields (a derivable width when given; [`Config::validate`] checks the
-    /// effective values); the grid spacing must divide the dithering step.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        const F: &str = "filter";
-        check_int("filter.particles", self.particles, 1, 10_000_000)?;
-        check_int("filter.grid_points", self.grid_points, 2, 10_000_001)?;
-        check_in(F, "dither", self.dither, Interval::closed(0.0, 1.0))?;
-        let cells = self.dither * (self.grid_points - 1) as f64;
-        if (cells - cells.round()).abs() > 1e-6 {
-            let spacing = 1.0 / (self.grid_points - 1) as f64;
-            return Err(RangeError::new(
-                "filter.dither",
-                self.dither,
-                format!("a multiple of the grid spacing 1/(grid_points - 1) = {spacing}"),
-            )
-            .into());
-        }
-        let fraction = Interval::closed(0.0, 1.0);
-        check_in(F, "resample_threshold", self.resample_threshold, fraction)?;
-        let std = Interval::open_closed(0.0, 100.0);
-        if let Derivable::Value(v) = self.position_std {
-            check_in(F, "position_std", v, std)?;
-        }
-        if let Derivable::Value(v) = self.speed_std {
-            check_in(F, "speed_std", v, Interval::closed(0.0, 100.0))
-                .map_err(|e| e.note("0 = not used"))?;
-        }
-        check_in(F, "student_nu", self.student_nu, Interval::closed(0.1, 1e6))?;
-        check_in(
-            F,
-            "outlier_weight",
-            self.outlier_weight,
-            Interval::closed(0.0, 1.0),
-        )?;
-        check_in(
-            F,
-            "outlier_scale",
-            self.outlier_scale,
-            Interval::closed(1.0, 1e6),
-        )?;
-        check_int(
-            "filter.grid_theta_points",
-            self.grid_theta_points,
-            2,
-            100_001,
-        )?;
-        Ok(())
-    }
-
-    fn is_default_noise_model(x: &NoiseModel) -> bool {
-        *x == Self::default().noise_model
-    }
-
-    fn is_default_student_nu(x: &f64) -> bool {
-        *x == Self::default().student_nu
-    }
-
-    fn is_default_outlier_weight(x: &f64) -> bool {
-        *x == Self::default().outlier_weight
-    }
-
-    fn is_default_outlier_scale(x: &f64) -> bool {
-        *x == Self::default().outlier_scale
-    }
-
-    fn is_default_grid_theta_points(x: &usize) -> bool {
-        *x == Self::default().grid_theta_points
-    }
-
-    /// The dithering step in grid cells.
-    pub fn dither_cells(&self) -> usize {
-        (self.dither * (self.grid_points - 1) as f64).round() as usize
-    }
-}
-
-/// How the filter and the planner model the trailing driver's yield reaction.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum YieldModelKind {
-    /// The paper's C-IDM: react from the first moment, brake as IDM toward the ego says.
-    Cidm,
-    /// React only once the ego's time to the merge point is at most `onset_time`, brake at
-    /// most `c * strength * b_comf` for the ego: c sets how much of its comfortable
-    /// deceleration the driver spends on the ego (`traffic::cidm::YieldShape`).
-    Shaped,
-}
-
-/// The shape of a parameter's prior on `[min, max]`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PriorShape {
-    /// Uniform on `[min, max]`.
-    Uniform,
-    /// Uniform in `ln` on `[ln min, ln max]` (scale parameters; `min > 0`).
-    LogUniform,
-}
-
 /// Completes the `[driver]` priors given in part: a table without some of `min`, `max`,
 /// `shape` (`onset_time = { min = 0.0 }`, or `--set driver.onset_time.min=0`) takes them from
 /// that parameter's default prior, and a bare number fixes the parameter at it
@@ -857,207 +216,6 @@ fn complete_driver_priors(table: &mut toml::Table) -> bool {
     changed
 }
 
-/// The prior of one driver parameter. `min == max` fixes the parameter at that value. In a
-/// file or a `--set`, a prior given in part takes its other fields from the parameter's
-/// default prior, and a bare number fixes it (`onset_time = 0`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ParamPrior {
-    /// Lower end.
-    pub min: f64,
-    /// Upper end.
-    pub max: f64,
-    /// Shape.
-    pub shape: PriorShape,
-}
-
-impl ParamPrior {
-    const fn log(min: f64, max: f64) -> Self {
-        ParamPrior {
-            min,
-            max,
-            shape: PriorShape::LogUniform,
-        }
-    }
-
-    const fn uniform(min: f64, max: f64) -> Self {
-        ParamPrior {
-            min,
-            max,
-            shape: PriorShape::Uniform,
-        }
-    }
-
-    /// True when the range is a single value (the parameter is not learned).
-    pub fn is_fixed(&self) -> bool {
-        self.min == self.max
-    }
-}
-
-/// How the particles' driver parameters move after each resampling.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ThetaMove {
-    /// No move (the particles keep the values drawn from the prior).
-    None,
-    /// Liu and West's shrinkage kernel: towards the cloud's mean by `a`, plus Gaussian noise
-    /// of variance `(1 - a^2)` times the cloud's, in the prior's coordinates; mean and
-    /// variance of the cloud are kept, so an uninformative stretch does not drift.
-    LiuWest,
-    /// `U{-d, 0, +d}` in the prior's coordinates scaled to [0, 1] (`d =
-    /// driver.dither_fraction`), clamped at the ends: the exact grid filter's kernel.
-    Dither,
-}
-
-/// `[driver]`: which of the trailing driver's parameters the filter learns with c, their
-/// priors, the yield model, and the move step that keeps the particles diverse.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DriverSection {
-    /// Learn the driver's parameters jointly with c (false: c only with the nominal
-    /// `scenario.trailing.idm`, the paper's filter; the priors are then unused).
-    pub learn: bool,
-    /// The yield model of the filter and the planner (`shaped` needs `learn = true`; fix a
-    /// quantity with `min = max`).
-    pub yield_model: YieldModelKind,
-    /// Desired speed v0, m/s.
-    pub v0: ParamPrior,
-    /// Desired time headway, s.
-    pub time_headway: ParamPrior,
-    /// Maximum acceleration, m/s^2.
-    pub a_max: ParamPrior,
-    /// Comfortable deceleration, m/s^2.
-    pub b_comf: ParamPrior,
-    /// `shaped`: the ego's time to the merge point below which T reacts, s (0: only once
-    /// the ego is at the merge point or beside T on an acceleration lane).
-    pub onset_time: ParamPrior,
-    /// `shaped`: bound on the yielding deceleration as a multiple of `c * b_comf` (fixed at 1
-    /// by default: with c free the two explain the same braking).
-    pub strength: ParamPrior,
-    /// The move step after resampling.
-    pub theta_move: ThetaMove,
-    /// `liu_west`: the discount delta in (0, 1]; shrinkage `a = (3 delta - 1) / (2 delta)`.
-    pub liu_west_delta: f64,
-    /// `dither`: the step as a fraction of the prior's range (a multiple of the grid
-    /// spacing `1 / (filter.grid_theta_points - 1)` for the grid filter).
-    pub dither_fraction: f64,
-    /// The prior's assumption that T was in steady following before the trial: each
-    /// particle's driver is weighted by a normal density, of this standard deviation
-    /// (m/s^2), of the IDM acceleration its parameters give toward L at the first
-    /// observation. The parameters of headway, desired speed and acceleration that would
-    /// have T closing on or falling back from L are then unlikely from the start; without it
-    /// a non-yielding driver with a longer headway, opening its gap to L, explains a
-    /// yielding driver's braking. 0: off (the plain prior).
-    pub steady_start_std: f64,
-}
-
-impl Default for DriverSection {
-    fn default() -> Self {
-        DriverSection {
-            learn: false,
-            yield_model: YieldModelKind::Cidm,
-            v0: ParamPrior::log(20.0, 45.0),
-            time_headway: ParamPrior::log(0.5, 2.5),
-            a_max: ParamPrior::log(0.8, 4.0),
-            b_comf: ParamPrior::log(0.8, 5.0),
-            onset_time: ParamPrior::uniform(0.0, 8.0),
-            strength: ParamPrior::uniform(1.0, 1.0),
-            theta_move: ThetaMove::LiuWest,
-            liu_west_delta: 0.98,
-            dither_fraction: 0.05,
-            steady_start_std: 0.25,
-        }
-    }
-}
-
-impl DriverSection {
-    /// True for [`DriverSection::default`].
-    pub fn is_default(&self) -> bool {
-        *self == Self::default()
-    }
-
-    /// The six priors with their keys, in the order of [`crate::driver::Theta`].
-    pub fn priors(&self) -> [(&'static str, ParamPrior); 6] {
-        [
-            ("v0", self.v0),
-            ("time_headway", self.time_headway),
-            ("a_max", self.a_max),
-            ("b_comf", self.b_comf),
-            ("onset_time", self.onset_time),
-            ("strength", self.strength),
-        ]
-    }
-
-    /// Checks the fields against each other and against T's fixed IDM parameters.
-    pub fn validate(&self, scenario: &ScenarioConfig) -> Result<(), ConfigError> {
-        let limits = [
-            Interval::closed(0.1, 100.0),
-            Interval::closed(0.0, 10.0),
-            Interval::closed(0.01, 20.0),
-            Interval::closed(0.01, 20.0),
-            Interval::closed(0.0, 100.0),
-            Interval::closed(0.01, 100.0),
-        ];
-        for ((name, p), lim) in self.priors().into_iter().zip(limits) {
-            let path = format!("driver.{name}");
-            check_in(&path, "min", p.min, lim)?;
-            check_in(&path, "max", p.max, lim)?;
-            if p.max < p.min {
-                return Err(RangeError::new(
-                    format!("{path}.max"),
-                    p.max,
-                    format!("at least {path}.min = {}", p.min),
-                )
-                .into());
-            }
-            if p.shape == PriorShape::LogUniform && p.min <= 0.0 {
-                return Err(RangeError::new(
-                    format!("{path}.min"),
-                    p.min,
-                    "> 0 for a log_uniform prior",
-                )
-                .into());
-            }
-        }
-        let b_max = scenario.trailing.idm.b_max;
-        if self.learn && self.b_comf.max > b_max {
-            return Err(RangeError::new(
-                "driver.b_comf.max",
-                self.b_comf.max,
-                format!("at most scenario.trailing.idm.b_max = {b_max}"),
-            )
-            .into());
-        }
-        if !self.learn && self.yield_model == YieldModelKind::Shaped {
-            return Err(RangeError::new(
-                "driver.yield_model",
-                "\"shaped\"",
-                "\"cidm\" unless driver.learn = true (fix a quantity with min = max)",
-            )
-            .into());
-        }
-        check_in(
-            "driver",
-            "liu_west_delta",
-            self.liu_west_delta,
-            Interval::open_closed(0.0, 1.0),
-        )?;
-        check_in(
-            "driver",
-            "dither_fraction",
-            self.dither_fraction,
-            Interval::closed(0.0, 1.0),
-        )?;
-        check_in(
-            "driver",
-            "steady_start_std",
-            self.steady_start_std,
-            Interval::closed(0.0, 10.0),
-        )?;
-        Ok(())
-    }
-}
-
 /// The whole configuration file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -1093,63 +251,8 @@ impl Config {
             reward: self.reward,
         };
         traffic.validate()?;
-        self.planner.validate(&self.scenario)?;
-        self.filter.validate()?;
-        self.driver.validate(&self.scenario)?;
-        if self.driver.learn && self.filter.kind == EstimatorKind::Grid {
-            let learned = self
-                .driver
-                .priors()
-                .iter()
-                .filter(|p| !p.1.is_fixed())
-                .count();
-            let yield_fixed = self.driver.yield_model == YieldModelKind::Cidm
-                || (self.driver.onset_time.is_fixed() && self.driver.strength.is_fixed());
-            if learned > 1 || !yield_fixed {
-                return Err(RangeError::new(
-                    "driver",
-                    format!("{learned} learned parameters"),
-                    "at most one parameter with min < max for filter.kind = \"grid\" \
-                     (the exact grid is c x one driver parameter)",
-                )
-                .into());
-            }
-            let cells = self.driver.dither_fraction * (self.filter.grid_theta_points - 1) as f64;
-            if self.driver.theta_move == ThetaMove::Dither && (cells - cells.round()).abs() > 1e-6 {
-                return Err(RangeError::new(
-                    "driver.dither_fraction",
-                    self.driver.dither_fraction,
-                    "a multiple of 1/(filter.grid_theta_points - 1)",
-                )
-                .into());
-            }
-            if self.driver.theta_move == ThetaMove::LiuWest {
-                return Err(RangeError::new(
-                    "driver.theta_move",
-                    "\"liu_west\"",
-                    "\"dither\" or \"none\" for filter.kind = \"grid\" (Liu and West's \
-                     kernel depends on the particle cloud)",
-                )
-                .into());
-            }
-        }
+        self.agent().validate()?;
         self.experiment.validate()?;
-        // The derived widths follow the world's noise, which can take them out of range.
-        let d = self.derived();
-        let note = |e: RangeError| e.note("derived from world.sensor (\"auto\"); set a value");
-        let wide = Interval::open_closed(0.0, 100.0);
-        let std = Interval::closed(0.0, 100.0);
-        check_in("filter", "position_std", d.filter_position_std, wide).map_err(note)?;
-        check_in("filter", "speed_std", d.filter_speed_std, std).map_err(note)?;
-        check_in("planner", "obs_position_std", d.obs_position_std, std).map_err(note)?;
-        check_in("planner", "obs_speed_std", d.obs_speed_std, std).map_err(note)?;
-        check_in(
-            "planner",
-            "likelihood_position_std",
-            d.likelihood_position_std,
-            wide,
-        )
-        .map_err(note)?;
         match (self.world.kind, &self.sumo) {
             (WorldKind::Builtin, Some(_)) => {
                 return Err(SumoConfigError::Inconsistent {
@@ -1169,24 +272,8 @@ impl Config {
         Ok(())
     }
 
-    /// The effective values of the derivable settings: a given number as it is, `auto` by
-    /// these formulas (`sigma_x`, `sigma_v`: `world.sensor.position_std` / `speed_std`, 0 with
-    /// the sensor off; `Q_T`: `world.trailing_noise.q`, 0 with the noise off):
-    ///
-    /// - `planner.obs_position_std = sigma_x`, `planner.obs_speed_std = sigma_v` (the tree
-    ///   generates the observations the world's sensor makes);
-    /// - `filter.position_std = 0.45 m * sigma_x / 0.3 m` (= 1.5 sigma_x): the prediction
-    ///   starts from one reading and is compared with the next, so it covers two sensor
-    ///   noises, `sqrt(2) sigma_x = 0.42 m` at the defaults, which was rounded up to 0.45 m;
-    ///   the derivation keeps that ratio;
-    /// - `filter.speed_std = 0.35 m/s * d_v / d_v0` with `d_v = sqrt(2 sigma_v^2 + Q_T
-    ///   dt_planner)` (two speed readings and T's acceleration noise over a step; 0.30 m/s
-    ///   at the defaults, `d_v0`), which was rounded up to 0.35 m/s; the same ratio;
-    /// - `planner.likelihood_position_std = filter.position_std` (effective).
-    ///
-    /// The filter's widths are the hand-set defaults scaled by the noise's ratio to the
-    /// default world's, so with the default world they are exactly 0.45 and 0.35, bit for
-    /// bit. With no noise to scale (sensor off or zero noise) they keep those defaults.
+    /// The effective values of the derivable settings
+    /// ([`merge_planner::config::derived_widths`] of this world).
     ///
     /// ```
     /// use mergeplan::config::Config;
@@ -1194,37 +281,29 @@ impl Config {
     /// assert_eq!(cfg.derived().filter_position_std, 0.45);
     /// cfg.world.sensor.position_std = 0.6; // doubled
     /// assert_eq!(cfg.derived().filter_position_std, 0.9);
-    /// assert_eq!(cfg.derived().likelihood_position_std, 0.9);
-    /// assert_eq!(cfg.derived().obs_position_std, 0.6);
     /// ```
     pub fn derived(&self) -> DerivedSettings {
-        const FILTER_POSITION_STD: f64 = 0.45;
-        const FILTER_SPEED_STD: f64 = 0.35;
-        let reference = WorldConfig::default();
-        let (sx, sv) = sensor_noise(&self.world);
-        let (sx0, _) = sensor_noise(&reference);
-        let (dv, dv0) = (
-            speed_innovation_std(&self.world),
-            speed_innovation_std(&reference),
-        );
-        let scaled = |default: f64, noise: f64, noise0: f64| {
-            if noise > 0.0 {
-                default * (noise / noise0)
-            } else {
-                default
-            }
-        };
-        let filter_position_std = self
-            .filter
-            .position_std
-            .or(scaled(FILTER_POSITION_STD, sx, sx0));
-        DerivedSettings {
-            filter_position_std,
-            filter_speed_std: self.filter.speed_std.or(scaled(FILTER_SPEED_STD, dv, dv0)),
-            obs_position_std: self.planner.obs_position_std.or(sx),
-            obs_speed_std: self.planner.obs_speed_std.or(sv),
-            likelihood_position_std: self.planner.likelihood_position_std.or(filter_position_std),
+        merge_planner::config::derived_widths(&self.world, &self.planner, &self.filter)
+    }
+
+    /// The world's sections: `[scenario]`, `[world]`, `[reward]`.
+    pub fn traffic(&self) -> TrafficConfig {
+        TrafficConfig {
+            scenario: self.scenario,
+            world: self.world,
+            reward: self.reward,
         }
+    }
+
+    /// What the agent is built from: its sections in this world, the widths derived from
+    /// its sensor here, once.
+    pub fn agent(&self) -> AgentConfig {
+        AgentConfig::new(
+            &self.traffic(),
+            self.planner.clone(),
+            self.filter.clone(),
+            self.driver.clone(),
+        )
     }
 
     /// Where the estimator's or the planner's model disagrees with the world, and settings
@@ -1391,27 +470,6 @@ impl Config {
         text.push_str(&docs::sumo_block());
         text
     }
-}
-
-/// The world's sensor noise as the estimators see it: (position, speed) standard
-/// deviations, 0 with the sensor off.
-fn sensor_noise(world: &WorldConfig) -> (f64, f64) {
-    let s = &world.sensor;
-    if s.enabled {
-        (s.position_std, s.speed_std)
-    } else {
-        (0.0, 0.0)
-    }
-}
-
-/// The noise in the difference between T's speed predicted from one reading and the next
-/// reading, m/s: `sqrt(2 sigma_v^2 + Q_T dt_planner)` (two speed readings, and T's
-/// acceleration noise over a planner step; `Q_T = 0` with the noise off).
-fn speed_innovation_std(world: &WorldConfig) -> f64 {
-    let (_, sv) = sensor_noise(world);
-    let n = &world.trailing_noise;
-    let q = if n.enabled { n.q } else { 0.0 };
-    (2.0 * sv * sv + q * world.planner_dt).sqrt()
 }
 
 /// Comment lines for `mergeplan config`.
@@ -2207,6 +1265,7 @@ mod docs {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use pomdp::{FinalAction, SearchConfig};
     use std::time::Duration;
 
     /// A driver prior given in part takes the rest from that parameter's default prior; a
@@ -2295,7 +1354,7 @@ mod tests {
         )
         .unwrap();
         assert_eq!(written["planner"].as_table(), Some(&before));
-        let keys: Vec<&str> = PLANNER_KEYS
+        let keys: Vec<&str> = PlannerConfig::keys()
             .iter()
             .copied()
             .filter(|k| *k != "ucb_log_offset" && *k != "tree_likelihood")

@@ -28,14 +28,10 @@
 //! shards: plan record report store summary  # combining shard directories
 //! compare: plan record store summary        # two experiment directories side by side
 //! sweep: compare plot record settings summary # the comparison table and plots of a sweep
-//! driver: config record                     # the driver parameters theta, state slots, prior, moves
-//! model: config driver                      # the merge POMDP
-//! estimator: config driver model            # the cooperation filters
-//! strategy: config driver estimator model record  # the strategies
-//! trace: model strategy                     # the per-step trace of one trial
-//! trial: config driver model record strategy trace  # one trial end to end
+//! trace:                                    # the per-step trace of one trial
+//! trial: config record trace                # one trial end to end
 //! playback: config plan plot record replay store trace trial  # a trial's replay files
-//! bench: config model plan record strategy  # the planning benchmark
+//! bench: config plan record                 # the planning benchmark
 //! ```
 //!
 //! The rules behind the table:
@@ -59,11 +55,8 @@
 pub mod bench;
 pub mod compare;
 pub mod config;
-pub mod driver;
 pub mod estimation;
-pub mod estimator;
 pub mod experiment;
-pub mod model;
 pub mod plan;
 pub mod playback;
 pub mod plot;
@@ -73,7 +66,6 @@ pub mod report;
 pub mod settings;
 pub mod shards;
 pub mod store;
-pub mod strategy;
 pub mod summary;
 pub mod sweep;
 pub mod trace;

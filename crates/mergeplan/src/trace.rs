@@ -34,8 +34,8 @@
 //! assert_eq!(back[3].obs_trailing_s, rows[3].obs_trailing_s);
 //! ```
 
-use crate::model::MergeObs;
-use crate::strategy::Decision;
+use merge_planner::model::MergeObs;
+use merge_planner::strategy::Decision;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use traffic::cidm::{Decision as CidmDecision, IgnoreReason};

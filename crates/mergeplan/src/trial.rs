@@ -24,11 +24,11 @@
 //! ```
 
 use crate::config::{Config, ConfigError};
-use crate::driver::Theta;
-use crate::model::MergeObs;
 use crate::record::{EstimatePoint, TrialOutput, TrialRecord, TrialSpec};
-use crate::strategy::Agent;
 use crate::trace::TraceRow;
+use merge_planner::driver::Theta;
+use merge_planner::model::MergeObs;
+use merge_planner::strategy::Agent;
 use sumo_world::{SumoWorld, SumoWorldSetup};
 use traffic::config::{TrafficConfig, WorldKind};
 use traffic::metrics::Termination;
@@ -63,6 +63,12 @@ pub enum TrialError {
         /// What went wrong.
         message: String,
     },
+}
+
+impl From<merge_planner::config::ConfigError> for TrialError {
+    fn from(e: merge_planner::config::ConfigError) -> Self {
+        TrialError::Config(e.into())
+    }
 }
 
 /// Checks that the world of `cfg` can run trials at all, before the first: for SUMO, that
@@ -177,8 +183,8 @@ pub fn run_in<W: Sim>(
         onset_time: f64::INFINITY,
         strength: f64::INFINITY,
     };
-    let mut agent = Agent::with_truth(cfg, spec.strategy, spec.c_true, Some(theta_true))?;
-    let truth: [f64; crate::driver::N_THETA] = std::array::from_fn(|i| theta_true.get(i));
+    let mut agent = Agent::with_truth(&cfg.agent(), spec.strategy, spec.c_true, Some(theta_true))?;
+    let truth: [f64; merge_planner::driver::N_THETA] = std::array::from_fn(|i| theta_true.get(i));
 
     let max_steps = (cfg.world.max_time / cfg.world.planner_dt).ceil() as usize + 1;
     let mut estimates = Vec::new();

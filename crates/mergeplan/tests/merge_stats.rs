@@ -247,10 +247,10 @@ fn median_p99(xs: &mut [f64]) -> (f64, f64) {
 #[test]
 #[ignore]
 fn cost_of_the_joint_model_side_by_side() {
-    use mergeplan::driver::DriverPrior;
-    use mergeplan::driver::{DriverSlot, Theta};
-    use mergeplan::estimator::Estimator;
-    use mergeplan::model::MergePomdp;
+    use merge_planner::driver::DriverPrior;
+    use merge_planner::driver::{DriverSlot, Theta};
+    use merge_planner::estimator::Estimator;
+    use merge_planner::model::MergePomdp;
     use rand::SeedableRng;
     use std::time::Instant;
     fn time_updates<D: DriverSlot>(
@@ -282,7 +282,7 @@ fn cost_of_the_joint_model_side_by_side() {
         ),
     ] {
         let cfg = shipped(file);
-        let model = MergePomdp::for_filter(&cfg).unwrap();
+        let model = MergePomdp::for_filter(&cfg.agent()).unwrap();
         let prior = DriverPrior::new(&cfg.driver, &cfg.scenario.trailing.idm);
         let (mut plan_ms, mut update_us) = (Vec::new(), Vec::new());
         for k in 0..n {

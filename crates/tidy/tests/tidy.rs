@@ -4,7 +4,14 @@ use std::collections::BTreeSet;
 use std::fs;
 use tidy::*;
 
-const LAYERED: &[&str] = &["pomdp", "traffic", "traci", "sumo-world", "mergeplan"];
+const LAYERED: &[&str] = &[
+    "pomdp",
+    "traffic",
+    "traci",
+    "sumo-world",
+    "merge-planner",
+    "mergeplan",
+];
 
 #[test]
 fn every_crate_follows_its_layering_table() {

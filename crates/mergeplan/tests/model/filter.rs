@@ -2,9 +2,9 @@
 //! brute-force Bayes computation over every dithering path on a small grid, and the
 //! particle filter (K = 2000) against the grid filter (1001 points) on recorded trials.
 
+use merge_planner::estimator::{GridEstimator, ParticleEstimator};
+use merge_planner::model::{MergeObs, MergePomdp, MergeState};
 use mergeplan::config::{Config, EstimatorKind, FilterSection};
-use mergeplan::estimator::{GridEstimator, ParticleEstimator};
-use mergeplan::model::{MergeObs, MergePomdp, MergeState};
 use mergeplan::record::{StrategyName, TrialSpec};
 use mergeplan::trace::TraceRow;
 use mergeplan::trial::run_trial;
@@ -77,7 +77,7 @@ fn grid_filter_equals_brute_force_bayes_on_a_small_grid() {
         dither: 0.2,
         ..FilterSection::default()
     };
-    let model = MergePomdp::for_filter(&cfg).unwrap();
+    let model = MergePomdp::for_filter(&cfg.agent()).unwrap();
     for (c, seed) in [(1.0, 11u64), (0.0, 12)] {
         let rows = record(&cfg, c, seed);
         // Steps 8..15: T is reacting (or not) to the ego, so c matters.
@@ -124,7 +124,7 @@ fn particle_filter_agrees_with_grid_filter_on_recorded_trials() {
     let cfg = Config::default();
     let mut fcfg = cfg.filter.clone();
     fcfg.particles = 2000;
-    let model = MergePomdp::for_filter(&cfg).unwrap();
+    let model = MergePomdp::for_filter(&cfg.agent()).unwrap();
     let cases: Vec<(f64, u64)> = (0..10u64)
         .flat_map(|k| [(0.0, 100 + k), (1.0, 200 + k)])
         .collect();

@@ -4,14 +4,14 @@
 //! driver from its own model's trajectory, the heavy-tailed likelihoods against statrs'
 //! densities, and the planner's root states drawn jointly from the posterior.
 
+use merge_planner::driver::{DriverPrior, Theta};
+use merge_planner::estimator::{Estimator, JointGridEstimator, ParticleEstimator};
+use merge_planner::model::{MergeObs, MergePomdp, MergeState, ResidualModel};
+use merge_planner::strategy::{CSource, RootBelief};
 use mergeplan::config::{
     Config, DriverSection, NoiseModel, ParamPrior, PriorShape, ThetaMove, YieldModelKind,
 };
-use mergeplan::driver::{DriverPrior, Theta};
-use mergeplan::estimator::{Estimator, JointGridEstimator, ParticleEstimator};
-use mergeplan::model::{MergeObs, MergePomdp, MergeState, ResidualModel};
 use mergeplan::record::{StrategyName, TrialSpec};
-use mergeplan::strategy::{CSource, RootBelief};
 use mergeplan::trace::TraceRow;
 use mergeplan::trial::run_trial;
 use pomdp::Belief;
@@ -100,7 +100,9 @@ fn joint_particle_filter_agrees_with_joint_grid_under_the_shaped_yield_rule() {
 
 fn particle_filter_agrees_with_grid(shaped: bool) {
     let cfg = grid_config(shaped);
-    let model = MergePomdp::for_filter(&cfg).unwrap().with_driver::<Theta>();
+    let model = MergePomdp::for_filter(&cfg.agent())
+        .unwrap()
+        .with_driver::<Theta>();
     let prior = DriverPrior::new(&cfg.driver, &cfg.scenario.trailing.idm).unwrap();
     assert_eq!(prior.dims().len(), 1);
     let dim = prior.dims()[0];
@@ -212,7 +214,9 @@ fn uninformed_parameters_do_not_drift_on_a_long_trace() {
     };
     cfg.filter.particles = 4000;
     cfg.validate().unwrap();
-    let model = MergePomdp::for_filter(&cfg).unwrap().with_driver::<Theta>();
+    let model = MergePomdp::for_filter(&cfg.agent())
+        .unwrap()
+        .with_driver::<Theta>();
     let prior = DriverPrior::new(&cfg.driver, &idm).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(77);
     let mut s = MergeState {
@@ -242,8 +246,9 @@ fn uninformed_parameters_do_not_drift_on_a_long_trace() {
     let tol = 4.0 * (((steps as f64) * (1.0 - a * a) / k).sqrt() + k.sqrt().recip());
     for d in prior.dims() {
         let b = pf.belief();
-        let x =
-            |st: &MergeState<Theta>| mergeplan::driver::probit(d.to_unit(st.driver.get(d.index)));
+        let x = |st: &MergeState<Theta>| {
+            merge_planner::driver::probit(d.to_unit(st.driver.get(d.index)))
+        };
         let m = b.mean(x);
         let sd = b.variance(x).sqrt();
         println!(
@@ -286,7 +291,9 @@ fn joint_filter_recovers_a_driver_of_its_own_model() {
     cfg.filter.position_std = mergeplan::config::Derivable::Value(0.05);
     cfg.filter.speed_std = mergeplan::config::Derivable::Value(0.02);
     cfg.validate().unwrap();
-    let model = MergePomdp::for_filter(&cfg).unwrap().with_driver::<Theta>();
+    let model = MergePomdp::for_filter(&cfg.agent())
+        .unwrap()
+        .with_driver::<Theta>();
     let truth = Theta {
         b_comf: 3.5,
         time_headway: 1.0,
@@ -360,7 +367,7 @@ fn residual_models_match_reference_densities() {
     let g = ResidualModel::GAUSSIAN;
     assert_eq!(
         g.density(0.3, 0.0, 0.45),
-        mergeplan::model::gaussian_pdf(0.3, 0.0, 0.45)
+        merge_planner::model::gaussian_pdf(0.3, 0.0, 0.45)
     );
 }
 
@@ -374,7 +381,9 @@ fn root_states_take_c_and_theta_jointly_from_the_posterior() {
     cfg.driver.yield_model = YieldModelKind::Shaped;
     cfg.filter.particles = 50;
     cfg.validate().unwrap();
-    let model = MergePomdp::for_filter(&cfg).unwrap().with_driver::<Theta>();
+    let model = MergePomdp::for_filter(&cfg.agent())
+        .unwrap()
+        .with_driver::<Theta>();
     let prior = DriverPrior::new(&cfg.driver, &cfg.scenario.trailing.idm).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
     let obs = MergeObs::exact(&model.initial_scene);
@@ -511,10 +520,10 @@ fn wide_driver_configurations_draw_only_consistent_drivers() {
 /// the `learned` one's estimator then over c alone.
 #[test]
 fn agents_carry_theta_only_where_it_is_read() {
-    use mergeplan::strategy::{Agent, AgentEstimator};
+    use merge_planner::strategy::{Agent, AgentEstimator};
     let mut cfg = Config::default();
     cfg.planner.search.max_queries = Some(20);
-    let carries = |cfg: &Config, s| Agent::new(cfg, s, 1.0).unwrap().carries_theta();
+    let carries = |cfg: &Config, s| Agent::new(&cfg.agent(), s, 1.0).unwrap().carries_theta();
     for learn in [false, true] {
         cfg.driver.learn = learn;
         assert_eq!(carries(&cfg, StrategyName::Learned), learn);
@@ -527,7 +536,7 @@ fn agents_carry_theta_only_where_it_is_read() {
         ] {
             assert!(!carries(&cfg, s), "{s} with learn = {learn}");
         }
-        let mut agent = Agent::new(&cfg, StrategyName::Learned, 1.0).unwrap();
+        let mut agent = Agent::new(&cfg.agent(), StrategyName::Learned, 1.0).unwrap();
         let obs = MergeObs::exact(&agent.planner_model().initial_scene);
         let d = agent.act(&obs, &mut Xoshiro256PlusPlus::seed_from_u64(1));
         assert_eq!(d.driver.is_some(), learn);
@@ -563,7 +572,8 @@ fn steps_the_safety_layer_or_a_lane_change_shaped_are_not_weighed() {
     let estimate_after = |learn: bool, k: usize, at_k: MergeObs| -> (f64, f64) {
         let mut cfg = cfg.clone();
         cfg.driver.learn = learn;
-        let mut agent = mergeplan::strategy::Agent::new(&cfg, StrategyName::Learned, 1.0).unwrap();
+        let mut agent =
+            merge_planner::strategy::Agent::new(&cfg.agent(), StrategyName::Learned, 1.0).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
         let mut last = (f64::NAN, f64::NAN);
         for (i, o) in obs[..=k].iter().enumerate() {
@@ -594,7 +604,7 @@ fn steps_the_safety_layer_or_a_lane_change_shaped_are_not_weighed() {
         ego_s: far.trailing_s + 2.0,
         ..far
     };
-    let m = MergePomdp::for_filter(&cfg).unwrap();
+    let m = MergePomdp::for_filter(&cfg.agent()).unwrap();
     assert!(m.scene_model.distance_et(&near.scene()) < silence);
     assert_eq!(
         estimate_after(true, k, near),
@@ -617,7 +627,8 @@ fn steps_the_safety_layer_or_a_lane_change_shaped_are_not_weighed() {
     let estimate_lane = |at_k: MergeObs| -> (f64, f64) {
         let mut cfg = cfg.clone();
         cfg.driver.learn = true;
-        let mut agent = mergeplan::strategy::Agent::new(&cfg, StrategyName::Learned, 1.0).unwrap();
+        let mut agent =
+            merge_planner::strategy::Agent::new(&cfg.agent(), StrategyName::Learned, 1.0).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
         let mut last = (f64::NAN, f64::NAN);
         for (i, o) in beside_before[..=k].iter().enumerate() {

@@ -1,7 +1,7 @@
 //! The merge POMDP against hand calculations, the Gaussian density formula and the world.
 
+use merge_planner::model::{MergeObs, MergePomdp, MergeState, gaussian_pdf};
 use mergeplan::config::Config;
-use mergeplan::model::{MergeObs, MergePomdp, MergeState, gaussian_pdf};
 use pomdp::{ObservationModel, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -38,7 +38,7 @@ fn state(c: f64) -> MergeState {
 
 #[test]
 fn transition_matches_hand_calculation() {
-    let m = MergePomdp::for_planner(&Config::default()).unwrap();
+    let m = MergePomdp::for_planner(&Config::default().agent()).unwrap();
     let dt = 0.2;
     // IDM toward L (gap 55, same speed): s* = 2 + 25 * 1.5 = 39.5,
     // a = 2 (1 - (25/30)^4 - (39.5/55)^2).
@@ -73,7 +73,7 @@ fn transition_matches_hand_calculation() {
 fn reward_matches_hand_calculation() {
     let mut cfg = Config::default();
     cfg.planner.safety_margin = 0.0;
-    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let m = MergePomdp::for_planner(&cfg.agent()).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
     // Far apart: R = -|20.1 - 20| - |0.56|.
     let step = m.step(&state(0.0), &0.3, &mut rng);
@@ -105,9 +105,9 @@ fn reward_matches_hand_calculation() {
     assert!((m.state_reward(&s) - (-3.0)).abs() < 1e-12);
     // The planner's margin moves only the planner's threshold: 2 m more penalises it.
     cfg.planner.safety_margin = 2.0;
-    let planner = MergePomdp::for_planner(&cfg).unwrap();
+    let planner = MergePomdp::for_planner(&cfg.agent()).unwrap();
     assert!((planner.state_reward(&s) - (-103.0)).abs() < 1e-12);
-    let filter_model = MergePomdp::for_filter(&cfg).unwrap();
+    let filter_model = MergePomdp::for_filter(&cfg.agent()).unwrap();
     assert!((filter_model.state_reward(&s) - (-3.0)).abs() < 1e-12);
     assert_eq!(m.discount(), 0.95);
 }
@@ -117,7 +117,7 @@ fn likelihood_is_the_gaussian_density() {
     let mut cfg = Config::default();
     cfg.planner.likelihood_position_std = mergeplan::config::Derivable::Value(0.7);
     cfg.planner.likelihood_speed_std = 0.0;
-    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let m = MergePomdp::for_planner(&cfg.agent()).unwrap();
     let sp = state(1.0);
     let normal = Normal::new(-181.25, 0.7).unwrap();
     for dx in [-3.0, -0.5, 0.0, 0.1, 2.0] {
@@ -140,7 +140,7 @@ fn likelihood_is_the_gaussian_density() {
     // With the speed term: the product of both densities.
     let mut cfg2 = cfg.clone();
     cfg2.planner.likelihood_speed_std = 0.4;
-    let m2 = MergePomdp::for_planner(&cfg2).unwrap();
+    let m2 = MergePomdp::for_planner(&cfg2.agent()).unwrap();
     let o = MergeObs {
         trailing_s: -181.0,
         trailing_v: 24.5,
@@ -163,7 +163,7 @@ fn model_transition_equals_ideal_world_step() {
     cfg.world.safety.d_safety = cfg.reward.d_safety;
     // The world's reward has no planning margin.
     cfg.planner.safety_margin = 0.0;
-    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let m = MergePomdp::for_planner(&cfg.agent()).unwrap();
     let tc = TrafficConfig {
         scenario: cfg.scenario,
         world: cfg.world,
@@ -202,7 +202,7 @@ fn model_transition_equals_ideal_world_step() {
 #[test]
 fn reward_shortcut_equals_full_computation() {
     let cfg = Config::default();
-    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let m = MergePomdp::for_planner(&cfg.agent()).unwrap();
     let mut s = state(0.0);
     let mut penalised = 0;
     for i in 0..=1200 {
@@ -237,7 +237,7 @@ fn observations_draw_what_the_likelihood_reads() {
         cfg.planner.obs_position_std = mergeplan::config::Derivable::Value(0.6);
         cfg.planner.obs_speed_std = mergeplan::config::Derivable::Value(0.3);
         cfg.planner.likelihood_speed_std = speed_std;
-        let m = MergePomdp::for_planner(&cfg).unwrap();
+        let m = MergePomdp::for_planner(&cfg.agent()).unwrap();
         let s = state(0.5);
         let sp = m.transition(&s, 0.3);
         let exact = MergeObs::exact(&sp.scene);
@@ -310,11 +310,11 @@ fn observations_draw_what_the_likelihood_reads() {
 /// another headway changes T alone.
 #[test]
 fn driver_slot_costs_no_room_and_nominal_theta_steps_as_the_paper() {
-    use mergeplan::driver::{Nominal, Theta};
+    use merge_planner::driver::{Nominal, Theta};
     assert_eq!(std::mem::size_of::<MergeState>(), 88);
     assert_eq!(std::mem::size_of::<MergeState<Nominal>>(), 88);
     assert_eq!(std::mem::size_of::<MergeState<Theta>>(), 136);
-    let m = MergePomdp::for_planner(&Config::default()).unwrap();
+    let m = MergePomdp::for_planner(&Config::default().agent()).unwrap();
     let mj = m.clone().with_driver::<Theta>();
     let (mut rng, mut rng_j) = (
         Xoshiro256PlusPlus::seed_from_u64(3),
@@ -361,7 +361,7 @@ fn beside_states_step_by_the_lane_model() {
     use traffic::accel_lane::AccelerationLane;
     use traffic::cidm::YieldShape;
     use traffic::scene::LaneModel;
-    let mut m = MergePomdp::for_planner(&Config::default()).unwrap();
+    let mut m = MergePomdp::for_planner(&Config::default().agent()).unwrap();
     let lane = LaneModel {
         lane: AccelerationLane { end_s: 200.0 },
         b_safe: 4.0,

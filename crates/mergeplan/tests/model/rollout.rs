@@ -1,10 +1,10 @@
 //! The planner's fast leaf rollout against its definition, and the reach bounds it rests
 //! on against simulated trailing cars.
 
+use merge_planner::driver::Nominal;
+use merge_planner::model::{MergePomdp, MergeState, TrailingReach};
+use merge_planner::strategy::{MergeLeaf, PlannerLeaf};
 use mergeplan::config::{Config, LeafKind};
-use mergeplan::driver::Nominal;
-use mergeplan::model::{MergePomdp, MergeState, TrailingReach};
-use mergeplan::strategy::{MergeLeaf, PlannerLeaf};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use traffic::scene::Scene;
@@ -48,7 +48,7 @@ fn random_state(rng: &mut Xoshiro256PlusPlus) -> MergeState {
 /// point, T behind and ahead, every kind of c); both of its paths are exercised.
 #[test]
 fn lazy_rollout_equals_reference_bit_for_bit() {
-    let m = MergePomdp::for_planner(&Config::default()).unwrap();
+    let m = MergePomdp::for_planner(&Config::default().agent()).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(12);
     let mut hist = Vec::new();
     let (mut skipped, mut simulated, mut penalised) = (0usize, 0usize, 0usize);
@@ -103,7 +103,7 @@ fn lazy_rollout_equals_reference_bit_for_bit() {
 #[test]
 fn trailing_reach_contains_every_trajectory() {
     let cfg = Config::default();
-    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let m = MergePomdp::for_planner(&cfg.agent()).unwrap();
     let idm = m.scene_model.trailing_idm;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
     let inside = |r: &TrailingReach, t: &Lon| {
@@ -176,7 +176,7 @@ fn trailing_reach_contains_every_trajectory() {
 #[test]
 fn planner_leaf_equals_reference_bit_for_bit() {
     let cfg = Config::default();
-    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let m = MergePomdp::for_planner(&cfg.agent()).unwrap();
     let mut other = m.clone();
     other.reward.d_safety += 6.0;
     other.v_ref += 1.5;
@@ -237,7 +237,7 @@ fn planner_leaf_equals_reference_bit_for_bit() {
 /// reach contains), and the lower end equals it: braking to a stop in closed form.
 #[test]
 fn trailing_bound_contains_the_reach() {
-    let m = MergePomdp::for_planner(&Config::default()).unwrap();
+    let m = MergePomdp::for_planner(&Config::default().agent()).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
     for i in 0..5000 {
         let v = if i % 10 == 0 {

@@ -1,8 +1,8 @@
 //! One trial end to end: determinism, records consistent with the trace, the
 //! configuration's round trips and its errors.
 
+use merge_planner::model::MergePomdp;
 use mergeplan::config::{Config, ConfigError};
-use mergeplan::model::MergePomdp;
 use mergeplan::record::{StrategyName, TrialSpec};
 use mergeplan::trial::{TrialOutcome, run_trial};
 
@@ -309,8 +309,8 @@ fn config_errors_name_the_field() {
 /// The discounted return of holding the jerk at 0 from `s` for `steps` steps, by hand on
 /// the model's transition (the `hold` leaf's definition), stopping at the terminal state.
 fn hold_return(
-    m: &mergeplan::model::MergePomdp,
-    mut s: mergeplan::model::MergeState,
+    m: &merge_planner::model::MergePomdp,
+    mut s: merge_planner::model::MergeState,
     steps: usize,
 ) -> f64 {
     use pomdp::Pomdp;
@@ -328,17 +328,17 @@ fn hold_return(
 
 #[test]
 fn root_prior_is_the_mean_first_visit_value_over_draws_shared_by_all_actions() {
+    use merge_planner::estimator::Estimator;
+    use merge_planner::model::{MergeObs, MergePomdp, MergeState};
+    use merge_planner::strategy::{CSource, MergeLeaf, RootBelief, RootPrior, root_prior};
     use mergeplan::config::LeafKind;
-    use mergeplan::estimator::Estimator;
-    use mergeplan::model::{MergeObs, MergePomdp, MergeState};
-    use mergeplan::strategy::{CSource, MergeLeaf, RootBelief, RootPrior, root_prior};
     use pomdp::{ActionPrior, Belief, Pomdp};
     use rand::SeedableRng;
     type Rng = rand_xoshiro::Xoshiro256PlusPlus;
 
     let cfg = Config::default();
-    let m = MergePomdp::for_planner(&cfg).unwrap();
-    let fm = MergePomdp::for_filter(&cfg).unwrap();
+    let m = MergePomdp::for_planner(&cfg.agent()).unwrap();
+    let fm = MergePomdp::for_filter(&cfg.agent()).unwrap();
     let leaf = MergeLeaf {
         kind: LeafKind::Hold,
         commit_accel: 2.0,
@@ -414,7 +414,7 @@ fn after_the_planners_episode_the_ego_follows_by_its_idm() {
     let out = run_trial(&cfg, &spec, true).unwrap();
     let rows = out.trace.unwrap();
     let end = cfg.planner.end_past_merge;
-    let m = MergePomdp::for_planner(&cfg).unwrap();
+    let m = MergePomdp::for_planner(&cfg.agent()).unwrap();
     let (mut planned, mut cruised) = (0, 0);
     for r in &rows {
         if r.obs_ego_s >= end {

@@ -14,11 +14,11 @@
 //!
 //! No result is NaN in any of them.
 
+use merge_planner::estimator::Estimator;
+use merge_planner::model::{MergeObs, MergePomdp, MergeState};
+use merge_planner::strategy::Agent;
 use mergeplan::config::{Config, EstimatorKind, RecoveryKind};
-use mergeplan::estimator::Estimator;
-use mergeplan::model::{MergeObs, MergePomdp, MergeState};
 use mergeplan::record::{StrategyName, TrialRecord, TrialSpec};
-use mergeplan::strategy::Agent;
 use mergeplan::trial::{TrialError, run_trial};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -101,7 +101,7 @@ fn estimator(cfg: &Config, model: &MergePomdp, first: &MergeObs, seed: u64) -> E
 fn observation_far_from_every_particle_restarts_the_particle_filter_from_the_prior() {
     let mut cfg = Config::default();
     cfg.filter.particles = 4000;
-    let model = MergePomdp::for_filter(&cfg).unwrap();
+    let model = MergePomdp::for_filter(&cfg.agent()).unwrap();
     let obs = cooperative_observations(&model, 12);
     let mut r = rng(1);
     let mut est = estimator(&cfg, &model, &obs[0], 1);
@@ -149,7 +149,7 @@ fn observation_far_from_every_grid_point_is_weighed_exactly_in_log_space() {
     let mut cfg = Config::default();
     cfg.filter.kind = EstimatorKind::Grid;
     cfg.filter.grid_points = 101;
-    let model = MergePomdp::for_filter(&cfg).unwrap();
+    let model = MergePomdp::for_filter(&cfg.agent()).unwrap();
     let obs = cooperative_observations(&model, 12);
     let mut r = rng(2);
     let mut est = estimator(&cfg, &model, &obs[0], 2);
@@ -209,7 +209,7 @@ fn non_finite_observation_resets_the_grid_to_the_dithered_uniform() {
     let mut cfg = Config::default();
     cfg.filter.kind = EstimatorKind::Grid;
     cfg.filter.grid_points = 101;
-    let model = MergePomdp::for_filter(&cfg).unwrap();
+    let model = MergePomdp::for_filter(&cfg.agent()).unwrap();
     let obs = cooperative_observations(&model, 12);
     let mut r = rng(2);
     let mut est = estimator(&cfg, &model, &obs[0], 2);
@@ -252,7 +252,7 @@ fn non_finite_sensor_values_run_the_recovery_and_never_give_nan() {
                     cfg.filter.recovery = recovery;
                     cfg.filter.particles = 2000;
                     cfg.filter.grid_points = 101;
-                    let model = MergePomdp::for_filter(&cfg).unwrap();
+                    let model = MergePomdp::for_filter(&cfg.agent()).unwrap();
                     let obs = cooperative_observations(&model, 14);
                     let mut r = rng(3);
                     let mut est = estimator(&cfg, &model, &obs[0], 3);
@@ -300,11 +300,11 @@ fn non_finite_sensor_values_run_the_recovery_and_never_give_nan() {
 #[test]
 fn planning_on_non_finite_observations_returns_a_configured_jerk() {
     let cfg = quick();
-    let model = MergePomdp::for_planner(&cfg).unwrap();
+    let model = MergePomdp::for_planner(&cfg.agent()).unwrap();
     let good = MergeObs::exact(&model.initial_scene);
     for strategy in StrategyName::ALL {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300] {
-            let mut agent = Agent::new(&cfg, strategy, 1.0).unwrap();
+            let mut agent = Agent::new(&cfg.agent(), strategy, 1.0).unwrap();
             let mut r = rng(4);
             let mut o = good;
             o.trailing_s = bad;
@@ -353,14 +353,14 @@ fn stopped_vehicles_plan_and_run_without_nan() {
         record_sane(&out.record);
     }
     // Everything observed at a standstill: the time to merge is infinite for everyone.
-    let model = MergePomdp::for_planner(&cfg).unwrap();
+    let model = MergePomdp::for_planner(&cfg.agent()).unwrap();
     let mut still = model.initial_scene;
     still.ego.v = 0.0;
     still.trailing.v = 0.0;
     still.lead.v = 0.0;
     let obs = MergeObs::exact(&still);
     for strategy in StrategyName::ALL {
-        let mut agent = Agent::new(&cfg, strategy, 0.5).unwrap();
+        let mut agent = Agent::new(&cfg.agent(), strategy, 0.5).unwrap();
         let mut r = rng(6);
         let d = agent.act(&obs, &mut r);
         let d2 = agent.act(&obs, &mut r);

@@ -14,11 +14,11 @@
 
 #![allow(dead_code)]
 
+use merge_planner::estimator::Estimator;
+use merge_planner::model::{MergeObs, MergePomdp, MergeState};
+use merge_planner::strategy::Agent;
 use mergeplan::config::{Config, EstimatorKind};
-use mergeplan::estimator::Estimator;
-use mergeplan::model::{MergeObs, MergePomdp, MergeState};
 use mergeplan::record::StrategyName;
-use mergeplan::strategy::Agent;
 use pomdp::{ObservationModel, Pomdp};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -176,7 +176,7 @@ pub fn step_numbers(data: &[u8]) {
         EstimatorKind::Grid
     };
     let full = small_config(kind);
-    let model = MergePomdp::for_planner(&full).expect("the default model builds");
+    let model = MergePomdp::for_planner(&full.agent()).expect("the default model builds");
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(u64::from(selector));
     let state = MergeState {
         scene,
@@ -205,7 +205,7 @@ pub fn step_numbers(data: &[u8]) {
     // then updated with another.
     let first = obs(&mut n);
     let second = obs(&mut n);
-    let filter_model = MergePomdp::for_filter(&full).expect("the default model builds");
+    let filter_model = MergePomdp::for_filter(&full.agent()).expect("the default model builds");
     let mut est = Estimator::new(&full.filter, &filter_model, &first, &mut rng)
         .expect("the small filter section is valid");
     est.update(&filter_model, jerk, &second, &mut rng);
@@ -219,7 +219,7 @@ pub fn step_numbers(data: &[u8]) {
 
     let strategy = StrategyName::ALL[usize::from(selector >> 3) % StrategyName::ALL.len()];
     let c_true = if (0.0..=1.0).contains(&c) { c } else { 0.5 };
-    let mut agent = Agent::new(&full, strategy, c_true).expect("the small config is valid");
+    let mut agent = Agent::new(&full.agent(), strategy, c_true).expect("the small config is valid");
     for o in [first, second] {
         let d = agent.act(&o, &mut rng);
         if strategy == StrategyName::Sidm || !d.planned {

@@ -25,8 +25,8 @@
 //!   step). `dither` is the grid filter's kernel `u <- clamp(u + U{-d, 0, +d}, 0, 1)`.
 //!
 //! ```
-//! use mergeplan::config::DriverSection;
-//! use mergeplan::driver::{DriverPrior, Theta};
+//! use merge_planner::config::DriverSection;
+//! use merge_planner::driver::{DriverPrior, Theta};
 //! use rand::SeedableRng;
 //! use traffic::idm::IdmParams;
 //!
@@ -48,7 +48,48 @@ use traffic::idm::IdmParams;
 use traffic::scene::{Scene, SceneModel};
 
 /// Number of driver parameters in [`Theta`].
-pub const N_THETA: usize = crate::record::DRIVER_PARAMS;
+pub const N_THETA: usize = DRIVER_PARAMS;
+
+/// Number of driver parameters a [`DriverPoint`] holds.
+pub const DRIVER_PARAMS: usize = 6;
+
+/// The trailing driver's parameter names, in the order of [`DriverPoint`]'s arrays (the
+/// column prefixes of `estimates.csv` and `trace.csv`).
+pub const DRIVER_PARAM_NAMES: [&str; DRIVER_PARAMS] = [
+    "v0",
+    "time_headway",
+    "a_max",
+    "b_comf",
+    "onset_time",
+    "strength",
+];
+
+/// The estimates of the trailing driver's parameters at one step and their true values:
+/// per parameter (order of [`DRIVER_PARAM_NAMES`]) posterior mean, 5 % and 95 % quantile
+/// (NaN where the parameter is not learned) and the truth (NaN where the world does not know
+/// it, e.g. C-IDM's infinite onset).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriverPoint {
+    /// Posterior means.
+    pub mean: [f64; DRIVER_PARAMS],
+    /// 5 % quantiles.
+    pub q05: [f64; DRIVER_PARAMS],
+    /// 95 % quantiles.
+    pub q95: [f64; DRIVER_PARAMS],
+    /// True values.
+    pub truth: [f64; DRIVER_PARAMS],
+}
+
+impl Default for DriverPoint {
+    fn default() -> Self {
+        DriverPoint {
+            mean: [f64::NAN; DRIVER_PARAMS],
+            q05: [f64::NAN; DRIVER_PARAMS],
+            q95: [f64::NAN; DRIVER_PARAMS],
+            truth: [f64::NAN; DRIVER_PARAMS],
+        }
+    }
+}
 
 /// The trailing driver's learnable parameters (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -77,7 +118,7 @@ impl Default for Theta {
 impl Theta {
     /// The parameter names, in index order (also the `[driver]` keys and the column
     /// prefixes of `trace.csv` and `estimates.csv`).
-    pub const NAMES: [&'static str; N_THETA] = crate::record::DRIVER_PARAM_NAMES;
+    pub const NAMES: [&'static str; N_THETA] = DRIVER_PARAM_NAMES;
 
     /// The paper's driver: the IDM parameters of `idm`, C-IDM's yield reaction.
     pub fn nominal(idm: &IdmParams) -> Self {
@@ -147,7 +188,7 @@ impl Theta {
 /// arithmetic, and no state asks at run time which driver it has.
 ///
 /// ```
-/// use mergeplan::driver::{DriverSlot, Nominal, Theta};
+/// use merge_planner::driver::{DriverSlot, Nominal, Theta};
 /// use traffic::config::ScenarioConfig;
 /// use traffic::scene::SceneModel;
 ///
@@ -377,8 +418,8 @@ impl DriverPrior {
     /// `gap` with speed `v_lead`; 1 when the assumption is off or there is no leader ahead.
     ///
     /// ```
-    /// use mergeplan::config::DriverSection;
-    /// use mergeplan::driver::{DriverPrior, Theta};
+    /// use merge_planner::config::DriverSection;
+    /// use merge_planner::driver::{DriverPrior, Theta};
     /// use traffic::idm::IdmParams;
     /// let idm = IdmParams::default();
     /// let prior = DriverPrior::new(&DriverSection { learn: true, ..Default::default() }, &idm).unwrap();

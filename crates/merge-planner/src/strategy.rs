@@ -28,13 +28,13 @@
 //! [`Agent::act`] call allocates only the solver's small [`pomdp::PlanInfo`] root list.
 //!
 //! ```
-//! use mergeplan::config::Config;
-//! use mergeplan::model::MergeObs;
-//! use mergeplan::record::StrategyName;
-//! use mergeplan::strategy::Agent;
+//! use merge_planner::config::AgentConfig;
+//! use merge_planner::model::MergeObs;
+//! use merge_planner::strategy_name::StrategyName;
+//! use merge_planner::strategy::Agent;
 //! use rand::SeedableRng;
 //!
-//! let mut cfg = Config::default();
+//! let mut cfg = AgentConfig::default();
 //! cfg.planner.search.max_queries = Some(50);
 //! let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(2);
 //! let mut agent = Agent::new(&cfg, StrategyName::Learned, 1.0).unwrap();
@@ -44,11 +44,12 @@
 //! assert!(d.estimate.is_some());
 //! ```
 
-use crate::config::{Config, ConfigError, LeafKind};
+use crate::config::{AgentConfig, ConfigError, LeafKind};
+use crate::driver::DriverPoint;
 use crate::driver::{DriverPrior, DriverSlot, Nominal, Theta};
 use crate::estimator::{DriverEstimate, Estimate, Estimator};
 use crate::model::{MergeObs, MergePomdp, MergeState};
-use crate::record::{DriverPoint, StrategyName};
+use crate::strategy_name::StrategyName;
 use pomdp::solvers::LeafEstimator;
 use pomdp::{Belief, Planner, Pomcpow, Pomdp};
 use rand::{Rng, RngExt};
@@ -902,13 +903,13 @@ impl<D: DriverSlot> pomdp::ActionPrior<MergePomdp<D>> for RootPrior {
 /// [`ROOT_PRIOR_MAX_ACTIONS`], gives the empty prior.
 ///
 /// ```
-/// use mergeplan::config::{Config, LeafKind};
-/// use mergeplan::model::{MergePomdp, MergeState};
-/// use mergeplan::strategy::{root_prior, CSource, MergeLeaf, RootBelief};
+/// use merge_planner::config::{AgentConfig, LeafKind};
+/// use merge_planner::model::{MergePomdp, MergeState};
+/// use merge_planner::strategy::{root_prior, CSource, MergeLeaf, RootBelief};
 /// use pomdp::Pomdp;
 /// use rand::SeedableRng;
 ///
-/// let m = MergePomdp::for_planner(&Config::default()).unwrap();
+/// let m = MergePomdp::for_planner(&AgentConfig::default()).unwrap();
 /// let leaf = MergeLeaf { kind: LeafKind::Zero, commit_accel: 2.0, commit_deadband: 0.05 };
 /// let root = RootBelief {
 ///     scene: m.initial_scene, c: CSource::Fixed(1.0), driver: m.nominal_driver(),
@@ -972,7 +973,7 @@ pub type MergePlanner<D = Nominal> = Pomcpow<MergePomdp<D>, PlannerLeaf, RootPri
 
 /// The planner of `[planner]` for `model`, with the empty root prior.
 pub fn merge_planner<D: DriverSlot>(
-    cfg: &Config,
+    cfg: &AgentConfig,
     model: &MergePomdp<D>,
 ) -> Result<MergePlanner<D>, ConfigError> {
     Ok(Pomcpow::with_parts(
@@ -1053,7 +1054,11 @@ struct Parts<D: DriverSlot> {
 }
 
 impl<D: DriverSlot> Parts<D> {
-    fn new(cfg: &Config, strategy: StrategyName, root: Option<Theta>) -> Result<Self, ConfigError> {
+    fn new(
+        cfg: &AgentConfig,
+        strategy: StrategyName,
+        root: Option<Theta>,
+    ) -> Result<Self, ConfigError> {
         let plan_model = MergePomdp::for_planner(cfg)?.with_driver::<D>();
         let filter_model = MergePomdp::for_filter(cfg)?.with_driver::<D>();
         let planner = if strategy == StrategyName::Sidm {
@@ -1204,7 +1209,11 @@ impl Agent {
     /// The agent of `strategy` for a trial whose true cooperation level is `c_true` (read
     /// only by `oracle` and `oracle_full`); `oracle_full` plans with T's nominal parameters
     /// here, see [`Agent::with_truth`].
-    pub fn new(cfg: &Config, strategy: StrategyName, c_true: f64) -> Result<Self, ConfigError> {
+    pub fn new(
+        cfg: &AgentConfig,
+        strategy: StrategyName,
+        c_true: f64,
+    ) -> Result<Self, ConfigError> {
         Self::with_truth(cfg, strategy, c_true, None)
     }
 
@@ -1213,7 +1222,7 @@ impl Agent {
     /// `oracle_full` plan over states that carry T's parameters (`MergeState<Theta>`),
     /// every other strategy over the paper's states.
     pub fn with_truth(
-        cfg: &Config,
+        cfg: &AgentConfig,
         strategy: StrategyName,
         c_true: f64,
         theta_true: Option<Theta>,
@@ -1240,8 +1249,8 @@ impl Agent {
             last_jerk: None,
             ego_beside_last: false,
             lane_change_b_safe: cfg.planner.lane_change_b_safe,
-            b_hard: cfg.world.safety.b_hard,
-            silence_distance: cfg.world.safety.d_safety + 3.0 * cfg.derived().filter_position_std,
+            b_hard: cfg.safety.b_hard,
+            silence_distance: cfg.safety.d_safety + 3.0 * cfg.widths.filter_position_std,
             last_scene: None,
             root_prior_samples: cfg.planner.root_prior_samples as usize,
             ego_idm: cfg.scenario.ego.idm,

@@ -45,12 +45,12 @@
 //!   density of T's observed speed (`likelihood.speed_std > 0`).
 //!
 //! ```
-//! use mergeplan::config::Config;
-//! use mergeplan::model::{MergePomdp, MergeState};
+//! use merge_planner::config::AgentConfig;
+//! use merge_planner::model::{MergePomdp, MergeState};
 //! use pomdp::Pomdp;
 //! use rand::SeedableRng;
 //!
-//! let cfg = Config::default();
+//! let cfg = AgentConfig::default();
 //! let m = MergePomdp::for_planner(&cfg).unwrap();
 //! let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
 //! let s = MergeState { c: 1.0, ..m.nominal_state() };
@@ -59,7 +59,7 @@
 //! assert_eq!(step.state.c, 1.0);
 //! ```
 
-use crate::config::{Config, ConfigError, NoiseModel, TreeLikelihood};
+use crate::config::{AgentConfig, ConfigError, NoiseModel, TreeLikelihood};
 use crate::driver::{DriverSlot, Nominal, Theta};
 use pomdp::{ObservationModel, Pomdp, Step};
 use rand::{Rng, RngExt};
@@ -221,8 +221,8 @@ impl ResidualModel {
     /// The log-density of residual `x - mu` at scale `sigma > 0`.
     ///
     /// ```
-    /// use mergeplan::config::NoiseModel;
-    /// use mergeplan::model::ResidualModel;
+    /// use merge_planner::config::NoiseModel;
+    /// use merge_planner::model::ResidualModel;
     /// // nu = 1 is the Cauchy density 1 / (pi sigma (1 + z^2)).
     /// let t = ResidualModel::new(NoiseModel::StudentT, 1.0, 0.0, 1.0);
     /// let hand = (1.0 / (std::f64::consts::PI * 2.0 * (1.0 + 0.25))).ln();
@@ -267,7 +267,7 @@ impl ResidualModel {
 ///
 /// ```
 /// // At the mean: 1 / (sigma sqrt(2 pi)).
-/// let d = mergeplan::model::gaussian_pdf(1.0, 1.0, 0.5);
+/// let d = merge_planner::model::gaussian_pdf(1.0, 1.0, 0.5);
 /// assert!((d - 0.7978845608028654).abs() < 1e-15);
 /// ```
 #[inline(always)]
@@ -436,8 +436,8 @@ pub struct MergePomdp<D = Nominal> {
 
 impl MergePomdp {
     /// The planner's model: observation noise and likelihood from `[planner]`.
-    pub fn for_planner(cfg: &Config) -> Result<Self, ConfigError> {
-        let d = cfg.derived();
+    pub fn for_planner(cfg: &AgentConfig) -> Result<Self, ConfigError> {
+        let d = cfg.widths;
         let obs_noise = Noise {
             position_std: d.obs_position_std,
             speed_std: d.obs_speed_std,
@@ -463,7 +463,7 @@ impl MergePomdp {
 
     /// The estimator's model: no observation noise (the filter never uses generated
     /// observations), the likelihood from `[filter]`.
-    pub fn for_filter(cfg: &Config) -> Result<Self, ConfigError> {
+    pub fn for_filter(cfg: &AgentConfig) -> Result<Self, ConfigError> {
         let mut m = Self::build(
             cfg,
             Noise {
@@ -476,15 +476,15 @@ impl MergePomdp {
         Ok(m)
     }
 
-    fn filter_noise(cfg: &Config) -> Noise {
-        let d = cfg.derived();
+    fn filter_noise(cfg: &AgentConfig) -> Noise {
+        let d = cfg.widths;
         Noise {
             position_std: d.filter_position_std,
             speed_std: d.filter_speed_std,
         }
     }
 
-    fn filter_residual(cfg: &Config) -> ResidualModel {
+    fn filter_residual(cfg: &AgentConfig) -> ResidualModel {
         let f = &cfg.filter;
         match f.noise_model {
             NoiseModel::Gaussian => ResidualModel::GAUSSIAN,
@@ -492,7 +492,7 @@ impl MergePomdp {
         }
     }
 
-    fn build(cfg: &Config, obs_noise: Noise, likelihood: Noise) -> Result<Self, ConfigError> {
+    fn build(cfg: &AgentConfig, obs_noise: Noise, likelihood: Noise) -> Result<Self, ConfigError> {
         let scene_model = SceneModel::from_config(&cfg.scenario)?;
         let sc = &cfg.scenario;
         // The nominal initial scene without jitter; T's TTM offset at the middle of its
@@ -528,7 +528,7 @@ impl MergePomdp {
             scene_model,
             reward: cfg.reward,
             v_ref: sc.ego.v_ref,
-            dt: cfg.world.planner_dt,
+            dt: cfg.planner_dt,
             end_past_merge: cfg.planner.end_past_merge,
             obs_noise,
             likelihood,
@@ -545,7 +545,7 @@ impl MergePomdp {
             },
             jerk_min: sc.ego.jerk_min,
             jerk_max: sc.ego.jerk_max,
-            free_road_speed: free_road_speed(&scene_model.trailing_idm, cfg.world.planner_dt),
+            free_road_speed: free_road_speed(&scene_model.trailing_idm, cfg.planner_dt),
             driver: PhantomData,
         })
     }

@@ -23,12 +23,12 @@
 //! constructed (quantile buffers are reused).
 //!
 //! ```
-//! use mergeplan::config::Config;
-//! use mergeplan::estimator::Estimator;
-//! use mergeplan::model::{MergeObs, MergePomdp};
+//! use merge_planner::config::AgentConfig;
+//! use merge_planner::estimator::Estimator;
+//! use merge_planner::model::{MergeObs, MergePomdp};
 //! use rand::SeedableRng;
 //!
-//! let cfg = Config::default();
+//! let cfg = AgentConfig::default();
 //! let model = MergePomdp::for_filter(&cfg).unwrap();
 //! let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
 //! let obs = MergeObs::exact(&model.initial_scene);
