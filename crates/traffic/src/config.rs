@@ -966,6 +966,7 @@ impl TrafficConfig {
     }
 
     /// Parses TOML text and validates it.
+    #[cfg(feature = "toml")]
     pub fn from_toml_str(text: &str) -> Result<Self, TrafficConfigError> {
         let cfg: Self =
             toml::from_str(text).map_err(|e| TrafficConfigError::Parse(e.to_string()))?;
@@ -974,6 +975,7 @@ impl TrafficConfig {
     }
 
     /// The configuration as TOML text (every field written out).
+    #[cfg(feature = "toml")]
     pub fn to_toml_string(&self) -> String {
         toml::to_string_pretty(self)
             .expect("plain structs of numbers and booleans always serialise")
