@@ -7,7 +7,7 @@
 #   sudo scripts/slurm-selftest.sh [--bin PATH] [--keep]
 #
 #   --bin PATH  use this mergeplan binary instead of installing one with
-#               `cargo install --path crates/mergeplan --locked` (into a scratch prefix)
+#               `cargo install --path crates/mergeplan-cli --locked` (into a scratch prefix)
 #   --keep      keep the scratch directory (studies, logs, the Slurm state) for inspection
 #
 # What it does, each step checked (any failure exits 1):
@@ -138,9 +138,9 @@ log "Slurm up: node $host, $cpus CPUs, partition selftest (slurmctld ${started_p
 
 # ---- 2. mergeplan and the study's configuration ----
 if [ -z "$bin" ]; then
-    log "cargo install --path crates/mergeplan --locked (into $work/prefix)"
+    log "cargo install --path crates/mergeplan-cli --locked (into $work/prefix)"
     (cd "$repo" && CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$repo/target}" \
-        cargo install --quiet --path crates/mergeplan --locked --root "$work/prefix")
+        cargo install --quiet --path crates/mergeplan-cli --locked --root "$work/prefix")
     export PATH="$work/prefix/bin:$PATH"
 else
     mkdir -p "$work/prefix/bin"

@@ -24,7 +24,7 @@
 #   --time T             time limit per task (default 04:00:00; a task that hits it is
 #                        resumed by --rerun K)
 #   --bin PATH           the mergeplan binary (default: `mergeplan` on PATH, e.g. from
-#                        `cargo install --path crates/mergeplan --locked`, else this
+#                        `cargo install --path crates/mergeplan-cli --locked`, else this
 #                        repository's target/release/mergeplan); must be visible on the nodes
 #   --sbatch-option OPT  an sbatch option in --name=value form (e.g. --partition=long),
 #                        written as an #SBATCH line into both job scripts; repeatable
@@ -132,7 +132,7 @@ if [ -z "$bin" ]; then
     bin="$(command -v mergeplan || true)"
     repo_bin="$(cd "$(dirname "$0")/.." && pwd)/target/release/mergeplan"
     [ -n "$bin" ] || [ ! -x "$repo_bin" ] || bin="$repo_bin"
-    [ -n "$bin" ] || die "no mergeplan binary: install it (cargo install --path crates/mergeplan --locked), build it (cargo build --release -p mergeplan), or pass --bin PATH"
+    [ -n "$bin" ] || die "no mergeplan binary: install it (cargo install --path crates/mergeplan-cli --locked), build it (cargo build --release -p mergeplan-cli), or pass --bin PATH"
 fi
 bin="$(absolute "$bin")"
 if [ "$print" = 0 ]; then

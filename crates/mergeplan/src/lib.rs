@@ -48,7 +48,7 @@
 //!   takes the trial function as a parameter); [`trial`] knows nothing of the harness and
 //!   builds a [`record::TrialOutput`].
 //! - No module knows the command line: argument parsing, printing and exit codes live in the
-//!   binary (`src/bin/mergeplan/`), and the library returns typed errors.
+//!   binary (`crates/mergeplan-cli/`), and the library returns typed errors.
 
 #![warn(missing_docs)]
 

@@ -1,8 +1,9 @@
 //! The experiment harness: runs the trial plan of [`crate::plan`] (every strategy against the
 //! same seeded trials, common random numbers, optionally one shard of it) on a parallel
 //! runner that appends each finished trial as one flushed CSV line (so a killed run loses
-//! only the trials in flight), resumes with torn-line repair, and shows a progress bar
-//! ([`run`]); then writes the report ([`crate::report`]). The results directory and its
+//! only the trials in flight), resumes with torn-line repair, and tells a [`Progress`] what
+//! it does (the binary draws a bar from it) ([`run`]); then writes the report
+//! ([`crate::report`]). The results directory and its
 //! lock are [`crate::store`]'s.
 //!
 //! The harness is generic over the trial function: it never looks inside a trial, so it can
@@ -10,13 +11,13 @@
 //! ([`crate::trial::experiment_trial`]) in the binary.
 //!
 //! ```
-//! use mergeplan::experiment::{run_study, synthetic_trial, StudyOptions};
+//! use mergeplan::experiment::{run_study, synthetic_trial, Silent, StudyOptions};
 //! use mergeplan::plan::ExperimentConfig;
 //! let dir = std::env::temp_dir().join(format!("mergeplan-study-doc-{}", std::process::id()));
 //! let _ = std::fs::remove_dir_all(&dir);
 //! let exp = ExperimentConfig { trials: 4, ..ExperimentConfig::default() };
 //! let opts = StudyOptions { plots: false, ..StudyOptions::new(&dir) };
-//! let out = run_study(&opts, &exp, "[experiment]\ntrials = 4\n".into(), synthetic_trial).unwrap();
+//! let out = run_study(&opts, &exp, "[experiment]\ntrials = 4\n".into(), synthetic_trial, &Silent).unwrap();
 //! assert_eq!(out.run.completed, 20);
 //! assert_eq!(out.summary.trials_missing, 0);
 //! # std::fs::remove_dir_all(&dir).unwrap();
@@ -25,7 +26,7 @@
 pub mod run;
 pub mod synthetic;
 
-pub use run::{FailedTrial, RunOptions, RunReport, run_experiment};
+pub use run::{FailedTrial, Progress, RunOptions, RunReport, Silent, run_experiment};
 pub use synthetic::{DRY_RUN_KEY, synthetic_trial};
 
 use crate::plan::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials};
@@ -92,8 +93,6 @@ pub struct StudyOptions {
     pub force: bool,
     /// The slice of trials to run.
     pub shard: Shard,
-    /// Show a progress bar (only ever drawn when stderr is a terminal).
-    pub progress: bool,
     /// Draw the plots.
     pub plots: bool,
     /// Run [`synthetic_trial`] instead of the trial function, marked in `config.toml`.
@@ -109,7 +108,6 @@ impl StudyOptions {
             resume: false,
             force: false,
             shard: Shard::WHOLE,
-            progress: false,
             plots: true,
             dry_run: false,
         }
@@ -139,6 +137,7 @@ pub fn run_study<F, E>(
     exp: &ExperimentConfig,
     config_toml: String,
     trial_fn: F,
+    progress: &dyn Progress,
 ) -> Result<StudyOutcome, ExperimentError>
 where
     F: Fn(&TrialSpec) -> Result<TrialOutput, E> + Sync,
@@ -157,7 +156,6 @@ where
         force: opts.force,
         shard: opts.shard,
         config_toml,
-        progress: opts.progress,
     };
     if opts.dry_run {
         run_opts.config_toml = format!("{DRY_RUN_KEY} = true\n{}", run_opts.config_toml);
@@ -165,9 +163,9 @@ where
     let start = Instant::now();
     let lock = run::lock_run_dir(&specs, &run_opts)?;
     let run = if opts.dry_run {
-        run::run_locked(&lock, &specs, synthetic_trial, &run_opts, start)?
+        run::run_locked(&lock, &specs, synthetic_trial, &run_opts, start, progress)?
     } else {
-        run::run_locked(&lock, &specs, trial_fn, &run_opts, start)?
+        run::run_locked(&lock, &specs, trial_fn, &run_opts, start, progress)?
     };
     let (summary, plots) = write_report(&opts.out_dir, run.wall_seconds, opts.plots)?;
     drop(lock);

@@ -9,7 +9,7 @@ use crate::store::{DirLock, StaleLock, TrialAppender, io_err, prepare_run_dir};
 use rayon::iter::{ParallelBridge, ParallelIterator};
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fmt;
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
@@ -29,9 +29,32 @@ pub struct RunOptions {
     pub shard: Shard,
     /// The whole configuration actually used, written to `DIR/config.toml`.
     pub config_toml: String,
-    /// Show a progress bar (only ever drawn when stderr is a terminal).
-    pub progress: bool,
 }
+
+/// What a run tells whoever watches it: the binary draws a progress bar from it, a test
+/// can count. The library itself draws nothing; a failed trial is one line on stderr
+/// unless [`Progress::trial_failed`] says otherwise.
+pub trait Progress: Sync {
+    /// The run starts: `planned` trials in the shard, of which `done` were already there.
+    fn start(&self, planned: u64, done: u64) {
+        let _ = (planned, done);
+    }
+    /// One trial ended (completed or failed).
+    fn trial_ended(&self) {}
+    /// A trial failed, described by `line`; `failed` have failed in this run so far.
+    fn trial_failed(&self, line: &str, failed: usize) {
+        let _ = failed;
+        let _ = writeln!(std::io::stderr(), "{line}");
+    }
+    /// The run ended.
+    fn finish(&self) {}
+}
+
+/// No progress display: failed trials are still one line each on stderr.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Silent;
+
+impl Progress for Silent {}
 
 impl RunOptions {
     /// Options for a fresh run of the whole plan into `out_dir`, no progress bar.
@@ -43,7 +66,6 @@ impl RunOptions {
             force: false,
             shard: Shard::WHOLE,
             config_toml: config_toml.into(),
-            progress: false,
         }
     }
 }
@@ -121,7 +143,7 @@ where
 {
     let start = Instant::now();
     let lock = lock_run_dir(specs, opts)?;
-    run_locked(&lock, specs, trial_fn, opts, start)
+    run_locked(&lock, specs, trial_fn, opts, start, &Silent)
 }
 
 /// Checks the options and the plan, then creates the output directory and takes its lock
@@ -170,6 +192,7 @@ pub(crate) fn run_locked<F, E>(
     trial_fn: F,
     opts: &RunOptions,
     start: Instant,
+    progress: &dyn Progress,
 ) -> Result<RunReport, ExperimentError>
 where
     F: Fn(&TrialSpec) -> Result<TrialOutput, E> + Sync,
@@ -214,7 +237,7 @@ where
     let failed = Mutex::new(Vec::new());
     let fatal: Mutex<Option<ExperimentError>> = Mutex::new(None);
     let completed = std::sync::atomic::AtomicUsize::new(0);
-    let bar = progress_bar(planned as u64, already_done as u64, opts.progress);
+    progress.start(planned as u64, already_done as u64);
 
     let threads = opts.threads.unwrap_or(0);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -275,30 +298,27 @@ where
                 if let Err(e) = res {
                     *fatal.lock().expect("lock poisoned") = Some(e.into());
                 }
-                bar.suspend(|| {
-                    let _ = writeln!(
-                        std::io::stderr(),
-                        "trial {} #{} (c {}, seed {}) failed: {}{}",
-                        spec.strategy,
-                        spec.trial_id,
-                        spec.c_true,
-                        spec.seed,
-                        trial.error,
-                        if trial.is_deterministic() {
-                            " (deterministic: the previous attempt failed the same way)"
-                        } else {
-                            ""
-                        }
-                    );
-                });
+                let line = format!(
+                    "trial {} #{} (c {}, seed {}) failed: {}{}",
+                    spec.strategy,
+                    spec.trial_id,
+                    spec.c_true,
+                    spec.seed,
+                    trial.error,
+                    if trial.is_deterministic() {
+                        " (deterministic: the previous attempt failed the same way)"
+                    } else {
+                        ""
+                    }
+                );
                 let mut f = failed.lock().expect("lock poisoned");
                 f.push(trial);
-                bar.set_message(format!("{} failed", f.len()));
+                progress.trial_failed(&line, f.len());
             }
-            bar.inc(1);
+            progress.trial_ended();
         })
     });
-    bar.finish_and_clear();
+    progress.finish();
     if let Some(e) = fatal.into_inner().expect("lock poisoned") {
         return Err(e);
     }
@@ -323,24 +343,4 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
     } else {
         "non-string panic payload".into()
     }
-}
-
-/// Bar over the shard's trials, starting at those already done; the rate and ETA count only
-/// this run's trials.
-fn progress_bar(len: u64, done: u64, wanted: bool) -> indicatif::ProgressBar {
-    if !wanted || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::with_draw_target(
-        Some(len),
-        indicatif::ProgressDrawTarget::stderr(),
-    );
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{elapsed_precise} [{wide_bar}] {pos}/{len} trials  {per_sec}  ETA {eta_precise} {msg}",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar.set_position(done);
-    bar.reset_eta();
-    bar
 }

@@ -1,7 +1,7 @@
 //! Plots render with the embedded font (no system fonts needed), and a study (the library
 //! side of `mergeplan experiment`) runs end to end.
 
-use mergeplan::experiment::{ExperimentError, StudyOptions, run_study, synthetic_trial};
+use mergeplan::experiment::{ExperimentError, Silent, StudyOptions, run_study, synthetic_trial};
 use mergeplan::plan::ExperimentConfig;
 use mergeplan::plot::{
     Metric, PlotError, TrajectoryPoint, TrialMarks, distributions, estimation_marked,
@@ -111,7 +111,7 @@ fn study_runs_end_to_end_and_a_dry_run_is_kept_apart() {
         plots: false,
         ..StudyOptions::new(&dir)
     };
-    let out = run_study(&opts, &exp, t.to_string(), synthetic_trial).unwrap();
+    let out = run_study(&opts, &exp, t.to_string(), synthetic_trial, &Silent).unwrap();
     assert_eq!(out.run.completed, 30);
     assert_eq!(out.summary.trials_missing, 0);
     assert_eq!(out.summary.strategies.len(), 10);
@@ -128,7 +128,7 @@ fn study_runs_end_to_end_and_a_dry_run_is_kept_apart() {
         |_: &mergeplan::record::TrialSpec| -> Result<mergeplan::record::TrialOutput, String> {
             panic!("the real trial function ran in a dry run")
         };
-    let out_dry = run_study(&dry_opts, &exp, t.to_string(), never).unwrap();
+    let out_dry = run_study(&dry_opts, &exp, t.to_string(), never, &Silent).unwrap();
     assert_eq!(out_dry.run.completed, 30);
     // Same records as the synthetic run above (the thread count changes nothing).
     assert_eq!(out_dry.summary.strategies, out.summary.strategies);
@@ -137,13 +137,13 @@ fn study_runs_end_to_end_and_a_dry_run_is_kept_apart() {
         resume: true,
         ..opts.clone()
     };
-    let err = run_study(&resume_real, &exp, t.to_string(), synthetic_trial).unwrap_err();
+    let err = run_study(&resume_real, &exp, t.to_string(), synthetic_trial, &Silent).unwrap_err();
     assert!(err.to_string().contains("dry_run"), "{err}");
     fs::remove_dir_all(&dry).unwrap();
     // A configuration text that does not carry the overrides is refused, but one that
     // differs only in the thread count is not.
     let stale = "[experiment]\ntrials = 500\n".to_string();
-    let err = run_study(&opts, &exp, stale, synthetic_trial).unwrap_err();
+    let err = run_study(&opts, &exp, stale, synthetic_trial, &Silent).unwrap_err();
     assert!(matches!(err, ExperimentError::ConfigTextMismatch), "{err}");
     let threads = ExperimentConfig {
         threads: Some(3),
@@ -158,7 +158,7 @@ fn study_runs_end_to_end_and_a_dry_run_is_kept_apart() {
         resume: true,
         ..opts.clone()
     };
-    let again = run_study(&resume, &exp, t3.to_string(), synthetic_trial).unwrap();
+    let again = run_study(&resume, &exp, t3.to_string(), synthetic_trial, &Silent).unwrap();
     assert_eq!((again.run.already_done, again.run.completed), (30, 0));
     fs::remove_dir_all(dir).unwrap();
 }

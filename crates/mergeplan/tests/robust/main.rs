@@ -3,9 +3,6 @@
 //! as properties (`fuzz_props`), trials that fail at run time (`failing`), SIGKILL and resume (`kill`) and edge-case numbers
 //! (`numerics`). One test binary for the group.
 
-mod cli;
 mod config;
-mod failing;
 mod fuzz_props;
-mod kill;
 mod numerics;

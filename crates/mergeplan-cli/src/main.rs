@@ -11,6 +11,7 @@ mod cli;
 mod commands;
 mod error;
 mod out;
+mod progress;
 
 use clap::Parser;
 use cli::{Cli, Command};

@@ -8,7 +8,7 @@
 //! enable it, and passes; `SUMO_REQUIRED=1` (set by `.ci/run`) makes that a failure.
 
 use mergeplan::config::Config;
-use mergeplan::experiment::{StudyOptions, run_study};
+use mergeplan::experiment::{Silent, StudyOptions, run_study};
 use mergeplan::record::{StrategyName, TrialOutput, TrialRecord, TrialSpec};
 use mergeplan::trial::{TrialError, experiment_trial, run_in};
 use std::collections::BTreeMap;
@@ -362,6 +362,7 @@ fn a_sumo_killed_mid_trial_fails_that_trial_alone_and_resume_reruns_it() {
         &cfg.experiment,
         cfg.to_toml_string(),
         |s: &TrialSpec| experiment_trial(&cfg, s),
+        &Silent,
     )
     .unwrap();
     assert!(reference.run.failed.is_empty());
@@ -372,6 +373,7 @@ fn a_sumo_killed_mid_trial_fails_that_trial_alone_and_resume_reruns_it() {
         &cfg.experiment,
         cfg.to_toml_string(),
         |s: &TrialSpec| trial_with_a_killed_sumo(&cfg, s, victim),
+        &Silent,
     )
     .unwrap();
     assert_eq!(first.run.completed, 19);
@@ -405,6 +407,7 @@ fn a_sumo_killed_mid_trial_fails_that_trial_alone_and_resume_reruns_it() {
         &cfg.experiment,
         cfg.to_toml_string(),
         |s: &TrialSpec| experiment_trial(&cfg, s),
+        &Silent,
     )
     .unwrap();
     assert_eq!((again.run.already_done, again.run.completed), (19, 1));

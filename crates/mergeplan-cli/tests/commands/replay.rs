@@ -7,7 +7,7 @@
 //! `CHROMIUM_REQUIRED=1` makes that a failure).
 
 use mergeplan::config::Config;
-use mergeplan::experiment::{StudyOptions, run_study};
+use mergeplan::experiment::{Silent, StudyOptions, run_study};
 use mergeplan::playback::{
     self, PlaybackError, REPLAY_GIF, REPLAY_HTML, TRACE_CSV, TRIAL_JSON, TrialFile,
 };
@@ -699,7 +699,6 @@ fn experiment_trials_replay_bit_identically_or_say_why_not() {
     cfg.experiment.trials = 2;
     cfg.experiment.strategies = vec![StrategyName::Fixed0, StrategyName::Learned];
     let opts = StudyOptions {
-        progress: false,
         plots: false,
         ..StudyOptions::new(exp.clone())
     };
@@ -708,6 +707,7 @@ fn experiment_trials_replay_bit_identically_or_say_why_not() {
         &cfg.experiment,
         cfg.to_toml_string(),
         |s: &TrialSpec| experiment_trial(&cfg, s),
+        &Silent,
     )
     .unwrap();
     let ro = ReplayOptions::default();

@@ -236,7 +236,6 @@ impl RunnerArgs {
             resume: self.resume,
             force: self.force,
             shard,
-            progress: !self.no_progress,
             plots: !self.no_plots,
             dry_run: self.dry_run,
         }
@@ -414,7 +413,7 @@ mod tests {
             (o.threads, o.shard),
             (Some(2), Shard { index: 2, count: 3 })
         );
-        assert!(!o.plots && o.progress && o.dry_run && !o.resume && !o.force);
+        assert!(!o.plots && !a.runner.no_progress && o.dry_run && !o.resume && !o.force);
         // Without overrides the configuration keeps its values.
         let mut exp2 = ExperimentConfig::default();
         experiment(&["--out", "d"])

@@ -7,6 +7,7 @@ use crate::cli::{
 };
 use crate::error::CliError;
 use crate::out::say;
+use crate::progress::Bar;
 use anyhow::Context;
 use mergeplan::config::Config;
 use mergeplan::experiment::{StudyOutcome, run_study};
@@ -312,6 +313,7 @@ fn note_extension(cfg: &Config, opts: &mergeplan::experiment::StudyOptions) {
 fn run_one_study(
     cfg: &Config,
     opts: &mergeplan::experiment::StudyOptions,
+    progress: bool,
 ) -> Result<StudyOutcome, CliError> {
     if !opts.dry_run {
         check_world(cfg)?;
@@ -324,6 +326,7 @@ fn run_one_study(
         &cfg.experiment,
         cfg.to_toml_string(),
         trial_fn,
+        &Bar::new(progress),
     )?)
 }
 
@@ -331,7 +334,7 @@ fn run_one_study(
 /// failure once everything else is written.
 pub fn experiment(args: &ExperimentArgs) -> Result<(), CliError> {
     let cfg = study_config(&args.config, &args.plan, args.runner.world)?;
-    let outcome = run_one_study(&cfg, &args.study_options())?;
+    let outcome = run_one_study(&cfg, &args.study_options(), !args.runner.no_progress)?;
     print_study(&outcome);
     match outcome.run.failed.len() {
         0 => Ok(()),
@@ -460,7 +463,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     for (i, ((p, cfg), name)) in points.iter().zip(&configs).zip(&names).enumerate() {
         say!("point {} of {}: {name}", i + 1, points.len());
         let opts = args.runner.study_options(out.join(name), Shard::WHOLE);
-        let outcome = run_one_study(cfg, &opts)?;
+        let outcome = run_one_study(cfg, &opts, !args.runner.no_progress)?;
         print_study(&outcome);
         failed += outcome.run.failed.len();
         results.push(SweepPoint {

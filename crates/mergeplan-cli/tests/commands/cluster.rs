@@ -458,8 +458,7 @@ fn the_documented_slurm_job_scripts_are_what_the_script_writes() {
         String::from_utf8_lossy(&printed.stderr)
     );
     let printed = String::from_utf8(printed.stdout).unwrap();
-    let doc =
-        fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("EXPERIMENT.md")).unwrap();
+    let doc = fs::read_to_string(repo_file("crates/mergeplan/EXPERIMENT.md")).unwrap();
     let start = doc
         .find("```bash\n# ---- /scratch/me/study/study.sbatch\n")
         .expect("EXPERIMENT.md shows the job scripts")
