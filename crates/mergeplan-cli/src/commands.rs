@@ -10,16 +10,18 @@ use crate::out::say;
 use crate::progress::Bar;
 use anyhow::Context;
 use mergeplan::config::Config;
-use mergeplan::experiment::{StudyOutcome, run_study};
+use mergeplan::experiment::{Hooks, StudyOutcome, run_study};
 use mergeplan::plan::Shard;
-use mergeplan::playback;
 use mergeplan::record::TrialSpec;
-use mergeplan::replay::ReplayOptions;
+use mergeplan::report::DrawPlots;
 use mergeplan::settings::{Setting, SweepAxis, grid, point_name};
 use mergeplan::shards::{ShardsReport, combine_shards};
 use mergeplan::store::{CONFIG_TOML, PLOTS_DIR, SUMMARY_MD, config_differences, write_atomic};
 use mergeplan::sweep::{SWEEP_CSV, SWEEP_JSON, SWEEP_MD, SweepPoint, SweepTable};
 use mergeplan::trial::{check_world, experiment_trial, run_trial};
+use mergeplan_viz::playback;
+use mergeplan_viz::plot::ExperimentPlots;
+use mergeplan_viz::replay::ReplayOptions;
 
 /// Parses `text` without validating it, so that only its own syntax, unknown keys and types
 /// are reported (with the configuration's hints); a valid parse gives `Ok`.
@@ -225,7 +227,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
 }
 
 /// A replay option out of range, worded as the command-line flag (`--speed = 0 ...`).
-fn replay_usage(e: mergeplan::replay::ReplayError) -> CliError {
+fn replay_usage(e: mergeplan_viz::replay::ReplayError) -> CliError {
     CliError::usage(anyhow::anyhow!("--{e}"))
 }
 
@@ -326,7 +328,10 @@ fn run_one_study(
         &cfg.experiment,
         cfg.to_toml_string(),
         trial_fn,
-        &Bar::new(progress),
+        &Hooks {
+            progress: &Bar::new(progress),
+            plots: &ExperimentPlots,
+        },
     )?)
 }
 
@@ -484,7 +489,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         Ok(if args.runner.no_plots {
             Vec::new()
         } else {
-            mergeplan::sweep::plot::sweep_plots(&out.join(PLOTS_DIR), &table)?
+            mergeplan_viz::sweep_plot::sweep_plots(&out.join(PLOTS_DIR), &table)?
         })
     };
     let plots = written().map_err(CliError::runtime)?;
@@ -535,7 +540,12 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
 
 /// `mergeplan merge` (alias `combine`): shard directories into one.
 pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
-    let report = combine_shards(&args.inputs, &args.out, &args.merge_options())?;
+    let report = combine_shards(
+        &args.inputs,
+        &args.out,
+        &args.merge_options(),
+        &ExperimentPlots,
+    )?;
     print_shards(&report);
     say!("wrote {}", args.out.join(SUMMARY_MD).display());
     Ok(())
@@ -587,7 +597,10 @@ fn print_shards(r: &ShardsReport) {
 
 /// `mergeplan report`: the summary and plots of a directory, redrawn from its files.
 pub fn report(args: &ReportArgs) -> Result<(), CliError> {
-    let (_, plots) = mergeplan::report::rewrite_report(&args.dir, !args.no_plots)?;
+    let (_, plots) = mergeplan::report::rewrite_report(
+        &args.dir,
+        (!args.no_plots).then_some(&ExperimentPlots as &dyn DrawPlots),
+    )?;
     say!("wrote {}", args.dir.join(SUMMARY_MD).display());
     for p in plots {
         say!("wrote {}.{{png,svg}}", p.display());

@@ -6,11 +6,11 @@
 use mergeplan::compare::CompareError;
 use mergeplan::config::ConfigError;
 use mergeplan::experiment::ExperimentError;
-use mergeplan::playback::PlaybackError;
 use mergeplan::report::ReportError;
 use mergeplan::shards::ShardsError;
 use mergeplan::store::StoreError;
 use mergeplan::trial::TrialError;
+use mergeplan_viz::playback::PlaybackError;
 
 /// Whose problem an error is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -94,7 +94,7 @@ fn report_kind(e: &ReportError) -> Kind {
         ReportError::Config(_)
         | ReportError::NotExperimentDir(_)
         | ReportError::Estimation { .. } => Kind::Usage,
-        ReportError::Json(_) | ReportError::Plot(_) => Kind::Runtime,
+        ReportError::Json(_) | ReportError::Plots(_) => Kind::Runtime,
     }
 }
 

@@ -1,6 +1,7 @@
 //! The report of an experiment directory: reads `config.toml`, `trials.csv`,
 //! `failed.csv` and `estimates.csv` through [`crate::store`], aggregates them ([`crate::summary`]) and writes
-//! `summary.json`, `summary.md` and the plots ([`crate::plot`]). A pure function of those
+//! `summary.json`, `summary.md` and, through a [`DrawPlots`] its caller hands in, the plots
+//! (the visual crate, `mergeplan-viz`, draws them). A pure function of those
 //! files except `wall_seconds`, so a single run, a resumed run and combined shards
 //! ([`crate::shards`]) give the same report, and `mergeplan report` ([`rewrite_report`])
 //! can redraw it at any time without running a trial.
@@ -8,12 +9,11 @@
 use crate::config::Config;
 use crate::estimation::{EstimationReport, evaluate};
 use crate::plan::{ExperimentConfig, ExperimentConfigError};
-use crate::plot::{PlotError, experiment_plots};
 use crate::record::{StrategyName, TrialRecord};
 use crate::store::{
-    self, CONFIG_TOML, DRY_RUN_KEY, ESTIMATES_CSV, FAILED_CSV, PLOTS_DIR, SUMMARY_JSON, SUMMARY_MD,
-    StoreError, TRIALS_CSV, config_differences, current_failures, io_err, read_estimates,
-    read_failed, read_trials, write_atomic,
+    self, CONFIG_TOML, DRY_RUN_KEY, ESTIMATES_CSV, FAILED_CSV, SUMMARY_JSON, SUMMARY_MD,
+    StoreError, TRIALS_CSV, config_differences, read_estimates, read_failed, read_trials,
+    write_atomic,
 };
 use crate::summary::{Summary, render_markdown, summarise};
 use std::collections::HashSet;
@@ -31,9 +31,9 @@ pub enum ReportError {
     /// JSON serialisation failure.
     #[error("cannot write JSON: {0}")]
     Json(String),
-    /// Plotting failure.
+    /// Drawing the plots failed.
     #[error(transparent)]
-    Plot(#[from] PlotError),
+    Plots(Box<dyn std::error::Error + Send + Sync>),
     /// The directory has no `config.toml`.
     #[error("{0} is not an experiment directory (no {CONFIG_TOML})")]
     NotExperimentDir(PathBuf),
@@ -120,42 +120,48 @@ pub fn write_summary(dir: &Path, wall_seconds: f64) -> Result<Summary, ReportErr
     Ok(summary)
 }
 
-/// Draws every plot of `dir` into `DIR/plots/` ([`experiment_plots`]); returns the stems.
-pub fn write_plots(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
-    let (_, exp) = read_config(dir)?;
-    let (records, _) = read_trials(&dir.join(TRIALS_CSV))?;
-    let (rows, _) = read_estimates(&dir.join(ESTIMATES_CSV))?;
-    let (failed, _) = read_failed(&dir.join(FAILED_CSV))?;
-    let done: HashSet<_> = records.iter().map(|r| (r.strategy, r.trial_id)).collect();
-    let failed = current_failures(&failed, &done);
-    let out = dir.join(PLOTS_DIR);
-    std::fs::create_dir_all(&out).map_err(io_err(&out))?;
-    Ok(experiment_plots(
-        &out,
-        &records,
-        &rows,
-        &failed,
-        &exp.strategies,
-    )?)
+/// Draws the plots of an experiment directory from its files (into `DIR/plots/`): what
+/// the study hands the pictures to, so that it needs no plotting library. `mergeplan-viz`'s
+/// `ExperimentPlots` draws the experiment's; [`NoPlots`] draws none.
+pub trait DrawPlots: Sync {
+    /// Draws the plots of `dir`; returns the stems written.
+    fn draw(&self, dir: &Path) -> Result<Vec<PathBuf>, Box<dyn std::error::Error + Send + Sync>>;
+}
+
+/// Draws no plot.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoPlots;
+
+impl DrawPlots for NoPlots {
+    fn draw(&self, _dir: &Path) -> Result<Vec<PathBuf>, Box<dyn std::error::Error + Send + Sync>> {
+        Ok(Vec::new())
+    }
 }
 
 /// Writes the report of an experiment directory from its files: `summary.json`,
-/// `summary.md` and (if `plots`) the plots. Returns the summary and the plot stems.
+/// `summary.md` and (with `plots`) the plots it draws. Returns the summary and the plot
+/// stems.
 pub fn write_report(
     dir: &Path,
     wall_seconds: f64,
-    plots: bool,
+    plots: Option<&dyn DrawPlots>,
 ) -> Result<(Summary, Vec<PathBuf>), ReportError> {
     let summary = write_summary(dir, wall_seconds)?;
-    let stems = if plots { write_plots(dir)? } else { Vec::new() };
+    let stems = match plots {
+        Some(p) => p.draw(dir).map_err(ReportError::Plots)?,
+        None => Vec::new(),
+    };
     Ok((summary, stems))
 }
 
-/// Rewrites the summary and (if `plots`) the plots of the experiment directory `dir` from
+/// Rewrites the summary and (with `plots`) the plots of the experiment directory `dir` from
 /// its `config.toml`, `trials.csv` and `estimates.csv`, without running a trial (after a
 /// change to the report or plot code, or to look at an unfinished run: it takes no lock).
 /// Keeps the stored `wall_seconds`.
-pub fn rewrite_report(dir: &Path, plots: bool) -> Result<(Summary, Vec<PathBuf>), ReportError> {
+pub fn rewrite_report(
+    dir: &Path,
+    plots: Option<&dyn DrawPlots>,
+) -> Result<(Summary, Vec<PathBuf>), ReportError> {
     if !dir.join(CONFIG_TOML).is_file() {
         return Err(ReportError::NotExperimentDir(dir.to_path_buf()));
     }

@@ -8,17 +8,18 @@
 //! written, so that a job chain can tell a complete study from an incomplete one.
 //!
 //! ```no_run
+//! use mergeplan::report::NoPlots;
 //! use mergeplan::shards::{combine_shards, MergeOptions};
 //! use std::path::PathBuf;
 //! let shards: Vec<PathBuf> = (1..=3).map(|k| PathBuf::from(format!("runs/shard-{k}"))).collect();
-//! let opts = MergeOptions { require_complete: true, ..MergeOptions::default() };
-//! let report = combine_shards(&shards, "runs/all".as_ref(), &opts).unwrap();
+//! let opts = MergeOptions { require_complete: true, plots: false, ..MergeOptions::default() };
+//! let report = combine_shards(&shards, "runs/all".as_ref(), &opts, &NoPlots).unwrap();
 //! assert!(report.missing.is_empty());
 //! ```
 
 use crate::plan::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials};
 use crate::record::{EstimateRow, FailedRow, TrialKey, TrialRecord, TrialSpec, WarningRow};
-use crate::report::{ReportError, write_report};
+use crate::report::{DrawPlots, ReportError, write_report};
 use crate::store::{
     self, CONFIG_TOML, DirLock, ESTIMATES_CSV, FAILED_CSV, LockHolder, SHARD_TXT, StaleLock,
     StoreError, TRIALS_CSV, WARNINGS_CSV, config_differences, csv_bytes, current_failures, io_err,
@@ -202,7 +203,7 @@ pub struct ShardsReport {
 /// Combines the experiment directories `inputs` into `out` (which must be new or empty unless
 /// `opts.force`), writes its `trials.csv` and `estimates.csv` sorted by strategy and trial,
 /// its `config.toml`, the shard record of a whole run (`1/1`: a resume of `out` runs what
-/// the inputs lacked), the summary and (if `opts.plots`) the plots. `wall_seconds` of the
+/// the inputs lacked), the summary and (if `opts.plots`) the plots `plots` draws. `wall_seconds` of the
 /// result is the sum of the inputs' (from their `summary.json`, 0 where absent). Holds the
 /// lock of `out` from the start (if it exists; a killed process's lock is taken over with one
 /// line on stderr) and refuses inputs that a live run still holds. Every check, including
@@ -211,6 +212,7 @@ pub fn combine_shards(
     inputs: &[PathBuf],
     out: &Path,
     opts: &MergeOptions,
+    plots: &dyn DrawPlots,
 ) -> Result<ShardsReport, ShardsError> {
     let force = opts.force;
     if inputs.is_empty() {
@@ -382,7 +384,7 @@ pub fn combine_shards(
         let wp = out.join(WARNINGS_CSV);
         write_atomic(&wp, &csv_bytes(&warnings, true, &wp)?)?;
     }
-    let (summary, plot_stems) = write_report(out, wall, opts.plots)?;
+    let (summary, plot_stems) = write_report(out, wall, opts.plots.then_some(plots))?;
     let stale_lock = lock.took_over().cloned();
     drop(lock);
     Ok(ShardsReport {

@@ -11,6 +11,7 @@ const LAYERED: &[&str] = &[
     "sumo-world",
     "merge-planner",
     "mergeplan",
+    "mergeplan-viz",
 ];
 
 #[test]

@@ -7,7 +7,7 @@
 use mergeplan::experiment::{ExperimentError, RunOptions, run_experiment, synthetic_trial};
 use mergeplan::plan::{ExperimentConfig, Shard, plan_trials};
 use mergeplan::record::{TrialOutput, TrialRecord, TrialSpec};
-use mergeplan::report::write_report;
+use mergeplan::report::{NoPlots, write_report};
 use mergeplan::shards::{IncompleteShard, MergeOptions, ShardsError, combine_shards};
 use mergeplan::store::{SHARD_TXT, StoreError, TRIALS_CSV, read_trials};
 use std::fs;
@@ -56,7 +56,7 @@ fn opts(dir: &Path, s: Shard, resume: bool) -> RunOptions {
 fn run_shard(dir: &Path, s: Shard) -> usize {
     let r = run_experiment(&plan_trials(&cfg()), synthetic_trial, &opts(dir, s, false)).unwrap();
     assert!(r.failed.is_empty());
-    write_report(dir, r.wall_seconds, false).unwrap();
+    write_report(dir, r.wall_seconds, None).unwrap();
     r.completed
 }
 
@@ -181,7 +181,7 @@ fn require_complete_names_the_shards_that_lack_trials_and_writes_nothing() {
             dir: None,
         },
     ];
-    let err = combine_shards(inputs, &out, &COMPLETE).unwrap_err();
+    let err = combine_shards(inputs, &out, &COMPLETE, &NoPlots).unwrap_err();
     match &err {
         ShardsError::Incomplete {
             missing,
@@ -202,7 +202,7 @@ fn require_complete_names_the_shards_that_lack_trials_and_writes_nothing() {
     );
     assert!(!out.exists(), "nothing written");
     // Without the requirement the same merge writes its report and lists the same shards.
-    let m = combine_shards(inputs, &out, &NO_PLOTS).unwrap();
+    let m = combine_shards(inputs, &out, &NO_PLOTS, &NoPlots).unwrap();
     assert_eq!((m.missing.len(), &m.incomplete), (50, &expected));
     assert_eq!(fs::read_to_string(out.join(SHARD_TXT)).unwrap(), "1/1\n");
     // Finishing the shards completes the study, equal to a single run.
@@ -210,7 +210,7 @@ fn require_complete_names_the_shards_that_lack_trials_and_writes_nothing() {
     assert_eq!((r.already_done, r.completed), (30, 10));
     run_shard(&dirs[2], shard(3, 3));
     let all = tmp("complete-all");
-    let m = combine_shards(&dirs, &all, &COMPLETE).unwrap();
+    let m = combine_shards(&dirs, &all, &COMPLETE, &NoPlots).unwrap();
     assert!(m.missing.is_empty() && m.incomplete.is_empty());
     assert_eq!(sorted_trials(&all), sorted_trials(&single));
     // The incomplete merged directory is a whole run's: its resume runs what it lacked.
@@ -237,12 +237,12 @@ fn shards_of_different_counts_that_cover_the_plan_merge_whole() {
         .collect();
     assert_eq!(sizes, [60, 30, 30]);
     let out = tmp("counts-out");
-    let m = combine_shards(&dirs, &out, &COMPLETE).unwrap();
+    let m = combine_shards(&dirs, &out, &COMPLETE, &NoPlots).unwrap();
     assert_eq!(m.trials, 120);
     assert_eq!(sorted_trials(&out), sorted_trials(&single));
     // Without 4/4 the study is incomplete, and with no common count the shards are not named.
     let partial = tmp("counts-partial");
-    let err = combine_shards(&dirs[..2], &partial, &COMPLETE).unwrap_err();
+    let err = combine_shards(&dirs[..2], &partial, &COMPLETE, &NoPlots).unwrap_err();
     match &err {
         ShardsError::Incomplete {
             missing, shards, ..
@@ -263,7 +263,7 @@ fn an_unreadable_shard_record_is_refused_naming_its_file() {
     run_shard(&d, shard(1, 2));
     fs::write(d.join(SHARD_TXT), "3/2\n").unwrap();
     let out = tmp("badrecord-out");
-    let err = combine_shards(std::slice::from_ref(&d), &out, &NO_PLOTS).unwrap_err();
+    let err = combine_shards(std::slice::from_ref(&d), &out, &NO_PLOTS, &NoPlots).unwrap_err();
     assert!(matches!(err, ShardsError::BadShardRecord { .. }), "{err}");
     let msg = err.to_string();
     assert!(

@@ -7,16 +7,16 @@
 //! `CHROMIUM_REQUIRED=1` makes that a failure).
 
 use mergeplan::config::Config;
-use mergeplan::experiment::{Silent, StudyOptions, run_study};
-use mergeplan::playback::{
-    self, PlaybackError, REPLAY_GIF, REPLAY_HTML, TRACE_CSV, TRIAL_JSON, TrialFile,
-};
+use mergeplan::experiment::{Hooks, StudyOptions, run_study};
 use mergeplan::record::{StrategyName, TrialSpec};
-use mergeplan::replay::{
-    self, Band, EGO_COLOR, Frame, Geometry, Lane, ReplayOptions, Rgb, Scene, Vehicle, c_color,
-};
 use mergeplan::trace::{SafetyState, YieldDecision, read_trace};
 use mergeplan::trial::{experiment_trial, run_trial};
+use mergeplan_viz::playback::{
+    self, PlaybackError, REPLAY_GIF, REPLAY_HTML, TRACE_CSV, TRIAL_JSON, TrialFile,
+};
+use mergeplan_viz::replay::{
+    self, Band, EGO_COLOR, Frame, Geometry, Lane, ReplayOptions, Rgb, Scene, Vehicle, c_color,
+};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -707,7 +707,7 @@ fn experiment_trials_replay_bit_identically_or_say_why_not() {
         &cfg.experiment,
         cfg.to_toml_string(),
         |s: &TrialSpec| experiment_trial(&cfg, s),
-        &Silent,
+        &Hooks::SILENT,
     )
     .unwrap();
     let ro = ReplayOptions::default();

@@ -8,7 +8,7 @@
 //! enable it, and passes; `SUMO_REQUIRED=1` (set by `.ci/run`) makes that a failure.
 
 use mergeplan::config::Config;
-use mergeplan::experiment::{Silent, StudyOptions, run_study};
+use mergeplan::experiment::{Hooks, StudyOptions, run_study};
 use mergeplan::record::{StrategyName, TrialOutput, TrialRecord, TrialSpec};
 use mergeplan::trial::{TrialError, experiment_trial, run_in};
 use std::collections::BTreeMap;
@@ -362,7 +362,7 @@ fn a_sumo_killed_mid_trial_fails_that_trial_alone_and_resume_reruns_it() {
         &cfg.experiment,
         cfg.to_toml_string(),
         |s: &TrialSpec| experiment_trial(&cfg, s),
-        &Silent,
+        &Hooks::SILENT,
     )
     .unwrap();
     assert!(reference.run.failed.is_empty());
@@ -373,7 +373,7 @@ fn a_sumo_killed_mid_trial_fails_that_trial_alone_and_resume_reruns_it() {
         &cfg.experiment,
         cfg.to_toml_string(),
         |s: &TrialSpec| trial_with_a_killed_sumo(&cfg, s, victim),
-        &Silent,
+        &Hooks::SILENT,
     )
     .unwrap();
     assert_eq!(first.run.completed, 19);
@@ -407,7 +407,7 @@ fn a_sumo_killed_mid_trial_fails_that_trial_alone_and_resume_reruns_it() {
         &cfg.experiment,
         cfg.to_toml_string(),
         |s: &TrialSpec| experiment_trial(&cfg, s),
-        &Silent,
+        &Hooks::SILENT,
     )
     .unwrap();
     assert_eq!((again.run.already_done, again.run.completed), (19, 1));

@@ -11,13 +11,13 @@
 //! ([`crate::trial::experiment_trial`]) in the binary.
 //!
 //! ```
-//! use mergeplan::experiment::{run_study, synthetic_trial, Silent, StudyOptions};
+//! use mergeplan::experiment::{run_study, synthetic_trial, Hooks, StudyOptions};
 //! use mergeplan::plan::ExperimentConfig;
 //! let dir = std::env::temp_dir().join(format!("mergeplan-study-doc-{}", std::process::id()));
 //! let _ = std::fs::remove_dir_all(&dir);
 //! let exp = ExperimentConfig { trials: 4, ..ExperimentConfig::default() };
 //! let opts = StudyOptions { plots: false, ..StudyOptions::new(&dir) };
-//! let out = run_study(&opts, &exp, "[experiment]\ntrials = 4\n".into(), synthetic_trial, &Silent).unwrap();
+//! let out = run_study(&opts, &exp, "[experiment]\ntrials = 4\n".into(), synthetic_trial, &Hooks::SILENT).unwrap();
 //! assert_eq!(out.run.completed, 20);
 //! assert_eq!(out.summary.trials_missing, 0);
 //! # std::fs::remove_dir_all(&dir).unwrap();
@@ -27,11 +27,29 @@ pub mod run;
 pub mod synthetic;
 
 pub use run::{FailedTrial, Progress, RunOptions, RunReport, Silent, run_experiment};
+
+/// What the caller adds to a study: who watches it run, and who draws its plots (the study
+/// itself draws nothing).
+#[derive(Clone, Copy)]
+pub struct Hooks<'a> {
+    /// Told what the run does ([`Progress`]).
+    pub progress: &'a dyn Progress,
+    /// Draws the plots when [`StudyOptions::plots`] asks for them.
+    pub plots: &'a dyn DrawPlots,
+}
+
+impl Hooks<'static> {
+    /// No progress display, no plots.
+    pub const SILENT: Hooks<'static> = Hooks {
+        progress: &Silent,
+        plots: &NoPlots,
+    };
+}
 pub use synthetic::{DRY_RUN_KEY, synthetic_trial};
 
 use crate::plan::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials};
 use crate::record::{StrategyName, TrialOutput, TrialSpec};
-use crate::report::{ReportError, write_report};
+use crate::report::{DrawPlots, NoPlots, ReportError, write_report};
 use crate::store::{StoreError, config_differences};
 use crate::summary::Summary;
 use std::fmt;
@@ -137,7 +155,7 @@ pub fn run_study<F, E>(
     exp: &ExperimentConfig,
     config_toml: String,
     trial_fn: F,
-    progress: &dyn Progress,
+    hooks: &Hooks,
 ) -> Result<StudyOutcome, ExperimentError>
 where
     F: Fn(&TrialSpec) -> Result<TrialOutput, E> + Sync,
@@ -163,11 +181,19 @@ where
     let start = Instant::now();
     let lock = run::lock_run_dir(&specs, &run_opts)?;
     let run = if opts.dry_run {
-        run::run_locked(&lock, &specs, synthetic_trial, &run_opts, start, progress)?
+        run::run_locked(
+            &lock,
+            &specs,
+            synthetic_trial,
+            &run_opts,
+            start,
+            hooks.progress,
+        )?
     } else {
-        run::run_locked(&lock, &specs, trial_fn, &run_opts, start, progress)?
+        run::run_locked(&lock, &specs, trial_fn, &run_opts, start, hooks.progress)?
     };
-    let (summary, plots) = write_report(&opts.out_dir, run.wall_seconds, opts.plots)?;
+    let plots = opts.plots.then_some(hooks.plots);
+    let (summary, plots) = write_report(&opts.out_dir, run.wall_seconds, plots)?;
     drop(lock);
     Ok(StudyOutcome {
         out_dir: opts.out_dir.clone(),

@@ -1,11 +1,13 @@
 //! The experiment harness end to end with the synthetic trial function: thread-count
 //! independence, resume after a kill (torn line, traces of in-flight trials), existing
 //! directories, configuration checks, failing trials, and shards merged into one report.
+//! The plots are drawn through a stand-in [`DrawPlots`] that writes a digest of the files it
+//! was handed (the real plots are tested in `crates/mergeplan-viz`).
 
 use mergeplan::experiment::{ExperimentError, RunOptions, run_experiment, synthetic_trial};
 use mergeplan::plan::{ExperimentConfig, Shard, plan_trials};
 use mergeplan::record::{TrialOutput, TrialRecord, TrialSpec};
-use mergeplan::report::write_report;
+use mergeplan::report::{DrawPlots, write_report};
 use mergeplan::shards::{MergeOptions, ShardsError, combine_shards};
 use mergeplan::store::{
     ESTIMATES_CSV, SUMMARY_JSON, SUMMARY_MD, StoreError, TRIALS_CSV, read_estimates, read_trials,
@@ -73,6 +75,35 @@ fn report(dir: &Path) -> (serde_json::Value, String) {
     (j, fs::read_to_string(dir.join(SUMMARY_MD)).unwrap())
 }
 
+/// Draws one "plot": the directory's trial and failure lines, sorted, so that two
+/// directories with the same records draw the same file, and a drawer handed the wrong
+/// directory (or called before the records are written) draws a different one.
+struct Digest;
+
+impl DrawPlots for Digest {
+    fn draw(&self, dir: &Path) -> Result<Vec<PathBuf>, Box<dyn std::error::Error + Send + Sync>> {
+        let mut lines = Vec::new();
+        for file in [TRIALS_CSV, mergeplan::store::FAILED_CSV] {
+            if let Ok(text) = fs::read_to_string(dir.join(file)) {
+                lines.extend(text.lines().map(|l| format!("{file}: {l}")));
+            }
+        }
+        lines.sort();
+        let out = dir.join("plots");
+        fs::create_dir_all(&out)?;
+        fs::write(out.join("digest.txt"), lines.join("\n"))?;
+        Ok(vec![out.join("digest")])
+    }
+}
+
+fn drawer(plots: bool) -> Option<&'static dyn DrawPlots> {
+    plots.then_some(&Digest as &dyn DrawPlots)
+}
+
+fn digest(dir: &Path) -> String {
+    fs::read_to_string(dir.join("plots").join("digest.txt")).unwrap()
+}
+
 fn full_run(name: &str, plots: bool) -> PathBuf {
     let dir = tmp(name);
     let r = run_experiment(&plan_trials(&cfg()), synthetic_trial, &opts(&dir, 2)).unwrap();
@@ -80,7 +111,7 @@ fn full_run(name: &str, plots: bool) -> PathBuf {
         (r.completed, r.already_done, r.failed.len()),
         (5 * TRIALS as usize, 0, 0)
     );
-    write_report(&dir, r.wall_seconds, plots).unwrap();
+    write_report(&dir, r.wall_seconds, drawer(plots)).unwrap();
     dir
 }
 
@@ -169,7 +200,7 @@ fn resume_after_kill_repairs_torn_line_and_matches_uninterrupted_run() {
         sorted_estimate_lines(&dir),
         sorted_estimate_lines(&reference)
     );
-    write_report(&dir, r.wall_seconds, false).unwrap();
+    write_report(&dir, r.wall_seconds, None).unwrap();
     assert_eq!(report(&dir), report(&reference));
     // Resuming a finished run runs nothing.
     let r = run_experiment(&specs, synthetic_trial, &o).unwrap();
@@ -249,7 +280,8 @@ fn failing_and_panicking_trials_are_reported_without_losing_others() {
     assert!(r.failed.iter().any(|f| f.error.contains("diverged")));
     assert_eq!(sorted_trials(&dir).len(), specs.len() - 6);
     // The summary counts them as failed, with their reasons, not as missing.
-    let (s, _) = write_report(&dir, r.wall_seconds, true).unwrap();
+    let (s, stems) = write_report(&dir, r.wall_seconds, drawer(true)).unwrap();
+    assert_eq!(stems.len(), 1);
     assert_eq!((s.trials_failed, s.trials_missing), (6, 0));
     let md = fs::read_to_string(dir.join(SUMMARY_MD)).unwrap();
     assert!(
@@ -261,11 +293,12 @@ fn failing_and_panicking_trials_are_reported_without_losing_others() {
     // Trial 5 has c = 1 (every strategy failed), sidm's trial 6 has c = 0.
     assert!(md.contains("- sidm at c_T = 0.0: 1 failed: "), "{md}");
     assert!(md.contains("- fixed0 at c_T = 1.0: 1 failed: "), "{md}");
-    // The plots count them per panel and box.
-    let svg = fs::read_to_string(dir.join("plots").join("min_ttc.svg")).unwrap();
-    assert!(svg.contains("5 failed trials left out"), "no panel note");
-    assert!(svg.contains("1 failed trial left out"), "no panel note");
-    assert!(svg.contains(", 1 failed"), "no box note");
+    // The plots are drawn after the failures are written.
+    assert!(
+        digest(&dir).contains("diverged at seed"),
+        "{}",
+        digest(&dir)
+    );
     fs::remove_dir_all(dir).unwrap();
 }
 
@@ -321,7 +354,7 @@ fn failed_trials_are_recorded_and_resume_says_when_a_failure_repeats() {
     let (rows, _) = read_failed(&dir.join(FAILED_CSV)).unwrap();
     assert_eq!(rows.len(), 11);
     // The summary counts the 5 that still fail; learned #4 succeeded and counts as present.
-    let (s, _) = write_report(&dir, r.wall_seconds, false).unwrap();
+    let (s, _) = write_report(&dir, r.wall_seconds, None).unwrap();
     assert_eq!((s.trials_failed, s.trials_missing), (5, 0));
     let present: u64 = s.strategies.iter().map(|g| g.trials).sum();
     assert_eq!(present, specs.len() as u64 - 5);
@@ -345,7 +378,7 @@ fn failed_trials_are_recorded_and_resume_says_when_a_failure_repeats() {
         require_complete: true,
         ..MergeOptions::default()
     };
-    match combine_shards(std::slice::from_ref(&dir), &out, &strict) {
+    match combine_shards(std::slice::from_ref(&dir), &out, &strict, &Digest) {
         Err(e @ ShardsError::FailedTrials { failed: 5, .. }) => {
             assert!(
                 e.to_string()
@@ -355,7 +388,13 @@ fn failed_trials_are_recorded_and_resume_says_when_a_failure_repeats() {
         other => panic!("{:?}", other.map(|r| r.trials)),
     }
     assert!(!out.exists());
-    let r = combine_shards(std::slice::from_ref(&dir), &out, &MergeOptions::default()).unwrap();
+    let r = combine_shards(
+        std::slice::from_ref(&dir),
+        &out,
+        &MergeOptions::default(),
+        &Digest,
+    )
+    .unwrap();
     assert_eq!((r.failed.len(), r.missing.len()), (5, 0));
     assert_eq!(read_failed(&out.join(FAILED_CSV)).unwrap().0.len(), 5);
     fs::remove_dir_all(out).unwrap();
@@ -373,28 +412,24 @@ fn three_shards_merged_equal_a_single_run() {
         o.shard = Shard { index: k, count: 3 };
         let r = run_experiment(&specs, synthetic_trial, &o).unwrap();
         assert_eq!(r.completed, specs.len() / 3);
-        write_report(&d, r.wall_seconds, false).unwrap();
+        write_report(&d, r.wall_seconds, None).unwrap();
         shard_dirs.push(d);
     }
     let out = tmp("merged");
-    let m = combine_shards(&shard_dirs, &out, &MergeOptions::default()).unwrap();
+    let m = combine_shards(&shard_dirs, &out, &MergeOptions::default(), &Digest).unwrap();
     assert!(m.missing.is_empty());
     assert_eq!(m.trials, specs.len());
     assert_eq!(sorted_trials(&out), sorted_trials(&single));
     assert_eq!(report(&out), report(&single));
-    for plot in ["estimation.svg", "min_ttc.svg", "time_to_merge.svg"] {
-        let a = fs::read(single.join("plots").join(plot)).unwrap();
-        let b = fs::read(out.join("plots").join(plot)).unwrap();
-        assert!(a == b, "{plot} differs");
-    }
+    assert_eq!(digest(&out), digest(&single));
     // Merging again into the same directory needs --force.
     assert!(matches!(
-        combine_shards(&shard_dirs, &out, &NO_PLOTS),
+        combine_shards(&shard_dirs, &out, &NO_PLOTS, &Digest),
         Err(ShardsError::ExistingOutput(_))
     ));
     // Two shards of three: the third's trials are reported missing.
     let partial = tmp("merged-partial");
-    let m = combine_shards(&shard_dirs[..2], &partial, &NO_PLOTS).unwrap();
+    let m = combine_shards(&shard_dirs[..2], &partial, &NO_PLOTS, &Digest).unwrap();
     assert_eq!(m.missing.len(), specs.len() / 3);
     assert!(m.missing.iter().all(|s| (s.trial_id / 2) % 3 == 2));
     assert_eq!(m.summary.trials_missing, (specs.len() / 3) as u64);
@@ -402,10 +437,10 @@ fn three_shards_merged_equal_a_single_run() {
     // directory of an older version) by its duplicate trials.
     let dup = tmp("merged-dup");
     let twice = [shard_dirs[0].clone(), shard_dirs[0].clone()];
-    let err = combine_shards(&twice, &dup, &NO_PLOTS).unwrap_err();
+    let err = combine_shards(&twice, &dup, &NO_PLOTS, &Digest).unwrap_err();
     assert!(matches!(err, ShardsError::ShardTwice { .. }), "{err}");
     fs::remove_file(shard_dirs[0].join(mergeplan::store::SHARD_TXT)).unwrap();
-    let err = combine_shards(&twice, &dup, &NO_PLOTS).unwrap_err();
+    let err = combine_shards(&twice, &dup, &NO_PLOTS, &Digest).unwrap_err();
     assert!(
         matches!(err, ShardsError::Store(StoreError::DuplicateTrial { .. })),
         "{err}"
@@ -429,7 +464,7 @@ fn merge_refuses_shards_of_different_configurations() {
     o.shard = Shard { index: 2, count: 2 };
     run_experiment(&plan_trials(&other), synthetic_trial, &o).unwrap();
     let out = tmp("mix-out");
-    let err = combine_shards(&[a.clone(), b.clone()], &out, &NO_PLOTS).unwrap_err();
+    let err = combine_shards(&[a.clone(), b.clone()], &out, &NO_PLOTS, &Digest).unwrap_err();
     assert!(
         matches!(err, ShardsError::Store(StoreError::ConfigMismatch { .. })),
         "{err}"
@@ -445,22 +480,19 @@ fn rewrite_report_rebuilds_summary_and_plots_from_the_files() {
     use mergeplan::report::rewrite_report;
     let dir = full_run("report", true);
     let before = report(&dir);
-    let svg = fs::read(dir.join("plots").join("min_ttc.svg")).unwrap();
+    let drawn = digest(&dir);
     let wall = mergeplan::store::stored_wall_seconds(&dir);
     assert!(wall > 0.0);
     fs::remove_file(dir.join(SUMMARY_MD)).unwrap();
     fs::remove_dir_all(dir.join("plots")).unwrap();
-    let (summary, plots) = rewrite_report(&dir, true).unwrap();
-    assert_eq!(plots.len(), 3);
+    let (summary, plots) = rewrite_report(&dir, Some(&Digest)).unwrap();
+    assert_eq!(plots.len(), 1);
     assert_eq!(summary.wall_seconds, wall);
     assert_eq!(report(&dir), before);
-    assert_eq!(
-        fs::read(dir.join("plots").join("min_ttc.svg")).unwrap(),
-        svg
-    );
+    assert_eq!(digest(&dir), drawn);
     let not_exp = tmp("not-an-experiment");
     fs::create_dir_all(&not_exp).unwrap();
-    let err = rewrite_report(&not_exp, false).unwrap_err();
+    let err = rewrite_report(&not_exp, None).unwrap_err();
     assert!(
         err.to_string().contains("not an experiment directory"),
         "{err}"

@@ -11,7 +11,7 @@
 //!
 //! ```
 //! use mergeplan::config::Config;
-//! use mergeplan::playback::scene;
+//! use mergeplan_viz::playback::scene;
 //! use mergeplan::record::{StrategyName, TrialSpec};
 //! let mut cfg = Config::default();
 //! cfg.planner.search.max_queries = Some(20);
@@ -24,18 +24,18 @@
 //! assert_eq!((ego.x, ego.y), (rows[5].ego_x, rows[5].ego_y));
 //! ```
 
-use crate::config::{Config, ConfigError};
-use crate::plan::plan_trials;
 use crate::plot::{
     PlotError, TrajectoryPoint, TrialMarks, estimation_marked, register_fonts, trajectory,
 };
-use crate::record::{DriverPoint, EstimatePoint, StrategyName, TrialRecord, TrialSpec};
 use crate::replay::{
     self, Band, Command, Event, Frame, Landmark, Lane, ReplayError, ReplayOptions, Scene, Vehicle,
 };
-use crate::store::{CONFIG_TOML, StoreError, TRIALS_CSV, read_text, read_trials};
-use crate::trace::{SafetyState, TraceError, TraceRow, YieldDecision, read_trace, write_trace};
-use crate::trial::{TrialError, TrialOutcome, run_trial};
+use mergeplan::config::{Config, ConfigError};
+use mergeplan::plan::plan_trials;
+use mergeplan::record::{DriverPoint, EstimatePoint, StrategyName, TrialRecord, TrialSpec};
+use mergeplan::store::{CONFIG_TOML, StoreError, TRIALS_CSV, read_text, read_trials};
+use mergeplan::trace::{SafetyState, TraceError, TraceRow, YieldDecision, read_trace, write_trace};
+use mergeplan::trial::{TrialError, TrialOutcome, run_trial};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use traffic::metrics::Termination;

@@ -22,7 +22,7 @@
 //! 20 ms) every `stride`-th frame is kept ([`ReplayOptions::stride`]).
 //!
 //! ```
-//! use mergeplan::replay::{Frame, Lane, ReplayOptions, Scene, Vehicle};
+//! use mergeplan_viz::replay::{Frame, Lane, ReplayOptions, Scene, Vehicle};
 //! let car = |id: &str, x: f64, ego: bool| Vehicle {
 //!     id: id.into(), label: id[..1].to_uppercase(), ego, x, y: 0.0, heading: 0.0,
 //!     length: 4.5, width: 1.8, v: 20.0, a: 0.0, estimate: None, c_true: None, info: vec![],
@@ -47,9 +47,9 @@
 //!     frames,
 //! };
 //! let opts = ReplayOptions::default();
-//! let gif = mergeplan::replay::gif_bytes(&scene, &opts).unwrap();
+//! let gif = mergeplan_viz::replay::gif_bytes(&scene, &opts).unwrap();
 //! assert_eq!(&gif[..6], b"GIF89a");
-//! let html = mergeplan::replay::html_page(&scene, &opts).unwrap();
+//! let html = mergeplan_viz::replay::html_page(&scene, &opts).unwrap();
 //! assert!(html.starts_with("<!DOCTYPE html>"));
 //! ```
 
@@ -232,7 +232,7 @@ impl ReplayOptions {
     /// would show frames faster than [`MIN_FRAME_DELAY`].
     ///
     /// ```
-    /// use mergeplan::replay::ReplayOptions;
+    /// use mergeplan_viz::replay::ReplayOptions;
     /// let o = |speed| ReplayOptions { speed, ..ReplayOptions::default() };
     /// assert_eq!(o(1.0).stride(0.2), 1);
     /// assert_eq!(o(10.0).stride(0.2), 1); // 20 ms per frame

@@ -17,18 +17,24 @@
 //!     .map(|i| EstimatePoint { time: i as f64 * 0.2, mean: 0.8, q05: 0.6, q95: 0.95, driver: None })
 //!     .collect();
 //! // Writes /tmp/estimate.png and /tmp/estimate.svg.
-//! mergeplan::plot::estimation_single(std::path::Path::new("/tmp/estimate"), &trace, 1.0).unwrap();
+//! mergeplan_viz::plot::estimation_single(std::path::Path::new("/tmp/estimate"), &trace, 1.0).unwrap();
 //! ```
 
-use crate::plan::splitmix64;
-use crate::record::{
+use mergeplan::plan::{ExperimentConfig, splitmix64};
+use mergeplan::record::{
     DRIVER_PARAM_NAMES, EstimatePoint, EstimateRow, FailedRow, StrategyName, TrialRecord,
 };
-use crate::summary::{Quartiles, Z95, wilson_interval};
+use mergeplan::report::DrawPlots;
+use mergeplan::store::{
+    CONFIG_TOML, ESTIMATES_CSV, FAILED_CSV, PLOTS_DIR, StoreError, TRIALS_CSV, current_failures,
+    read_estimates, read_failed, read_text, read_trials,
+};
+use mergeplan::summary::{Quartiles, Z95, wilson_interval};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -1123,4 +1129,42 @@ pub fn trajectory(
         draw_marks(&mut chart, marks, (0.0, d_hi))?;
         Ok(())
     })
+}
+
+/// The experiment's plots of a results directory, drawn from its files into `DIR/plots/`:
+/// the [`DrawPlots`] the command line hands the study, so that a report, a resumed run and
+/// combined shards draw the same plots as a single run.
+///
+/// ```no_run
+/// use mergeplan::report::DrawPlots;
+/// let stems = mergeplan_viz::plot::ExperimentPlots
+///     .draw(std::path::Path::new("runs/default"))
+///     .unwrap();
+/// println!("{} plots", stems.len());
+/// ```
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ExperimentPlots;
+
+impl DrawPlots for ExperimentPlots {
+    fn draw(&self, dir: &Path) -> Result<Vec<PathBuf>, Box<dyn std::error::Error + Send + Sync>> {
+        let text = read_text(&dir.join(CONFIG_TOML))?;
+        let exp = ExperimentConfig::from_project_toml(&text)?;
+        let (records, _) = read_trials(&dir.join(TRIALS_CSV))?;
+        let (rows, _) = read_estimates(&dir.join(ESTIMATES_CSV))?;
+        let (failed, _) = read_failed(&dir.join(FAILED_CSV))?;
+        let done: HashSet<_> = records.iter().map(|r| (r.strategy, r.trial_id)).collect();
+        let failed = current_failures(&failed, &done);
+        let out = dir.join(PLOTS_DIR);
+        std::fs::create_dir_all(&out).map_err(|source| StoreError::Io {
+            path: out.clone(),
+            source,
+        })?;
+        Ok(experiment_plots(
+            &out,
+            &records,
+            &rows,
+            &failed,
+            &exp.strategies,
+        )?)
+    }
 }

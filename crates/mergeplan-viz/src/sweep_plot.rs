@@ -7,10 +7,10 @@
 //! of 10 or more (tree-query or time budgets), linear for other numbers, and one evenly
 //! spaced position per value for anything else (strings, booleans, arrays).
 
-use super::{SweepRow, SweepTable};
 use crate::plot::{PlotError, register_fonts, strategy_color};
-use crate::record::StrategyName;
-use crate::settings::value_label;
+use mergeplan::record::StrategyName;
+use mergeplan::settings::value_label;
+use mergeplan::sweep::{SweepRow, SweepTable};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::element::{Drawable, PointCollection};

@@ -3,8 +3,8 @@
 //! summaries into one table ([`SweepTable::new`]: per point, strategy and true c the
 //! hard-brake rate with its Wilson interval, the time to merge's median and quartiles, the
 //! mean discounted return with its 95 % t interval and the planning time), renders it as
-//! Markdown ([`SweepTable::markdown`]), CSV ([`SweepTable::csv`]) and JSON (serde), and
-//! draws each metric against the swept value ([`plot::sweep_plots`]). Pure functions of the
+//! Markdown ([`SweepTable::markdown`]), CSV ([`SweepTable::csv`]) and JSON (serde); the
+//! visual crate draws each metric against the swept value. Pure functions of the
 //! summaries: the binary runs the points.
 //!
 //! ```
@@ -20,8 +20,6 @@
 //! assert_eq!(t.keys, ["planner.max_queries"]);
 //! assert!(t.csv().unwrap().starts_with("point,planner.max_queries,strategy,c_true,"));
 //! ```
-
-pub mod plot;
 
 use crate::compare::t_quantile_975;
 use crate::record::StrategyName;
