@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproducibility check on real trials (issue 5's done-when): the same experiment at 1 and 2
+# Reproducibility check on real trials (the reproducibility standard: bit-for-bit whatever the thread count): the same experiment at 1 and 2
 # threads, killed with SIGKILL and resumed (taking over the killed run's lock), and run as 3
 # shards merged must give the same trials.csv (sorted, planning-time columns aside) and
 # summary.json (wall time and planning times aside: both are wall-clock measurements).

@@ -1,7 +1,20 @@
 //! Checks of the repository itself, run as ordinary tests (`cargo test -p tidy`), in the spirit
-//! of rust-analyzer's `tidy` tests: each crate's module graph against the layering table in its
-//! crate documentation, each crate's workspace dependencies against `docs/architecture.md`, and
-//! no reference to a path that a clone of the repository does not have.
+//! of rust-analyzer's `tidy` tests. Each rule is a function of a repository root that returns
+//! its violations as messages (empty: the rule holds), so that the tests run every rule on the
+//! repository and on small planted repositories that break it:
+//!
+//! - [`layering`]: each library crate's modules import only what its layering table allows;
+//! - [`module_graph_docs`]: `docs/architecture.md` shows each crate's table as it is;
+//! - [`crate_graph`]: each crate's workspace dependencies are those its row of
+//!   `docs/architecture.md`'s `## Crates` table allows, every crate has a row, rows name only
+//!   earlier rows;
+//! - [`edge_dependencies`]: no crate with a library depends on a binary's edge (`clap`,
+//!   `anyhow`, `indicatif`, `ctrlc`), even when it also builds a binary;
+//! - [`forbidden_dependencies`]: what a crate must not know, as packages its normal
+//!   dependency tree must not contain (the `## Forbidden dependencies` table);
+//! - [`paths_a_clone_lacks`], [`broken_markdown_links`], [`issue_numbers`]: the text of the
+//!   repository names no path outside it, no file that does not exist, and no issue of a
+//!   tracker that is not part of it.
 //!
 //! A layering table is a fenced `text` block under a `# Layering` heading in a crate's
 //! `src/lib.rs` docs, one row per top-level module: `name: modules it may import`, rows in an
@@ -10,7 +23,8 @@
 //! `#[cfg(test)]` module excluded), with `crate::Name` resolved through the crate root's
 //! `pub use m::...` re-exports.
 //!
-//! It knows nothing of what the crates do; it reads their files as text.
+//! It knows nothing of what the crates do; it reads their files as text (and asks `cargo tree`
+//! for the dependency trees).
 
 #![warn(missing_docs)]
 
@@ -313,4 +327,285 @@ pub fn markdown_links(md: &str) -> Vec<String> {
         }
     }
     out
+}
+
+/// Packages that belong at a binary's edge: argument parsing, `anyhow` errors, progress bars,
+/// signal handling. A crate with a library must not depend on them: Cargo gives a crate's
+/// library and binary one dependency list, so the library would carry them too.
+pub const EDGE_ONLY: &[&str] = &["clap", "anyhow", "indicatif", "ctrlc"];
+
+/// The crates under `root/crates`, by directory name, sorted.
+pub fn crate_names(root: &Path) -> Vec<String> {
+    let mut out: Vec<String> = fs::read_dir(root.join("crates"))
+        .map(|d| {
+            d.flatten()
+                .filter(|e| e.path().join("Cargo.toml").is_file())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    out.sort();
+    out
+}
+
+/// The crates that must have a layering table: those with a library of more than one module.
+pub fn layered_crates(root: &Path) -> Vec<String> {
+    crate_names(root)
+        .into_iter()
+        .filter(|c| {
+            let src = root.join("crates").join(c).join("src");
+            src.join("lib.rs").is_file() && !modules(&src).is_empty()
+        })
+        .collect()
+}
+
+/// Rule: every layered crate ([`layered_crates`]) follows its layering table.
+pub fn layering(root: &Path) -> Vec<String> {
+    layered_crates(root)
+        .iter()
+        .flat_map(|c| layering_violations(&root.join("crates").join(c)))
+        .collect()
+}
+
+fn architecture_md(root: &Path) -> Result<String, String> {
+    fs::read_to_string(root.join("docs/architecture.md"))
+        .map_err(|e| format!("docs/architecture.md: {e}"))
+}
+
+/// Rule: `docs/architecture.md` has a `### name` block equal to each layered crate's table.
+pub fn module_graph_docs(root: &Path) -> Vec<String> {
+    let md = match architecture_md(root) {
+        Ok(md) => md,
+        Err(e) => return vec![e],
+    };
+    let mut wrong = Vec::new();
+    for c in layered_crates(root) {
+        let lib = fs::read_to_string(root.join("crates").join(&c).join("src/lib.rs")).unwrap();
+        let in_lib = parse_rows(&doc_block(&lib, "# Layering").unwrap_or_default());
+        let in_md = parse_rows(&markdown_block(&md, &format!("### {c}")).unwrap_or_default());
+        if in_lib != in_md {
+            wrong.push(format!(
+                "{c}: docs/architecture.md's `### {c}` table differs from crates/{c}/src/lib.rs's `# Layering` table"
+            ));
+        }
+    }
+    wrong
+}
+
+fn cargo_toml(root: &Path, name: &str) -> Result<String, String> {
+    fs::read_to_string(root.join("crates").join(name).join("Cargo.toml"))
+        .map_err(|e| format!("crates/{name}/Cargo.toml: {e}"))
+}
+
+/// Rule: the crate graph of `docs/architecture.md`'s `## Crates` table holds.
+pub fn crate_graph(root: &Path) -> Vec<String> {
+    let md = match architecture_md(root) {
+        Ok(md) => md,
+        Err(e) => return vec![e],
+    };
+    let Some(block) = markdown_block(&md, "## Crates") else {
+        return vec!["docs/architecture.md has no `## Crates` table".into()];
+    };
+    let rows = parse_rows(&block);
+    let workspace: BTreeSet<String> = rows.iter().map(|(n, _)| n.clone()).collect();
+    let mut seen = BTreeSet::new();
+    let mut wrong = Vec::new();
+    for (name, allowed) in &rows {
+        for a in allowed {
+            if !seen.contains(a) {
+                wrong.push(format!("`{name}` may depend on `{a}`, not an earlier row"));
+            }
+        }
+        seen.insert(name.clone());
+        let toml = match cargo_toml(root, name) {
+            Ok(t) => t,
+            Err(e) => {
+                wrong.push(format!("the ## Crates table names `{name}`: {e}"));
+                continue;
+            }
+        };
+        for d in dependencies(&toml).intersection(&workspace) {
+            if !allowed.contains(d) {
+                wrong.push(format!(
+                    "crates/{name} depends on `{d}`, which its row does not allow"
+                ));
+            }
+        }
+    }
+    for n in crate_names(root) {
+        if !workspace.contains(&n) {
+            wrong.push(format!(
+                "crates/{n} has no row in docs/architecture.md's ## Crates table"
+            ));
+        }
+    }
+    wrong
+}
+
+/// Rule: no crate with a library (`src/lib.rs`) depends on an [`EDGE_ONLY`] package.
+pub fn edge_dependencies(root: &Path) -> Vec<String> {
+    let mut wrong = Vec::new();
+    for name in crate_names(root) {
+        if !root.join("crates").join(&name).join("src/lib.rs").is_file() {
+            continue;
+        }
+        let Ok(toml) = cargo_toml(root, &name) else {
+            continue;
+        };
+        let deps = dependencies(&toml);
+        let has_binary = root
+            .join("crates")
+            .join(&name)
+            .join("src/main.rs")
+            .is_file()
+            || root.join("crates").join(&name).join("src/bin").is_dir();
+        for edge in EDGE_ONLY.iter().filter(|e| deps.contains(**e)) {
+            let why = if has_binary {
+                " (its binary's dependencies are its library's too: the command belongs in a crate of its own)"
+            } else {
+                ""
+            };
+            wrong.push(format!(
+                "library crate `{name}` depends on `{edge}`, which belongs at a binary's edge{why}"
+            ));
+        }
+    }
+    wrong
+}
+
+/// The packages of `krate`'s normal dependency tree, itself included, as `cargo tree` resolves
+/// them (features unified as for building that crate alone).
+pub fn normal_tree(root: &Path, krate: &str) -> Result<BTreeSet<String>, String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = std::process::Command::new(cargo)
+        .current_dir(root)
+        .args([
+            "tree",
+            "--offline",
+            "-e",
+            "normal",
+            "--prefix",
+            "none",
+            "-p",
+            krate,
+        ])
+        .output()
+        .map_err(|e| format!("cannot run cargo tree: {e}"))?;
+    if !out.status.success() {
+        return Err(format!(
+            "cargo tree -p {krate}: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
+    }
+    Ok(String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .map(String::from)
+        .collect())
+}
+
+/// Rule: no crate's normal dependency tree (`tree(crate)`, e.g. [`normal_tree`]) holds a
+/// package its row of `docs/architecture.md`'s `## Forbidden dependencies` table names.
+pub fn forbidden_dependencies(
+    root: &Path,
+    tree: impl Fn(&str) -> Result<BTreeSet<String>, String>,
+) -> Vec<String> {
+    let md = match architecture_md(root) {
+        Ok(md) => md,
+        Err(e) => return vec![e],
+    };
+    let Some(block) = markdown_block(&md, "## Forbidden dependencies") else {
+        return vec!["docs/architecture.md has no `## Forbidden dependencies` table".into()];
+    };
+    let mut wrong = Vec::new();
+    for (name, forbidden) in parse_rows(&block) {
+        match tree(&name) {
+            Ok(packages) => {
+                for f in forbidden.intersection(&packages) {
+                    wrong.push(format!(
+                        "`{name}` must not depend on `{f}`, but its dependency tree holds it"
+                    ));
+                }
+            }
+            Err(e) => wrong.push(e),
+        }
+    }
+    wrong
+}
+
+/// Every line of the repository's text files ([`repo_text_files`]) that `hit` flags, as
+/// `path:line: text`.
+fn scan_lines(root: &Path, hit: impl Fn(&str) -> bool) -> Vec<String> {
+    let mut hits = Vec::new();
+    for f in repo_text_files(root) {
+        let Ok(text) = fs::read_to_string(&f) else {
+            continue;
+        };
+        for (i, line) in text.lines().enumerate() {
+            if hit(line) {
+                hits.push(format!(
+                    "{}:{}: {}",
+                    f.strip_prefix(root).unwrap().display(),
+                    i + 1,
+                    line.trim()
+                ));
+            }
+        }
+    }
+    hits
+}
+
+/// Rule: no text file names a path outside the repository (the work tree it was made in).
+pub fn paths_a_clone_lacks(root: &Path) -> Vec<String> {
+    // Built from pieces so that this file does not match itself.
+    let bad = [
+        format!("..{}shared", '/'),
+        format!("shared{}docs", '/'),
+        format!("shared{}bench", '/'),
+        format!("{}work{}", '/', '/'),
+    ];
+    scan_lines(root, |line| bad.iter().any(|b| line.contains(b.as_str())))
+}
+
+/// Whether `line` cites an issue by number (the word, then a number, `#` allowed): the
+/// tracker is not part of the repository, so such a line says nothing to its reader.
+pub fn cites_issue(line: &str) -> bool {
+    let lower = line.to_ascii_lowercase();
+    let word = ["iss", "ue"].concat();
+    lower.match_indices(word.as_str()).any(|(i, _)| {
+        let before = lower[..i].chars().next_back();
+        if before.is_some_and(|c| c.is_ascii_alphanumeric()) {
+            return false;
+        }
+        let after = lower[i + word.len()..]
+            .strip_prefix('s')
+            .unwrap_or(&lower[i + word.len()..]);
+        let number = after.trim_start_matches([' ', '#']);
+        number.len() < after.len() && number.starts_with(|c: char| c.is_ascii_digit())
+    })
+}
+
+/// Rule: no text file cites an issue by number ([`cites_issue`]).
+pub fn issue_numbers(root: &Path) -> Vec<String> {
+    scan_lines(root, cites_issue)
+}
+
+/// Rule: every relative link of every markdown file points at a file that exists.
+pub fn broken_markdown_links(root: &Path) -> Vec<String> {
+    let mut broken = Vec::new();
+    for f in repo_text_files(root) {
+        if f.extension().is_none_or(|e| e != "md") {
+            continue;
+        }
+        let text = fs::read_to_string(&f).unwrap();
+        for target in markdown_links(&text) {
+            if !f.parent().unwrap().join(&target).exists() {
+                broken.push(format!(
+                    "{}: ({target})",
+                    f.strip_prefix(root).unwrap().display()
+                ));
+            }
+        }
+    }
+    broken
 }
