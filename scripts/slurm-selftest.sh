@@ -232,7 +232,7 @@ scontrol show job "$mjid" -o | grep -q 'Reason=DependencyNeverSatisfied' ||
 done2=$(($(rows "$c/shard-2/trials.csv") - 1))
 [ "$done2" -lt 150 ] || fail "shard 2 holds all its 150 trials: cancelled too late"
 set +e
-msg="$(mergeplan merge "$c"/shard-* --out "$work/cancel-partial" --require-complete --no-plots 2>&1)"
+msg="$(mergeplan combine "$c"/shard-* --out "$work/cancel-partial" --require-complete --no-plots 2>&1)"
 rc=$?
 set -e
 [ "$rc" = 1 ] && grep -q "shard 2/3: $((150 - done2)) of 150 trials, in $c/shard-2" <<<"$msg" ||

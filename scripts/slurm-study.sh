@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs a mergeplan study on a Slurm cluster: an array job of N tasks (task K - 1 runs shard
 # K/N into OUT/shard-K, resuming whatever that directory already holds) and a merge job
-# (OUT/all, `mergeplan merge --require-complete`) that runs once every task has succeeded.
+# (OUT/all, `mergeplan combine --require-complete`) that runs once every task has succeeded.
 # A task that fails or is cancelled makes Slurm cancel the merge job (--kill-on-invalid-dep)
 # instead of leaving it pending forever; `--rerun K` then resubmits shard K and a new merge.
 #
@@ -193,7 +193,7 @@ merge_sbatch="#!/bin/bash
 #SBATCH --output=$out/logs/merge.out
 ${header_options}set -euo pipefail
 echo \"== merge: job \$SLURM_JOB_ID on \$(hostname), \$(date -Is)\"
-exec $(q "$bin") merge $(q "$out")/shard-* --out $(q "$out")/all --require-complete --force
+exec $(q "$bin") combine $(q "$out")/shard-* --out $(q "$out")/all --require-complete --force
 "
 
 if [ "$print" = 1 ]; then

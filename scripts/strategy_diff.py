@@ -9,7 +9,7 @@ the hard brakes fell in trials where it did not.
 
     scripts/strategy_diff.py DIR A B
 
-e.g. `scripts/strategy_diff.py runs/wide learned oracle_full` (README "Learning the driver").
+e.g. `scripts/strategy_diff.py runs/wide learned oracle_full` (docs/results/learning-the-driver.md).
 """
 import csv
 import math

@@ -1,48 +1,19 @@
-//! The merge POMDP (docs/model.md section 3; the paper, section III) as an implementation of the
-//! toolkit's generative model ([`pomdp::Pomdp`]) and observation model
-//! ([`pomdp::ObservationModel`]).
+//! The merge POMDP as the toolkit's generative model ([`pomdp::Pomdp`]) and observation model
+//! ([`pomdp::ObservationModel`]): [`MergePomdp`] over states [`MergeState`] (the three
+//! vehicles, the cooperation level `c`, T's driver slot: the paper's [`Nominal`] or the joint
+//! model's [`Theta`], a [`DriverSlot`]) and observations [`MergeObs`].
 //!
-//! As implemented:
-//! - State [`MergeState`]: the three vehicles' longitudinal states in path coordinates
-//!   ([`traffic::scene::Scene`]: signed distance to the merge point, speed, acceleration; the
-//!   ego's `a` is its commanded acceleration) plus the trailing driver's cooperation level
-//!   `c`, and the trailing driver's slot `driver` (a type parameter, [`DriverSlot`]): the
-//!   paper's [`Nominal`] is zero-sized, the joint model's [`Theta`] carries T's parameters.
-//!   The paper's `(x, y, heading)` are derived from the path coordinate by the road
-//!   ([`MergePomdp::pose`]), so the paper's state is 10 `f64` (80 bytes) and `Copy`.
-//! - Action: the ego's jerk in m/s^3; a finite set (default {-0.6, -0.3, 0, 0.3, 0.6}) and,
-//!   for action widening, a uniform sampler on `[jerk_min, jerk_max]`.
-//! - Transition: exactly [`traffic::scene::SceneModel::step`] (C-IDM for T evaluated at the
-//!   start of the step, point mass; L at constant speed; explicit-Euler jerk step for E), the
-//!   same function the world runs with its fidelity features off; with [`Theta`] states,
-//!   [`traffic::scene::SceneModel::step_with`] T's own parameters ([`DriverSlot::step`]).
-//!   `c` and the driver do not change.
-//! - Reward `r(s, a, s')` = the paper's `R(s')` ([`traffic::config::RewardConfig::reward`])
-//!   on the state reached: `-l1 |v_E - v_ref| - l2 |a_E| - l3 1[dist(E, T) < d_safety]`,
-//!   with `a_E` the commanded acceleration and `dist` the Euclidean centre distance. The
-//!   planner's instance uses `d_safety + planner.safety_margin` (default margin 2 m) so that
-//!   it does not plan to pass exactly at the world's threshold.
-//! - The acceleration lane: a state also says whether its ego is still `beside` T on an
-//!   acceleration lane (the road of a world that has one, [`SceneModel::accel_lane`];
-//!   never on the built-in road). Such a state steps by
-//!   [`traffic::scene::SceneModel::step_beside`] ([`DriverSlot::step_beside`]): the ego
-//!   changes into T's lane when the gap is safe, T does not follow an ego beside it, and
-//!   the lane's end is a wall. T passing the ego one lane over is no conflict: the reward's
-//!   indicator counts only once the ego is in T's lane, as the worlds' metric does.
-//! - Terminal: the ego is in T's lane `end_past_merge` metres past the merge point
-//!   (`planner.end_past_merge`, the planner's own horizon; the world's trial runs on until
-//!   the interaction is over, `world.end_past_merge` and `world.observe_after_merge`).
-//! - Observation [`MergeObs`]: path positions and speeds of E, T, L and the ego's own
-//!   commanded acceleration, which the agent knows exactly. Generated observations
-//!   ([`MergePomdp::observe`]) carry independent Gaussian noise (`obs_noise`; a standard
-//!   deviation of 0 draws nothing) on the components the likelihood can read, T's position
-//!   and speed; the others are exact. The planner uses generated observations only through
-//!   the likelihood (its repeat check is off: continuous observations never repeat), so
-//!   drawing the unread components would change nothing but the cost.
-//!   [`Pomdp::step_observing`] skips the draw altogether when asked to.
-//! - Likelihood: the paper's `Z(x_T | x_T,i)`, the Gaussian density of the observed T
-//!   position given the predicted one (`likelihood.position_std`), optionally times the
-//!   density of T's observed speed (`likelihood.speed_std > 0`).
+//! Entry points: [`MergePomdp::for_planner`] builds the planner's instance (its reward uses
+//! `d_safety + planner.safety_margin`), [`MergePomdp::for_filter`] the estimator's;
+//! [`MergePomdp::nominal_state`], [`MergePomdp::transition`] (the deterministic step, on
+//! [`traffic::scene::SceneModel`]), [`MergePomdp::observe`] and
+//! [`MergePomdp::trailing_likelihood`] are what the estimators and the strategies call;
+//! [`TrailingBound`] bounds T's reach for the planner's lazy leaf rollouts.
+//!
+//! The model itself (state, actions, transition, the acceleration lane, reward, terminal
+//! states, observations and likelihood) and every deviation from the paper are written out
+//! once, in `docs/model.md` section 3 (the paper's section III); the joint driver model is its
+//! section 4.6.
 //!
 //! ```
 //! use merge_planner::config::AgentConfig;

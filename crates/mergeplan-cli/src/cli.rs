@@ -3,10 +3,10 @@
 
 use clap::{Args, Parser, Subcommand};
 use mergeplan::experiment::StudyOptions;
-use mergeplan::plan::{ExperimentConfig, MAX_THREADS, Shard};
+use mergeplan::experiment_config::{ExperimentConfig, MAX_THREADS, Shard};
 use mergeplan::record::StrategyName;
 use mergeplan::settings::{Setting, SweepAxis};
-use mergeplan::shards::MergeOptions;
+use mergeplan::shards::CombineOptions;
 use std::path::PathBuf;
 use traffic::config::WorldKind;
 
@@ -35,9 +35,10 @@ pub enum Command {
     /// Compare two experiment directories: hard-brake rate differences (Newcombe intervals)
     /// and paired differences on the trials they share, per strategy and true c.
     Compare(CompareArgs),
-    /// Combine the directories of `experiment --shard K/N` runs into one report.
-    #[command(visible_alias = "combine")]
-    Merge(MergeArgs),
+    /// Combine the directories of `experiment --shard K/N` runs into one report (also
+    /// `merge`, its former name).
+    #[command(alias = "merge")]
+    Combine(CombineArgs),
     /// Rewrite the summary and plots of an experiment directory from its files.
     Report(ReportArgs),
     /// Write a trial's replay (replay.gif, replay.html) and plots: from a `run --out`
@@ -97,7 +98,7 @@ pub struct BenchArgs {
 /// Arguments of `mergeplan estimation`.
 #[derive(Args, Debug, Clone)]
 pub struct EstimationArgs {
-    /// Experiment directory (from `experiment` or `merge`).
+    /// Experiment directory (from `experiment` or `combine`).
     pub dir: PathBuf,
     /// The strategy whose estimates are evaluated.
     #[arg(long, default_value = "learned")]
@@ -254,7 +255,7 @@ pub struct ExperimentArgs {
     pub plan: PlanArgs,
     #[command(flatten)]
     pub runner: RunnerArgs,
-    /// Run only shard K of N (1-based), e.g. --shard 3/8; combine with `mergeplan merge`.
+    /// Run only shard K of N (1-based), e.g. --shard 3/8; put the shards together with `mergeplan combine`.
     #[arg(long, default_value = "1/1")]
     pub shard: Shard,
 }
@@ -299,9 +300,9 @@ pub struct CompareArgs {
     pub json: bool,
 }
 
-/// Arguments of `mergeplan merge`.
+/// Arguments of `mergeplan combine`.
 #[derive(Args, Debug, Clone)]
-pub struct MergeArgs {
+pub struct CombineArgs {
     /// Shard directories to combine.
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
@@ -320,10 +321,10 @@ pub struct MergeArgs {
     pub require_complete: bool,
 }
 
-impl MergeArgs {
+impl CombineArgs {
     /// The library's options of this merge.
-    pub fn merge_options(&self) -> MergeOptions {
-        MergeOptions {
+    pub fn combine_options(&self) -> CombineOptions {
+        CombineOptions {
             force: self.force,
             plots: !self.no_plots,
             require_complete: self.require_complete,
@@ -334,7 +335,7 @@ impl MergeArgs {
 /// Arguments of `mergeplan report`.
 #[derive(Args, Debug, Clone)]
 pub struct ReportArgs {
-    /// Experiment directory (from `experiment` or `merge`).
+    /// Experiment directory (from `experiment` or `combine`).
     pub dir: PathBuf,
     /// Skip the plots.
     #[arg(long)]
@@ -514,25 +515,25 @@ mod tests {
     }
 
     #[test]
-    fn merge_is_also_called_combine() {
+    fn combine_is_also_called_merge() {
         for name in ["merge", "combine"] {
             match parse(&[name, "a", "b", "--out", "c"]).unwrap().command {
-                Command::Merge(m) => {
+                Command::Combine(m) => {
                     assert_eq!(m.inputs, [PathBuf::from("a"), PathBuf::from("b")]);
                     assert_eq!(m.out, PathBuf::from("c"));
                 }
-                _ => panic!("{name} is not the merge command"),
+                _ => panic!("{name} is not the combine command"),
             }
         }
         assert!(
-            parse(&["merge", "--out", "c"]).is_err(),
+            parse(&["combine", "--out", "c"]).is_err(),
             "inputs are required"
         );
-        let Command::Merge(m) = parse(&["merge", "a", "--out", "c"]).unwrap().command else {
-            panic!("not the merge command")
+        let Command::Combine(m) = parse(&["combine", "a", "--out", "c"]).unwrap().command else {
+            panic!("not the combine command")
         };
-        assert_eq!(m.merge_options(), MergeOptions::default());
-        let Command::Merge(m) = parse(&[
+        assert_eq!(m.combine_options(), CombineOptions::default());
+        let Command::Combine(m) = parse(&[
             "merge",
             "a",
             "--out",
@@ -544,11 +545,11 @@ mod tests {
         .unwrap()
         .command
         else {
-            panic!("not the merge command")
+            panic!("not the combine command")
         };
         assert_eq!(
-            m.merge_options(),
-            MergeOptions {
+            m.combine_options(),
+            CombineOptions {
                 force: true,
                 plots: false,
                 require_complete: true

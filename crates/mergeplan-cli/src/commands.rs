@@ -2,7 +2,7 @@
 //! [`crate::out`], so a reader closing the pipe early costs no result).
 
 use crate::cli::{
-    BenchArgs, CompareArgs, ConfigArgs, EstimationArgs, ExperimentArgs, MergeArgs, ReplayArgs,
+    BenchArgs, CombineArgs, CompareArgs, ConfigArgs, EstimationArgs, ExperimentArgs, ReplayArgs,
     ReportArgs, RunArgs, SweepArgs,
 };
 use crate::error::CliError;
@@ -11,7 +11,7 @@ use crate::progress::Bar;
 use anyhow::Context;
 use mergeplan::config::Config;
 use mergeplan::experiment::{Hooks, StudyOutcome, run_study};
-use mergeplan::plan::Shard;
+use mergeplan::experiment_config::Shard;
 use mergeplan::record::TrialSpec;
 use mergeplan::report::DrawPlots;
 use mergeplan::settings::{Setting, SweepAxis, grid, point_name};
@@ -19,9 +19,9 @@ use mergeplan::shards::{ShardsReport, combine_shards};
 use mergeplan::store::{CONFIG_TOML, PLOTS_DIR, SUMMARY_MD, config_differences, write_atomic};
 use mergeplan::sweep::{SWEEP_CSV, SWEEP_JSON, SWEEP_MD, SweepPoint, SweepTable};
 use mergeplan::trial::{check_world, experiment_trial, run_trial};
-use mergeplan_viz::playback;
 use mergeplan_viz::plot::ExperimentPlots;
-use mergeplan_viz::replay::ReplayOptions;
+use mergeplan_viz::render::ReplayOptions;
+use mergeplan_viz::trial_replay;
 
 /// Parses `text` without validating it, so that only its own syntax, unknown keys and types
 /// are reported (with the configuration's hints); a valid parse gives `Ok`.
@@ -212,7 +212,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     say!("steps:           {}", r.steps);
     say!(
         "ended:           {} at {:.2} s",
-        playback::termination_text(
+        trial_replay::termination_text(
             outcome.termination,
             cfg.world.end_past_merge,
             cfg.world.max_time
@@ -220,14 +220,14 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         outcome.end_time
     );
     if let Some(dir) = args.out.as_deref() {
-        let files = playback::write_run_dir(dir, &cfg, &spec, &outcome, &replay)?;
+        let files = trial_replay::write_run_dir(dir, &cfg, &spec, &outcome, &replay)?;
         print_written(&files);
     }
     Ok(())
 }
 
 /// A replay option out of range, worded as the command-line flag (`--speed = 0 ...`).
-fn replay_usage(e: mergeplan_viz::replay::ReplayError) -> CliError {
+fn replay_usage(e: mergeplan_viz::render::ReplayError) -> CliError {
     CliError::usage(anyhow::anyhow!("--{e}"))
 }
 
@@ -247,7 +247,7 @@ pub fn replay(args: &ReplayArgs) -> Result<(), CliError> {
     opts.validate().map_err(replay_usage)?;
     let files = match (args.trial, args.strategy) {
         (Some(trial), Some(strategy)) => {
-            let r = playback::replay_experiment_trial(
+            let r = trial_replay::replay_experiment_trial(
                 &args.dir,
                 strategy,
                 trial,
@@ -263,10 +263,10 @@ pub fn replay(args: &ReplayArgs) -> Result<(), CliError> {
             );
             r.files
         }
-        _ if playback::is_experiment_dir(&args.dir) && !playback::is_run_dir(&args.dir) => {
-            return Err(playback::PlaybackError::NeedTrial(args.dir.clone()).into());
+        _ if trial_replay::is_experiment_dir(&args.dir) && !trial_replay::is_run_dir(&args.dir) => {
+            return Err(trial_replay::PlaybackError::NeedTrial(args.dir.clone()).into());
         }
-        _ => playback::rewrite_run_dir(&args.dir, &opts)?,
+        _ => trial_replay::rewrite_run_dir(&args.dir, &opts)?,
     };
     print_written(&files);
     Ok(())
@@ -297,7 +297,7 @@ fn note_extension(cfg: &Config, opts: &mergeplan::experiment::StudyOptions) {
     }
     let stored = std::fs::read_to_string(opts.out_dir.join(CONFIG_TOML))
         .ok()
-        .and_then(|t| mergeplan::plan::ExperimentConfig::from_project_toml(&t).ok());
+        .and_then(|t| mergeplan::experiment_config::ExperimentConfig::from_project_toml(&t).ok());
     if let Some(old) = stored
         && old.trials < cfg.experiment.trials
     {
@@ -538,12 +538,12 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// `mergeplan merge` (alias `combine`): shard directories into one.
-pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
+/// `mergeplan combine` (alias `combine`): shard directories into one.
+pub fn combine(args: &CombineArgs) -> Result<(), CliError> {
     let report = combine_shards(
         &args.inputs,
         &args.out,
-        &args.merge_options(),
+        &args.combine_options(),
         &ExperimentPlots,
     )?;
     print_shards(&report);
@@ -622,7 +622,7 @@ pub fn estimation(args: &EstimationArgs) -> Result<(), CliError> {
             .map_err(CliError::runtime)?;
         println!("{json}");
     } else {
-        print!("{}", mergeplan::estimation::render_markdown(&r));
+        print!("{}", mergeplan::estimation_benchmark::render_markdown(&r));
     }
     Ok(())
 }

@@ -10,7 +10,7 @@ use mergeplan::report::ReportError;
 use mergeplan::shards::ShardsError;
 use mergeplan::store::StoreError;
 use mergeplan::trial::TrialError;
-use mergeplan_viz::playback::PlaybackError;
+use mergeplan_viz::trial_replay::PlaybackError;
 
 /// Whose problem an error is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -1,7 +1,7 @@
 //! The `mergeplan` command: `run` one trial with a summary on screen (and its trace and
 //! estimation plot on disk), run the whole `experiment` (table and plots), `sweep` one or two
-//! settings over a grid of experiments, `compare` two experiment directories, `merge` (alias
-//! `combine`) the directories of experiment shards, redraw the `report` of a directory,
+//! settings over a grid of experiments, `compare` two experiment directories, `combine` (formerly
+//! `merge`) the directories of experiment shards, redraw the `report` of a directory,
 //! write a trial's `replay`, print the `config`, time the planner (`bench`), evaluate the
 //! `estimation` of a directory. Exit codes: 0 success, 1 runtime failure, 2 usage or
 //! configuration error, decided here once from the command's [`error::CliError`]; 141 when
@@ -42,7 +42,7 @@ fn main() -> ExitCode {
         Command::Experiment(args) => commands::experiment(args),
         Command::Sweep(args) => commands::sweep(args),
         Command::Compare(args) => commands::compare(args),
-        Command::Merge(args) => commands::merge(args),
+        Command::Combine(args) => commands::combine(args),
         Command::Report(args) => commands::report(args),
         Command::Replay(args) => commands::replay(args),
         Command::Bench(args) => commands::bench(args),

@@ -22,7 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .flat_map(|p| [p[0], p[1], p[2]])
                 .collect();
             let out = Path::new(&gif_path).with_file_name(format!("replay-frame-{k}.png"));
-            mergeplan_viz::replay::write_png(&out, w, h, &rgb)?;
+            mergeplan_viz::render::write_png(&out, w, h, &rgb)?;
             println!("wrote {} (delay {} cs)", out.display(), frame.delay);
         }
         k += 1;

@@ -1,8 +1,8 @@
 //! The pictures of the merge study, on the study's records ([`mergeplan`]): the experiment's
 //! plots ([`plot`], with [`plot::ExperimentPlots`] as the [`mergeplan::report::DrawPlots`]
 //! a study hands its directory to), a sweep's plots ([`sweep_plot`]), and replays of a
-//! trial as an animated GIF and a self-contained HTML page ([`replay`], drawn from plain
-//! frames; [`playback`] turns a trial into them). The study and the planner know nothing of
+//! trial as an animated GIF and a self-contained HTML page ([`render`], drawn from plain
+//! frames; [`trial_replay`] turns a trial into them). The study and the planner know nothing of
 //! this crate.
 //!
 //! # Layering
@@ -12,17 +12,17 @@
 //!
 //! ```text
 //! plot:                      # images of records and aggregates, the experiment's plots
-//! replay: plot               # replays of vehicles per frame (GIF, HTML)
-//! playback: plot replay      # a trial's replay files
+//! render: plot               # replays of vehicles per frame (GIF, HTML)
+//! trial_replay: plot render  # a trial's replay files
 //! sweep_plot: plot           # a sweep's plots
 //! ```
 //!
-//! [`replay`] draws plain data (lanes, vehicles per frame) and knows no world or trial, so
-//! any world that lists its vehicles can be replayed; [`playback`] turns a trial into one.
+//! [`render`] draws plain data (lanes, vehicles per frame) and knows no world or trial, so
+//! any world that lists its vehicles can be replayed; [`trial_replay`] turns a trial into one.
 
 #![warn(missing_docs)]
 
-pub mod playback;
 pub mod plot;
-pub mod replay;
+pub mod render;
 pub mod sweep_plot;
+pub mod trial_replay;

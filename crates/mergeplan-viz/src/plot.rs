@@ -20,7 +20,7 @@
 //! mergeplan_viz::plot::estimation_single(std::path::Path::new("/tmp/estimate"), &trace, 1.0).unwrap();
 //! ```
 
-use mergeplan::plan::{ExperimentConfig, splitmix64};
+use mergeplan::experiment_config::{ExperimentConfig, splitmix64};
 use mergeplan::record::{
     DRIVER_PARAM_NAMES, EstimatePoint, EstimateRow, FailedRow, StrategyName, TrialRecord,
 };

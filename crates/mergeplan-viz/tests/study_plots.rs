@@ -3,10 +3,10 @@
 //! report rewritten from the files drawing them again byte for byte.
 
 use mergeplan::experiment::{RunOptions, run_experiment, synthetic_trial};
-use mergeplan::plan::{ExperimentConfig, Shard, plan_trials};
+use mergeplan::experiment_config::{ExperimentConfig, Shard, plan_trials};
 use mergeplan::record::{StrategyName, TrialOutput, TrialSpec};
 use mergeplan::report::{rewrite_report, write_report};
-use mergeplan::shards::{MergeOptions, combine_shards};
+use mergeplan::shards::{CombineOptions, combine_shards};
 use mergeplan_viz::plot::ExperimentPlots;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -77,7 +77,7 @@ fn combined_shards_and_a_rewritten_report_draw_the_plots_of_one_run() {
         shards.push(d);
     }
     let out = tmp("merged");
-    let m = combine_shards(&shards, &out, &MergeOptions::default(), &ExperimentPlots).unwrap();
+    let m = combine_shards(&shards, &out, &CombineOptions::default(), &ExperimentPlots).unwrap();
     assert_eq!(m.plots.len(), PLOTS.len());
     for name in PLOTS {
         assert!(plot(&single, name) == plot(&out, name), "{name} differs");

@@ -35,7 +35,7 @@
 //! ```
 
 use crate::config::{Config, ConfigError};
-use crate::plan::plan_trials;
+use crate::experiment_config::plan_trials;
 use crate::record::StrategyName;
 use merge_planner::model::{MergeObs, MergePomdp};
 use merge_planner::strategy::{Agent, AgentEstimator};

@@ -14,19 +14,12 @@
 //!
 //! ```
 //! use mergeplan::compare::compare;
-//! use mergeplan::record::{StrategyName, TrialRecord};
+//! use mergeplan::record::{StrategyName, TrialRecord, TrialSpec};
 //! # fn rec(id: u64, hard: bool, ret: f64) -> TrialRecord {
-//! #     TrialRecord { strategy: StrategyName::Learned, c_true: 0.0, trial_id: id, seed: id,
-//! #         close_approach: hard, close_approach_time: None, hard_brake: hard,
-//! #         hard_brake_time: None, failed_merge: false, collision: false, collision_with: None,
-//! #         min_ttc: 3.0, min_ttc_projected_all: 3.0,
-//! #         time_to_merge: Some(7.0), discounted_return: ret, undiscounted_return: ret,
-//! #         max_abs_accel: 1.0, max_abs_jerk: 0.6, final_c_estimate: None,
-//! #         plan_ms_median: 1.0, plan_ms_max: 2.0, iterations_mean: 100.0, steps: 50,
-//! #         driver: None, driver_model: None, driver_coop: None, driver_v0: None,
-//! #         driver_accel: None, driver_decel: None, driver_tau: None, driver_min_gap: None,
-//! #         driver_sigma: None, driver_speed_factor: None, gave_way: None, speed_loss: None,
-//! #         lane_change_time: None, world_warnings: 0 }
+//! #     let spec = TrialSpec { strategy: StrategyName::Learned, c_true: 0.0, trial_id: id, seed: id };
+//! #     TrialRecord { close_approach: hard, hard_brake: hard, min_ttc: 3.0,
+//! #         min_ttc_projected_all: 3.0, time_to_merge: Some(7.0), discounted_return: ret,
+//! #         undiscounted_return: ret, ..TrialRecord::new(&spec) }
 //! # }
 //! let a = [rec(0, true, -10.0), rec(1, false, -12.0)];
 //! let b = [rec(0, false, -9.0), rec(1, false, -10.0)];
@@ -37,7 +30,7 @@
 //! assert_eq!((r.pairs, r.mean_difference), (2, 1.5)); // (1 + 2) / 2
 //! ```
 
-use crate::plan::{ExperimentConfig, ExperimentConfigError};
+use crate::experiment_config::{ExperimentConfig, ExperimentConfigError};
 use crate::record::{StrategyName, TrialRecord};
 use crate::store::{self, CONFIG_TOML, StoreError, TRIALS_CSV, read_trials};
 use crate::summary::{Z95, newcombe_difference};

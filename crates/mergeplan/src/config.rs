@@ -1,6 +1,6 @@
 //! The project configuration: one TOML file with every number, in sections `[scenario]`,
 //! `[world]`, `[reward]` (from [`traffic::config`]), `[planner]` ([`PlannerConfig`]),
-//! `[filter]` ([`FilterSection`]), `[experiment]` ([`crate::plan::ExperimentConfig`]) and,
+//! `[filter]` ([`FilterSection`]), `[experiment]` ([`crate::experiment_config::ExperimentConfig`]) and,
 //! for trials in SUMO (`[world] kind = "sumo"`), `[sumo]` ([`sumo_world::SumoSection`]). A key left out takes its default; an unknown
 //! key is an error. [`Config::validate`] runs every section's checks, and
 //! [`Config::commented_default`] is the text `mergeplan config` prints: the full default
@@ -16,7 +16,7 @@
 //! assert!(err.to_string().contains("filter.particles"));
 //! ```
 
-use crate::plan::ExperimentConfig;
+use crate::experiment_config::ExperimentConfig;
 use bounds::RangeError;
 use serde::{Deserialize, Serialize};
 use sumo_world::{SumoConfigError, SumoSection, SumoWorldSetup};
@@ -40,7 +40,7 @@ pub enum ConfigError {
     Traffic(#[from] traffic::error::TrafficConfigError),
     /// An `[experiment]` value.
     #[error(transparent)]
-    Experiment(#[from] crate::plan::ExperimentConfigError),
+    Experiment(#[from] crate::experiment_config::ExperimentConfigError),
     /// A `[planner]` or `[filter]` value out of range (the message names the field, the
     /// value and the allowed range).
     #[error(transparent)]
@@ -741,7 +741,7 @@ mod docs {
         ),
         (
             "planner.max_queries",
-            "POMCPOW tree queries per planning step (deterministic budget); 0 ..= 1e8, 0 only with a time budget. The planning time per step at 1000 is measured in the README, Results",
+            "POMCPOW tree queries per planning step (deterministic budget); 0 ..= 1e8, 0 only with a time budget. The planning time per step at 1000 is measured in docs/results/planning-speed.md",
         ),
         (
             "planner.max_time_ms",

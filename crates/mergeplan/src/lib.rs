@@ -1,9 +1,9 @@
 //! The study of the merge planner ([`merge_planner`]): one trial end to end in the built-in
 //! or the SUMO world ([`trial`], with its per-step [`trace`]), the project configuration
 //! that composes the world's and the planner's sections ([`config`]), the experiment's plan
-//! of trials ([`plan`]), the parallel, resumable, sharded harness ([`experiment`],
+//! of trials ([`experiment_config`]), the parallel, resumable, sharded harness ([`experiment`],
 //! [`shards`]), the results directory ([`store`]), the aggregate and its summary files
-//! ([`summary`], [`report`]), the estimation benchmark ([`estimation`]), two directories
+//! ([`summary`], [`report`]), the estimation benchmark ([`estimation_benchmark`]), two directories
 //! compared ([`compare`]), a sweep's table ([`sweep`]) and the planning benchmark
 //! ([`bench`]). It draws nothing (plots and replays are `mergeplan-viz`'s, handed in through
 //! [`report::DrawPlots`]) and knows no command line (`mergeplan-cli`).
@@ -20,19 +20,19 @@
 //! ```text
 //! record:                                   # the trial spec and the rows a trial yields
 //! settings:                                 # `--set key=value` on a configuration's TOML
-//! plan: record                              # the [experiment] section, seeds, shards
-//! config: plan                              # the project configuration
+//! experiment_config: record                 # the [experiment] section, seeds, shards
+//! config: experiment_config                 # the project configuration
 //! store: record                             # the results directory: files, formats, lock
-//! summary: plan record                      # the aggregate of trial records
-//! estimation: record summary                # the estimation benchmark of trial records
-//! report: config estimation plan record store summary  # a directory's summary files
-//! experiment: plan record report store summary  # the runner (run, synthetic)
-//! shards: plan record report store summary  # combining shard directories
-//! compare: plan record store summary        # two experiment directories side by side
+//! summary: experiment_config record         # the aggregate of trial records
+//! estimation_benchmark: record summary      # the estimation benchmark of trial records
+//! report: config estimation_benchmark experiment_config record store summary  # a directory's summary files
+//! experiment: experiment_config record report store summary  # the runner (run, synthetic)
+//! shards: experiment_config record report store summary  # combining shard directories
+//! compare: experiment_config record store summary  # two experiment directories side by side
 //! sweep: compare record settings summary    # the comparison table of a sweep
 //! trace:                                    # the per-step trace of one trial
 //! trial: config record trace                # one trial end to end
-//! bench: config plan record                 # the planning benchmark
+//! bench: config experiment_config record    # the planning benchmark
 //! ```
 //!
 //! The rules behind the table:
@@ -40,7 +40,7 @@
 //! - [`record`] is a leaf: data only, no behaviour beyond parsing names.
 //! - [`store`] is the only module that knows the results directory's file names and formats
 //!   and its lock; it knows nothing of the plan, the runner or the report.
-//! - [`plan`] and [`summary`] touch no experiment file; [`report`] reads a directory
+//! - [`experiment_config`] and [`summary`] touch no experiment file; [`report`] reads a directory
 //!   through [`store`] and writes the summary files with them.
 //! - Nothing imports [`experiment`] or [`shards`]. The harness never looks inside a trial (it
 //!   takes the trial function as a parameter); [`trial`] knows nothing of the harness and
@@ -53,9 +53,9 @@
 pub mod bench;
 pub mod compare;
 pub mod config;
-pub mod estimation;
+pub mod estimation_benchmark;
 pub mod experiment;
-pub mod plan;
+pub mod experiment_config;
 pub mod record;
 pub mod report;
 pub mod settings;

@@ -146,6 +146,62 @@ pub struct TrialRecord {
     pub world_warnings: u32,
 }
 
+impl TrialRecord {
+    /// The record of `spec` before anything is measured: no event, infinite TTCs, no merge,
+    /// zero returns, planning statistics and steps, no estimate and no world driver recorded.
+    /// A record sets what its trial measured and takes the rest from here, so that a column
+    /// one world lacks (the SUMO driver's) need not be written out as `None` everywhere:
+    ///
+    /// ```
+    /// use mergeplan::record::{StrategyName, TrialRecord, TrialSpec};
+    /// let spec = TrialSpec { strategy: StrategyName::Learned, c_true: 0.5, trial_id: 3, seed: 9 };
+    /// let r = TrialRecord { min_ttc: 2.5, steps: 40, ..TrialRecord::new(&spec) };
+    /// assert_eq!((r.trial_id, r.min_ttc, r.driver_v0), (3, 2.5, None));
+    /// assert!(!r.hard_brake && r.min_ttc_projected_all == f64::INFINITY);
+    /// ```
+    pub fn new(spec: &TrialSpec) -> TrialRecord {
+        TrialRecord {
+            strategy: spec.strategy,
+            c_true: spec.c_true,
+            trial_id: spec.trial_id,
+            seed: spec.seed,
+            close_approach: false,
+            close_approach_time: None,
+            hard_brake: false,
+            hard_brake_time: None,
+            failed_merge: false,
+            collision: false,
+            collision_with: None,
+            min_ttc: f64::INFINITY,
+            min_ttc_projected_all: f64::INFINITY,
+            time_to_merge: None,
+            discounted_return: 0.0,
+            undiscounted_return: 0.0,
+            max_abs_accel: 0.0,
+            max_abs_jerk: 0.0,
+            final_c_estimate: None,
+            plan_ms_median: 0.0,
+            plan_ms_max: 0.0,
+            iterations_mean: 0.0,
+            steps: 0,
+            driver: None,
+            driver_model: None,
+            driver_coop: None,
+            driver_v0: None,
+            driver_accel: None,
+            driver_decel: None,
+            driver_tau: None,
+            driver_min_gap: None,
+            driver_sigma: None,
+            driver_speed_factor: None,
+            gave_way: None,
+            speed_loss: None,
+            lane_change_time: None,
+            world_warnings: 0,
+        }
+    }
+}
+
 /// Reads a TTC that JSON wrote as `null` (its encoding of +inf) back as +inf; CSV's `inf`
 /// and any number read as they are.
 fn infinite_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {

@@ -7,8 +7,8 @@
 //! can redraw it at any time without running a trial.
 
 use crate::config::Config;
-use crate::estimation::{EstimationReport, evaluate};
-use crate::plan::{ExperimentConfig, ExperimentConfigError};
+use crate::estimation_benchmark::{EstimationReport, evaluate};
+use crate::experiment_config::{ExperimentConfig, ExperimentConfigError};
 use crate::record::{StrategyName, TrialRecord};
 use crate::store::{
     self, CONFIG_TOML, DRY_RUN_KEY, ESTIMATES_CSV, FAILED_CSV, SUMMARY_JSON, SUMMARY_MD,
@@ -43,7 +43,7 @@ pub enum ReportError {
         /// The directory.
         dir: PathBuf,
         /// Why.
-        source: crate::estimation::EstimationError,
+        source: crate::estimation_benchmark::EstimationError,
     },
 }
 
@@ -168,7 +168,7 @@ pub fn rewrite_report(
     write_report(dir, store::stored_wall_seconds(dir), plots)
 }
 
-/// The estimation benchmark ([`crate::estimation::evaluate`]) of `strategy` in the
+/// The estimation benchmark ([`crate::estimation_benchmark::evaluate`]) of `strategy` in the
 /// experiment directory `dir`, at `times` (s) and at the merge point, from its `trials.csv`
 /// and `estimates.csv`.
 pub fn estimation_dir(

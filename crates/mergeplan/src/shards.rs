@@ -1,23 +1,23 @@
 //! Combining shard directories: the directories of `--shard K/N` runs (e.g. the tasks of a
 //! cluster array job) become one experiment directory whose report is identical, wall time
-//! aside, to that of a single run (`mergeplan merge`). Checks that every shard was made with
+//! aside, to that of a single run (`mergeplan combine`). Checks that every shard was made with
 //! the same configuration, that no trial and no shard appears twice and that no shard is
 //! still being written, and reports the planned trials that no shard holds, per shard (from
 //! the shard record each directory keeps, [`crate::store::read_shard_record`]). With
-//! [`MergeOptions::require_complete`] a study with missing trials is an error and nothing is
+//! [`CombineOptions::require_complete`] a study with missing trials is an error and nothing is
 //! written, so that a job chain can tell a complete study from an incomplete one.
 //!
 //! ```no_run
 //! use mergeplan::report::NoPlots;
-//! use mergeplan::shards::{combine_shards, MergeOptions};
+//! use mergeplan::shards::{combine_shards, CombineOptions};
 //! use std::path::PathBuf;
 //! let shards: Vec<PathBuf> = (1..=3).map(|k| PathBuf::from(format!("runs/shard-{k}"))).collect();
-//! let opts = MergeOptions { require_complete: true, plots: false, ..MergeOptions::default() };
+//! let opts = CombineOptions { require_complete: true, plots: false, ..CombineOptions::default() };
 //! let report = combine_shards(&shards, "runs/all".as_ref(), &opts, &NoPlots).unwrap();
 //! assert!(report.missing.is_empty());
 //! ```
 
-use crate::plan::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials};
+use crate::experiment_config::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials};
 use crate::record::{EstimateRow, FailedRow, TrialKey, TrialRecord, TrialSpec, WarningRow};
 use crate::report::{DrawPlots, ReportError, write_report};
 use crate::store::{
@@ -113,7 +113,7 @@ pub enum ShardsError {
 /// The rest of [`ShardsError::Incomplete`]'s line: which shards to finish, and how.
 fn incomplete_detail(shards: &[IncompleteShard]) -> String {
     if shards.is_empty() {
-        return " (the inputs record no common shard count; `mergeplan merge` without \
+        return " (the inputs record no common shard count; `mergeplan combine` without \
                  --require-complete lists them)"
             .into();
     }
@@ -128,7 +128,7 @@ fn incomplete_detail(shards: &[IncompleteShard]) -> String {
 /// How [`combine_shards`] works. The default draws the plots, refuses an output directory
 /// that holds results and accepts missing trials (listing them).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct MergeOptions {
+pub struct CombineOptions {
     /// Replace the results in an existing output directory.
     pub force: bool,
     /// Draw the plots.
@@ -139,9 +139,9 @@ pub struct MergeOptions {
     pub require_complete: bool,
 }
 
-impl Default for MergeOptions {
+impl Default for CombineOptions {
     fn default() -> Self {
-        MergeOptions {
+        CombineOptions {
             force: false,
             plots: true,
             require_complete: false,
@@ -207,11 +207,11 @@ pub struct ShardsReport {
 /// result is the sum of the inputs' (from their `summary.json`, 0 where absent). Holds the
 /// lock of `out` from the start (if it exists; a killed process's lock is taken over with one
 /// line on stderr) and refuses inputs that a live run still holds. Every check, including
-/// [`MergeOptions::require_complete`], comes before anything is written.
+/// [`CombineOptions::require_complete`], comes before anything is written.
 pub fn combine_shards(
     inputs: &[PathBuf],
     out: &Path,
-    opts: &MergeOptions,
+    opts: &CombineOptions,
     plots: &dyn DrawPlots,
 ) -> Result<ShardsReport, ShardsError> {
     let force = opts.force;

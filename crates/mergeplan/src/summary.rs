@@ -46,7 +46,7 @@
 //! assert_eq!(quantile_sorted(&[1.0, 2.0, 4.0, f64::INFINITY], 0.5), Some(3.0));
 //! ```
 
-use crate::plan::{ExperimentConfig, plan_trials};
+use crate::experiment_config::{ExperimentConfig, plan_trials};
 use crate::record::{FailedRow, StrategyName, TrialKey, TrialRecord};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};

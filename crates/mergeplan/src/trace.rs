@@ -38,7 +38,7 @@ use merge_planner::model::MergeObs;
 use merge_planner::strategy::Decision;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use traffic::cidm::{Decision as CidmDecision, IgnoreReason};
+use traffic::cidm::{IgnoreReason, YieldDecision as CidmDecision};
 use traffic::vehicle::VehicleId;
 use traffic::{snapshot::Snapshot, world::EgoCommand};
 
@@ -66,7 +66,7 @@ pub enum TraceError {
 /// The trailing driver's C-IDM decision (`trailing_decision` column).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum YieldDecision {
+pub enum TrailingDecision {
     /// T yields: it also follows the ego's projection.
     Yield,
     /// T considers the ego but does not yield (`TTM(E) >= c TTM(T)`).
@@ -81,29 +81,33 @@ pub enum YieldDecision {
     EgoArrivesLater,
 }
 
-impl From<CidmDecision> for YieldDecision {
+impl From<CidmDecision> for TrailingDecision {
     fn from(d: CidmDecision) -> Self {
         match d {
-            CidmDecision::Yield => YieldDecision::Yield,
-            CidmDecision::NoYield => YieldDecision::NoYield,
-            CidmDecision::Ignored(IgnoreReason::EgoMerged) => YieldDecision::EgoMerged,
-            CidmDecision::Ignored(IgnoreReason::TrailingPassed) => YieldDecision::TrailingPassed,
-            CidmDecision::Ignored(IgnoreReason::TrailingStopped) => YieldDecision::TrailingStopped,
-            CidmDecision::Ignored(IgnoreReason::EgoArrivesLater) => YieldDecision::EgoArrivesLater,
+            CidmDecision::Yield => TrailingDecision::Yield,
+            CidmDecision::NoYield => TrailingDecision::NoYield,
+            CidmDecision::Ignored(IgnoreReason::EgoMerged) => TrailingDecision::EgoMerged,
+            CidmDecision::Ignored(IgnoreReason::TrailingPassed) => TrailingDecision::TrailingPassed,
+            CidmDecision::Ignored(IgnoreReason::TrailingStopped) => {
+                TrailingDecision::TrailingStopped
+            }
+            CidmDecision::Ignored(IgnoreReason::EgoArrivesLater) => {
+                TrailingDecision::EgoArrivesLater
+            }
         }
     }
 }
 
-impl YieldDecision {
+impl TrailingDecision {
     /// The column's text (`yield`, `no_yield`, `ego_merged`, ...).
     pub fn as_str(self) -> &'static str {
         match self {
-            YieldDecision::Yield => "yield",
-            YieldDecision::NoYield => "no_yield",
-            YieldDecision::EgoMerged => "ego_merged",
-            YieldDecision::TrailingPassed => "trailing_passed",
-            YieldDecision::TrailingStopped => "trailing_stopped",
-            YieldDecision::EgoArrivesLater => "ego_arrives_later",
+            TrailingDecision::Yield => "yield",
+            TrailingDecision::NoYield => "no_yield",
+            TrailingDecision::EgoMerged => "ego_merged",
+            TrailingDecision::TrailingPassed => "trailing_passed",
+            TrailingDecision::TrailingStopped => "trailing_stopped",
+            TrailingDecision::EgoArrivesLater => "ego_arrives_later",
         }
     }
 }
@@ -211,7 +215,7 @@ pub struct TraceRow {
     /// The trailing driver yields to the ego (C-IDM), in the world step that led here.
     pub trailing_yields: bool,
     /// The trailing driver's decision in detail (why it does not yield).
-    pub trailing_decision: YieldDecision,
+    pub trailing_decision: TrailingDecision,
     /// The safety layer in the world step that led here.
     pub safety: SafetyState,
     /// The vehicles' footprints overlap at the start of the step.

@@ -41,7 +41,7 @@ fn seed_of(k: u64) -> u64 {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(2026);
-    mergeplan::plan::splitmix64(base, k)
+    mergeplan::experiment_config::splitmix64(base, k)
 }
 
 fn run_many(cfg: &Config, strategy: StrategyName, c: f64, trace: bool) -> Vec<TrialOutcome> {

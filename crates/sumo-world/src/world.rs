@@ -65,7 +65,7 @@ use traci::{
     LaneChangeMode, NewVehicle, SimulationSetup, SpeedMode, SubscriptionResult, Sumo, Value, var,
 };
 use traffic::accel_lane::AccelerationLane;
-use traffic::cidm::Decision;
+use traffic::cidm::YieldDecision;
 use traffic::config::TrafficConfig;
 use traffic::geometry::Rect;
 use traffic::metrics::{MetricsRecorder, Termination, TrialMetrics};
@@ -530,7 +530,7 @@ struct StepFacts {
     /// The vehicle the safety layer braked.
     safety: Option<VehicleId>,
     /// T against its no-ego replay (`None` without the replay).
-    decision: Option<Decision>,
+    decision: Option<YieldDecision>,
     /// T's acceleration in the replay (0 without it).
     trailing_accel_free: f64,
 }
@@ -748,7 +748,7 @@ impl<'s> SumoWorld<'s> {
             lead,
             distance_et,
             safety,
-            decision: decision.unwrap_or(Decision::NoYield),
+            decision: decision.unwrap_or(YieldDecision::NoYield),
             collision: None,
         };
         snap.collision = self.collision(&snap)?;
@@ -953,9 +953,9 @@ impl<'s> SumoWorld<'s> {
         });
         let decision = replay.map(|(v_free, _)| {
             if v_free - three.trailing.v > self.setup.sumo.gave_way_threshold {
-                Decision::Yield
+                YieldDecision::Yield
             } else {
-                Decision::NoYield
+                YieldDecision::NoYield
             }
         });
         let a_free = replay.map_or(0.0, |(_, a)| a);
@@ -1262,7 +1262,7 @@ fn empty_snapshot() -> Snapshot {
         lead: v,
         distance_et: f64::INFINITY,
         safety: None,
-        decision: Decision::NoYield,
+        decision: YieldDecision::NoYield,
         collision: None,
     }
 }

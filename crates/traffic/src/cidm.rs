@@ -11,8 +11,11 @@
 //!   `a = min(IDM toward E's projection, IDM toward the real leader)`, else IDM toward the
 //!   real leader. The real leader is the nearest main-lane vehicle ahead of T (the lead
 //!   car, or the ego once it has merged ahead of T); see [`crate::scene`].
+//!
+//! Every function here of both vehicles takes the ego's [`PathState`] first, then T's.
 
 use crate::idm::{IdmParams, Leader};
+use crate::vehicle::PathState;
 
 /// Time to reach the merge point at constant speed: `remaining / v`, infinite when stopped
 /// short of the merge point, negative once past it, 0 at the merge point.
@@ -53,7 +56,7 @@ pub enum IgnoreReason {
 
 /// Outcome of the C-IDM rule for one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Decision {
+pub enum YieldDecision {
     /// T yields: it also follows E's projection.
     Yield,
     /// E is considered, but `TTM(E) >= c * TTM(T)`: T does not yield.
@@ -62,47 +65,50 @@ pub enum Decision {
     Ignored(IgnoreReason),
 }
 
-impl Decision {
-    /// True for [`Decision::Yield`].
+impl YieldDecision {
+    /// True for [`YieldDecision::Yield`].
     #[inline]
     pub fn yields(self) -> bool {
-        self == Decision::Yield
+        self == YieldDecision::Yield
     }
 }
 
-/// The C-IDM decision for cooperation level `c`, ego at `(s_e, v_e)` on the merge path and
-/// trailing car at `(s_t, v_t)` on the main lane.
+/// The C-IDM decision for cooperation level `c`, the ego at `ego` on the merge path and the
+/// trailing car at `trailing` on the main lane.
 ///
 /// # Example
 /// ```
-/// use traffic::cidm::{decide, Decision};
+/// use traffic::cidm::{YieldDecision, decide};
+/// use traffic::vehicle::PathState;
+/// let ego = PathState { s: -140.0, v: 20.0 };
+/// let trailing = PathState { s: -181.25, v: 25.0 };
 /// // TTM(E) = 7 s, TTM(T) = 7.25 s: only a driver with c > 7/7.25 = 0.9655 yields.
-/// assert_eq!(decide(1.0, -140.0, 20.0, -181.25, 25.0), Decision::Yield);
-/// assert_eq!(decide(0.9, -140.0, 20.0, -181.25, 25.0), Decision::NoYield);
+/// assert_eq!(decide(1.0, ego, trailing), YieldDecision::Yield);
+/// assert_eq!(decide(0.9, ego, trailing), YieldDecision::NoYield);
 /// ```
 #[inline]
-pub fn decide(c: f64, s_e: f64, v_e: f64, s_t: f64, v_t: f64) -> Decision {
-    if s_e >= 0.0 {
-        return Decision::Ignored(IgnoreReason::EgoMerged);
+pub fn decide(c: f64, ego: PathState, trailing: PathState) -> YieldDecision {
+    if ego.s >= 0.0 {
+        return YieldDecision::Ignored(IgnoreReason::EgoMerged);
     }
-    if s_t > 0.0 {
-        return Decision::Ignored(IgnoreReason::TrailingPassed);
+    if trailing.s > 0.0 {
+        return YieldDecision::Ignored(IgnoreReason::TrailingPassed);
     }
-    let ttm_t = ttm(s_t, v_t);
+    let ttm_t = ttm(trailing.s, trailing.v);
     if !ttm_t.is_finite() {
-        return Decision::Ignored(IgnoreReason::TrailingStopped);
+        return YieldDecision::Ignored(IgnoreReason::TrailingStopped);
     }
-    let ttm_e = ttm(s_e, v_e);
+    let ttm_e = ttm(ego.s, ego.v);
     if matches!(
         ttm_t.partial_cmp(&ttm_e),
         Some(std::cmp::Ordering::Less) | None
     ) {
-        return Decision::Ignored(IgnoreReason::EgoArrivesLater);
+        return YieldDecision::Ignored(IgnoreReason::EgoArrivesLater);
     }
     if ttm_e < c * ttm_t {
-        Decision::Yield
+        YieldDecision::Yield
     } else {
-        Decision::NoYield
+        YieldDecision::NoYield
     }
 }
 
@@ -112,13 +118,16 @@ pub fn decide(c: f64, s_e: f64, v_e: f64, s_t: f64, v_t: f64) -> Decision {
 /// ```
 /// use traffic::cidm::Cidm;
 /// use traffic::idm::{IdmParams, Leader};
+/// use traffic::vehicle::PathState;
 /// let t = Cidm { idm: IdmParams::default(), c: 1.0 };
 /// let lead = Some(Leader { gap: 55.0, v: 25.0 });
-/// // T at -181.25 m, 25 m/s; ego at -140 m, 20 m/s: T yields and brakes for the ego.
-/// let a = t.accel(-181.25, 25.0, -140.0, 20.0, lead, 4.5);
+/// // Ego at -140 m, 20 m/s; T at -181.25 m, 25 m/s: T yields and brakes for the ego.
+/// let ego = PathState { s: -140.0, v: 20.0 };
+/// let trailing = PathState { s: -181.25, v: 25.0 };
+/// let a = t.accel(ego, trailing, lead, 4.5);
 /// assert!(a < -1.0);
 /// let t0 = Cidm { c: 0.0, ..t };
-/// assert_eq!(t0.accel(-181.25, 25.0, -140.0, 20.0, lead, 4.5), t0.idm.accel(25.0, lead));
+/// assert_eq!(t0.accel(ego, trailing, lead, 4.5), t0.idm.accel(25.0, lead));
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cidm {
@@ -131,32 +140,30 @@ pub struct Cidm {
 impl Cidm {
     /// The decision for this driver (see [`decide`]).
     #[inline(always)]
-    pub fn decide(&self, s_t: f64, v_t: f64, s_e: f64, v_e: f64) -> Decision {
-        decide(self.c, s_e, v_e, s_t, v_t)
+    pub fn decide(&self, ego: PathState, trailing: PathState) -> YieldDecision {
+        decide(self.c, ego, trailing)
     }
 
-    /// T's acceleration at `(s_t, v_t)`, with the ego at `(s_e, v_e)` (path coordinate,
-    /// i.e. its main-lane projection) and `leader` the real leader on the main lane;
-    /// `length` is the centre-to-centre distance at which bumpers touch.
+    /// T's acceleration at `trailing`, with the ego at `ego` (path coordinate, i.e. its
+    /// main-lane projection) and `leader` the real leader on the main lane; `length` is the
+    /// centre-to-centre distance at which bumpers touch.
     #[inline(always)]
     pub fn accel(
         &self,
-        s_t: f64,
-        v_t: f64,
-        s_e: f64,
-        v_e: f64,
+        ego: PathState,
+        trailing: PathState,
         leader: Option<Leader>,
         length: f64,
     ) -> f64 {
-        let base = self.idm.accel(v_t, leader);
+        let base = self.idm.accel(trailing.v, leader);
         // c = 0 never yields (TTM(E) < 0 * TTM(T) = 0 is impossible before the merge
         // point), so its two divisions are skipped; the planner draws c = 0 often.
-        if self.c > 0.0 && self.decide(s_t, v_t, s_e, v_e).yields() {
+        if self.c > 0.0 && self.decide(ego, trailing).yields() {
             base.min(self.idm.accel(
-                v_t,
+                trailing.v,
                 Some(Leader {
-                    gap: s_e - s_t - length,
-                    v: v_e,
+                    gap: ego.s - trailing.s - length,
+                    v: ego.v,
                 }),
             ))
         } else {
@@ -189,23 +196,25 @@ impl Cidm {
 /// ```
 /// use traffic::cidm::{Cidm, YieldShape};
 /// use traffic::idm::{IdmParams, Leader};
+/// use traffic::vehicle::PathState;
 /// let t = Cidm { idm: IdmParams::default(), c: 1.0 };
 /// let lead = Some(Leader { gap: 55.0, v: 25.0 });
-/// let args = (-181.25, 25.0, -140.0, 20.0, lead, 4.5);
+/// let ego = PathState { s: -140.0, v: 20.0 };
+/// let trailing = PathState { s: -181.25, v: 25.0 };
 /// // The special case: C-IDM.
 /// assert_eq!(
-///     t.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &YieldShape::CIDM),
-///     t.accel(args.0, args.1, args.2, args.3, args.4, args.5)
+///     t.accel_shaped(ego, trailing, lead, 4.5, &YieldShape::CIDM),
+///     t.accel(ego, trailing, lead, 4.5)
 /// );
 /// // Braking bounded by one comfortable deceleration (2 m/s^2), half of it at c = 0.5.
 /// let soft = YieldShape { onset_time: f64::INFINITY, strength: 1.0 };
-/// assert_eq!(t.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &soft), -2.0);
+/// assert_eq!(t.accel_shaped(ego, trailing, lead, 4.5, &soft), -2.0);
 /// let half = Cidm { c: 0.5, ..t };
-/// assert_eq!(half.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &soft), -1.0);
+/// assert_eq!(half.accel_shaped(ego, trailing, lead, 4.5, &soft), -1.0);
 /// // The ego is 140 m / 20 m/s = 7 s from the merge point: no reaction with a 5 s onset.
 /// let late = YieldShape { onset_time: 5.0, strength: 1.0 };
 /// assert_eq!(
-///     t.accel_shaped(args.0, args.1, args.2, args.3, args.4, args.5, &late),
+///     t.accel_shaped(ego, trailing, lead, 4.5, &late),
 ///     t.idm.accel(25.0, lead)
 /// );
 /// ```
@@ -244,27 +253,24 @@ impl Cidm {
     /// `TTM(E) <= shape.onset_time`; the yielding term is `max(IDM toward the ego's
     /// projection, -c * strength * b_comf)`, then the minimum with the real leader's IDM as
     /// in [`Cidm::accel`].
-    #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn accel_shaped(
         &self,
-        s_t: f64,
-        v_t: f64,
-        s_e: f64,
-        v_e: f64,
+        ego: PathState,
+        trailing: PathState,
         leader: Option<Leader>,
         length: f64,
         shape: &YieldShape,
     ) -> f64 {
         if shape.is_cidm() {
-            return self.accel(s_t, v_t, s_e, v_e, leader, length);
+            return self.accel(ego, trailing, leader, length);
         }
-        let base = self.idm.accel(v_t, leader);
+        let base = self.idm.accel(trailing.v, leader);
         if self.c > 0.0
-            && decide(1.0, s_e, v_e, s_t, v_t).yields()
-            && ttm(s_e, v_e) <= shape.onset_time
+            && decide(1.0, ego, trailing).yields()
+            && ttm(ego.s, ego.v) <= shape.onset_time
         {
-            base.min(self.toward_ego(v_t, s_e - s_t - length, v_e, shape))
+            base.min(self.toward_ego(trailing.v, ego.s - trailing.s - length, ego.v, shape))
         } else {
             base
         }
@@ -281,30 +287,30 @@ impl Cidm {
     /// ```
     /// use traffic::cidm::{Cidm, YieldShape};
     /// use traffic::idm::{IdmParams, Leader};
+    /// use traffic::vehicle::PathState;
     /// let lead = Some(Leader { gap: 60.0, v: 25.0 });
     /// let t = Cidm { idm: IdmParams::default(), c: 0.2 };
     /// let shape = YieldShape { onset_time: 0.0, strength: 1.0 };
+    /// let ego = PathState { s: 14.5, v: 22.0 };
+    /// let trailing = PathState { s: -10.0, v: 25.0 };
     /// // The ego 20 m ahead of T's front: T brakes, at most c b_comf = 0.4 m/s^2.
-    /// assert_eq!(t.accel_beside(-10.0, 25.0, 14.5, 22.0, lead, 4.5, &shape), -0.4);
+    /// assert_eq!(t.accel_beside(ego, trailing, lead, 4.5, &shape), -0.4);
     /// // c = 0 keeps following its own leader.
     /// let t0 = Cidm { c: 0.0, ..t };
-    /// assert_eq!(t0.accel_beside(-10.0, 25.0, 14.5, 22.0, lead, 4.5, &shape), t0.idm.accel(25.0, lead));
+    /// assert_eq!(t0.accel_beside(ego, trailing, lead, 4.5, &shape), t0.idm.accel(25.0, lead));
     /// ```
-    #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn accel_beside(
         &self,
-        s_t: f64,
-        v_t: f64,
-        s_e: f64,
-        v_e: f64,
+        ego: PathState,
+        trailing: PathState,
         leader: Option<Leader>,
         length: f64,
         shape: &YieldShape,
     ) -> f64 {
-        let base = self.idm.accel(v_t, leader);
-        if self.c > 0.0 && s_e > s_t {
-            base.min(self.toward_ego(v_t, s_e - s_t - length, v_e, shape))
+        let base = self.idm.accel(trailing.v, leader);
+        if self.c > 0.0 && ego.s > trailing.s {
+            base.min(self.toward_ego(trailing.v, ego.s - trailing.s - length, ego.v, shape))
         } else {
             base
         }
@@ -327,19 +333,23 @@ impl Cidm {
 mod tests {
     use super::*;
 
+    fn at(s: f64, v: f64) -> PathState {
+        PathState { s, v }
+    }
+
     #[test]
     fn decides_exactly_at_threshold() {
         // TTM(T) = 200/25 = 8 s. c = 0.75 -> threshold TTM(E) = 6 s exactly.
-        let (s_t, v_t, c) = (-200.0, 25.0, 0.75);
+        let (t, c) = (at(-200.0, 25.0), 0.75);
         // TTM(E) = 120/20 = 6 exactly: equality does not yield.
-        assert_eq!(decide(c, -120.0, 20.0, s_t, v_t), Decision::NoYield);
+        assert_eq!(decide(c, at(-120.0, 20.0), t), YieldDecision::NoYield);
         // Just below (one ulp of distance less) yields; just above does not.
         let below = f64::from_bits(120.0f64.to_bits() - 1);
         let above = f64::from_bits(120.0f64.to_bits() + 1);
-        assert_eq!(decide(c, -below, 20.0, s_t, v_t), Decision::Yield);
-        assert_eq!(decide(c, -above, 20.0, s_t, v_t), Decision::NoYield);
-        assert_eq!(decide(c, -119.9, 20.0, s_t, v_t), Decision::Yield);
-        assert_eq!(decide(c, -120.1, 20.0, s_t, v_t), Decision::NoYield);
+        assert_eq!(decide(c, at(-below, 20.0), t), YieldDecision::Yield);
+        assert_eq!(decide(c, at(-above, 20.0), t), YieldDecision::NoYield);
+        assert_eq!(decide(c, at(-119.9, 20.0), t), YieldDecision::Yield);
+        assert_eq!(decide(c, at(-120.1, 20.0), t), YieldDecision::NoYield);
     }
 
     #[test]
@@ -350,18 +360,15 @@ mod tests {
                 let s_t = -5.0 - 5.0 * k as f64;
                 for v_e in [0.0, 5.0, 20.0, 30.0] {
                     for v_t in [0.0, 10.0, 25.0] {
-                        assert!(!decide(0.0, s_e, v_e, s_t, v_t).yields());
+                        let (e, t) = (at(s_e, v_e), at(s_t, v_t));
+                        assert!(!decide(0.0, e, t).yields());
                         // So c = 0's acceleration (which skips the decision) is the IDM's.
                         let idm = IdmParams::default();
                         let lead = Some(Leader { gap: 30.0, v: 20.0 });
-                        let a0 = Cidm { idm, c: 0.0 }.accel(s_t, v_t, s_e, v_e, lead, 4.5);
+                        let a0 = Cidm { idm, c: 0.0 }.accel(e, t, lead, 4.5);
                         assert_eq!(a0, idm.accel(v_t, lead));
                         let first = ttm(s_e, v_e) < ttm(s_t, v_t) && ttm(s_t, v_t).is_finite();
-                        assert_eq!(
-                            decide(1.0, s_e, v_e, s_t, v_t).yields(),
-                            first,
-                            "{s_e} {v_e} {s_t} {v_t}"
-                        );
+                        assert_eq!(decide(1.0, e, t).yields(), first, "{e:?} {t:?}");
                     }
                 }
             }
@@ -372,27 +379,27 @@ mod tests {
     fn ignored_cases() {
         use IgnoreReason::*;
         assert_eq!(
-            decide(1.0, -50.0, 20.0, 0.5, 25.0),
-            Decision::Ignored(TrailingPassed)
+            decide(1.0, at(-50.0, 20.0), at(0.5, 25.0)),
+            YieldDecision::Ignored(TrailingPassed)
         );
         assert_eq!(
-            decide(1.0, 0.0, 20.0, -10.0, 25.0),
-            Decision::Ignored(EgoMerged)
+            decide(1.0, at(0.0, 20.0), at(-10.0, 25.0)),
+            YieldDecision::Ignored(EgoMerged)
         );
         assert_eq!(
-            decide(1.0, -50.0, 20.0, -60.0, 0.0),
-            Decision::Ignored(TrailingStopped)
+            decide(1.0, at(-50.0, 20.0), at(-60.0, 0.0)),
+            YieldDecision::Ignored(TrailingStopped)
         );
         assert_eq!(
-            decide(1.0, -50.0, 0.0, -60.0, 25.0),
-            Decision::Ignored(EgoArrivesLater)
+            decide(1.0, at(-50.0, 0.0), at(-60.0, 25.0)),
+            YieldDecision::Ignored(EgoArrivesLater)
         );
         assert_eq!(
-            decide(1.0, -100.0, 10.0, -60.0, 25.0),
-            Decision::Ignored(EgoArrivesLater)
+            decide(1.0, at(-100.0, 10.0), at(-60.0, 25.0)),
+            YieldDecision::Ignored(EgoArrivesLater)
         );
         // T exactly at the merge point: TTM(T) = 0, ego cannot arrive before.
-        assert!(!decide(1.0, -1.0, 30.0, 0.0, 25.0).yields());
+        assert!(!decide(1.0, at(-1.0, 30.0), at(0.0, 25.0)).yields());
     }
 
     #[test]
@@ -404,11 +411,12 @@ mod tests {
                 c,
             };
             for i in 0..40 {
-                let s_t = -200.0 + 4.0 * i as f64;
+                let t = at(-200.0 + 4.0 * i as f64, 25.0);
                 for s_e in [-150.0, -100.0, -60.0, -10.0, 3.0] {
-                    let a = d.accel(s_t, 25.0, s_e, 20.0, lead, 4.5);
-                    let b = d.accel_shaped(s_t, 25.0, s_e, 20.0, lead, 4.5, &YieldShape::CIDM);
-                    assert_eq!(a.to_bits(), b.to_bits(), "c {c} s_t {s_t} s_e {s_e}");
+                    let e = at(s_e, 20.0);
+                    let a = d.accel(e, t, lead, 4.5);
+                    let b = d.accel_shaped(e, t, lead, 4.5, &YieldShape::CIDM);
+                    assert_eq!(a.to_bits(), b.to_bits(), "c {c} T {t:?} E {e:?}");
                 }
             }
         }
@@ -416,46 +424,33 @@ mod tests {
             idm: IdmParams::default(),
             c: 1.0,
         };
+        let (e, t) = (at(-140.0, 20.0), at(-181.25, 25.0));
         // Gap 36.75 m (see the test below): C-IDM brakes at the hand value -5.41 m/s^2.
         let free = d.idm.accel(25.0, lead);
-        let hard = d.accel(-181.25, 25.0, -140.0, 20.0, lead, 4.5);
+        let hard = d.accel(e, t, lead, 4.5);
         assert!(hard < -5.0);
         let gate = |onset: f64| YieldShape {
             onset_time: onset,
             strength: f64::INFINITY,
         };
         // TTM(E) = 140 / 20 = 7 s: an onset at 7 s reacts, one an ulp below does not.
-        assert_eq!(
-            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, lead, 4.5, &gate(7.0)),
-            hard
-        );
+        assert_eq!(d.accel_shaped(e, t, lead, 4.5, &gate(7.0)), hard);
         let below = f64::from_bits(7.0f64.to_bits() - 1);
-        assert_eq!(
-            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, lead, 4.5, &gate(below)),
-            free
-        );
+        assert_eq!(d.accel_shaped(e, t, lead, 4.5, &gate(below)), free);
         // Strength 0.5: at most 0.5 * b_comf = 1 m/s^2 of braking for the ego.
         let half = YieldShape {
             onset_time: f64::INFINITY,
             strength: 0.5,
         };
-        assert_eq!(
-            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, lead, 4.5, &half),
-            -1.0
-        );
+        assert_eq!(d.accel_shaped(e, t, lead, 4.5, &half), -1.0);
         // The bound never softens the real leader: a tight leader still wins.
         let tight = Some(Leader { gap: 5.0, v: 10.0 });
-        assert_eq!(
-            d.accel_shaped(-181.25, 25.0, -140.0, 20.0, tight, 4.5, &half),
-            -8.0
-        );
+        assert_eq!(d.accel_shaped(e, t, tight, 4.5, &half), -8.0);
         // A mild yield above the bound is unchanged.
-        let far = d.accel(-181.25, 25.0, -100.0, 24.0, lead, 4.5);
+        let e_far = at(-100.0, 24.0);
+        let far = d.accel(e_far, t, lead, 4.5);
         assert!(far > -1.0 && far < free, "{far}");
-        assert_eq!(
-            d.accel_shaped(-181.25, 25.0, -100.0, 24.0, lead, 4.5, &half),
-            far
-        );
+        assert_eq!(d.accel_shaped(e_far, t, lead, 4.5, &half), far);
     }
 
     #[test]
@@ -465,7 +460,8 @@ mod tests {
             c: 1.0,
         };
         let lead = Some(Leader { gap: 80.0, v: 25.0 });
-        let a = d.accel(-181.25, 25.0, -140.0, 20.0, lead, 4.5);
+        let (e, t) = (at(-140.0, 20.0), at(-181.25, 25.0));
+        let a = d.accel(e, t, lead, 4.5);
         let hand_ego = d.idm.accel(
             25.0,
             Some(Leader {
@@ -479,13 +475,14 @@ mod tests {
         assert!((a - hand).abs() < 1e-12, "{a} vs {hand}");
         // If the lead car is the tighter constraint, it wins.
         let tight = Some(Leader { gap: 5.0, v: 10.0 });
-        assert_eq!(d.accel(-181.25, 25.0, -140.0, 20.0, tight, 4.5), -8.0);
+        assert_eq!(d.accel(e, t, tight, 4.5), -8.0);
     }
 
     #[test]
     fn beside_the_ego_every_positive_c_gives_way_to_an_ego_ahead() {
         let lead = Some(Leader { gap: 60.0, v: 25.0 });
         let cidm = YieldShape::CIDM;
+        let t = at(-10.0, 25.0);
         for c in [0.0, 1e-9, 0.3, 1.0] {
             let d = Cidm {
                 idm: IdmParams::default(),
@@ -495,17 +492,14 @@ mod tests {
             // Ego 20 m (bumper gap) ahead at 27 m/s: hand IDM toward it,
             // s* = 2 + 37.5 - 25 * 2 / 4 = 27, a = 2 (1 - (25/30)^4 - (27/20)^2) = -2.61.
             let hand = 2.0 * (1.0 - (25.0f64 / 30.0).powi(4) - (27.0f64 / 20.0).powi(2));
-            let a = d.accel_beside(-10.0, 25.0, 14.5, 27.0, lead, 4.5, &cidm);
+            let a = d.accel_beside(at(14.5, 27.0), t, lead, 4.5, &cidm);
             if c > 0.0 {
                 assert!((a - hand.min(base)).abs() < 1e-12, "c {c}: {a} vs {hand}");
             } else {
                 assert_eq!(a, base);
             }
             // An ego behind T (T has passed it) is not given way to.
-            assert_eq!(
-                d.accel_beside(-10.0, 25.0, -12.0, 22.0, lead, 4.5, &cidm),
-                base
-            );
+            assert_eq!(d.accel_beside(at(-12.0, 22.0), t, lead, 4.5, &cidm), base);
         }
     }
 }

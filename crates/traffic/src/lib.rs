@@ -22,8 +22,8 @@
 //! idm: error
 //! sidm: error
 //! road: error
-//! cidm: idm
 //! vehicle: road
+//! cidm: idm vehicle
 //! accel_lane: idm vehicle                               # an acceleration lane's end, gap acceptance
 //! config: error idm road sidm vehicle
 //! scene: accel_lane cidm config error idm road vehicle  # the planner's point-mass model

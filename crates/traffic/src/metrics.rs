@@ -49,7 +49,7 @@ use serde::{Deserialize, Serialize};
 pub use crate::accel_lane::AccelerationLane;
 use crate::road::Lane;
 use crate::snapshot::Snapshot;
-use crate::vehicle::VehicleId;
+use crate::vehicle::{PathState, VehicleId};
 
 /// Time to collision from a bumper gap and two speeds: `gap / (v_behind - v_front)` while
 /// closing, infinite otherwise; 0 when `gap <= 0`.
@@ -75,12 +75,12 @@ pub fn ttc(gap: f64, v_behind: f64, v_front: f64) -> f64 {
 
 /// TTC between ego and trailing car projected onto the main lane (path coordinates).
 #[inline]
-pub fn projected_ttc(s_e: f64, v_e: f64, s_t: f64, v_t: f64, length: f64) -> f64 {
-    let gap = (s_e - s_t).abs() - length;
-    if s_e >= s_t {
-        ttc(gap, v_t, v_e)
+pub fn projected_ttc(ego: PathState, trailing: PathState, length: f64) -> f64 {
+    let gap = (ego.s - trailing.s).abs() - length;
+    if ego.s >= trailing.s {
+        ttc(gap, trailing.v, ego.v)
     } else {
-        ttc(gap, v_e, v_t)
+        ttc(gap, ego.v, trailing.v)
     }
 }
 
@@ -313,7 +313,7 @@ impl MetricsRecorder {
         {
             m.failed_merge = true;
         }
-        let t = projected_ttc(s.ego.s, s.ego.v, s.trailing.s, s.trailing.v, self.length);
+        let t = projected_ttc(s.ego.path_state(), s.trailing.path_state(), self.length);
         m.min_ttc_projected_all = m.min_ttc_projected_all.min(t);
         // The ego's path only ever approaches the main lane, so the window, once open,
         // stays open.
@@ -428,25 +428,24 @@ mod tests {
 
     #[test]
     fn ttc_closing_opening_equal() {
+        let at = |s: f64, v: f64| PathState { s, v };
         // Ego ahead at -100 (20 m/s), T at -140 (25 m/s): gap 40 - 4.5 = 35.5, closing 5.
-        assert_eq!(projected_ttc(-100.0, 20.0, -140.0, 25.0, 4.5), 35.5 / 5.0);
+        let ego = at(-100.0, 20.0);
+        assert_eq!(projected_ttc(ego, at(-140.0, 25.0), 4.5), 35.5 / 5.0);
         // Opening (T slower).
-        assert_eq!(
-            projected_ttc(-100.0, 20.0, -140.0, 15.0, 4.5),
-            f64::INFINITY
-        );
+        assert_eq!(projected_ttc(ego, at(-140.0, 15.0), 4.5), f64::INFINITY);
         // Equal speeds.
-        assert_eq!(
-            projected_ttc(-100.0, 20.0, -140.0, 20.0, 4.5),
-            f64::INFINITY
-        );
+        assert_eq!(projected_ttc(ego, at(-140.0, 20.0), 4.5), f64::INFINITY);
         // Ego behind and faster: closing 3 over gap 10 - 4.5.
-        assert_eq!(projected_ttc(-50.0, 28.0, -40.0, 25.0, 4.5), 5.5 / 3.0);
+        assert_eq!(
+            projected_ttc(at(-50.0, 28.0), at(-40.0, 25.0), 4.5),
+            5.5 / 3.0
+        );
         // Overlapping projections.
-        assert_eq!(projected_ttc(-50.0, 20.0, -47.0, 25.0, 4.5), 0.0);
+        assert_eq!(projected_ttc(at(-50.0, 20.0), at(-47.0, 25.0), 4.5), 0.0);
     }
 
-    use crate::cidm::Decision;
+    use crate::cidm::YieldDecision;
     use crate::road::Lane;
     use crate::vehicle::VehicleState;
 
@@ -476,7 +475,7 @@ mod tests {
             lead: veh(Lane::Main, l.0, 0.0, l.1),
             distance_et: 100.0,
             safety: None,
-            decision: Decision::NoYield,
+            decision: YieldDecision::NoYield,
             collision: None,
         }
     }

@@ -15,7 +15,7 @@
 //! the lane's end is a wall with the lane-end guard before it.
 
 use crate::accel_lane::{AccelerationLane, gap_accepted};
-use crate::cidm::{Cidm, Decision, YieldShape, decide};
+use crate::cidm::{Cidm, YieldDecision, YieldShape, decide};
 use crate::config::ScenarioConfig;
 use crate::error::TrafficConfigError;
 use crate::idm::{IdmParams, Leader};
@@ -141,25 +141,21 @@ impl SceneModel {
 
     /// The C-IDM decision of T with cooperation level `c`.
     #[inline]
-    pub fn decision(&self, sc: &Scene, c: f64) -> Decision {
-        decide(c, sc.ego.s, sc.ego.v, sc.trailing.s, sc.trailing.v)
+    pub fn decision(&self, sc: &Scene, c: f64) -> YieldDecision {
+        decide(c, sc.ego.path_state(), sc.trailing.path_state())
     }
 
     /// T's C-IDM acceleration with cooperation level `c`.
     #[inline(always)]
     pub fn trailing_accel(&self, sc: &Scene, c: f64) -> f64 {
+        // T is read before the ego: in this order LLVM schedules the planner's inlined step
+        // best (the other costs the planner about 0.05 % more instructions).
+        let (trailing, ego) = (sc.trailing.path_state(), sc.ego.path_state());
         Cidm {
             idm: self.trailing_idm,
             c,
         }
-        .accel(
-            sc.trailing.s,
-            sc.trailing.v,
-            sc.ego.s,
-            sc.ego.v,
-            self.trailing_leader(sc),
-            self.length,
-        )
+        .accel(ego, trailing, self.trailing_leader(sc), self.length)
     }
 
     /// T's acceleration with cooperation level `c`, T's IDM parameters `idm` (instead of the
@@ -175,15 +171,9 @@ impl SceneModel {
         shape: &YieldShape,
     ) -> f64 {
         let t = Cidm { idm: *idm, c };
-        t.accel_shaped(
-            sc.trailing.s,
-            sc.trailing.v,
-            sc.ego.s,
-            sc.ego.v,
-            self.trailing_leader(sc),
-            self.length,
-            shape,
-        )
+        // T before the ego, as in `trailing_accel`.
+        let (trailing, ego) = (sc.trailing.path_state(), sc.ego.path_state());
+        t.accel_shaped(ego, trailing, self.trailing_leader(sc), self.length, shape)
     }
 
     /// One step of the point-mass model with jerk `jerk` over `dt`.
@@ -225,11 +215,11 @@ impl SceneModel {
         if sc.ego.s < 0.0 {
             return self.trailing_accel_with(sc, c, idm, shape);
         }
+        // T before the ego, as in `trailing_accel`.
+        let (trailing, ego) = (sc.trailing.path_state(), sc.ego.path_state());
         Cidm { idm: *idm, c }.accel_beside(
-            sc.trailing.s,
-            sc.trailing.v,
-            sc.ego.s,
-            sc.ego.v,
+            ego,
+            trailing,
             self.leader_in_lane(sc, false),
             self.length,
             shape,

@@ -6,7 +6,7 @@
 //! nothing else of the world, so any world that fills one in (this crate's
 //! [`crate::world::World`], or another simulator) is measured the same way.
 
-use crate::cidm::Decision;
+use crate::cidm::YieldDecision;
 use crate::vehicle::{VehicleId, VehicleState};
 
 /// Everything about the world at one instant (cheap to copy).
@@ -33,7 +33,7 @@ pub struct Snapshot {
     /// The vehicle the safety layer braked during the step that led here.
     pub safety: Option<VehicleId>,
     /// T's C-IDM decision during the step that led here (at the initial state: for it).
-    pub decision: Decision,
+    pub decision: YieldDecision,
     /// A colliding pair at this instant, if any.
     pub collision: Option<(VehicleId, VehicleId)>,
 }

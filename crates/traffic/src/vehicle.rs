@@ -25,6 +25,40 @@ pub struct Lon {
     pub a: f64,
 }
 
+impl Lon {
+    /// Its position and speed.
+    #[inline(always)]
+    pub fn path_state(self) -> PathState {
+        PathState {
+            s: self.s,
+            v: self.v,
+        }
+    }
+}
+
+/// Where a vehicle is on its path and how fast it goes: what the C-IDM rule
+/// ([`crate::cidm`]) and the projected TTC ([`crate::metrics::projected_ttc`]) read of the
+/// ego and of T. A named pair, so that functions of both vehicles cannot take one's
+/// position for the other's speed; they take the ego's first, then T's.
+///
+/// # Example
+/// ```
+/// use traffic::cidm::{YieldDecision, decide};
+/// use traffic::vehicle::{Lon, PathState};
+/// let ego = PathState { s: -140.0, v: 20.0 };
+/// assert_eq!(Lon { s: -140.0, v: 20.0, a: 0.5 }.path_state(), ego);
+/// let trailing = PathState { s: -181.25, v: 25.0 };
+/// assert_eq!(decide(1.0, ego, trailing), YieldDecision::Yield);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PathState {
+    /// Path coordinate s in m (merge point at 0; for the ego, its projection on the main
+    /// lane).
+    pub s: f64,
+    /// Speed in m/s.
+    pub v: f64,
+}
+
 /// One point-mass step of a main-lane vehicle under constant acceleration `a` over `dt`.
 /// Returns `Lon { s', v', a }`.
 ///
@@ -154,6 +188,15 @@ impl VehicleState {
             s: self.s,
             v: self.v,
             a: self.a,
+        }
+    }
+
+    /// Its position and speed.
+    #[inline]
+    pub fn path_state(&self) -> PathState {
+        PathState {
+            s: self.s,
+            v: self.v,
         }
     }
 }

@@ -382,14 +382,9 @@ impl World {
             .driver
             .idm
             .accel(scene.trailing.v, self.model.leader_in_lane(&scene, false));
-        let mut a_t = self.driver.accel(
-            scene.trailing.s,
-            scene.trailing.v,
-            scene.ego.s,
-            scene.ego.v,
-            leader,
-            self.model.length,
-        );
+        // T before the ego, as in `SceneModel::trailing_accel`.
+        let (trailing, ego) = (scene.trailing.path_state(), scene.ego.path_state());
+        let mut a_t = self.driver.accel(ego, trailing, leader, self.model.length);
         if safety == Some(VehicleId::Trailing) {
             a_t = a_t.min(-wc.safety.b_hard);
         }

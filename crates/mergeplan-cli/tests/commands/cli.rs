@@ -363,7 +363,7 @@ fn a_directory_in_use_is_refused_and_a_killed_runs_lock_is_taken_over() {
     for args in [
         vec!["experiment", "--dry-run", "--trials", "100000", "--resume"],
         vec!["experiment", "--dry-run", "--trials", "3"],
-        vec!["merge", "no-such-shard"],
+        vec!["combine", "no-such-shard"],
     ] {
         let mut args = args;
         args.extend(["--no-plots", "--out", o]);
@@ -371,7 +371,7 @@ fn a_directory_in_use_is_refused_and_a_killed_runs_lock_is_taken_over() {
         assert_error(&r, 2, &["is in use by", &holder, "mergeplan.lock"]);
     }
     // Combining a shard that is still being written is refused too.
-    let r = run(&["merge", o, "--out", other.to_str().unwrap()]);
+    let r = run(&["combine", o, "--out", other.to_str().unwrap()]);
     assert_error(&r, 2, &["still being written", &holder]);
     assert!(!other.exists());
     assert!(
@@ -449,7 +449,13 @@ fn a_stale_lock_file_of_a_process_that_is_not_running_is_taken_over() {
     let merged = d.join("merged");
     fs::create_dir_all(&merged).unwrap();
     fs::write(merged.join("mergeplan.lock"), format!("pid {pid}\n")).unwrap();
-    let r = run(&["merge", o, "--no-plots", "--out", merged.to_str().unwrap()]);
+    let r = run(&[
+        "combine",
+        o,
+        "--no-plots",
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     assert!(
         stderr(&r).contains(&format!("of pid {pid}:")),

@@ -5,10 +5,10 @@
 //! errors), with the synthetic trial.
 
 use mergeplan::experiment::{ExperimentError, RunOptions, run_experiment, synthetic_trial};
-use mergeplan::plan::{ExperimentConfig, Shard, plan_trials};
+use mergeplan::experiment_config::{ExperimentConfig, Shard, plan_trials};
 use mergeplan::record::{TrialOutput, TrialRecord, TrialSpec};
 use mergeplan::report::{NoPlots, write_report};
-use mergeplan::shards::{IncompleteShard, MergeOptions, ShardsError, combine_shards};
+use mergeplan::shards::{CombineOptions, IncompleteShard, ShardsError, combine_shards};
 use mergeplan::store::{SHARD_TXT, StoreError, TRIALS_CSV, read_trials};
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -66,13 +66,13 @@ fn sorted_trials(dir: &Path) -> Vec<TrialRecord> {
     r
 }
 
-const NO_PLOTS: MergeOptions = MergeOptions {
+const NO_PLOTS: CombineOptions = CombineOptions {
     force: false,
     plots: false,
     require_complete: false,
 };
 
-const COMPLETE: MergeOptions = MergeOptions {
+const COMPLETE: CombineOptions = CombineOptions {
     require_complete: true,
     ..NO_PLOTS
 };
@@ -338,7 +338,7 @@ fn cli_merge_require_complete_fails_naming_the_missing_shard_and_writes_nothing(
         out.to_str().unwrap(),
     );
     let r = mergeplan(&[
-        "merge",
+        "combine",
         a,
         b,
         "--out",
@@ -357,7 +357,7 @@ fn cli_merge_require_complete_fails_naming_the_missing_shard_and_writes_nothing(
     );
     assert!(!out.exists(), "nothing written");
     // The default still writes the report, exits 0 and says what is missing.
-    let r = mergeplan(&["merge", a, b, "--out", o, "--no-plots"]);
+    let r = mergeplan(&["combine", a, b, "--out", o, "--no-plots"]);
     assert!(r.status.success());
     let stdout = String::from_utf8_lossy(&r.stdout);
     assert!(
@@ -368,7 +368,7 @@ fn cli_merge_require_complete_fails_naming_the_missing_shard_and_writes_nothing(
     // Merging into that existing output says how, and not with an option merge lacks.
     assert!(dry_shard(&s3, "3/3", &[]).status.success());
     let c = s3.to_str().unwrap();
-    let r = mergeplan(&["merge", a, b, c, "--out", o, "--require-complete"]);
+    let r = mergeplan(&["combine", a, b, c, "--out", o, "--require-complete"]);
     assert_error(
         &r,
         2,
@@ -380,7 +380,7 @@ fn cli_merge_require_complete_fails_naming_the_missing_shard_and_writes_nothing(
         &["--resume"],
     );
     let r = mergeplan(&[
-        "merge",
+        "combine",
         a,
         b,
         c,
@@ -472,7 +472,7 @@ fn the_documented_slurm_job_scripts_are_what_the_script_writes() {
         "#SBATCH --cpus-per-task=4",
         "\nN=16\n",
         "--threads \"${SLURM_CPUS_PER_TASK:-1}\" --resume",
-        "merge /scratch/me/study/shard-* --out /scratch/me/study/all --require-complete",
+        "combine /scratch/me/study/shard-* --out /scratch/me/study/all --require-complete",
     ] {
         assert!(printed.contains(needle), "`{needle}` not in:\n{printed}");
     }

@@ -5,7 +5,7 @@
 //! deterministic, and a speed at which every trial would fail is refused before any trial.
 
 use mergeplan::config::Config;
-use mergeplan::plan::plan_trials;
+use mergeplan::experiment_config::plan_trials;
 use std::collections::BTreeSet;
 use std::fs;
 use std::path::PathBuf;

@@ -9,13 +9,13 @@
 use mergeplan::config::Config;
 use mergeplan::experiment::{Hooks, StudyOptions, run_study};
 use mergeplan::record::{StrategyName, TrialSpec};
-use mergeplan::trace::{SafetyState, YieldDecision, read_trace};
+use mergeplan::trace::{SafetyState, TrailingDecision, read_trace};
 use mergeplan::trial::{experiment_trial, run_trial};
-use mergeplan_viz::playback::{
-    self, PlaybackError, REPLAY_GIF, REPLAY_HTML, TRACE_CSV, TRIAL_JSON, TrialFile,
+use mergeplan_viz::render::{
+    self, Animation, Band, EGO_COLOR, Frame, Geometry, Lane, ReplayOptions, Rgb, Vehicle, c_color,
 };
-use mergeplan_viz::replay::{
-    self, Band, EGO_COLOR, Frame, Geometry, Lane, ReplayOptions, Rgb, Scene, Vehicle, c_color,
+use mergeplan_viz::trial_replay::{
+    self, PlaybackError, REPLAY_GIF, REPLAY_HTML, TRACE_CSV, TRIAL_JSON, TrialFile,
 };
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -82,7 +82,7 @@ fn spec(strategy: StrategyName, c: f64, seed: u64) -> TrialSpec {
 fn run_dir(name: &str, cfg: &Config, s: &TrialSpec, opts: &ReplayOptions) -> Scratch {
     let dir = tmp(name);
     let out = run_trial(cfg, s, true).unwrap();
-    playback::write_run_dir(&dir, cfg, s, &out, opts).unwrap();
+    trial_replay::write_run_dir(&dir, cfg, s, &out, opts).unwrap();
     dir
 }
 
@@ -155,7 +155,7 @@ fn trace_columns_agree_with_the_road_the_record_and_the_driver_model() {
             assert_eq!((x.lead_x, x.lead_y, x.lead_heading), (x.lead_s, 0.0, 0.0));
             assert_eq!(
                 x.trailing_yields,
-                x.trailing_decision == YieldDecision::Yield
+                x.trailing_decision == TrailingDecision::Yield
             );
             assert!(!x.collision);
         }
@@ -165,8 +165,9 @@ fn trace_columns_agree_with_the_road_the_record_and_the_driver_model() {
         }
         // The initial decision is the C-IDM rule on the initial state.
         let x0 = &rows[0];
-        let d0 = traffic::cidm::decide(c, x0.ego_s, x0.ego_v, x0.trailing_s, x0.trailing_v);
-        assert_eq!(x0.trailing_decision, YieldDecision::from(d0));
+        let at = |s, v| traffic::vehicle::PathState { s, v };
+        let d0 = traffic::cidm::decide(c, at(x0.ego_s, x0.ego_v), at(x0.trailing_s, x0.trailing_v));
+        assert_eq!(x0.trailing_decision, TrailingDecision::from(d0));
         // The safety layer brakes only in trials with a close approach, first within one
         // planner step of it (it acts in the world step after the distance fell short).
         let first = rows.iter().find(|x| x.safety.braking()).map(|x| x.time);
@@ -308,14 +309,14 @@ fn gif_has_one_frame_per_step_at_real_time_divided_by_the_speed() {
     let s = spec(StrategyName::Fixed0, 1.0, 5);
     let out = run_trial(&cfg, &s, true).unwrap();
     let rows = out.trace.unwrap();
-    let scene = playback::scene(&cfg, &s, &out.record, &rows);
+    let scene = trial_replay::scene(&cfg, &s, &out.record, &rows);
     let n = rows.len();
     for (speed, stride) in [(1.0, 1usize), (2.0, 1), (0.5, 1), (25.0, 3)] {
         let opts = ReplayOptions {
             speed,
             ..ReplayOptions::default()
         };
-        let (_, _, delays, frames) = decode(&replay::gif_bytes(&scene, &opts).unwrap());
+        let (_, _, delays, frames) = decode(&render::gif_bytes(&scene, &opts).unwrap());
         assert_eq!(frames.len(), n.div_ceil(stride), "speed {speed}");
         // Real time: the delays add up to the simulated time shown, divided by the speed.
         let shown = frames.len() as f64 * stride as f64 * cfg.world.planner_dt;
@@ -371,7 +372,7 @@ fn gif_frame_draws_the_ego_where_trace_csv_puts_it_to_scale_and_turned() {
     let rows = read_trace(&dir.join(TRACE_CSV)).unwrap();
     let file: TrialFile =
         serde_json::from_str(&fs::read_to_string(dir.join(TRIAL_JSON)).unwrap()).unwrap();
-    let scene = playback::scene(&cfg, &s, &file.record, &rows);
+    let scene = trial_replay::scene(&cfg, &s, &file.record, &rows);
     let geo = Geometry::of(&scene, &opts);
     let (w, h, _, frames) = decode(&fs::read(dir.join(REPLAY_GIF)).unwrap());
     assert_eq!((w, h), (geo.width, geo.height));
@@ -646,7 +647,7 @@ fn renderer_draws_any_number_of_vehicles_on_any_lanes() {
         centre: (-200..=200).map(|x| (x as f64, y)).collect(),
         width: 3.5,
     };
-    let scene = Scene {
+    let scene = Animation {
         title: "a stream".into(),
         frame_dt: 0.1,
         d_safety: 10.0,
@@ -658,7 +659,7 @@ fn renderer_draws_any_number_of_vehicles_on_any_lanes() {
     };
     let opts = ReplayOptions::default();
     let geo = Geometry::of(&scene, &opts);
-    let (w, _, _, frames) = decode(&replay::gif_bytes(&scene, &opts).unwrap());
+    let (w, _, _, frames) = decode(&render::gif_bytes(&scene, &opts).unwrap());
     assert_eq!(frames.len(), 5);
     let f = &scene.frames[4];
     let cam = Geometry::camera_x(f);
@@ -678,7 +679,7 @@ fn renderer_draws_any_number_of_vehicles_on_any_lanes() {
             v.id
         );
     }
-    let html = replay::html_page(&scene, &opts).unwrap();
+    let html = render::html_page(&scene, &opts).unwrap();
     well_formed(&html);
     let data = page_data(&html);
     for k in 0..5 {
@@ -711,7 +712,8 @@ fn experiment_trials_replay_bit_identically_or_say_why_not() {
     )
     .unwrap();
     let ro = ReplayOptions::default();
-    let r = playback::replay_experiment_trial(&exp, StrategyName::Learned, 1, None, &ro).unwrap();
+    let r =
+        trial_replay::replay_experiment_trial(&exp, StrategyName::Learned, 1, None, &ro).unwrap();
     assert_eq!(r.dir, exp.join("replays").join("learned-1"));
     assert_eq!(
         (r.spec.strategy, r.spec.trial_id),
@@ -730,18 +732,18 @@ fn experiment_trials_replay_bit_identically_or_say_why_not() {
     // The replay directory is a run directory: `replay DIR` redraws the same GIF.
     let gif = fs::read(r.dir.join(REPLAY_GIF)).unwrap();
     fs::remove_file(r.dir.join(REPLAY_GIF)).unwrap();
-    playback::rewrite_run_dir(&r.dir, &ro).unwrap();
+    trial_replay::rewrite_run_dir(&r.dir, &ro).unwrap();
     assert_eq!(fs::read(r.dir.join(REPLAY_GIF)).unwrap(), gif);
     // A trial outside the plan, and a stored row the re-run does not reproduce.
-    let e =
-        playback::replay_experiment_trial(&exp, StrategyName::Oracle, 0, None, &ro).unwrap_err();
+    let e = trial_replay::replay_experiment_trial(&exp, StrategyName::Oracle, 0, None, &ro)
+        .unwrap_err();
     assert!(
         e.to_string()
             .contains("allowed: --trial 0 ..= 1 and --strategy one of fixed0, learned"),
         "{e}"
     );
-    let e =
-        playback::replay_experiment_trial(&exp, StrategyName::Fixed0, 2, None, &ro).unwrap_err();
+    let e = trial_replay::replay_experiment_trial(&exp, StrategyName::Fixed0, 2, None, &ro)
+        .unwrap_err();
     assert!(matches!(e, PlaybackError::NoSuchTrial { .. }), "{e}");
     let trials = exp.join("trials.csv");
     let text = fs::read_to_string(&trials).unwrap();
@@ -756,8 +758,8 @@ fn experiment_trials_replay_bit_identically_or_say_why_not() {
     cells[steps] = "999".into();
     lines[row] = cells.join(",");
     fs::write(&trials, lines.join("\n") + "\n").unwrap();
-    let e =
-        playback::replay_experiment_trial(&exp, StrategyName::Fixed0, 0, None, &ro).unwrap_err();
+    let e = trial_replay::replay_experiment_trial(&exp, StrategyName::Fixed0, 0, None, &ro)
+        .unwrap_err();
     let msg = e.to_string();
     assert!(
         matches!(e, PlaybackError::NotReproduced { .. }) && msg.contains("steps: stored 999"),
@@ -928,10 +930,10 @@ fn page_in_headless_chromium_moves_the_vehicles_with_the_slider() {
     );
     let ((_, ya), _) = moments(&ca);
     let ((_, yb), _) = moments(&cb);
-    let scene = playback::scene(
+    let scene = trial_replay::scene(
         &cfg,
         &s,
-        &playback::read_trial_file(&dir).unwrap().record,
+        &trial_replay::read_trial_file(&dir).unwrap().record,
         &rows,
     );
     let k = Geometry::of(&scene, &ReplayOptions::default()).scale;

@@ -4,7 +4,7 @@
 //! `sweep` (one directory per point, its table equal to the points' own summaries).
 
 use mergeplan::config::Config;
-use mergeplan::plan::splitmix64;
+use mergeplan::experiment_config::splitmix64;
 use mergeplan::record::{StrategyName, TrialRecord};
 use mergeplan::store::read_trials;
 use serde_json::Value;

@@ -460,7 +460,7 @@ fn without_sumo_a_sumo_run_stops_with_one_line_on_how_to_install_it() {
 
 #[test]
 fn the_committed_sumo_experiment_configurations_parse() {
-    // Needs no SUMO: the README's SUMO runs use these files.
+    // Needs no SUMO: the SUMO runs of docs/results/sumo-world.md use these files.
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     for (name, model) in [
         ("experiment-idm.toml", "IDM"),

@@ -1,4 +1,4 @@
-//! The experiment harness: runs the trial plan of [`crate::plan`] (every strategy against the
+//! The experiment harness: runs the trial plan of [`crate::experiment_config`] (every strategy against the
 //! same seeded trials, common random numbers, optionally one shard of it) on a parallel
 //! runner that appends each finished trial as one flushed CSV line (so a killed run loses
 //! only the trials in flight), resumes with torn-line repair, and tells a [`Progress`] what
@@ -12,7 +12,7 @@
 //!
 //! ```
 //! use mergeplan::experiment::{run_study, synthetic_trial, Hooks, StudyOptions};
-//! use mergeplan::plan::ExperimentConfig;
+//! use mergeplan::experiment_config::ExperimentConfig;
 //! let dir = std::env::temp_dir().join(format!("mergeplan-study-doc-{}", std::process::id()));
 //! let _ = std::fs::remove_dir_all(&dir);
 //! let exp = ExperimentConfig { trials: 4, ..ExperimentConfig::default() };
@@ -47,7 +47,7 @@ impl Hooks<'static> {
 }
 pub use synthetic::{DRY_RUN_KEY, synthetic_trial};
 
-use crate::plan::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials};
+use crate::experiment_config::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials};
 use crate::record::{StrategyName, TrialOutput, TrialSpec};
 use crate::report::{DrawPlots, NoPlots, ReportError, write_report};
 use crate::store::{StoreError, config_differences};

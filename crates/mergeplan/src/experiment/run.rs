@@ -3,7 +3,7 @@
 //! directory's [`DirLock`].
 
 use super::ExperimentError;
-use crate::plan::{Shard, check_threads};
+use crate::experiment_config::{Shard, check_threads};
 use crate::record::{FailedRow, StrategyName, TrialKey, TrialOutput, TrialSpec};
 use crate::store::{DirLock, StaleLock, TrialAppender, io_err, prepare_run_dir};
 use rayon::iter::{ParallelBridge, ParallelIterator};
@@ -120,7 +120,7 @@ pub struct RunReport {
 ///
 /// ```
 /// use mergeplan::experiment::{run_experiment, synthetic_trial, RunOptions};
-/// use mergeplan::plan::{plan_trials, ExperimentConfig};
+/// use mergeplan::experiment_config::{plan_trials, ExperimentConfig};
 /// use mergeplan::store::{read_trials, TRIALS_CSV};
 /// let dir = std::env::temp_dir().join(format!("mergeplan-doc-{}", std::process::id()));
 /// let _ = std::fs::remove_dir_all(&dir);
@@ -154,7 +154,7 @@ pub(crate) fn lock_run_dir(
     opts: &RunOptions,
 ) -> Result<DirLock, ExperimentError> {
     if let Some(t) = opts.threads {
-        check_threads(t).map_err(crate::plan::ExperimentConfigError::from)?;
+        check_threads(t).map_err(crate::experiment_config::ExperimentConfigError::from)?;
     }
     let mut keys = HashSet::with_capacity(specs.len());
     for s in specs {

@@ -1,7 +1,7 @@
 //! The dry-run trial: a stand-in for the simulation that tests the harness and a study's
 //! layout (sharding, resume, combining shards) in seconds.
 
-use crate::plan::splitmix64;
+use crate::experiment_config::splitmix64;
 use crate::record::{EstimatePoint, StrategyName, TrialOutput, TrialRecord, TrialSpec};
 use rand::RngExt;
 use rand::SeedableRng;
@@ -71,10 +71,6 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
     };
     let collision = close_approach && rng.random_bool(0.01);
     let record = TrialRecord {
-        strategy: spec.strategy,
-        c_true: spec.c_true,
-        trial_id: spec.trial_id,
-        seed: spec.seed,
         close_approach,
         close_approach_time,
         hard_brake: close_approach,
@@ -98,20 +94,7 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
             1000.0
         },
         steps,
-        driver: None,
-        driver_model: None,
-        driver_coop: None,
-        driver_v0: None,
-        driver_accel: None,
-        driver_decel: None,
-        driver_tau: None,
-        driver_min_gap: None,
-        driver_sigma: None,
-        driver_speed_factor: None,
-        gave_way: None,
-        speed_loss: None,
-        lane_change_time: None,
-        world_warnings: 0,
+        ..TrialRecord::new(spec)
     };
     Ok(TrialOutput {
         record,

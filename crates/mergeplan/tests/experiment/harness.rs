@@ -5,10 +5,10 @@
 //! was handed (the real plots are tested in `crates/mergeplan-viz`).
 
 use mergeplan::experiment::{ExperimentError, RunOptions, run_experiment, synthetic_trial};
-use mergeplan::plan::{ExperimentConfig, Shard, plan_trials};
+use mergeplan::experiment_config::{ExperimentConfig, Shard, plan_trials};
 use mergeplan::record::{TrialOutput, TrialRecord, TrialSpec};
 use mergeplan::report::{DrawPlots, write_report};
-use mergeplan::shards::{MergeOptions, ShardsError, combine_shards};
+use mergeplan::shards::{CombineOptions, ShardsError, combine_shards};
 use mergeplan::store::{
     ESTIMATES_CSV, SUMMARY_JSON, SUMMARY_MD, StoreError, TRIALS_CSV, read_estimates, read_trials,
 };
@@ -23,7 +23,7 @@ fn tmp(name: &str) -> PathBuf {
 
 const TRIALS: u64 = 24;
 
-const NO_PLOTS: MergeOptions = MergeOptions {
+const NO_PLOTS: CombineOptions = CombineOptions {
     force: false,
     plots: false,
     require_complete: false,
@@ -372,11 +372,11 @@ fn failed_trials_are_recorded_and_resume_says_when_a_failure_repeats() {
     // A merge that requires completeness refuses a study with failed trials (they are not
     // "missing", but the study is not complete either), writing nothing; without it the
     // merged directory keeps them as failed.
-    use mergeplan::shards::{MergeOptions, ShardsError, combine_shards};
+    use mergeplan::shards::{CombineOptions, ShardsError, combine_shards};
     let out = tmp("fail-resume-merged");
-    let strict = MergeOptions {
+    let strict = CombineOptions {
         require_complete: true,
-        ..MergeOptions::default()
+        ..CombineOptions::default()
     };
     match combine_shards(std::slice::from_ref(&dir), &out, &strict, &Digest) {
         Err(e @ ShardsError::FailedTrials { failed: 5, .. }) => {
@@ -391,7 +391,7 @@ fn failed_trials_are_recorded_and_resume_says_when_a_failure_repeats() {
     let r = combine_shards(
         std::slice::from_ref(&dir),
         &out,
-        &MergeOptions::default(),
+        &CombineOptions::default(),
         &Digest,
     )
     .unwrap();
@@ -416,7 +416,7 @@ fn three_shards_merged_equal_a_single_run() {
         shard_dirs.push(d);
     }
     let out = tmp("merged");
-    let m = combine_shards(&shard_dirs, &out, &MergeOptions::default(), &Digest).unwrap();
+    let m = combine_shards(&shard_dirs, &out, &CombineOptions::default(), &Digest).unwrap();
     assert!(m.missing.is_empty());
     assert_eq!(m.trials, specs.len());
     assert_eq!(sorted_trials(&out), sorted_trials(&single));

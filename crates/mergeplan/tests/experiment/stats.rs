@@ -1,8 +1,10 @@
 //! Statistics, seeds, configuration and shard parsing of the experiment harness, each
 //! against an independent reference (published values, closed forms, hand calculations).
 
-use mergeplan::plan::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials, splitmix64};
-use mergeplan::record::{StrategyName, TrialRecord};
+use mergeplan::experiment_config::{
+    ExperimentConfig, ExperimentConfigError, Shard, plan_trials, splitmix64,
+};
+use mergeplan::record::{StrategyName, TrialRecord, TrialSpec};
 use mergeplan::summary::{
     Quartiles, Z95, aggregate, newcombe_difference, quantile_sorted, wilson_interval,
 };
@@ -278,11 +280,13 @@ fn record(
     ttm: Option<f64>,
     ret: f64,
 ) -> TrialRecord {
-    TrialRecord {
+    let spec = TrialSpec {
         strategy,
         c_true: 0.0,
         trial_id: id,
         seed: id,
+    };
+    TrialRecord {
         close_approach: hb,
         close_approach_time: hb.then_some(5.0),
         hard_brake: hb,
@@ -302,20 +306,7 @@ fn record(
         plan_ms_max: 10.0 * id as f64,
         iterations_mean: 100.0,
         steps: 50,
-        driver: None,
-        driver_model: None,
-        driver_coop: None,
-        driver_v0: None,
-        driver_accel: None,
-        driver_decel: None,
-        driver_tau: None,
-        driver_min_gap: None,
-        driver_sigma: None,
-        driver_speed_factor: None,
-        gave_way: None,
-        speed_loss: None,
-        lane_change_time: None,
-        world_warnings: 0,
+        ..TrialRecord::new(&spec)
     }
 }
 

@@ -2,7 +2,7 @@
 //! kept apart from a real one.
 
 use mergeplan::experiment::{ExperimentError, Hooks, StudyOptions, run_study, synthetic_trial};
-use mergeplan::plan::ExperimentConfig;
+use mergeplan::experiment_config::ExperimentConfig;
 use std::fs;
 
 fn tmp(name: &str) -> std::path::PathBuf {

@@ -480,7 +480,7 @@ fn wide_driver_configurations_draw_only_consistent_drivers() {
         reward: wide.reward,
     };
     for k in 0..2000 {
-        let seed = mergeplan::plan::splitmix64(wide.experiment.seed, k);
+        let seed = mergeplan::experiment_config::splitmix64(wide.experiment.seed, k);
         for c in [0.0, 1.0] {
             World::new(&tc, c, seed).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         }

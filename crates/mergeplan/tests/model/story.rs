@@ -15,7 +15,7 @@
 //! its posterior (c from the prior in every root state) fails the first or the second.
 
 use mergeplan::config::Config;
-use mergeplan::plan::splitmix64;
+use mergeplan::experiment_config::splitmix64;
 use mergeplan::record::{StrategyName, TrialSpec};
 use mergeplan::trial::{TrialOutcome, run_trial};
 use rayon::prelude::*;

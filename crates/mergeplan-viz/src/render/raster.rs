@@ -6,7 +6,7 @@ use super::layout::{
     self, Anchor, BACKGROUND, FrameLayers, Geometry, Prim, Rgb, footer_layer, frame_layers,
     road_layer,
 };
-use super::{ReplayError, ReplayOptions, Scene};
+use super::{Animation, ReplayError, ReplayOptions};
 use crate::plot::register_fonts;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -200,7 +200,7 @@ pub(crate) fn delays_cs(times: &[f64], speed: f64, last: f64) -> Vec<u16> {
 
 /// The replay of `scene` as an animated GIF (looping): one frame per drawn scene frame
 /// ([`ReplayOptions::frame_indices`]), at real time divided by `opts.speed`.
-pub fn gif_bytes(scene: &Scene, opts: &ReplayOptions) -> Result<Vec<u8>, ReplayError> {
+pub fn gif_bytes(scene: &Animation, opts: &ReplayOptions) -> Result<Vec<u8>, ReplayError> {
     opts.validate()?;
     scene.validate()?;
     register_fonts()?;
@@ -257,14 +257,14 @@ pub fn gif_bytes(scene: &Scene, opts: &ReplayOptions) -> Result<Vec<u8>, ReplayE
 /// One frame of the replay as an RGB image (`width`, `height`, pixels), for a still such as
 /// the README's.
 pub fn frame_rgb(
-    scene: &Scene,
+    scene: &Animation,
     opts: &ReplayOptions,
     index: usize,
 ) -> Result<(u32, u32, Vec<u8>), ReplayError> {
     opts.validate()?;
     scene.validate()?;
     if index >= scene.frames.len() {
-        return Err(ReplayError::Scene(format!(
+        return Err(ReplayError::Animation(format!(
             "frame {index} does not exist ({} frames)",
             scene.frames.len()
         )));

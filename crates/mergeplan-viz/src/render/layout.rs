@@ -7,7 +7,7 @@
 //! (per frame and static). Road-area primitives are in pixels relative to the road area's
 //! top-left corner; header and footer primitives in pixels of the whole image.
 
-use super::{Frame, ReplayOptions, Scene, Vehicle};
+use super::{Animation, Frame, ReplayOptions, Vehicle};
 
 /// A colour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -32,7 +32,7 @@ pub const C_SHADES: u32 = 16;
 /// yellow to green (1, always yields), in `C_SHADES` (16) steps.
 ///
 /// ```
-/// use mergeplan_viz::replay::{Rgb, c_color};
+/// use mergeplan_viz::render::{Rgb, c_color};
 /// assert_eq!(c_color(0.0), Rgb(215, 48, 39));
 /// assert_eq!(c_color(1.0), Rgb(26, 152, 80));
 /// assert_eq!(c_color(0.52), c_color(0.5)); // one shade: 15 steps of 1/15
@@ -187,7 +187,7 @@ impl Geometry {
     /// The geometry of `scene` drawn with `opts`: the road area is as tall as the band the
     /// vehicles use (with room for their marks), the scale the largest that shows
     /// `opts.view_length` m across and that band.
-    pub fn of(scene: &Scene, opts: &ReplayOptions) -> Geometry {
+    pub fn of(scene: &Animation, opts: &ReplayOptions) -> Geometry {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for f in &scene.frames {
             for v in &f.vehicles {
@@ -331,7 +331,7 @@ fn dashes(pts: &[(f64, f64)], on: f64, off: f64) -> Vec<Vec<(f64, f64)>> {
 /// The road in road-area pixels with the camera at x = 0: lane surfaces, edge lines (solid
 /// on the road's border, dashed where an edge runs inside a later lane, left out inside an
 /// earlier one), the landmarks.
-pub(crate) fn road_layer(scene: &Scene, geo: &Geometry) -> Vec<Prim> {
+pub(crate) fn road_layer(scene: &Animation, geo: &Geometry) -> Vec<Prim> {
     let px = |p: (f64, f64)| geo.road_pixel(0.0, p.0, p.1);
     let mut out = Vec::new();
     let edges: Vec<_> = scene
@@ -449,7 +449,7 @@ fn label_box(out: &mut Vec<Prim>, at: (f64, f64), text: String, size: f64, color
 }
 
 /// The primitives of frame `i`.
-pub(crate) fn frame_layers(scene: &Scene, geo: &Geometry, i: usize, speed: f64) -> FrameLayers {
+pub(crate) fn frame_layers(scene: &Animation, geo: &Geometry, i: usize, speed: f64) -> FrameLayers {
     let f = &scene.frames[i];
     let cam = Geometry::camera_x(f);
     let px = |x: f64, y: f64| geo.road_pixel(cam, x, y);
@@ -646,7 +646,7 @@ pub(crate) fn frame_layers(scene: &Scene, geo: &Geometry, i: usize, speed: f64) 
 }
 
 /// The legend under the road area (image coordinates).
-pub(crate) fn footer_layer(scene: &Scene, geo: &Geometry) -> Vec<Prim> {
+pub(crate) fn footer_layer(scene: &Animation, geo: &Geometry) -> Vec<Prim> {
     let (w, h) = (geo.width as f64, geo.height as f64);
     let top = (geo.header + geo.road_height) as f64;
     let mut out = vec![

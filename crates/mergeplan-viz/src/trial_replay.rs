@@ -4,14 +4,14 @@
 //! experiment directory by re-running it from its seed and the stored `config.toml`
 //! (`mergeplan replay EXPDIR --trial K --strategy NAME`), checked against its stored row.
 //!
-//! [`scene`] turns a trial's trace into the renderer's [`Scene`]: the road sampled from its
+//! [`scene`] turns a trial's trace into the renderer's [`Animation`]: the road sampled from its
 //! geometry (main lane, merge lane with its curve, the merge point), the three vehicles at
 //! their traced x, y and heading with their real size, the trailing car's estimate, the
 //! planner's jerk, the safety layer's alerts and the trailing driver's decision.
 //!
 //! ```
 //! use mergeplan::config::Config;
-//! use mergeplan_viz::playback::scene;
+//! use mergeplan_viz::trial_replay::scene;
 //! use mergeplan::record::{StrategyName, TrialSpec};
 //! let mut cfg = Config::default();
 //! cfg.planner.search.max_queries = Some(20);
@@ -27,14 +27,17 @@
 use crate::plot::{
     PlotError, TrajectoryPoint, TrialMarks, estimation_marked, register_fonts, trajectory,
 };
-use crate::replay::{
-    self, Band, Command, Event, Frame, Landmark, Lane, ReplayError, ReplayOptions, Scene, Vehicle,
+use crate::render::{
+    self, Animation, Band, Command, Event, Frame, Landmark, Lane, ReplayError, ReplayOptions,
+    Vehicle,
 };
 use mergeplan::config::{Config, ConfigError};
-use mergeplan::plan::plan_trials;
+use mergeplan::experiment_config::plan_trials;
 use mergeplan::record::{DriverPoint, EstimatePoint, StrategyName, TrialRecord, TrialSpec};
 use mergeplan::store::{CONFIG_TOML, StoreError, TRIALS_CSV, read_text, read_trials};
-use mergeplan::trace::{SafetyState, TraceError, TraceRow, YieldDecision, read_trace, write_trace};
+use mergeplan::trace::{
+    SafetyState, TraceError, TraceRow, TrailingDecision, read_trace, write_trace,
+};
 use mergeplan::trial::{TrialError, TrialOutcome, run_trial};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -255,14 +258,14 @@ pub fn termination_text(t: Option<Termination>, end_past_merge: f64, max_time: f
     }
 }
 
-fn decision_note(d: YieldDecision) -> &'static str {
+fn decision_note(d: TrailingDecision) -> &'static str {
     match d {
-        YieldDecision::Yield => "trailing car yields to the ego",
-        YieldDecision::NoYield => "trailing car does not yield",
-        YieldDecision::EgoMerged => "ego merged: the trailing car follows it",
-        YieldDecision::TrailingPassed => "trailing car passed the merge point",
-        YieldDecision::TrailingStopped => "trailing car stopped",
-        YieldDecision::EgoArrivesLater => "trailing car ignores the ego (it arrives later)",
+        TrailingDecision::Yield => "trailing car yields to the ego",
+        TrailingDecision::NoYield => "trailing car does not yield",
+        TrailingDecision::EgoMerged => "ego merged: the trailing car follows it",
+        TrailingDecision::TrailingPassed => "trailing car passed the merge point",
+        TrailingDecision::TrailingStopped => "trailing car stopped",
+        TrailingDecision::EgoArrivesLater => "trailing car ignores the ego (it arrives later)",
     }
 }
 
@@ -290,7 +293,7 @@ fn lanes(road: &Road, x_lo: f64, x_hi: f64, s_lo: f64) -> Vec<Lane> {
 }
 
 /// The replay scene of a trial from its trace: one frame per planner step.
-pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[TraceRow]) -> Scene {
+pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[TraceRow]) -> Animation {
     let size = cfg.scenario.vehicle;
     let (mut x_lo, mut x_hi, mut s_lo) = (0.0f64, 0.0f64, 0.0f64);
     for r in rows {
@@ -432,7 +435,7 @@ pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[Trace
         });
     }
     events.sort_by(|a, b| a.time.total_cmp(&b.time));
-    Scene {
+    Animation {
         title: format!(
             "{}, true c = {}, seed {}, trial #{}",
             spec.strategy, spec.c_true, spec.seed, spec.trial_id
@@ -487,9 +490,9 @@ pub fn write_views(
         written.extend([stem.with_extension("png"), stem.with_extension("svg")]);
         let sc = scene(cfg, spec, record, rows);
         let gif = dir.join(REPLAY_GIF);
-        replay::write_file(&gif, &replay::gif_bytes(&sc, opts)?)?;
+        render::write_file(&gif, &render::gif_bytes(&sc, opts)?)?;
         let html = dir.join(REPLAY_HTML);
-        replay::write_file(&html, replay::html_page(&sc, opts)?.as_bytes())?;
+        render::write_file(&html, render::html_page(&sc, opts)?.as_bytes())?;
         written.extend([gif, html]);
     }
     Ok(written)
@@ -510,7 +513,7 @@ pub fn write_run_dir(
     let trace = dir.join(TRACE_CSV);
     write_trace(&trace, rows)?;
     let config = dir.join(CONFIG_TOML);
-    replay::write_file(&config, cfg.to_toml_string().as_bytes())?;
+    render::write_file(&config, cfg.to_toml_string().as_bytes())?;
     let file = TrialFile {
         spec: *spec,
         record: outcome.record.clone(),
@@ -522,7 +525,7 @@ pub fn write_run_dir(
         path: json.clone(),
         message: e.to_string(),
     })?;
-    replay::write_file(&json, text.as_bytes())?;
+    render::write_file(&json, text.as_bytes())?;
     let mut written = vec![trace, config, json];
     written.extend(write_views(dir, cfg, spec, &outcome.record, rows, opts)?);
     Ok(written)

@@ -22,7 +22,7 @@
 //!   a normal 95 % interval of the mean, and the band's coverage of the truth.
 //!
 //! ```
-//! use mergeplan::estimation::{auc, auc_interval};
+//! use mergeplan::estimation_benchmark::{auc, auc_interval};
 //! // 3 x 2 pairs: (0.9 > 0.2), (0.9 > 0.5), (0.5 = 0.5) counts 1/2, (0.4 > 0.2), (0.4 < 0.5).
 //! let a = auc(&[0.9, 0.5, 0.4], &[0.2, 0.5]);
 //! assert!((a - 4.5 / 6.0).abs() < 1e-12);
@@ -460,7 +460,7 @@ pub fn render_markdown(r: &EstimationReport) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::{DriverPoint, TrialOutput};
+    use crate::record::{DriverPoint, TrialOutput, TrialSpec};
 
     /// Hanley and McNeil's standard error by hand for A = 0.8 with 50 and 50 cases:
     /// Q1 = 0.8 / 1.2 = 0.6667, Q2 = 1.28 / 1.8 = 0.7111, se^2 = (0.16 + 49 x 0.02667 +
@@ -480,44 +480,15 @@ mod tests {
     }
 
     fn record(trial_id: u64, c: f64, ttm: Option<f64>) -> TrialRecord {
-        TrialRecord {
+        let spec = TrialSpec {
             strategy: StrategyName::Learned,
             c_true: c,
             trial_id,
             seed: trial_id,
-            close_approach: false,
-            close_approach_time: None,
-            hard_brake: false,
-            hard_brake_time: None,
-            failed_merge: false,
-            collision: false,
-            collision_with: None,
-            min_ttc: f64::INFINITY,
-            min_ttc_projected_all: f64::INFINITY,
+        };
+        TrialRecord {
             time_to_merge: ttm,
-            discounted_return: 0.0,
-            undiscounted_return: 0.0,
-            max_abs_accel: 0.0,
-            max_abs_jerk: 0.0,
-            final_c_estimate: None,
-            plan_ms_median: 0.0,
-            plan_ms_max: 0.0,
-            iterations_mean: 0.0,
-            steps: 0,
-            driver: None,
-            driver_model: None,
-            driver_coop: None,
-            driver_v0: None,
-            driver_accel: None,
-            driver_decel: None,
-            driver_tau: None,
-            driver_min_gap: None,
-            driver_sigma: None,
-            driver_speed_factor: None,
-            gave_way: None,
-            speed_loss: None,
-            lane_change_time: None,
-            world_warnings: 0,
+            ..TrialRecord::new(&spec)
         }
     }
 

@@ -1,11 +1,11 @@
 //! Replays of a trial a person can watch: an animated GIF (`replay.gif`) and one
 //! self-contained HTML page (`replay.html`) of the same top-down view, drawn to scale from a
-//! [`Scene`], a list of vehicles per frame.
+//! [`Animation`], a list of vehicles per frame.
 //!
-//! The renderer knows no world and no trial: a [`Scene`] is plain data (lanes as centre
+//! The renderer knows no world and no trial: an [`Animation`] is plain data (lanes as centre
 //! lines with a width, vehicles as oriented rectangles with their state), so the three-car
 //! merge, a traffic stream or a SUMO trial render the same way once they fill one in
-//! ([`crate::playback`] does it for a trial of this crate).
+//! ([`crate::trial_replay`] does it for a trial of this crate).
 //!
 //! What a frame shows: the lanes (asphalt, solid edges, dashed where two lanes share the
 //! road), landmarks (the merge point), every vehicle as a rectangle of its real length and
@@ -22,7 +22,7 @@
 //! 20 ms) every `stride`-th frame is kept ([`ReplayOptions::stride`]).
 //!
 //! ```
-//! use mergeplan_viz::replay::{Frame, Lane, ReplayOptions, Scene, Vehicle};
+//! use mergeplan_viz::render::{Frame, Lane, ReplayOptions, Animation, Vehicle};
 //! let car = |id: &str, x: f64, ego: bool| Vehicle {
 //!     id: id.into(), label: id[..1].to_uppercase(), ego, x, y: 0.0, heading: 0.0,
 //!     length: 4.5, width: 1.8, v: 20.0, a: 0.0, estimate: None, c_true: None, info: vec![],
@@ -36,7 +36,7 @@
 //!         notes: vec![],
 //!     })
 //!     .collect();
-//! let scene = Scene {
+//! let scene = Animation {
 //!     title: "two cars".into(),
 //!     frame_dt: 0.2,
 //!     d_safety: 15.0,
@@ -47,9 +47,9 @@
 //!     frames,
 //! };
 //! let opts = ReplayOptions::default();
-//! let gif = mergeplan_viz::replay::gif_bytes(&scene, &opts).unwrap();
+//! let gif = mergeplan_viz::render::gif_bytes(&scene, &opts).unwrap();
 //! assert_eq!(&gif[..6], b"GIF89a");
-//! let html = mergeplan_viz::replay::html_page(&scene, &opts).unwrap();
+//! let html = mergeplan_viz::render::html_page(&scene, &opts).unwrap();
 //! assert!(html.starts_with("<!DOCTYPE html>"));
 //! ```
 
@@ -68,7 +68,7 @@ use std::path::{Path, PathBuf};
 /// Everything a replay draws. Coordinates in m (x along the road, y to the left), headings
 /// in rad counter-clockwise from +x, times in s.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Scene {
+pub struct Animation {
     /// One line naming what is replayed (strategy, true c, seed, ...).
     pub title: String,
     /// Simulated time between consecutive frames.
@@ -232,7 +232,7 @@ impl ReplayOptions {
     /// would show frames faster than [`MIN_FRAME_DELAY`].
     ///
     /// ```
-    /// use mergeplan_viz::replay::ReplayOptions;
+    /// use mergeplan_viz::render::ReplayOptions;
     /// let o = |speed| ReplayOptions { speed, ..ReplayOptions::default() };
     /// assert_eq!(o(1.0).stride(0.2), 1);
     /// assert_eq!(o(10.0).stride(0.2), 1); // 20 ms per frame
@@ -261,7 +261,7 @@ pub enum ReplayError {
     Option(#[from] RangeError),
     /// The scene cannot be drawn.
     #[error("cannot draw the replay: {0}")]
-    Scene(String),
+    Animation(String),
     /// The embedded font could not be registered.
     #[error(transparent)]
     Font(#[from] crate::plot::PlotError),
@@ -278,10 +278,10 @@ pub enum ReplayError {
     },
 }
 
-impl Scene {
+impl Animation {
     /// Checks that the scene can be drawn: frames, finite positions, sizes and times.
     pub fn validate(&self) -> Result<(), ReplayError> {
-        let bad = |m: String| Err(ReplayError::Scene(m));
+        let bad = |m: String| Err(ReplayError::Animation(m));
         if self.frames.is_empty() {
             return bad("no frames".into());
         }

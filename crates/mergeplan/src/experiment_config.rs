@@ -5,7 +5,7 @@
 //! the shard combiner ([`crate::shards`]) all derive the same plan from `config.toml`.
 //!
 //! ```
-//! use mergeplan::plan::{plan_trials, ExperimentConfig, Shard};
+//! use mergeplan::experiment_config::{plan_trials, ExperimentConfig, Shard};
 //! let cfg = ExperimentConfig { trials: 4, ..ExperimentConfig::default() };
 //! let specs = plan_trials(&cfg);
 //! assert_eq!(specs.len(), 5 * 4);
@@ -34,7 +34,7 @@ pub const MAX_THREADS: usize = 4096;
 /// experiment: five strategies, 500 trials each, half with true c = 0 and half with c = 1.
 ///
 /// ```
-/// use mergeplan::plan::ExperimentConfig;
+/// use mergeplan::experiment_config::ExperimentConfig;
 /// let cfg: ExperimentConfig = toml::from_str("trials = 20\nseed = 7").unwrap();
 /// cfg.validate().unwrap();
 /// assert_eq!(cfg.strategies.len(), 5);
@@ -88,7 +88,7 @@ impl ExperimentConfig {
     /// Checks every field; the error names the field, the value and the allowed range.
     ///
     /// ```
-    /// use mergeplan::plan::ExperimentConfig;
+    /// use mergeplan::experiment_config::ExperimentConfig;
     /// let cfg = ExperimentConfig { c_values: vec![0.0, 2.0], ..ExperimentConfig::default() };
     /// assert_eq!(
     ///     cfg.validate().unwrap_err().to_string(),
@@ -190,7 +190,7 @@ pub fn check_threads(threads: usize) -> Result<(), RangeError> {
 ///
 /// ```
 /// // First output from state 0 in the reference implementation.
-/// assert_eq!(mergeplan::plan::splitmix64(0, 0), 0xe220a8397b1dcdaf);
+/// assert_eq!(mergeplan::experiment_config::splitmix64(0, 0), 0xe220a8397b1dcdaf);
 /// ```
 pub fn splitmix64(seed: u64, k: u64) -> u64 {
     let mut z = seed.wrapping_add(k.wrapping_add(1).wrapping_mul(0x9e37_79b9_7f4a_7c15));

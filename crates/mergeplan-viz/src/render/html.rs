@@ -15,7 +15,7 @@ use super::layout::{
     self, Anchor, BACKGROUND, FrameLayers, Geometry, Prim, Rgb, corners, footer_layer,
     frame_layers, road_layer,
 };
-use super::{ReplayError, ReplayOptions, Scene, Vehicle};
+use super::{Animation, ReplayError, ReplayOptions, Vehicle};
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -124,7 +124,7 @@ pub(crate) fn state_text(v: &Vehicle) -> String {
 
 /// The per-frame vehicle fragment: the display list plus an invisible hover area with the
 /// state on each vehicle.
-fn vehicles_svg(scene: &Scene, geo: &Geometry, i: usize, layers: &FrameLayers) -> String {
+fn vehicles_svg(scene: &Animation, geo: &Geometry, i: usize, layers: &FrameLayers) -> String {
     let mut s = String::new();
     svg_prims(&layers.road, &mut s);
     let f = &scene.frames[i];
@@ -166,7 +166,7 @@ const MEAN_LINE: &str = "#1f77b4";
 /// The estimation chart (SVG) and its time-to-pixel map: the 90 % band and the mean of every
 /// estimated vehicle, the true c, the events as dashed lines, a cursor; the legend above the
 /// plot area, off the curves.
-fn chart_svg(scene: &Scene, width: f64) -> (String, ChartMap) {
+fn chart_svg(scene: &Animation, width: f64) -> (String, ChartMap) {
     let h = 250.0;
     let (x0, x1, y0, y1) = (62.0, width - 24.0, 58.0, h - 42.0);
     let t0 = scene.frames[0].time;
@@ -445,7 +445,7 @@ fn script_json<T: Serialize>(v: &T) -> Result<String, ReplayError> {
 
 /// The replay page of `scene`: frames as [`ReplayOptions::frame_indices`] picks them, played
 /// at real time divided by `opts.speed` (changeable on the page).
-pub fn html_page(scene: &Scene, opts: &ReplayOptions) -> Result<String, ReplayError> {
+pub fn html_page(scene: &Animation, opts: &ReplayOptions) -> Result<String, ReplayError> {
     opts.validate()?;
     scene.validate()?;
     let geo = Geometry::of(scene, opts);
