@@ -131,7 +131,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// The world the trial runs in: builtin or sumo (overrides world.kind; sumo takes the
-    /// configuration's [sumo] section, else its defaults).
+    /// configuration's `[sumo]` section, else its defaults).
     #[arg(long, value_parser = parse_world)]
     pub world: Option<WorldKind>,
     /// Replay speed relative to real time (frame rate of replay.gif and replay.html).
@@ -223,7 +223,7 @@ pub struct RunnerArgs {
     #[arg(long)]
     pub dry_run: bool,
     /// The world the trials run in: builtin or sumo (overrides world.kind; sumo takes the
-    /// configuration's [sumo] section, else its defaults).
+    /// configuration's `[sumo]` section, else its defaults).
     #[arg(long, value_parser = parse_world)]
     pub world: Option<WorldKind>,
 }

@@ -1,7 +1,7 @@
 //! Printing that survives a reader who stops reading: `mergeplan run ... | head -3` closes
 //! the pipe after three lines, and `println!` would then panic (Rust ignores SIGPIPE, so the
 //! write fails with EPIPE instead of ending the process). Every line of the binary goes
-//! through [`line`] (the [`say!`] macro): the first failed write to stdout is recorded and
+//! through [`line`](fn@line) (the [`say!`] macro): the first failed write to stdout is recorded and
 //! the rest of the output is dropped, while the command goes on with its work (files are
 //! still written, no computed result is lost). `main` then ends the process quietly with
 //! exit code [`BROKEN_PIPE_EXIT`] when the reader went away, or reports any other stdout

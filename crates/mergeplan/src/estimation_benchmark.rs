@@ -315,7 +315,7 @@ fn instants_at(
 
 /// The benchmark of `strategy` over `records` and their estimation `rows` at `times` (s),
 /// at the merge point and (a world with an acceleration lane) at the lane change, each also
-/// split by the world's ground truth where it has one ([`instants_at`]). Rows of other
+/// split by the world's ground truth where it has one (`instants_at`). Rows of other
 /// strategies are ignored; a trial without a record is skipped. A strategy not in the
 /// records, or without estimates, is an error.
 pub fn evaluate(

@@ -5,7 +5,7 @@
 //! [`shards`]), the results directory ([`store`]), the aggregate and its summary files
 //! ([`summary`], [`report`]), the estimation benchmark ([`estimation_benchmark`]), two directories
 //! compared ([`compare`]), a sweep's table ([`sweep`]) and the planning benchmark
-//! ([`bench`]). It draws nothing (plots and replays are `mergeplan-viz`'s, handed in through
+//! ([`bench`](mod@bench)). It draws nothing (plots and replays are `mergeplan-viz`'s, handed in through
 //! [`report::DrawPlots`]) and knows no command line (`mergeplan-cli`).
 //!
 //! # Layering

@@ -42,7 +42,7 @@
 //!   contact: `--collision.mingap-factor 0`), read whenever two cars are within 10 m, and the
 //!   built-in world's footprint overlap (which also sees cars side by side).
 //!
-//! The trial ends as the built-in one ([`interaction_over`]): at a collision
+//! The trial ends as the built-in one ([`traffic::episode::termination`]): at a collision
 //! (`world.terminate_on_collision`), once the ego has been in T's lane (since its lane
 //! change) for `world.observe_after_merge` and is `world.end_past_merge` past the merge
 //! point, or at `world.max_time`. T's hard brakes are judged against the no-ego replay
@@ -67,8 +67,9 @@ use traci::{
 use traffic::accel_lane::AccelerationLane;
 use traffic::cidm::YieldDecision;
 use traffic::config::TrafficConfig;
+use traffic::episode::{Episode, step_limit};
 use traffic::geometry::Rect;
-use traffic::metrics::{MetricsRecorder, Termination, TrialMetrics};
+use traffic::metrics::{Termination, TrialMetrics};
 use traffic::rng::TrialStreams;
 use traffic::road::Lane;
 use traffic::scene::Scene;
@@ -76,7 +77,7 @@ use traffic::sensor::{Observation, Sensor};
 use traffic::sim::{DriverTruth, EgoCommand, Sim, StepResult};
 use traffic::snapshot::Snapshot;
 use traffic::vehicle::{VehicleId, VehicleState};
-use traffic::world::{ego_acceleration, interaction_over, sample_initial_scene};
+use traffic::world::{ego_acceleration, sample_initial_scene};
 
 use crate::config::{StepMethod, SumoSection};
 use crate::driver::DrawnDriver;
@@ -308,7 +309,7 @@ impl SumoWorldSetup {
 
     /// SUMO steps of a whole trial (`world.max_time`).
     pub fn max_steps(&self) -> u64 {
-        (self.traffic.world.max_time / self.step).round().max(1.0) as u64
+        step_limit(self.traffic.world.max_time, self.step)
     }
 
     /// Writes the route file of a trial with trailing driver `driver` into the session's
@@ -497,13 +498,8 @@ pub struct SumoWorld<'s> {
     driver: DrawnDriver,
     truth: DriverTruth,
     replay: Option<Vec<f64>>,
-    steps: u64,
-    max_steps: u64,
     snap: Snapshot,
-    observation: Observation,
-    recorder: MetricsRecorder,
-    done: Option<Termination>,
-    pending: bool,
+    episode: Episode,
     t_braked: bool,
     t_braked_once: bool,
     speed_loss: f64,
@@ -515,7 +511,7 @@ impl std::fmt::Debug for SumoWorld<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SumoWorld")
             .field("driver", &self.driver)
-            .field("steps", &self.steps)
+            .field("steps", &self.episode.steps())
             .field("snapshot", &self.snap)
             .finish_non_exhaustive()
     }
@@ -593,7 +589,6 @@ impl<'s> SumoWorld<'s> {
             }
         };
         let wc = &setup.traffic.world;
-        let length = setup.length();
         let accel_lane = if setup.sumo.accel_lane > 0.0 {
             Some(AccelerationLane {
                 end_s: lanes.end_s(lanes::ACCEL)?,
@@ -611,25 +606,8 @@ impl<'s> SumoWorld<'s> {
             truth: driver.truth(setup.sumo.speed_limit),
             driver,
             replay,
-            steps: 0,
-            max_steps,
             snap: empty_snapshot(),
-            observation: empty_observation(),
-            recorder: {
-                let r = MetricsRecorder::new(
-                    wc.safety.d_safety,
-                    wc.safety.b_hard,
-                    setup.traffic.reward.discount,
-                    length,
-                    setup.traffic.scenario.vehicle.width,
-                );
-                match accel_lane {
-                    Some(l) => r.with_acceleration_lane(l),
-                    None => r,
-                }
-            },
-            done: None,
-            pending: false,
+            episode: Episode::new(&setup.traffic, max_steps, accel_lane),
             t_braked: false,
             t_braked_once: false,
             speed_loss: 0.0,
@@ -645,9 +623,16 @@ impl<'s> SumoWorld<'s> {
             }
         };
         w.snap = first;
-        w.recorder.record_initial(&first);
-        w.check_termination();
-        w.observation = w.observe_now();
+        let ended = w.episode.start(&w.setup.traffic, &first, || {
+            observe(
+                &w.sensor,
+                &w.setup.road,
+                w.accel_lane,
+                &first,
+                &mut w.rng_sensor,
+            )
+        });
+        w.ended(ended);
         Ok(w)
     }
 
@@ -807,56 +792,22 @@ impl<'s> SumoWorld<'s> {
         Ok(None)
     }
 
-    fn observe_now(&mut self) -> Observation {
-        let s = &self.snap;
-        let road = self.setup.road;
-        let mut o = self.sensor.observe_on(
-            |lane, x| road.pose(lane, x),
-            s.time,
-            &s.ego,
-            s.ego_accel_cmd,
-            &s.trailing,
-            &s.lead,
-            &mut self.rng_sensor,
-        );
-        // The acceleration lane: past the merge point the ego is beside the main lane
-        // until SUMO's lane-change model moves it across. Said before the merge point too,
-        // so that the models predict the ego beside T there, not in T's lane.
-        o.ego_accel_lane = self.accel_lane.filter(|_| s.ego.lane == Lane::Merge);
-        o
-    }
-
-    fn check_termination(&mut self) {
-        if self.done.is_some() {
-            return;
-        }
-        let w = &self.setup.traffic.world;
-        let t = if self.snap.collision.is_some() && w.terminate_on_collision {
-            Some(Termination::Collision)
-        } else if interaction_over(w, self.recorder.metrics(), self.snap.ego.s, self.snap.time) {
-            Some(Termination::PastMerge)
-        } else if self.steps >= self.max_steps {
-            Some(Termination::TimeLimit)
-        } else {
-            None
-        };
-        if let Some(t) = t {
-            self.done = Some(t);
-            self.recorder.record_termination(t);
+    /// Keeps what SUMO warned of once the trial has ended (`ended`: it ended just now).
+    fn ended(&mut self, ended: Option<Termination>) {
+        if ended.is_some() {
             self.warnings = sumo_warnings(&self.session.take_stderr());
         }
     }
 
     /// One SUMO step under `cmd`. Does nothing once the trial has ended.
     pub fn step(&mut self, cmd: EgoCommand) -> Result<(), Error> {
-        if self.done.is_some() {
+        if self.episode.is_done() {
             return Ok(());
         }
         // Where in the trial it failed: the reason in failed.csv says when, not only what.
-        let at = self.steps as f64 * self.setup.step;
-        let r = self
-            .step_inner(cmd)
-            .map_err(|e| e.at_time(at, self.steps + 1));
+        let steps = self.episode.steps();
+        let at = steps as f64 * self.setup.step;
+        let r = self.step_inner(cmd).map_err(|e| e.at_time(at, steps + 1));
         if r.is_err() {
             self.session.mark_broken();
         }
@@ -939,14 +890,13 @@ impl<'s> SumoWorld<'s> {
         let subs = sumo.step().map_err(Error::sumo("stepping"))?;
         self.t_braked = brake_t;
         self.t_braked_once |= brake_t;
-        self.steps += 1;
-        self.pending = true;
-        let time = self.steps as f64 * dt;
+        let steps = self.episode.count_world_step();
+        let time = steps as f64 * dt;
         let three = three(&subs, time)?;
 
         // T against its no-ego replay at this step: whether it is giving way, and the
         // acceleration it would have driven at without the ego.
-        let k = self.steps as usize;
+        let k = steps as usize;
         let replay = self.replay.as_ref().map(|r| {
             let at = |i: usize| r[i.min(r.len() - 1)];
             (at(k), (at(k) - at(k.saturating_sub(1))) / dt)
@@ -983,34 +933,24 @@ impl<'s> SumoWorld<'s> {
             self.truth.lane_change_time = Some(time);
         }
         self.snap = next;
-        self.recorder.record_step(&prev, &next);
-        self.check_termination();
+        let ended = self.episode.after_world_step(&tc, &prev, &next);
+        self.ended(ended);
         Ok(())
     }
 
     /// Closes a planner step made of explicit [`SumoWorld::step`] calls: the reward of the
     /// state reached and the observation.
     pub fn finish_planner_step(&mut self) -> StepResult {
-        if !self.pending {
-            return StepResult {
-                observation: self.observation,
-                reward: 0.0,
-                termination: self.done,
-            };
-        }
-        self.pending = false;
-        let s = &self.snap;
-        let tc = &self.setup.traffic;
-        let reward = tc
-            .reward
-            .reward(s.ego.v, s.ego.a, s.distance_et, tc.scenario.ego.v_ref);
-        self.recorder.record_reward(reward);
-        self.observation = self.observe_now();
-        StepResult {
-            observation: self.observation,
-            reward,
-            termination: self.done,
-        }
+        let (tc, snap) = (&self.setup.traffic, &self.snap);
+        self.episode.finish_planner_step(tc, snap, || {
+            observe(
+                &self.sensor,
+                &self.setup.road,
+                self.accel_lane,
+                snap,
+                &mut self.rng_sensor,
+            )
+        })
     }
 
     /// The acceleration lane as the safety layer and the metrics see it (its end where
@@ -1196,7 +1136,7 @@ impl Sim for SumoWorld<'_> {
     type Error = Error;
 
     fn observation(&self) -> &Observation {
-        &self.observation
+        self.episode.observation()
     }
 
     fn snapshot(&self) -> &Snapshot {
@@ -1205,7 +1145,7 @@ impl Sim for SumoWorld<'_> {
 
     fn step_planner(&mut self, cmd: EgoCommand) -> Result<StepResult, Error> {
         for _ in 0..self.setup.substeps {
-            if self.done.is_some() {
+            if self.episode.is_done() {
                 break;
             }
             self.step(cmd)?;
@@ -1214,15 +1154,15 @@ impl Sim for SumoWorld<'_> {
     }
 
     fn metrics(&self) -> &TrialMetrics {
-        self.recorder.metrics()
+        self.episode.metrics()
     }
 
     fn is_done(&self) -> bool {
-        self.done.is_some()
+        self.episode.is_done()
     }
 
     fn termination(&self) -> Option<Termination> {
-        self.done
+        self.episode.termination()
     }
 
     fn time(&self) -> f64 {
@@ -1267,23 +1207,29 @@ fn empty_snapshot() -> Snapshot {
     }
 }
 
-fn empty_observation() -> Observation {
-    let o = traffic::sensor::ObservedVehicle {
-        s: 0.0,
-        x: 0.0,
-        y: 0.0,
-        heading: 0.0,
-        v: 0.0,
-    };
-    Observation {
-        time: 0.0,
-        ego: o,
-        ego_accel: 0.0,
-        ego_accel_cmd: 0.0,
-        trailing: o,
-        lead: o,
-        ego_accel_lane: None,
-    }
+/// The sensor's observation of `s` on `road`: a function of the parts it reads, not a method,
+/// so that the episode can hold the world's bookkeeping while it observes.
+fn observe(
+    sensor: &Sensor,
+    road: &SumoRoad,
+    accel_lane: Option<AccelerationLane>,
+    s: &Snapshot,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Observation {
+    let mut o = sensor.observe_on(
+        |lane, x| road.pose(lane, x),
+        s.time,
+        &s.ego,
+        s.ego_accel_cmd,
+        &s.trailing,
+        &s.lead,
+        rng,
+    );
+    // The acceleration lane: past the merge point the ego is beside the main lane
+    // until SUMO's lane-change model moves it across. Said before the merge point too,
+    // so that the models predict the ego beside T there, not in T's lane.
+    o.ego_accel_lane = accel_lane.filter(|_| s.ego.lane == Lane::Merge);
+    o
 }
 
 #[cfg(test)]

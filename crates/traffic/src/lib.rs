@@ -31,7 +31,8 @@
 //! snapshot: cidm vehicle                                # one instant of any world
 //! metrics: accel_lane road snapshot vehicle            # fed snapshots and rewards only
 //! sim: metrics sensor snapshot                          # the world interface a trial loop drives
-//! world: cidm config error geometry idm metrics rng road scene sensor sidm sim snapshot vehicle
+//! episode: accel_lane config metrics sensor sim snapshot # a trial's bookkeeping, shared by the worlds
+//! world: cidm config episode error geometry idm metrics rng road scene sensor sidm sim snapshot vehicle
 //! ego: config scene sensor sidm sim
 //! ```
 
@@ -41,6 +42,7 @@ pub mod accel_lane;
 pub mod cidm;
 pub mod config;
 pub mod ego;
+pub mod episode;
 pub mod error;
 pub mod geometry;
 pub mod idm;

@@ -1,7 +1,8 @@
 //! The merge world: ego E on the merge lane, trailing T and lead L on the main lane,
 //! stepped at the world dt, with the fidelity features of docs/model.md section 2 (per-trial
 //! driver parameters, acceleration noise on T, actuator lag on E, sensor noise), the
-//! safety layer, collision checks, termination and a metrics recorder.
+//! safety layer and collision checks; termination and metrics are the shared bookkeeping of
+//! [`crate::episode`].
 //!
 //! One world step of length `dt`, everything evaluated on the state at its start:
 //! 1. Safety layer: if on and the E-T centre distance is below `d_safety`, the vehicle
@@ -27,10 +28,11 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::cidm::Cidm;
 use crate::config::{ScenarioConfig, TrafficConfig, WorldConfig};
+use crate::episode::{Episode, step_limit};
 use crate::error::TrafficConfigError;
 use crate::geometry::Rect;
 use crate::idm::IdmParams;
-use crate::metrics::{MetricsRecorder, Termination, TrialMetrics};
+use crate::metrics::{Termination, TrialMetrics};
 use crate::rng::TrialStreams;
 use crate::road::{Lane, Road};
 use crate::scene::{Scene, SceneModel};
@@ -150,16 +152,11 @@ pub struct World {
     model: SceneModel,
     driver: Cidm,
     sensor: Sensor,
-    steps: u64,
-    max_steps: u64,
     snap: Snapshot,
     t_noise: NoiseState,
     rng_world: Xoshiro256PlusPlus,
     rng_sensor: Xoshiro256PlusPlus,
-    observation: Observation,
-    recorder: MetricsRecorder,
-    done: Option<Termination>,
-    pending: bool,
+    episode: Episode,
 }
 
 impl World {
@@ -225,54 +222,17 @@ impl World {
                 c,
             },
             sensor: Sensor::new(cfg.world.sensor),
-            steps: 0,
-            max_steps: (cfg.world.max_time / cfg.world.dt).round().max(1.0) as u64,
             snap,
             t_noise: NoiseState::default(),
             rng_world: streams.world,
             rng_sensor: streams.sensor,
-            observation: Observation {
-                time: 0.0,
-                ego: crate::sensor::ObservedVehicle {
-                    s: 0.0,
-                    x: 0.0,
-                    y: 0.0,
-                    heading: 0.0,
-                    v: 0.0,
-                },
-                ego_accel: 0.0,
-                ego_accel_cmd: 0.0,
-                trailing: crate::sensor::ObservedVehicle {
-                    s: 0.0,
-                    x: 0.0,
-                    y: 0.0,
-                    heading: 0.0,
-                    v: 0.0,
-                },
-                lead: crate::sensor::ObservedVehicle {
-                    s: 0.0,
-                    x: 0.0,
-                    y: 0.0,
-                    heading: 0.0,
-                    v: 0.0,
-                },
-                ego_accel_lane: None,
-            },
-            recorder: MetricsRecorder::new(
-                cfg.world.safety.d_safety,
-                cfg.world.safety.b_hard,
-                cfg.reward.discount,
-                cfg.scenario.vehicle.length,
-                cfg.scenario.vehicle.width,
-            ),
-            done: None,
-            pending: false,
+            episode: Episode::new(cfg, step_limit(cfg.world.max_time, cfg.world.dt), None),
         };
         snap.collision = w.collision_pair(&snap);
         w.snap = snap;
-        w.recorder.record_initial(&snap);
-        w.check_termination();
-        w.observation = w.observe_now();
+        w.episode.start(cfg, &snap, || {
+            observe(&w.sensor, &w.road, &snap, &mut w.rng_sensor)
+        });
         Ok(w)
     }
 
@@ -304,43 +264,6 @@ impl World {
         }
     }
 
-    fn observe_now(&mut self) -> Observation {
-        let s = &self.snap;
-        self.sensor.observe(
-            &self.road,
-            s.time,
-            &s.ego,
-            s.ego_accel_cmd,
-            &s.trailing,
-            &s.lead,
-            &mut self.rng_sensor,
-        )
-    }
-
-    fn check_termination(&mut self) {
-        if self.done.is_some() {
-            return;
-        }
-        let t = if self.snap.collision.is_some() && self.cfg.world.terminate_on_collision {
-            Some(Termination::Collision)
-        } else if interaction_over(
-            &self.cfg.world,
-            self.recorder.metrics(),
-            self.snap.ego.s,
-            self.snap.time,
-        ) {
-            Some(Termination::PastMerge)
-        } else if self.steps >= self.max_steps {
-            Some(Termination::TimeLimit)
-        } else {
-            None
-        };
-        if let Some(t) = t {
-            self.done = Some(t);
-            self.recorder.record_termination(t);
-        }
-    }
-
     /// The true scene in the planner's representation (ego `a` = commanded acceleration).
     pub fn scene(&self) -> Scene {
         let s = &self.snap;
@@ -357,7 +280,7 @@ impl World {
 
     /// One world step (`world.dt`) under `cmd`. Does nothing once the trial has ended.
     pub fn step(&mut self, cmd: EgoCommand) {
-        if self.done.is_some() {
+        if self.episode.is_done() {
             return;
         }
         let wc = self.cfg.world;
@@ -416,14 +339,13 @@ impl World {
         let e_s = prev.ego.s + prev.ego.v * dt;
         let e_v = (prev.ego.v + prev.ego.a * dt).max(0.0);
 
-        self.steps += 1;
-        self.pending = true;
+        let steps = self.episode.count_world_step();
         let road = &self.road;
         let ego = VehicleState::on_road(road, Lane::Merge, e_s, e_v, a_act);
         let trailing = VehicleState::on_road(road, Lane::Main, t_lon.s, t_lon.v, a_t);
         let lead = VehicleState::on_road(road, Lane::Main, l_lon.s, l_lon.v, 0.0);
         let mut next = Snapshot {
-            time: self.steps as f64 * dt,
+            time: steps as f64 * dt,
             ego,
             ego_accel_cmd: a_cmd,
             trailing,
@@ -436,8 +358,7 @@ impl World {
         };
         next.collision = self.collision_pair(&next);
         self.snap = next;
-        self.recorder.record_step(&prev, &next);
-        self.check_termination();
+        self.episode.after_world_step(&self.cfg, &prev, &next);
     }
 
     /// One planner step (`world.planner_dt`, i.e. [`WorldConfig::substeps`] world steps,
@@ -445,7 +366,7 @@ impl World {
     /// Once the trial has ended it returns the last observation with reward 0.
     pub fn step_planner(&mut self, cmd: EgoCommand) -> StepResult {
         for _ in 0..self.cfg.world.substeps() {
-            if self.done.is_some() {
+            if self.episode.is_done() {
                 break;
             }
             self.step(cmd);
@@ -458,26 +379,9 @@ impl World {
     /// takes the observation. Without world steps since the last call it only returns the
     /// last observation with reward 0.
     pub fn finish_planner_step(&mut self) -> StepResult {
-        if !self.pending {
-            return StepResult {
-                observation: self.observation,
-                reward: 0.0,
-                termination: self.done,
-            };
-        }
-        self.pending = false;
-        let s = &self.snap;
-        let reward =
-            self.cfg
-                .reward
-                .reward(s.ego.v, s.ego.a, s.distance_et, self.cfg.scenario.ego.v_ref);
-        self.recorder.record_reward(reward);
-        self.observation = self.observe_now();
-        StepResult {
-            observation: self.observation,
-            reward,
-            termination: self.done,
-        }
+        self.episode.finish_planner_step(&self.cfg, &self.snap, || {
+            observe(&self.sensor, &self.road, &self.snap, &mut self.rng_sensor)
+        })
     }
 
     /// The current snapshot.
@@ -487,22 +391,22 @@ impl World {
 
     /// The latest observation (taken at the start and after each planner step).
     pub fn observation(&self) -> &Observation {
-        &self.observation
+        self.episode.observation()
     }
 
     /// The metrics so far.
     pub fn metrics(&self) -> &TrialMetrics {
-        self.recorder.metrics()
+        self.episode.metrics()
     }
 
     /// Why the trial ended, if it has.
     pub fn termination(&self) -> Option<Termination> {
-        self.done
+        self.episode.termination()
     }
 
     /// True once the trial has ended.
     pub fn is_done(&self) -> bool {
-        self.done.is_some()
+        self.episode.is_done()
     }
 
     /// The road.
@@ -585,15 +489,23 @@ impl Sim for World {
     }
 }
 
-/// Whether the interaction of a trial is over: the ego has been in T's lane (since
-/// [`TrialMetrics::ttc_window_start`]) for `world.observe_after_merge` and is at least
-/// `world.end_past_merge` past the merge point at `time`. One rule for every world, so
-/// that a trial measures T's reaction to the ego in its lane wherever it runs.
-pub fn interaction_over(w: &WorldConfig, m: &TrialMetrics, ego_s: f64, time: f64) -> bool {
-    // Half a world step of slack: times are step counts times dt.
-    ego_s >= w.end_past_merge
-        && m.ttc_window_start
-            .is_some_and(|t0| time - t0 >= w.observe_after_merge - 0.5 * w.dt)
+/// The sensor's observation of `s`: a function of the parts it reads, not a method, so that
+/// the episode can hold the world's bookkeeping while it observes.
+fn observe(
+    sensor: &Sensor,
+    road: &Road,
+    s: &Snapshot,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Observation {
+    sensor.observe(
+        road,
+        s.time,
+        &s.ego,
+        s.ego_accel_cmd,
+        &s.trailing,
+        &s.lead,
+        rng,
+    )
 }
 
 /// The ego's commanded and actual acceleration after one world step of `dt`: the command
