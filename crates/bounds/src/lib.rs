@@ -15,6 +15,10 @@
 //! let e = check_int("filter.particles", 0, 1, 10_000_000).unwrap_err();
 //! assert_eq!(e.to_string(), "filter.particles = 0 is out of range; allowed: 1 ..= 10000000");
 //! ```
+//!
+//! A section's keys are documented once, by the doc comments of its fields: [`key_docs!`]
+//! wraps the section's struct and gives it [`KeyDocs`], each key with its doc comment on one
+//! line, so that a tool printing the configuration says what the rustdoc says.
 
 #![warn(missing_docs)]
 
@@ -216,6 +220,127 @@ pub fn join(prefix: &str, name: &str) -> String {
     } else {
         format!("{prefix}.{name}")
     }
+}
+
+/// The documentation of a configuration section's keys.
+pub trait KeyDocs {
+    /// `(key, documentation)` of every field, in declaration order: the key as serde names
+    /// it, the field's doc comment joined into one line (meaning, unit, allowed range).
+    const KEY_DOCS: &'static [(&'static str, &'static str)];
+}
+
+/// Wraps a section's struct definition, passes it through unchanged (derives, serde and doc
+/// attributes included) and implements [`KeyDocs`] for it from its fields' doc comments. A
+/// field's `#[serde(rename = "...")]` names its key.
+///
+/// ```
+/// bounds::key_docs! {
+///     /// `[road]`.
+///     #[derive(Debug, Default)]
+///     pub struct Road {
+///         /// Arc length of the lane, m;
+///         /// (0, 5000].
+///         pub length: f64,
+///         #[allow(dead_code)]
+///         /// Lane width, m.
+///         width: f64,
+///     }
+/// }
+/// use bounds::KeyDocs;
+/// assert_eq!(
+///     Road::KEY_DOCS,
+///     [("length", "Arc length of the lane, m; (0, 5000]."), ("width", "Lane width, m.")]
+/// );
+/// ```
+#[macro_export]
+macro_rules! key_docs {
+    (
+        $(#[$attr:meta])*
+        $vis:vis struct $name:ident {
+            $(
+                $(#[$($field_attr:tt)*])*
+                $field_vis:vis $field:ident : $ty:ty
+            ),* $(,)?
+        }
+    ) => {
+        $(#[$attr])*
+        $vis struct $name {
+            $(
+                $(#[$($field_attr)*])*
+                $field_vis $field : $ty,
+            )*
+        }
+
+        impl $crate::KeyDocs for $name {
+            const KEY_DOCS: &'static [(&'static str, &'static str)] = &[
+                $((
+                    $crate::field_key!($field; $([$($field_attr)*])*),
+                    $crate::field_doc!($([$($field_attr)*])*),
+                ),)*
+            ];
+        }
+    };
+}
+
+/// The doc comment of a field as one line, from its attributes each in brackets (`[doc =
+/// "..."]`, as a macro captures `#[...]`); other attributes are passed over. For key lists
+/// written by hand beside a struct that [`key_docs!`] cannot wrap.
+///
+/// ```
+/// const DOC: &str = bounds::field_doc!([doc = " Lane width,"] [serde(default)] [doc = " m."]);
+/// assert_eq!(DOC, "Lane width, m.");
+/// ```
+#[macro_export]
+macro_rules! field_doc {
+    ($([$($attr:tt)*])*) => {
+        // Every doc line starts with the space after `///`, which separates it from the one
+        // before; only the first one's is left to trim.
+        concat!($($crate::__doc_line!($($attr)*)),*).trim_ascii()
+    };
+}
+
+/// The key of field `name` with the given attributes (each in brackets): the
+/// `#[serde(rename = "...")]` if there is one, else the field's name.
+///
+/// ```
+/// assert_eq!(bounds::field_key!(max_time; [doc = " Budget."]), "max_time");
+/// assert_eq!(
+///     bounds::field_key!(max_time; [serde(default, rename = "max_time_ms")]),
+///     "max_time_ms"
+/// );
+/// ```
+#[macro_export]
+macro_rules! field_key {
+    ($field:ident;) => {
+        stringify!($field)
+    };
+    ($field:ident; [serde($($arg:tt)*)] $($more:tt)*) => {
+        $crate::field_key!(@serde $field; [$($more)*] $($arg)*)
+    };
+    (@serde $field:ident; [$($more:tt)*] rename = $key:literal $($rest:tt)*) => {
+        $key
+    };
+    (@serde $field:ident; [$($more:tt)*] $skip:tt $($rest:tt)*) => {
+        $crate::field_key!(@serde $field; [$($more)*] $($rest)*)
+    };
+    (@serde $field:ident; [$($more:tt)*]) => {
+        $crate::field_key!($field; $($more)*)
+    };
+    ($field:ident; [$($other:tt)*] $($more:tt)*) => {
+        $crate::field_key!($field; $($more)*)
+    };
+}
+
+/// One doc line's text, or nothing for another attribute ([`field_doc!`]'s helper).
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __doc_line {
+    (doc = $line:literal) => {
+        $line
+    };
+    ($($other:tt)*) => {
+        ""
+    };
 }
 
 #[cfg(test)]

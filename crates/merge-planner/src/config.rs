@@ -16,7 +16,7 @@
 //! agent.validate().unwrap();
 //! ```
 
-use bounds::{Interval, RangeError, check_in, check_int};
+use bounds::{Interval, KeyDocs, RangeError, check_in, check_int};
 use pomdp::{FinalAction, SearchConfig};
 use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, Visitor};
 use serde::ser::{SerializeStruct, Serializer};
@@ -140,75 +140,189 @@ pub enum LeafKind {
     Zero,
 }
 
-/// `[planner]`: POMCPOW budget and parameters, the action set and the planner's
-/// observation model.
-///
-/// The search settings are the solver's own [`SearchConfig`] (field `search`), whose keys
-/// sit in the same table as the others, as they always have: `max_queries` (0 = none, only
-/// with a time budget), `max_time_ms` (0 = none), `exploration`, `max_depth`, `eps` (0 =
-/// off), `final_action` and the optional `ucb_log_offset` (absent = 0). The table is read
-/// and written by hand (see the `Deserialize` impl) because serde's `flatten` cannot share
-/// a table with `deny_unknown_fields`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PlannerConfig {
-    /// Budget, UCB constants, depth cap and final-action rule of the search.
-    pub search: SearchConfig,
-    /// Observation widening scale k_o.
-    pub k_o: f64,
-    /// Observation widening exponent alpha_o.
-    pub alpha_o: f64,
-    /// Action progressive widening with continuous jerks (off: the discrete set).
-    pub action_widening: bool,
-    /// Action widening scale k_a.
-    pub k_a: f64,
-    /// Action widening exponent alpha_a.
-    pub alpha_a: f64,
-    /// The discrete jerk set, m/s^3.
-    pub actions: Vec<f64>,
-    /// Leaf estimator.
-    pub leaf: LeafKind,
-    /// Margin added to `reward.d_safety` in the planner's reward only, m: the planner
-    /// otherwise plans to pass exactly at d_safety, and the world's model mismatch
-    /// (drawn driver parameters, noise, actuator lag) then crosses it.
-    pub safety_margin: f64,
-    /// Acceleration magnitude the `commit` rollout ramps to, m/s^2.
-    pub commit_accel: f64,
-    /// |a| below which the `commit` rollout treats the ego as not committed, m/s^2.
-    pub commit_deadband: f64,
-    /// Position noise of the planner's generated observations, m (0 = exact; auto = the
-    /// world's sensor noise).
-    pub obs_position_std: Derivable,
-    /// Speed noise of the planner's generated observations, m/s (0 = exact; auto = the
-    /// world's sensor noise).
-    pub obs_speed_std: Derivable,
-    /// Likelihood standard deviation on T's position inside the tree, m (auto = the
-    /// filter's).
-    pub likelihood_position_std: Derivable,
-    /// Likelihood standard deviation on T's speed inside the tree, m/s (0 = not used).
-    pub likelihood_speed_std: f64,
-    /// Extra Gaussian noise on T's and L's observed positions per root sample, m (0 = the
-    /// observation is taken as the state).
-    pub root_position_std: f64,
-    /// Extra Gaussian noise on T's and L's observed speeds per root sample, m/s.
-    pub root_speed_std: f64,
-    /// `learned` only: draws of c from the posterior that start every root action at the
-    /// same value (common random numbers): each root action begins with this many
-    /// pseudo-visits at the mean, over the shared draws, of its reward plus the leaf
-    /// estimate (0 = off). Without it each root action's first visit draws its own c and
-    /// under a wide posterior UCB locks onto the action that happened to draw a yielding T.
-    pub root_prior_samples: u64,
-    /// The likelihood that weights the tree's belief: `planner` (its own
-    /// `likelihood_position_std` / `likelihood_speed_std`, Gaussian) or `filter` (the
-    /// `[filter]` likelihood: the same standard deviations and noise model as the filter).
-    pub tree_likelihood: TreeLikelihood,
-    /// The planner's episode ends once the ego is in T's lane this far past the merge point,
-    /// m; from then on the ego follows its leader by its IDM (`scenario.ego.idm`). The
-    /// planner's horizon alone: the trial runs on as `[world]` says.
-    pub end_past_merge: f64,
-    /// On a road with an acceleration lane, the planner's model of the lane change: the
-    /// ego takes a gap in T's lane when neither the car that would follow it nor itself
-    /// would brake harder than this (MOBIL's safety criterion), m/s^2.
-    pub lane_change_b_safe: f64,
+/// Declares `[planner]`: the struct and, from its fields after `search` and `tree_likelihood`
+/// (the planner's own keys, in the order they are written), their reading and writing and the
+/// key list of the unknown-key check; and the documentation of every key, the search's
+/// included, for [`KeyDocs`] and the struct's rustdoc. One declaration, so that none of them
+/// can drift from the fields.
+macro_rules! planner_config {
+    (
+        $(#[$attr:meta])*
+        pub struct PlannerConfig {
+            $(#[$search_attr:meta])*
+            pub search: SearchConfig,
+            $(#[$($tree_attr:tt)*])*
+            pub tree_likelihood: TreeLikelihood,
+            $(
+                $(#[$($own_attr:tt)*])*
+                pub $key:ident: $ty:ty,
+            )+
+        }
+
+        search_keys {
+            $(
+                $(#[doc = $search_doc:literal])+
+                $search_key:ident,
+            )+
+        }
+    ) => {
+        $(#[$attr])*
+        ///
+        /// The search's keys, with the limits [`PlannerConfig::validate`] holds them to:
+        ///
+        $(#[doc = concat!("- `", stringify!($search_key), "`:", $($search_doc),+)])+
+        pub struct PlannerConfig {
+            $(#[$search_attr])*
+            pub search: SearchConfig,
+            $(#[$($tree_attr)*])*
+            pub tree_likelihood: TreeLikelihood,
+            $(
+                $(#[$($own_attr)*])*
+                pub $key: $ty,
+            )+
+        }
+
+        impl PlannerConfig {
+            /// The keys of the fields outside `search`, in the order they are written
+            /// (`tree_likelihood` aside: it is written only when set).
+            const OWN_KEYS: &'static [&'static str] = &[$(stringify!($key)),+];
+
+            /// Reads `key`'s value into its field; false if `key` is not one of `OWN_KEYS`.
+            fn deserialize_own<'de, A: MapAccess<'de>>(
+                &mut self,
+                key: &str,
+                map: &mut A,
+            ) -> Result<bool, A::Error> {
+                match key {
+                    $(stringify!($key) => self.$key = map.next_value()?,)+
+                    _ => return Ok(false),
+                }
+                Ok(true)
+            }
+
+            fn serialize_own<S: SerializeStruct>(&self, s: &mut S) -> Result<(), S::Error> {
+                $(s.serialize_field(stringify!($key), &self.$key)?;)+
+                Ok(())
+            }
+        }
+
+        impl KeyDocs for PlannerConfig {
+            const KEY_DOCS: &'static [(&'static str, &'static str)] = &[
+                $((stringify!($search_key), concat!($($search_doc),+).trim_ascii()),)+
+                $((stringify!($key), bounds::field_doc!($([$($own_attr)*])*)),)+
+                ("tree_likelihood", bounds::field_doc!($([$($tree_attr)*])*)),
+            ];
+        }
+    };
+}
+
+planner_config! {
+    /// `[planner]`: POMCPOW budget and parameters, the action set and the planner's
+    /// observation model.
+    ///
+    /// The search settings are the solver's own [`SearchConfig`] (field `search`), whose keys
+    /// (listed below) sit in the same table as the others, as they always have. The table is
+    /// read and written by hand (see the `Deserialize` impl) because serde's `flatten` cannot
+    /// share a table with `deny_unknown_fields`.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct PlannerConfig {
+        /// Budget, UCB constants, depth cap and final-action rule of the search (its keys are
+        /// listed above).
+        pub search: SearchConfig,
+        /// The likelihood weighting the tree's belief: "planner" (likelihood_position_std /
+        /// likelihood_speed_std, Gaussian; absent = this) or "filter" (the `[filter]` likelihood,
+        /// as the estimator: its standard deviations and noise model).
+        pub tree_likelihood: TreeLikelihood,
+        /// Observation widening scale k_o; [0, 1e6].
+        pub k_o: f64,
+        /// Observation widening exponent alpha_o; [0, 1].
+        pub alpha_o: f64,
+        /// Continuous jerks with action progressive widening instead of the discrete set;
+        /// true/false.
+        pub action_widening: bool,
+        /// Action widening scale k_a; [0, 1e6].
+        pub k_a: f64,
+        /// Action widening exponent alpha_a; [0, 1].
+        pub alpha_a: f64,
+        /// The discrete jerk set, m/s^3; distinct values in [jerk_min, jerk_max] (scenario.ego).
+        pub actions: Vec<f64>,
+        /// Leaf estimate, a rollout to the depth cap: "commit" (ramp the acceleration in its sign
+        /// to commit_accel until merged, then relax), "relax" (steer a to 0), "hold" (jerk 0),
+        /// "random", "zero".
+        pub leaf: LeafKind,
+        /// Margin added to reward.d_safety in the planner's reward only, m; [0, 100]: the planner
+        /// otherwise plans to pass exactly at d_safety, and the world's model mismatch (drawn
+        /// driver parameters, noise, actuator lag) then crosses it.
+        pub safety_margin: f64,
+        /// Acceleration magnitude the commit rollout ramps to, m/s^2; [0, 50].
+        pub commit_accel: f64,
+        /// |a| below which the commit rollout takes the ego as not committed and relaxes instead,
+        /// m/s^2; [0, 50].
+        pub commit_deadband: f64,
+        /// Position noise of the observations generated in the tree, m (0 = exact); [0, 100].
+        /// "auto" (or absent) = world.sensor.position_std (0 with the sensor off). No effect on
+        /// fixed0, fixed1, oracle (identical root samples, deterministic model: the weights only
+        /// choose among copies of one state) except that 0 draws nothing and so shifts the tree's
+        /// random stream; sidm has no planner.
+        pub obs_position_std: Derivable,
+        /// Speed noise of the observations generated in the tree, m/s (0 = exact); [0, 100]. "auto"
+        /// (or absent) = world.sensor.speed_std (0 with the sensor off). No effect on fixed0,
+        /// fixed1, oracle, as obs_position_std.
+        pub obs_speed_std: Derivable,
+        /// Likelihood standard deviation of T's position in the tree's weights, m; (0, 100]. "auto"
+        /// (or absent) = filter.position_std as in effect. No effect on fixed0, fixed1, oracle
+        /// (weights among copies of one state; a width so narrow that every weight underflows only
+        /// shifts the random stream).
+        pub likelihood_position_std: Derivable,
+        /// Likelihood standard deviation of T's speed in the tree, m/s (0 = not used); [0, 100];
+        /// not derived (the tree weighs position only, as the paper). No effect on fixed0, fixed1,
+        /// oracle.
+        pub likelihood_speed_std: f64,
+        /// Extra Gaussian noise on T's and L's observed positions per root sample, m (0 = the
+        /// observation is taken as the state); [0, 100]. Changes every planning strategy (with it
+        /// the root samples of fixed0, fixed1, oracle differ).
+        pub root_position_std: f64,
+        /// Extra Gaussian noise on T's and L's observed speeds per root sample, m/s; [0, 100].
+        pub root_speed_std: f64,
+        /// `learned` only: draws of c from the posterior shared by all root actions (common random
+        /// numbers): each root action starts with this many pseudo-visits at the mean, over the
+        /// shared draws, of its reward plus the leaf estimate (0 = off); 0 ..= 100000. Without it
+        /// each root action's first visit draws its own c, and under a wide posterior UCB locks
+        /// onto the action that happened to draw a yielding T.
+        pub root_prior_samples: u64,
+        /// The planner's episode ends once the ego is in T's lane this far past the merge point, m;
+        /// [0, 5000]; from then on the ego follows its leader by its IDM (scenario.ego.idm). The
+        /// planner's horizon alone: the trial runs on as `[world]` says.
+        pub end_past_merge: f64,
+        /// On a road with an acceleration lane, the planner's model of the lane change: the ego
+        /// takes a gap in T's lane when neither the car that would follow it nor itself would brake
+        /// harder than this (MOBIL's safety criterion), m/s^2; (0, 50].
+        pub lane_change_b_safe: f64,
+    }
+
+    // The search's keys are the solver's (`SearchConfig::FIELDS`), whose rustdoc gives the
+    // solver's own limits; these are the project's.
+    search_keys {
+        /// POMCPOW tree queries per planning step (deterministic budget); 0 ..= 1e8, 0 (none)
+        /// only with a time budget max_time_ms > 0. The planning time per step at 1000 is
+        /// measured in docs/results/planning-speed.md.
+        max_queries,
+        /// Optional wall-time budget per planning step, ms (0 = none; makes results
+        /// machine-dependent); [0, 60000].
+        max_time_ms,
+        /// UCB exploration constant (root Q values span about 0 .. -1500 at the default
+        /// weights, -100 per step inside the margin); [0, 1e6].
+        exploration,
+        /// Offset in the UCB term `c*sqrt(ln(N + offset)/n)` (absent = 0, the textbook rule;
+        /// 1 = pomdp-py's); [0, 1e6].
+        ucb_log_offset,
+        /// Depth cap of a simulation, planner steps (40 = 8 s, past the merge); 1 ..= 10000.
+        max_depth,
+        /// Extra depth cap at gamma^d <= eps (0 = off); [0, 1).
+        eps,
+        /// Action from the root: "best_q" (the paper) or "most_visited".
+        final_action,
+    }
 }
 
 /// Which likelihood weights the planner's tree.
@@ -379,57 +493,6 @@ impl PlannerConfig {
     }
 }
 
-/// Declares `[planner]`'s own keys (those besides [`SearchConfig::FIELDS`]) once, for
-/// reading, writing and the unknown-key check, so the three cannot drift apart.
-macro_rules! planner_own_keys {
-    ($($key:ident),+ $(,)?) => {
-        impl PlannerConfig {
-            /// The keys of the fields outside `search`, in the order they are written.
-            const OWN_KEYS: &'static [&'static str] = &[$(stringify!($key)),+];
-
-            /// Reads `key`'s value into its field; false if `key` is not one of `OWN_KEYS`.
-            fn deserialize_own<'de, A: MapAccess<'de>>(
-                &mut self,
-                key: &str,
-                map: &mut A,
-            ) -> Result<bool, A::Error> {
-                match key {
-                    $(stringify!($key) => self.$key = map.next_value()?,)+
-                    _ => return Ok(false),
-                }
-                Ok(true)
-            }
-
-            fn serialize_own<S: SerializeStruct>(&self, s: &mut S) -> Result<(), S::Error> {
-                $(s.serialize_field(stringify!($key), &self.$key)?;)+
-                Ok(())
-            }
-        }
-    };
-}
-
-planner_own_keys!(
-    k_o,
-    alpha_o,
-    action_widening,
-    k_a,
-    alpha_a,
-    actions,
-    leaf,
-    safety_margin,
-    commit_accel,
-    commit_deadband,
-    obs_position_std,
-    obs_speed_std,
-    likelihood_position_std,
-    likelihood_speed_std,
-    root_position_std,
-    root_speed_std,
-    root_prior_samples,
-    end_past_merge,
-    lane_change_b_safe,
-);
-
 /// Every key of `[planner]`: the search's, then the planner's own.
 static PLANNER_KEYS: LazyLock<Vec<&'static str>> = LazyLock::new(|| {
     SearchConfig::FIELDS
@@ -527,48 +590,59 @@ pub enum RecoveryKind {
     KeepPrevious,
 }
 
-/// `[filter]`: the cooperation estimator.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct FilterSection {
-    /// Particle filter or exact grid filter.
-    pub kind: EstimatorKind,
-    /// Number of particles K.
-    pub particles: usize,
-    /// Grid points of the grid filter (including 0 and 1).
-    pub grid_points: usize,
-    /// Dithering step: c <- clamp(c + U{-d, 0, +d}, 0, 1).
-    pub dither: f64,
-    /// Resample when ESS < threshold * K (1 = every step, the paper; 0 = never).
-    pub resample_threshold: f64,
-    /// Recovery from degenerate weights.
-    pub recovery: RecoveryKind,
-    /// Likelihood standard deviation of T's observed position, m (auto = derived from the
-    /// sensor noise, [`derived_widths`]).
-    pub position_std: Derivable,
-    /// Likelihood standard deviation of T's observed speed, m/s (0 = position only, the
-    /// paper; auto = derived from the sensor noise and T's acceleration noise).
-    pub speed_std: Derivable,
-    // The keys below are written only when they differ from their defaults, so that the
-    // paper's configuration writes the `config.toml` (and `summary.json`) it wrote before
-    // they existed.
-    /// Shape of the likelihood of each residual (position, speed).
-    #[serde(skip_serializing_if = "FilterSection::is_default_noise_model")]
-    pub noise_model: NoiseModel,
-    /// `student_t`: degrees of freedom nu.
-    #[serde(skip_serializing_if = "FilterSection::is_default_student_nu")]
-    pub student_nu: f64,
-    /// `mixture`: weight of the broad outlier component.
-    #[serde(skip_serializing_if = "FilterSection::is_default_outlier_weight")]
-    pub outlier_weight: f64,
-    /// `mixture`: standard deviation of the outlier component, as a multiple of the
-    /// residual's standard deviation.
-    #[serde(skip_serializing_if = "FilterSection::is_default_outlier_scale")]
-    pub outlier_scale: f64,
-    /// Grid filter with `[driver] learn = true`: points of the grid of the one learned
-    /// driver parameter (its prior range, end points included).
-    #[serde(skip_serializing_if = "FilterSection::is_default_grid_theta_points")]
-    pub grid_theta_points: usize,
+bounds::key_docs! {
+    /// `[filter]`: the cooperation estimator.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct FilterSection {
+        /// Estimator of c for `learned`: "particle" (the paper's particle filter, Algorithm 1) or
+        /// "grid" (the exact Bayes filter on a grid of c).
+        pub kind: EstimatorKind,
+        /// Number of particles K; 1 ..= 1e7.
+        pub particles: usize,
+        /// Points of the grid filter, including 0 and 1; 2 ..= 10000001.
+        pub grid_points: usize,
+        /// Dithering step d: c <- clamp(c + U{-d, 0, d}, 0, 1); [0, 1], a multiple of
+        /// 1/(grid_points - 1).
+        pub dither: f64,
+        /// Resample when ESS < threshold * K (1 = every step, the paper; 0 = never); [0, 1].
+        pub resample_threshold: f64,
+        /// Recovery from degenerate weights: "reinitialize" (restart from the uniform prior) or
+        /// "keep_previous" (ignore the observation).
+        pub recovery: RecoveryKind,
+        /// Likelihood standard deviation of T's observed position, m; (0, 100]. "auto" (or absent)
+        /// = 0.45 x world.sensor.position_std / 0.3 (= 1.5 sigma_x: it covers two sensor readings,
+        /// sqrt(2) x 0.3 = 0.42 m at the defaults, rounded up to 0.45; 0.45 exactly with the
+        /// default sensor, and 0.45 with the sensor off). `learned` only.
+        pub position_std: Derivable,
+        /// Likelihood standard deviation of T's observed speed, m/s (0 = position only, as the
+        /// paper); [0, 100]. "auto" (or absent) = 0.35 x d_v / 0.30 with d_v = sqrt(2
+        /// world.sensor.speed_std^2 + world.trailing_noise.q x world.planner_dt) (two speed
+        /// readings and T's acceleration noise over a step; 0.30 at the defaults, rounded up to
+        /// 0.35; 0.35 exactly with the default world, and 0.35 when d_v = 0). `learned` only.
+        pub speed_std: Derivable,
+        // The keys below are written only when they differ from their defaults, so that the
+        // paper's configuration writes the `config.toml` (and `summary.json`) it wrote before
+        // they existed.
+        /// Shape of the likelihood of each residual (position, speed): "gaussian" (the paper),
+        /// "student_t" (heavy tails, student_nu) or "mixture" (an outlier component).
+        #[serde(skip_serializing_if = "FilterSection::is_default_noise_model")]
+        pub noise_model: NoiseModel,
+        /// `student_t`: degrees of freedom nu; [0.1, 1e6].
+        #[serde(skip_serializing_if = "FilterSection::is_default_student_nu")]
+        pub student_nu: f64,
+        /// `mixture`: weight of the broad outlier component; [0, 1].
+        #[serde(skip_serializing_if = "FilterSection::is_default_outlier_weight")]
+        pub outlier_weight: f64,
+        /// `mixture`: standard deviation of the outlier component as a multiple of the residual's;
+        /// [1, 1e6].
+        #[serde(skip_serializing_if = "FilterSection::is_default_outlier_scale")]
+        pub outlier_scale: f64,
+        /// Grid filter with driver.learn = true: points of the grid of the one learned driver
+        /// parameter (its prior range, end points included); 2 ..= 100001.
+        #[serde(skip_serializing_if = "FilterSection::is_default_grid_theta_points")]
+        pub grid_theta_points: usize,
+    }
 }
 
 /// The shape of the likelihood of a residual `x - mu` with scale `sigma`.
@@ -703,18 +777,21 @@ pub enum PriorShape {
     LogUniform,
 }
 
-/// The prior of one driver parameter. `min == max` fixes the parameter at that value. In a
-/// file or a `--set`, a prior given in part takes its other fields from the parameter's
-/// default prior, and a bare number fixes it (`onset_time = 0`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ParamPrior {
-    /// Lower end.
-    pub min: f64,
-    /// Upper end.
-    pub max: f64,
-    /// Shape.
-    pub shape: PriorShape,
+bounds::key_docs! {
+    /// The prior of one driver parameter. `min == max` fixes the parameter at that value. In a
+    /// file or a `--set`, a prior given in part takes its other fields from the parameter's
+    /// default prior, and a bare number fixes it (`onset_time = 0`).
+    #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct ParamPrior {
+        /// Lower end (min = max fixes the parameter; a bare number for the prior fixes it there,
+        /// and fields left out take the parameter's default prior's).
+        pub min: f64,
+        /// Upper end; at least min.
+        pub max: f64,
+        /// Shape: "uniform" or "log_uniform" (min > 0).
+        pub shape: PriorShape,
+    }
 }
 
 impl ParamPrior {
@@ -757,46 +834,58 @@ pub enum ThetaMove {
     Dither,
 }
 
-/// `[driver]`: which of the trailing driver's parameters the filter learns with c, their
-/// priors, the yield model, and the move step that keeps the particles diverse.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DriverSection {
-    /// Learn the driver's parameters jointly with c (false: c only with the nominal
-    /// `scenario.trailing.idm`, the paper's filter; the priors are then unused).
-    pub learn: bool,
-    /// The yield model of the filter and the planner (`shaped` needs `learn = true`; fix a
-    /// quantity with `min = max`).
-    pub yield_model: YieldModelKind,
-    /// Desired speed v0, m/s.
-    pub v0: ParamPrior,
-    /// Desired time headway, s.
-    pub time_headway: ParamPrior,
-    /// Maximum acceleration, m/s^2.
-    pub a_max: ParamPrior,
-    /// Comfortable deceleration, m/s^2.
-    pub b_comf: ParamPrior,
-    /// `shaped`: the ego's time to the merge point below which T reacts, s (0: only once
-    /// the ego is at the merge point or beside T on an acceleration lane).
-    pub onset_time: ParamPrior,
-    /// `shaped`: bound on the yielding deceleration as a multiple of `c * b_comf` (fixed at 1
-    /// by default: with c free the two explain the same braking).
-    pub strength: ParamPrior,
-    /// The move step after resampling.
-    pub theta_move: ThetaMove,
-    /// `liu_west`: the discount delta in (0, 1]; shrinkage `a = (3 delta - 1) / (2 delta)`.
-    pub liu_west_delta: f64,
-    /// `dither`: the step as a fraction of the prior's range (a multiple of the grid
-    /// spacing `1 / (filter.grid_theta_points - 1)` for the grid filter).
-    pub dither_fraction: f64,
-    /// The prior's assumption that T was in steady following before the trial: each
-    /// particle's driver is weighted by a normal density, of this standard deviation
-    /// (m/s^2), of the IDM acceleration its parameters give toward L at the first
-    /// observation. The parameters of headway, desired speed and acceleration that would
-    /// have T closing on or falling back from L are then unlikely from the start; without it
-    /// a non-yielding driver with a longer headway, opening its gap to L, explains a
-    /// yielding driver's braking. 0: off (the plain prior).
-    pub steady_start_std: f64,
+bounds::key_docs! {
+    /// `[driver]`: which of the trailing driver's parameters the filter learns with c, their
+    /// priors, the yield model, and the move step that keeps the particles diverse.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct DriverSection {
+        /// Learn T's driver parameters jointly with c (false: c only, with the nominal
+        /// scenario.trailing.idm, the paper's filter; the priors are then unused); true/false.
+        pub learn: bool,
+        /// Yield model of the filter and the planner: "cidm" (the paper) or "shaped" (onset_time,
+        /// strength; needs learn = true; fix a quantity with min = max).
+        pub yield_model: YieldModelKind,
+        /// Prior of the desired speed v0, m/s; min and max in [0.1, 100]: uniform or log_uniform on
+        /// [min, max] (min = max fixes it; log_uniform needs min > 0).
+        pub v0: ParamPrior,
+        /// Prior of the desired time headway, s; min and max in [0, 10]: uniform or log_uniform on
+        /// [min, max] (min = max fixes it; log_uniform needs min > 0).
+        pub time_headway: ParamPrior,
+        /// Prior of the maximum acceleration, m/s^2; min and max in [0.01, 20]: uniform or
+        /// log_uniform on [min, max] (min = max fixes it; log_uniform needs min > 0).
+        pub a_max: ParamPrior,
+        /// Prior of the comfortable deceleration, m/s^2; min and max in [0.01, 20], max <=
+        /// scenario.trailing.idm.b_max: uniform or log_uniform on [min, max] (min = max fixes it;
+        /// log_uniform needs min > 0).
+        pub b_comf: ParamPrior,
+        /// Prior of `shaped`'s onset: the ego's time to the merge point at or below which T reacts,
+        /// s (0: only once the ego is at the merge point or beside T on an acceleration lane); min
+        /// and max in [0, 100]: uniform or log_uniform on [min, max] (min = max fixes it;
+        /// log_uniform needs min > 0).
+        pub onset_time: ParamPrior,
+        /// Prior of `shaped`'s strength: the bound on the yielding deceleration as a multiple of c
+        /// * b_comf (fixed at 1 by default: with c free the two would explain the same braking);
+        /// min and max in [0.01, 100]: uniform or log_uniform on [min, max] (min = max fixes it;
+        /// log_uniform needs min > 0).
+        pub strength: ParamPrior,
+        /// Move of the driver parameters after each resampling: "liu_west" (shrinkage kernel, no
+        /// drift), "dither" (the grid's kernel) or "none".
+        pub theta_move: ThetaMove,
+        /// `liu_west`: the discount delta, shrinkage a = (3 delta - 1) / (2 delta); (0, 1].
+        pub liu_west_delta: f64,
+        /// `dither`: the step as a fraction of the prior's range (a multiple of the grid spacing
+        /// 1/(filter.grid_theta_points - 1) for the grid filter); [0, 1].
+        pub dither_fraction: f64,
+        /// The prior's assumption that T was in steady following before the trial: each particle's
+        /// driver is weighted by a normal density, of this standard deviation, of the IDM
+        /// acceleration its parameters give toward L at the first observation, m/s^2 (0 = off, the
+        /// plain prior); [0, 10]. Headways, desired speeds and accelerations that would have T
+        /// closing on or falling back from L are then unlikely from the start; without it a
+        /// non-yielding driver with a longer headway, opening its gap to L, explains a yielding
+        /// driver's braking.
+        pub steady_start_std: f64,
+    }
 }
 
 impl Default for DriverSection {
@@ -1111,4 +1200,26 @@ pub fn speed_innovation_std(world: &WorldConfig) -> f64 {
     let n = &world.trailing_noise;
     let q = if n.enabled { n.q } else { 0.0 };
     (2.0 * sv * sv + q * world.planner_dt).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `[planner]` documents each of its keys once, the search's included, in the order of
+    /// the unknown-key check's list: a search key added to the solver's file form without
+    /// its comment here fails.
+    #[test]
+    fn every_planner_key_is_documented_once() {
+        let documented: Vec<&str> = PlannerConfig::KEY_DOCS.iter().map(|(k, _)| *k).collect();
+        assert_eq!(documented, PlannerConfig::keys());
+        for (key, doc) in PlannerConfig::KEY_DOCS {
+            assert!(!doc.is_empty(), "planner.{key}");
+        }
+        let eps = PlannerConfig::KEY_DOCS.iter().find(|(k, _)| *k == "eps");
+        assert_eq!(
+            eps.map(|(_, d)| *d),
+            Some("Extra depth cap at gamma^d <= eps (0 = off); [0, 1).")
+        );
+    }
 }

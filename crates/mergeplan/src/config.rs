@@ -4,7 +4,9 @@
 //! for trials in SUMO (`[world] kind = "sumo"`), `[sumo]` ([`sumo_world::SumoSection`]). A key left out takes its default; an unknown
 //! key is an error. [`Config::validate`] runs every section's checks, and
 //! [`Config::commented_default`] is the text `mergeplan config` prints: the full default
-//! configuration with a comment line (meaning, unit, allowed range) above every key.
+//! configuration with a comment line (meaning, unit, allowed range) above every key and table,
+//! which is the doc comment of its field (each section is declared through
+//! [`bounds::key_docs!`]), so the file and the rustdoc say the same.
 //!
 //! ```
 //! use mergeplan::config::Config;
@@ -120,7 +122,7 @@ fn suggest_key(msg: &str) -> String {
 /// order of the documented keys.
 fn key_homes(name: &str) -> Vec<String> {
     let mut homes: Vec<String> = Vec::new();
-    for (path, _) in docs::KEYS {
+    for (path, _) in docs::KEYS.iter() {
         let parts: Vec<&str> = path.split('.').collect();
         for (i, part) in parts.iter().enumerate() {
             if *part != name {
@@ -216,30 +218,32 @@ fn complete_driver_priors(table: &mut toml::Table) -> bool {
     changed
 }
 
-/// The whole configuration file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
-#[serde(default, deny_unknown_fields)]
-pub struct Config {
-    /// Road, vehicles and initial conditions.
-    pub scenario: ScenarioConfig,
-    /// Time steps, fidelity features, sensor, safety layer.
-    pub world: WorldConfig,
-    /// The paper's reward and discount.
-    pub reward: RewardConfig,
-    /// POMCPOW budget and parameters.
-    pub planner: PlannerConfig,
-    /// The cooperation estimator.
-    pub filter: FilterSection,
-    /// The trailing driver's parameters the estimator learns (written only when not the
-    /// default, so that the paper's configuration writes the `config.toml` it wrote before
-    /// the section existed).
-    #[serde(skip_serializing_if = "DriverSection::is_default")]
-    pub driver: DriverSection,
-    /// The experiment.
-    pub experiment: ExperimentConfig,
-    /// The SUMO world (only with `world.kind = "sumo"`; absent there: its defaults).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub sumo: Option<SumoSection>,
+bounds::key_docs! {
+    /// The whole configuration file.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct Config {
+        /// Road, vehicles and initial conditions.
+        pub scenario: ScenarioConfig,
+        /// Time steps, termination, fidelity features, sensor, safety layer.
+        pub world: WorldConfig,
+        /// The paper's reward and discount.
+        pub reward: RewardConfig,
+        /// The planner: POMCPOW budget and parameters, the action set, its observation model.
+        pub planner: PlannerConfig,
+        /// The cooperation estimator of the `learned` strategy.
+        pub filter: FilterSection,
+        /// The trailing driver's parameters the estimator learns with c (written only when not the
+        /// default, so that the paper's configuration writes the `config.toml` it wrote before
+        /// the section existed).
+        #[serde(skip_serializing_if = "DriverSection::is_default")]
+        pub driver: DriverSection,
+        /// The experiment: strategies, trials, true c values, seed.
+        pub experiment: ExperimentConfig,
+        /// The SUMO world (only with `world.kind = "sumo"`; absent there: its defaults).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub sumo: Option<SumoSection>,
+    }
 }
 
 impl Config {
@@ -463,8 +467,8 @@ impl Config {
     }
 
     /// The default configuration as commented TOML: a comment line above every key
-    /// (meaning, unit, allowed range), and optional keys that default to "absent" as
-    /// commented-out lines. Parses back to [`Config::default`].
+    /// (meaning, unit, allowed range: its field's doc comment) and table, and optional keys
+    /// that default to "absent" as commented-out lines. Parses back to [`Config::default`].
     pub fn commented_default() -> String {
         let mut text = docs::annotate(&Config::default().to_toml_string());
         text.push_str(&docs::sumo_block());
@@ -472,629 +476,84 @@ impl Config {
     }
 }
 
-/// Comment lines for `mergeplan config`.
+/// Comment lines for `mergeplan config`: each key's is the doc comment of its field.
 mod docs {
-    /// `(dotted key, comment)`: meaning, unit, allowed range.
-    pub(super) const KEYS: &[(&str, &str)] = &[
-        (
-            "scenario.road.merge_length",
-            "arc length of the merge lane, m; (0, 5000]",
-        ),
-        (
-            "scenario.road.start_heading_deg",
-            "angle of the merge lane's start to the main lane, degrees; (0, 60]",
-        ),
-        (
-            "scenario.vehicle.length",
-            "vehicle length (all three), m; (0, 30]",
-        ),
-        ("scenario.vehicle.width", "vehicle width, m; (0, 5]"),
-        (
-            "scenario.ego.distance_to_merge",
-            "ego's initial arc distance to the merge point, m; (0, 5000]",
-        ),
-        ("scenario.ego.speed", "ego's initial speed, m/s; [0, 60]"),
-        (
-            "scenario.ego.accel",
-            "ego's initial commanded acceleration, m/s^2; [accel_min, accel_max]",
-        ),
-        (
-            "scenario.ego.v_ref",
-            "reference speed of the reward (and v0 of the SIDM ego), m/s; [0, 60]",
-        ),
-        ("scenario.ego.jerk_min", "lowest jerk, m/s^3; [-50, 0]"),
-        ("scenario.ego.jerk_max", "highest jerk, m/s^3; [0, 50]"),
-        (
-            "scenario.ego.accel_min",
-            "lowest commanded acceleration, m/s^2; [-50, 0]",
-        ),
-        (
-            "scenario.ego.accel_max",
-            "highest commanded acceleration, m/s^2; [0, 50]",
-        ),
-        (
-            "scenario.ego.idm.v0",
-            "SIDM ego: desired speed, m/s; (0, 100]",
-        ),
-        (
-            "scenario.ego.idm.time_headway",
-            "SIDM ego: time headway T, s; [0, 10]",
-        ),
-        ("scenario.ego.idm.s0", "SIDM ego: jam gap s0, m; [0, 50]"),
-        (
-            "scenario.ego.idm.a_max",
-            "SIDM ego: maximum acceleration, m/s^2; (0, 20]",
-        ),
-        (
-            "scenario.ego.idm.b_comf",
-            "SIDM ego: comfortable deceleration b, m/s^2; (0, 20], <= b_max",
-        ),
-        (
-            "scenario.ego.idm.b_max",
-            "SIDM ego: hardest deceleration (output clamp), m/s^2; (0, 50]",
-        ),
-        (
-            "scenario.ego.idm.delta",
-            "SIDM ego: free-road exponent; (0, 20]",
-        ),
-        (
-            "scenario.ego.sidm.q",
-            "SIDM ego: acceleration noise intensity Q, m^2/s^3; [0, 10]",
-        ),
-        (
-            "scenario.ego.sidm.correlation_time",
-            "SIDM ego: noise correlation time, s (0 = white); [0, 100]",
-        ),
-        (
-            "scenario.trailing.speed",
-            "trailing car's initial speed, m/s; (0, 60]. With scenario.lead.gap absent it must stay below T's drawn desired speed (idm.v0 x world.driver_variation): a trial that draws it at or above fails (warned, counted in the report), and a value at which every trial would fail is refused",
-        ),
-        (
-            "scenario.trailing.ttm_offset_min",
-            "T placed so that TTM(T) = TTM(E) + U(min, max): lower end, s; [-60, 60]",
-        ),
-        (
-            "scenario.trailing.ttm_offset_max",
-            "upper end of that offset, s; [-60, 60], >= min",
-        ),
-        (
-            "scenario.trailing.idm.v0",
-            "trailing driver: desired speed, m/s; (0, 100]",
-        ),
-        (
-            "scenario.trailing.idm.time_headway",
-            "trailing driver: time headway T, s; [0, 10]",
-        ),
-        (
-            "scenario.trailing.idm.s0",
-            "trailing driver: jam gap s0, m; [0, 50]",
-        ),
-        (
-            "scenario.trailing.idm.a_max",
-            "trailing driver: maximum acceleration, m/s^2; (0, 20]",
-        ),
-        (
-            "scenario.trailing.idm.b_comf",
-            "trailing driver: comfortable deceleration, m/s^2; (0, 20], <= b_max",
-        ),
-        (
-            "scenario.trailing.idm.b_max",
-            "trailing driver: hardest deceleration, m/s^2; (0, 50]",
-        ),
-        (
-            "scenario.trailing.idm.delta",
-            "trailing driver: free-road exponent; (0, 20]",
-        ),
-        (
-            "scenario.lead.speed",
-            "lead car's speed, m/s; [0, 60]; absent = T's initial speed",
-        ),
-        (
-            "scenario.lead.gap",
-            "lead car's bumper gap ahead of T, m; (0, 1000]; absent = T's IDM equilibrium gap",
-        ),
-        (
-            "scenario.jitter.ego_position",
-            "half-width of the uniform jitter of the ego's position, m; [0, 100]",
-        ),
-        (
-            "scenario.jitter.ego_speed",
-            "half-width of the ego's speed jitter, m/s; [0, 20]",
-        ),
-        (
-            "scenario.jitter.trailing_position",
-            "half-width of T's position jitter (after placement), m; [0, 100]",
-        ),
-        (
-            "scenario.jitter.trailing_speed",
-            "half-width of T's speed jitter, m/s; [0, 20]",
-        ),
-        (
-            "scenario.jitter.position",
-            "half-width of E's and T's position jitter, m; [0, 100]",
-        ),
-        (
-            "scenario.jitter.speed",
-            "half-width of E's and T's speed jitter, m/s; [0, 20]",
-        ),
-        (
-            "world.kind",
-            "the world the trials run in: \"builtin\" (this project's merge world) or \"sumo\" (Eclipse SUMO over TraCI, the [sumo] section below; scripts/install-sumo.sh installs it)",
-        ),
-        ("world.dt", "world integration step, s; (0, 1]"),
-        (
-            "world.planner_dt",
-            "planner step, s; an integer multiple of dt, (0, 10]",
-        ),
-        ("world.max_time", "trial time limit, s; (0, 3600]"),
-        (
-            "world.end_past_merge",
-            "the trial ends only once the ego is at least this far past the merge point (and observe_after_merge has passed), m; [0, 5000]",
-        ),
-        (
-            "world.observe_after_merge",
-            "the trial runs on this long after the ego has entered T's lane (its lane change beside an acceleration lane), so that T's reaction is seen, s; [0, 3600]",
-        ),
-        (
-            "world.terminate_on_collision",
-            "end the trial at the first collision; true/false",
-        ),
-        (
-            "world.driver_variation.enabled",
-            "draw T's v0, T, a_max, b per trial; true/false",
-        ),
-        (
-            "world.driver_variation.scale_min",
-            "each scaled by U(scale_min, scale_max): lower end; (0, 10]",
-        ),
-        (
-            "world.driver_variation.scale_max",
-            "upper end; (0, 10], >= scale_min",
-        ),
-        (
-            "world.driver_variation.v0_scale",
-            "v0's own scale range [lo, hi] (absent: [scale_min, scale_max]); trials drawing v0 at or below T's start fail (refused if all would, else warned)",
-        ),
-        (
-            "world.driver_variation.time_headway_scale",
-            "the time headway's own scale range [lo, hi] (absent: [scale_min, scale_max])",
-        ),
-        (
-            "world.driver_variation.a_max_scale",
-            "a_max's own scale range [lo, hi] (absent: [scale_min, scale_max])",
-        ),
-        (
-            "world.driver_variation.b_comf_scale",
-            "b_comf's own scale range [lo, hi] (absent: [scale_min, scale_max]); hi x b_comf <= b_max",
-        ),
-        (
-            "world.trailing_noise.enabled",
-            "SIDM acceleration noise on T; true/false",
-        ),
-        (
-            "world.trailing_noise.q",
-            "its intensity Q, m^2/s^3; [0, 10]",
-        ),
-        (
-            "world.trailing_noise.correlation_time",
-            "its correlation time, s (0 = white); [0, 100]",
-        ),
-        (
-            "world.trailing_noise.noise.q",
-            "its intensity Q, m^2/s^3; [0, 10]",
-        ),
-        (
-            "world.trailing_noise.noise.correlation_time",
-            "its correlation time, s (0 = white); [0, 100]",
-        ),
-        (
-            "world.actuator_lag.enabled",
-            "first-order lag on the ego's acceleration; true/false",
-        ),
-        (
-            "world.actuator_lag.time_constant",
-            "its time constant, s; (0, 10]",
-        ),
-        (
-            "world.sensor.enabled",
-            "Gaussian sensor noise on observed positions and speeds; true/false",
-        ),
-        (
-            "world.sensor.position_std",
-            "position noise standard deviation, m; [0, 100]",
-        ),
-        (
-            "world.sensor.speed_std",
-            "speed noise standard deviation, m/s; [0, 100]",
-        ),
-        (
-            "world.safety.enabled",
-            "safety layer (the vehicle behind brakes when E-T < d_safety); true/false",
-        ),
-        (
-            "world.safety.d_safety",
-            "its distance threshold between centres, m; [0, 1000]; = reward.d_safety",
-        ),
-        (
-            "world.safety.b_hard",
-            "its braking deceleration, m/s^2; (0, 50]",
-        ),
-        (
-            "reward.lambda_speed",
-            "lambda_1, weight of |v_E - v_ref| per step; [0, 1e6]",
-        ),
-        (
-            "reward.lambda_accel",
-            "lambda_2, weight of |a_E| per step; [0, 1e6]",
-        ),
-        (
-            "reward.lambda_hard_brake",
-            "lambda_3, penalty per step with dist(E, T) < d_safety; [0, 1e9]",
-        ),
-        (
-            "reward.d_safety",
-            "the penalty's distance threshold, m; = world.safety.d_safety",
-        ),
-        (
-            "reward.discount",
-            "discount factor per planner step; (0, 1]",
-        ),
-        (
-            "planner.max_queries",
-            "POMCPOW tree queries per planning step (deterministic budget); 0 ..= 1e8, 0 only with a time budget. The planning time per step at 1000 is measured in docs/results/planning-speed.md",
-        ),
-        (
-            "planner.max_time_ms",
-            "optional wall-time budget per planning step, ms (0 = none; makes results machine-dependent); [0, 60000]",
-        ),
-        (
-            "planner.exploration",
-            "UCB exploration constant (root Q values span about 0 .. -1500 at the default weights, -100 per step inside the margin); [0, 1e6]",
-        ),
-        (
-            "planner.ucb_log_offset",
-            "offset in the UCB term c*sqrt(ln(N + offset)/n) (absent = 0, the textbook rule; 1 = pomdp-py's); [0, 1e6]",
-        ),
-        (
-            "planner.max_depth",
-            "depth cap of a simulation, planner steps (40 = 8 s, past the merge); 1 ..= 10000",
-        ),
-        (
-            "planner.eps",
-            "extra depth cap at gamma^d <= eps (0 = off); [0, 1)",
-        ),
-        ("planner.k_o", "observation widening scale k_o; [0, 1e6]"),
-        (
-            "planner.alpha_o",
-            "observation widening exponent alpha_o; [0, 1]",
-        ),
-        (
-            "planner.action_widening",
-            "continuous jerks with action progressive widening instead of the discrete set; true/false",
-        ),
-        ("planner.k_a", "action widening scale k_a; [0, 1e6]"),
-        (
-            "planner.alpha_a",
-            "action widening exponent alpha_a; [0, 1]",
-        ),
-        (
-            "planner.actions",
-            "the discrete jerk set, m/s^3; distinct values in [jerk_min, jerk_max]",
-        ),
-        (
-            "planner.leaf",
-            "leaf estimate, a rollout to the depth cap: \"commit\" (ramp the acceleration in its sign to commit_accel until merged, then relax), \"relax\" (steer a to 0), \"hold\" (jerk 0), \"random\", \"zero\"",
-        ),
-        (
-            "planner.end_past_merge",
-            "the planner's episode ends once the ego is in T's lane this far past the merge point; then the ego follows its leader by scenario.ego.idm, m; [0, 5000]",
-        ),
-        (
-            "planner.lane_change_b_safe",
-            "beside an acceleration lane, the planner's model takes a gap in T's lane when neither the new follower nor the ego would brake harder than this (MOBIL), m/s^2; (0, 50]",
-        ),
-        (
-            "planner.safety_margin",
-            "added to reward.d_safety in the planner's reward only (robustness to model mismatch), m; [0, 100]",
-        ),
-        (
-            "planner.commit_accel",
-            "acceleration magnitude the commit rollout ramps to, m/s^2; [0, 50]",
-        ),
-        (
-            "planner.commit_deadband",
-            "|a| below which the commit rollout relaxes instead, m/s^2; [0, 50]",
-        ),
-        (
-            "planner.final_action",
-            "action from the root: \"best_q\" (the paper) or \"most_visited\"",
-        ),
-        (
-            "planner.obs_position_std",
-            "position noise of observations generated in the tree, m; [0, 100]. \"auto\" (or absent) = world.sensor.position_std (0 with the sensor off). No effect on fixed0, fixed1, oracle (identical root samples, deterministic model: the weights only choose among copies of one state) except that 0 draws nothing and so shifts the tree's random stream; sidm has no planner",
-        ),
-        (
-            "planner.obs_speed_std",
-            "speed noise of observations generated in the tree, m/s; [0, 100]. \"auto\" (or absent) = world.sensor.speed_std (0 with the sensor off). No effect on fixed0, fixed1, oracle, as obs_position_std",
-        ),
-        (
-            "planner.likelihood_position_std",
-            "likelihood std of T's position in the tree's weights, m; (0, 100]. \"auto\" (or absent) = filter.position_std as in effect. No effect on fixed0, fixed1, oracle (weights among copies of one state; a width so narrow that every weight underflows only shifts the random stream)",
-        ),
-        (
-            "planner.likelihood_speed_std",
-            "likelihood std of T's speed in the tree (0 = not used), m/s; [0, 100]; not derived (the tree weighs position only, as the paper). No effect on fixed0, fixed1, oracle",
-        ),
-        (
-            "planner.root_position_std",
-            "extra noise on T's and L's observed positions per root sample, m (0 = observation taken as state); [0, 100]. Changes every planning strategy (with it the root samples of fixed0, fixed1, oracle differ)",
-        ),
-        (
-            "planner.root_speed_std",
-            "extra noise on T's and L's observed speeds per root sample, m/s; [0, 100]",
-        ),
-        (
-            "planner.tree_likelihood",
-            "likelihood weighting the tree's belief: \"planner\" (likelihood_position_std / likelihood_speed_std, Gaussian; absent = this) or \"filter\" (the [filter] likelihood, as the estimator)",
-        ),
-        (
-            "planner.root_prior_samples",
-            "learned only: c draws shared by all root actions (common random numbers); each root action starts with this many pseudo-visits at its mean first-visit value over them, so UCB does not lock onto the action whose single first draw of c happened to yield (0 = off); 0 ..= 100000",
-        ),
-        (
-            "filter.kind",
-            "estimator of c for `learned`: \"particle\" (Algorithm 1) or \"grid\" (exact Bayes)",
-        ),
-        ("filter.particles", "number of particles K; 1 ..= 1e7"),
-        (
-            "filter.grid_points",
-            "points of the grid filter, including 0 and 1; 2 ..= 10000001",
-        ),
-        (
-            "filter.dither",
-            "dithering step d: c <- clamp(c + U{-d, 0, d}, 0, 1); [0, 1], a multiple of 1/(grid_points - 1)",
-        ),
-        (
-            "filter.resample_threshold",
-            "resample when ESS < threshold * K (1 = every step, the paper; 0 = never); [0, 1]",
-        ),
-        (
-            "filter.recovery",
-            "degenerate weights: \"reinitialize\" (uniform prior) or \"keep_previous\"",
-        ),
-        (
-            "filter.position_std",
-            "likelihood std of T's observed position, m; (0, 100]. \"auto\" (or absent) = 0.45 x world.sensor.position_std / 0.3 (= 1.5 sigma_x: it covers two sensor readings, sqrt(2) x 0.3 = 0.42 m at the defaults, rounded up to 0.45; 0.45 exactly with the default sensor, and 0.45 with the sensor off). learned only",
-        ),
-        (
-            "filter.speed_std",
-            "likelihood std of T's observed speed, m/s (0 = position only as in the paper); [0, 100]. \"auto\" (or absent) = 0.35 x d_v / 0.30 with d_v = sqrt(2 world.sensor.speed_std^2 + world.trailing_noise.q x world.planner_dt) (two speed readings and T's acceleration noise over a step; 0.30 at the defaults, rounded up to 0.35; 0.35 exactly with the default world, and 0.35 when d_v = 0). learned only",
-        ),
-        (
-            "sumo.binary",
-            "the sumo binary (absent: $SUMO_HOME/bin/sumo, else sumo on PATH)",
-        ),
-        (
-            "sumo.netconvert",
-            "the netconvert binary, run once per road to build the network (absent: found like sumo)",
-        ),
-        (
-            "sumo.step_length",
-            "SUMO's step, s (absent: world.dt); divides world.planner_dt; (0, 1]",
-        ),
-        (
-            "sumo.step_method",
-            "SUMO's position update: \"euler\" (SUMO's default, x' = x + v' dt) or \"ballistic\" (x' = x + v dt + a dt^2/2, as the built-in world)",
-        ),
-        (
-            "sumo.accel_lane",
-            "length of the acceleration lane from the merge point, m (0: the ramp joins the main lane at a priority junction); [0, 5000]",
-        ),
-        ("sumo.lane_width", "lane width, m; [2, 6]"),
-        (
-            "sumo.speed_limit",
-            "speed limit of the main road and the ramp, m/s (a driver's desired speed is min(max_speed, speed_factor * speed_limit)); (0, 80]",
-        ),
-        (
-            "sumo.gave_way_threshold",
-            "T gave way when its speed fell more than this below the same trial replayed without the ego, m/s; (0, 50]",
-        ),
-        (
-            "sumo.replay",
-            "replay each trial without the ego for gave_way, speed_loss and the trace's yielding column (a second simulation per trial); true/false",
-        ),
-        (
-            "sumo.timeout",
-            "longest wait for one reply of SUMO before the trial fails (a hung SUMO), s; [0.1, 3600]",
-        ),
-        (
-            "sumo.work_dir",
-            "directory for the cached networks and per-thread route files (absent: the system's temporary directory)",
-        ),
-        (
-            "sumo.drivers.name",
-            "a driver type of the population (one [[sumo.drivers]] table each); its lcCooperative is the trial's c; its name, recorded per trial",
-        ),
-        (
-            "sumo.drivers.weight",
-            "its relative weight in the population; (0, 1e9]",
-        ),
-        (
-            "sumo.drivers.model",
-            "SUMO's carFollowModel: Krauss, KraussOrig1, KraussPS, KraussX, SmartSK, Daniel1, IDM, IDMM, EIDM, PWagner2009, BKerner, Wiedemann, W99, Rail, ACC, CACC, CC, NaSch",
-        ),
-        (
-            "sumo.drivers.max_speed",
-            "maxSpeed, m/s; a number, or [low, high] drawn uniformly per trial (so every parameter below); (0, 80]",
-        ),
-        (
-            "sumo.drivers.speed_factor",
-            "speedFactor on the speed limit (SUMO's own deviation off); (0, 3]",
-        ),
-        ("sumo.drivers.accel", "accel (IDM's a), m/s^2; (0, 20]"),
-        (
-            "sumo.drivers.decel",
-            "decel (IDM's comfortable b), m/s^2; (0, 20]",
-        ),
-        ("sumo.drivers.tau", "tau (desired time headway), s; (0, 10]"),
-        (
-            "sumo.drivers.min_gap",
-            "minGap (gap at standstill), m; [0, 20]",
-        ),
-        (
-            "sumo.drivers.sigma",
-            "sigma, driver imperfection, only for the models that read it (the Krauss family, SmartSK, Daniel1, PWagner2009, NaSch; refused for the others, e.g. IDM); absent = SUMO's 0.5; [0, 1]",
-        ),
-        (
-            "sumo.drivers.attrs",
-            "further numeric vType attributes written as given, e.g. { delta = 4.0, emergencyDecel = 9.0 }: each must be a parameter of the driver's model or a general vType, lane-change (lc*) or junction (jm*) attribute (the error lists them)",
-        ),
-        (
-            "filter.noise_model",
-            "shape of each residual's likelihood: \"gaussian\" (the paper), \"student_t\" (heavy tails, student_nu) or \"mixture\" (outlier component)",
-        ),
-        (
-            "filter.student_nu",
-            "student_t: degrees of freedom; [0.1, 1e6]",
-        ),
-        (
-            "filter.outlier_weight",
-            "mixture: weight of the outlier component; [0, 1]",
-        ),
-        (
-            "filter.outlier_scale",
-            "mixture: the outlier component's std as a multiple of the residual's; [1, 1e6]",
-        ),
-        (
-            "filter.grid_theta_points",
-            "grid filter with driver.learn: grid points of the one learned driver parameter; 2 ..= 100001",
-        ),
-        (
-            "driver.learn",
-            "learn T's driver parameters jointly with c (false: c only, nominal scenario.trailing.idm, the paper); true/false",
-        ),
-        (
-            "driver.yield_model",
-            "yield model of filter and planner: \"cidm\" (the paper) or \"shaped\" (onset_time, strength; needs learn = true)",
-        ),
-        (
-            "driver.theta_move",
-            "move of the driver parameters after resampling: \"liu_west\" (shrinkage kernel, no drift), \"dither\" (the grid's kernel) or \"none\"",
-        ),
-        (
-            "driver.liu_west_delta",
-            "liu_west: discount delta, shrinkage a = (3 delta - 1) / (2 delta); (0, 1]",
-        ),
-        (
-            "driver.dither_fraction",
-            "dither: step as a fraction of the prior range (a multiple of 1/(filter.grid_theta_points - 1) for the grid); [0, 1]",
-        ),
-        (
-            "driver.steady_start_std",
-            "prior: T was in steady following before the trial; each particle's driver weighted by N(0, this) of its IDM acceleration toward L at the first observation, m/s^2 (0 = off); [0, 10]",
-        ),
-        (
-            "driver.v0",
-            "prior of the desired speed v0, m/s; min in [0.1, 100]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
-        ),
-        (
-            "driver.time_headway",
-            "prior of the desired time headway, s; min in [0, 10]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
-        ),
-        (
-            "driver.a_max",
-            "prior of the maximum acceleration, m/s^2; in [0.01, 20]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
-        ),
-        (
-            "driver.b_comf",
-            "prior of the comfortable deceleration, m/s^2; in [0.01, 20], max <= scenario.trailing.idm.b_max: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
-        ),
-        (
-            "driver.onset_time",
-            "prior of shaped: the ego's time to the merge point at or below which T reacts, s (0: only once the ego is at the merge point or beside T); in [0, 100]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
-        ),
-        (
-            "driver.strength",
-            "prior of shaped: the bound on the yielding braking, multiple of c * b_comf (default fixed at 1: c alone sets the share of b_comf, the two would otherwise explain the same braking); in [0.01, 100]: uniform or log-uniform on [min, max] (min = max fixes it; log_uniform needs min > 0)",
-        ),
-        (
-            "driver.v0.min",
-            "prior of the desired speed v0, m/s: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0.1, 100]",
-        ),
-        ("driver.v0.max", "upper end, >= min"),
-        (
-            "driver.v0.shape",
-            "\"uniform\" or \"log_uniform\" (min > 0)",
-        ),
-        (
-            "driver.time_headway.min",
-            "prior of the desired time headway, s: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0, 10]",
-        ),
-        ("driver.time_headway.max", "upper end, >= min"),
-        (
-            "driver.time_headway.shape",
-            "\"uniform\" or \"log_uniform\" (min > 0)",
-        ),
-        (
-            "driver.a_max.min",
-            "prior of the maximum acceleration, m/s^2: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0.01, 20]",
-        ),
-        ("driver.a_max.max", "upper end, >= min"),
-        (
-            "driver.a_max.shape",
-            "\"uniform\" or \"log_uniform\" (min > 0)",
-        ),
-        (
-            "driver.b_comf.min",
-            "prior of the comfortable deceleration, m/s^2: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0.01, 20], max <= scenario.trailing.idm.b_max",
-        ),
-        ("driver.b_comf.max", "upper end, >= min"),
-        (
-            "driver.b_comf.shape",
-            "\"uniform\" or \"log_uniform\" (min > 0)",
-        ),
-        (
-            "driver.onset_time.min",
-            "prior of shaped: the ego's time to the merge point at or below which T reacts, s: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0, 100]",
-        ),
-        ("driver.onset_time.max", "upper end, >= min"),
-        (
-            "driver.onset_time.shape",
-            "\"uniform\" or \"log_uniform\" (min > 0)",
-        ),
-        (
-            "driver.strength.min",
-            "prior of shaped: the bound on the yielding braking, multiple of c * b_comf: lower end (min = max fixes it; a bare number fixes it, absent fields take the default); [0.01, 100]",
-        ),
-        ("driver.strength.max", "upper end, >= min"),
-        (
-            "driver.strength.shape",
-            "\"uniform\" or \"log_uniform\" (min > 0)",
-        ),
-        (
-            "experiment.strategies",
-            "strategies to run, in report order; each of learned, fixed0, fixed1, oracle, sidm, fixed:C (C in [0, 1]; fixed:0 is fixed0) at most once",
-        ),
-        (
-            "experiment.trials",
-            "trials per strategy; trial k gets c_values[k % len]; 1 ..= 1e8",
-        ),
-        (
-            "experiment.c_values",
-            "true cooperation levels, assigned to trials in turn; distinct values in [0, 1]",
-        ),
-        (
-            "experiment.seed",
-            "experiment seed; trial k's world seed is the k-th SplitMix64 output; any u64",
-        ),
-        (
-            "experiment.threads",
-            "worker threads; absent = one per core; does not change results; 1 ..= 4096",
-        ),
+    use bounds::{KeyDocs, join};
+    use std::sync::LazyLock;
+    use sumo_world::{DriverType, SumoSection};
+    use traffic::config::{
+        ActuatorLag, DriverVariation, EgoConfig, JitterConfig, LeadConfig, RewardConfig,
+        SafetyConfig, ScenarioConfig, SensorConfig, TrailingConfig, TrailingNoise, VehicleSize,
+        WorldConfig,
+    };
+    use traffic::{idm::IdmParams, road::RoadConfig, sidm::NoiseParams};
+
+    use super::{
+        Config, DriverSection, ExperimentConfig, FilterSection, ParamPrior, PlannerConfig,
+    };
+
+    /// Every table, with the struct whose fields are its keys, in the order of the file. A
+    /// table without its row here has its keys undocumented, which a test catches.
+    const TABLES: &[(&str, &[(&str, &str)])] = &[
+        ("", Config::KEY_DOCS),
+        ("scenario", ScenarioConfig::KEY_DOCS),
+        ("scenario.road", RoadConfig::KEY_DOCS),
+        ("scenario.vehicle", VehicleSize::KEY_DOCS),
+        ("scenario.ego", EgoConfig::KEY_DOCS),
+        ("scenario.ego.idm", IdmParams::KEY_DOCS),
+        ("scenario.ego.sidm", NoiseParams::KEY_DOCS),
+        ("scenario.trailing", TrailingConfig::KEY_DOCS),
+        ("scenario.trailing.idm", IdmParams::KEY_DOCS),
+        ("scenario.lead", LeadConfig::KEY_DOCS),
+        ("scenario.jitter", JitterConfig::KEY_DOCS),
+        ("world", WorldConfig::KEY_DOCS),
+        ("world.driver_variation", DriverVariation::KEY_DOCS),
+        ("world.trailing_noise", TrailingNoise::KEY_DOCS),
+        ("world.actuator_lag", ActuatorLag::KEY_DOCS),
+        ("world.sensor", SensorConfig::KEY_DOCS),
+        ("world.safety", SafetyConfig::KEY_DOCS),
+        ("reward", RewardConfig::KEY_DOCS),
+        ("planner", PlannerConfig::KEY_DOCS),
+        ("filter", FilterSection::KEY_DOCS),
+        ("driver", DriverSection::KEY_DOCS),
+        ("experiment", ExperimentConfig::KEY_DOCS),
+        ("sumo", SumoSection::KEY_DOCS),
+        ("sumo.drivers", DriverType::KEY_DOCS),
     ];
 
+    /// The fields of [`TABLES`] with their dotted paths: those that hold a table of their own
+    /// (`scenario.ego.idm`, whose doc is the table's) when `tables`, else the keys.
+    fn fields(tables: bool) -> Vec<(String, &'static str)> {
+        let mut out = Vec::new();
+        for (table, docs) in TABLES {
+            for (key, doc) in *docs {
+                let path = join(table, key);
+                if TABLES.iter().any(|(t, _)| *t == path) == tables {
+                    out.push((path, *doc));
+                }
+            }
+        }
+        out
+    }
+
+    /// `(dotted key, comment)` of every key, in the order of [`TABLES`], then the keys of the
+    /// driver priors.
+    pub(super) static KEYS: LazyLock<Vec<(String, &'static str)>> = LazyLock::new(|| {
+        let mut keys = fields(false);
+        // A prior is a key of `[driver]` (`v0 = { min = 20.0, ... }`) and a table of its own.
+        for (name, _) in DriverSection::default().priors() {
+            for (key, doc) in ParamPrior::KEY_DOCS {
+                keys.push((format!("driver.{name}.{key}"), *doc));
+            }
+        }
+        keys
+    });
+
+    /// `(dotted table, comment)` of every table.
+    static TABLE_DOCS: LazyLock<Vec<(String, &'static str)>> = LazyLock::new(|| fields(true));
+
     /// Keys that default to absent: `(section, key, example value)`.
-    const OPTIONAL: &[(&str, &str, &str)] = &[
+    pub(super) const OPTIONAL: &[(&str, &str, &str)] = &[
         ("scenario.lead", "speed", "25.0"),
         ("scenario.lead", "gap", "55.0"),
         ("world", "kind", "\"sumo\""),
@@ -1173,7 +632,9 @@ mod docs {
             "\n# With world.kind = \"sumo\" the trials run in SUMO, configured by this section (the\n\
              # defaults; uncomment what you change). Add [[sumo.drivers]] tables for a population.\n",
         );
-        for line in annotated.lines().skip(3) {
+        // The blank line that ends the header stays, to set the section off the lines above.
+        let body = &annotated[HEADER.len() - 1..];
+        for line in body.lines() {
             if line.is_empty() {
                 out.push_str("#\n");
             } else {
@@ -1183,8 +644,21 @@ mod docs {
         out
     }
 
-    fn doc(path: &str) -> Option<&'static str> {
-        KEYS.iter().find(|(k, _)| *k == path).map(|(_, d)| *d)
+    /// The comment of key `path`; none for a key without a doc comment.
+    pub(super) fn doc(path: &str) -> Option<&'static str> {
+        find(&KEYS, path)
+    }
+
+    /// The comment of table `path` (`scenario.ego.idm`), if it has one.
+    fn table_doc(path: &str) -> Option<&'static str> {
+        find(&TABLE_DOCS, path)
+    }
+
+    fn find(docs: &[(String, &'static str)], path: &str) -> Option<&'static str> {
+        docs.iter()
+            .find(|(k, _)| k == path)
+            .map(|(_, d)| *d)
+            .filter(|d| !d.is_empty())
     }
 
     /// Appends the section's absent optional keys, commented out, to its last key (before
@@ -1197,7 +671,7 @@ mod docs {
                 let path = format!("{sec}.{key}");
                 out.push_str(&format!(
                     "# {}\n# {key} = {example}\n",
-                    doc(&path).unwrap_or("")
+                    doc(&path).unwrap_or("(undocumented)")
                 ));
             }
         }
@@ -1210,14 +684,15 @@ mod docs {
         annotate_sections(text, |sec| !sec.starts_with("sumo"))
     }
 
+    /// The first lines of [`annotate`]'s text.
+    const HEADER: &str = "# mergeplan configuration: every key with its default. Absent keys take the\n\
+         # default, unknown keys are errors. Comment: meaning, unit, allowed range.\n\
+         # \"auto\" marks a setting derived from the world's (its comment gives the\n\
+         # formula); a number overrides it.\n\n";
+
     /// [`annotate`], adding the sections of absent optional keys for which `add` is true.
     fn annotate_sections(text: &str, add: impl Fn(&str) -> bool) -> String {
-        let mut out = String::from(
-            "# mergeplan configuration: every key with its default. Absent keys take the\n\
-             # default, unknown keys are errors. Comment: meaning, unit, allowed range.\n\
-             # \"auto\" marks a setting derived from the world's (its comment gives the\n\
-             # formula); a number overrides it.\n\n",
-        );
+        let mut out = String::from(HEADER);
         let mut section = String::new();
         let mut present: Vec<String> = Vec::new();
         let mut seen_sections: Vec<String> = Vec::new();
@@ -1229,6 +704,9 @@ mod docs {
                 section = t.trim_matches(|c| c == '[' || c == ']').to_string();
                 seen_sections.push(section.clone());
                 present.clear();
+                if let Some(d) = table_doc(&section) {
+                    out.push_str(&format!("# {d}\n"));
+                }
                 out.push_str(line);
                 out.push('\n');
                 continue;
@@ -1254,7 +732,11 @@ mod docs {
         for (sec, _, _) in OPTIONAL {
             if add(sec) && !seen_sections.iter().any(|s| s == sec) {
                 seen_sections.push(sec.to_string());
-                out.push_str(&format!("\n[{sec}]\n"));
+                out.push('\n');
+                if let Some(d) = table_doc(sec) {
+                    out.push_str(&format!("# {d}\n"));
+                }
+                out.push_str(&format!("[{sec}]\n"));
                 flush_optional(sec, &[], &mut out);
             }
         }
@@ -1584,5 +1066,93 @@ mod tests {
         cfg.scenario.lead.gap = Some(50.0);
         cfg.validate().unwrap();
         assert!(cfg.warnings().is_empty());
+    }
+
+    /// The dotted paths of the keys in `table` (each table of an array of tables alike).
+    fn key_paths(prefix: &str, table: &toml::Table, out: &mut Vec<String>) {
+        for (k, v) in table {
+            let path = bounds::join(prefix, k);
+            match v {
+                toml::Value::Table(t) => key_paths(&path, t, out),
+                toml::Value::Array(a) if a.iter().all(toml::Value::is_table) && !a.is_empty() => {
+                    for t in a.iter().filter_map(toml::Value::as_table) {
+                        key_paths(&path, t, out);
+                    }
+                }
+                _ => out.push(path),
+            }
+        }
+    }
+
+    /// Every field of every section has a doc comment, which is its key's comment, and
+    /// every key a configuration writes is one of them: the defaults, `[driver]` and
+    /// `[sumo]` written out, the optional keys.
+    #[test]
+    fn every_key_is_documented_by_its_field() {
+        for (path, doc) in docs::KEYS.iter() {
+            assert!(!doc.is_empty(), "`{path}` has no doc comment");
+            // Read in a TOML file, where rustdoc's links would show as markup.
+            assert!(!doc.contains("[`"), "`{path}`: a link in {doc:?}");
+        }
+        let mut cfg = Config::default();
+        cfg.driver.learn = true;
+        cfg.set_world(WorldKind::Sumo);
+        let table: toml::Table = toml::from_str(&cfg.to_toml_string()).unwrap();
+        let mut paths = Vec::new();
+        key_paths("", &table, &mut paths);
+        assert!(paths.iter().any(|p| p == "driver.v0.min"), "{paths:?}");
+        assert!(paths.iter().any(|p| p == "sumo.drivers.model"), "{paths:?}");
+        for (sec, key, _) in docs::OPTIONAL {
+            paths.push(format!("{sec}.{key}"));
+        }
+        for path in paths {
+            assert!(docs::doc(&path).is_some(), "`{path}` is not documented");
+        }
+        // Every table header has its comment too.
+        let text = Config::commented_default();
+        let lines: Vec<&str> = text.lines().collect();
+        for (i, l) in lines.iter().enumerate() {
+            let header = l.trim_start_matches("# ");
+            if header.starts_with('[') && header.ends_with(']') {
+                assert!(lines[i - 1].starts_with('#'), "no comment above `{l}`");
+                assert_ne!(lines[i - 1].trim_start_matches('#').trim(), "", "`{l}`");
+            }
+        }
+    }
+
+    /// `mergeplan config` says what the rustdoc says: a key's comment is its field's doc
+    /// comment, joined into one line.
+    #[test]
+    fn a_keys_comment_is_its_fields_rustdoc() {
+        use bounds::KeyDocs;
+        let text = Config::commented_default();
+        let lines: Vec<&str> = text.lines().collect();
+        let comment_above = |key: &str| {
+            let i = lines
+                .iter()
+                .position(|l| l.starts_with(&format!("{key} = ")))
+                .unwrap_or_else(|| panic!("no `{key}` in {text}"));
+            lines[i - 1].strip_prefix("# ").unwrap()
+        };
+        let doc = |docs: &[(&'static str, &'static str)], key: &str| {
+            docs.iter().find(|(k, _)| *k == key).unwrap().1
+        };
+        let merge_length = doc(traffic::road::RoadConfig::KEY_DOCS, "merge_length");
+        assert_eq!(
+            merge_length,
+            "Arc length L of the merge lane, m; (0, 5000]."
+        );
+        assert_eq!(comment_above("merge_length"), merge_length);
+        // `[planner]`'s own declaration: one of its fields, one of the search's keys.
+        for key in ["k_o", "max_queries"] {
+            assert_eq!(comment_above(key), doc(PlannerConfig::KEY_DOCS, key));
+        }
+        // A doc comment of several lines, in a table of an array of tables.
+        let attrs = doc(sumo_world::DriverType::KEY_DOCS, "attrs");
+        assert!(attrs.starts_with("Further numeric vType attributes, written as given (e.g."));
+        assert!(
+            text.contains(&format!("# # {attrs}\n# # attrs = ")),
+            "{text}"
+        );
     }
 }

@@ -30,30 +30,33 @@ pub const MAX_TRIALS: u64 = 100_000_000;
 /// Largest thread count accepted.
 pub const MAX_THREADS: usize = 4096;
 
-/// The `[experiment]` section of the project configuration. Defaults are the paper's
-/// experiment: five strategies, 500 trials each, half with true c = 0 and half with c = 1.
-///
-/// ```
-/// use mergeplan::experiment_config::ExperimentConfig;
-/// let cfg: ExperimentConfig = toml::from_str("trials = 20\nseed = 7").unwrap();
-/// cfg.validate().unwrap();
-/// assert_eq!(cfg.strategies.len(), 5);
-/// assert!(toml::from_str::<ExperimentConfig>("trails = 20").is_err());
-/// ```
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ExperimentConfig {
-    /// Strategies to run, in report order.
-    pub strategies: Vec<StrategyName>,
-    /// Trials per strategy; trial k gets `c_values[k % c_values.len()]`.
-    pub trials: u64,
-    /// True cooperation levels, assigned to trials in turn (so any prefix of the trials, and
-    /// every shard, is balanced between them).
-    pub c_values: Vec<f64>,
-    /// Experiment seed; trial k's world seed is the k-th SplitMix64 output from it.
-    pub seed: u64,
-    /// Worker threads; absent = one per core. Does not change any result.
-    pub threads: Option<usize>,
+bounds::key_docs! {
+    /// The `[experiment]` section of the project configuration. Defaults are the paper's
+    /// experiment: five strategies, 500 trials each, half with true c = 0 and half with c = 1.
+    ///
+    /// ```
+    /// use mergeplan::experiment_config::ExperimentConfig;
+    /// let cfg: ExperimentConfig = toml::from_str("trials = 20\nseed = 7").unwrap();
+    /// cfg.validate().unwrap();
+    /// assert_eq!(cfg.strategies.len(), 5);
+    /// assert!(toml::from_str::<ExperimentConfig>("trails = 20").is_err());
+    /// ```
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct ExperimentConfig {
+        /// Strategies to run, in report order; each of learned, fixed0, fixed1, oracle, sidm,
+        /// fixed:C (C in [0, 1]; fixed:0 is fixed0) at most once.
+        pub strategies: Vec<StrategyName>,
+        /// Trials per strategy; trial k gets `c_values[k % c_values.len()]`; 1 ..= 1e8.
+        pub trials: u64,
+        /// True cooperation levels, assigned to trials in turn (so any prefix of the trials, and
+        /// every shard, is balanced between them); distinct values in [0, 1].
+        pub c_values: Vec<f64>,
+        /// Experiment seed; trial k's world seed is the k-th SplitMix64 output from it; any u64.
+        pub seed: u64,
+        /// Worker threads; absent = one per core; does not change any result; 1 ..= 4096.
+        pub threads: Option<usize>,
+    }
 }
 
 impl Default for ExperimentConfig {

@@ -133,46 +133,50 @@ pub enum StepMethod {
     Ballistic,
 }
 
-/// One kind of main-lane driver: a SUMO vehicle type whose parameters each trial draws.
-/// Defaults are SUMO 1.28's own for a passenger car (IDM: accel 2.6, decel 4.5, tau 1,
-/// minGap 2.5, delta 4; Krauss's sigma 0.5), a desired speed of 30 m/s and no speed
-/// deviation. Its
-/// `lcCooperative` is the trial's cooperation level c (`experiment.c_values`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DriverType {
-    /// Name, recorded with each trial.
-    pub name: String,
-    /// Relative weight in the population (> 0).
-    pub weight: f64,
-    /// SUMO's `carFollowModel` (`IDM`, `Krauss`, `EIDM`, `IDMM`, `ACC`, ...; [`MODELS`]).
-    pub model: String,
-    /// The vehicle's maximum speed (`maxSpeed`), m/s; its desired speed on the main lane is
-    /// `min(max_speed, speed_factor * sumo.speed_limit)`.
-    pub max_speed: Param,
-    /// Multiplier on the speed limit (`speedFactor`; SUMO's own deviation is off).
-    pub speed_factor: Param,
-    /// Maximum acceleration (`accel`; IDM's a), m/s^2.
-    pub accel: Param,
-    /// Comfortable deceleration (`decel`; IDM's b), m/s^2.
-    pub decel: Param,
-    /// Desired time headway (`tau`; IDM's T), s.
-    pub tau: Param,
-    /// Gap at standstill (`minGap`; IDM's s0), m.
-    pub min_gap: Param,
-    /// Driver imperfection (`sigma`), in [0, 1], for the models that dawdle (SUMO 1.28: the
-    /// Krauss family, SmartSK, Daniel1, PWagner2009, NaSch; [`CarFollowingModel::uses_sigma`]);
-    /// left out: SUMO's default [`DEFAULT_SIGMA`]. The others (IDM, EIDM, BKerner,
-    /// Wiedemann, ...) have none: a `sigma` given for them is refused rather than silently
-    /// dropped.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sigma: Option<Param>,
-    /// Further numeric vType attributes, written as given (e.g. `delta`, `emergencyDecel`,
-    /// `lcAssertive`): each must be one its model reads ([`CAR_FOLLOWING_MODELS`], the
-    /// general [`GENERAL_VTYPE_ATTRS`], [`LANE_CHANGE_ATTRS`], [`JUNCTION_ATTRS`]) and not one
-    /// the world writes ([`RESERVED_ATTRS`]).
-    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
-    pub attrs: BTreeMap<String, f64>,
+bounds::key_docs! {
+    /// One kind of main-lane driver: a SUMO vehicle type whose parameters each trial draws.
+    /// Defaults are SUMO 1.28's own for a passenger car (IDM: accel 2.6, decel 4.5, tau 1,
+    /// minGap 2.5, delta 4; Krauss's sigma 0.5), a desired speed of 30 m/s and no speed
+    /// deviation. Its
+    /// `lcCooperative` is the trial's cooperation level c (`experiment.c_values`).
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct DriverType {
+        /// A driver type of the population (one `[[sumo.drivers]]` table each; its lcCooperative is
+        /// the trial's c): its name, recorded with each trial; not empty, without '"', '<' or '&'.
+        pub name: String,
+        /// Its relative weight in the population; (0, 1e9].
+        pub weight: f64,
+        /// SUMO's carFollowModel: Krauss, KraussOrig1, KraussPS, KraussX, SmartSK, Daniel1, IDM,
+        /// IDMM, EIDM, PWagner2009, BKerner, Wiedemann, W99, Rail, ACC, CACC, CC, NaSch.
+        pub model: String,
+        /// The vehicle's maximum speed (maxSpeed), m/s: a number, or [low, high] drawn uniformly
+        /// per trial (so every parameter below); (0, 80]. Its desired speed on the main lane is
+        /// min(max_speed, speed_factor * sumo.speed_limit).
+        pub max_speed: Param,
+        /// Multiplier on the speed limit (speedFactor; SUMO's own deviation is off); (0, 3].
+        pub speed_factor: Param,
+        /// Maximum acceleration (accel; IDM's a), m/s^2; (0, 20].
+        pub accel: Param,
+        /// Comfortable deceleration (decel; IDM's b), m/s^2; (0, 20].
+        pub decel: Param,
+        /// Desired time headway (tau; IDM's T), s; (0, 10].
+        pub tau: Param,
+        /// Gap at standstill (minGap; IDM's s0), m; [0, 20].
+        pub min_gap: Param,
+        /// Driver imperfection (sigma), only for the models that dawdle (SUMO 1.28: the Krauss
+        /// family, SmartSK, Daniel1, PWagner2009, NaSch); absent: SUMO's 0.5; [0, 1]. The others
+        /// (IDM, EIDM, BKerner, Wiedemann, ...) have none: a sigma given for them is refused rather
+        /// than silently dropped.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub sigma: Option<Param>,
+        /// Further numeric vType attributes, written as given (e.g. `{ delta = 4.0, emergencyDecel
+        /// = 9.0 }`): each must be a parameter of the driver's model or a general vType,
+        /// lane-change (`lc*`) or junction (`jm*`) attribute (the error lists them), and not one
+        /// the world writes itself.
+        #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+        pub attrs: BTreeMap<String, f64>,
+    }
 }
 
 impl Default for DriverType {
@@ -567,42 +571,47 @@ fn models_reading(attr: &str) -> Vec<String> {
         .collect()
 }
 
-/// `[sumo]`: the SUMO world.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SumoSection {
-    /// The `sumo` binary; absent: `$SUMO_HOME/bin/sumo`, else `sumo` on `PATH`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub binary: Option<PathBuf>,
-    /// The `netconvert` binary; absent: found like `sumo`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub netconvert: Option<PathBuf>,
-    /// SUMO's step, s; absent: `world.dt` (a planner step is `world.planner_dt / step`
-    /// SUMO steps).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub step_length: Option<f64>,
-    /// SUMO's position update.
-    pub step_method: StepMethod,
-    /// Length of the acceleration lane from the merge point, m (0: the ramp joins the main
-    /// lane itself at a priority junction, where no SUMO driver gives way).
-    pub accel_lane: f64,
-    /// Lane width, m.
-    pub lane_width: f64,
-    /// Speed limit of the main road and the ramp, m/s.
-    pub speed_limit: f64,
-    /// T gave way when its speed fell more than this below the no-ego replay, m/s.
-    pub gave_way_threshold: f64,
-    /// Replay every trial without the ego (for `gave_way`, `speed_loss` and the per-step
-    /// yielding column); off saves a second simulation per trial.
-    pub replay: bool,
-    /// Longest wait for one reply of SUMO before the trial fails, s.
-    pub timeout: f64,
-    /// Directory for the cached networks and per-thread route files; absent: the system's
-    /// temporary directory.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub work_dir: Option<PathBuf>,
-    /// The population of trailing drivers.
-    pub drivers: Vec<DriverType>,
+bounds::key_docs! {
+    /// `[sumo]`: the SUMO world.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct SumoSection {
+        /// The sumo binary; absent: $SUMO_HOME/bin/sumo, else sumo on PATH.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub binary: Option<PathBuf>,
+        /// The netconvert binary, run once per road to build the network; absent: found like sumo.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub netconvert: Option<PathBuf>,
+        /// SUMO's step, s (absent: world.dt); divides world.planner_dt (a planner step is
+        /// world.planner_dt / step SUMO steps); (0, 1].
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub step_length: Option<f64>,
+        /// SUMO's position update: "euler" (SUMO's default, x' = x + v' dt) or "ballistic" (x' = x
+        /// + v dt + a dt^2/2, as the built-in world).
+        pub step_method: StepMethod,
+        /// Length of the acceleration lane from the merge point, m (0: the ramp joins the main lane
+        /// itself at a priority junction, where no SUMO driver gives way); [0, 5000].
+        pub accel_lane: f64,
+        /// Lane width, m; [2, 6].
+        pub lane_width: f64,
+        /// Speed limit of the main road and the ramp, m/s (a driver's desired speed is
+        /// min(max_speed, speed_factor * speed_limit)); (0, 80].
+        pub speed_limit: f64,
+        /// T gave way when its speed fell more than this below the same trial replayed without the
+        /// ego, m/s; (0, 50].
+        pub gave_way_threshold: f64,
+        /// Replay each trial without the ego, for gave_way, speed_loss and the trace's yielding
+        /// column (a second simulation per trial, which off saves); true/false.
+        pub replay: bool,
+        /// Longest wait for one reply of SUMO before the trial fails (a hung SUMO), s; [0.1, 3600].
+        pub timeout: f64,
+        /// Directory for the cached networks and per-thread route files; absent: the system's
+        /// temporary directory.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub work_dir: Option<PathBuf>,
+        /// The population of trailing drivers, one `[[sumo.drivers]]` table per driver type.
+        pub drivers: Vec<DriverType>,
+    }
 }
 
 impl Default for SumoSection {
@@ -741,6 +750,18 @@ mod tests {
 
     fn refusal(body: &str) -> SumoConfigError {
         one_driver(body).validate().unwrap_err()
+    }
+
+    /// `model`'s documentation (the comment `mergeplan config` prints) lists the models.
+    #[test]
+    fn the_model_key_is_documented_with_every_model() {
+        use bounds::KeyDocs;
+        let doc = DriverType::KEY_DOCS.iter().find(|(k, _)| *k == "model");
+        let doc = doc.map(|(_, d)| *d).unwrap();
+        assert_eq!(
+            doc,
+            format!("SUMO's carFollowModel: {}.", MODELS.join(", "))
+        );
     }
 
     #[test]

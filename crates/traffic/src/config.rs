@@ -14,14 +14,16 @@ use crate::road::RoadConfig;
 use crate::sidm::NoiseParams;
 use crate::vehicle::EgoLimits;
 
-/// Vehicle footprint (all three vehicles share it).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct VehicleSize {
-    /// Length in m.
-    pub length: f64,
-    /// Width in m.
-    pub width: f64,
+bounds::key_docs! {
+    /// Vehicle footprint (all three vehicles share it).
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct VehicleSize {
+        /// Vehicle length (all three vehicles), m; (0, 30].
+        pub length: f64,
+        /// Vehicle width, m; (0, 5].
+        pub width: f64,
+    }
 }
 
 impl Default for VehicleSize {
@@ -33,31 +35,34 @@ impl Default for VehicleSize {
     }
 }
 
-/// The ego: initial condition, reference speed, limits and its own driver model (used by
-/// the IDM/SIDM ego strategies only).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct EgoConfig {
-    /// Arc length still to go to the merge point at the start, in m.
-    pub distance_to_merge: f64,
-    /// Initial speed in m/s.
-    pub speed: f64,
-    /// Initial (commanded) acceleration in m/s^2.
-    pub accel: f64,
-    /// Reference speed v_ref of the reward, in m/s.
-    pub v_ref: f64,
-    /// Lowest jerk in m/s^3.
-    pub jerk_min: f64,
-    /// Highest jerk in m/s^3.
-    pub jerk_max: f64,
-    /// Lowest commanded acceleration in m/s^2.
-    pub accel_min: f64,
-    /// Highest commanded acceleration in m/s^2.
-    pub accel_max: f64,
-    /// IDM of the IDM/SIDM ego (v0 = v_ref by default).
-    pub idm: IdmParams,
-    /// Acceleration noise of the SIDM ego.
-    pub sidm: NoiseParams,
+bounds::key_docs! {
+    /// The ego: initial condition, reference speed, limits and its own driver model (used by
+    /// the IDM/SIDM ego strategies only).
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct EgoConfig {
+        /// The ego's initial arc distance to the merge point, m; (0, 5000], more than
+        /// scenario.jitter.ego_position.
+        pub distance_to_merge: f64,
+        /// The ego's initial speed, m/s; [0, 60], more than scenario.jitter.ego_speed.
+        pub speed: f64,
+        /// The ego's initial commanded acceleration, m/s^2; [accel_min, accel_max].
+        pub accel: f64,
+        /// Reference speed v_ref of the reward (and v0 of the SIDM ego), m/s; [0, 60].
+        pub v_ref: f64,
+        /// Lowest jerk, m/s^3; [-50, 0].
+        pub jerk_min: f64,
+        /// Highest jerk, m/s^3; [0, 50].
+        pub jerk_max: f64,
+        /// Lowest commanded acceleration, m/s^2; [-50, 0].
+        pub accel_min: f64,
+        /// Highest commanded acceleration, m/s^2; [0, 50].
+        pub accel_max: f64,
+        /// IDM of the IDM/SIDM ego (v0 = v_ref by default).
+        pub idm: IdmParams,
+        /// Acceleration noise of the SIDM ego.
+        pub sidm: NoiseParams,
+    }
 }
 
 impl Default for EgoConfig {
@@ -128,19 +133,25 @@ impl EgoConfig {
     }
 }
 
-/// The trailing vehicle T: initial condition and nominal C-IDM driver (without c, which the
-/// experiment sets per trial).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TrailingConfig {
-    /// Initial speed in m/s.
-    pub speed: f64,
-    /// T is placed so that `TTM(T) = TTM(E) + U(ttm_offset_min, ttm_offset_max)`, in s.
-    pub ttm_offset_min: f64,
-    /// Upper end of that offset, in s.
-    pub ttm_offset_max: f64,
-    /// Nominal IDM parameters of T.
-    pub idm: IdmParams,
+bounds::key_docs! {
+    /// The trailing vehicle T: initial condition and nominal C-IDM driver (without c, which the
+    /// experiment sets per trial).
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct TrailingConfig {
+        /// T's initial speed, m/s; (0, 60]. With scenario.lead.gap absent it must stay below T's
+        /// drawn desired speed (idm.v0 x world.driver_variation): a trial that draws it at or above
+        /// fails (warned, counted in the report), and a value at which every trial would fail is
+        /// refused.
+        pub speed: f64,
+        /// T is placed so that TTM(T) = TTM(E) + U(ttm_offset_min, ttm_offset_max): the lower end,
+        /// s; [-60, 60].
+        pub ttm_offset_min: f64,
+        /// Upper end of that offset, s; [-60, 60], at least ttm_offset_min.
+        pub ttm_offset_max: f64,
+        /// The trailing driver's nominal IDM parameters (c is the trial's).
+        pub idm: IdmParams,
+    }
 }
 
 impl Default for TrailingConfig {
@@ -179,15 +190,17 @@ impl TrailingConfig {
     }
 }
 
-/// The lead vehicle L (constant speed).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(default, deny_unknown_fields)]
-pub struct LeadConfig {
-    /// Speed in m/s; absent: T's (jittered) initial speed.
-    pub speed: Option<f64>,
-    /// Bumper-to-bumper gap ahead of T in m; absent: T's IDM equilibrium gap at T's speed
-    /// with T's (drawn) parameters.
-    pub gap: Option<f64>,
+bounds::key_docs! {
+    /// The lead vehicle L (constant speed).
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct LeadConfig {
+        /// The lead car's speed, m/s; [0, 60]; absent: T's (jittered) initial speed.
+        pub speed: Option<f64>,
+        /// The lead car's bumper-to-bumper gap ahead of T, m; (0, 1000]; absent: T's IDM
+        /// equilibrium gap at T's speed with T's (drawn) parameters.
+        pub gap: Option<f64>,
+    }
 }
 
 impl LeadConfig {
@@ -202,21 +215,23 @@ impl LeadConfig {
     }
 }
 
-/// Per-trial jitter of the initial conditions: each value is the half-width of a uniform,
-/// symmetric perturbation. T is placed *after* E's and T's speeds are jittered, so that
-/// the TTM offset keeps them on an intercept course; `trailing_position` then moves T off
-/// that course.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct JitterConfig {
-    /// Ego position jitter, m.
-    pub ego_position: f64,
-    /// Ego speed jitter, m/s.
-    pub ego_speed: f64,
-    /// Trailing position jitter (after placement by the TTM offset), m.
-    pub trailing_position: f64,
-    /// Trailing speed jitter, m/s.
-    pub trailing_speed: f64,
+bounds::key_docs! {
+    /// Per-trial jitter of the initial conditions: each value is the half-width of a uniform,
+    /// symmetric perturbation. T is placed *after* E's and T's speeds are jittered, so that
+    /// the TTM offset keeps them on an intercept course; `trailing_position` then moves T off
+    /// that course.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct JitterConfig {
+        /// Half-width of the uniform jitter of the ego's position, m; [0, 100].
+        pub ego_position: f64,
+        /// Half-width of the ego's speed jitter, m/s; [0, 20].
+        pub ego_speed: f64,
+        /// Half-width of T's position jitter (after its placement by the TTM offset), m; [0, 100].
+        pub trailing_position: f64,
+        /// Half-width of T's speed jitter, m/s; [0, 20].
+        pub trailing_speed: f64,
+    }
 }
 
 impl Default for JitterConfig {
@@ -255,33 +270,35 @@ impl JitterConfig {
     }
 }
 
-/// `[scenario]`: road, vehicles and initial conditions.
-///
-/// # Example
-/// ```
-/// use traffic::config::ScenarioConfig;
-/// let s: ScenarioConfig = toml::from_str("[ego]\nspeed = 18.0").unwrap();
-/// assert_eq!(s.ego.speed, 18.0);
-/// assert_eq!(s.trailing.speed, 25.0); // default
-/// s.validate().unwrap();
-/// let bad: ScenarioConfig = toml::from_str("[ego]\nspeed = -1.0").unwrap();
-/// assert!(bad.validate().unwrap_err().to_string().contains("scenario.ego.speed"));
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(default, deny_unknown_fields)]
-pub struct ScenarioConfig {
-    /// Merge-lane shape.
-    pub road: RoadConfig,
-    /// Vehicle footprint.
-    pub vehicle: VehicleSize,
-    /// The ego.
-    pub ego: EgoConfig,
-    /// The trailing vehicle.
-    pub trailing: TrailingConfig,
-    /// The lead vehicle.
-    pub lead: LeadConfig,
-    /// Initial-condition jitter.
-    pub jitter: JitterConfig,
+bounds::key_docs! {
+    /// `[scenario]`: road, vehicles and initial conditions.
+    ///
+    /// # Example
+    /// ```
+    /// use traffic::config::ScenarioConfig;
+    /// let s: ScenarioConfig = toml::from_str("[ego]\nspeed = 18.0").unwrap();
+    /// assert_eq!(s.ego.speed, 18.0);
+    /// assert_eq!(s.trailing.speed, 25.0); // default
+    /// s.validate().unwrap();
+    /// let bad: ScenarioConfig = toml::from_str("[ego]\nspeed = -1.0").unwrap();
+    /// assert!(bad.validate().unwrap_err().to_string().contains("scenario.ego.speed"));
+    /// ```
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct ScenarioConfig {
+        /// The merge lane's shape.
+        pub road: RoadConfig,
+        /// The vehicles' footprint.
+        pub vehicle: VehicleSize,
+        /// The ego: initial condition, reference speed, limits.
+        pub ego: EgoConfig,
+        /// The trailing vehicle T: initial condition and nominal driver.
+        pub trailing: TrailingConfig,
+        /// The lead vehicle L, at constant speed.
+        pub lead: LeadConfig,
+        /// Per-trial jitter of the initial conditions (half-widths of uniform perturbations).
+        pub jitter: JitterConfig,
+    }
 }
 
 impl ScenarioConfig {
@@ -334,35 +351,39 @@ impl ScenarioConfig {
     }
 }
 
-/// Per-trial draw of T's driver parameters around the nominal ones.
-///
-/// Each parameter's scale range defaults to `[scale_min, scale_max]`; a parameter's own
-/// range (`v0_scale = [lo, hi]`, ...) replaces it for that parameter only, so wide draws of
-/// headway, acceleration and deceleration can keep the desired speed above the starting
-/// speed (a trial's lead car sits at T's equilibrium gap, which exists only below v0; the
-/// configuration check refuses ranges for which every draw of v0 is at or below T's start,
-/// and warns with the fraction of failing trials when some are).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DriverVariation {
-    /// Feature switch.
-    pub enabled: bool,
-    /// v0, T, a_max and b are each multiplied by U(scale_min, scale_max).
-    pub scale_min: f64,
-    /// Upper end of the scale factor.
-    pub scale_max: f64,
-    /// v0's own scale range `[lo, hi]` (absent: `[scale_min, scale_max]`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub v0_scale: Option<[f64; 2]>,
-    /// The time headway's own scale range.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub time_headway_scale: Option<[f64; 2]>,
-    /// a_max's own scale range.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub a_max_scale: Option<[f64; 2]>,
-    /// b_comf's own scale range.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub b_comf_scale: Option<[f64; 2]>,
+bounds::key_docs! {
+    /// Per-trial draw of T's driver parameters around the nominal ones.
+    ///
+    /// Each parameter's scale range defaults to `[scale_min, scale_max]`; a parameter's own
+    /// range (`v0_scale = [lo, hi]`, ...) replaces it for that parameter only, so wide draws of
+    /// headway, acceleration and deceleration can keep the desired speed above the starting
+    /// speed (a trial's lead car sits at T's equilibrium gap, which exists only below v0; the
+    /// configuration check refuses ranges for which every draw of v0 is at or below T's start,
+    /// and warns with the fraction of failing trials when some are).
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct DriverVariation {
+        /// Draw T's v0, T, a_max and b per trial (feature switch); true/false.
+        pub enabled: bool,
+        /// Each of them is multiplied by U(scale_min, scale_max): the lower end; (0, 10].
+        pub scale_min: f64,
+        /// Upper end of the scale factor; (0, 10], at least scale_min.
+        pub scale_max: f64,
+        /// v0's own scale range [lo, hi], each end in (0, 10] (absent: [scale_min, scale_max]);
+        /// trials drawing v0 at or below T's start fail (refused if all would, else warned).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub v0_scale: Option<[f64; 2]>,
+        /// The time headway's own scale range [lo, hi] (absent: [scale_min, scale_max]).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub time_headway_scale: Option<[f64; 2]>,
+        /// a_max's own scale range [lo, hi] (absent: [scale_min, scale_max]).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub a_max_scale: Option<[f64; 2]>,
+        /// b_comf's own scale range [lo, hi] (absent: [scale_min, scale_max]); hi x b_comf <=
+        /// b_max.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pub b_comf_scale: Option<[f64; 2]>,
+    }
 }
 
 impl Default for DriverVariation {
@@ -395,16 +416,18 @@ impl DriverVariation {
     }
 }
 
-/// Acceleration noise on T (SIDM formulation of [`crate::sidm`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TrailingNoise {
-    /// Feature switch.
-    pub enabled: bool,
-    /// Intensity Q in m^2/s^3.
-    pub q: f64,
-    /// Correlation time in s (0: white noise).
-    pub correlation_time: f64,
+bounds::key_docs! {
+    /// Acceleration noise on T (SIDM formulation of [`crate::sidm`]).
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct TrailingNoise {
+        /// SIDM acceleration noise on T (feature switch); true/false.
+        pub enabled: bool,
+        /// Its intensity Q, m^2/s^3; [0, 10].
+        pub q: f64,
+        /// Its correlation time, s (0 = white noise); [0, 100].
+        pub correlation_time: f64,
+    }
 }
 
 impl Default for TrailingNoise {
@@ -428,14 +451,16 @@ impl TrailingNoise {
     }
 }
 
-/// First-order lag between the ego's commanded and actual acceleration.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ActuatorLag {
-    /// Feature switch.
-    pub enabled: bool,
-    /// Time constant in s.
-    pub time_constant: f64,
+bounds::key_docs! {
+    /// First-order lag between the ego's commanded and actual acceleration.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct ActuatorLag {
+        /// First-order lag on the ego's acceleration (feature switch); true/false.
+        pub enabled: bool,
+        /// Its time constant, s; (0, 10].
+        pub time_constant: f64,
+    }
 }
 
 impl Default for ActuatorLag {
@@ -447,16 +472,19 @@ impl Default for ActuatorLag {
     }
 }
 
-/// Gaussian sensor noise on observed path positions and speeds of all three vehicles.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SensorConfig {
-    /// Feature switch (off: exact observations).
-    pub enabled: bool,
-    /// Standard deviation of position noise, in m.
-    pub position_std: f64,
-    /// Standard deviation of speed noise, in m/s.
-    pub speed_std: f64,
+bounds::key_docs! {
+    /// Gaussian sensor noise on observed path positions and speeds of all three vehicles.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct SensorConfig {
+        /// Gaussian sensor noise on observed positions and speeds (off: exact observations);
+        /// true/false.
+        pub enabled: bool,
+        /// Standard deviation of the position noise, m; [0, 100].
+        pub position_std: f64,
+        /// Standard deviation of the speed noise, m/s; [0, 100].
+        pub speed_std: f64,
+    }
 }
 
 impl Default for SensorConfig {
@@ -469,16 +497,19 @@ impl Default for SensorConfig {
     }
 }
 
-/// The safety layer: hard braking when E and T are closer than `d_safety`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SafetyConfig {
-    /// Feature switch (off: nobody brakes; the hard-brake metric still counts distances).
-    pub enabled: bool,
-    /// Distance threshold between centres, in m.
-    pub d_safety: f64,
-    /// Braking deceleration in m/s^2 (positive).
-    pub b_hard: f64,
+bounds::key_docs! {
+    /// The safety layer: hard braking when E and T are closer than `d_safety`.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct SafetyConfig {
+        /// The safety layer: the vehicle behind brakes when E and T are closer than d_safety (off:
+        /// nobody brakes; the hard-brake metric still counts distances); true/false.
+        pub enabled: bool,
+        /// Its distance threshold between centres, m; [0, 1000]; equal to reward.d_safety.
+        pub d_safety: f64,
+        /// Its braking deceleration (positive), m/s^2; (0, 50].
+        pub b_hard: f64,
+    }
 }
 
 impl Default for SafetyConfig {
@@ -512,50 +543,53 @@ impl WorldKind {
     }
 }
 
-/// `[world]`: time steps, termination, fidelity features, sensor, safety layer.
-///
-/// # Example
-/// ```
-/// use traffic::config::WorldConfig;
-/// let w = WorldConfig::default();
-/// assert_eq!(w.substeps(), 4); // 0.2 s planner step / 0.05 s world step
-/// let ideal = WorldConfig::ideal();
-/// assert!(!ideal.sensor.enabled && ideal.dt == ideal.planner_dt);
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct WorldConfig {
-    /// Which world runs the trials: this crate's (`builtin`, the default) or SUMO (`sumo`,
-    /// configured by the project's `[sumo]` section). Not written when `builtin`.
-    #[serde(skip_serializing_if = "WorldKind::is_builtin")]
-    pub kind: WorldKind,
-    /// World integration step in s.
-    pub dt: f64,
-    /// Planner step in s (an integer multiple of `dt`).
-    pub planner_dt: f64,
-    /// Trial length limit in s.
-    pub max_time: f64,
-    /// The trial ends only once the ego is at least this far past the merge point, in m
-    /// (and [`WorldConfig::observe_after_merge`] has passed). The world's end alone: the
-    /// planner's episode has its own (`planner.end_past_merge`).
-    pub end_past_merge: f64,
-    /// How long the trial runs on after the ego has entered T's lane (on the built-in road
-    /// where its lane joins the main lane, beside an acceleration lane at its lane change),
-    /// in s: the interaction is over only once T's reaction to the ego in its lane has been
-    /// seen, so the trial ends when both this and [`WorldConfig::end_past_merge`] hold.
-    pub observe_after_merge: f64,
-    /// End the trial at the first collision.
-    pub terminate_on_collision: bool,
-    /// Per-trial draw of T's parameters.
-    pub driver_variation: DriverVariation,
-    /// Acceleration noise on T.
-    pub trailing_noise: TrailingNoise,
-    /// Actuator lag on the ego.
-    pub actuator_lag: ActuatorLag,
-    /// Sensor noise.
-    pub sensor: SensorConfig,
-    /// Safety layer.
-    pub safety: SafetyConfig,
+bounds::key_docs! {
+    /// `[world]`: time steps, termination, fidelity features, sensor, safety layer.
+    ///
+    /// # Example
+    /// ```
+    /// use traffic::config::WorldConfig;
+    /// let w = WorldConfig::default();
+    /// assert_eq!(w.substeps(), 4); // 0.2 s planner step / 0.05 s world step
+    /// let ideal = WorldConfig::ideal();
+    /// assert!(!ideal.sensor.enabled && ideal.dt == ideal.planner_dt);
+    /// ```
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct WorldConfig {
+        /// The world the trials run in: "builtin" (this project's merge world, the default, not
+        /// written) or "sumo" (Eclipse SUMO over TraCI, configured by the `[sumo]` section;
+        /// scripts/install-sumo.sh installs it).
+        #[serde(skip_serializing_if = "WorldKind::is_builtin")]
+        pub kind: WorldKind,
+        /// World integration step, s; (0, 1].
+        pub dt: f64,
+        /// Planner step, s; an integer multiple of dt, (0, 10].
+        pub planner_dt: f64,
+        /// Trial time limit, s; (0, 3600].
+        pub max_time: f64,
+        /// The trial ends only once the ego is at least this far past the merge point (and
+        /// observe_after_merge has passed), m; [0, 5000]. The world's end alone: the planner's
+        /// episode has its own (planner.end_past_merge).
+        pub end_past_merge: f64,
+        /// The trial runs on this long after the ego has entered T's lane (where its lane joins the
+        /// main lane on the built-in road, at its lane change beside an acceleration lane), so that
+        /// T's reaction to the ego in its lane is seen, s; [0, 3600]. The trial ends when both this
+        /// and end_past_merge hold.
+        pub observe_after_merge: f64,
+        /// End the trial at the first collision; true/false.
+        pub terminate_on_collision: bool,
+        /// Per-trial draw of T's driver parameters around the nominal ones.
+        pub driver_variation: DriverVariation,
+        /// SIDM acceleration noise on T.
+        pub trailing_noise: TrailingNoise,
+        /// Actuator lag on the ego.
+        pub actuator_lag: ActuatorLag,
+        /// Gaussian sensor noise.
+        pub sensor: SensorConfig,
+        /// The safety layer.
+        pub safety: SafetyConfig,
+    }
 }
 
 impl Default for WorldConfig {
@@ -714,30 +748,33 @@ impl WorldConfig {
     }
 }
 
-/// `[reward]`: the paper's reward
-/// `R(s) = -lambda_speed |v_E - v_ref| - lambda_accel |a_E| - lambda_hard_brake 1[d(E,T) < d_safety]`
-/// and the discount.
-///
-/// # Example
-/// ```
-/// use traffic::config::RewardConfig;
-/// let r = RewardConfig::default();
-/// assert_eq!(r.reward(22.0, -0.5, 14.0, 20.0), -2.0 - 0.5 - 100.0);
-/// assert_eq!(r.reward(20.0, 0.0, 15.0, 20.0), 0.0);
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RewardConfig {
-    /// lambda_1, weight of the speed deviation.
-    pub lambda_speed: f64,
-    /// lambda_2, weight of |a|.
-    pub lambda_accel: f64,
-    /// lambda_3, penalty of the hard-brake indicator.
-    pub lambda_hard_brake: f64,
-    /// Distance threshold of the indicator in m (must equal `world.safety.d_safety`).
-    pub d_safety: f64,
-    /// Discount factor per planner step.
-    pub discount: f64,
+bounds::key_docs! {
+    /// `[reward]`: the paper's reward
+    /// `R(s) = -lambda_speed |v_E - v_ref| - lambda_accel |a_E| -
+    /// lambda_hard_brake 1[d(E,T) < d_safety]`
+    /// and the discount.
+    ///
+    /// # Example
+    /// ```
+    /// use traffic::config::RewardConfig;
+    /// let r = RewardConfig::default();
+    /// assert_eq!(r.reward(22.0, -0.5, 14.0, 20.0), -2.0 - 0.5 - 100.0);
+    /// assert_eq!(r.reward(20.0, 0.0, 15.0, 20.0), 0.0);
+    /// ```
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct RewardConfig {
+        /// lambda_1, weight of the speed deviation |v_E - v_ref| per step; [0, 1e6].
+        pub lambda_speed: f64,
+        /// lambda_2, weight of |a_E| per step; [0, 1e6].
+        pub lambda_accel: f64,
+        /// lambda_3, penalty per step of the hard-brake indicator dist(E, T) < d_safety; [0, 1e9].
+        pub lambda_hard_brake: f64,
+        /// The indicator's distance threshold, m; [0, 1000]; equal to world.safety.d_safety.
+        pub d_safety: f64,
+        /// Discount factor per planner step; (0, 1].
+        pub discount: f64,
+    }
 }
 
 impl Default for RewardConfig {

@@ -22,35 +22,37 @@ pub struct Leader {
     pub v: f64,
 }
 
-/// IDM parameters. `Default` gives the main-lane driver of docs/model.md.
-///
-/// # Example
-/// ```
-/// use traffic::idm::{IdmParams, Leader};
-/// let idm = IdmParams::default();
-/// idm.validate("idm").unwrap();
-/// // At the equilibrium gap the acceleration vanishes.
-/// let s_e = idm.equilibrium_gap(25.0).unwrap();
-/// let a = idm.accel(25.0, Some(Leader { gap: s_e, v: 25.0 }));
-/// assert!(a.abs() < 1e-12);
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct IdmParams {
-    /// Desired speed v0 in m/s.
-    pub v0: f64,
-    /// Desired time headway T in s.
-    pub time_headway: f64,
-    /// Minimum (jam) gap s0 in m.
-    pub s0: f64,
-    /// Maximum acceleration a_max in m/s^2.
-    pub a_max: f64,
-    /// Comfortable deceleration b in m/s^2 (positive).
-    pub b_comf: f64,
-    /// Hardest deceleration b_max in m/s^2 (positive): the lower clamp of the output.
-    pub b_max: f64,
-    /// Free-road exponent delta.
-    pub delta: f64,
+bounds::key_docs! {
+    /// IDM parameters. `Default` gives the main-lane driver of docs/model.md.
+    ///
+    /// # Example
+    /// ```
+    /// use traffic::idm::{IdmParams, Leader};
+    /// let idm = IdmParams::default();
+    /// idm.validate("idm").unwrap();
+    /// // At the equilibrium gap the acceleration vanishes.
+    /// let s_e = idm.equilibrium_gap(25.0).unwrap();
+    /// let a = idm.accel(25.0, Some(Leader { gap: s_e, v: 25.0 }));
+    /// assert!(a.abs() < 1e-12);
+    /// ```
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct IdmParams {
+        /// Desired speed v0, m/s; (0, 100].
+        pub v0: f64,
+        /// Desired time headway T, s; [0, 10].
+        pub time_headway: f64,
+        /// Minimum (jam) gap s0, m; [0, 50].
+        pub s0: f64,
+        /// Maximum acceleration a_max, m/s^2; (0, 20].
+        pub a_max: f64,
+        /// Comfortable deceleration b (positive), m/s^2; (0, 20], at most b_max.
+        pub b_comf: f64,
+        /// Hardest deceleration b_max (positive), the lower clamp of the output, m/s^2; (0, 50].
+        pub b_max: f64,
+        /// Free-road exponent delta; (0, 20].
+        pub delta: f64,
+    }
 }
 
 impl Default for IdmParams {

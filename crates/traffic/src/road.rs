@@ -41,14 +41,16 @@ pub struct Pose {
     pub curvature: f64,
 }
 
-/// Shape of the merge lane as it appears in the configuration (`[scenario.road]`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RoadConfig {
-    /// Arc length L of the merge lane in m.
-    pub merge_length: f64,
-    /// Angle between the merge lane's start heading and the main lane, in degrees.
-    pub start_heading_deg: f64,
+bounds::key_docs! {
+    /// Shape of the merge lane as it appears in the configuration (`[scenario.road]`).
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct RoadConfig {
+        /// Arc length L of the merge lane, m; (0, 5000].
+        pub merge_length: f64,
+        /// Angle between the merge lane's start heading and the main lane, degrees; (0, 60].
+        pub start_heading_deg: f64,
+    }
 }
 
 impl Default for RoadConfig {

@@ -18,26 +18,29 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::TrafficConfigError;
 
-/// Acceleration-noise parameters of SIDM.
-///
-/// # Example
-/// ```
-/// use rand::SeedableRng;
-/// use traffic::sidm::{NoiseParams, NoiseState};
-/// let p = NoiseParams { q: 0.05, correlation_time: 0.0 };
-/// p.validate("noise").unwrap();
-/// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
-/// let mut state = NoiseState::default();
-/// let dv = state.speed_increment(&p, 0.05, true, &mut rng);
-/// assert!(dv.is_finite());
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct NoiseParams {
-    /// Intensity Q in m^2/s^3 (speed increments have variance Q dt for white noise).
-    pub q: f64,
-    /// Correlation time tau in s; 0 means white noise.
-    pub correlation_time: f64,
+bounds::key_docs! {
+    /// Acceleration-noise parameters of SIDM.
+    ///
+    /// # Example
+    /// ```
+    /// use rand::SeedableRng;
+    /// use traffic::sidm::{NoiseParams, NoiseState};
+    /// let p = NoiseParams { q: 0.05, correlation_time: 0.0 };
+    /// p.validate("noise").unwrap();
+    /// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
+    /// let mut state = NoiseState::default();
+    /// let dv = state.speed_increment(&p, 0.05, true, &mut rng);
+    /// assert!(dv.is_finite());
+    /// ```
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct NoiseParams {
+        /// Acceleration noise intensity Q, m^2/s^3 (speed increments have variance Q dt for white
+        /// noise); [0, 10].
+        pub q: f64,
+        /// Noise correlation time tau, s (0 = white noise); [0, 100].
+        pub correlation_time: f64,
+    }
 }
 
 impl Default for NoiseParams {
