@@ -256,7 +256,7 @@ impl CarFollowingModel {
 /// (`getAllowedCFModelAttrs`), the "Car-Following-Models" and "Definition of Vehicles, Vehicle
 /// Types, and Routes" pages of SUMO's documentation, and `data/xsd/types/route.xsd` of SUMO
 /// 1.28.0; then the `sumo` 1.28.0 binary itself, which fails on an unparsable value of every
-/// attribute it reads for the model and on no other (`tests/vtype.rs` holds the table to
+/// attribute it reads for the model and on no other (`tests/world/vtype.rs` holds the table to
 /// that). The binary corrects the schema and this world's earlier list on `sigma`: only the
 /// Krauss family, SmartSK, Daniel1, PWagner2009 and NaSch read it, not BKerner, Wiedemann or
 /// EIDM (whose noise is `sigmaleader`, `sigmagap`, `sigmaerror`); it adds NaSch and Rail's

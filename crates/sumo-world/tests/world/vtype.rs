@@ -11,8 +11,7 @@
 //! `.venv-sumo` (`scripts/install-sumo.sh`); without it each prints one line naming itself
 //! and how to enable it, and passes; `SUMO_REQUIRED=1` makes that a failure.
 
-mod common;
-use common::Tools;
+use crate::common::Tools;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

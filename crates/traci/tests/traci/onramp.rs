@@ -1,12 +1,10 @@
 //! The on-ramp network: the committed plain XML is the default geometry, netconvert builds
 //! it, its lanes lie where the numbers say, and a car drives from the ramp onto the main lane.
 
-mod common;
-
 use std::path::Path;
 
+use crate::common::Tools;
 use approx::assert_abs_diff_eq;
-use common::Tools;
 use traci::onramp::{OnRamp, ids};
 use traci::routes::{Route, VehicleType, write_routes};
 use traci::{NewVehicle, SimulationSetup, Sumo, SumoConfig};
@@ -28,7 +26,7 @@ fn committed_plain_xml_is_the_default_geometry() {
 }
 
 fn start(tools: &Tools, ramp: &OnRamp, name: &str) -> Sumo {
-    let dir = common::temp_dir(name);
+    let dir = crate::common::temp_dir(name);
     let net = ramp.build(&dir, "onramp", &tools.netconvert).unwrap();
     let routes = dir.join("onramp.rou.xml");
     let car = VehicleType::new("car")

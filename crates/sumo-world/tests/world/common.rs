@@ -43,7 +43,7 @@ pub fn tools(test: &str) -> Option<Tools> {
 #[macro_export]
 macro_rules! require_sumo {
     ($name:expr) => {
-        match common::tools($name) {
+        match $crate::common::tools($name) {
             Some(t) => t,
             None => return,
         }

@@ -50,7 +50,7 @@ pub fn tools() -> Option<Tools> {
 #[macro_export]
 macro_rules! require_sumo {
     () => {
-        match common::tools() {
+        match $crate::common::tools() {
             Some(t) => t,
             None => return,
         }

@@ -7,8 +7,7 @@
 //! (`scripts/install-sumo.sh`). Without it every test here prints one line naming itself and
 //! how to enable it, and passes; `SUMO_REQUIRED=1` (set by `.ci/run`) makes that a failure.
 
-mod common;
-use common::{Tools, tools};
+use crate::common::{Tools, tools};
 
 use std::time::{Duration, Instant};
 

@@ -2,13 +2,11 @@
 //! that a failure): physics of commanded vehicles against hand calculations, the version
 //! check, lane changes, collisions, subscriptions, reloading, and a SUMO that dies or hangs.
 
-mod common;
-
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+use crate::common::{LANE_WIDTH, Tools};
 use approx::assert_abs_diff_eq;
-use common::{LANE_WIDTH, Tools};
 use traci::{
     Error, LaneChangeMode, NewVehicle, SimulationSetup, SpeedMode, Sumo, SumoConfig, TESTED_API,
     TESTED_SUMO, TypeParam, Value, var,
@@ -17,8 +15,8 @@ use traci::{
 const DT: f64 = 0.1;
 
 fn start(tools: &Tools, name: &str, extra: &[&str]) -> Sumo {
-    let dir = common::temp_dir(name);
-    let (net, routes) = common::straight_road(&dir, tools);
+    let dir = crate::common::temp_dir(name);
+    let (net, routes) = crate::common::straight_road(&dir, tools);
     let mut setup = SimulationSetup::new(net);
     setup.route_files.push(routes);
     setup.step_length = DT;
@@ -289,8 +287,8 @@ fn subscriptions_return_what_the_getters_return() {
 #[test]
 fn load_restarts_the_simulation_in_the_same_process() {
     let tools = require_sumo!();
-    let dir = common::temp_dir("load");
-    let (net, routes) = common::straight_road(&dir, &tools);
+    let dir = crate::common::temp_dir("load");
+    let (net, routes) = crate::common::straight_road(&dir, &tools);
     let mut setup = SimulationSetup::new(net);
     setup.route_files.push(routes);
     let mut config = SumoConfig::new(setup.clone());
@@ -352,8 +350,8 @@ fn a_killed_sumo_is_an_error_not_a_hang() {
 #[test]
 fn a_hung_sumo_times_out() {
     let tools = require_sumo!();
-    let dir = common::temp_dir("hung");
-    let (net, routes) = common::straight_road(&dir, &tools);
+    let dir = crate::common::temp_dir("hung");
+    let (net, routes) = crate::common::straight_road(&dir, &tools);
     let mut setup = SimulationSetup::new(net);
     setup.route_files.push(routes);
     let mut config = SumoConfig::new(setup);
