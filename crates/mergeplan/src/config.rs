@@ -6,7 +6,8 @@
 //! [`Config::commented_default`] is the text `mergeplan config` prints: the full default
 //! configuration with a comment line (meaning, unit, allowed range) above every key and table,
 //! which is the doc comment of its field (each section is declared through
-//! [`bounds::key_docs!`]), so the file and the rustdoc say the same.
+//! [`bounds::key_docs!`]), so the file and the rustdoc say the same; the optional keys are
+//! commented out, at their defaults or marked as examples.
 //!
 //! ```
 //! use mergeplan::config::Config;
@@ -467,8 +468,11 @@ impl Config {
     }
 
     /// The default configuration as commented TOML: a comment line above every key
-    /// (meaning, unit, allowed range: its field's doc comment) and table, and optional keys
-    /// that default to "absent" as commented-out lines. Parses back to [`Config::default`].
+    /// (meaning, unit, allowed range: its field's doc comment) and table, and the optional
+    /// keys (not written when absent) as commented-out lines: at the default in force,
+    /// marked `# default`, or, where no value stands for absence, at an example value,
+    /// marked `# example; absent: ...`. Parses back to [`Config::default`], and so does it
+    /// with the `# default` lines uncommented.
     pub fn commented_default() -> String {
         let mut text = docs::annotate(&Config::default().to_toml_string());
         text.push_str(&docs::sumo_block());
@@ -552,67 +556,191 @@ mod docs {
     /// `(dotted table, comment)` of every table.
     static TABLE_DOCS: LazyLock<Vec<(String, &'static str)>> = LazyLock::new(|| fields(true));
 
-    /// Keys that default to absent: `(section, key, example value)`.
-    pub(super) const OPTIONAL: &[(&str, &str, &str)] = &[
-        ("scenario.lead", "speed", "25.0"),
-        ("scenario.lead", "gap", "55.0"),
-        ("world", "kind", "\"sumo\""),
-        ("planner", "ucb_log_offset", "1.0"),
-        ("planner", "tree_likelihood", "\"filter\""),
-        ("filter", "noise_model", "\"gaussian\""),
-        ("filter", "student_nu", "4.0"),
-        ("filter", "outlier_weight", "0.05"),
-        ("filter", "outlier_scale", "10.0"),
-        ("filter", "grid_theta_points", "21"),
-        ("driver", "learn", "true"),
-        ("driver", "yield_model", "\"cidm\""),
-        ("driver", "theta_move", "\"liu_west\""),
-        ("driver", "liu_west_delta", "0.98"),
-        ("driver", "dither_fraction", "0.05"),
-        ("driver", "steady_start_std", "0.25"),
+    /// What an optional key's absence means, and so what `mergeplan config` prints for it
+    /// (commented out, since the key is not written).
+    pub(super) enum Absent {
+        /// A value, the one in force: printed as taken from [`Config::default`] and marked
+        /// `# default`, so that the file cannot claim a default the code does not have.
+        Default(fn(&Config) -> String),
+        /// No value stands for absence (it derives the value from other settings, or turns
+        /// the feature off): `value` is printed as an example, marked so, with `absent`,
+        /// what absence means.
+        Example {
+            value: &'static str,
+            absent: &'static str,
+        },
+    }
+
+    /// `x` as an inline TOML value, for [`Absent::Default`]; a struct's keys in the order of
+    /// its fields (`{ min = .., max = .., shape = .. }`), as a file writes them.
+    fn value(x: impl serde::Serialize) -> String {
+        let mut out = String::new();
+        x.serialize(toml::ser::ValueSerializer::new(&mut out))
+            .expect("configuration values always serialise");
+        out
+    }
+
+    /// An [`Absent::Example`].
+    const fn example(value: &'static str, absent: &'static str) -> Absent {
+        Absent::Example { value, absent }
+    }
+
+    /// Keys that are not written when absent (or at their default): `(section, key, what
+    /// absence means)`.
+    pub(super) const OPTIONAL: &[(&str, &str, Absent)] = &[
+        (
+            "scenario.lead",
+            "speed",
+            example("25.0", "derived from T's initial speed"),
+        ),
+        (
+            "scenario.lead",
+            "gap",
+            example("55.0", "derived from T's speed and IDM parameters"),
+        ),
+        ("world", "kind", Absent::Default(|c| value(c.world.kind))),
+        (
+            "planner",
+            "ucb_log_offset",
+            Absent::Default(|c| value(c.planner.search.ucb_log_offset)),
+        ),
+        (
+            "planner",
+            "tree_likelihood",
+            Absent::Default(|c| value(c.planner.tree_likelihood)),
+        ),
+        (
+            "filter",
+            "noise_model",
+            Absent::Default(|c| value(c.filter.noise_model)),
+        ),
+        (
+            "filter",
+            "student_nu",
+            Absent::Default(|c| value(c.filter.student_nu)),
+        ),
+        (
+            "filter",
+            "outlier_weight",
+            Absent::Default(|c| value(c.filter.outlier_weight)),
+        ),
+        (
+            "filter",
+            "outlier_scale",
+            Absent::Default(|c| value(c.filter.outlier_scale)),
+        ),
+        (
+            "filter",
+            "grid_theta_points",
+            Absent::Default(|c| value(c.filter.grid_theta_points)),
+        ),
+        // `[driver]` is written only when not the default: all its keys are here, at the
+        // values in force (its priors are used only with learn = true, and are the same
+        // then: `mergeplan config --set driver.learn=true` writes them).
         (
             "driver",
-            "v0",
-            "{ min = 20.0, max = 45.0, shape = \"log_uniform\" }",
+            "learn",
+            Absent::Default(|c| value(c.driver.learn)),
         ),
         (
             "driver",
+            "yield_model",
+            Absent::Default(|c| value(c.driver.yield_model)),
+        ),
+        (
+            "driver",
+            "theta_move",
+            Absent::Default(|c| value(c.driver.theta_move)),
+        ),
+        (
+            "driver",
+            "liu_west_delta",
+            Absent::Default(|c| value(c.driver.liu_west_delta)),
+        ),
+        (
+            "driver",
+            "dither_fraction",
+            Absent::Default(|c| value(c.driver.dither_fraction)),
+        ),
+        (
+            "driver",
+            "steady_start_std",
+            Absent::Default(|c| value(c.driver.steady_start_std)),
+        ),
+        ("driver", "v0", Absent::Default(|c| value(c.driver.v0))),
+        (
+            "driver",
             "time_headway",
-            "{ min = 0.5, max = 2.5, shape = \"log_uniform\" }",
+            Absent::Default(|c| value(c.driver.time_headway)),
         ),
         (
             "driver",
             "a_max",
-            "{ min = 0.8, max = 4.0, shape = \"log_uniform\" }",
+            Absent::Default(|c| value(c.driver.a_max)),
         ),
         (
             "driver",
             "b_comf",
-            "{ min = 0.8, max = 5.0, shape = \"log_uniform\" }",
+            Absent::Default(|c| value(c.driver.b_comf)),
         ),
         (
             "driver",
             "onset_time",
-            "{ min = 5.0, max = 80.0, shape = \"log_uniform\" }",
+            Absent::Default(|c| value(c.driver.onset_time)),
         ),
         (
             "driver",
             "strength",
-            "{ min = 0.3, max = 3.0, shape = \"log_uniform\" }",
+            Absent::Default(|c| value(c.driver.strength)),
         ),
-        ("world.driver_variation", "v0_scale", "[0.9, 1.4]"),
-        ("world.driver_variation", "time_headway_scale", "[0.6, 1.4]"),
-        ("world.driver_variation", "a_max_scale", "[0.6, 1.4]"),
-        ("world.driver_variation", "b_comf_scale", "[0.6, 1.4]"),
-        ("experiment", "threads", "2"),
-        ("sumo", "binary", "\"/opt/sumo/bin/sumo\""),
-        ("sumo", "netconvert", "\"/opt/sumo/bin/netconvert\""),
-        ("sumo", "step_length", "0.05"),
-        ("sumo", "work_dir", "\"/tmp/mergeplan-sumo\""),
+        (
+            "world.driver_variation",
+            "v0_scale",
+            example("[0.9, 1.4]", "derived from scale_min, scale_max"),
+        ),
+        (
+            "world.driver_variation",
+            "time_headway_scale",
+            example("[0.6, 1.4]", "derived from scale_min, scale_max"),
+        ),
+        (
+            "world.driver_variation",
+            "a_max_scale",
+            example("[0.6, 1.4]", "derived from scale_min, scale_max"),
+        ),
+        (
+            "world.driver_variation",
+            "b_comf_scale",
+            example("[0.6, 1.4]", "derived from scale_min, scale_max"),
+        ),
+        ("experiment", "threads", example("2", "one per core")),
+        (
+            "sumo",
+            "binary",
+            example("\"/opt/sumo/bin/sumo\"", "found from $SUMO_HOME or PATH"),
+        ),
+        (
+            "sumo",
+            "netconvert",
+            example("\"/opt/sumo/bin/netconvert\"", "found like sumo"),
+        ),
+        (
+            "sumo",
+            "step_length",
+            example("0.05", "derived from world.dt"),
+        ),
+        (
+            "sumo",
+            "work_dir",
+            example(
+                "\"/tmp/mergeplan-sumo\"",
+                "the system's temporary directory",
+            ),
+        ),
         (
             "sumo.drivers",
             "attrs",
-            "{ delta = 4.0, emergencyDecel = 9.0 }",
+            example("{ delta = 4.0, emergencyDecel = 9.0 }", "none"),
         ),
     ];
 
@@ -666,11 +794,19 @@ mod docs {
     fn flush_optional(section: &str, present: &[String], out: &mut String) {
         let body = out.trim_end_matches('\n').len() + 1;
         let gap = out.split_off(body.min(out.len()));
-        for (sec, key, example) in OPTIONAL {
+        let defaults = Config::default();
+        for (sec, key, absent) in OPTIONAL {
             if *sec == section && !present.iter().any(|p| p == key) {
                 let path = format!("{sec}.{key}");
+                // The marker is a TOML comment, so that the line uncommented still parses.
+                let shown = match absent {
+                    Absent::Default(of) => format!("{}  # default", of(&defaults)),
+                    Absent::Example { value, absent } => {
+                        format!("{value}  # example; absent: {absent}")
+                    }
+                };
                 out.push_str(&format!(
-                    "# {}\n# {key} = {example}\n",
+                    "# {}\n# {key} = {shown}\n",
                     doc(&path).unwrap_or("(undocumented)")
                 ));
             }
@@ -685,8 +821,11 @@ mod docs {
     }
 
     /// The first lines of [`annotate`]'s text.
-    const HEADER: &str = "# mergeplan configuration: every key with its default. Absent keys take the\n\
-         # default, unknown keys are errors. Comment: meaning, unit, allowed range.\n\
+    const HEADER: &str = "# mergeplan configuration: every key, with a comment above it (meaning, unit,\n\
+         # allowed range). Absent keys take their defaults, unknown keys are errors. A key\n\
+         # written out is at its default. An optional key is commented out: at its default,\n\
+         # marked \"# default\", or, where absence derives its value from other settings or\n\
+         # leaves a feature off, at an example value, marked \"# example; absent: ...\".\n\
          # \"auto\" marks a setting derived from the world's (its comment gives the\n\
          # formula); a number overrides it.\n\n";
 
