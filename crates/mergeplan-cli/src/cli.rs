@@ -103,8 +103,9 @@ pub struct EstimationArgs {
     /// The strategy whose estimates are evaluated.
     #[arg(long, default_value = "learned")]
     pub strategy: StrategyName,
-    /// Times (s) at which to read the estimates, besides the merge point.
-    #[arg(long, value_delimiter = ',', default_values_t = [2.0, 4.0, 6.0])]
+    /// Times (s) at which to read the estimates, besides the merge point, e.g. --at 2 4
+    /// (or --at 2,4).
+    #[arg(long, num_args = 1.., value_delimiter = ',', default_values_t = [2.0, 4.0, 6.0])]
     pub at: Vec<f64>,
     /// Print JSON instead of Markdown.
     #[arg(long)]
@@ -127,16 +128,23 @@ pub struct RunArgs {
     #[command(flatten)]
     pub config: ConfigArgs,
     /// Output directory: trace.csv, config.toml, trial.json, the estimation and trajectory
-    /// plots (.png, .svg), replay.gif and replay.html.
-    #[arg(long)]
+    /// plots (.png, .svg), replay.gif and replay.html. An existing directory must be empty or
+    /// a previous `run --out` directory (trial.json present, no trials.csv), whose files are
+    /// replaced; any other needs --force.
+    #[arg(long, short)]
     pub out: Option<PathBuf>,
+    /// Write into --out even when it is not empty and not a previous `run --out` directory
+    /// (an experiment's, say): the run's files replace those of the same names.
+    #[arg(long, requires = "out")]
+    pub force: bool,
     /// The world the trial runs in: builtin or sumo (overrides world.kind; sumo takes the
     /// configuration's `[sumo]` section, else its defaults).
     #[arg(long, value_parser = parse_world)]
     pub world: Option<WorldKind>,
-    /// Replay speed relative to real time (frame rate of replay.gif and replay.html).
-    #[arg(long, default_value_t = 1.0)]
-    pub speed: f64,
+    /// Playback speed of replay.gif and replay.html relative to real time (not a vehicle's
+    /// speed: that is --set scenario.trailing.speed=V).
+    #[arg(long, alias = "speed", default_value_t = 1.0)]
+    pub replay_speed: f64,
 }
 
 /// `--world`: `builtin` or `sumo`.
@@ -160,10 +168,10 @@ pub struct ReplayArgs {
     #[arg(long, requires = "trial")]
     pub strategy: Option<StrategyName>,
     /// Output directory for an experiment's trial (default DIR/replays/STRATEGY-K).
-    #[arg(long, requires = "trial")]
+    #[arg(long, short, requires = "trial")]
     pub out: Option<PathBuf>,
-    /// Replay speed relative to real time.
-    #[arg(long, default_value_t = 1.0)]
+    /// Replay speed relative to real time (also --replay-speed, as `run` names it).
+    #[arg(long, alias = "replay-speed", default_value_t = 1.0)]
     pub speed: f64,
 }
 
@@ -212,7 +220,8 @@ pub struct RunnerArgs {
     /// Delete the previous results in --out and start over.
     #[arg(long)]
     pub force: bool,
-    /// No progress bar (it is never drawn when stderr is not a terminal).
+    /// No progress on stderr: neither the bar nor, when stderr is not a terminal (a job's
+    /// log), the line written every 10 s instead.
     #[arg(long)]
     pub no_progress: bool,
     /// Skip the plots.
@@ -489,6 +498,84 @@ mod tests {
         assert!(
             parse(&["replay", "d", "--trial", "3"]).is_err(),
             "--trial needs --strategy"
+        );
+    }
+
+    /// The long help of `mergeplan SUBCOMMAND`, as `--help` prints it.
+    fn help(sub: &str) -> String {
+        use clap::CommandFactory;
+        let mut cmd = Cli::command();
+        cmd.find_subcommand_mut(sub)
+            .expect("a subcommand")
+            .render_long_help()
+            .to_string()
+    }
+
+    #[test]
+    fn run_names_its_replay_speed_and_takes_o_for_out() {
+        let run = |args: &[&str]| -> RunArgs {
+            let all = [&["run", "--strategy", "fixed0", "--c", "0.5"][..], args].concat();
+            match parse(&all).unwrap().command {
+                Command::Run(r) => r,
+                _ => panic!("not the run command"),
+            }
+        };
+        let r = run(&["--replay-speed", "2", "-o", "d", "--force"]);
+        assert_eq!(
+            (r.replay_speed, r.out, r.force),
+            (2.0, Some("d".into()), true)
+        );
+        // The former name still works, out of sight.
+        assert_eq!(run(&["--speed", "3"]).replay_speed, 3.0);
+        assert_eq!(run(&[]).replay_speed, 1.0);
+        let h = help("run");
+        assert!(
+            h.contains("--replay-speed") && !h.contains(" --speed"),
+            "{h}"
+        );
+        assert!(h.contains("-o, --out"), "{h}");
+        assert!(
+            parse(&["run", "--strategy", "fixed0", "--c", "0", "--force"]).is_err(),
+            "--force needs --out"
+        );
+        let Command::Replay(r) = parse(&[
+            "replay",
+            "d",
+            "--trial",
+            "1",
+            "--strategy",
+            "fixed0",
+            "-o",
+            "x",
+        ])
+        .unwrap()
+        .command
+        else {
+            panic!("not the replay command")
+        };
+        assert_eq!(r.out, Some("x".into()));
+        assert!(help("replay").contains("-o, --out"));
+    }
+
+    #[test]
+    fn estimation_times_are_separated_by_spaces_or_commas() {
+        let at = |args: &[&str]| -> Vec<f64> {
+            match parse(&[&["estimation", "d"][..], args].concat())
+                .unwrap()
+                .command
+            {
+                Command::Estimation(e) => e.at,
+                _ => panic!("not the estimation command"),
+            }
+        };
+        assert_eq!(at(&[]), [2.0, 4.0, 6.0]);
+        assert_eq!(at(&["--at", "2", "4"]), [2.0, 4.0]);
+        assert_eq!(at(&["--at", "2,4", "8"]), [2.0, 4.0, 8.0]);
+        assert_eq!(at(&["--at", "1.5", "--json"]), [1.5]);
+        let h = help("estimation");
+        assert!(
+            h.contains("[default: 2 4 6]") && h.contains("--at 2 4"),
+            "{h}"
         );
     }
 

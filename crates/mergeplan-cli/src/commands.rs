@@ -16,7 +16,9 @@ use mergeplan::record::TrialSpec;
 use mergeplan::report::DrawPlots;
 use mergeplan::settings::{Setting, SweepAxis, grid, point_name};
 use mergeplan::shards::{ShardsReport, combine_shards};
-use mergeplan::store::{CONFIG_TOML, PLOTS_DIR, SUMMARY_MD, config_differences, write_atomic};
+use mergeplan::store::{
+    CONFIG_TOML, PLOTS_DIR, SUMMARY_MD, TRIALS_CSV, config_differences, write_atomic,
+};
 use mergeplan::sweep::{SWEEP_CSV, SWEEP_JSON, SWEEP_MD, SweepPoint, SweepTable};
 use mergeplan::trial::{check_world, experiment_trial, run_trial};
 use mergeplan_viz::plot::ExperimentPlots;
@@ -131,10 +133,13 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         )));
     }
     let replay = ReplayOptions {
-        speed: args.speed,
+        speed: args.replay_speed,
         ..ReplayOptions::default()
     };
-    replay.validate().map_err(replay_usage)?;
+    replay.validate().map_err(run_replay_usage)?;
+    if let Some(dir) = args.out.as_deref() {
+        check_run_out(dir, args.force)?;
+    }
     let (strategy, seed) = (args.strategy, args.seed);
     let spec = TrialSpec {
         strategy,
@@ -226,9 +231,41 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Whether `dir` is what a previous `run --out` left: its trial.json, and no experiment's
+/// trials.csv (an experiment directory with a replayed trial in it is still an experiment's).
+fn is_previous_run_dir(dir: &std::path::Path) -> bool {
+    dir.join(trial_replay::TRIAL_JSON).is_file() && !dir.join(TRIALS_CSV).exists()
+}
+
+/// Refuses `run --out DIR` before the trial runs when `DIR` holds files of something else
+/// (an experiment's config.toml would be replaced, breaking its `report` and `--resume`);
+/// `--force` takes the risk.
+fn check_run_out(dir: &std::path::Path, force: bool) -> Result<(), CliError> {
+    if force || is_previous_run_dir(dir) || !mergeplan::store::holds_files(dir)? {
+        return Ok(());
+    }
+    Err(CliError::usage(anyhow::anyhow!(
+        "--out {}: the directory is not empty and is not a previous `run --out` directory; \
+         --force overwrites it",
+        dir.display()
+    )))
+}
+
 /// A replay option out of range, worded as the command-line flag (`--speed = 0 ...`).
 fn replay_usage(e: mergeplan_viz::render::ReplayError) -> CliError {
     CliError::usage(anyhow::anyhow!("--{e}"))
+}
+
+/// `run`'s replay option out of range: its flag is `--replay-speed` (a trial's `--speed` would
+/// read as a vehicle's).
+fn run_replay_usage(e: mergeplan_viz::render::ReplayError) -> CliError {
+    match e {
+        mergeplan_viz::render::ReplayError::Option(mut r) if r.field == "speed" => {
+            r.field = "replay-speed".into();
+            replay_usage(r.into())
+        }
+        e => replay_usage(e),
+    }
 }
 
 fn print_written(files: &[std::path::PathBuf]) {

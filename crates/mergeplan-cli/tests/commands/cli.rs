@@ -215,6 +215,54 @@ fn existing_output_directory_needs_resume_or_force() {
     fs::remove_dir_all(d).unwrap();
 }
 
+/// Every file of `dir` and its contents, to see that a refused command changed nothing.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut files: Vec<(PathBuf, Vec<u8>)> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
+        .map(|p| (p.clone(), fs::read(&p).unwrap()))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn run_refuses_a_directory_it_did_not_write_unless_forced() {
+    let d = tmp("run-out");
+    let cfg = write_small(&d);
+    let c = cfg.to_str().unwrap();
+    let exp = d.join("exp");
+    let e = exp.to_str().unwrap();
+    let r = run(&[
+        "experiment",
+        "--dry-run",
+        "--trials",
+        "2",
+        "--out",
+        e,
+        "--no-plots",
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let before = snapshot(&exp);
+    let one = ["run", "--strategy", "fixed0", "--c", "0.5", "--config", c];
+    let r = run(&[&one[..], &["--out", e]].concat());
+    assert_error(&r, 2, &[e, "--force"]);
+    assert_eq!(snapshot(&exp), before, "a refused run writes nothing");
+    // A run directory is reused without --force: its own files are replaced.
+    let rd = d.join("run");
+    let rs = rd.to_str().unwrap();
+    for _ in 0..2 {
+        let r = run(&[&one[..], &["--out", rs]].concat());
+        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    }
+    assert!(rd.join("trial.json").is_file());
+    let r = run(&[&one[..], &["--out", e, "--force"]].concat());
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    assert!(exp.join("trial.json").is_file());
+    fs::remove_dir_all(d).unwrap();
+}
+
 #[test]
 fn unwritable_output_directory_is_a_runtime_error() {
     let d = tmp("unwritable");

@@ -271,11 +271,19 @@ fn run_says_why_the_trial_ended_and_writes_every_file() {
         "{text}"
     );
     // A bad speed is refused by name and range before the trial runs.
-    let o = bin(&["run", "--strategy", "fixed0", "--c", "0", "--speed", "0"]);
+    let o = bin(&[
+        "run",
+        "--strategy",
+        "fixed0",
+        "--c",
+        "0",
+        "--replay-speed",
+        "0",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("--speed = 0 is out of range; allowed: [0.05, 100]"),
+        err.contains("--replay-speed = 0 is out of range; allowed: [0.05, 100]"),
         "{err}"
     );
 }
