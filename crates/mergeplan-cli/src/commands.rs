@@ -231,10 +231,10 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Whether `dir` is what a previous `run --out` left: its trial.json, and no experiment's
-/// trials.csv (an experiment directory with a replayed trial in it is still an experiment's).
+/// Whether `dir` is what a previous `run --out` left ([`trial_replay::is_run_dir`]) and no
+/// experiment's (one with a replayed trial in it still has its trials.csv).
 fn is_previous_run_dir(dir: &std::path::Path) -> bool {
-    dir.join(trial_replay::TRIAL_JSON).is_file() && !dir.join(TRIALS_CSV).exists()
+    trial_replay::is_run_dir(dir) && !dir.join(TRIALS_CSV).exists()
 }
 
 /// Refuses `run --out DIR` before the trial runs when `DIR` holds files of something else

@@ -20,21 +20,17 @@
 //! mergeplan_viz::plot::estimation_single(std::path::Path::new("/tmp/estimate"), &trace, 1.0).unwrap();
 //! ```
 
-use mergeplan::experiment_config::{ExperimentConfig, splitmix64};
+use mergeplan::experiment_config::splitmix64;
 use mergeplan::record::{
     DRIVER_PARAM_NAMES, EstimatePoint, EstimateRow, FailedRow, StrategyName, TrialRecord,
 };
-use mergeplan::report::DrawPlots;
-use mergeplan::store::{
-    CONFIG_TOML, ESTIMATES_CSV, FAILED_CSV, PLOTS_DIR, StoreError, TRIALS_CSV, current_failures,
-    read_estimates, read_failed, read_text, read_trials,
-};
+use mergeplan::report::{DrawPlots, plot_inputs};
+use mergeplan::store::{PLOTS_DIR, StoreError};
 use mergeplan::summary::{Quartiles, Z95, wilson_interval};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -1147,13 +1143,7 @@ pub struct ExperimentPlots;
 
 impl DrawPlots for ExperimentPlots {
     fn draw(&self, dir: &Path) -> Result<Vec<PathBuf>, Box<dyn std::error::Error + Send + Sync>> {
-        let text = read_text(&dir.join(CONFIG_TOML))?;
-        let exp = ExperimentConfig::from_project_toml(&text)?;
-        let (records, _) = read_trials(&dir.join(TRIALS_CSV))?;
-        let (rows, _) = read_estimates(&dir.join(ESTIMATES_CSV))?;
-        let (failed, _) = read_failed(&dir.join(FAILED_CSV))?;
-        let done: HashSet<_> = records.iter().map(|r| (r.strategy, r.trial_id)).collect();
-        let failed = current_failures(&failed, &done);
+        let inputs = plot_inputs(dir)?;
         let out = dir.join(PLOTS_DIR);
         std::fs::create_dir_all(&out).map_err(|source| StoreError::Io {
             path: out.clone(),
@@ -1161,10 +1151,10 @@ impl DrawPlots for ExperimentPlots {
         })?;
         Ok(experiment_plots(
             &out,
-            &records,
-            &rows,
-            &failed,
-            &exp.strategies,
+            &inputs.records,
+            &inputs.estimates,
+            &inputs.failed,
+            &inputs.strategies,
         )?)
     }
 }

@@ -9,7 +9,7 @@
 use crate::config::Config;
 use crate::estimation_benchmark::{EstimationReport, evaluate};
 use crate::experiment_config::{ExperimentConfig, ExperimentConfigError};
-use crate::record::{StrategyName, TrialRecord};
+use crate::record::{EstimateRow, FailedRow, StrategyName, TrialRecord};
 use crate::store::{
     self, CONFIG_TOML, DRY_RUN_KEY, ESTIMATES_CSV, FAILED_CSV, SUMMARY_JSON, SUMMARY_MD,
     StoreError, TRIALS_CSV, config_differences, read_estimates, read_failed, read_trials,
@@ -118,6 +118,38 @@ pub fn write_summary(dir: &Path, wall_seconds: f64) -> Result<Summary, ReportErr
     write_atomic(&dir.join(SUMMARY_JSON), json.as_bytes())?;
     write_atomic(&dir.join(SUMMARY_MD), render_markdown(&summary).as_bytes())?;
     Ok(summary)
+}
+
+/// What the experiment's plots of a directory are drawn from, read through [`crate::store`]:
+/// the strategies in the study's order, the trial records, the estimates, and the failures
+/// that no later success superseded.
+#[derive(Clone, Debug)]
+pub struct PlotInputs {
+    /// The `[experiment]` strategies, in their order.
+    pub strategies: Vec<StrategyName>,
+    /// The trial records.
+    pub records: Vec<TrialRecord>,
+    /// The estimate rows.
+    pub estimates: Vec<EstimateRow>,
+    /// The current failures ([`store::current_failures`]).
+    pub failed: Vec<FailedRow>,
+}
+
+/// The [`PlotInputs`] of the experiment directory `dir`, so that a [`DrawPlots`] needs to
+/// know no file of it.
+pub fn plot_inputs(dir: &Path) -> Result<PlotInputs, ReportError> {
+    let (_, exp) = read_config(dir)?;
+    let (records, _) = read_trials(&dir.join(TRIALS_CSV))?;
+    let (estimates, _) = read_estimates(&dir.join(ESTIMATES_CSV))?;
+    let (failed, _) = read_failed(&dir.join(FAILED_CSV))?;
+    let done: HashSet<_> = records.iter().map(|r| (r.strategy, r.trial_id)).collect();
+    let failed = store::current_failures(&failed, &done);
+    Ok(PlotInputs {
+        strategies: exp.strategies,
+        records,
+        estimates,
+        failed,
+    })
 }
 
 /// Draws the plots of an experiment directory from its files (into `DIR/plots/`): what
