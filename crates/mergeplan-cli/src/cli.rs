@@ -148,6 +148,13 @@ pub struct RunArgs {
 }
 
 /// `--world`: `builtin` or `sumo`.
+fn parse_fraction(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if (0.0..=1.0).contains(&x) => Ok(x),
+        _ => Err(format!("{s:?} is not a fraction in [0, 1]")),
+    }
+}
+
 fn parse_world(s: &str) -> Result<WorldKind, String> {
     match s {
         "builtin" => Ok(WorldKind::Builtin),
@@ -231,6 +238,10 @@ pub struct RunnerArgs {
     /// study's layout, sharding, resume and merge in seconds. Marked in config.toml.
     #[arg(long)]
     pub dry_run: bool,
+    /// With --dry-run: fail this fraction of the stand-in trials (the same ones each time;
+    /// [0, 1]), to see how a study's scripts meet failed trials.
+    #[arg(long, requires = "dry_run", value_name = "FRACTION", value_parser = parse_fraction)]
+    pub dry_run_failures: Option<f64>,
     /// The world the trials run in: builtin or sumo (overrides world.kind; sumo takes the
     /// configuration's `[sumo]` section, else its defaults).
     #[arg(long, value_parser = parse_world)]
@@ -248,6 +259,7 @@ impl RunnerArgs {
             shard,
             plots: !self.no_plots,
             dry_run: self.dry_run,
+            dry_run_failures: self.dry_run_failures.unwrap_or(0.0),
         }
     }
 }

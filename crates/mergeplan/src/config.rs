@@ -339,12 +339,7 @@ impl Config {
         } else {
             " (the sensor is off: 0)"
         };
-        let mut out = TrafficConfig {
-            scenario: self.scenario,
-            world: self.world,
-            reward: self.reward,
-        }
-        .warnings();
+        let mut out = Vec::new();
         // Relative slack so that a width equal to the noise up to rounding passes.
         let narrower = |width: f64, noise: f64| width < noise * (1.0 - 1e-9);
         for (key, width) in [
@@ -430,14 +425,17 @@ impl Config {
         t.to_string()
     }
 
-    /// Parses TOML text (absent keys take defaults, unknown keys are errors) and validates.
+    /// Parses TOML text (absent keys take defaults, or follow the keys they depend on:
+    /// [`traffic::config::complete_dependent_settings`]; unknown keys are errors) and validates.
     /// With `world.kind = "sumo"` an absent `[sumo]` becomes its defaults, so that the
     /// configuration written out records them.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
         let parse = |e: toml::de::Error| ConfigError::Parse(suggest_key(&e.to_string()));
         let mut table: toml::Table = toml::from_str(text).map_err(parse)?;
         // Parsed from the text when nothing was completed, so that errors keep its lines.
-        let mut cfg: Config = if complete_driver_priors(&mut table) {
+        let completed = complete_driver_priors(&mut table);
+        let followed = traffic::config::complete_dependent_settings(&mut table);
+        let mut cfg: Config = if completed || followed {
             table.try_into().map_err(parse)?
         } else {
             toml::from_str(text).map_err(parse)?
@@ -1178,33 +1176,60 @@ mod tests {
     }
 
     #[test]
-    fn a_trailing_speed_every_trial_fails_at_is_refused_and_a_risky_one_warned() {
+    fn a_trailing_speed_some_trial_would_fail_at_is_refused_with_the_values_to_set() {
         let with_speed = |v: f64| {
             let mut cfg = Config::default();
             cfg.scenario.trailing.speed = v;
             cfg
         };
-        // 34 - 1 = 33 = 30 x 1.1: no draw of T's desired speed is above its speed.
-        let e = with_speed(34.0).validate().unwrap_err().to_string();
+        // 28: U(27, 29) against U(27, 33), P = (28 - 27) / 6; v0 >= 29 / 0.9 = 32.2..,
+        // speed <= 30 x 0.9 - 1 = 26.
+        let e = with_speed(28.0).validate().unwrap_err().to_string();
         assert!(
-            e.starts_with("scenario.trailing.speed = 34: every trial would fail"),
+            e.starts_with("scenario.trailing.speed = 28: T could start at 29.0"),
             "{e}"
         );
-        assert!(e.contains("scenario.trailing.idm.v0 = 30") && e.contains("scale_max"));
-        // 28: U(27, 29) against U(27, 33), P = (28 - 27) / 6.
-        let cfg = with_speed(28.0);
-        cfg.validate().unwrap();
-        let w = cfg.warnings();
-        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(e.contains("16.7 % of the trials would fail"), "{e}");
         assert!(
-            w[0].starts_with("about 16.7 % of the trials will fail"),
-            "{w:?}"
+            e.contains("scenario.trailing.idm.v0 to at least 32.3"),
+            "{e}"
         );
+        assert!(e.contains("scenario.trailing.speed to at most 26.0"), "{e}");
+        // Each advised value passes.
+        let mut cfg = with_speed(28.0);
+        cfg.scenario.trailing.idm.v0 = 32.3;
+        cfg.validate().unwrap();
+        with_speed(26.0).validate().unwrap();
         // A given lead gap needs no equilibrium gap.
         let mut cfg = with_speed(34.0);
         cfg.scenario.lead.gap = Some(50.0);
         cfg.validate().unwrap();
-        assert!(cfg.warnings().is_empty());
+    }
+
+    #[test]
+    fn a_trailing_speed_given_alone_brings_its_desired_speed_along() {
+        for v in [20, 24, 28, 30, 34] {
+            for text in [
+                format!("[scenario.trailing]\nspeed = {v}"),
+                format!("[scenario.trailing]\nspeed = {v}.0\n[scenario.trailing.idm]\ns0 = 2.5"),
+            ] {
+                let cfg = Config::from_toml_str(&text).unwrap();
+                assert_eq!(cfg.scenario.trailing.idm.v0, 1.2 * v as f64, "{text}");
+                // What the run writes reads back as itself.
+                assert_eq!(Config::from_toml_str(&cfg.to_toml_string()).unwrap(), cfg);
+            }
+        }
+        // A desired speed given with it is kept, and refused when too low.
+        let e = Config::from_toml_str("[scenario.trailing]\nspeed = 28\nidm.v0 = 30")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("scenario.trailing.idm.v0 to at least 32.3"),
+            "{e}"
+        );
+        // The defaults are the paper's: 25 and 30.
+        let cfg = Config::from_toml_str("[scenario.trailing]\nspeed = 25").unwrap();
+        assert_eq!(cfg, Config::default());
     }
 
     /// The dotted paths of the keys in `table` (each table of an array of tables alike).

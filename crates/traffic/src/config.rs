@@ -139,10 +139,11 @@ bounds::key_docs! {
     #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
     #[serde(default, deny_unknown_fields)]
     pub struct TrailingConfig {
-        /// T's initial speed, m/s; (0, 60]. With scenario.lead.gap absent it must stay below T's
-        /// drawn desired speed (idm.v0 x world.driver_variation): a trial that draws it at or above
-        /// fails (warned, counted in the report), and a value at which every trial would fail is
-        /// refused.
+        /// T's initial speed, m/s; (0, 60]. A file or --set that gives it without idm.v0 gives T
+        /// the desired speed 1.2 x speed (30 at the default 25), so that T keeps cruising below
+        /// it. With scenario.lead.gap absent it must stay below every drawn desired speed (idm.v0
+        /// x world.driver_variation), or the lead car has no equilibrium gap to start at: a
+        /// setting that lets a trial draw it at or above is refused with the value to change.
         pub speed: f64,
         /// T is placed so that TTM(T) = TTM(E) + U(ttm_offset_min, ttm_offset_max): the lower end,
         /// s; [-60, 60].
@@ -166,6 +167,10 @@ impl Default for TrailingConfig {
 }
 
 impl TrailingConfig {
+    /// T's desired speed over its initial speed when the configuration gives the speed alone
+    /// (the paper's 30 / 25).
+    pub const DESIRED_SPEED_RATIO: f64 = 1.2;
+
     fn validate(&self, p: &str) -> Result<(), TrafficConfigError> {
         check_in(p, "speed", self.speed, Interval::open_closed(0.0, 60.0))?;
         check_in(
@@ -865,12 +870,11 @@ impl TrafficConfig {
         self.world.validate()?;
         self.reward.validate()?;
         let dv = &self.world.driver_variation;
-        let t = &self.scenario.trailing;
         if dv.enabled {
+            let t = &self.scenario.trailing;
             let ranges = dv.ranges();
-            // A v0 range that could draw v0 at or below T's start makes those trials fail
-            // (no equilibrium gap for L): refused below when every trial would, otherwise
-            // warned with the fraction ([`TrafficConfig::infeasible_draw_fraction`]).
+            // A v0 range that could draw v0 at or below T's start is refused below
+            // ([`TrafficConfig::infeasible_draw_fraction`]).
             let b_hi = ranges[3].1[1];
             if t.idm.b_comf * b_hi > t.idm.b_max {
                 return Err(TrafficConfigError::Inconsistent {
@@ -894,25 +898,41 @@ impl TrafficConfig {
                 ),
             });
         }
-        if self.infeasible_draw_fraction() >= 1.0 {
+        let f = self.infeasible_draw_fraction();
+        if f > 0.0 {
             let t = &self.scenario.trailing;
-            let dv = &self.world.driver_variation;
-            let top = if dv.enabled {
-                t.idm.v0 * dv.ranges()[0].1[1]
+            let j = self.scenario.jitter.trailing_speed;
+            let low = if dv.enabled { dv.ranges()[0].1[0] } else { 1.0 };
+            // The draws are continuous, so either bound itself is safe; both are rounded
+            // to the tenth on the safe side.
+            let v0_needed = ((t.speed + j) / low * 10.0).ceil() / 10.0;
+            let speed_max = ((t.idm.v0 * low - j) * 10.0).floor() / 10.0;
+            let mut lower = if speed_max > 0.0 {
+                format!(", lower scenario.trailing.speed to at most {speed_max:.1}")
             } else {
-                t.idm.v0
+                String::new()
             };
+            if dv.enabled {
+                let scale_needed = ((t.speed + j) / t.idm.v0 * 100.0).ceil() / 100.0;
+                lower += &format!(
+                    ", raise the low end of world.driver_variation.v0_scale to at least \
+                     {scale_needed:.2}"
+                );
+            }
             return Err(TrafficConfigError::Inconsistent {
                 field: "scenario.trailing.speed".into(),
                 value: t.speed,
                 reason: format!(
-                    "every trial would fail: less scenario.jitter.trailing_speed = {} it is \
-                     still at least the trailing driver's highest drawn desired speed \
-                     scenario.trailing.idm.v0 = {} x the top of its scale range \
-                     (world.driver_variation.v0_scale, else scale_max) = {top} (with the \
-                     driver variation on), for which the lead car's equilibrium \
-                     gap does not exist; lower the speed, raise v0 or set scenario.lead.gap",
-                    self.scenario.jitter.trailing_speed, t.idm.v0
+                    "T could start at {:.1} m/s (+- scenario.jitter.trailing_speed = {j}), at or \
+                     above its lowest drawn desired speed scenario.trailing.idm.v0 = {} x {low} \
+                     (world.driver_variation) = {:.1} m/s, where the lead car has no \
+                     equilibrium gap to start at: {:.1} % of the trials would fail. Set \
+                     scenario.trailing.idm.v0 to at least {v0_needed:.1}{lower}, or give \
+                     scenario.lead.gap",
+                    t.speed + j,
+                    t.idm.v0,
+                    t.idm.v0 * low,
+                    100.0 * f,
                 ),
             });
         }
@@ -978,35 +998,16 @@ impl TrafficConfig {
         (area / (b - a)).clamp(0.0, 1.0)
     }
 
-    /// Settings that are valid but make some trials fail at run time, one line each (empty
-    /// for the defaults): a trailing speed that some drawn desired speeds of T lie below
-    /// ([`TrafficConfig::infeasible_draw_fraction`]).
-    pub fn warnings(&self) -> Vec<String> {
-        let f = self.infeasible_draw_fraction();
-        if f > 0.0 {
-            vec![format!(
-                "about {:.1} % of the trials will fail at their initial draw: \
-                 scenario.trailing.speed = {} (+- scenario.jitter.trailing_speed = {}) reaches \
-                 the trailing driver's drawn desired speed scenario.trailing.idm.v0 = {} x \
-                 world.driver_variation [{}, {}], where the lead car's equilibrium gap does \
-                 not exist; lower the speed or set scenario.lead.gap",
-                100.0 * f,
-                self.scenario.trailing.speed,
-                self.scenario.jitter.trailing_speed,
-                self.scenario.trailing.idm.v0,
-                self.world.driver_variation.scale_min,
-                self.world.driver_variation.scale_max,
-            )]
-        } else {
-            Vec::new()
-        }
-    }
-
-    /// Parses TOML text and validates it.
+    /// Parses TOML text ([`complete_dependent_settings`] applied) and validates it.
     #[cfg(feature = "toml")]
     pub fn from_toml_str(text: &str) -> Result<Self, TrafficConfigError> {
-        let cfg: Self =
-            toml::from_str(text).map_err(|e| TrafficConfigError::Parse(e.to_string()))?;
+        let parse = |e: toml::de::Error| TrafficConfigError::Parse(e.to_string());
+        let mut table: toml::Table = toml::from_str(text).map_err(parse)?;
+        let cfg: Self = if complete_dependent_settings(&mut table) {
+            table.try_into().map_err(parse)?
+        } else {
+            toml::from_str(text).map_err(parse)?
+        };
         cfg.validate()?;
         Ok(cfg)
     }
@@ -1017,6 +1018,49 @@ impl TrafficConfig {
         toml::to_string_pretty(self)
             .expect("plain structs of numbers and booleans always serialise")
     }
+}
+
+/// Fills in, in a configuration's TOML table, the settings that follow others the table gives
+/// without them: `scenario.trailing.speed` without `scenario.trailing.idm.v0` gives T the
+/// desired speed [`TrailingConfig::DESIRED_SPEED_RATIO`] x the speed, so that raising the speed
+/// keeps T a driver who cruises below its desired speed, as at the defaults (25 and 30). True
+/// when it changed the table.
+///
+/// ```
+/// let mut t: toml::Table = toml::from_str("[scenario.trailing]\nspeed = 28").unwrap();
+/// assert!(traffic::config::complete_dependent_settings(&mut t));
+/// let cfg: traffic::config::ScenarioConfig = t["scenario"].clone().try_into().unwrap();
+/// assert!((cfg.trailing.idm.v0 - 33.6).abs() < 1e-12);
+/// ```
+#[cfg(feature = "toml")]
+pub fn complete_dependent_settings(table: &mut toml::Table) -> bool {
+    let Some(toml::Value::Table(trailing)) = table
+        .get_mut("scenario")
+        .and_then(|s| s.as_table_mut())
+        .and_then(|s| s.get_mut("trailing"))
+    else {
+        return false;
+    };
+    let speed = match trailing.get("speed") {
+        Some(toml::Value::Float(x)) => *x,
+        Some(toml::Value::Integer(i)) => *i as f64,
+        // Absent, or of a wrong type that parsing reports.
+        _ => return false,
+    };
+    let idm = trailing
+        .entry("idm")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let Some(idm) = idm.as_table_mut() else {
+        return false;
+    };
+    if idm.contains_key("v0") {
+        return false;
+    }
+    idm.insert(
+        "v0".into(),
+        toml::Value::Float(TrailingConfig::DESIRED_SPEED_RATIO * speed),
+    );
+    true
 }
 
 #[cfg(test)]
@@ -1086,10 +1130,17 @@ mod tests {
         );
         // Wide draws that could put v0 below T's start are refused, one v0 range fixes it.
         let wide = "[world.driver_variation]\nscale_min = 0.6\nscale_max = 1.4\n";
-        // v0 x U(0.6, 1.4) = U(18, 42) against T's start U(24, 26): some trials fail, so it
-        // is accepted with the failing fraction (P(v0 <= x) = (25 - 18) / 24 by hand).
-        let w = TrafficConfig::from_toml_str(wide).unwrap();
+        // v0 x U(0.6, 1.4) = U(18, 42) against T's start U(24, 26): some trials would fail
+        // (P(v0 <= x) = (25 - 18) / 24 by hand), so it is refused with the values to set.
+        let mut w = TrafficConfig::default();
+        w.world.driver_variation.scale_min = 0.6;
+        w.world.driver_variation.scale_max = 1.4;
         assert!((w.infeasible_draw_fraction() - 7.0 / 24.0).abs() < 1e-12);
+        let e = TrafficConfig::from_toml_str(wide).unwrap_err().to_string();
+        assert!(e.contains("29.2 % of the trials would fail"), "{e}");
+        assert!(e.contains("v0_scale to at least 0.87"), "{e}");
+        w.world.driver_variation.v0_scale = Some([0.87, 1.4]);
+        w.validate().unwrap();
         TrafficConfig::from_toml_str(&format!("{wide}v0_scale = [0.9, 1.4]")).unwrap();
         assert_eq!(
             err_field(&format!("{wide}v0_scale = [1.4, 0.9]")),

@@ -1,17 +1,18 @@
-//! Trials that fail at run time, end to end through the built binary: a trailing speed that
-//! some of T's drawn desired speeds lie below (issue: `[scenario.trailing] speed = 28`) is
-//! warned about with its expected fraction, its failed trials are recorded in `failed.csv`
-//! with their reason and counted apart in the report, `--resume` says the failure is
-//! deterministic, and a speed at which every trial would fail is refused before any trial.
+//! Trials that fail at run time, end to end through the built binary: a dry run whose
+//! stand-in fails some trials (`--dry-run-failures`) has them recorded in `failed.csv` with
+//! their reason and counted apart in the report, `--resume` with the same failures says they
+//! are deterministic, and without them completes the study. Settings under which some trial
+//! would fail at its initial draw (a trailing speed at or above T's desired speed) are
+//! refused before any trial, while a trailing speed given alone brings T's desired speed
+//! along, so that a sweep of it over highway speeds runs without a failed trial.
 
-use mergeplan::config::Config;
-use mergeplan::experiment_config::plan_trials;
+use mergeplan::experiment::synthetic_trial_failing;
+use mergeplan::experiment_config::{ExperimentConfig, plan_trials};
+use mergeplan::sweep::SWEEP_CSV;
 use std::collections::BTreeSet;
 use std::fs;
 use std::path::PathBuf;
 use std::process::{Command, Output};
-use traffic::config::TrafficConfig;
-use traffic::world::World;
 
 const BIN: &str = env!("CARGO_BIN_EXE_mergeplan");
 
@@ -33,52 +34,58 @@ fn run(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
-/// sidm only (no planner: cheap), 30 trials, T at 28 +- 1 m/s against desired speeds
-/// 30 x U(0.9, 1.1): about 1/6 of the initial draws have no equilibrium lead gap.
-const RISKY: &str = "[experiment]\ntrials = 30\nstrategies = [\"sidm\"]\n\
-                     [scenario.trailing]\nspeed = 28.0\n";
-
 #[test]
 fn failed_trials_are_recorded_counted_and_called_deterministic_on_resume() {
-    let d = tmp("risky");
-    let cfg_path = d.join("risky.toml");
-    fs::write(&cfg_path, RISKY).unwrap();
-    let c = cfg_path.to_str().unwrap();
+    let d = tmp("stand-in");
     let out = d.join("out");
     let o = out.to_str().unwrap();
-
-    // The reference: the trials of the plan whose world cannot be built, by the world itself.
-    let cfg = Config::from_toml_str(RISKY).unwrap();
-    let tc = TrafficConfig {
-        scenario: cfg.scenario,
-        world: cfg.world,
-        reward: cfg.reward,
+    let args = |extra: &[&'static str]| {
+        let mut a = vec![
+            "experiment",
+            "--dry-run",
+            "--trials",
+            "30",
+            "--strategies",
+            "sidm",
+            "--out",
+            o,
+            "--no-plots",
+        ];
+        a.extend(extra);
+        a
     };
-    let expected: BTreeSet<u64> = plan_trials(&cfg.experiment)
+
+    // The reference: the trials the stand-in fails, by the library's own function.
+    let exp = ExperimentConfig {
+        trials: 30,
+        strategies: vec!["sidm".parse().unwrap()],
+        ..ExperimentConfig::default()
+    };
+    let fail = synthetic_trial_failing(0.2);
+    let expected: BTreeSet<u64> = plan_trials(&exp)
         .iter()
-        .filter(|s| World::new(&tc, s.c_true, s.seed).is_err())
+        .filter(|s| fail(s).is_err())
         .map(|s| s.trial_id)
         .collect();
     assert!(!expected.is_empty() && expected.len() < 30, "{expected:?}");
 
-    let r = run(&["experiment", "--config", c, "--out", o, "--no-plots"]);
+    let r = run(&args(&["--dry-run-failures", "0.2"]));
     let stderr = String::from_utf8_lossy(&r.stderr).into_owned();
     let stdout = String::from_utf8_lossy(&r.stdout).into_owned();
     assert_eq!(r.status.code(), Some(1), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
-    assert!(
-        stderr.contains("warning: about 16.7 % of the trials will fail at their initial draw"),
-        "{stderr}"
-    );
     assert!(!stdout.contains("deterministic"), "{stdout}");
+    assert!(
+        stdout.contains("rerun with --resume to retry the failed trials"),
+        "{stdout}"
+    );
     let (rows, torn) = mergeplan::store::read_failed(&out.join("failed.csv")).unwrap();
     assert!(!torn);
     let failed: BTreeSet<u64> = rows.iter().map(|f| f.trial_id).collect();
     assert_eq!(failed, expected);
     assert!(rows.iter().all(|f| f.attempt == 1));
     assert!(
-        rows.iter()
-            .all(|f| f.error.contains("scenario.trailing.speed")),
+        rows.iter().all(|f| f.error.contains("stand-in failure")),
         "{rows:?}"
     );
     let n = expected.len();
@@ -98,15 +105,7 @@ fn failed_trials_are_recorded_counted_and_called_deterministic_on_resume() {
 
     // --resume runs exactly the failed trials again (none completes), and they fail the
     // same way.
-    let r = run(&[
-        "experiment",
-        "--config",
-        c,
-        "--out",
-        o,
-        "--no-plots",
-        "--resume",
-    ]);
+    let r = run(&args(&["--dry-run-failures", "0.2", "--resume"]));
     let stdout = String::from_utf8_lossy(&r.stdout).into_owned();
     assert_eq!(r.status.code(), Some(1));
     assert!(
@@ -123,14 +122,31 @@ fn failed_trials_are_recorded_counted_and_called_deterministic_on_resume() {
     let (rows, _) = mergeplan::store::read_failed(&out.join("failed.csv")).unwrap();
     assert_eq!(rows.len(), 2 * n);
     assert_eq!(rows.iter().filter(|f| f.attempt == 2).count(), n);
+
+    // Once the cause is gone, --resume completes the study.
+    let r = run(&args(&["--resume"]));
+    let stdout = String::from_utf8_lossy(&r.stdout).into_owned();
+    assert_eq!(r.status.code(), Some(0), "{stdout}");
+    assert!(
+        stdout.contains(&format!("{} already done, {n} run now, 0 failed", 30 - n)),
+        "{stdout}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["trials_failed"], 0);
     fs::remove_dir_all(d).unwrap();
 }
 
 #[test]
-fn a_trailing_speed_at_which_every_trial_fails_is_refused_before_any_trial() {
-    let d = tmp("hopeless");
-    let cfg_path = d.join("hopeless.toml");
-    fs::write(&cfg_path, "[scenario.trailing]\nspeed = 34.0\n").unwrap();
+fn a_trailing_speed_some_trial_would_fail_at_is_refused_before_any_trial() {
+    let d = tmp("risky");
+    let cfg_path = d.join("risky.toml");
+    // T's desired speed given with the speed: 30 x U(0.9, 1.1) against 28 +- 1.
+    fs::write(
+        &cfg_path,
+        "[scenario.trailing]\nspeed = 28.0\nidm.v0 = 30.0\n",
+    )
+    .unwrap();
     let out = d.join("out");
     let r = run(&[
         "experiment",
@@ -141,13 +157,59 @@ fn a_trailing_speed_at_which_every_trial_fails_is_refused_before_any_trial() {
     ]);
     let stderr = String::from_utf8_lossy(&r.stderr).into_owned();
     assert_eq!(r.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("scenario.trailing.speed = 34: every trial would fail"),
-        "{stderr}"
-    );
+    for needle in [
+        "scenario.trailing.speed = 28: T could start at 29.0 m/s",
+        "16.7 % of the trials would fail",
+        "scenario.trailing.idm.v0 to at least 32.3",
+        "scenario.trailing.speed to at most 26.0",
+    ] {
+        assert!(stderr.contains(needle), "{needle}: {stderr}");
+    }
     assert!(
         !out.exists(),
         "nothing may be written for a refused configuration"
     );
+    fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn a_sweep_of_the_trailing_speed_over_highway_speeds_fails_no_trial() {
+    let d = tmp("speeds");
+    let out = d.join("sweep");
+    let r = run(&[
+        "sweep",
+        "--set",
+        "scenario.trailing.speed=20,22,24,26,28,30,32,34",
+        "--set",
+        "experiment.trials=4",
+        "--set",
+        "planner.max_queries=100",
+        "--no-plots",
+        "--no-progress",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&r.stderr).into_owned();
+    assert_eq!(r.status.code(), Some(0), "{stderr}");
+    assert!(!stderr.contains("warning"), "{stderr}");
+    for v in [20, 22, 24, 26, 28, 30, 32, 34] {
+        let point = out.join(format!("scenario.trailing.speed={v}"));
+        let cfg = mergeplan::config::Config::from_toml_str(
+            &fs::read_to_string(point.join("config.toml")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(cfg.scenario.trailing.idm.v0, 1.2 * v as f64);
+        assert!(
+            !point.join("failed.csv").exists() || {
+                let (rows, _) = mergeplan::store::read_failed(&point.join("failed.csv")).unwrap();
+                rows.is_empty()
+            }
+        );
+        let json: serde_json::Value =
+            serde_json::from_str(&fs::read_to_string(point.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(json["trials_failed"], 0, "{v}");
+        assert_eq!(json["trials_missing"], 0, "{v}");
+    }
+    assert!(out.join(SWEEP_CSV).exists());
     fs::remove_dir_all(d).unwrap();
 }

@@ -112,6 +112,8 @@ fn set_and_strategies_are_applied_and_recorded_in_config_toml() {
     let mut want = Config::default();
     want.planner.search.max_queries = Some(250); // the last setting of a key wins
     want.scenario.trailing.speed = 26.5;
+    // T's desired speed follows a speed given without it.
+    want.scenario.trailing.idm.v0 = 1.2 * 26.5;
     want.experiment.seed = 7;
     want.experiment.trials = 4; // --trials comes after the settings
     want.experiment.strategies = vec![StrategyName::Learned, strategy("fixed:0.3")];
@@ -152,6 +154,7 @@ fn set_and_strategies_are_applied_and_recorded_in_config_toml() {
     let mut want = Config::default();
     want.planner.search.max_queries = Some(20);
     want.scenario.trailing.speed = 26.5;
+    want.scenario.trailing.idm.v0 = 1.2 * 26.5;
     assert_eq!(recorded_config(&one), want);
     // `config --set` prints the configuration the settings make.
     let o = run(&[

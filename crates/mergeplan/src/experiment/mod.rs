@@ -45,7 +45,7 @@ impl Hooks<'static> {
         plots: &NoPlots,
     };
 }
-pub use synthetic::{DRY_RUN_KEY, synthetic_trial};
+pub use synthetic::{DRY_RUN_KEY, StandInFailure, synthetic_trial, synthetic_trial_failing};
 
 use crate::experiment_config::{ExperimentConfig, ExperimentConfigError, Shard, plan_trials};
 use crate::record::{StrategyName, TrialOutput, TrialSpec};
@@ -115,6 +115,9 @@ pub struct StudyOptions {
     pub plots: bool,
     /// Run [`synthetic_trial`] instead of the trial function, marked in `config.toml`.
     pub dry_run: bool,
+    /// With `dry_run`, the fraction of the trials the stand-in fails
+    /// ([`synthetic_trial_failing`]); 0 by default.
+    pub dry_run_failures: f64,
 }
 
 impl StudyOptions {
@@ -128,6 +131,7 @@ impl StudyOptions {
             shard: Shard::WHOLE,
             plots: true,
             dry_run: false,
+            dry_run_failures: 0.0,
         }
     }
 }
@@ -184,7 +188,7 @@ where
         run::run_locked(
             &lock,
             &specs,
-            synthetic_trial,
+            synthetic_trial_failing(opts.dry_run_failures),
             &run_opts,
             start,
             hooks.progress,

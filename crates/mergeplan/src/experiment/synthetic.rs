@@ -9,6 +9,43 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 pub use crate::store::DRY_RUN_KEY;
 
+/// The failure of a stand-in trial chosen to fail ([`synthetic_trial_failing`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("stand-in failure of a dry run (trial {trial_id}: --dry-run-failures)")]
+pub struct StandInFailure {
+    /// The trial that failed.
+    pub trial_id: u64,
+}
+
+/// [`synthetic_trial`], failing a `fraction` of the trials (each with its trial id, the same
+/// ones at every call): tests how a study's scripts meet failed trials, recorded, counted
+/// and retried by `--resume`.
+///
+/// ```
+/// use mergeplan::experiment::synthetic_trial_failing;
+/// use mergeplan::experiment_config::{plan_trials, ExperimentConfig};
+/// let exp = ExperimentConfig { trials: 100, ..ExperimentConfig::default() };
+/// let trial = synthetic_trial_failing(0.25);
+/// let failed = plan_trials(&exp).iter().filter(|s| trial(s).is_err()).count();
+/// assert!((100..=150).contains(&failed), "{failed} of 500"); // 125 expected
+/// assert!(plan_trials(&exp).iter().all(|s| synthetic_trial_failing(0.0)(s).is_ok()));
+/// ```
+pub fn synthetic_trial_failing(
+    fraction: f64,
+) -> impl Fn(&TrialSpec) -> Result<TrialOutput, StandInFailure> + Sync {
+    move |spec| {
+        // The top 53 bits of a hash of the trial id: uniform on [0, 1).
+        let u = (splitmix64(spec.trial_id, 0x5eed) >> 11) as f64 / (1u64 << 53) as f64;
+        if u < fraction {
+            return Err(StandInFailure {
+                trial_id: spec.trial_id,
+            });
+        }
+        let Ok(out) = synthetic_trial(spec);
+        Ok(out)
+    }
+}
+
 /// A stand-in trial function for testing the harness and dry-running a study layout: it
 /// runs no simulation, but returns values of the right kind and rough size, deterministic in
 /// the spec (shaped after the paper: `fixed1` and `sidm` brake hard against c = 0, `learned`

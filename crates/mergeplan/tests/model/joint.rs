@@ -499,20 +499,17 @@ fn wide_driver_configurations_draw_only_consistent_drivers() {
         tc.validate().unwrap();
         World::new(&tc, 0.0, 1).unwrap();
     }
-    // The wide configuration warns of nothing; a v0 range reaching below T's start makes
-    // some trials fail, which the check warns of (and refuses only when all would).
+    // The wide configuration warns of nothing; a v0 range reaching below T's start would
+    // make some trials fail, which the check refuses.
     assert!(wide.warnings().is_empty(), "{:?}", wide.warnings());
     let mut bad = wide.clone();
     bad.world.driver_variation.v0_scale = Some([0.6, 1.4]);
-    bad.validate().unwrap();
-    let w = bad.warnings();
-    assert!(
-        w.iter().any(|l| l.contains("of the trials will fail")),
-        "{w:?}"
-    );
-    bad.world.driver_variation.v0_scale = Some([0.5, 0.7]);
     let err = bad.validate().unwrap_err().to_string();
-    assert!(err.contains("every trial would fail"), "{err}");
+    assert!(
+        err.contains("30 x 0.6 (world.driver_variation) = 18.0 m/s")
+            && err.contains("scenario.trailing.idm.v0 to at least 43.4"),
+        "{err}"
+    );
 }
 
 /// The agent picks its states' driver slot once: T's parameters only where they are read

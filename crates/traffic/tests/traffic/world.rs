@@ -541,8 +541,9 @@ fn driver_parameter_draws_are_uniform_on_the_scale_range() {
 }
 
 /// `TrafficConfig::infeasible_draw_fraction` is the closed form of how many initial draws
-/// fail; here the world's own draws are counted (`World::new` over many seeds, which fails
-/// exactly at such a draw) and must agree within a binomial band of 4.5 standard errors.
+/// fail; here the world's own draws are counted (the draws of `World::new` over many seeds,
+/// which the configuration check now refuses to start) and must agree within a binomial
+/// band of 4.5 standard errors.
 #[test]
 fn infeasible_draw_fraction_matches_the_worlds_failing_draws() {
     let n = 20_000u64;
@@ -562,8 +563,18 @@ fn infeasible_draw_fraction_matches_the_worlds_failing_draws() {
             (f - expected).abs() < 1e-12,
             "speed {speed}: {f} vs {expected}"
         );
+        assert!(cfg.validate().is_err(), "speed {speed} is refused up front");
+        let draw = |seed: u64| {
+            let mut streams = TrialStreams::new(seed);
+            let idm = traffic::world::draw_trailing_idm(
+                &cfg.scenario.trailing.idm,
+                &cfg.world,
+                &mut streams.params,
+            );
+            traffic::world::sample_initial_scene(&cfg.scenario, &idm, &mut streams.jitter)
+        };
         let failed = (0..n)
-            .filter(|&seed| match World::new(&cfg, 0.0, seed) {
+            .filter(|&seed| match draw(seed) {
                 Ok(_) => false,
                 Err(e) => {
                     assert!(e.to_string().contains("scenario.trailing.speed"), "{e}");
