@@ -10,6 +10,7 @@
 mod cli;
 mod commands;
 mod error;
+mod interrupt;
 mod out;
 mod progress;
 
@@ -27,13 +28,14 @@ fn main() -> ExitCode {
         }
     };
     // An interrupt ends the process at once: the SUMO sessions' work directories go with it
-    // (their SUMO processes end with their connections), and the user is told what stays.
-    let _ = ctrlc::set_handler(|| {
+    // (their SUMO processes end with their connections), the locks are removed, and the user
+    // is told what stays and how to go on.
+    let argv: Vec<String> = std::env::args().collect();
+    let _ = ctrlc::set_handler(move || {
         sumo_world::remove_session_dirs();
-        out::err_line(format_args!(
-            "interrupted: what was written so far is kept (an experiment continues with \
-             --resume)"
-        ));
+        for line in interrupt::on_interrupt(&argv) {
+            out::err_line(format_args!("{line}"));
+        }
         std::process::exit(130);
     });
     let result = match &cli.command {

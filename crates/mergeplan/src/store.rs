@@ -920,6 +920,7 @@ impl DirLock {
                 .and_then(|_| file.write_all(me.to_text().as_bytes()))
                 .and_then(|_| file.flush())
                 .map_err(io_err(&path))?;
+            held_locks().push(path.clone());
             return Ok(DirLock {
                 path,
                 took_over,
@@ -960,9 +961,44 @@ impl DirLock {
 
 impl Drop for DirLock {
     fn drop(&mut self) {
+        let mut held = held_locks();
+        if let Some(i) = held.iter().position(|p| *p == self.path) {
+            held.swap_remove(i);
+        }
         // Removed while still held, so nobody can take the file over in between.
         let _ = fs::remove_file(&self.path);
     }
+}
+
+/// The lock files this process holds, for [`release_held_locks`].
+fn held_locks() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    static HELD: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+    // A panic while holding the list left it whole (every change is one push or remove).
+    HELD.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Removes the lock files of the [`DirLock`]s this process holds and returns their
+/// directories, for an interrupt handler that ends the process without unwinding (so
+/// without their `Drop`): the next run finds no lock to take over.
+///
+/// ```
+/// use mergeplan::store::{release_held_locks, DirLock};
+/// let dir = std::env::temp_dir().join(format!("mergeplan-doc-release-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let lock = DirLock::acquire(&dir).unwrap();
+/// assert_eq!(release_held_locks(), vec![dir.clone()]);
+/// assert!(!dir.join("mergeplan.lock").exists());
+/// # drop(lock);
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// ```
+pub fn release_held_locks() -> Vec<PathBuf> {
+    let mut held = held_locks();
+    held.drain(..)
+        .map(|path| {
+            let _ = fs::remove_file(&path);
+            path.parent().map(Path::to_path_buf).unwrap_or_default()
+        })
+        .collect()
 }
 
 /// The holder recorded in a lock file that is held; its holder writes the file right after

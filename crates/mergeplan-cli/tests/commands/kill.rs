@@ -183,3 +183,80 @@ fn killed_experiment_leaves_readable_rows_and_resume_completes_it() {
     );
     fs::remove_dir_all(d).unwrap();
 }
+
+/// Ctrl-C (SIGINT) mid-run: exit 130, one line per output directory with the trials it
+/// keeps, the command that continues the study, and no lock file left; that command then
+/// completes the set.
+#[test]
+fn interrupted_experiment_says_what_it_kept_and_how_to_go_on() {
+    let d = tmp("interrupt");
+    let cfg = d.join("longer.toml");
+    // Long enough (400 trials) that the interrupt lands mid-run.
+    fs::write(&cfg, CONFIG.replace("trials = 16", "trials = 80")).unwrap();
+    let out = d.join("out");
+    let trials = out.join("trials.csv");
+    let count_rows = || {
+        fs::read(&trials).map_or(0, |b| {
+            b.iter().filter(|&&c| c == b'\n').count().saturating_sub(1)
+        })
+    };
+    let child = experiment(&cfg, &out, false)
+        .arg("--force")
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while count_rows() < 3 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(130), "{stderr}");
+    let kept_after = count_rows();
+    assert!(kept_after < 400, "the run finished before the interrupt");
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("interrupted: "))
+        .unwrap_or_else(|| panic!("{stderr}"));
+    let n: usize = line
+        .split(" keeps ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    // Counted as the process ended: trials still in flight may have landed after the count.
+    assert!(
+        n >= 3 && n <= kept_after,
+        "{n} said, {kept_after} in the file: {line}"
+    );
+    assert!(line.contains(&out.display().to_string()), "{line}");
+    assert!(
+        !out.join("mergeplan.lock").exists(),
+        "the lock file was left"
+    );
+    let resume = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("continue with: "))
+        .unwrap_or_else(|| panic!("{stderr}"));
+    assert!(
+        resume.ends_with("--resume") && !resume.contains("--force"),
+        "{resume}"
+    );
+    // The command as printed (no word of it needs quoting here) completes the study.
+    let words: Vec<&str> = resume.split(' ').collect();
+    assert_eq!(words[0], BIN);
+    let status = Command::new(words[0])
+        .args(&words[1..])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert_eq!(rows(&trials).len(), 400);
+    fs::remove_dir_all(d).unwrap();
+}
