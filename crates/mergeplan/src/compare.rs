@@ -1,10 +1,11 @@
 //! Two experiments side by side (`mergeplan compare DIR_A DIR_B`): per strategy and true c,
-//! the differences of the close-approach rates (the paper's hard-brake indicator) and of the
-//! hard-brake rates B - A with Newcombe's 95 % interval (the two samples taken as
-//! independent), and on the trials both directories ran (same strategy,
-//! trial_id, seed and true c: under common random numbers the same situation) the paired
-//! differences B - A of the discounted return, the time to merge and the minimum TTC, each a
-//! mean with its 95 % Student-t interval. A pure function of the records ([`compare`]) and
+//! on the trials both directories ran (same strategy, trial_id, seed and true c: under
+//! common random numbers the same situation, [`crate::paired`]), the differences B - A of the
+//! close-approach rates (the paper's hard-brake indicator) and of the hard-brake rates with
+//! Newcombe's 95 % interval for paired proportions, and the paired differences of the
+//! discounted return, the time to merge and the minimum TTC, each a mean with its 95 %
+//! Student-t interval. Where the two share no trial (other seeds), the rates of all trials
+//! are compared as independent samples. A pure function of the records ([`compare`]) and
 //! its Markdown ([`render_markdown`]); [`read_study`] reads a directory through
 //! [`crate::store`].
 //!
@@ -31,12 +32,13 @@
 //! ```
 
 use crate::experiment_config::{ExperimentConfig, ExperimentConfigError};
+pub use crate::paired::{PairedDifference, PairedRateDifference, t_quantile_975};
+use crate::paired::{fmt_paired, pair_trials};
 use crate::record::{StrategyName, TrialRecord};
 use crate::store::{self, CONFIG_TOML, StoreError, TRIALS_CSV, read_trials};
 use crate::summary::{Z95, newcombe_difference};
 use serde::Serialize;
-use statrs::distribution::{ContinuousCDF, StudentsT};
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::{BTreeMap, HashSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -91,60 +93,6 @@ pub fn read_study(dir: &Path) -> Result<Study, CompareError> {
     })
 }
 
-/// The mean of paired differences B - A with its 95 % interval.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct PairedDifference {
-    /// Pairs with both values finite.
-    pub pairs: u64,
-    /// Mean of A over those pairs.
-    pub mean_a: f64,
-    /// Mean of B over those pairs.
-    pub mean_b: f64,
-    /// Mean of B - A.
-    pub mean_difference: f64,
-    /// Student-t 95 % interval of the mean difference (`null` for a single pair).
-    pub ci95: Option<[f64; 2]>,
-}
-
-impl PairedDifference {
-    /// The paired difference of `(a, b)` values, skipping pairs with a non-finite value;
-    /// `None` when no pair is left.
-    pub fn of(pairs: &[(f64, f64)]) -> Option<PairedDifference> {
-        let used: Vec<(f64, f64)> = pairs
-            .iter()
-            .copied()
-            .filter(|(a, b)| a.is_finite() && b.is_finite())
-            .collect();
-        if used.is_empty() {
-            return None;
-        }
-        let n = used.len() as f64;
-        let mean_a = used.iter().map(|p| p.0).sum::<f64>() / n;
-        let mean_b = used.iter().map(|p| p.1).sum::<f64>() / n;
-        let d: Vec<f64> = used.iter().map(|(a, b)| b - a).collect();
-        let mean = d.iter().sum::<f64>() / n;
-        let ci95 = (used.len() > 1).then(|| {
-            let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
-            let half = t_quantile_975(n - 1.0) * (var / n).sqrt();
-            [mean - half, mean + half]
-        });
-        Some(PairedDifference {
-            pairs: used.len() as u64,
-            mean_a,
-            mean_b,
-            mean_difference: mean,
-            ci95,
-        })
-    }
-}
-
-/// The 97.5 % quantile of Student's t with `df` degrees of freedom (df >= 1).
-pub fn t_quantile_975(df: f64) -> f64 {
-    StudentsT::new(0.0, 1.0, df)
-        .map(|t| t.inverse_cdf(0.975))
-        .unwrap_or(f64::NAN)
-}
-
 /// One (strategy, true c) cell of the comparison; rates are fractions, differences B - A.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct GroupComparison {
@@ -156,12 +104,17 @@ pub struct GroupComparison {
     pub trials_a: u64,
     /// Trials of B.
     pub trials_b: u64,
-    /// Close approaches (the paper's hard-brake indicator) in A and B.
+    /// Close approaches (the paper's hard-brake indicator) in all trials of A and of B.
     pub close_approaches: RateDifference,
-    /// Hard brakes (a main-lane driver braking at b_hard because of the ego) in A and B.
+    /// Hard brakes (a main-lane driver braking at b_hard because of the ego) in all trials
+    /// of A and of B.
     pub hard_brakes: RateDifference,
     /// Trials present in both with the same trial_id, seed and true c.
     pub paired_trials: u64,
+    /// Close approaches over the paired trials (`null` without any).
+    pub paired_close_approaches: Option<PairedRateDifference>,
+    /// Hard brakes over the paired trials (`null` without any).
+    pub paired_hard_brakes: Option<PairedRateDifference>,
     /// Whether A and B hold exactly the same trials (every trial paired).
     pub same_trials: bool,
     /// Paired difference of the discounted return.
@@ -275,23 +228,15 @@ pub fn compare(
 
 fn compare_cell(cell: &Cell, a: &[&TrialRecord], b: &[&TrialRecord]) -> GroupComparison {
     let (na, nb) = (a.len() as u64, b.len() as u64);
-    let b_by_id: HashMap<u64, &TrialRecord> = b.iter().map(|r| (r.trial_id, *r)).collect();
-    // Sorted by trial so the sums, and so the digits printed, do not depend on file order.
-    let mut pairs: Vec<(&TrialRecord, &TrialRecord)> = a
-        .iter()
-        .filter_map(|ra| {
-            b_by_id
-                .get(&ra.trial_id)
-                .filter(|rb| rb.seed == ra.seed && rb.c_true == ra.c_true)
-                .map(|rb| (*ra, *rb))
-        })
-        .collect();
-    pairs.sort_by_key(|(ra, _)| ra.trial_id);
+    let pairs = pair_trials(a, b);
     let metric = |f: &dyn Fn(&TrialRecord) -> f64| {
         let values: Vec<(f64, f64)> = pairs.iter().map(|(x, y)| (f(x), f(y))).collect();
         PairedDifference::of(&values)
     };
     let paired = pairs.len() as u64;
+    let paired_rate = |event: fn(&TrialRecord) -> bool| {
+        (!pairs.is_empty()).then(|| PairedRateDifference::of(&pairs, event))
+    };
     GroupComparison {
         strategy: cell.0,
         c_true: f64::from_bits(cell.1),
@@ -300,22 +245,12 @@ fn compare_cell(cell: &Cell, a: &[&TrialRecord], b: &[&TrialRecord]) -> GroupCom
         close_approaches: RateDifference::of(a, b, |r| r.close_approach),
         hard_brakes: RateDifference::of(a, b, |r| r.hard_brake),
         paired_trials: paired,
+        paired_close_approaches: paired_rate(|r| r.close_approach),
+        paired_hard_brakes: paired_rate(|r| r.hard_brake),
         same_trials: paired == na && paired == nb,
         discounted_return: metric(&|r| r.discounted_return),
         time_to_merge: metric(&|r| r.time_to_merge.unwrap_or(f64::NAN)),
         min_ttc: metric(&|r| r.min_ttc),
-    }
-}
-
-fn fmt_paired(p: &Option<PairedDifference>, digits: usize) -> String {
-    match p {
-        None => "–".into(),
-        Some(p) => {
-            let ci = p.ci95.map_or("–".into(), |[lo, hi]| {
-                format!("[{lo:+.digits$}, {hi:+.digits$}]")
-            });
-            format!("{:+.digits$} {ci} (n = {})", p.mean_difference, p.pairs)
-        }
     }
 }
 
@@ -343,39 +278,60 @@ pub fn render_markdown(
     let _ = writeln!(
         md,
         "Close approaches (the paper's hard-brake indicator) and hard brakes (a main-lane \
-         driver braking at b_hard because of the ego): rates in % with the counts, B - A in \
-         points with Newcombe's 95 % interval (independent samples). The other columns: mean of the paired differences B - A over the trials both \
-         ran (same trial_id, seed and true c), with its 95 % t interval and the number of pairs \
-         used (time to merge: both merged; min TTC: both finite).\n"
+         driver braking at b_hard because of the ego): rates in % with the counts over the \
+         trials both ran (same trial_id, seed and true c: the same situations), B - A in \
+         points with Newcombe's 95 % interval for paired proportions; where A and B share no \
+         trial, over all trials of each with Newcombe's interval for independent samples \
+         (marked \"indep.\"). The other columns: mean of the paired differences B - A over \
+         the trials both ran, with its 95 % t interval and the number of pairs used (time to \
+         merge: both merged; min TTC: both finite).\n"
     );
     let _ = writeln!(
         md,
-        "| strategy | c_T | close approaches A → B | B - A (points) | hard brakes A → B | B - A (points) | paired trials | return B - A | time to merge B - A (s) | min TTC B - A (s) |"
+        "| strategy | c_T | trials A, B (paired) | close approaches A → B | B - A (points) | hard brakes A → B | B - A (points) | return B - A | time to merge B - A (s) | min TTC B - A (s) |"
     );
     let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let pct = |k: u64, n: u64| format!("{:.1} ({k}/{n})", 100.0 * k as f64 / n as f64);
-    let cells = |d: &RateDifference, na: u64, nb: u64| {
-        let [lo, hi] = d.ci95;
-        format!(
-            "{} → {} | {:+.1} [{:+.1}, {:+.1}]",
-            pct(d.a, na),
-            pct(d.b, nb),
-            100.0 * d.difference,
-            100.0 * lo,
-            100.0 * hi
-        )
+    let diff = |d: f64, [lo, hi]: [f64; 2]| {
+        format!("{:+.1} [{:+.1}, {:+.1}]", 100.0 * d, 100.0 * lo, 100.0 * hi)
+    };
+    let cells = |paired: &Option<PairedRateDifference>, all: &RateDifference, na: u64, nb: u64| {
+        match paired {
+            Some(p) => format!(
+                "{} → {} | {}",
+                pct(p.a, p.pairs),
+                pct(p.b, p.pairs),
+                diff(p.difference, p.ci95)
+            ),
+            None => format!(
+                "{} → {} | {} indep.",
+                pct(all.a, na),
+                pct(all.b, nb),
+                diff(all.difference, all.ci95)
+            ),
+        }
     };
     for g in &c.groups {
         let _ = writeln!(
             md,
-            "| {} | {:.1} | {} | {} | {} (A {}, B {}) | {} | {} | {} |",
+            "| {} | {:.1} | {}, {} ({}) | {} | {} | {} | {} | {} |",
             g.strategy,
             g.c_true,
-            cells(&g.close_approaches, g.trials_a, g.trials_b),
-            cells(&g.hard_brakes, g.trials_a, g.trials_b),
-            g.paired_trials,
             g.trials_a,
             g.trials_b,
+            g.paired_trials,
+            cells(
+                &g.paired_close_approaches,
+                &g.close_approaches,
+                g.trials_a,
+                g.trials_b
+            ),
+            cells(
+                &g.paired_hard_brakes,
+                &g.hard_brakes,
+                g.trials_a,
+                g.trials_b
+            ),
             fmt_paired(&g.discounted_return, 2),
             fmt_paired(&g.time_to_merge, 3),
             fmt_paired(&g.min_ttc, 3),
@@ -390,10 +346,20 @@ pub fn render_markdown(
                 g.strategy, g.c_true
             ));
         } else if !g.same_trials {
+            let all = |k: u64, n: u64| format!("{:.1} % ({k}/{n})", 100.0 * k as f64 / n as f64);
             notes.push(format!(
                 "{} at c_T = {:.1}: not the same trials: {} of A's {} and B's {} are paired; the \
-                 paired differences use those only.",
-                g.strategy, g.c_true, g.paired_trials, g.trials_a, g.trials_b
+                 rates and differences use those only (over all trials: close approaches A {}, \
+                 B {}; hard brakes A {}, B {}).",
+                g.strategy,
+                g.c_true,
+                g.paired_trials,
+                g.trials_a,
+                g.trials_b,
+                all(g.close_approaches.a, g.trials_a),
+                all(g.close_approaches.b, g.trials_b),
+                all(g.hard_brakes.a, g.trials_a),
+                all(g.hard_brakes.b, g.trials_b),
             ));
         }
     }
@@ -414,39 +380,4 @@ pub fn render_markdown(
         }
     }
     md
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn t_quantiles_match_the_table() {
-        // Student-t 97.5 % points (any statistics table).
-        for (df, t) in [
-            (1.0, 12.7062),
-            (2.0, 4.3027),
-            (9.0, 2.2622),
-            (120.0, 1.9799),
-        ] {
-            assert!((t_quantile_975(df) - t).abs() < 1e-4, "df {df}");
-        }
-    }
-
-    #[test]
-    fn paired_difference_by_hand() {
-        // d = 1, 2, 6: mean 3, s^2 = (4 + 1 + 9) / 2 = 7, half width t(2) sqrt(7 / 3).
-        let p = PairedDifference::of(&[(0.0, 1.0), (1.0, 3.0), (2.0, 8.0), (f64::INFINITY, 1.0)])
-            .unwrap();
-        assert_eq!(
-            (p.pairs, p.mean_a, p.mean_b, p.mean_difference),
-            (3, 1.0, 4.0, 3.0)
-        );
-        let half = 4.302_652_7 * (7.0f64 / 3.0).sqrt();
-        let [lo, hi] = p.ci95.unwrap();
-        assert!((lo - (3.0 - half)).abs() < 1e-6 && (hi - (3.0 + half)).abs() < 1e-6);
-        let one = PairedDifference::of(&[(2.0, 1.5)]).unwrap();
-        assert_eq!((one.mean_difference, one.ci95), (-0.5, None));
-        assert_eq!(PairedDifference::of(&[(f64::NAN, 1.0)]), None);
-    }
 }

@@ -3,7 +3,7 @@
 //! that composes the world's and the planner's sections ([`config`]), the experiment's plan
 //! of trials ([`experiment_config`]), the parallel, resumable, sharded harness ([`experiment`],
 //! [`shards`]), the results directory ([`store`]), the aggregate and its summary files
-//! ([`summary`], [`report`]), the estimation benchmark ([`estimation_benchmark`]), two directories
+//! ([`summary`], [`report`]), paired differences of strategies and of studies ([`paired`]), the estimation benchmark ([`estimation_benchmark`]), two directories
 //! compared ([`compare`]), a sweep's table ([`sweep`]) and the planning benchmark
 //! ([`bench`](mod@bench)). It draws nothing (plots and replays are `mergeplan-viz`'s, handed in through
 //! [`report::DrawPlots`]) and knows no command line (`mergeplan-cli`).
@@ -23,13 +23,14 @@
 //! experiment_config: record                 # the [experiment] section, seeds, shards
 //! config: experiment_config                 # the project configuration
 //! store: record                             # the results directory: files, formats, lock
-//! summary: experiment_config record         # the aggregate of trial records
+//! paired: record                            # paired differences of trials that ran the same situations
+//! summary: experiment_config paired record  # the aggregate of trial records
 //! estimation_benchmark: record summary      # the estimation benchmark of trial records
 //! report: config estimation_benchmark experiment_config record store summary  # a directory's summary files
 //! experiment: experiment_config record report store summary  # the runner (run, synthetic)
 //! shards: experiment_config record report store summary  # combining shard directories
-//! compare: experiment_config record store summary  # two experiment directories side by side
-//! sweep: compare record settings summary    # the comparison table of a sweep
+//! compare: experiment_config paired record store summary  # two experiment directories side by side
+//! sweep: compare paired record settings summary  # the comparison table of a sweep
 //! trace:                                    # the per-step trace of one trial
 //! trial: config record trace                # one trial end to end
 //! bench: config experiment_config record    # the planning benchmark
@@ -56,6 +57,7 @@ pub mod config;
 pub mod estimation_benchmark;
 pub mod experiment;
 pub mod experiment_config;
+pub mod paired;
 pub mod record;
 pub mod report;
 pub mod settings;

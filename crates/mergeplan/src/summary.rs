@@ -47,6 +47,7 @@
 //! ```
 
 use crate::experiment_config::{ExperimentConfig, plan_trials};
+use crate::paired::{StrategyPair, fmt_paired, fmt_points, strategy_pairs};
 use crate::record::{FailedRow, StrategyName, TrialKey, TrialRecord};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};
@@ -321,6 +322,9 @@ pub struct Summary {
     pub failures: Vec<FailureGroup>,
     /// One entry per (strategy, true c), strategies in config order, c ascending.
     pub strategies: Vec<StrategySummary>,
+    /// Each other strategy against `learned` (else the first strategy) per true c, on the
+    /// trials both ran ([`strategy_pairs`]).
+    pub paired: Vec<StrategyPair>,
     /// The trials are synthetic (`--dry-run`): no simulation ran.
     pub dry_run: bool,
     /// Settings where the configuration differs from the paper's scenario (`[scenario]`,
@@ -499,6 +503,7 @@ pub fn summarise(
         trials_failed,
         failures: failure_groups(&standing, &exp.strategies),
         strategies: aggregate(records, &exp.strategies),
+        paired: strategy_pairs(records, &exp.strategies),
         ..Summary::default()
     }
 }
@@ -937,6 +942,41 @@ pub fn render_markdown(s: &Summary) -> String {
             g.plan_ms_median,
             g.plan_ms_p99,
         );
+    }
+
+    if let Some(reference) = s.paired.first().map(|p| p.a) {
+        let _ = writeln!(
+            md,
+            "\n## Each strategy against {reference}, trial by trial\n"
+        );
+        let _ = writeln!(
+            md,
+            "Strategy B against {reference} on the trials both ran (same trial id and seed: the \
+             same situation), per true c, B - {reference}: close approaches and hard brakes in \
+             percentage points with Newcombe's 95 % interval for paired proportions; return, \
+             time to merge (both merged) and min TTC (both finite) as the mean paired \
+             difference with its 95 % t interval and the pairs used. An interval that excludes \
+             0 is a difference these trials show.\n"
+        );
+        let _ = writeln!(
+            md,
+            "| B | c_T | paired trials | close approaches B - {reference} (points) | hard brakes B - {reference} (points) | return | time to merge (s) | min TTC (s) |"
+        );
+        let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|");
+        for p in &s.paired {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                p.b,
+                fmt_c(p.c_true),
+                p.pairs,
+                fmt_points(&p.close_approaches),
+                fmt_points(&p.hard_brakes),
+                fmt_paired(&p.discounted_return, 2),
+                fmt_paired(&p.time_to_merge, 3),
+                fmt_paired(&p.min_ttc, 3),
+            );
+        }
     }
 
     let _ = writeln!(md, "\n## The paper's claims, checked\n");

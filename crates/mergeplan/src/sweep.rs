@@ -21,7 +21,7 @@
 //! assert!(t.csv().unwrap().starts_with("point,planner.max_queries,strategy,c_true,"));
 //! ```
 
-use crate::compare::t_quantile_975;
+use crate::paired::t_quantile_975;
 use crate::record::StrategyName;
 use crate::settings::{Setting, value_label};
 use crate::summary::{Quartiles, StrategySummary};

@@ -198,6 +198,109 @@ fn set_and_strategies_are_applied_and_recorded_in_config_toml() {
     fs::remove_dir_all(d).unwrap();
 }
 
+/// Two strategies of one study are set against each other trial by trial in summary.md and
+/// summary.json: `learned` against each other strategy per true c, over the trials both ran,
+/// the counts and differences as a count from trials.csv gives them.
+#[test]
+fn a_study_sets_each_strategy_against_learned_on_the_trials_both_ran() {
+    let d = tmp("paired");
+    let out = d.join("study");
+    ok(&run(&[
+        "experiment",
+        "--dry-run",
+        "--no-plots",
+        "--trials",
+        "40",
+        "--strategies",
+        "fixed1,learned,fixed:0.3",
+        "--out",
+        s(&out),
+    ]));
+    let rows = trials(&out);
+    let json = summary(&out);
+    let paired = json["paired"].as_array().unwrap();
+    // fixed1 and fixed:0.3, each at c = 1 then c = 0; learned is the reference.
+    let cells: Vec<(String, f64)> = paired
+        .iter()
+        .map(|p| {
+            assert_eq!(p["a"], "learned");
+            (
+                p["b"].as_str().unwrap().to_string(),
+                p["c_true"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        cells,
+        [
+            ("fixed1".to_string(), 1.0),
+            ("fixed1".to_string(), 0.0),
+            ("fixed:0.3".to_string(), 1.0),
+            ("fixed:0.3".to_string(), 0.0)
+        ]
+    );
+    for p in paired {
+        let (b, c) = (
+            strategy(p["b"].as_str().unwrap()),
+            p["c_true"].as_f64().unwrap(),
+        );
+        let of = |st: StrategyName| -> Vec<&TrialRecord> {
+            rows.iter()
+                .filter(|r| r.strategy == st && r.c_true == c)
+                .collect()
+        };
+        let (la, fb) = (of(StrategyName::Learned), of(b));
+        assert_eq!(p["pairs"].as_u64(), Some(20));
+        let hb = &p["hard_brakes"];
+        let only = |x: &[&TrialRecord], y: &[&TrialRecord]| {
+            x.iter()
+                .filter(|r| {
+                    r.hard_brake && !y.iter().any(|q| q.trial_id == r.trial_id && q.hard_brake)
+                })
+                .count() as u64
+        };
+        assert_eq!(hb["only_a"].as_u64(), Some(only(&la, &fb)), "{p}");
+        assert_eq!(hb["only_b"].as_u64(), Some(only(&fb, &la)), "{p}");
+        let rate = |x: &[&TrialRecord]| x.iter().filter(|r| r.hard_brake).count() as f64 / 20.0;
+        let diff = rate(&fb) - rate(&la);
+        assert!(
+            (hb["difference"].as_f64().unwrap() - diff).abs() < 1e-12,
+            "{p}"
+        );
+        let [lo, hi] = [
+            hb["ci95"][0].as_f64().unwrap(),
+            hb["ci95"][1].as_f64().unwrap(),
+        ];
+        assert!(lo <= diff && diff <= hi, "{p}");
+    }
+    // The stand-in's fixed1 brakes in about 65 % of the trials at c = 0, learned never:
+    // an interval clear of 0.
+    let f1_c0 = &paired[1]["hard_brakes"];
+    assert!(f1_c0["ci95"][0].as_f64().unwrap() > 0.0, "{f1_c0}");
+    let md = fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(
+        md.contains("## Each strategy against learned, trial by trial"),
+        "{md}"
+    );
+    let section: Vec<&str> = md
+        .split("## Each strategy against learned, trial by trial")
+        .nth(1)
+        .unwrap()
+        .split("\n## ")
+        .next()
+        .unwrap()
+        .lines()
+        .filter(|l| l.starts_with("| fixed"))
+        .collect();
+    assert_eq!(section.len(), 4, "{md}");
+    let points = 100.0 * f1_c0["difference"].as_f64().unwrap();
+    assert!(
+        section[1].starts_with(&format!("| fixed1 | 0.0 | 20 | {points:+.1} [")),
+        "{md}"
+    );
+    fs::remove_dir_all(d).unwrap();
+}
+
 #[test]
 fn a_finished_study_is_extended_with_more_trials_not_refused() {
     let d = tmp("extend");
@@ -387,10 +490,67 @@ fn compare_matches_a_computation_by_hand_from_the_two_trial_files() {
         4,
         "{md}"
     );
+    // A larger study of the same seed holds A's trials and more: rates and differences are
+    // taken over the trials both ran, paired, not over 3 against 12.
+    let big = d.join("big");
+    ok(&run(&[
+        "experiment",
+        "--no-plots",
+        "--trials",
+        "24",
+        "--seed",
+        "5",
+        "--strategies",
+        "fixed0,fixed1,sidm",
+        "--set",
+        "planner.max_queries=60",
+        "--out",
+        s(&big),
+    ]));
+    let json: Value =
+        serde_json::from_str(&ok(&run(&["compare", s(&a), s(&big), "--json"]))).unwrap();
+    let rbig = trials(&big);
+    for g in json["comparison"]["groups"].as_array().unwrap() {
+        let st = strategy(g["strategy"].as_str().unwrap());
+        let c = g["c_true"].as_f64().unwrap();
+        assert_eq!(g["trials_a"].as_u64(), Some(3));
+        assert_eq!(g["trials_b"].as_u64(), Some(12));
+        assert_eq!(g["paired_trials"].as_u64(), Some(3));
+        let ids: Vec<u64> = ra
+            .iter()
+            .filter(|r| r.strategy == st && r.c_true == c)
+            .map(|r| r.trial_id)
+            .collect();
+        let of_b: Vec<&TrialRecord> = rbig
+            .iter()
+            .filter(|r| r.strategy == st && r.c_true == c && ids.contains(&r.trial_id))
+            .collect();
+        let p = &g["paired_hard_brakes"];
+        assert_eq!(p["pairs"].as_u64(), Some(3), "{g}");
+        let kb = of_b.iter().filter(|r| r.hard_brake).count() as u64;
+        assert_eq!(p["b"].as_u64(), Some(kb), "{g}");
+        let ka = ra
+            .iter()
+            .filter(|r| r.strategy == st && r.c_true == c && r.hard_brake)
+            .count() as u64;
+        assert_eq!(p["a"].as_u64(), Some(ka), "{g}");
+        let diff = (kb as f64 - ka as f64) / 3.0;
+        assert!(
+            (p["difference"].as_f64().unwrap() - diff).abs() < 1e-12,
+            "{g}"
+        );
+    }
+    let md = ok(&run(&["compare", s(&a), s(&big)]));
+    assert!(md.contains("| 3, 12 (3) |"), "{md}");
+    assert!(
+        md.contains("not the same trials: 3 of A's 3 and B's 12 are paired"),
+        "{md}"
+    );
     // Other seeds: no trial in common, so rates only, and it says so.
     let md = ok(&run(&["compare", s(&a), s(&other)]));
     assert!(md.contains("experiment.seed"), "{md}");
     assert!(md.contains("share no trial"), "{md}");
+    assert!(md.contains("indep."), "{md}");
     usage_error(
         &run(&["compare", s(&a), s(&d.join("nothing"))]),
         &["is not an experiment directory"],
