@@ -1,11 +1,16 @@
-//! Plots of the experiment, each written as PNG and SVG: the cooperation estimate of one
-//! cooperative and one non-cooperative `learned` trial side by side (the paper's Fig. 3), one
+//! Plots of the experiment, each written as PNG and SVG ([`experiment_plots`] writes the
+//! [`EXPERIMENT_PLOTS`]): the estimate of c over every `learned` trial, per true c its mean
+//! and spread across trials against time on one time grid ([`estimation_over_trials`], the
+//! paper's Fig. 3); single trials' estimates side by side ([`estimation_pair`]) and one
 //! trial's estimate (with a learned driver also each learned parameter's mean, 90 % band and
-//! true value, [`estimation_single`]), and
-//! the distributions of minimum time-to-collision and of time to merge per strategy, one
+//! true value, [`estimation_single`]); the headline table's close-approach and hard-brake
+//! rates per strategy and true c as bars with their Wilson intervals ([`hard_brake_bars`]);
+//! and the distributions of minimum time-to-collision and of time to merge per strategy, one
 //! panel per true c, as box plots with the trials drawn as points (at most
-//! [`MAX_POINTS_PER_BOX`] per box) and the hard-brake rate written above each box; failed
-//! trials (left out of the boxes) are counted in each panel's title and under each box.
+//! [`MAX_POINTS_PER_BOX`] per box) and the rates written above each box. Failed trials are
+//! left out of every statistic; the box plots count them in each panel's title and under
+//! each box, the bars under each bar.
+//! Labels write the trailing driver's cooperation as c with a subscript T ([`C_T`]).
 //!
 //! DejaVu Sans is compiled into the binary (the `dejavu` crate) and registered with plotters
 //! by [`register_fonts`] (every plotting function calls it), so text renders on a machine
@@ -26,7 +31,7 @@ use mergeplan::record::{
 };
 use mergeplan::report::{DrawPlots, plot_inputs};
 use mergeplan::store::{PLOTS_DIR, StoreError};
-use mergeplan::summary::{Quartiles, Z95, wilson_interval};
+use mergeplan::summary::Quartiles;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -46,8 +51,12 @@ pub const TTC_AXIS_MIN: f64 = 0.1;
 /// the cap).
 pub const TTC_AXIS_MAX: f64 = 1.0e4;
 
-/// Height of the infinite-TTC row, in log10 seconds (half a decade above the ceiling).
-const TTC_INF_ROW: f64 = 4.5;
+/// Height of the infinite-TTC row, in log10 seconds: a decade above the ceiling, so that
+/// its tick is as far from the ceiling's as the decades' ticks are from each other.
+const TTC_INF_ROW: f64 = 5.0;
+
+/// Where the axis breaks between the ceiling and the infinite row, in log10 seconds.
+const TTC_AXIS_BREAK: f64 = 4.5;
 
 /// Where a minimum TTC (s) is drawn on the logarithmic axis, in log10 seconds.
 fn ttc_axis(ttc: f64) -> f64 {
@@ -58,12 +67,9 @@ fn ttc_axis(ttc: f64) -> f64 {
     }
 }
 
-/// Tick label of the logarithmic TTC axis at `y` log10 seconds: the decades and the
-/// infinite row; nothing in between.
+/// Tick label of the logarithmic TTC axis at `y` log10 seconds: the decades up to the
+/// ceiling; nothing in between (the infinite row's label is drawn larger, on its own).
 fn ttc_tick(y: f64) -> String {
-    if (y - TTC_INF_ROW).abs() < 1e-6 {
-        return "∞".to_string();
-    }
     let d = y.round();
     if (y - d).abs() > 1e-6 || d < TTC_AXIS_MIN.log10() - 1e-9 || d > TTC_AXIS_MAX.log10() + 1e-9 {
         return String::new();
@@ -116,6 +122,15 @@ const BLUE: RGBColor = RGBColor(31, 119, 180);
 const LIGHT_BLUE: RGBColor = RGBColor(140, 185, 225);
 const TRUE_RED: RGBColor = RGBColor(214, 39, 40);
 
+/// How a title names the trailing driver of true cooperation `c`.
+pub(crate) fn driver_kind(c: f64) -> &'static str {
+    if c >= 0.5 {
+        "cooperative"
+    } else {
+        "non-cooperative"
+    }
+}
+
 /// Colour of a strategy, the same in every plot.
 pub fn strategy_color(s: StrategyName) -> RGBColor {
     match s {
@@ -139,6 +154,106 @@ type DrawResult = Result<(), String>;
 
 fn de<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
+}
+
+/// How a label writes the trailing driver's cooperation level: every plot draws it as c with
+/// a subscript T (plotters lays out no subscripts of its own, so the plots set the T smaller
+/// and lower themselves).
+pub const C_T: &str = "c_T";
+
+/// `text` in runs of plain text and subscripts: every [`C_T`] becomes the `c` (closing the
+/// plain run before it) and a subscript `T`.
+fn text_runs(text: &str) -> Vec<(&str, bool)> {
+    let mut out = Vec::new();
+    let mut rest = text;
+    while let Some(i) = rest.find(C_T) {
+        out.push((&rest[..i + 1], false));
+        out.push((&rest[i + 2..i + 3], true));
+        rest = &rest[i + 3..];
+    }
+    if !rest.is_empty() {
+        out.push((rest, false));
+    }
+    out
+}
+
+/// Font size of a subscript to text of `size` pixels.
+fn subscript_size(size: u32) -> u32 {
+    (size * 7).div_ceil(10)
+}
+
+/// Each run of `text` at `size` pixels: its text without leading blanks, its subscript flag,
+/// its font, where it starts (after the blanks) and where it ends, from the start of the
+/// text, in pixels. The blanks are measured and skipped, not drawn: an SVG viewer drops
+/// leading white space inside a `<text>`, which would glue a subscript to the next word.
+type Run<'a> = (&'a str, bool, FontDesc<'static>, i32, i32);
+
+fn layout_runs(text: &str, size: u32) -> Result<Vec<Run<'_>>, String> {
+    let width = |s: &str, font: &FontDesc<'_>| -> Result<i32, String> {
+        if s.is_empty() {
+            return Ok(0);
+        }
+        Ok(font.box_size(s).map_err(de)?.0 as i32)
+    };
+    let mut x = 0;
+    let mut out = Vec::new();
+    for (run, sub) in text_runs(text) {
+        let font = FontDesc::new(
+            FontFamily::from(FONT),
+            if sub { subscript_size(size) } else { size } as f64,
+            FontStyle::Normal,
+        );
+        let trimmed = run.trim_start_matches(' ');
+        let blanks = (run.len() - trimmed.len()) as i32;
+        if blanks > 0 {
+            // A blank's advance: the width it adds between two letters.
+            x += blanks * (width("x x", &font)? - width("xx", &font)?);
+        }
+        let w = width(trimmed, &font)?;
+        out.push((trimmed, sub, font, x, x + w));
+        x += w;
+        if sub {
+            // A subscript keeps a little room from what follows it, as in typeset formulas.
+            x += (size as i32 + 5) / 10;
+        }
+    }
+    Ok(out)
+}
+
+/// Width of `text` as [`draw_text`] draws it at `size` pixels.
+pub(crate) fn text_width(text: &str, size: u32) -> Result<i32, String> {
+    Ok(layout_runs(text, size)?.last().map_or(0, |r| r.4))
+}
+
+/// Draws `text` at `size` pixels in `color`, vertically centred on `at.1` and left of,
+/// centred on or right of `at.0` by `h`, with every [`C_T`] as c with a subscript T.
+pub(crate) fn draw_text<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    at: (i32, i32),
+    size: u32,
+    color: RGBColor,
+    h: HPos,
+) -> DrawResult {
+    let runs = layout_runs(text, size)?;
+    let total = runs.last().map_or(0, |r| r.4);
+    let x0 = match h {
+        HPos::Left => at.0,
+        HPos::Center => at.0 - total / 2,
+        HPos::Right => at.0 - total,
+    };
+    // The subscript's centre sits a third of the text's size below the text's centre.
+    let drop = (size as i32 + 1) / 3;
+    for (run, sub, font, start, _) in runs {
+        if run.is_empty() {
+            continue;
+        }
+        let y = if sub { at.1 + drop } else { at.1 };
+        let style = font.color(&color).pos(Pos::new(HPos::Left, VPos::Center));
+        area.draw(&Text::new(run.to_string(), (x0 + start, y), style))
+            .map_err(de)?;
+    }
+    Ok(())
 }
 
 /// `dir/.name.tmp.ext` for `dir/name.ext`: drawn there, then renamed, so a reader never
@@ -167,8 +282,8 @@ fn finish(tmp: &Path, path: &Path, drawn: DrawResult) -> Result<(), PlotError> {
 /// Renders `draw` once into `stem.png` and once into `stem.svg`.
 macro_rules! render_both {
     ($stem:expr, $size:expr, $draw:expr) => {{
-        register_fonts()?;
-        let stem: &Path = $stem;
+        $crate::plot::register_fonts()?;
+        let stem: &std::path::Path = $stem;
         let png = stem.with_extension("png");
         let svg = stem.with_extension("svg");
         if let Some(parent) = stem.parent()
@@ -176,18 +291,18 @@ macro_rules! render_both {
         {
             let _ = std::fs::create_dir_all(parent);
         }
-        let (png_tmp, svg_tmp) = (tmp_path(&png), tmp_path(&svg));
+        let (png_tmp, svg_tmp) = ($crate::plot::tmp_path(&png), $crate::plot::tmp_path(&svg));
         let drawn = {
-            let root = BitMapBackend::new(&png_tmp, $size).into_drawing_area();
-            ($draw)(&root).and_then(|_| root.present().map_err(de))
+            let root = plotters::prelude::BitMapBackend::new(&png_tmp, $size).into_drawing_area();
+            ($draw)(&root).and_then(|_| root.present().map_err($crate::plot::de))
         };
-        finish(&png_tmp, &png, drawn)?;
+        $crate::plot::finish(&png_tmp, &png, drawn)?;
         let drawn = {
-            let root = SVGBackend::new(&svg_tmp, $size).into_drawing_area();
-            ($draw)(&root).and_then(|_| root.present().map_err(de))
+            let root = plotters::prelude::SVGBackend::new(&svg_tmp, $size).into_drawing_area();
+            ($draw)(&root).and_then(|_| root.present().map_err($crate::plot::de))
         };
-        finish(&svg_tmp, &svg, drawn)?;
-        Ok::<(), PlotError>(())
+        $crate::plot::finish(&svg_tmp, &svg, drawn)?;
+        Ok::<(), $crate::plot::PlotError>(())
     }};
 }
 
@@ -218,10 +333,6 @@ fn draw_legend_row<DB: DrawingBackend>(
 ) -> DrawResult {
     let y = area.dim_in_pixel().1 as i32 / 2;
     let mut x = x0;
-    let font = (FONT, 15)
-        .into_font()
-        .color(&BLACK)
-        .pos(Pos::new(HPos::Left, VPos::Center));
     for (swatch, text) in entries {
         match swatch {
             Swatch::Line(c, w) => area
@@ -244,10 +355,8 @@ fn draw_legend_row<DB: DrawingBackend>(
                 .draw(&Rectangle::new([(x, y - 6), (x + 24, y + 6)], c.filled()))
                 .map_err(de)?,
         }
-        area.draw(&Text::new(text.clone(), (x + 30, y), font.clone()))
-            .map_err(de)?;
-        let (w, _) = area.estimate_text_size(text, &font).map_err(de)?;
-        x += 30 + w as i32 + 22;
+        draw_text(area, text, (x + 30, y), 15, BLACK, HPos::Left)?;
+        x += 30 + text_width(text, 15)? + 22;
     }
     Ok(())
 }
@@ -309,35 +418,39 @@ fn titled<DB: DrawingBackend>(
     let (head, body) = area.split_vertically(66);
     let (title_area, legend) = head.split_vertically(34);
     let (w, _) = title_area.dim_in_pixel();
-    title_area
-        .draw(&Text::new(
-            title.to_string(),
-            (w as i32 / 2, 20),
-            (FONT, 22)
-                .into_font()
-                .color(&BLACK)
-                .pos(Pos::new(HPos::Center, VPos::Center)),
-        ))
-        .map_err(de)?;
+    draw_text(
+        &title_area,
+        title,
+        (w as i32 / 2, 20),
+        22,
+        BLACK,
+        HPos::Center,
+    )?;
     Ok((legend, body))
 }
 
-/// One estimation panel: mean line, shaded 90 % band, true c as a red line, the trial's
-/// marks as vertical lines; the legend in a row above the chart.
+/// The end of the time axis of an estimation panel: the trial's last estimate or mark, at
+/// least 1 s.
+fn estimation_t_max(points: &[EstimatePoint], marks: &TrialMarks) -> f64 {
+    points
+        .iter()
+        .map(|p| p.time)
+        .chain(marks.merge_time)
+        .chain(marks.hard_brake_time)
+        .fold(0.0f64, f64::max)
+        .max(1.0)
+}
+
+/// One estimation panel over 0 to `t_max` s: mean line, shaded 90 % band, true c as a red
+/// line, the trial's marks as vertical lines; the legend in a row above the chart.
 fn draw_estimation_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     points: &[EstimatePoint],
     c_true: f64,
     title: &str,
     marks: &TrialMarks,
+    t_max: f64,
 ) -> DrawResult {
-    let t_max = points
-        .iter()
-        .map(|p| p.time)
-        .chain(marks.merge_time)
-        .chain(marks.hard_brake_time)
-        .fold(0.0f64, f64::max)
-        .max(1.0);
     let (legend, body) = titled(area, title)?;
     let band_color = LIGHT_BLUE.mix(0.45);
     let mut entries = vec![
@@ -411,11 +524,12 @@ pub fn estimation_marked(
         return Err(PlotError::NoData("empty estimation trace".into()));
     }
     let title = format!("Cooperation estimate, true c = {c_true}");
+    let t_max = estimation_t_max(points, marks);
     let learned = learned_params(points);
     if learned.is_empty() {
         return render_both!(path_stem, (900, 500), |root: &DrawingArea<_, Shift>| {
             root.fill(&WHITE).map_err(de)?;
-            draw_estimation_panel(root, points, c_true, &title, marks)
+            draw_estimation_panel(root, points, c_true, &title, marks, t_max)
         });
     }
     // c on top, then the learned driver parameters two to a row.
@@ -426,7 +540,7 @@ pub fn estimation_marked(
     >| {
         root.fill(&WHITE).map_err(de)?;
         let (top, rest) = root.split_vertically(500);
-        draw_estimation_panel(&top, points, c_true, &title, marks)?;
+        draw_estimation_panel(&top, points, c_true, &title, marks, t_max)?;
         let cells = rest.split_evenly((rows as usize, 2));
         for (cell, &i) in cells.iter().zip(&learned) {
             draw_param_panel(cell, points, i)?;
@@ -520,8 +634,18 @@ fn draw_param_panel<DB: DrawingBackend>(
 /// A trial's trace to plot: its id, true c and points.
 pub type Trace<'a> = (u64, f64, &'a [EstimatePoint]);
 
-/// The paper's Fig. 3: two estimation panels side by side (a cooperative and a
-/// non-cooperative trial), into `path_stem.png` and `path_stem.svg`.
+mod estimation;
+mod rates;
+
+pub use estimation::{
+    DEFAULT_GRID_STEP, EstimateSpread, MIN_RUNNING, SpreadPoint, estimate_spread,
+    estimation_over_trials, grid_step,
+};
+pub use rates::{Rate, hard_brake_bars};
+
+/// Single trials' estimates side by side (e.g. one cooperative and one non-cooperative
+/// trial), on one time axis, into `path_stem.png` and `path_stem.svg`; the distribution
+/// over all trials is [`estimation_over_trials`].
 pub fn estimation_pair(path_stem: &Path, traces: &[Trace<'_>]) -> Result<(), PlotError> {
     estimation_pair_marked(path_stem, traces, &[])
 }
@@ -537,6 +661,13 @@ pub fn estimation_pair_marked(
         return Err(PlotError::NoData("no estimation trace".into()));
     }
     let n = traces.len();
+    let mark = |k: usize| marks.get(k).copied().unwrap_or_default();
+    // One time axis for every panel, so that the panels compare at a glance.
+    let t_max = traces
+        .iter()
+        .enumerate()
+        .map(|(k, t)| estimation_t_max(t.2, &mark(k)))
+        .fold(1.0, f64::max);
     render_both!(path_stem, (820 * n as u32, 520), |root: &DrawingArea<
         _,
         Shift,
@@ -544,14 +675,11 @@ pub fn estimation_pair_marked(
         root.fill(&WHITE).map_err(de)?;
         let panels = root.split_evenly((1, n));
         for (k, (panel, &(id, c, pts))) in panels.iter().zip(traces).enumerate() {
-            let kind = if c >= 0.5 {
-                "cooperative"
-            } else {
-                "non-cooperative"
-            };
-            let title = format!("learned, {kind} driver (c = {c}), trial #{id}");
-            let m = marks.get(k).copied().unwrap_or_default();
-            draw_estimation_panel(panel, pts, c, &title, &m)?;
+            let title = format!(
+                "learned, true {C_T} = {c} ({}), trial #{id}",
+                driver_kind(c)
+            );
+            draw_estimation_panel(panel, pts, c, &title, &mark(k), t_max)?;
         }
         Ok(())
     })
@@ -582,8 +710,61 @@ fn jitter(i: usize) -> f64 {
     (h >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
 }
 
+/// The lines written above a box, top to bottom: the hard-brake rate (red when there is
+/// any), the close-approach rate, and the trials counted (with the trials that did not
+/// merge, for the time to merge, and the failed ones left out). The rates' intervals are
+/// in the `hard_brakes` bar chart.
+fn box_annotation(
+    metric: Metric,
+    recs: &[&TrialRecord],
+    failed_here: usize,
+) -> [(String, u32, RGBColor); 3] {
+    let trials = recs.len();
+    let hb = recs.iter().filter(|r| r.hard_brake).count();
+    let close = recs.iter().filter(|r| r.close_approach).count();
+    let rate = |k: usize| 100.0 * k as f64 / trials.max(1) as f64;
+    let hb_color = if hb > 0 {
+        TRUE_RED
+    } else {
+        RGBColor(90, 90, 90)
+    };
+    let mut count = format!("n = {trials}");
+    if metric == Metric::TimeToMerge {
+        let merged = metric.values(recs).len();
+        count.push_str(&format!(", not merged {}", trials - merged));
+    }
+    if failed_here > 0 {
+        count.push_str(&format!(", {failed_here} failed"));
+    }
+    [
+        (format!("hard brake {:.1} %", rate(hb)), 15, hb_color),
+        (
+            format!("close approach {:.1} %", rate(close)),
+            14,
+            RGBColor(70, 70, 70),
+        ),
+        (count, 13, RGBColor(70, 70, 70)),
+    ]
+}
+
+/// Horizontal room of one box of a distribution panel, pixels: enough for its widest line
+/// of annotation, so that neighbouring boxes' lines never run into each other.
+const BOX_SLOT_MIN: u32 = 170;
+
+/// The pixel position of `at` of `chart` in `area`'s own coordinates.
+fn area_coord<DB: DrawingBackend, CT: CoordTranslate>(
+    area: &DrawingArea<DB, Shift>,
+    chart: &ChartContext<'_, DB, CT>,
+    at: &CT::From,
+) -> (i32, i32) {
+    let (px, py) = chart.as_coord_spec().translate(at);
+    let base = area.get_base_pixel();
+    (px - base.0, py - base.1)
+}
+
 /// One distribution panel: a box per strategy (quartiles, whiskers at the most extreme
-/// points within 1.5 IQR), the trials as faint points (at most [`MAX_POINTS_PER_BOX`]), hard-brake rate above each box.
+/// points within 1.5 IQR), the trials as faint points (at most [`MAX_POINTS_PER_BOX`]), the
+/// hard-brake and close-approach rates and the trials counted above each box.
 fn draw_distribution_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     metric: Metric,
@@ -594,33 +775,31 @@ fn draw_distribution_panel<DB: DrawingBackend>(
 ) -> DrawResult {
     let n = groups.len();
     let (y_lo, y_hi) = y_range;
-    // Room above the data for two lines of annotation.
-    let y_top = y_hi + 0.16 * (y_hi - y_lo);
-    let kind = if c_true >= 0.5 {
-        "cooperative"
-    } else {
-        "non-cooperative"
-    };
-    let mut title = format!("true c_T = {c_true} ({kind} trailing driver)");
+    // Room above the data for three lines of annotation.
+    let y_top = y_hi + 0.22 * (y_hi - y_lo);
+    let mut title = format!(
+        "true {C_T} = {c_true} ({} trailing driver)",
+        driver_kind(c_true)
+    );
     if !failed.is_empty() {
         let n = failed.len();
         let plural = if n == 1 { "" } else { "s" };
         title.push_str(&format!("; {n} failed trial{plural} left out"));
     }
+    let (w, h) = area.dim_in_pixel();
     if n == 0 {
         // Every trial of this panel failed: the title says so, there is nothing to draw.
-        let (w, h) = area.dim_in_pixel();
-        area.draw(&Text::new(
-            title,
+        return draw_text(
+            area,
+            &title,
             (w as i32 / 2, h as i32 / 2),
-            (FONT, 20)
-                .into_font()
-                .color(&TRUE_RED)
-                .pos(Pos::new(HPos::Center, VPos::Center)),
-        ))
-        .map_err(de)?;
-        return Ok(());
+            20,
+            TRUE_RED,
+            HPos::Center,
+        );
     }
+    let (head, body) = area.split_vertically(36);
+    draw_text(&head, &title, (w as i32 / 2, 20), 22, BLACK, HPos::Center)?;
     let names: Vec<String> = groups.iter().map(|(s, _)| s.to_string()).collect();
     let fmt = |x: &f64| {
         let i = x.round();
@@ -630,11 +809,11 @@ fn draw_distribution_panel<DB: DrawingBackend>(
             String::new()
         }
     };
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT, 22))
+    let mut chart = ChartBuilder::on(&body)
         .margin(12)
+        .margin_top(4)
         .x_label_area_size(48)
-        .y_label_area_size(62)
+        .y_label_area_size(76)
         .build_cartesian_2d(-0.5..(n as f64 - 0.5), y_lo..y_top)
         .map_err(de)?;
     let y_desc = match metric {
@@ -642,6 +821,20 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         Metric::TimeToMerge => "time to merge (s)".to_string(),
     };
     let ttc_fmt = |y: &f64| ttc_tick(*y);
+    // No ticks in the band of the annotations: its numbers would read as data.
+    let data_fmt = |y: &f64| {
+        if *y <= y_hi + 1e-9 {
+            let s = format!("{y:.3}");
+            let s = s.trim_end_matches('0');
+            if s.ends_with('.') {
+                format!("{s}0")
+            } else {
+                s.to_string()
+            }
+        } else {
+            String::new()
+        }
+    };
     let mut mesh = chart.configure_mesh();
     mesh.disable_x_mesh()
         .x_labels(n)
@@ -653,20 +846,38 @@ fn draw_distribution_panel<DB: DrawingBackend>(
         .light_line_style(RGBColor(238, 238, 238))
         .x_max_light_lines(1)
         .y_max_light_lines(1);
-    if metric == Metric::MinTtc {
-        // Ticks every half decade (labelled at the decades and the infinite row).
-        mesh.y_labels(16).y_label_formatter(&ttc_fmt);
-    }
+    match metric {
+        // Ticks every half decade, labelled at the decades (the infinite row's below).
+        Metric::MinTtc => mesh.y_labels(16).y_label_formatter(&ttc_fmt),
+        Metric::TimeToMerge => mesh.y_label_formatter(&data_fmt),
+    };
     mesh.draw().map_err(de)?;
     if metric == Metric::MinTtc {
-        // Separates the finite values from the infinite row.
-        let sep = (TTC_AXIS_MAX.log10() + TTC_INF_ROW) / 2.0;
+        // The finite values end at the ceiling; the infinite row sits a decade above it,
+        // past a break in the axis (a line across the chart, two strokes across the axis).
+        let sep = TTC_AXIS_BREAK;
         chart
             .draw_series(LineSeries::new(
                 [(-0.5, sep), (n as f64 - 0.5, sep)],
                 BLACK.mix(0.35).stroke_width(1),
             ))
             .map_err(de)?;
+        // The glyph is small at the ticks' size: drawn larger, where a tick label goes.
+        let (ax, ay) = area_coord(&body, &chart, &(-0.5, TTC_INF_ROW));
+        draw_text(&body, "∞", (ax - 10, ay), 24, BLACK, HPos::Right)?;
+        let (ax, ay) = area_coord(&body, &chart, &(-0.5, sep));
+        body.draw(&Rectangle::new(
+            [(ax - 7, ay - 4), (ax + 7, ay + 4)],
+            WHITE.filled(),
+        ))
+        .map_err(de)?;
+        for dy in [-4, 4] {
+            body.draw(&PathElement::new(
+                vec![(ax - 7, ay + dy + 3), (ax + 7, ay + dy - 3)],
+                BLACK.stroke_width(1),
+            ))
+            .map_err(de)?;
+        }
     }
     // A clean band above the data for the per-box annotations.
     chart
@@ -732,45 +943,13 @@ fn draw_distribution_panel<DB: DrawingBackend>(
                 )))
                 .map_err(de)?;
         }
-        let trials = recs.len() as u64;
-        let hb = recs.iter().filter(|r| r.hard_brake).count() as u64;
-        let close = recs.iter().filter(|r| r.close_approach).count() as u64;
-        let (lo, hi) = wilson_interval(hb, trials, Z95);
-        let rate = |k: u64| 100.0 * k as f64 / trials.max(1) as f64;
-        let hb_color = if hb > 0 {
-            TRUE_RED
-        } else {
-            RGBColor(90, 90, 90)
-        };
-        let centre = Pos::new(HPos::Center, VPos::Center);
-        let line1 = format!("hard brake {:.1} %, close {:.1} %", rate(hb), rate(close));
-        let mut line2 = match metric {
-            Metric::MinTtc => format!("CI [{:.1}, {:.1}], n = {trials}", 100.0 * lo, 100.0 * hi),
-            Metric::TimeToMerge => format!("not merged {}", trials as usize - values.len()),
-        };
         let failed_here = failed.iter().filter(|f| f.strategy == *strategy).count();
-        if failed_here > 0 {
-            line2.push_str(&format!(", {failed_here} failed"));
+        let lines = box_annotation(metric, recs, failed_here);
+        for (k, (text, size, color)) in lines.iter().enumerate() {
+            let y = y_hi + (0.18 - 0.06 * k as f64) * (y_hi - y_lo);
+            let at = area_coord(&body, &chart, &(x, y));
+            draw_text(&body, text, at, *size, *color, HPos::Center)?;
         }
-        let y1 = y_hi + 0.115 * (y_hi - y_lo);
-        let y2 = y_hi + 0.055 * (y_hi - y_lo);
-        chart
-            .draw_series([
-                Text::new(
-                    line1,
-                    (x, y1),
-                    (FONT, 16).into_font().color(&hb_color).pos(centre),
-                ),
-                Text::new(
-                    line2,
-                    (x, y2),
-                    (FONT, 14)
-                        .into_font()
-                        .color(&RGBColor(70, 70, 70))
-                        .pos(centre),
-                ),
-            ])
-            .map_err(de)?;
     }
     Ok(())
 }
@@ -855,31 +1034,47 @@ pub fn distributions(
              when it shares the main lane to the end, on a logarithmic axis. Values below \
              {TTC_AXIS_MIN} s (a collision) are drawn at {TTC_AXIS_MIN} s, finite values above \
              {TTC_AXIS_MAX:.0} s at {TTC_AXIS_MAX:.0} s, infinite ones (nobody closing) in the \
-             ∞ row."
+             ∞ row, past the break in the axis.\nAbove each box: its hard-brake and \
+             close-approach rates (their Wilson intervals: the hard_brakes plot) and its trials."
         ),
-        Metric::TimeToMerge => {
-            "Time for the ego to reach the merge point, over trials that merged.".to_string()
-        }
+        Metric::TimeToMerge => "Time for the ego to reach the merge point, over trials that \
+                                merged.\nAbove each box: its hard-brake and close-approach \
+                                rates (their Wilson intervals: the hard_brakes plot) and its \
+                                trials."
+            .to_string(),
     };
+    register_fonts()?;
+    let mut slot = BOX_SLOT_MIN;
+    for (c, groups) in &panels {
+        for (s, recs) in groups {
+            let failed_here = failed
+                .iter()
+                .filter(|f| f.c_true == *c && f.strategy == *s)
+                .count();
+            for (text, size, _) in box_annotation(metric, recs, failed_here) {
+                let font = FontDesc::new(FontFamily::from(FONT), size as f64, FontStyle::Normal);
+                let (w, _) = font.box_size(&text).map_err(|_| PlotError::Font)?;
+                slot = slot.max(w + 24);
+            }
+        }
+    }
     let np = panels.len() as u32;
     let width = panels
         .iter()
-        .map(|(_, g)| 170 * g.len() as u32 + 140)
+        .map(|(_, g)| slot * g.len() as u32 + 150)
         .max()
         .unwrap_or(600)
         .max(560);
-    render_both!(path_stem, (width * np, 560), |root: &DrawingArea<
+    render_both!(path_stem, (width * np, 564), |root: &DrawingArea<
         _,
         Shift,
     >| {
         root.fill(&WHITE).map_err(de)?;
         let (body, foot) = root.split_vertically(520);
-        foot.draw(&Text::new(
-            caption.clone(),
-            (12, 10),
-            (FONT, 15).into_font().color(&RGBColor(60, 60, 60)),
-        ))
-        .map_err(de)?;
+        for (k, line) in caption.lines().enumerate() {
+            let y = 12 + 19 * k as i32;
+            draw_text(&foot, line, (12, y), 14, RGBColor(60, 60, 60), HPos::Left)?;
+        }
         let areas = body.split_evenly((1, panels.len()));
         for (area, (c, groups)) in areas.iter().zip(&panels) {
             let failed_here: Vec<&FailedRow> = failed.iter().filter(|f| f.c_true == *c).collect();
@@ -889,12 +1084,24 @@ pub fn distributions(
     })
 }
 
-/// All plots of an experiment into the existing directory `out`: `estimation`, `min_ttc`,
-/// `time_to_merge` (each `.png` and `.svg`), from its trial `records`, the estimate `rows`,
-/// the standing failures `failed` and the report order of the strategies. The estimation
-/// plot uses the lowest-numbered `learned` trial of each true c that has a trace and a
-/// trial record; it is skipped when there is none, the distributions when there are
-/// neither records nor failures. Returns the stems written.
+/// Stems of the experiment's plots, in the order [`experiment_plots`] writes them.
+pub const EXPERIMENT_PLOTS: [&str; 5] = [
+    "estimation",
+    "estimation_example",
+    "hard_brakes",
+    "min_ttc",
+    "time_to_merge",
+];
+
+/// All plots of an experiment into the existing directory `out` (each `.png` and `.svg`),
+/// from its trial `records`, the estimate `rows`, the standing failures `failed` and the
+/// report order of the strategies: `estimation`, the estimate of c over every `learned`
+/// trial per true c ([`estimation_over_trials`]); `estimation_example`, one such trial per
+/// true c, the lowest-numbered, with its posterior band, merge and hard brake
+/// ([`estimation_pair_marked`]); `hard_brakes`, the headline table's rates as bars
+/// ([`hard_brake_bars`]); `min_ttc` and `time_to_merge` ([`distributions`]). Only the traces
+/// of trials with a record count; the estimation plots are skipped when there is none, the
+/// others when there are neither records nor failures. Returns the stems written.
 pub fn experiment_plots(
     out: &Path,
     records: &[TrialRecord],
@@ -904,43 +1111,45 @@ pub fn experiment_plots(
 ) -> Result<Vec<PathBuf>, PlotError> {
     let mut written = Vec::new();
 
-    // Only traces of trials that are complete (have their line in trials.csv).
+    // Only traces of trials that are complete (have their line in trials.csv), in trial
+    // order whatever the files' order, so that shards and a single run draw the same.
     let done: std::collections::HashSet<(StrategyName, u64)> =
         records.iter().map(|r| (r.strategy, r.trial_id)).collect();
-    let mut picks: Vec<(u64, f64, Vec<EstimatePoint>)> = Vec::new();
-    let mut cs: Vec<f64> = rows
+    let mut by_trial: std::collections::BTreeMap<u64, (f64, Vec<EstimatePoint>)> =
+        std::collections::BTreeMap::new();
+    for r in rows
         .iter()
-        .filter(|r| r.strategy == StrategyName::Learned)
-        .map(|r| r.c_true)
-        .collect();
-    cs.sort_by(|a, b| b.total_cmp(a));
-    cs.dedup();
-    for c in cs {
-        let first = rows
-            .iter()
-            .filter(|r| {
-                r.strategy == StrategyName::Learned
-                    && r.c_true == c
-                    && done.contains(&(r.strategy, r.trial_id))
-            })
-            .map(|r| r.trial_id)
-            .min();
-        if let Some(id) = first {
-            let mut pts: Vec<EstimatePoint> = rows
-                .iter()
-                .filter(|r| r.strategy == StrategyName::Learned && r.trial_id == id)
-                .map(|r| r.point())
-                .collect();
-            pts.sort_by(|a, b| a.time.total_cmp(&b.time));
-            picks.push((id, c, pts));
-        }
+        .filter(|r| r.strategy == StrategyName::Learned && done.contains(&(r.strategy, r.trial_id)))
+    {
+        by_trial
+            .entry(r.trial_id)
+            .or_insert_with(|| (r.c_true, Vec::new()))
+            .1
+            .push(r.point());
     }
-    if !picks.is_empty() {
-        let traces: Vec<Trace<'_>> = picks
+    for (_, pts) in by_trial.values_mut() {
+        pts.sort_by(|a, b| a.time.total_cmp(&b.time));
+    }
+    let traces: Vec<Trace<'_>> = by_trial
+        .iter()
+        .map(|(id, (c, pts))| (*id, *c, pts.as_slice()))
+        .collect();
+    if !traces.is_empty() {
+        let stem = out.join(EXPERIMENT_PLOTS[0]);
+        match estimation_over_trials(&stem, &traces) {
+            Ok(()) => written.push(stem),
+            // Traces without a finite estimate: nothing to average, no figure.
+            Err(PlotError::NoData(_)) => {}
+            Err(e) => return Err(e),
+        }
+        let mut cs: Vec<f64> = traces.iter().map(|t| t.1).collect();
+        cs.sort_by(|a, b| b.total_cmp(a));
+        cs.dedup();
+        let examples: Vec<Trace<'_>> = cs
             .iter()
-            .map(|(i, c, p)| (*i, *c, p.as_slice()))
+            .filter_map(|c| traces.iter().find(|t| t.1 == *c).copied())
             .collect();
-        let marks: Vec<TrialMarks> = picks
+        let marks: Vec<TrialMarks> = examples
             .iter()
             .map(|(id, _, _)| {
                 records
@@ -952,14 +1161,17 @@ pub fn experiment_plots(
                     })
             })
             .collect();
-        let stem = out.join("estimation");
-        estimation_pair_marked(&stem, &traces, &marks)?;
+        let stem = out.join(EXPERIMENT_PLOTS[1]);
+        estimation_pair_marked(&stem, &examples, &marks)?;
         written.push(stem);
     }
     if !records.is_empty() || !failed.is_empty() {
+        let stem = out.join(EXPERIMENT_PLOTS[2]);
+        hard_brake_bars(&stem, records, failed, strategies)?;
+        written.push(stem);
         for (name, metric) in [
-            ("min_ttc", Metric::MinTtc),
-            ("time_to_merge", Metric::TimeToMerge),
+            (EXPERIMENT_PLOTS[3], Metric::MinTtc),
+            (EXPERIMENT_PLOTS[4], Metric::TimeToMerge),
         ] {
             let stem = out.join(name);
             distributions(&stem, metric, records, failed, strategies)?;

@@ -3,11 +3,17 @@
 //! and, with a second swept key, per value of it (dash pattern and marker), with the 95 %
 //! intervals (quartiles for the time to merge) as error bars. Written as PNG and SVG.
 //!
+//! Every point is a marker, so a line of one point shows too; the lines' points at one
+//! swept value sit a few pixels apart, so that equal values show every line's marker and
+//! error bar side by side. The legend gives a swatch only to lines drawn: one without any
+//! value of the plot's metric (a strategy that plans nothing, in the planning-time plot) is
+//! listed as having no data, and one drawn in some panels only is named under the others.
+//!
 //! The x axis is logarithmic when the swept values are positive numbers spanning a factor
 //! of 10 or more (tree-query or time budgets), linear for other numbers, and one evenly
 //! spaced position per value for anything else (strings, booleans, arrays).
 
-use crate::plot::{PlotError, register_fonts, strategy_color};
+use crate::plot::{C_T, PlotError, draw_text, driver_kind, register_fonts, strategy_color};
 use mergeplan::record::StrategyName;
 use mergeplan::settings::value_label;
 use mergeplan::sweep::{SweepRow, SweepTable};
@@ -180,11 +186,22 @@ impl Figure<'_> {
             let Some((lo, y, hi)) = metric.of(r) else {
                 continue;
             };
+            // An undefined value draws nothing; an undefined interval, no error bar.
+            if !y.is_finite() {
+                continue;
+            }
+            let (lo, hi) = (
+                if lo.is_finite() { lo } else { y },
+                if hi.is_finite() { hi } else { y },
+            );
             let key = (r.strategy, r.values.get(1).map(value_label));
             let Some(i) = self.series.iter().position(|s| *s == key) else {
                 continue;
             };
             let x = self.axis.x(&r.values[0]);
+            if !x.is_finite() {
+                continue;
+            }
             match out.iter_mut().find(|(j, _)| *j == i) {
                 Some(line) => line.1.push((x, lo, y, hi)),
                 None => out.push((i, vec![(x, lo, y, hi)])),
@@ -194,6 +211,12 @@ impl Figure<'_> {
             l.1.sort_by(|a, b| a.0.total_cmp(&b.0));
         }
         out
+    }
+
+    /// Whether series `i` has a point of `metric` in some panel (panels at `cs`).
+    fn drawn(&self, metric: SweepMetric, cs: &[f64], i: usize) -> bool {
+        cs.iter()
+            .any(|&c| self.lines(metric, c).iter().any(|(j, _)| *j == i))
     }
 
     fn style_index(&self, series: usize) -> usize {
@@ -264,7 +287,7 @@ pub fn sweep_plots(dir: &Path, t: &SweepTable) -> Result<Vec<PathBuf>, PlotError
     let legend_rows = fig.series.len().div_ceil(LEGEND_COLUMNS) as u32;
     let size = (
         (620 * cs.len() as u32).max(900),
-        460 + LEGEND_ROW * legend_rows + 16,
+        460 + NOTE_ROW + LEGEND_ROW * legend_rows + 16,
     );
     let mut stems = Vec::new();
     for metric in SweepMetric::ALL {
@@ -307,12 +330,18 @@ fn draw_figure<DB: DrawingBackend>(
     let (top, legend) = root.split_vertically(h - LEGEND_ROW * legend_rows - 16);
     let panels = top.split_evenly((1, cs.len()));
     for (area, &c) in panels.iter().zip(cs) {
-        draw_panel(area, fig, metric, c)?;
+        draw_panel(area, fig, metric, c, cs)?;
     }
     let col_w = (w as i32 - 40) / LEGEND_COLUMNS as i32;
     for i in 0..fig.series.len() {
         let (row, col) = ((i / LEGEND_COLUMNS) as i32, (i % LEGEND_COLUMNS) as i32);
         let (x, y) = (30 + col * col_w, 8 + row * LEGEND_ROW as i32 + 8);
+        if !fig.drawn(metric, cs, i) {
+            // Listed so that nobody looks for it, but with no swatch: nothing of it is drawn.
+            let text = format!("{}: no data", fig.label(i));
+            draw_text(&legend, &text, (x + 36, y), 15, NO_DATA, HPos::Left)?;
+            continue;
+        }
         let color = strategy_color(fig.series[i].0);
         let style = fig.style_index(i);
         let dash = if style == 0 { 28 } else { 4 + 4 * style as i32 };
@@ -330,12 +359,21 @@ fn draw_figure<DB: DrawingBackend>(
         legend
             .draw(&marker(style, (x + 14, y), color))
             .map_err(de)?;
-        legend
-            .draw(&Text::new(fig.label(i), (x + 36, y - 8), (FONT, 15)))
-            .map_err(de)?;
+        draw_text(&legend, &fig.label(i), (x + 36, y), 15, BLACK, HPos::Left)?;
     }
     Ok(())
 }
+
+/// Colour of the text that names what has no data.
+const NO_DATA: RGBColor = RGBColor(110, 110, 110);
+
+/// Horizontal distance between neighbouring lines' points at one swept value, pixels: wider
+/// than a marker, so that equal values of two lines show both markers and both error bars
+/// side by side instead of one over the other.
+const DODGE_PX: f64 = 11.0;
+
+/// Height under each panel for its note of the lines without data there, pixels.
+const NOTE_ROW: u32 = 20;
 
 /// The marker of line style `style` at pixel or data position `at`.
 fn marker<C: Clone + 'static, DB: DrawingBackend>(
@@ -379,11 +417,14 @@ fn finish(tmp: &Path, path: &Path, drawn: Result<(), String>) -> Result<(), Plot
     std::fs::rename(tmp, path).map_err(|e| err(e.to_string()))
 }
 
+/// One panel: the lines of `metric` at true c `c` (`cs`: every panel's c), its title above,
+/// and under it the lines drawn elsewhere that have no data here.
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     fig: &Figure<'_>,
     metric: SweepMetric,
     c: f64,
+    cs: &[f64],
 ) -> Result<(), String> {
     let lines = fig.lines(metric, c);
     let (mut x_lo, mut x_hi) = fig
@@ -415,42 +456,69 @@ fn draw_panel<DB: DrawingBackend>(
         ((y_hi - y_lo) * 0.08).max(1e-3)
     };
     let y = (y_lo - pad)..(y_hi + pad);
-    let kind = if c >= 0.5 {
-        "cooperative"
-    } else {
-        "non-cooperative"
-    };
-    let title = format!("true c_T = {c} ({kind} trailing driver)");
+    let title = format!("true {C_T} = {c} ({} trailing driver)", driver_kind(c));
+    let (w, h) = area.dim_in_pixel();
+    let (head, rest) = area.split_vertically(34);
+    let (body, foot) = rest.split_vertically(h - 34 - NOTE_ROW);
+    draw_text(&head, &title, (w as i32 / 2, 20), 20, BLACK, HPos::Center)?;
+    // Lines drawn in other panels but not in this one: said under it.
+    let missing: Vec<String> = (0..fig.series.len())
+        .filter(|&i| fig.drawn(metric, cs, i) && !lines.iter().any(|(j, _)| *j == i))
+        .map(|i| fig.label(i))
+        .collect();
+    if !missing.is_empty() {
+        let note = format!("no data in this panel: {}", missing.join(", "));
+        draw_text(&foot, &note, (w as i32 / 2, 8), 14, NO_DATA, HPos::Center)?;
+    }
     let builder = |area| {
         let mut b = ChartBuilder::on(area);
-        b.caption(title.clone(), (FONT, 20))
-            .margin(14)
+        b.margin(14)
+            .margin_top(4)
             .x_label_area_size(46)
             .y_label_area_size(62);
         b
     };
-    // Side by side at one x, the lines' error bars would hide each other: shift each line a
-    // little (a fraction of the axis, in the axis' own scale).
-    let n = fig.series.len().max(1) as f64;
+    let xs: Vec<f64> = fig.ticks.iter().map(|t| t.0).collect();
     match fig.axis {
         XAxis::Log => {
             let (a, b) = (x_lo / 1.3, x_hi * 1.3);
-            let step = (b / a).log10() * 0.008;
-            let shift = move |i: usize, x: f64| x * 10f64.powf(step * (i as f64 - (n - 1.0) / 2.0));
-            let chart = builder(area)
+            let chart = builder(&body)
                 .build_cartesian_2d((a..b).log_scale(), y)
                 .map_err(de)?;
-            draw_lines(area, chart, fig, &lines, metric, shift)
+            let width = chart.plotting_area().dim_in_pixel().0.max(1) as f64;
+            let per_px = (b / a).log10() / width;
+            let logs: Vec<f64> = xs.iter().map(|x| x.log10()).collect();
+            let d = dodge(fig.series.len(), &logs, per_px);
+            let shift = move |i: usize, x: f64| x * 10f64.powf(per_px * d(i));
+            draw_lines(&body, chart, fig, &lines, metric, shift)
         }
         XAxis::Linear | XAxis::Categories(_) => {
             let span = if x_hi > x_lo { x_hi - x_lo } else { 1.0 };
             let (a, b) = (x_lo - 0.12 * span, x_hi + 0.12 * span);
-            let step = (b - a) * 0.008;
-            let shift = move |i: usize, x: f64| x + step * (i as f64 - (n - 1.0) / 2.0);
-            let chart = builder(area).build_cartesian_2d(a..b, y).map_err(de)?;
-            draw_lines(area, chart, fig, &lines, metric, shift)
+            let chart = builder(&body).build_cartesian_2d(a..b, y).map_err(de)?;
+            let width = chart.plotting_area().dim_in_pixel().0.max(1) as f64;
+            let per_px = (b - a) / width;
+            let d = dodge(fig.series.len(), &xs, per_px);
+            let shift = move |i: usize, x: f64| x + per_px * d(i);
+            draw_lines(&body, chart, fig, &lines, metric, shift)
         }
     }
+}
+
+/// The horizontal offset of line `i` of `n` at a swept value, pixels: [`DODGE_PX`] between
+/// neighbours, centred on the value, narrowed where the swept values (`xs`, in axis units of
+/// `per_px` per pixel) sit so close that the lines of one value would reach the next.
+fn dodge(n: usize, xs: &[f64], per_px: f64) -> impl Fn(usize) -> f64 + Copy {
+    let mut sorted = xs.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let gap_px = sorted
+        .windows(2)
+        .map(|w| (w[1] - w[0]) / per_px)
+        .filter(|g| *g > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let spacing = DODGE_PX.min(0.7 * gap_px / n.max(1) as f64);
+    let centre = (n.max(1) - 1) as f64 / 2.0;
+    move |i: usize| spacing * (i as f64 - centre)
 }
 
 fn draw_lines<'a, DB: DrawingBackend + 'a, X>(

@@ -1,6 +1,7 @@
 //! Plots render with the embedded font (no system fonts needed) and put their marks where
 //! the data says.
 
+use crate::svg::{attr, polylines, text_ys};
 use mergeplan::experiment::synthetic_trial;
 use mergeplan::record::{DriverPoint, EstimatePoint};
 use mergeplan_viz::plot::{
@@ -93,41 +94,6 @@ fn single_estimation_plot_writes_png_and_svg() {
         Err(PlotError::NoData(_))
     ));
     fs::remove_dir_all(dir).unwrap();
-}
-
-/// The polylines of an SVG drawn in `stroke` (e.g. `#9467BD`), as pixel points.
-fn polylines(svg: &str, stroke: &str) -> Vec<Vec<(f64, f64)>> {
-    svg.split("<polyline")
-        .skip(1)
-        .map(|el| &el[..el.find("/>").unwrap()])
-        .filter(|el| attr(el, "stroke").is_some_and(|c| c.eq_ignore_ascii_case(stroke)))
-        .map(|el| {
-            attr(el, "points")
-                .unwrap()
-                .split_whitespace()
-                .map(|p| {
-                    let (x, y) = p.split_once(',').unwrap();
-                    (x.parse().unwrap(), y.parse().unwrap())
-                })
-                .collect()
-        })
-        .collect()
-}
-
-/// The value of attribute `name` in an element's text.
-fn attr<'a>(el: &'a str, name: &str) -> Option<&'a str> {
-    let key = format!(" {name}=\"");
-    let start = el.find(&key)? + key.len();
-    Some(&el[start..start + el[start..].find('"')?])
-}
-
-/// The y of every `<text>` whose content is `text`.
-fn text_ys(svg: &str, text: &str) -> Vec<f64> {
-    svg.split("<text")
-        .skip(1)
-        .filter(|el| el[el.find('>').unwrap() + 1..el.find("</text>").unwrap()].trim() == text)
-        .map(|el| attr(el, "y").unwrap().parse().unwrap())
-        .collect()
 }
 
 /// Vertical lines among `lines` (both ends at one x): their x.
@@ -361,9 +327,41 @@ fn min_ttc_plot_separates_strategies_that_differ_far_above_ten_seconds() {
         tick("10000"),
         tick("∞"),
     );
-    // Decades equally spaced (a log axis), the infinite row above the ceiling.
+    // Decades equally spaced (a log axis), the infinite row above the ceiling, as far from
+    // it as a decade is from the next: its label clear of the ceiling's, not touching it.
     assert!(((y10 - y100) - (y1000 - y10000)).abs() < 2.0);
-    assert!(y_inf < y10000 - 10.0);
+    assert!(
+        ((y10000 - y_inf) - (y1000 - y10000)).abs() < 2.0,
+        "∞ at {y_inf}, 10000 at {y10000}, 1000 at {y1000}"
+    );
+    // Their text boxes apart, with room to spare (labels are centred on their y; the SVG
+    // writes font sizes in points, 1/1.24 of plotters' pixels).
+    let all = crate::svg::texts(&svg);
+    let height = |text: &str| {
+        let t = all.iter().find(|t| t.text == text).unwrap();
+        let font = FontDesc::new(FontFamily::SansSerif, t.size * 1.24, FontStyle::Normal);
+        font.box_size(text).unwrap().1 as f64
+    };
+    let clearance = (y10000 - y_inf) - (height("∞") + height("10000")) / 2.0;
+    assert!(clearance >= 8.0, "∞ and 10000 only {clearance} px apart");
+    // Every label of the y axis clear of the axis' title (rotated, left of them).
+    let title = all
+        .iter()
+        .find(|t| t.text.starts_with("minimum TTC in the main lane"))
+        .unwrap();
+    let width = |text: &str| {
+        let t = all.iter().find(|t| t.text == text).unwrap();
+        let font = FontDesc::new(FontFamily::SansSerif, t.size * 1.24, FontStyle::Normal);
+        (t.x, font.box_size(text).unwrap().0 as f64)
+    };
+    let (right, w) = width("10000");
+    let title_half = title.size * 1.24 / 2.0;
+    assert!(
+        right - w > title.x + title_half + 4.0,
+        "10000 (from {} to {right}) runs into the axis title (at {} ± {title_half})",
+        right - w,
+        title.x
+    );
     let medians = median_ys(&svg);
     assert_eq!(medians.len(), 3, "{medians:?}");
     // Median of fixed0 (84 s) between the 10 and 100 s ticks, near log10(84) = 1.92; of
@@ -380,5 +378,92 @@ fn min_ttc_plot_separates_strategies_that_differ_far_above_ten_seconds() {
         "{medians:?}"
     );
     assert!((medians[2].1 - y_inf).abs() < 4.0, "{medians:?}");
+    fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn box_annotations_stay_clear_of_each_other_and_of_the_axis_ticks() {
+    use mergeplan::record::{StrategyName, TrialRecord};
+    // Five strategies with every rate at 100 %, the widest numbers the annotations write;
+    // trials that merge between 6 and 8 s.
+    let strategies = [
+        StrategyName::Learned,
+        StrategyName::Fixed0,
+        StrategyName::Fixed1,
+        StrategyName::Oracle,
+        StrategyName::Sidm,
+    ];
+    let mut records: Vec<TrialRecord> = Vec::new();
+    for &strategy in &strategies {
+        for id in 0..12u64 {
+            let spec = mergeplan::record::TrialSpec {
+                strategy,
+                c_true: 0.0,
+                trial_id: id,
+                seed: id,
+            };
+            let Ok(out) = synthetic_trial(&spec);
+            let mut r = out.record;
+            (r.hard_brake, r.close_approach) = (true, true);
+            r.time_to_merge = Some(6.0 + id as f64 / 6.0);
+            records.push(r);
+        }
+    }
+    let dir = tmp("annotations");
+    fs::create_dir_all(&dir).unwrap();
+    for metric in [Metric::MinTtc, Metric::TimeToMerge] {
+        let stem = dir.join("d");
+        distributions(&stem, metric, &records, &[], &strategies).unwrap();
+        let svg = fs::read_to_string(stem.with_extension("svg")).unwrap();
+        let all = crate::svg::texts(&svg);
+        let lines: Vec<&crate::svg::Text> = all
+            .iter()
+            .filter(|t| {
+                t.text.starts_with("hard brake")
+                    || t.text.starts_with("close approach")
+                    || t.text.starts_with("n = ")
+            })
+            .collect();
+        assert_eq!(lines.len(), 3 * strategies.len(), "{metric:?}");
+        // A line's horizontal extent by its anchor (the SVG font size is 1/1.24 of plotters'
+        // pixel size).
+        let extent = |t: &crate::svg::Text| {
+            let font = FontDesc::new(FontFamily::SansSerif, t.size * 1.24, FontStyle::Normal);
+            let w = font.box_size(&t.text).unwrap().0 as f64;
+            match t.anchor.as_str() {
+                "middle" => (t.x - w / 2.0, t.x + w / 2.0),
+                "end" => (t.x - w, t.x),
+                _ => (t.x, t.x + w),
+            }
+        };
+        for (i, a) in lines.iter().enumerate() {
+            for b in &lines[i + 1..] {
+                if (a.y - b.y).abs() < 8.0 {
+                    let ((a0, a1), (b0, b1)) = (extent(a), extent(b));
+                    assert!(
+                        a1 + 6.0 <= b0 || b1 + 6.0 <= a0,
+                        "{metric:?}: {:?} and {:?} overlap",
+                        a.text,
+                        b.text
+                    );
+                }
+            }
+        }
+        // No number of the y axis in the band of the annotations: it would read as data.
+        let lowest_line = lines.iter().map(|t| t.y).fold(f64::NEG_INFINITY, f64::max);
+        let ticks: Vec<&crate::svg::Text> = all
+            .iter()
+            .filter(|t| t.anchor == "end" && t.text.parse::<f64>().is_ok())
+            .collect();
+        assert!(!ticks.is_empty());
+        for t in ticks {
+            assert!(
+                t.y > lowest_line + 8.0,
+                "{metric:?}: tick {:?} at {}",
+                t.text,
+                t.y
+            );
+        }
+    }
     fs::remove_dir_all(dir).unwrap();
 }
