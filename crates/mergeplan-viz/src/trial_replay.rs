@@ -4,10 +4,14 @@
 //! experiment directory by re-running it from its seed and the stored `config.toml`
 //! (`mergeplan replay EXPDIR --trial K --strategy NAME`), checked against its stored row.
 //!
-//! [`scene`] turns a trial's trace into the renderer's [`Animation`]: the road sampled from its
-//! geometry (main lane, merge lane with its curve, the merge point), the three vehicles at
-//! their traced x, y and heading with their real size, the trailing car's estimate, the
-//! planner's jerk, the safety layer's alerts and the trailing driver's decision.
+//! [`scene`] turns a trial's trace into the renderer's [`Animation`]: the road of the trial's
+//! world sampled from its geometry (the built-in road: main lane, merge lane with its curve
+//! converging on it, the merge point; SUMO's: the network's main lane, ramp and acceleration
+//! lane at SUMO's lane width, the merge point where the acceleration lane starts and the
+//! lane's end, from the stored configuration without SUMO:
+//! [`mergeplan::trial::sumo_lanes`]), the three vehicles at their traced x, y and heading
+//! with their real size, the trailing car's estimate, the planner's jerk, the safety layer's
+//! alerts and the trailing driver's decision.
 //!
 //! ```
 //! use mergeplan::config::Config;
@@ -58,7 +62,8 @@ pub const TRAJECTORY: &str = "trajectory";
 pub const ESTIMATION: &str = "estimation";
 /// Where replays of an experiment's trials go by default: `EXPDIR/replays/STRATEGY-K/`.
 pub const REPLAYS_DIR: &str = "replays";
-/// Lane width drawn in replays, m (the model has no lateral dynamics; a common lane width).
+/// Lane width drawn in replays of the built-in road, m (its model has no lateral dynamics; a
+/// common lane width). A SUMO trial's lanes are drawn at SUMO's (`sumo.lane_width`).
 pub const LANE_WIDTH: f64 = 3.5;
 
 /// `trial.json`: what identifies the trial, its summary row and how it ended.
@@ -301,12 +306,48 @@ pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[Trace
         x_hi = x_hi.max(r.ego_x).max(r.trailing_x).max(r.lead_x);
         s_lo = s_lo.min(r.ego_s);
     }
-    // The road reaches past the view on both sides at every frame.
-    let margin = 200.0;
-    let road = Road::new(&cfg.scenario.road).ok();
-    let lanes = road.map_or_else(Vec::new, |road| {
-        lanes(&road, x_lo - margin, x_hi + margin, s_lo - margin)
-    });
+    let (lanes, landmarks) = match mergeplan::trial::sumo_lanes(cfg) {
+        // SUMO's road is the network the trial drove, whole: the ego's poses lie on its
+        // ramp and acceleration lane, which the built-in road does not have.
+        Some(shapes) => {
+            let acc = shapes.iter().find(|l| l.name == "acceleration lane");
+            let mut landmarks = vec![Landmark {
+                label: "merge point".into(),
+                x: 0.0,
+                y: acc.map_or(0.0, |l| l.centre[0].1),
+            }];
+            if let Some(&(x, y)) = acc.and_then(|l| l.centre.last()) {
+                landmarks.push(Landmark {
+                    label: "acceleration lane ends".into(),
+                    x,
+                    y,
+                });
+            }
+            let lanes = shapes
+                .into_iter()
+                .map(|l| Lane {
+                    name: l.name,
+                    centre: l.centre,
+                    width: l.width,
+                })
+                .collect();
+            (lanes, landmarks)
+        }
+        None => {
+            // The road reaches past the view on both sides at every frame.
+            let margin = 200.0;
+            let road = Road::new(&cfg.scenario.road).ok();
+            let lanes = road.map_or_else(Vec::new, |road| {
+                lanes(&road, x_lo - margin, x_hi + margin, s_lo - margin)
+            });
+            let merge_point = Landmark {
+                label: "merge point".into(),
+                x: 0.0,
+                y: 0.0,
+            };
+            (lanes, vec![merge_point])
+        }
+    };
     let sidm = spec.strategy == StrategyName::Sidm;
     let ego_cfg = &cfg.scenario.ego;
     let command_max = if sidm {
@@ -444,11 +485,7 @@ pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[Trace
         d_safety: cfg.world.safety.d_safety,
         command_max,
         lanes,
-        landmarks: vec![Landmark {
-            label: "merge point".into(),
-            x: 0.0,
-            y: 0.0,
-        }],
+        landmarks,
         events,
         frames,
     }
@@ -694,4 +731,136 @@ pub fn replay_experiment_trial(
     );
     let files = write_run_dir(&dir, &cfg, &spec, &outcome, opts)?;
     Ok(ExperimentReplay { spec, dir, files })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::scene;
+    use crate::render::{self, Geometry, OFF_ROAD_COLOR, ROAD_COLOR, ReplayOptions, Rgb};
+    use mergeplan::config::Config;
+    use mergeplan::record::{StrategyName, TrialSpec};
+    use mergeplan::trace::TraceRow;
+    use traffic::config::WorldKind;
+
+    /// Rows of a trial with the vehicles where the SUMO world puts them: the ego on the
+    /// acceleration lane at `x` (`y = -lane_width`), T in the main lane 20 m behind it, L
+    /// 60 m ahead; the other columns from a short built-in trial.
+    fn sumo_rows(cfg: &Config, spec: &TrialSpec, x: f64, lane_width: f64) -> Vec<TraceRow> {
+        let mut builtin = cfg.clone();
+        builtin.world.kind = WorldKind::Builtin;
+        builtin.sumo = None;
+        let out = mergeplan::trial::run_trial(&builtin, spec, true).unwrap();
+        let rows = out.trace.unwrap();
+        (0..3)
+            .map(|k| {
+                let dx = 4.0 * k as f64;
+                TraceRow {
+                    time: 0.2 * k as f64,
+                    ego_s: x + dx,
+                    ego_x: x + dx,
+                    ego_y: -lane_width,
+                    ego_heading: 0.0,
+                    trailing_s: x + dx - 20.0,
+                    trailing_x: x + dx - 20.0,
+                    trailing_y: 0.0,
+                    trailing_heading: 0.0,
+                    lead_s: x + dx + 60.0,
+                    lead_x: x + dx + 60.0,
+                    lead_y: 0.0,
+                    lead_heading: 0.0,
+                    ..rows[k]
+                }
+            })
+            .collect()
+    }
+
+    /// The colour of world point `(x, y)` in frame `index`, drawn with `opts`.
+    fn colour_at(anim: &render::Animation, index: usize, x: f64, y: f64) -> Rgb {
+        let opts = ReplayOptions::default();
+        let (w, _, rgb) = render::frame_rgb(anim, &opts, index).unwrap();
+        let geo = Geometry::of(anim, &opts);
+        let cam = Geometry::camera_x(&anim.frames[index]);
+        let (px, py) = geo.image_pixel(cam, x, y);
+        let i = 3 * (py as usize * w as usize + px as usize);
+        Rgb(rgb[i], rgb[i + 1], rgb[i + 2])
+    }
+
+    #[test]
+    fn a_sumo_trial_is_drawn_on_sumo_s_road_with_its_acceleration_lane() {
+        let mut cfg = Config::default();
+        cfg.planner.search.max_queries = Some(20);
+        cfg.world.kind = WorldKind::Sumo;
+        let spec = TrialSpec {
+            strategy: StrategyName::Fixed0,
+            c_true: 1.0,
+            trial_id: 0,
+            seed: 3,
+        };
+        let sumo = cfg.sumo.clone().unwrap_or_default();
+        let w = sumo.lane_width;
+        // SUMO's acceleration lane of the default road ends 4 m before its 200 m.
+        let end = sumo.accel_lane - 4.0;
+        let x = end - 30.0;
+        let rows = sumo_rows(&cfg, &spec, x, w);
+        let record = mergeplan::trial::run_trial(
+            &Config {
+                world: traffic::config::WorldConfig {
+                    kind: WorldKind::Builtin,
+                    ..cfg.world
+                },
+                sumo: None,
+                ..cfg.clone()
+            },
+            &spec,
+            false,
+        )
+        .unwrap()
+        .record;
+        let anim = scene(&cfg, &spec, &record, &rows);
+        let k = 1;
+        let ego_x = rows[k].ego_x;
+        // Road under and beside the ego on its lane, and ahead of it to the lane's end;
+        // beside the ego on either side within its lane (it drives on the lane, not on the
+        // verge); the main lane beside it.
+        for (dx, dy) in [
+            (0.0, 1.2),
+            (0.0, -1.2),
+            (6.0, 0.0),
+            (15.0, 0.0),
+            (25.0, 0.0),
+        ] {
+            let (px, py) = (ego_x + dx, -w + dy);
+            assert_eq!(colour_at(&anim, k, px, py), ROAD_COLOR, "({px}, {py})");
+        }
+        assert_eq!(colour_at(&anim, k, ego_x + 10.0, 0.0), ROAD_COLOR);
+        // Past the lane's end there is no road beside the main lane.
+        for px in [end + 3.0, end + 12.0, end + 25.0] {
+            assert_eq!(
+                colour_at(&anim, k, px, -w),
+                OFF_ROAD_COLOR,
+                "({px}, {})",
+                -w
+            );
+        }
+        // The merge point is where the acceleration lane starts, and its end is marked.
+        let marks: Vec<(&str, f64, f64)> = anim
+            .landmarks
+            .iter()
+            .map(|l| (l.label.as_str(), l.x, l.y))
+            .collect();
+        assert_eq!(
+            marks,
+            [
+                ("merge point", 0.0, -w),
+                ("acceleration lane ends", end, -w)
+            ]
+        );
+        // The built-in world's replay keeps its own road: no lane beside the main lane past
+        // the merge point.
+        let mut builtin = cfg.clone();
+        builtin.world.kind = WorldKind::Builtin;
+        let anim = scene(&builtin, &spec, &record, &rows);
+        assert_eq!(colour_at(&anim, k, ego_x + 15.0, -w), OFF_ROAD_COLOR);
+        assert_eq!(anim.lanes.len(), 2);
+    }
 }

@@ -29,6 +29,7 @@ use crate::trace::TraceRow;
 use merge_planner::driver::Theta;
 use merge_planner::model::MergeObs;
 use merge_planner::strategy::Agent;
+use sumo_world::network::{LaneShape, lane_shapes};
 use sumo_world::{SumoWorld, SumoWorldSetup};
 use traffic::config::{TrafficConfig, WorldKind};
 use traffic::metrics::Termination;
@@ -87,6 +88,29 @@ pub fn check_world(cfg: &Config) -> Result<(), TrialError> {
     SumoWorldSetup::new(&tc, &section)
         .and_then(|s| s.preflight())
         .map_err(|e| TrialError::WorldUnavailable(e.to_string()))
+}
+
+/// The lanes of the road the world of `cfg` drives when it is SUMO's (`world.kind = "sumo"`):
+/// the on-ramp's main lane, ramp and acceleration lane as netconvert builds them from the
+/// configuration ([`sumo_world::network::lane_shapes`]), without SUMO, for drawing a trial's
+/// replay. `None` for the built-in world, whose road is [`traffic::road::Road`], and for a
+/// road that does not validate.
+///
+/// ```
+/// use mergeplan::config::Config;
+/// use traffic::config::WorldKind;
+/// let mut cfg = Config::default();
+/// assert!(mergeplan::trial::sumo_lanes(&cfg).is_none());
+/// cfg.world.kind = WorldKind::Sumo;
+/// let lanes = mergeplan::trial::sumo_lanes(&cfg).unwrap();
+/// assert!(lanes.iter().any(|l| l.name == "acceleration lane"));
+/// ```
+pub fn sumo_lanes(cfg: &Config) -> Option<Vec<LaneShape>> {
+    if cfg.world.kind != WorldKind::Sumo {
+        return None;
+    }
+    let section = cfg.sumo.clone().unwrap_or_default();
+    lane_shapes(&cfg.scenario, &section, cfg.world.max_time).ok()
 }
 
 /// Everything one trial produced.

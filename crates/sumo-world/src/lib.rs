@@ -8,7 +8,7 @@
 //! - [`config`]: the `[sumo]` section ([`SumoSection`]).
 //! - [`network`]: the SUMO road built by netconvert (cached), the map from SUMO's lane
 //!   positions to path coordinates (merge point `s = 0` at the start of the acceleration
-//!   lane), poses for the sensor.
+//!   lane), poses for the sensor, the lanes for drawing the road.
 //! - [`driver`]: the population draw and the vehicle type of one trial's driver.
 //! - [`session`]: one SUMO process per thread, reused with `load` per trial.
 //! - [`world`]: the trial itself ([`SumoWorldSetup`], [`SumoWorld`]).

@@ -25,6 +25,10 @@
 //!
 //! Lateral position is not a path coordinate: the ego is on [`Lane::Merge`] while it drives
 //! the ramp and the acceleration lane, on [`Lane::Main`] from its lane change on.
+//!
+//! **Drawing the road.** [`lane_shapes`] gives the lanes of the network from the same
+//! numbers without SUMO (a replay draws them): the main lane, the ramp where the poses put
+//! the ego, and the acceleration lane up to where netconvert ends it ([`LANE_DROP_CUT`]).
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -377,5 +381,187 @@ impl SumoRoad {
                 ..p
             },
         }
+    }
+}
+
+/// How far before the lane-drop node at `x = accel_lane` netconvert ends the acceleration
+/// lane, m: its default junction radius (4 m), by which it cuts the edges on both sides of
+/// the node; the junction's internal lane carries only the main lane across. The lane's end
+/// is where the SUMO world puts the wall ([`LaneMap::end_s`] of [`lanes::ACCEL`]), so a road
+/// drawn without SUMO ([`lane_shapes`]) ends the lane there too. Checked against netconvert's
+/// networks for several lane widths and lengths by the SUMO test
+/// `lane_shapes_are_the_lanes_of_the_network_netconvert_builds`.
+pub const LANE_DROP_CUT: f64 = 4.0;
+
+/// One lane of the SUMO road, for drawing it: its centre line and width in network
+/// coordinates (those of the vehicles' poses).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaneShape {
+    /// What it is: `main`, `ramp` or `acceleration lane`.
+    pub name: String,
+    /// Centre line points `(x, y)`, m, in driving order, at most 1 m apart.
+    pub centre: Vec<(f64, f64)>,
+    /// Width, m.
+    pub width: f64,
+}
+
+/// The lanes of the road the SUMO world drives for `scenario`, `sumo` and `world.max_time`
+/// (`max_time`, s), without SUMO: the main lane (`y = 0`, the whole road: `x` from
+/// `-upstream` to `accel_lane + downstream`, [`OnRampNumbers`]), the ramp (the merge lane's
+/// arc where the sensor's poses put a car on it, [`SumoRoad::pose`]) and, with an
+/// acceleration lane, that lane (`y = -lane_width` from the merge point to its end,
+/// [`LANE_DROP_CUT`] before the lane drop). Every lane is `sumo.lane_width` wide, sampled
+/// every metre.
+///
+/// ```
+/// use sumo_world::SumoSection;
+/// use sumo_world::network::lane_shapes;
+/// use traffic::config::ScenarioConfig;
+/// let lanes = lane_shapes(&ScenarioConfig::default(), &SumoSection::default(), 20.0).unwrap();
+/// let names: Vec<&str> = lanes.iter().map(|l| l.name.as_str()).collect();
+/// assert_eq!(names, ["main", "ramp", "acceleration lane"]);
+/// let acc = &lanes[2];
+/// assert_eq!((acc.centre[0], *acc.centre.last().unwrap()), ((0.0, -3.2), (196.0, -3.2)));
+/// ```
+pub fn lane_shapes(
+    scenario: &ScenarioConfig,
+    sumo: &SumoSection,
+    max_time: f64,
+) -> Result<Vec<LaneShape>, Error> {
+    let numbers = OnRampNumbers::new(scenario, sumo, max_time);
+    let road = SumoRoad::new(scenario, sumo)?;
+    let r = &numbers.0;
+    let width = r.lane_width;
+    // Every metre from `from` to `to`, both ends included.
+    let samples = |from: f64, to: f64| {
+        let n = ((to - from).ceil() as usize).max(1);
+        (0..=n).map(move |i| from + (to - from) * i as f64 / n as f64)
+    };
+    let mut out = vec![
+        LaneShape {
+            name: "main".into(),
+            centre: samples(-r.upstream, r.accel_lane + r.downstream)
+                .map(|x| (x, 0.0))
+                .collect(),
+            width,
+        },
+        LaneShape {
+            name: "ramp".into(),
+            centre: samples(-scenario.road.merge_length, 0.0)
+                .map(|s| {
+                    let p = road.pose(Lane::Merge, s);
+                    (p.x, p.y)
+                })
+                .collect(),
+            width,
+        },
+    ];
+    if let Some(end) = accel_lane_end(&numbers) {
+        out.push(LaneShape {
+            name: "acceleration lane".into(),
+            centre: samples(0.0, end).map(|x| (x, -width)).collect(),
+            width,
+        });
+    }
+    Ok(out)
+}
+
+/// Where the acceleration lane of the road of `numbers` ends (`x`, which is the path
+/// coordinate there), as netconvert builds it: [`LANE_DROP_CUT`] before the lane-drop node;
+/// `None` without one.
+pub fn accel_lane_end(numbers: &OnRampNumbers) -> Option<f64> {
+    (numbers.0.accel_lane > 0.0).then(|| (numbers.0.accel_lane - LANE_DROP_CUT).max(0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{LaneMap, lane_shapes, lanes, xml_attr};
+    use crate::config::SumoSection;
+    use traffic::config::TrafficConfig;
+
+    /// The default configuration's network as netconvert 1.28 builds it (committed; checked
+    /// against today's netconvert by a SUMO test).
+    const FIXTURE: &str = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/onramp-default.net.xml"
+    );
+
+    /// The shape points of lane `id` in a `.net.xml` text.
+    fn shape(text: &str, id: &str) -> Vec<(f64, f64)> {
+        let at = text.find(&format!("<lane id=\"{id}\"")).unwrap();
+        let element = &text[at..at + text[at..].find('>').unwrap()];
+        xml_attr(element, "shape")
+            .unwrap()
+            .split_whitespace()
+            .map(|p| {
+                let (x, y) = p.split_once(',').unwrap();
+                (x.parse().unwrap(), y.parse().unwrap())
+            })
+            .collect()
+    }
+
+    /// Distance from `p` to the polyline `line`.
+    fn distance(line: &[(f64, f64)], p: (f64, f64)) -> f64 {
+        line.windows(2)
+            .map(|w| {
+                let (a, b) = (w[0], w[1]);
+                let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+                let t =
+                    (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+                (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn lane_shapes_of_the_default_road_are_the_lanes_of_its_network() {
+        let text = std::fs::read_to_string(FIXTURE).unwrap();
+        let map = LaneMap::from_net_xml(&text).unwrap();
+        let tc = TrafficConfig::default();
+        let sumo = SumoSection::default();
+        let shapes = lane_shapes(&tc.scenario, &sumo, tc.world.max_time).unwrap();
+        let by_name = |n: &str| shapes.iter().find(|l| l.name == n).unwrap();
+        for l in &shapes {
+            assert_eq!(l.width, sumo.lane_width, "{}", l.name);
+            assert!(
+                l.centre
+                    .windows(2)
+                    .all(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1) <= 1.0 + 1e-9),
+                "{}: points more than 1 m apart",
+                l.name
+            );
+        }
+        // The main lane: from the first main lane's start to the last one's end, at y = 0.
+        let main = by_name("main");
+        let (up, down) = (shape(&text, "main_up_0"), shape(&text, "main_down_0"));
+        assert_eq!(main.centre[0], (up[0].0, 0.0));
+        assert_eq!(*main.centre.last().unwrap(), (down.last().unwrap().0, 0.0));
+        // The acceleration lane ends where SUMO's does (the world's wall), beside the main lane.
+        let acc = by_name("acceleration lane");
+        let end = map.end_s(lanes::ACCEL).unwrap();
+        assert_eq!(acc.centre.last().unwrap().0, end);
+        for p in shape(&text, lanes::ACCEL) {
+            assert!(distance(&acc.centre, p) < 1e-9, "{p:?}");
+        }
+        // The ramp: SUMO's polyline of 5 m chords lies within 2 cm of the arc drawn, which
+        // starts where SUMO's ramp does (to the 1 cm the file rounds to).
+        let ramp = by_name("ramp");
+        for p in shape(&text, lanes::RAMP) {
+            assert!(distance(&ramp.centre, p) < 0.02, "{p:?}");
+        }
+        let (first, sumo_first) = (ramp.centre[0], shape(&text, lanes::RAMP)[0]);
+        assert!(
+            (first.0 - sumo_first.0).hypot(first.1 - sumo_first.1) < 0.02,
+            "{first:?} vs {sumo_first:?}"
+        );
+        // Without an acceleration lane the ramp ends on the main lane's centre line.
+        let none = SumoSection {
+            accel_lane: 0.0,
+            ..sumo.clone()
+        };
+        let shapes = lane_shapes(&tc.scenario, &none, tc.world.max_time).unwrap();
+        assert_eq!(shapes.len(), 2);
+        let end = *shapes[1].centre.last().unwrap();
+        assert!(end.0.abs() < 1e-9 && end.1.abs() < 1e-9, "{end:?}");
     }
 }

@@ -17,12 +17,15 @@
 //!
 //! Each SUMO step (`sumo.step_length`, `world.dt` by default; a planner step is
 //! `world.planner_dt / step` of them), on the state at its start, as the built-in world:
-//! - *safety layer*: with the E-T centre distance below `d_safety` while the ego is in T's
-//!   lane (after its lane change; beside T before that, T passing it is no conflict: SUMO's
-//!   lane-change model keeps the ego there until the gap is safe), the vehicle behind in path order (E on a tie) brakes at `b_hard` or harder. For E the
-//!   world's own command does it; T is commanded `v - b_hard dt` with SUMO's safe-speed check kept (so its own
-//!   harder braking wins) and its deceleration bound off, and handed back to its driver
-//!   when the layer releases;
+//! - *safety layer* (`safety_layer`): with the E-T centre distance below `d_safety` while
+//!   the ego is in T's lane (after its lane change; beside T before that, T passing it is no
+//!   conflict: SUMO's lane-change model keeps the ego there until the gap is safe), the
+//!   vehicle behind in path order (E on a tie) brakes at `b_hard` or harder; T only while
+//!   it closes in on the ego (faster than the ego ahead of it: a finite TTC), since behind
+//!   an ego that pulls away SUMO's driver needs no braking and decides for itself how it
+//!   reacts. For E the world's own command does it; T is commanded `v - b_hard dt` with
+//!   SUMO's safe-speed check kept (so its own harder braking wins) and its deceleration
+//!   bound off, and handed back to its driver when the layer releases;
 //! - *ego*: the strategy's command, the actuator lag and the speed update of the built-in
 //!   world (`v' = max(0, v + a dt)` with the actual acceleration `a` at the start), set as
 //!   its speed with every SUMO check off (speed mode 32); SUMO moves it (`x' = x + v' dt`
@@ -66,10 +69,10 @@ use traci::{
 };
 use traffic::accel_lane::AccelerationLane;
 use traffic::cidm::YieldDecision;
-use traffic::config::TrafficConfig;
+use traffic::config::{SafetyConfig, TrafficConfig};
 use traffic::episode::{Episode, step_limit};
 use traffic::geometry::Rect;
-use traffic::metrics::{Termination, TrialMetrics};
+use traffic::metrics::{Termination, TrialMetrics, projected_ttc};
 use traffic::rng::TrialStreams;
 use traffic::road::Lane;
 use traffic::scene::Scene;
@@ -820,22 +823,13 @@ impl<'s> SumoWorld<'s> {
         let dt = self.setup.step;
         let prev = self.snap;
 
-        // Beside an acceleration lane the ego is in T's lane only after its lane change: T
-        // passing it one lane over is no conflict, and braking T for it would be the
-        // layer, not SUMO's driver, deciding.
         let on_accel_lane = self.accel_lane.filter(|_| prev.ego.lane == Lane::Merge);
-        let safety = if wc.safety.enabled
-            && on_accel_lane.is_none()
-            && prev.distance_et < wc.safety.d_safety
-        {
-            Some(if prev.ego.s <= prev.trailing.s {
-                VehicleId::Ego
-            } else {
-                VehicleId::Trailing
-            })
-        } else {
-            None
-        };
+        let safety = safety_layer(
+            &wc.safety,
+            &prev,
+            on_accel_lane.is_some(),
+            self.setup.length(),
+        );
         // The end of the acceleration lane is a wall: the guard brakes the ego for it as a
         // last resort, and no speed is set that would carry its front past it.
         let half = 0.5 * self.setup.length();
@@ -979,6 +973,37 @@ impl<'s> SumoWorld<'s> {
     pub fn sumo_pid(&self) -> Option<u32> {
         self.session.pid()
     }
+}
+
+/// The car the safety layer brakes in a SUMO step that starts in `prev` (`beside`: the ego
+/// is still on the acceleration lane), if any: with the E-T centre distance below
+/// `d_safety`, the ego when it is behind T (or level with it), T when it is behind the ego
+/// and closes in on it (a finite projected TTC, [`projected_ttc`]).
+///
+/// Beside the acceleration lane the ego is in T's lane only after its lane change: T
+/// passing it one lane over is no conflict, and braking T for it would be the layer, not
+/// SUMO's driver, deciding. For the same reason T is braked only while it closes in: T is
+/// SUMO's driver, whose own safe speed keeps it off the ego, and an ego that changed lanes
+/// ahead of a slower T pulls away from it; braking T there (at `b_hard`, for as long as the
+/// centres stay within `d_safety`) was a hard brake of nobody's choosing, made T slow down
+/// far below its own reaction to the ego and was counted with a TTC that never became
+/// finite. The ego has no driver of its own in SUMO (its checks are off), so it is braked
+/// behind T whatever the speeds, as in the built-in world.
+fn safety_layer(
+    safety: &SafetyConfig,
+    prev: &Snapshot,
+    beside: bool,
+    length: f64,
+) -> Option<VehicleId> {
+    if !safety.enabled || beside || prev.distance_et >= safety.d_safety {
+        return None;
+    }
+    if prev.ego.s <= prev.trailing.s {
+        return Some(VehicleId::Ego);
+    }
+    projected_ttc(prev.ego.path_state(), prev.trailing.path_state(), length)
+        .is_finite()
+        .then_some(VehicleId::Trailing)
 }
 
 /// SUMO's warnings (and errors) in what it wrote to standard error, one message each: a
@@ -1234,11 +1259,14 @@ fn observe(
 
 #[cfg(test)]
 mod tests {
-    use super::{Raw, sumo_warnings, vehicle_state};
+    use super::{Raw, empty_snapshot, safety_layer, sumo_warnings, vehicle_state};
     use crate::config::SumoSection;
     use crate::network::{LaneMap, SumoRoad, lanes};
     use traffic::config::TrafficConfig;
+    use traffic::metrics::lane_ttc;
     use traffic::road::Lane;
+    use traffic::snapshot::Snapshot;
+    use traffic::vehicle::{VehicleId, VehicleState};
 
     /// The default configuration's network as netconvert 1.28 builds it (committed; the SUMO
     /// test `lane_map_of_a_running_sumo_is_the_net_files_and_the_fixture_is_todays_network`
@@ -1391,6 +1419,75 @@ mod tests {
         let missing = std::path::Path::new("/nonexistent/onramp.net.xml");
         let e = LaneMap::from_net_file(missing).unwrap_err().to_string();
         assert!(e.contains("/nonexistent/onramp.net.xml"), "{e}");
+    }
+
+    /// A snapshot after the lane change: the ego at `(s, v)`, T at `(s, v)` in its lane,
+    /// `distance_et` their centre distance, L far ahead.
+    fn in_lane(ego: (f64, f64), t: (f64, f64)) -> Snapshot {
+        let car = |s: f64, v: f64| VehicleState {
+            lane: Lane::Main,
+            s,
+            x: s,
+            y: 0.0,
+            heading: 0.0,
+            v,
+            a: 0.0,
+        };
+        Snapshot {
+            distance_et: (ego.0 - t.0).abs(),
+            ego: car(ego.0, ego.1),
+            trailing: car(t.0, t.1),
+            lead: car(ego.0 + 100.0, 25.0),
+            ..empty_snapshot()
+        }
+    }
+
+    #[test]
+    fn the_layer_brakes_t_only_while_it_closes_in_on_the_ego() {
+        let tc = TrafficConfig::default();
+        let (safety, len) = (tc.world.safety, tc.scenario.vehicle.length);
+        let layer = |s: &Snapshot, beside: bool| safety_layer(&safety, s, beside, len);
+        // The ego changed lanes 12 m ahead of T: T faster closes in and is braked, T slower
+        // (the ego pulls away) is left to its driver. The second was braked at b_hard until
+        // the centres were 15 m apart: a hard brake whose trial's TTC stayed infinite.
+        let closing = in_lane((50.0, 20.0), (38.0, 23.0));
+        let opening = in_lane((50.0, 23.9), (38.0, 20.7));
+        assert_eq!(layer(&closing, false), Some(VehicleId::Trailing));
+        assert_eq!(layer(&opening, false), None);
+        assert_eq!(layer(&in_lane((50.0, 21.0), (38.0, 21.0)), false), None);
+        // Whenever it brakes T, the TTC the metrics take of that state is finite.
+        for v_t in [15.0, 19.0, 20.0, 20.5, 25.0, 30.0] {
+            for gap in [4.0, 8.0, 12.0, 14.9] {
+                let s = in_lane((50.0, 20.0), (50.0 - gap, v_t));
+                let ttc = lane_ttc(50.0, 20.0, &[(s.trailing.s, v_t), (s.lead.s, 25.0)], len);
+                assert_eq!(
+                    layer(&s, false) == Some(VehicleId::Trailing),
+                    ttc.is_finite(),
+                    "T {v_t} m/s, {gap} m behind: TTC {ttc}"
+                );
+            }
+        }
+        // The ego behind T, or level with it, is braked whatever the speeds: it has no
+        // driver of its own in SUMO.
+        for v_t in [15.0, 25.0] {
+            assert_eq!(
+                layer(&in_lane((40.0, 20.0), (50.0, v_t)), false),
+                Some(VehicleId::Ego)
+            );
+        }
+        assert_eq!(
+            layer(&in_lane((40.0, 20.0), (40.0, 20.0)), false),
+            Some(VehicleId::Ego)
+        );
+        // Beside T on the acceleration lane, at or beyond d_safety, or with the layer off:
+        // nobody.
+        assert_eq!(layer(&closing, true), None);
+        assert_eq!(layer(&in_lane((50.0, 20.0), (35.0, 25.0)), false), None);
+        let off = traffic::config::SafetyConfig {
+            enabled: false,
+            ..safety
+        };
+        assert_eq!(safety_layer(&off, &closing, false, len), None);
     }
 
     #[test]

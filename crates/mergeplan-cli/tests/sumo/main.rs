@@ -479,3 +479,174 @@ fn the_committed_sumo_experiment_configurations_parse() {
     assert_eq!(cfg.world.kind, traffic::config::WorldKind::Builtin);
     assert_eq!(cfg.scenario.trailing.ttm_offset_min, 1.0);
 }
+
+/// `mergeplan run` of the SUMO quick start (crates/sumo-world/README.md) with `args` added,
+/// SUMO found through `SUMO_HOME` and its networks and sessions in `tmpdir`: the run's exit
+/// status must be success; returns the summary it printed.
+fn quick_start(t: &(PathBuf, PathBuf), tmpdir: &Path, out: &Path, args: &[&str]) -> String {
+    let home = t.0.parent().and_then(Path::parent).unwrap();
+    let o = Command::new(BIN)
+        .args(["run", "--strategy", "learned", "--world", "sumo"])
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .env("SUMO_HOME", home)
+        .env("TMPDIR", tmpdir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success(),
+        "{args:?}: {stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    stdout
+}
+
+/// The SUMO quick start gives a sensible trial: `run --strategy learned --c C --seed S
+/// --world sumo` (the default scenario) and the same with `--config
+/// sumo/experiment-idm.toml`, seeds 1-5 and c = 0 and 1, each merge by a lane change
+/// without a collision, without standing at the lane's end, and say so. Before the
+/// acceleration lane's end was a wall, seed 3 of the default scenario ended in a collision
+/// with the lead car at 12.7 s at both c: the ego, beside L at the lane's end, was moved
+/// across into it.
+#[test]
+fn the_quick_start_trials_merge_without_a_collision() {
+    let t = require_sumo!("the_quick_start_trials_merge_without_a_collision");
+    let d = tmp("quick-start");
+    let idm = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sumo/experiment-idm.toml");
+    let idm = idm.to_str().unwrap();
+    for config in [None, Some(idm)] {
+        for c in ["0", "1"] {
+            for seed in 1..=5 {
+                let seed = seed.to_string();
+                let mut args = vec!["--c", c, "--seed", &seed];
+                args.extend(config.map(|p| ["--config", p]).into_iter().flatten());
+                let out = d.join(format!("run-{}-{c}-{seed}", config.is_some()));
+                let summary = quick_start(&t, &d, &out, &args);
+                let r = mergeplan_viz::trial_replay::read_trial_file(&out)
+                    .unwrap()
+                    .record;
+                eprintln!(
+                    "{args:?}: lane change {:?}, close approach {:?}, hard brake {:?}, min TTC \
+                     {:.2}, collision {:?}",
+                    r.lane_change_time,
+                    r.close_approach_time,
+                    r.hard_brake_time,
+                    r.min_ttc,
+                    r.collision_with
+                );
+                assert!(!r.collision, "{args:?}: {summary}");
+                assert!(summary.contains("\ncollision:       no\n"), "{summary}");
+                assert!(r.lane_change_time.is_some(), "{args:?}: {summary}");
+                assert!(!r.failed_merge, "{args:?}: {summary}");
+            }
+        }
+    }
+    fs::remove_dir_all(&d).unwrap();
+}
+
+/// The replay of a SUMO trial draws the road SUMO drove: in the quick start's `replay.gif`
+/// (learned, c = 1, seed 3), every frame in which the ego drives the acceleration lane has
+/// road under the lane's centre line as the network SUMO ran has it (`main_acc_0`), clear of
+/// the marks drawn over it, and road just beside the ego; past the lane's end there is none.
+/// Before, the replay drew the built-in road, whose merge lane converges onto the main lane:
+/// the ego drove beside it, on the verge, for the 5.5 s it spent on the acceleration lane.
+#[test]
+fn the_replay_of_a_sumo_trial_draws_its_acceleration_lane() {
+    use mergeplan_viz::render::{Geometry, OFF_ROAD_COLOR, ROAD_COLOR, ReplayOptions, Rgb};
+    let t = require_sumo!("the_replay_of_a_sumo_trial_draws_its_acceleration_lane");
+    let d = tmp("replay-road");
+    let out = d.join("run");
+    quick_start(&t, &d, &out, &["--c", "1", "--seed", "3"]);
+    let cfg = Config::from_toml_str(&fs::read_to_string(out.join("config.toml")).unwrap()).unwrap();
+    let rows = mergeplan::trace::read_trace(&out.join("trace.csv")).unwrap();
+    let file = mergeplan_viz::trial_replay::read_trial_file(&out).unwrap();
+    let anim = mergeplan_viz::trial_replay::scene(&cfg, &file.spec, &file.record, &rows);
+    let geo = Geometry::of(&anim, &ReplayOptions::default());
+    // The acceleration lane of the network the trial ran on.
+    let nets: Vec<PathBuf> = fs::read_dir(d.join("mergeplan-sumo"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path().join("onramp.net.xml"))
+        .filter(|p| p.is_file())
+        .collect();
+    assert_eq!(nets.len(), 1, "{nets:?}");
+    let net = fs::read_to_string(&nets[0]).unwrap();
+    let lane = &net[net.find("<lane id=\"main_acc_0\"").unwrap()..];
+    let shape = lane.split("shape=\"").nth(1).unwrap();
+    let shape: Vec<(f64, f64)> = shape[..shape.find('"').unwrap()]
+        .split_whitespace()
+        .map(|p| {
+            let (x, y) = p.split_once(',').unwrap();
+            (x.parse().unwrap(), y.parse().unwrap())
+        })
+        .collect();
+    let ((x0, y), (x1, _)) = (shape[0], *shape.last().unwrap());
+    let bytes = fs::read(out.join("replay.gif")).unwrap();
+    let mut o = gif::DecodeOptions::new();
+    o.set_color_output(gif::ColorOutput::RGBA);
+    let mut dec = o.read_info(&bytes[..]).unwrap();
+    let w = dec.width() as usize;
+    let (mut on_lane, mut checked, mut past_end) = (0, 0, 0);
+    let mut k = 0;
+    while let Some(f) = dec.read_next_frame().unwrap() {
+        let frame = &anim.frames[k];
+        let r = &rows[k];
+        k += 1;
+        let cam = Geometry::camera_x(frame);
+        let colour = |x: f64, y: f64| -> Option<Rgb> {
+            let (px, py) = geo.image_pixel(cam, x, y);
+            let inside = px >= 1.0 && px < w as f64 - 1.0;
+            inside.then(|| {
+                let i = 4 * (py as usize * w + px as usize);
+                Rgb(f.buffer[i], f.buffer[i + 1], f.buffer[i + 2])
+            })
+        };
+        // The line from the ego to its nearest car and its label, the planner's command
+        // under the ego with its value (up to 15 m long) and the landmarks are drawn over
+        // the road.
+        let near_x = [(r.trailing_x, r.trailing_y), (r.lead_x, r.lead_y)]
+            .into_iter()
+            .min_by(|a, b| {
+                let d = |p: &(f64, f64)| (p.0 - r.ego_x).hypot(p.1 - r.ego_y);
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap()
+            .0;
+        let clear = |x: f64| {
+            (x < r.ego_x.min(near_x) - 16.0 || x > r.ego_x.max(near_x) + 16.0)
+                && x.abs() > 1.5
+                && (x - x1).abs() > 1.5
+        };
+        if r.obs_ego_beside && r.ego_s > 0.0 {
+            on_lane += 1;
+            let beside = colour(r.ego_x, r.ego_y - 1.3);
+            assert_eq!(beside, Some(ROAD_COLOR), "t = {}: beside the ego", r.time);
+            let mut x = x0;
+            while x <= x1 {
+                if clear(x)
+                    && let Some(c) = colour(x, y)
+                {
+                    assert_eq!(c, ROAD_COLOR, "t = {}: ({x}, {y})", r.time);
+                    checked += 1;
+                }
+                x += 1.0;
+            }
+        }
+        let past = x1 + 10.0;
+        if clear(past)
+            && let Some(c) = colour(past, y)
+        {
+            assert_eq!(c, OFF_ROAD_COLOR, "t = {}: ({past}, {y})", r.time);
+            past_end += 1;
+        }
+    }
+    assert_eq!(k, rows.len());
+    eprintln!(
+        "{on_lane} frames on the acceleration lane, {checked} road pixels on it, {past_end} \
+         frames past its end"
+    );
+    assert!(on_lane >= 10 && checked >= 20 * on_lane && past_end >= 5);
+    fs::remove_dir_all(&d).unwrap();
+}

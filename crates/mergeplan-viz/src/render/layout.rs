@@ -329,8 +329,8 @@ fn dashes(pts: &[(f64, f64)], on: f64, off: f64) -> Vec<Vec<(f64, f64)>> {
 }
 
 /// The road in road-area pixels with the camera at x = 0: lane surfaces, edge lines (solid
-/// on the road's border, dashed where an edge runs inside a later lane, left out inside an
-/// earlier one), the landmarks.
+/// on the road's border, dashed where an edge runs inside or along a later lane, left out
+/// inside or along an earlier one), the landmarks.
 pub(crate) fn road_layer(scene: &Animation, geo: &Geometry) -> Vec<Prim> {
     let px = |p: (f64, f64)| geo.road_pixel(0.0, p.0, p.1);
     let mut out = Vec::new();
@@ -353,12 +353,14 @@ pub(crate) fn road_layer(scene: &Animation, geo: &Geometry) -> Vec<Prim> {
         for edge in [left, right] {
             // Runs of segments by where their midpoints lie: 0 outside every other lane,
             // 1 inside a later lane (a lane line: dashed), 2 inside an earlier one (hidden).
+            // An edge on another lane's edge counts as inside it (to 5 cm): two lanes side
+            // by side share one lane line, as a main lane and its acceleration lane do.
             let mut runs: Vec<(u8, Vec<(f64, f64)>)> = Vec::new();
             for w in edge.windows(2) {
                 let mid = (0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 + w[1].1));
                 let inside = |j: usize| {
                     let o = &scene.lanes[j];
-                    j != i && distance_to(&o.centre, mid) < 0.5 * o.width - 0.05
+                    j != i && distance_to(&o.centre, mid) < 0.5 * o.width + 0.05
                 };
                 let kind = if (0..i).any(inside) {
                     2

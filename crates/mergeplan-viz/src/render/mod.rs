@@ -59,7 +59,7 @@ mod raster;
 
 pub use html::html_page;
 pub use layout::{Geometry, Rgb, c_color, corners};
-pub use raster::{EGO_COLOR, frame_rgb, gif_bytes, write_png};
+pub use raster::{EGO_COLOR, OFF_ROAD_COLOR, ROAD_COLOR, frame_rgb, gif_bytes, write_png};
 
 use bounds::{Interval, RangeError, check, check_int};
 use serde::{Deserialize, Serialize};

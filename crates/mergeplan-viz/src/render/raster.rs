@@ -18,6 +18,10 @@ use std::path::Path;
 
 /// The ego's colour in the replay (exact in the GIF's palette).
 pub const EGO_COLOR: Rgb = layout::EGO;
+/// The road surface's colour in the replay (exact in the GIF's palette).
+pub const ROAD_COLOR: Rgb = layout::ASPHALT;
+/// The colour around the road (exact in the GIF's palette).
+pub const OFF_ROAD_COLOR: Rgb = layout::BACKGROUND;
 
 fn rgb(c: Rgb) -> RGBColor {
     RGBColor(c.0, c.1, c.2)

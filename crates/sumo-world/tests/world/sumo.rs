@@ -13,7 +13,9 @@ use std::time::{Duration, Instant};
 
 use sumo_world::config::{DriverType, Param, StepMethod};
 use sumo_world::driver::DrawnDriver;
-use sumo_world::network::{LaneMap, SumoRoad};
+use sumo_world::network::{
+    LANE_DROP_CUT, LaneMap, Network, OnRampNumbers, SumoRoad, accel_lane_end, lane_shapes, lanes,
+};
 use sumo_world::{
     Error, SumoSection, SumoWorld, SumoWorldSetup, run_without_ego, with_thread_session,
 };
@@ -23,7 +25,7 @@ use traffic::rng::TrialStreams;
 use traffic::road::Lane;
 use traffic::scene::Scene;
 use traffic::sim::{EgoCommand, Sim};
-use traffic::vehicle::{Lon, point_mass_step};
+use traffic::vehicle::{Lon, VehicleId, point_mass_step};
 
 /// The `[sumo]` defaults with the found binaries and a work directory shared by the tests
 /// of this process (networks are cached there; sessions make their own subdirectories).
@@ -800,6 +802,131 @@ fn lane_map_of_a_running_sumo_is_the_net_files_and_the_fixture_is_todays_network
             "the fixture is not the default network ({:?}): cp {} {DEFAULT_NET_FIXTURE}",
             fixture.err(),
             net.display()
+        );
+    })
+    .unwrap();
+}
+
+/// The road drawn without SUMO is the road SUMO drives: for several lane widths, lengths of
+/// the acceleration lane and ramps, netconvert's network ends the acceleration lane where
+/// [`lane_shapes`] does ([`LANE_DROP_CUT`] before the lane drop: the world's wall), puts it
+/// one lane width beside the main lane, and starts and ends the main road where the drawn
+/// main lane does.
+#[test]
+fn lane_shapes_are_the_lanes_of_the_network_netconvert_builds() {
+    let t = require_sumo!("lane_shapes_are_the_lanes_of_the_network_netconvert_builds");
+    let sumo = section(&t);
+    let work = sumo.work_dir.clone().unwrap();
+    for (lane_width, accel_lane, merge_length) in [
+        (3.2, 200.0, 200.0),
+        (2.5, 50.0, 200.0),
+        (3.75, 150.0, 250.0),
+        (5.0, 400.0, 200.0),
+    ] {
+        let mut tc = TrafficConfig::default();
+        tc.scenario.road.merge_length = merge_length;
+        let sumo = SumoSection {
+            lane_width,
+            accel_lane,
+            ..sumo.clone()
+        };
+        let numbers = OnRampNumbers::new(&tc.scenario, &sumo, tc.world.max_time);
+        let net = Network::build(&numbers, &work, sumo.netconvert.as_deref()).unwrap();
+        let map = LaneMap::from_net_file(&net.net_file).unwrap();
+        let shapes = lane_shapes(&tc.scenario, &sumo, tc.world.max_time).unwrap();
+        let shape = |name: &str| shapes.iter().find(|l| l.name == name).unwrap();
+        let what = format!("lane width {lane_width}, acceleration lane {accel_lane}");
+        let acc = shape("acceleration lane");
+        let end = map.end_s(lanes::ACCEL).unwrap();
+        assert_eq!(acc.centre.last().unwrap().0, end, "{what}");
+        assert_eq!(accel_lane_end(&numbers), Some(end), "{what}");
+        assert_eq!(end, accel_lane - LANE_DROP_CUT, "{what}");
+        assert!(acc.centre.iter().all(|p| p.1 == -lane_width), "{what}");
+        let main = &shape("main").centre;
+        assert_eq!(main[0].0, map.front_s("main_up_0", 0.0).unwrap(), "{what}");
+        assert_eq!(
+            main.last().unwrap().0,
+            map.end_s("main_down_0").unwrap(),
+            "{what}"
+        );
+        // The ramp starts where SUMO's does (to the 1 cm the file rounds to) and ends at the
+        // start of the acceleration lane.
+        let ramp = &shape("ramp").centre;
+        let start = map.front_s(lanes::RAMP, 0.0).unwrap();
+        assert!(
+            (start + merge_length).abs() < 0.01,
+            "{what}: ramp from {start}"
+        );
+        let last = *ramp.last().unwrap();
+        assert!(
+            last.0.abs() < 1e-9 && (last.1 + lane_width).abs() < 1e-9,
+            "{what}: {last:?}"
+        );
+    }
+}
+
+/// An ego that changes lanes just ahead of a slower T is left to T's driver: from the ramp
+/// at 28 m/s, 6 m ahead of a T at 20 m/s that cannot go faster than 27 (its lcCooperative 1,
+/// a short headway, so that SUMO lets the ego in at once), L well ahead, the ego enters T's
+/// lane with the centres within `d_safety` while it pulls away. The safety layer never
+/// brakes T while T does not close in on the ego, T does not brake hard of its own, and the
+/// trial has no hard brake: before, the layer braked T at `b_hard` until the centres were
+/// 15 m apart, a hard brake of the layer's making in a trial whose minimum TTC stayed
+/// infinite.
+#[test]
+fn an_ego_that_pulls_away_ahead_of_t_is_no_hard_brake() {
+    let t = require_sumo!("an_ego_that_pulls_away_ahead_of_t_is_no_hard_brake");
+    let tc = probe_traffic();
+    let setup = SumoWorldSetup::new(&tc, &section(&t)).unwrap();
+    let d_safety = tc.world.safety.d_safety;
+    let lon = |s: f64, v: f64| Lon { s, v, a: 0.0 };
+    let scene = Scene {
+        ego: lon(-30.0, 28.0),
+        trailing: lon(-36.0, 20.0),
+        lead: lon(-4.0, 32.0),
+    };
+    let driver_type = DriverType {
+        max_speed: Param::Fixed(27.0),
+        tau: Param::Fixed(0.5),
+        ..DriverType::default()
+    };
+    let driver = DrawnDriver::draw(&[driver_type], 1.0, &mut TrialStreams::new(1).params);
+    with_thread_session(setup.work_dir(), |session| {
+        let mut w =
+            SumoWorld::with_initial(session, &setup, driver, scene, TrialStreams::new(1)).unwrap();
+        let mut entered = None;
+        while !w.is_done() {
+            let before = *w.snapshot();
+            w.step(EgoCommand::Accel(0.0)).unwrap();
+            w.finish_planner_step();
+            let s = *w.snapshot();
+            if s.ego.lane == Lane::Main && entered.is_none() {
+                entered = Some((s.time, s.distance_et, s.trailing.v, s.ego.v));
+            }
+            let closing = before.trailing.v > before.ego.v;
+            assert!(
+                s.safety != Some(VehicleId::Trailing) || closing,
+                "t = {}: the layer braked T ({:.2} m/s) behind an ego pulling away ({:.2} m/s)",
+                s.time,
+                before.trailing.v,
+                before.ego.v
+            );
+        }
+        let (at, d, v_t, v_e) = entered.expect("the ego changed lanes");
+        // The case the test is about: in T's lane within d_safety of a slower T.
+        assert!(
+            d < d_safety && v_t < v_e,
+            "entered at {at}: {d:.1} m, T {v_t:.2}, ego {v_e:.2}"
+        );
+        let m = w.metrics();
+        assert!(m.collision.is_none(), "{:?}", m.collision);
+        assert!(!m.hard_brake, "hard brake at {:?}", m.first_hard_brake_time);
+        assert!(m.close_approach);
+        assert_eq!(m.min_ttc, f64::INFINITY);
+        eprintln!(
+            "lane change at {at:.2} s, {d:.1} m ahead of T (T {v_t:.2} m/s, ego {v_e:.2} m/s), \
+             close approach {:?}, no hard brake, min TTC {}",
+            m.first_close_approach_time, m.min_ttc
         );
     })
     .unwrap();
