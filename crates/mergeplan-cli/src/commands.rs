@@ -24,6 +24,7 @@ use mergeplan::trial::{check_world, experiment_trial, run_trial};
 use mergeplan_viz::plot::ExperimentPlots;
 use mergeplan_viz::render::ReplayOptions;
 use mergeplan_viz::trial_replay;
+use traffic::config::WorldKind;
 
 /// Parses `text` without validating it, so that only its own syntax, unknown keys and types
 /// are reported (with the configuration's hints); a valid parse gives `Ok`.
@@ -40,6 +41,14 @@ fn parse_only(text: &str) -> Result<(), mergeplan::config::ConfigError> {
 /// file's line, one of a setting alone names the setting, and a value out of range names its
 /// key as usual.
 pub fn load_config(args: &ConfigArgs) -> Result<Config, CliError> {
+    load_config_in(args, None)
+}
+
+/// [`load_config`] in the world of `--world` when given: the world is set before the
+/// configuration is validated, so that `--world sumo --set sumo.lane_width=3.5` is the
+/// SUMO world with that lane width (its `[sumo]` section is valid only there), and
+/// `--world builtin` drops a file's `[sumo]` section.
+pub fn load_config_in(args: &ConfigArgs, world: Option<WorldKind>) -> Result<Config, CliError> {
     let path = args.config.as_deref();
     let text = match path {
         Some(p) => std::fs::read_to_string(p)
@@ -48,7 +57,7 @@ pub fn load_config(args: &ConfigArgs) -> Result<Config, CliError> {
         None => String::new(),
     };
     let file = path.map(|p| format!("configuration {}", p.display()));
-    if args.set.is_empty() {
+    if args.set.is_empty() && world.is_none() {
         if path.is_none() {
             return Ok(Config::default());
         }
@@ -72,7 +81,23 @@ pub fn load_config(args: &ConfigArgs) -> Result<Config, CliError> {
     for s in &args.set {
         s.apply(&mut table).map_err(CliError::usage)?;
     }
-    let sets: Vec<String> = args.set.iter().map(|s| format!("--set {s}")).collect();
+    let world_name = world.map(|kind| match kind {
+        WorldKind::Builtin => "builtin",
+        WorldKind::Sumo => "sumo",
+    });
+    if let Some(name) = world_name {
+        let world_table = table
+            .entry("world")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let Some(w) = world_table.as_table_mut() {
+            w.insert("kind".into(), toml::Value::String(name.into()));
+        }
+        if world == Some(WorldKind::Builtin) {
+            table.remove("sumo");
+        }
+    }
+    let mut sets: Vec<String> = args.set.iter().map(|s| format!("--set {s}")).collect();
+    sets.extend(world_name.map(|name| format!("--world {name}")));
     let what = match &file {
         Some(f) => format!("{f} with {}", sets.join(" ")),
         None => format!("configuration with {}", sets.join(" ")),
@@ -119,7 +144,7 @@ pub fn config(args: &ConfigArgs) -> Result<(), CliError> {
 /// `mergeplan run`: one trial, its summary on screen, its trace, plot and configuration in
 /// `--out`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
-    let mut cfg = load_config(&args.config)?;
+    let mut cfg = load_config_in(&args.config, args.world)?;
     if let Some(kind) = args.world {
         cfg.set_world(kind);
         cfg.validate()?;
@@ -162,12 +187,12 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     let at = |t: Option<f64>| t.map_or(String::new(), |t| format!(" (first at {t:.2} s)"));
     let yes = |b: bool| if b { "yes" } else { "no" };
     say!(
-        "close approach:  {}{} (centres closer than d_safety in T's lane)",
+        "close approach:  {}{} (E-T centres closer than d_safety with the ego in T's lane)",
         yes(r.close_approach),
         at(r.close_approach_time)
     );
     say!(
-        "hard brake:      {}{} (T braked at b_hard or harder because of the ego)",
+        "hard brake:      {}{} (T decelerating at b_hard or harder because of the ego, at any time)",
         yes(r.hard_brake),
         at(r.hard_brake_time)
     );
@@ -185,9 +210,14 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             (None, false) => "no".into(),
         }
     );
+    let ttc = if r.min_ttc.is_finite() {
+        format!("{:.2} s", r.min_ttc)
+    } else {
+        "inf (nobody closed in on the ego)".into()
+    };
     say!(
-        "minimum TTC:     {:.2} s in the main lane ({:.2} s projected E-T over the whole trial)",
-        r.min_ttc,
+        "minimum TTC:     {ttc} once the ego shares T's lane ({:.2} s projected E-T over the \
+         whole trial)",
         r.min_ttc_projected_all
     );
     say!(
@@ -314,9 +344,9 @@ pub fn replay(args: &ReplayArgs) -> Result<(), CliError> {
 fn study_config(
     config: &ConfigArgs,
     plan: &crate::cli::PlanArgs,
-    world: Option<traffic::config::WorldKind>,
+    world: Option<WorldKind>,
 ) -> Result<Config, CliError> {
-    let mut cfg = load_config(config)?;
+    let mut cfg = load_config_in(config, world)?;
     plan.apply_overrides(&mut cfg.experiment);
     if let Some(kind) = world {
         cfg.set_world(kind);

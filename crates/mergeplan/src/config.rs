@@ -311,9 +311,9 @@ impl Config {
         )
     }
 
-    /// Where the estimator's or the planner's model disagrees with the world, and settings
-    /// that will make some trials fail ([`TrafficConfig::warnings`]): one line each (empty
-    /// for the defaults). `mergeplan` prints them on stderr and the report repeats them.
+    /// Where the estimator's or the planner's model disagrees with the world: one line each
+    /// (empty for the defaults); settings that would make some trials fail are refused by
+    /// [`Config::validate`] instead. `mergeplan` prints them on stderr and the report repeats them.
     /// Flags a likelihood narrower than the noise it has to cover (the filter would rule
     /// out the true c on noise alone) and tree observations whose noise is not the
     /// sensor's.

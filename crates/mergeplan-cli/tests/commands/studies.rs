@@ -662,3 +662,52 @@ fn a_sweep_runs_each_point_in_its_own_directory_and_tables_their_summaries() {
     );
     fs::remove_dir_all(d).unwrap();
 }
+
+/// `--world` is applied before the configuration is validated: `--world sumo` with a
+/// `[sumo]` setting is the SUMO world with it (the section is valid only there), and
+/// `--world builtin` drops a file's `[sumo]` section instead of refusing it.
+#[test]
+fn the_world_flag_comes_before_validation() {
+    let d = tmp("world-flag");
+    let out = d.join("sumo");
+    ok(&run(&[
+        "experiment",
+        "--dry-run",
+        "--no-plots",
+        "--trials",
+        "2",
+        "--world",
+        "sumo",
+        "--set",
+        "sumo.lane_width=3.5",
+        "--out",
+        s(&out),
+    ]));
+    let cfg = recorded_config(&out);
+    assert_eq!(cfg.world.kind, traffic::config::WorldKind::Sumo);
+    assert_eq!(cfg.sumo.unwrap().lane_width, 3.5);
+    let file = d.join("sumo.toml");
+    fs::write(
+        &file,
+        "[world]\nkind = \"sumo\"\n[sumo]\nlane_width = 3.5\n",
+    )
+    .unwrap();
+    let out = d.join("builtin");
+    ok(&run(&[
+        "experiment",
+        "--dry-run",
+        "--no-plots",
+        "--trials",
+        "2",
+        "--config",
+        s(&file),
+        "--world",
+        "builtin",
+        "--out",
+        s(&out),
+    ]));
+    let cfg = recorded_config(&out);
+    assert_eq!(cfg.world.kind, traffic::config::WorldKind::Builtin);
+    assert!(cfg.sumo.is_none());
+    fs::remove_dir_all(d).unwrap();
+}
