@@ -642,6 +642,12 @@ bounds::key_docs! {
         /// parameter (its prior range, end points included); 2 ..= 100001.
         #[serde(skip_serializing_if = "FilterSection::is_default_grid_theta_points")]
         pub grid_theta_points: usize,
+        /// Rate at which the filter lets T's cooperation change during the trial, 1/s: at each
+        /// update c is redrawn from its prior U(0, 1) with probability h = 1 - exp(-rate x
+        /// world.planner_dt), else dithered (a hidden regime with a hazard; 0 = c fixed for
+        /// the trial, the paper); [0, 100].
+        #[serde(skip_serializing_if = "FilterSection::is_default_switch_rate")]
+        pub switch_rate: f64,
     }
 }
 
@@ -675,6 +681,7 @@ impl Default for FilterSection {
             outlier_weight: 0.05,
             outlier_scale: 10.0,
             grid_theta_points: 21,
+            switch_rate: 0.0,
         }
     }
 }
@@ -726,7 +733,30 @@ impl FilterSection {
             2,
             100_001,
         )?;
+        check_in(
+            F,
+            "switch_rate",
+            self.switch_rate,
+            Interval::closed(0.0, 100.0),
+        )?;
         Ok(())
+    }
+
+    fn is_default_switch_rate(x: &f64) -> bool {
+        *x == Self::default().switch_rate
+    }
+
+    /// The probability that c switches (is redrawn from its prior) over one update of
+    /// `dt` seconds: `1 - exp(-switch_rate dt)`, exactly 0 at rate 0.
+    ///
+    /// ```
+    /// let mut f = merge_planner::config::FilterSection::default();
+    /// assert_eq!(f.switch_probability(0.2), 0.0);
+    /// f.switch_rate = 0.5;
+    /// assert!((f.switch_probability(0.2) - (1.0 - (-0.1f64).exp())).abs() < 1e-15);
+    /// ```
+    pub fn switch_probability(&self, dt: f64) -> f64 {
+        switch_probability(self.switch_rate, dt)
     }
 
     fn is_default_noise_model(x: &NoiseModel) -> bool {
@@ -752,6 +782,16 @@ impl FilterSection {
     /// The dithering step in grid cells.
     pub fn dither_cells(&self) -> usize {
         (self.dither * (self.grid_points - 1) as f64).round() as usize
+    }
+}
+
+/// The probability of at least one event of a Poisson process of `rate` (1/s) in `dt` s:
+/// `1 - exp(-rate dt)` (`-expm1` for accuracy at small rates), 0 at rate 0.
+pub fn switch_probability(rate: f64, dt: f64) -> f64 {
+    if rate > 0.0 {
+        -(-rate * dt).exp_m1()
+    } else {
+        0.0
     }
 }
 

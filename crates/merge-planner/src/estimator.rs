@@ -18,6 +18,12 @@
 //!   The grid's prior gives each point 1/n (the particles' continuous uniform prior gives
 //!   the end points no mass): a discretisation error of order 1/n.
 //!
+//! With `filter.switch_rate` > 0 both filters model a driver who may change its mind: at
+//! each update c is redrawn from its prior U(0, 1) with probability h = 1 - exp(-rate dt)
+//! and dithered otherwise ([`switch_or_dither`]); the grid mixes its posterior with the
+//! uniform grid prior in the same proportion (a hidden Markov model over c, exact on the
+//! grid). Rate 0 draws exactly the paper's filter.
+//!
 //! Both report the posterior mean and the 5 % / 95 % quantiles ([`Estimate`]), and both
 //! serve planners root values of c ([`Estimator::sample_c`]). No allocation per update once
 //! constructed (quantile buffers are reused).
@@ -73,42 +79,58 @@ pub fn dither<R: Rng + ?Sized>(c: f64, d: f64, rng: &mut R) -> f64 {
 }
 
 /// The post-processing of Algorithm 1: re-anchor every particle's vehicles on the newest
-/// observation, then dither c; with a driver prior, then the move step of the driver
+/// observation, then dither c (or, with a switch rate, redraw it from U(0, 1) with the
+/// step's switch probability); with a driver prior, then the move step of the driver
 /// parameters ([`DriverPrior::apply_move`]) in a second pass over the particles.
 #[derive(Clone, Debug)]
 pub struct DitherHook {
     /// Dithering step d.
     pub step: f64,
+    /// Rate at which c switches, 1/s (`filter.switch_rate`; 0: never, the paper).
+    pub switch_rate: f64,
     /// The learned driver parameters' prior and move (`None`: c only, the paper).
     pub prior: Option<DriverPrior>,
     weights: Vec<f64>,
 }
 
 impl DitherHook {
-    /// The hook with dithering step `step` and an optional driver prior.
+    /// The hook with dithering step `step`, no switching and an optional driver prior.
     pub fn new(step: f64, prior: Option<DriverPrior>) -> Self {
         DitherHook {
             step,
+            switch_rate: 0.0,
             prior,
             weights: Vec::new(),
         }
     }
 }
 
+/// One move of c in a filter that allows switches: with probability `h` a fresh draw from
+/// the prior U(0, 1), else [`dither`]. `h = 0` draws exactly what [`dither`] draws.
+#[inline]
+pub fn switch_or_dither<R: Rng + ?Sized>(c: f64, d: f64, h: f64, rng: &mut R) -> f64 {
+    if h > 0.0 && rng.random::<f64>() < h {
+        rng.random::<f64>()
+    } else {
+        dither(c, d, rng)
+    }
+}
+
 impl<D: DriverSlot> PostProcess<MergePomdp<D>> for DitherHook {
     fn post_process<R: Rng + ?Sized>(
         &mut self,
-        _model: &MergePomdp<D>,
+        model: &MergePomdp<D>,
         belief: &mut ParticleBelief<MergeState<D>>,
         _action: &f64,
         obs: &MergeObs,
         rng: &mut R,
     ) {
         let scene = obs.scene();
+        let h = crate::config::switch_probability(self.switch_rate, model.dt);
         for p in belief.particles_mut() {
             p.scene = scene;
             p.beside = obs.ego_beside;
-            p.c = dither(p.c, self.step, rng);
+            p.c = switch_or_dither(p.c, self.step, h, rng);
         }
         if let Some(prior) = self.prior.as_mut() {
             self.weights.clear();
@@ -245,14 +267,17 @@ impl<D: DriverSlot> ParticleEstimator<D> {
             },
         };
         let n = particles.len();
-        let filter = BootstrapFilter::with_post_process(fc, DitherHook::new(cfg.dither, prior))
-            .map_err(|e| {
-                ConfigError::OutOfRange(bounds::RangeError::new(
-                    "filter",
-                    e,
-                    "a valid particle filter",
-                ))
-            })?;
+        let hook = DitherHook {
+            switch_rate: cfg.switch_rate,
+            ..DitherHook::new(cfg.dither, prior)
+        };
+        let filter = BootstrapFilter::with_post_process(fc, hook).map_err(|e| {
+            ConfigError::OutOfRange(bounds::RangeError::new(
+                "filter",
+                e,
+                "a valid particle filter",
+            ))
+        })?;
         let belief = ParticleBelief::new(particles).map_err(|e| {
             ConfigError::OutOfRange(bounds::RangeError::new(
                 "filter.particles",
@@ -353,6 +378,7 @@ pub fn bin_of(c: f64, bins: usize) -> usize {
 #[derive(Clone, Debug)]
 pub struct GridEstimator {
     dither_cells: usize,
+    switch_rate: f64,
     recovery: RecoveryKind,
     /// Normalised probabilities of the grid points.
     p: Vec<f64>,
@@ -372,6 +398,7 @@ impl GridEstimator {
         let n = cfg.grid_points;
         let mut g = GridEstimator {
             dither_cells: cfg.dither_cells(),
+            switch_rate: cfg.switch_rate,
             recovery: cfg.recovery,
             p: vec![1.0 / n as f64; n],
             buf: vec![0.0; n],
@@ -438,6 +465,12 @@ impl GridEstimator {
             1,
             Axis::Outer,
             self.dither_cells,
+        );
+        switch_kernel(
+            &mut self.p,
+            n,
+            1,
+            crate::config::switch_probability(self.switch_rate, model.dt),
         );
         self.scene = obs.scene();
         self.beside = obs.ego_beside;
@@ -560,6 +593,23 @@ fn dither_kernel(
     std::mem::swap(p, buf);
 }
 
+/// The grids' switch kernel along c: with probability `h` the mass of each theta column is
+/// spread uniformly over the c points (the prior on the grid), else it stays; the driver's
+/// parameters do not switch with its cooperation. `h = 0`: no change.
+fn switch_kernel(p: &mut [f64], n_c: usize, n_t: usize, h: f64) {
+    if h <= 0.0 {
+        return;
+    }
+    for j in 0..n_t {
+        let column: f64 = (0..n_c).map(|i| p[i * n_t + j]).sum();
+        let spread = h * column / n_c as f64;
+        for i in 0..n_c {
+            let k = i * n_t + j;
+            p[k] = (1.0 - h) * p[k] + spread;
+        }
+    }
+}
+
 /// The exact Bayes filter on the joint grid of c (`filter.grid_points`) and the one learned
 /// driver parameter (`filter.grid_theta_points` points `u_j = j / (n - 1)` in its prior's
 /// unit coordinates; with no learned parameter a single point at the fixed values). The
@@ -573,6 +623,7 @@ pub struct JointGridEstimator {
     n_c: usize,
     n_t: usize,
     c_cells: usize,
+    switch_rate: f64,
     t_cells: usize,
     recovery: RecoveryKind,
     thetas: Vec<Theta>,
@@ -619,6 +670,7 @@ impl JointGridEstimator {
             n_c,
             n_t,
             c_cells: cfg.dither_cells(),
+            switch_rate: cfg.switch_rate,
             t_cells,
             recovery: cfg.recovery,
             thetas,
@@ -701,6 +753,12 @@ impl JointGridEstimator {
             n_t,
             Axis::Inner,
             self.t_cells,
+        );
+        switch_kernel(
+            &mut self.p,
+            n_c,
+            n_t,
+            crate::config::switch_probability(self.switch_rate, model.dt),
         );
         self.scene = obs.scene();
         self.beside = obs.ego_beside;

@@ -424,6 +424,23 @@ impl World {
         &self.driver
     }
 
+    /// Changes T's cooperation level from the next step on: a driver who changes its mind
+    /// (c in [0, 1]; out of range or NaN is refused and changes nothing).
+    ///
+    /// ```
+    /// use traffic::config::TrafficConfig;
+    /// use traffic::world::World;
+    /// let mut w = World::new(&TrafficConfig::default(), 1.0, 3).unwrap();
+    /// w.set_cooperation(0.0).unwrap();
+    /// assert_eq!(w.trailing_driver().c, 0.0);
+    /// assert!(w.set_cooperation(f64::NAN).is_err());
+    /// ```
+    pub fn set_cooperation(&mut self, c: f64) -> Result<(), TrafficConfigError> {
+        check("c", c, Interval::closed(0.0, 1.0))?;
+        self.driver.c = c;
+        Ok(())
+    }
+
     /// The configuration.
     pub fn config(&self) -> &TrafficConfig {
         &self.cfg
