@@ -143,8 +143,12 @@ pub struct RunArgs {
     pub world: Option<WorldKind>,
     /// Playback speed of replay.gif and replay.html relative to real time (not a vehicle's
     /// speed: that is --set scenario.trailing.speed=V).
-    #[arg(long, alias = "speed", default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0)]
     pub replay_speed: f64,
+    /// Refused with what to use instead: the replay's playback speed (--replay-speed) and a
+    /// vehicle's speed (--set scenario.trailing.speed=V) are both "speed" here.
+    #[arg(long, hide = true, value_name = "V")]
+    pub speed: Option<String>,
 }
 
 /// `--world`: `builtin` or `sumo`.
@@ -537,8 +541,8 @@ mod tests {
             (r.replay_speed, r.out, r.force),
             (2.0, Some("d".into()), true)
         );
-        // The former name still works, out of sight.
-        assert_eq!(run(&["--speed", "3"]).replay_speed, 3.0);
+        // The ambiguous name parses, out of sight, for `run` to refuse with both meanings.
+        assert_eq!(run(&["--speed", "3"]).speed.as_deref(), Some("3"));
         assert_eq!(run(&[]).replay_speed, 1.0);
         let h = help("run");
         assert!(

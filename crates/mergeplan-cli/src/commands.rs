@@ -144,6 +144,12 @@ pub fn config(args: &ConfigArgs) -> Result<(), CliError> {
 /// `mergeplan run`: one trial, its summary on screen, its trace, plot and configuration in
 /// `--out`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
+    if let Some(v) = &args.speed {
+        return Err(CliError::usage(anyhow::anyhow!(
+            "--speed {v}: which speed? The replay's playback speed is --replay-speed {v}; the \
+             trailing car's initial speed is --set scenario.trailing.speed={v}"
+        )));
+    }
     let mut cfg = load_config_in(&args.config, args.world)?;
     if let Some(kind) = args.world {
         cfg.set_world(kind);

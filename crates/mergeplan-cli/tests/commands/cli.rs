@@ -184,6 +184,23 @@ fn bad_command_line_values_are_usage_errors() {
     assert_error(&r, 2, &["NaN"]);
     let r = run(&["run", "--strategy", "fixed2", "--c", "0"]);
     assert_error(&r, 2, &["fixed2"]);
+    // `run --speed` could mean the replay's or a car's: refused, naming both.
+    let r = run(&[
+        "run",
+        "--strategy",
+        "fixed0",
+        "--c",
+        "0",
+        "--speed",
+        "28",
+        "--out",
+        o,
+    ]);
+    assert_error(
+        &r,
+        2,
+        &["--replay-speed 28", "--set scenario.trailing.speed=28"],
+    );
     assert!(!out.exists(), "no run may start on a bad command line");
     fs::remove_dir_all(d).unwrap();
 }
