@@ -19,6 +19,18 @@ pub const TESTED_API: i32 = 22;
 /// How much of SUMO's standard error is kept for error messages.
 const STDERR_KEEP: usize = 4096;
 
+/// The SUMO installation a binary belongs to: the parent of its `bin` directory when that
+/// holds SUMO's `data` directory (the layout of SUMO's releases and of the `eclipse-sumo`
+/// wheel), else `None`.
+pub fn installation_of(binary: &Path) -> Option<PathBuf> {
+    let bin = binary.parent()?;
+    if bin.file_name()? != "bin" {
+        return None;
+    }
+    let home = bin.parent()?;
+    home.join("data").is_dir().then(|| home.to_path_buf())
+}
+
 /// Finds a SUMO program (`sumo`, `netconvert`): `$SUMO_HOME/bin/<name>` first, then `PATH`.
 pub fn find_program(name: &'static str) -> Result<PathBuf> {
     find_program_in(
@@ -236,7 +248,16 @@ impl Sumo {
 
     fn start_once(config: &SumoConfig, binary: &Path) -> Result<Sumo> {
         let port = free_port()?;
-        let mut child = Command::new(binary)
+        let mut command = Command::new(binary);
+        // Without SUMO_HOME SUMO warns once per process (schema lookups), and that warning
+        // would land on whichever trial the process ran first: one more or less per trial
+        // depending on the thread count. The installation the binary sits in is its home.
+        if std::env::var_os("SUMO_HOME").is_none()
+            && let Some(home) = installation_of(binary)
+        {
+            command.env("SUMO_HOME", home);
+        }
+        let mut child = command
             .args(config.setup.args())
             .args(["--remote-port", &port.to_string(), "--num-clients", "1"])
             .stdin(Stdio::null())
@@ -473,6 +494,23 @@ impl Drop for Sumo {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_binary_s_installation_is_the_parent_of_its_bin_with_sumo_s_data() {
+        let d = std::env::temp_dir().join(format!("traci-home-{}", std::process::id()));
+        std::fs::create_dir_all(d.join("bin")).unwrap();
+        let sumo = d.join("bin").join("sumo");
+        assert_eq!(installation_of(&sumo), None, "no data directory");
+        std::fs::create_dir_all(d.join("data")).unwrap();
+        assert_eq!(installation_of(&sumo), Some(d.clone()));
+        assert_eq!(
+            installation_of(&d.join("sumo")),
+            None,
+            "not in a bin directory"
+        );
+        assert_eq!(installation_of(Path::new("sumo")), None);
+        std::fs::remove_dir_all(d).unwrap();
+    }
 
     #[test]
     fn missing_program_names_the_places_and_the_install() {
