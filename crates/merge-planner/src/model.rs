@@ -393,6 +393,12 @@ pub struct MergePomdp<D = Nominal> {
     /// changed lanes in front of it, braking the driver model does not explain and would
     /// otherwise read as cooperation. The planner's model never sets it.
     pub observation_silent: bool,
+    /// Probability that T's c is redrawn from U(0, 1) after a generative step (`step`,
+    /// `step_observing`): the planner's model of a driver who changes its mind, so that the
+    /// search hedges in proportion to the hazard (`learned` with `[filter] switch_rate`).
+    /// 0 (c fixed for the trial, the paper) draws nothing; the filter's model keeps 0, as
+    /// its post-processing does the switching.
+    pub switch_probability: f64,
     /// The nominal initial scene (used by [`Pomdp::initial_state`]).
     pub initial_scene: Scene,
     actions: Vec<f64>,
@@ -506,6 +512,7 @@ impl MergePomdp {
             residual: ResidualModel::GAUSSIAN,
             nominal_theta: Theta::nominal(&sc.trailing.idm),
             observation_silent: false,
+            switch_probability: 0.0,
             lik: LikelihoodTerms::new(likelihood),
             initial_scene,
             actions: cfg.planner.actions.clone(),
@@ -523,6 +530,16 @@ impl MergePomdp {
 }
 
 impl<D: DriverSlot> MergePomdp<D> {
+    /// T changing its mind after a step: `c` redrawn from U(0, 1) with
+    /// [`MergePomdp::switch_probability`]; no draw at 0. The reward and observation do not
+    /// read c, so the switch takes effect from the next transition on, as in the filters.
+    #[inline]
+    fn switch<R: Rng + ?Sized>(&self, next: &mut MergeState<D>, rng: &mut R) {
+        if self.switch_probability > 0.0 && rng.random::<f64>() < self.switch_probability {
+            next.c = rng.random::<f64>();
+        }
+    }
+
     /// The same model over states with driver slot `E` (for the joint model,
     /// `MergePomdp::for_planner(cfg)?.with_driver::<Theta>()`).
     pub fn with_driver<E: DriverSlot>(self) -> MergePomdp<E> {
@@ -538,6 +555,7 @@ impl<D: DriverSlot> MergePomdp<D> {
             residual: self.residual,
             nominal_theta: self.nominal_theta,
             observation_silent: self.observation_silent,
+            switch_probability: self.switch_probability,
             initial_scene: self.initial_scene,
             actions: self.actions,
             arc_offset: self.arc_offset,
@@ -837,7 +855,8 @@ impl<D: DriverSlot> Pomdp for MergePomdp<D> {
         a: &f64,
         rng: &mut R,
     ) -> Step<MergeState<D>, MergeObs> {
-        let next = self.transition(s, *a);
+        let mut next = self.transition(s, *a);
+        self.switch(&mut next, rng);
         let reward = self.state_reward(&next);
         let obs = self.observe(&next, rng);
         Step {
@@ -857,7 +876,8 @@ impl<D: DriverSlot> Pomdp for MergePomdp<D> {
         observe: bool,
         rng: &mut R,
     ) -> Step<MergeState<D>, Option<MergeObs>> {
-        let next = self.transition(s, *a);
+        let mut next = self.transition(s, *a);
+        self.switch(&mut next, rng);
         let reward = self.state_reward(&next);
         let obs = observe.then(|| self.observe(&next, rng));
         Step {
@@ -898,6 +918,49 @@ impl<D: DriverSlot> ObservationModel for MergePomdp<D> {
 mod tests {
     use super::*;
     use traffic::idm::IdmParams;
+
+    /// The planner's model of a driver who changes its mind: after a generative step c is
+    /// redrawn from U(0, 1) with the switch probability (a binomial band of 4.5 standard
+    /// errors, and the redrawn values' mean that of U(0, 1)); at probability 0 a step draws
+    /// exactly what it drew before the switch existed.
+    #[test]
+    fn generative_steps_switch_c_with_the_switch_probability() {
+        use rand::SeedableRng;
+        let cfg = crate::config::AgentConfig::default();
+        let mut m = MergePomdp::for_planner(&cfg).unwrap();
+        let s = MergeState {
+            scene: m.initial_scene,
+            c: 1.0,
+            driver: m.nominal_driver(),
+            beside: false,
+        };
+        // Probability 0: the step's draws are the observation's alone.
+        let mut a = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut b = a.clone();
+        let step = m.step(&s, &0.0, &mut a);
+        let next = m.transition(&s, 0.0);
+        assert_eq!(step.obs, m.observe(&next, &mut b));
+        assert_eq!((step.state.c, a.random::<u64>()), (1.0, b.random::<u64>()));
+        m.switch_probability = 0.3;
+        let n = 20_000;
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(2);
+        let redrawn: Vec<f64> = (0..n)
+            .map(|i| {
+                if i % 2 == 0 {
+                    m.step(&s, &0.0, &mut rng).state.c
+                } else {
+                    m.step_observing(&s, &0.0, false, &mut rng).state.c
+                }
+            })
+            .filter(|&c| c != 1.0)
+            .collect();
+        let f = redrawn.len() as f64 / n as f64;
+        let se = (0.3 * 0.7 / n as f64).sqrt();
+        assert!((f - 0.3).abs() < 4.5 * se, "switched in {f} of the steps");
+        let mean = redrawn.iter().sum::<f64>() / redrawn.len() as f64;
+        let se_mean = (1.0 / 12.0 / redrawn.len() as f64).sqrt();
+        assert!((mean - 0.5).abs() < 4.5 * se_mean, "redrawn mean {mean}");
+    }
 
     /// `free_road_speed` solves the condition it replaces: just below it the condition
     /// holds (computed with powf), just above it fails; delta = 1 and delta < 1 by hand.

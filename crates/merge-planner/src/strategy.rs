@@ -1059,7 +1059,11 @@ impl<D: DriverSlot> Parts<D> {
         strategy: StrategyName,
         root: Option<Theta>,
     ) -> Result<Self, ConfigError> {
-        let plan_model = MergePomdp::for_planner(cfg)?.with_driver::<D>();
+        let mut plan_model = MergePomdp::for_planner(cfg)?.with_driver::<D>();
+        if strategy == StrategyName::Learned {
+            // The planner assumes the driver its estimator assumes.
+            plan_model.switch_probability = cfg.filter.switch_probability(cfg.planner_dt);
+        }
         let filter_model = MergePomdp::for_filter(cfg)?.with_driver::<D>();
         let planner = if strategy == StrategyName::Sidm {
             None
