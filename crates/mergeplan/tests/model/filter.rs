@@ -1,6 +1,7 @@
 //! The cooperation estimators against exact references: the grid filter against a
-//! brute-force Bayes computation over every dithering path on a small grid, and the
-//! particle filter (K = 2000) against the grid filter (1001 points) on recorded trials.
+//! brute-force Bayes computation over every path of dithering moves (and switches) on a
+//! small grid, and the particle filter (K = 2000) against the grid filter (1001 points) on
+//! recorded trials and on trials whose driver changes its mind.
 
 use merge_planner::estimator::{GridEstimator, ParticleEstimator};
 use merge_planner::model::{MergeObs, MergePomdp, MergeState};
@@ -24,18 +25,22 @@ fn record(cfg: &Config, c: f64, seed: u64) -> Vec<TraceRow> {
 }
 
 /// Brute force: the posterior over the grid after conditioning on `obs[1..]`, by summing
-/// prior x prod(likelihood x dither move) over every path of grid indices (each step has
-/// three moves of probability 1/3, clamped at the ends).
+/// prior x prod(likelihood x move) over every path of grid indices. Each step the index
+/// dithers (three moves, probability (1 - h)/3 each, clamped at the ends) or, with switch
+/// probability `h` > 0, jumps to any of the n points (h/n each): the hidden Markov model the
+/// switching filters assume (`h = 0`: the paper's dithering alone, three moves a step).
 fn brute_force(
     model: &MergePomdp,
     n: usize,
     m: usize,
+    h: f64,
     obs: &[MergeObs],
     jerks: &[f64],
 ) -> Vec<f64> {
     let steps = obs.len() - 1;
+    let moves = if h > 0.0 { 3 + n } else { 3 };
     let mut post = vec![0.0; n];
-    let paths = 3usize.pow(steps as u32);
+    let paths = moves.pow(steps as u32);
     for start in 0..n {
         for code in 0..paths {
             let mut i = start;
@@ -50,14 +55,14 @@ fn brute_force(
                 };
                 let next = model.transition(&s, jerks[t]);
                 p *= model.trailing_likelihood(&next.scene.trailing, &obs[t + 1]);
-                let mv = k % 3;
-                k /= 3;
-                i = match mv {
-                    0 => i.saturating_sub(m),
-                    1 => i,
-                    _ => (i + m).min(n - 1),
+                let mv = k % moves;
+                k /= moves;
+                (i, p) = match mv {
+                    0 => (i.saturating_sub(m), p * (1.0 - h) / 3.0),
+                    1 => (i, p * (1.0 - h) / 3.0),
+                    2 => ((i + m).min(n - 1), p * (1.0 - h) / 3.0),
+                    jump => (jump - 3, p * h / n as f64),
                 };
-                p /= 3.0;
             }
             post[i] += p;
         }
@@ -87,7 +92,7 @@ fn grid_filter_equals_brute_force_bayes_on_a_small_grid() {
         for t in 1..obs.len() {
             g.update(&model, jerks[t - 1], &obs[t]);
         }
-        let reference = brute_force(&model, 11, 2, &obs, &jerks);
+        let reference = brute_force(&model, 11, 2, 0.0, &obs, &jerks);
         let mut informative = false;
         for (a, b) in g.probabilities().iter().zip(&reference) {
             assert!((a - b).abs() < 1e-12, "c = {c}: {a} vs {b}");
@@ -165,51 +170,6 @@ fn particle_filter_agrees_with_grid_filter_on_recorded_trials() {
     assert!(worst.1 <= 0.1, "total variation {}", worst.1);
 }
 
-/// Brute force with switches: like [`brute_force`], but at each step the grid index either
-/// dithers (three moves, probability (1 - h)/3 each) or jumps to any of the n points
-/// (probability h/n each): the hidden Markov model the switching filters assume.
-fn brute_force_switching(
-    model: &MergePomdp,
-    n: usize,
-    m: usize,
-    h: f64,
-    obs: &[MergeObs],
-    jerks: &[f64],
-) -> Vec<f64> {
-    let steps = obs.len() - 1;
-    let moves = 3 + n;
-    let mut post = vec![0.0; n];
-    let paths = moves.pow(steps as u32);
-    for start in 0..n {
-        for code in 0..paths {
-            let mut i = start;
-            let mut p = 1.0 / n as f64;
-            let mut k = code;
-            for t in 0..steps {
-                let s = MergeState {
-                    scene: obs[t].scene(),
-                    c: i as f64 / (n - 1) as f64,
-                    driver: model.nominal_driver(),
-                    beside: false,
-                };
-                let next = model.transition(&s, jerks[t]);
-                p *= model.trailing_likelihood(&next.scene.trailing, &obs[t + 1]);
-                let mv = k % moves;
-                k /= moves;
-                (i, p) = match mv {
-                    0 => (i.saturating_sub(m), p * (1.0 - h) / 3.0),
-                    1 => (i, p * (1.0 - h) / 3.0),
-                    2 => ((i + m).min(n - 1), p * (1.0 - h) / 3.0),
-                    jump => (jump - 3, p * h / n as f64),
-                };
-            }
-            post[i] += p;
-        }
-    }
-    let z: f64 = post.iter().sum();
-    post.iter().map(|p| p / z).collect()
-}
-
 #[test]
 fn switching_grid_filter_equals_brute_force_bayes_on_a_small_grid() {
     let mut cfg = Config::default();
@@ -236,7 +196,7 @@ fn switching_grid_filter_equals_brute_force_bayes_on_a_small_grid() {
             g.update(&model, jerks[t - 1], &obs[t]);
             g0.update(&model, jerks[t - 1], &obs[t]);
         }
-        let reference = brute_force_switching(&model, 11, 2, h, &obs, &jerks);
+        let reference = brute_force(&model, 11, 2, h, &obs, &jerks);
         // 14^5 paths per start point: their sum rounds a little more than the plain grid's.
         for (a, b) in g.probabilities().iter().zip(&reference) {
             assert!((a - b).abs() < 1e-10, "c = {c}: {a} vs {b}");
