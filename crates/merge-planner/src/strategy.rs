@@ -1393,6 +1393,40 @@ impl Agent {
         }
     }
 
+    /// Tells the oracles T's cooperation as it is now (a driver who changed its mind): they
+    /// plan with the c of the moment, not the future's. Every other strategy ignores it (a
+    /// fixed strategy keeps its c, `learned` its estimate).
+    ///
+    /// ```
+    /// use merge_planner::config::AgentConfig;
+    /// use merge_planner::strategy::Agent;
+    /// use merge_planner::strategy_name::StrategyName;
+    /// let cfg = AgentConfig::default();
+    /// let mut oracle = Agent::with_truth(&cfg, StrategyName::Oracle, 1.0, None).unwrap();
+    /// oracle.know_cooperation(0.0);
+    /// assert_eq!(oracle.known_cooperation(), Some(0.0));
+    /// let mut fixed = Agent::with_truth(&cfg, StrategyName::Fixed1, 1.0, None).unwrap();
+    /// fixed.know_cooperation(0.0);
+    /// assert_eq!(fixed.known_cooperation(), None);
+    /// ```
+    pub fn know_cooperation(&mut self, c: f64) {
+        if self.is_oracle() {
+            self.c_fixed = c.clamp(0.0, 1.0);
+        }
+    }
+
+    /// The c an oracle plans with now; `None` for the other strategies.
+    pub fn known_cooperation(&self) -> Option<f64> {
+        self.is_oracle().then_some(self.c_fixed)
+    }
+
+    fn is_oracle(&self) -> bool {
+        matches!(
+            self.strategy,
+            StrategyName::Oracle | StrategyName::OracleFull
+        )
+    }
+
     /// The planning step of [`Agent::act`] without the estimator update: the root belief
     /// of `obs` with the current estimator (or the agent's fixed c), the root prior when
     /// there is an estimator, the search. Panics for `sidm`, which does not plan.

@@ -270,6 +270,16 @@ impl Config {
                 .into());
             }
             (WorldKind::Sumo, section) => {
+                if self.world.cooperation_switch.enabled {
+                    return Err(SumoConfigError::Inconsistent {
+                        field: "world.cooperation_switch.enabled".into(),
+                        value: "true".into(),
+                        reason: "only the built-in world switches T's cooperation during a \
+                                 trial so far: set world.kind = \"builtin\" or switch it off"
+                            .into(),
+                    }
+                    .into());
+                }
                 SumoWorldSetup::check(&traffic, &section.clone().unwrap_or_default())?;
             }
             (WorldKind::Builtin, None) => {}
@@ -484,9 +494,9 @@ mod docs {
     use std::sync::LazyLock;
     use sumo_world::{DriverType, SumoSection};
     use traffic::config::{
-        ActuatorLag, DriverVariation, EgoConfig, JitterConfig, LeadConfig, RewardConfig,
-        SafetyConfig, ScenarioConfig, SensorConfig, TrailingConfig, TrailingNoise, VehicleSize,
-        WorldConfig,
+        ActuatorLag, CooperationSwitch, DriverVariation, EgoConfig, JitterConfig, LeadConfig,
+        RewardConfig, SafetyConfig, ScenarioConfig, SensorConfig, TrailingConfig, TrailingNoise,
+        VehicleSize, WorldConfig,
     };
     use traffic::{idm::IdmParams, road::RoadConfig, sidm::NoiseParams};
 
@@ -514,6 +524,7 @@ mod docs {
         ("world.actuator_lag", ActuatorLag::KEY_DOCS),
         ("world.sensor", SensorConfig::KEY_DOCS),
         ("world.safety", SafetyConfig::KEY_DOCS),
+        ("world.cooperation_switch", CooperationSwitch::KEY_DOCS),
         ("reward", RewardConfig::KEY_DOCS),
         ("planner", PlannerConfig::KEY_DOCS),
         ("filter", FilterSection::KEY_DOCS),
@@ -631,6 +642,32 @@ mod docs {
             "filter",
             "grid_theta_points",
             Absent::Default(|c| value(c.filter.grid_theta_points)),
+        ),
+        (
+            "filter",
+            "switch_rate",
+            Absent::Default(|c| value(c.filter.switch_rate)),
+        ),
+        // `[world.cooperation_switch]` is written only when not the default.
+        (
+            "world.cooperation_switch",
+            "enabled",
+            Absent::Default(|c| value(c.world.cooperation_switch.enabled)),
+        ),
+        (
+            "world.cooperation_switch",
+            "to",
+            example("0.0", "1 - c, the other regime"),
+        ),
+        (
+            "world.cooperation_switch",
+            "ttm_min",
+            Absent::Default(|c| value(c.world.cooperation_switch.ttm_min)),
+        ),
+        (
+            "world.cooperation_switch",
+            "ttm_max",
+            Absent::Default(|c| value(c.world.cooperation_switch.ttm_max)),
         ),
         // `[driver]` is written only when not the default: all its keys are here, at the
         // values in force (its priors are used only with learn = true, and are the same
@@ -1281,6 +1318,37 @@ mod tests {
                 assert!(lines[i - 1].starts_with('#'), "no comment above `{l}`");
                 assert_ne!(lines[i - 1].trim_start_matches('#').trim(), "", "`{l}`");
             }
+        }
+    }
+
+    /// `mergeplan config` prints every documented key, set or commented out: a key added
+    /// with `skip_serializing_if` but without its [`docs::OPTIONAL`] row would be missing.
+    #[test]
+    fn the_commented_default_names_every_key() {
+        let text = Config::commented_default();
+        let mut section = String::new();
+        let mut printed = std::collections::HashSet::new();
+        for line in text.lines() {
+            let l = line.trim_start_matches("# ").trim();
+            if l.starts_with('[') && l.ends_with(']') && !l.contains('=') {
+                section = l.trim_matches(|c| c == '[' || c == ']').to_string();
+            } else if let Some((key, _)) = l.split_once(" = ")
+                && !key.contains(' ')
+            {
+                printed.insert(format!("{section}.{key}"));
+            }
+        }
+        for (path, _) in docs::KEYS.iter() {
+            // Keys of a driver prior are printed inline (`v0 = { min = ... }`), and `[sumo]`
+            // only for a configuration of the SUMO world.
+            let (table, _) = path.rsplit_once('.').unwrap_or(("", path));
+            if table.starts_with("driver.") || table.starts_with("sumo") {
+                continue;
+            }
+            assert!(
+                printed.contains(path),
+                "`{path}` is not in `mergeplan config`"
+            );
         }
     }
 

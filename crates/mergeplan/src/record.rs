@@ -105,7 +105,8 @@ pub struct TrialRecord {
     /// Its car-following model (`C-IDM`; SUMO's `carFollowModel`).
     #[serde(default)]
     pub driver_model: Option<String>,
-    /// Its cooperation (c of C-IDM; SUMO's `lcCooperative`, the trial's c).
+    /// Its cooperation at the end of the trial (c of C-IDM; SUMO's `lcCooperative`): the
+    /// trial's c, unless T changed its mind (`switch_time`).
     #[serde(default)]
     pub driver_coop: Option<f64>,
     /// Its desired speed, m/s.
@@ -144,6 +145,10 @@ pub struct TrialRecord {
     /// `warnings.csv`).
     #[serde(default)]
     pub world_warnings: u32,
+    /// When T changed its mind, s (`world.cooperation_switch`; `driver_coop` is then its c
+    /// after the switch, `c_true` the one before).
+    #[serde(default)]
+    pub switch_time: Option<f64>,
 }
 
 impl TrialRecord {
@@ -198,6 +203,7 @@ impl TrialRecord {
             speed_loss: None,
             lane_change_time: None,
             world_warnings: 0,
+            switch_time: None,
         }
     }
 }
@@ -641,6 +647,7 @@ mod tests {
             speed_loss: Some(0.25),
             lane_change_time: None,
             world_warnings: 0,
+            switch_time: None,
         };
         let mut w = csv::Writer::from_writer(Vec::new());
         w.serialize(&rec).unwrap();

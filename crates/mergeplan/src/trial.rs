@@ -221,6 +221,9 @@ pub fn run_in<W: Sim>(
         let obs = MergeObs::from(&obs_w);
         let time = obs_w.time;
         agent.observe_ego_lane(obs_w.ego_accel_lane);
+        if let Some(c) = world.cooperation_now() {
+            agent.know_cooperation(c);
+        }
         let mut d = agent.act(&obs, &mut rng);
         if let Some(p) = d.driver.as_mut() {
             p.truth = truth;
@@ -299,6 +302,7 @@ pub fn run_in<W: Sim>(
         speed_loss: truth.speed_loss,
         lane_change_time: truth.lane_change_time,
         world_warnings: world.warnings().len() as u32,
+        switch_time: truth.switch_time,
     };
     Ok(TrialOutcome {
         record,

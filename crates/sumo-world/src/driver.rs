@@ -171,6 +171,7 @@ impl DrawnDriver {
             gave_way: None,
             speed_loss: None,
             lane_change_time: None,
+            switch_time: None,
         }
     }
 }

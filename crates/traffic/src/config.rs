@@ -527,6 +527,65 @@ impl Default for SafetyConfig {
     }
 }
 
+bounds::key_docs! {
+    /// T changing its mind during the trial: its cooperation switches once, from the trial's c
+    /// to another value, when the ego's time to the merge point first drops to a threshold
+    /// drawn per trial (from a stream of its own, so that every other draw of the trial stays
+    /// as it is).
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    pub struct CooperationSwitch {
+        /// Switch T's cooperation during the trial (built-in world); true/false.
+        pub enabled: bool,
+        /// c after the switch; [0, 1]; absent: 1 - c (a yielding driver stops yielding, a
+        /// non-yielding one starts).
+        pub to: Option<f64>,
+        /// The switch comes when the ego's time to the merge point first drops to U(ttm_min,
+        /// ttm_max): the lower end, s; [0, 60].
+        pub ttm_min: f64,
+        /// Upper end of that time, s; [0, 60], at least ttm_min.
+        pub ttm_max: f64,
+    }
+}
+
+impl Default for CooperationSwitch {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            to: None,
+            ttm_min: 0.0,
+            ttm_max: 3.0,
+        }
+    }
+}
+
+impl CooperationSwitch {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    fn validate(&self) -> Result<(), TrafficConfigError> {
+        let p = "world.cooperation_switch";
+        if let Some(to) = self.to {
+            check_in(p, "to", to, Interval::closed(0.0, 1.0))?;
+        }
+        check_in(p, "ttm_min", self.ttm_min, Interval::closed(0.0, 60.0))?;
+        check_in(p, "ttm_max", self.ttm_max, Interval::closed(0.0, 60.0))?;
+        check_order(
+            &join(p, "ttm_min"),
+            self.ttm_min,
+            &join(p, "ttm_max"),
+            self.ttm_max,
+        )?;
+        Ok(())
+    }
+
+    /// The c after the switch of a trial whose c is `c`.
+    pub fn target(&self, c: f64) -> f64 {
+        self.to.unwrap_or(1.0 - c)
+    }
+}
+
 /// Which world runs the trials (`[world] kind`). The built-in world ignores it; the trial
 /// loop of the `mergeplan` crate picks the world by it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -594,6 +653,10 @@ bounds::key_docs! {
         pub sensor: SensorConfig,
         /// The safety layer.
         pub safety: SafetyConfig,
+        /// T changing its mind during the trial (off by default, the paper; written only when
+        /// set).
+        #[serde(skip_serializing_if = "CooperationSwitch::is_default")]
+        pub cooperation_switch: CooperationSwitch,
     }
 }
 
@@ -612,6 +675,7 @@ impl Default for WorldConfig {
             actuator_lag: ActuatorLag::default(),
             sensor: SensorConfig::default(),
             safety: SafetyConfig::default(),
+            cooperation_switch: CooperationSwitch::default(),
         }
     }
 }
@@ -691,6 +755,7 @@ impl WorldConfig {
             self.observe_after_merge,
             Interval::closed(0.0, 3600.0),
         )?;
+        self.cooperation_switch.validate()?;
         let dv = &self.driver_variation;
         check_in(
             "world.driver_variation",

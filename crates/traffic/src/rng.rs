@@ -30,6 +30,9 @@ pub struct TrialStreams {
     pub sensor: Xoshiro256PlusPlus,
     /// For the ego strategy (e.g. the SIDM ego's noise); the world never draws from it.
     pub strategy: Xoshiro256PlusPlus,
+    /// The moment T changes its mind (`world.cooperation_switch`); last, so that adding it
+    /// changed none of the others.
+    pub switch: Xoshiro256PlusPlus,
 }
 
 impl TrialStreams {
@@ -47,6 +50,7 @@ impl TrialStreams {
             world: next(),
             sensor: next(),
             strategy: next(),
+            switch: next(),
         }
     }
 }

@@ -78,6 +78,9 @@ pub struct DriverTruth {
     /// When the ego changed onto the main lane, if the world has a lane change (`None`:
     /// it did not, or the world's merge is by geometry at s = 0).
     pub lane_change_time: Option<f64>,
+    /// When the driver changed its mind (its cooperation switched), if it did; `cooperation`
+    /// is then the value after the switch.
+    pub switch_time: Option<f64>,
 }
 
 /// A merge world as the trial loop drives it.
@@ -129,6 +132,12 @@ pub trait Sim {
 
     /// What the world knows of the trailing driver.
     fn ground_truth(&self) -> DriverTruth;
+
+    /// T's cooperation now, where the world can change it during a trial (a driver who
+    /// changes its mind); `None` where it stays the trial's c.
+    fn cooperation_now(&self) -> Option<f64> {
+        None
+    }
 
     /// What the world's simulator warned of during the trial, one message each (SUMO's
     /// warnings, such as a vehicle type it corrected); none from the built-in world. Read

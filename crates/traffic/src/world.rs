@@ -157,6 +157,11 @@ pub struct World {
     rng_world: Xoshiro256PlusPlus,
     rng_sensor: Xoshiro256PlusPlus,
     episode: Episode,
+    /// T's change of mind still to come: at the ego's time to the merge point `.0`, c
+    /// becomes `.1` (`world.cooperation_switch`).
+    pending_switch: Option<(f64, f64)>,
+    /// When T changed its mind, s.
+    switch_time: Option<f64>,
 }
 
 impl World {
@@ -227,7 +232,15 @@ impl World {
             rng_world: streams.world,
             rng_sensor: streams.sensor,
             episode: Episode::new(cfg, step_limit(cfg.world.max_time, cfg.world.dt), None),
+            pending_switch: None,
+            switch_time: None,
         };
+        let sw = cfg.world.cooperation_switch;
+        if sw.enabled {
+            let mut rng = streams.switch;
+            let at = sw.ttm_min + (sw.ttm_max - sw.ttm_min) * rng.random::<f64>();
+            w.pending_switch = Some((at, sw.target(c)));
+        }
         snap.collision = w.collision_pair(&snap);
         w.snap = snap;
         w.episode.start(cfg, &snap, || {
@@ -282,6 +295,14 @@ impl World {
     pub fn step(&mut self, cmd: EgoCommand) {
         if self.episode.is_done() {
             return;
+        }
+        if let Some((at, to)) = self.pending_switch {
+            let e = &self.snap.ego;
+            if crate::cidm::ttm(e.s, e.v) <= at {
+                self.driver.c = to;
+                self.pending_switch = None;
+                self.switch_time = Some(self.snap.time);
+            }
         }
         let wc = self.cfg.world;
         let dt = wc.dt;
@@ -424,6 +445,11 @@ impl World {
         &self.driver
     }
 
+    /// When T changed its mind (`world.cooperation_switch`), s; `None` before, or without.
+    pub fn switch_time(&self) -> Option<f64> {
+        self.switch_time
+    }
+
     /// Changes T's cooperation level from the next step on: a driver who changes its mind
     /// (c in [0, 1]; out of range or NaN is refused and changes nothing).
     ///
@@ -486,6 +512,10 @@ impl Sim for World {
 
     /// T's drawn C-IDM parameters and true c; the built-in world does not replay trials, so
     /// whether T gave way is not known here.
+    fn cooperation_now(&self) -> Option<f64> {
+        Some(self.driver.c)
+    }
+
     fn ground_truth(&self) -> DriverTruth {
         let idm = &self.driver.idm;
         DriverTruth {
@@ -502,6 +532,7 @@ impl Sim for World {
             gave_way: None,
             speed_loss: None,
             lane_change_time: None,
+            switch_time: self.switch_time,
         }
     }
 }

@@ -437,3 +437,46 @@ fn after_the_planners_episode_the_ego_follows_by_its_idm() {
         Some(traffic::metrics::Termination::PastMerge)
     );
 }
+
+/// A trial whose driver changes its mind records when (`switch_time`) and its c after
+/// (`driver_coop`); the oracle plans with the c of the moment (after the switch it plans
+/// as the oracle of the new c would), and the SUMO world refuses the switch for now.
+#[test]
+fn a_switching_driver_is_recorded_and_the_oracle_follows_it() {
+    let mut cfg = Config::default();
+    cfg.planner.search.max_queries = Some(100);
+    cfg.world.cooperation_switch.enabled = true;
+    cfg.validate().unwrap();
+    let spec = |strategy, c_true, seed| TrialSpec {
+        strategy,
+        c_true,
+        trial_id: seed,
+        seed,
+    };
+    for (c, seed) in [(1.0, 21u64), (0.0, 22)] {
+        let out = run_trial(&cfg, &spec(StrategyName::Oracle, c, seed), true).unwrap();
+        let r = &out.record;
+        let at = r.switch_time.expect("the driver switched");
+        assert_eq!(r.driver_coop, Some(1.0 - c));
+        assert!(at > 0.0 && at < r.time_to_merge.unwrap() + 0.2, "{at}");
+        // Without the switch the same seed runs another trial once T has switched.
+        let mut fixed = cfg.clone();
+        fixed.world.cooperation_switch.enabled = false;
+        let same = run_trial(&fixed, &spec(StrategyName::Oracle, c, seed), true).unwrap();
+        assert_eq!(same.record.switch_time, None);
+        assert_eq!(same.record.driver_coop, Some(c));
+        let (a, b) = (out.trace.unwrap(), same.trace.unwrap());
+        let first_differs = a.iter().zip(&b).position(|(x, y)| x.jerk != y.jerk);
+        if let Some(k) = first_differs {
+            // The oracle's plan changes only once the c it plans with has.
+            assert!(
+                a[k].time >= at - 1e-9,
+                "step {k} at {} before the switch at {at}",
+                a[k].time
+            );
+        }
+    }
+    cfg.world.kind = traffic::config::WorldKind::Sumo;
+    let e = cfg.validate().unwrap_err().to_string();
+    assert!(e.contains("world.cooperation_switch.enabled"), "{e}");
+}

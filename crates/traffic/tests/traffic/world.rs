@@ -625,3 +625,53 @@ fn trial_ends_once_the_interaction_has_been_observed() {
         }
     }
 }
+
+/// A driver who changes its mind (`world.cooperation_switch`): T's c becomes 1 - c (or the
+/// configured value) at the first step at which the ego's time to the merge point is at or
+/// below a threshold drawn from U(ttm_min, ttm_max) on its own stream; the trial's other
+/// draws (T's parameters, the initial scene) are those of the same seed without the switch.
+#[test]
+fn a_cooperation_switch_comes_once_at_its_drawn_time_to_the_merge_point() {
+    let off = TrafficConfig::default();
+    let mut on = off;
+    on.world.cooperation_switch.enabled = true;
+    on.validate().unwrap();
+    let mut thresholds = Vec::new();
+    for (seed, c) in (0..40u64).map(|k| (k, if k % 2 == 0 { 1.0 } else { 0.0 })) {
+        let mut a = World::new(&on, c, seed).unwrap();
+        let b = World::new(&off, c, seed).unwrap();
+        assert_eq!(a.scene(), b.scene(), "seed {seed}: the initial scene moved");
+        assert_eq!(a.trailing_driver().idm, b.trailing_driver().idm);
+        let mut last_ttm = f64::INFINITY;
+        while !a.is_done() {
+            let e = a.snapshot().ego;
+            let (ttm_now, t_now) = (ttm(e.s, e.v), a.time());
+            let before = a.trailing_driver().c;
+            a.step(EgoCommand::Jerk(0.0));
+            if a.trailing_driver().c != before {
+                assert_eq!(a.trailing_driver().c, 1.0 - c);
+                assert_eq!(a.switch_time(), Some(t_now));
+                // The threshold lies between the TTM of the step before and this one's.
+                assert!((0.0..=3.0 + 1e-9).contains(&ttm_now.max(0.0)), "{ttm_now}");
+                thresholds.push((ttm_now, last_ttm));
+            }
+            last_ttm = ttm_now;
+        }
+        assert!(a.switch_time().is_some(), "seed {seed}: never switched");
+        assert_eq!(a.trailing_driver().c, 1.0 - c);
+    }
+    // The thresholds spread over the whole window: some switch early (TTM near 3 s), some
+    // late (near 0).
+    assert!(thresholds.iter().any(|(t, _)| *t > 2.0));
+    assert!(thresholds.iter().any(|(t, _)| *t < 1.0));
+    // A given value, and the checks of the section.
+    on.world.cooperation_switch.to = Some(0.4);
+    let mut w = World::new(&on, 1.0, 3).unwrap();
+    while !w.is_done() {
+        w.step(EgoCommand::Jerk(0.0));
+    }
+    assert_eq!(w.trailing_driver().c, 0.4);
+    on.world.cooperation_switch.ttm_min = 4.0;
+    let e = on.validate().unwrap_err().to_string();
+    assert!(e.contains("world.cooperation_switch.ttm_max"), "{e}");
+}
