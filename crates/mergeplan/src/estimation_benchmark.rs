@@ -171,6 +171,125 @@ pub struct InstantFigures {
     pub params: Vec<ParamFigures>,
 }
 
+/// How fast the estimate followed drivers who changed their mind, for one direction of the
+/// switch (`world.cooperation_switch`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SwitchFigures {
+    /// The c before the switch.
+    pub from: f64,
+    /// The c after the switch.
+    pub to: f64,
+    /// Trials that switched this way (with an estimation trace).
+    pub trials: usize,
+    /// Of those, trials whose estimate was past the midpoint already at the switch (it had
+    /// not learned the old c; no delay).
+    pub already_past: usize,
+    /// Of those, trials whose posterior mean crossed the midpoint toward the new c after the
+    /// switch, before the trial ended ([`Detection::After`]).
+    pub detected: usize,
+    /// Their detection delays, s, as quartiles.
+    pub delay: Option<Quartiles>,
+    /// A distribution-free 95 % interval of the median delay ([`median_interval`]); `None`
+    /// under 6 detections.
+    pub median_ci95: Option<[f64; 2]>,
+}
+
+/// How the estimate met a switch from `from` to `to`: the first estimate at or after the
+/// switch on the old side of the midpoint `(from + to) / 2`, then a crossing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Detection {
+    /// The posterior mean crossed the midpoint toward `to` this long after the switch, s.
+    After(f64),
+    /// It was already past the midpoint at the switch (it had not learned the old c): no
+    /// delay to measure.
+    AlreadyPast,
+    /// It never crossed before the trial ended (or the trace ended at the switch).
+    Never,
+}
+
+/// The detection of a switch at `switch_time` from `from` to `to` in a time-ordered trace.
+///
+/// ```
+/// use mergeplan::estimation_benchmark::{detection_delay, Detection};
+/// use mergeplan::record::EstimatePoint;
+/// let p = |time, mean| EstimatePoint { time, mean, q05: 0.0, q95: 1.0, driver: None };
+/// let trace = [p(0.0, 0.9), p(0.2, 0.8), p(0.4, 0.6), p(0.6, 0.45), p(0.8, 0.2)];
+/// assert_eq!(detection_delay(&trace, 0.2, 1.0, 0.0), Detection::After(0.6 - 0.2));
+/// // Toward 1 the estimate was past 0.5 already at the switch.
+/// assert_eq!(detection_delay(&trace, 0.2, 0.0, 1.0), Detection::AlreadyPast);
+/// assert_eq!(detection_delay(&trace[..3], 0.2, 1.0, 0.0), Detection::Never);
+/// ```
+pub fn detection_delay(trace: &[EstimatePoint], switch_time: f64, from: f64, to: f64) -> Detection {
+    let mid = 0.5 * (from + to);
+    let past = |p: &EstimatePoint| {
+        if to > from {
+            p.mean > mid
+        } else {
+            p.mean < mid
+        }
+    };
+    let mut after = trace.iter().filter(|p| p.time + TIME_EPS >= switch_time);
+    match after.next() {
+        None => Detection::Never,
+        Some(first) if past(first) => Detection::AlreadyPast,
+        Some(_) => after
+            .find(|p| past(p))
+            .map_or(Detection::Never, |p| Detection::After(p.time - switch_time)),
+    }
+}
+
+/// A distribution-free 95 % interval of the median of `sorted` (ascending): the order
+/// statistics at ranks `n/2 -+ 1.96 sqrt(n)/2` (rounded outward, 1-based, the normal
+/// approximation of the binomial(n, 1/2) ranks); `None` under 6 values.
+pub fn median_interval(sorted: &[f64]) -> Option<[f64; 2]> {
+    let n = sorted.len();
+    if n < 6 {
+        return None;
+    }
+    let half = Z95 * (n as f64).sqrt() / 2.0;
+    let lo = ((n as f64 / 2.0 - half).floor() as usize).max(1);
+    let hi = ((1.0 + n as f64 / 2.0 + half).ceil() as usize).min(n);
+    Some([sorted[lo - 1], sorted[hi - 1]])
+}
+
+fn switch_figures(
+    traces: &BTreeMap<u64, Vec<EstimatePoint>>,
+    trials: &BTreeMap<u64, &TrialRecord>,
+) -> Vec<SwitchFigures> {
+    // (trials, already past, delays) per (from, to)
+    let mut by_direction: BTreeMap<(u64, u64), (usize, usize, Vec<f64>)> = BTreeMap::new();
+    for (id, pts) in traces {
+        let r = trials[id];
+        let (Some(at), Some(to)) = (r.switch_time, r.driver_coop) else {
+            continue;
+        };
+        let e = by_direction
+            .entry((r.c_true.to_bits(), to.to_bits()))
+            .or_default();
+        e.0 += 1;
+        match detection_delay(pts, at, r.c_true, to) {
+            Detection::After(d) => e.2.push(d),
+            Detection::AlreadyPast => e.1 += 1,
+            Detection::Never => {}
+        }
+    }
+    by_direction
+        .into_iter()
+        .map(|((from, to), (trials, already_past, mut delays))| {
+            delays.sort_by(f64::total_cmp);
+            SwitchFigures {
+                from: f64::from_bits(from),
+                to: f64::from_bits(to),
+                trials,
+                already_past,
+                detected: delays.len(),
+                delay: Quartiles::of(&delays),
+                median_ci95: median_interval(&delays),
+            }
+        })
+        .collect()
+}
+
 /// The benchmark of one strategy of an experiment.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EstimationReport {
@@ -183,6 +302,8 @@ pub struct EstimationReport {
     pub not_merged: usize,
     /// One entry per requested time, then `merge`.
     pub instants: Vec<InstantFigures>,
+    /// Per direction of a switch of the driver's cooperation, where trials switched.
+    pub switches: Vec<SwitchFigures>,
 }
 
 fn median(xs: &[f64]) -> f64 {
@@ -391,6 +512,7 @@ pub fn evaluate(
         strategy,
         trials: traces.len(),
         not_merged,
+        switches: switch_figures(&traces, &trials),
         instants,
     })
 }
@@ -427,6 +549,34 @@ pub fn render_markdown(r: &EstimationReport) -> String {
             i.coverage.n
         );
     }
+    if !r.switches.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nDrivers who changed their mind: the detection delay is the time from the switch \
+             to the first estimate whose posterior mean crossed the midpoint toward the new c, \
+             in trials where it was on the old side at the switch (quartiles; the median's \
+             distribution-free 95 % interval); already past: it was on the new side at the \
+             switch (it had not learned the old c).\n"
+        );
+        let _ = writeln!(
+            s,
+            "| switch | trials | already past | detected | delay median [q25, q75] (s) | median 95 % |"
+        );
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
+        for w in &r.switches {
+            let delay = w.delay.as_ref().map_or("–".into(), |q| {
+                format!("{:.2} [{:.2}, {:.2}]", q.median, q.q25, q.q75)
+            });
+            let ci = w
+                .median_ci95
+                .map_or("–".into(), |[lo, hi]| format!("[{lo:.2}, {hi:.2}]"));
+            let _ = writeln!(
+                s,
+                "| c {} → {} | {} | {} | {} | {delay} | {ci} |",
+                w.from, w.to, w.trials, w.already_past, w.detected
+            );
+        }
+    }
     if r.instants.iter().any(|i| !i.params.is_empty()) {
         let _ = writeln!(
             s,
@@ -461,6 +611,83 @@ pub fn render_markdown(r: &EstimationReport) -> String {
 mod tests {
     use super::*;
     use crate::record::{DriverPoint, TrialOutput, TrialSpec};
+
+    /// The median's interval for n = 100 is the 40th to the 61st value (the textbook ranks
+    /// at the 95 % level); n = 10 spans the 1st to the 10th; under 6 values there is none.
+    #[test]
+    fn median_interval_takes_the_textbook_ranks() {
+        let xs: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(median_interval(&xs), Some([40.0, 61.0]));
+        assert_eq!(median_interval(&xs[..10]), Some([1.0, 10.0]));
+        assert_eq!(median_interval(&xs[..5]), None);
+    }
+
+    /// Switching trials are grouped by direction and their delays measured from the switch
+    /// to the first estimate past the midpoint; a trial that never gets there is counted
+    /// but not detected, one already past at the switch apart, and trials without a switch
+    /// are left out.
+    #[test]
+    fn switches_are_timed_per_direction() {
+        let p = |time: f64, mean: f64| EstimatePoint {
+            time,
+            mean,
+            q05: 0.0,
+            q95: 1.0,
+            driver: None,
+        };
+        // (trial, c before, switch time, estimates as (time, mean)): trials 0-2 switch
+        // 1 -> 0 at 1.0 s and cross 0.5 at 1.4, 1.6 and never; trial 3 switches 0 -> 1 at
+        // 2.0 s and crosses at 2.2; trial 5 too, but was above 0.5 already; trial 4 does not
+        // switch.
+        type Case<'a> = (u64, f64, Option<f64>, &'a [(f64, f64)]);
+        let cases: [Case; 6] = [
+            (0, 1.0, Some(1.0), &[(0.8, 0.9), (1.2, 0.7), (1.4, 0.4)]),
+            (1, 1.0, Some(1.0), &[(0.8, 0.9), (1.4, 0.6), (1.6, 0.3)]),
+            (2, 1.0, Some(1.0), &[(0.8, 0.9), (1.4, 0.8)]),
+            (3, 0.0, Some(2.0), &[(1.8, 0.1), (2.0, 0.2), (2.2, 0.7)]),
+            (4, 1.0, None, &[(0.8, 0.9), (1.4, 0.2)]),
+            (5, 0.0, Some(2.0), &[(1.8, 0.6), (2.2, 0.7)]),
+        ];
+        let (mut records, mut rows) = (Vec::new(), Vec::new());
+        for (id, c, at, pts) in cases {
+            let sp = TrialSpec {
+                strategy: StrategyName::Learned,
+                c_true: c,
+                trial_id: id,
+                seed: id,
+            };
+            let record = TrialRecord {
+                switch_time: at,
+                driver_coop: Some(if at.is_some() { 1.0 - c } else { c }),
+                time_to_merge: Some(7.0),
+                ..TrialRecord::new(&sp)
+            };
+            let out = TrialOutput {
+                record: record.clone(),
+                estimates: pts.iter().map(|&(t, m)| p(t, m)).collect(),
+                warnings: Vec::new(),
+            };
+            rows.extend(out.estimate_rows());
+            records.push(record);
+        }
+        let r = evaluate(&records, &rows, StrategyName::Learned, &[1.0]).unwrap();
+        assert_eq!(r.switches.len(), 2);
+        let down = r.switches.iter().find(|w| w.from == 1.0).unwrap();
+        assert_eq!(
+            (down.to, down.trials, down.already_past, down.detected),
+            (0.0, 3, 0, 2)
+        );
+        let q = down.delay.as_ref().unwrap();
+        assert!((q.median - 0.5).abs() < 1e-12, "{q:?}"); // delays 0.4 and 0.6
+        let up = r.switches.iter().find(|w| w.from == 0.0).unwrap();
+        assert_eq!((up.trials, up.already_past, up.detected), (2, 1, 1));
+        assert!((up.delay.as_ref().unwrap().median - 0.2).abs() < 1e-12);
+        let md = render_markdown(&r);
+        assert!(
+            md.contains("| c 1 → 0 | 3 | 0 | 2 | 0.50 [0.45, 0.55] | – |"),
+            "{md}"
+        );
+    }
 
     /// Hanley and McNeil's standard error by hand for A = 0.8 with 50 and 50 cases:
     /// Q1 = 0.8 / 1.2 = 0.6667, Q2 = 1.28 / 1.8 = 0.7111, se^2 = (0.16 + 49 x 0.02667 +
