@@ -81,23 +81,27 @@ pub fn load_config_in(args: &ConfigArgs, world: Option<WorldKind>) -> Result<Con
     for s in &args.set {
         s.apply(&mut table).map_err(CliError::usage)?;
     }
-    let world_name = world.map(|kind| match kind {
-        WorldKind::Builtin => "builtin",
-        WorldKind::Sumo => "sumo",
-    });
-    if let Some(name) = world_name {
+    // `world.kind` as the file spells it (serde's name of the kind).
+    let world_name =
+        world.map(|kind| toml::Value::try_from(kind).expect("a unit enum serialises to its name"));
+    if let Some(name) = &world_name {
         let world_table = table
             .entry("world")
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         if let Some(w) = world_table.as_table_mut() {
-            w.insert("kind".into(), toml::Value::String(name.into()));
+            w.insert("kind".into(), name.clone());
         }
         if world == Some(WorldKind::Builtin) {
             table.remove("sumo");
         }
     }
     let mut sets: Vec<String> = args.set.iter().map(|s| format!("--set {s}")).collect();
-    sets.extend(world_name.map(|name| format!("--world {name}")));
+    sets.extend(
+        world_name
+            .as_ref()
+            .and_then(|name| name.as_str())
+            .map(|name| format!("--world {name}")),
+    );
     let what = match &file {
         Some(f) => format!("{f} with {}", sets.join(" ")),
         None => format!("configuration with {}", sets.join(" ")),
@@ -150,11 +154,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
              trailing car's initial speed is --set scenario.trailing.speed={v}"
         )));
     }
-    let mut cfg = load_config_in(&args.config, args.world)?;
-    if let Some(kind) = args.world {
-        cfg.set_world(kind);
-        cfg.validate()?;
-    }
+    let cfg = load_config_in(&args.config, args.world)?;
     check_world(&cfg)?;
     warn_about(&cfg);
     let c = args.c;
@@ -354,9 +354,6 @@ fn study_config(
 ) -> Result<Config, CliError> {
     let mut cfg = load_config_in(config, world)?;
     plan.apply_overrides(&mut cfg.experiment);
-    if let Some(kind) = world {
-        cfg.set_world(kind);
-    }
     cfg.validate()?;
     Ok(cfg)
 }

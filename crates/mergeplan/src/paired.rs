@@ -18,6 +18,7 @@
 use crate::record::{StrategyName, TrialRecord};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, StudentsT};
+use std::cmp::Reverse;
 use std::collections::{BTreeMap, HashMap};
 use traffic::metrics::{Z95, wilson_interval};
 
@@ -278,15 +279,16 @@ pub fn strategy_pairs(records: &[TrialRecord], order: &[StrategyName]) -> Vec<St
         return Vec::new();
     };
     let rank = |s: StrategyName| order.iter().position(|x| *x == s).unwrap_or(order.len());
-    let mut cells: BTreeMap<(usize, StrategyName, i64), Vec<&TrialRecord>> = BTreeMap::new();
+    let mut cells: BTreeMap<(usize, StrategyName, Reverse<i64>), Vec<&TrialRecord>> =
+        BTreeMap::new();
     for r in records {
-        // c descending: the key orders by the negated bits' order of c.
+        // c descending, cooperative first.
         cells
-            .entry((rank(r.strategy), r.strategy, -ordered_bits(r.c_true)))
+            .entry((rank(r.strategy), r.strategy, Reverse(ordered_key(r.c_true))))
             .or_default()
             .push(r);
     }
-    let of = |s: StrategyName, c: i64| {
+    let of = |s: StrategyName, c: Reverse<i64>| {
         cells
             .get(&(rank(s), s, c))
             .map(Vec::as_slice)
@@ -327,10 +329,10 @@ pub fn fmt_points(d: &PairedRateDifference) -> String {
     )
 }
 
-/// A total order of floats as integers (for map keys).
-fn ordered_bits(x: f64) -> i64 {
-    let b = x.to_bits() as i64;
-    if b < 0 { b ^ i64::MAX } else { b }
+/// A key whose integer order is the total order of f64 (for map keys).
+pub(crate) fn ordered_key(x: f64) -> i64 {
+    let bits = x.to_bits() as i64;
+    bits ^ (((bits >> 63) as u64) >> 1) as i64
 }
 
 #[cfg(test)]

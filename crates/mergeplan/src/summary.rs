@@ -47,7 +47,7 @@
 //! ```
 
 use crate::experiment_config::{ExperimentConfig, plan_trials};
-use crate::paired::{StrategyPair, fmt_paired, fmt_points, strategy_pairs};
+use crate::paired::{StrategyPair, fmt_paired, fmt_points, ordered_key, strategy_pairs};
 use crate::record::{FailedRow, StrategyName, TrialKey, TrialRecord};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};
@@ -386,12 +386,6 @@ pub fn aggregate(records: &[TrialRecord], strategy_order: &[StrategyName]) -> Ve
             .push(r);
     }
     groups.into_values().map(|g| summarise_group(&g)).collect()
-}
-
-/// A key whose integer order is the total order of f64.
-fn ordered_key(x: f64) -> i64 {
-    let bits = x.to_bits() as i64;
-    bits ^ (((bits >> 63) as u64) >> 1) as i64
 }
 
 /// The minimum TTC below which a trial counts as critical, s: the usual threshold of a

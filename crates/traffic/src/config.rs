@@ -375,7 +375,7 @@ bounds::key_docs! {
         /// Upper end of the scale factor; (0, 10], at least scale_min.
         pub scale_max: f64,
         /// v0's own scale range [lo, hi], each end in (0, 10] (absent: [scale_min, scale_max]);
-        /// trials drawing v0 at or below T's start fail (refused if all would, else warned).
+        /// a range under which a trial could draw v0 at or below T's start is refused.
         #[serde(skip_serializing_if = "Option::is_none")]
         pub v0_scale: Option<[f64; 2]>,
         /// The time headway's own scale range [lo, hi] (absent: [scale_min, scale_max]).
