@@ -656,6 +656,11 @@ mod docs {
         ),
         (
             "world.cooperation_switch",
+            "mode",
+            Absent::Default(|c| value(c.world.cooperation_switch.mode)),
+        ),
+        (
+            "world.cooperation_switch",
             "to",
             example("0.0", "1 - c, the other regime"),
         ),
@@ -668,6 +673,11 @@ mod docs {
             "world.cooperation_switch",
             "ttm_max",
             Absent::Default(|c| value(c.world.cooperation_switch.ttm_max)),
+        ),
+        (
+            "world.cooperation_switch",
+            "rate",
+            Absent::Default(|c| value(c.world.cooperation_switch.rate)),
         ),
         // `[driver]` is written only when not the default: all its keys are here, at the
         // values in force (its priors are used only with learn = true, and are the same

@@ -149,6 +149,10 @@ pub struct TrialRecord {
     /// after the switch, `c_true` the one before).
     #[serde(default)]
     pub switch_time: Option<f64>,
+    /// How many times T's cooperation switched (`world.cooperation_switch`; more than one
+    /// only in mode "markov").
+    #[serde(default)]
+    pub switches: u32,
 }
 
 impl TrialRecord {
@@ -204,6 +208,7 @@ impl TrialRecord {
             lane_change_time: None,
             world_warnings: 0,
             switch_time: None,
+            switches: 0,
         }
     }
 }
@@ -648,6 +653,7 @@ mod tests {
             lane_change_time: None,
             world_warnings: 0,
             switch_time: None,
+            switches: 0,
         };
         let mut w = csv::Writer::from_writer(Vec::new());
         w.serialize(&rec).unwrap();

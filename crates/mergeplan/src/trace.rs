@@ -298,6 +298,11 @@ pub struct TraceRow {
     /// written before the column existed, all of the built-in road).
     #[serde(default)]
     pub obs_ego_beside: bool,
+    /// T's true cooperation c at the start of the step: the trial's c, or where T changes its
+    /// mind (`world.cooperation_switch`) its c of the moment (NaN in files written before the
+    /// column existed).
+    #[serde(default = "nan")]
+    pub trailing_c: f64,
 }
 
 fn nan() -> f64 {
@@ -305,9 +310,15 @@ fn nan() -> f64 {
 }
 
 impl TraceRow {
-    /// The row of a step that started in `snap`, observed `obs`, decided `d` and earned
-    /// `reward`.
-    pub fn new(snap: &Snapshot, obs: &MergeObs, d: &Decision, reward: f64) -> Self {
+    /// The row of a step that started in `snap` with T's cooperation `trailing_c`, observed
+    /// `obs`, decided `d` and earned `reward`.
+    pub fn new(
+        snap: &Snapshot,
+        trailing_c: f64,
+        obs: &MergeObs,
+        d: &Decision,
+        reward: f64,
+    ) -> Self {
         let drv = d.driver.unwrap_or_default();
         let (c_mean, c_q05, c_q95) = match d.estimate {
             Some(e) => (e.mean, e.q05, e.q95),
@@ -336,6 +347,7 @@ impl TraceRow {
             obs_lead_s: obs.lead_s,
             obs_lead_v: obs.lead_v,
             obs_ego_beside: obs.ego_beside,
+            trailing_c,
             jerk: d.jerk,
             accel_cmd: match d.command {
                 EgoCommand::Accel(a) => a,

@@ -242,6 +242,7 @@ pub fn run_in<W: Sim>(
             iterations += d.iterations;
         }
         let snap = *world.snapshot();
+        let c_now = world.cooperation_now().unwrap_or(spec.c_true);
         let step = world
             .step_planner(d.command)
             .map_err(|e| TrialError::World {
@@ -249,7 +250,7 @@ pub fn run_in<W: Sim>(
                 message: e.to_string(),
             })?;
         if let Some(rows) = trace.as_mut() {
-            rows.push(TraceRow::new(&snap, &obs, &d, step.reward));
+            rows.push(TraceRow::new(&snap, c_now, &obs, &d, step.reward));
         }
     }
 
@@ -303,6 +304,7 @@ pub fn run_in<W: Sim>(
         lane_change_time: truth.lane_change_time,
         world_warnings: world.warnings().len() as u32,
         switch_time: truth.switch_time,
+        switches: truth.switches,
     };
     Ok(TrialOutcome {
         record,

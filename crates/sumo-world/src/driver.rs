@@ -172,6 +172,7 @@ impl DrawnDriver {
             speed_loss: None,
             lane_change_time: None,
             switch_time: None,
+            switches: 0,
         }
     }
 }

@@ -527,34 +527,63 @@ impl Default for SafetyConfig {
     }
 }
 
+/// How T's cooperation changes during a trial (`world.cooperation_switch.mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SwitchMode {
+    /// One switch, when the ego's time to the merge point first drops to a threshold drawn
+    /// from U(ttm_min, ttm_max).
+    #[default]
+    Once,
+    /// A two-state Markov chain between the trial's c and the other regime: at each world
+    /// step T switches with probability `1 - exp(-rate dt)`, from the trial's start on.
+    Markov,
+}
+
 bounds::key_docs! {
-    /// T changing its mind during the trial: its cooperation switches once, from the trial's c
-    /// to another value, when the ego's time to the merge point first drops to a threshold
-    /// drawn per trial (from a stream of its own, so that every other draw of the trial stays
-    /// as it is).
+    /// T changing its mind during the trial: its cooperation switches between the trial's c
+    /// and another value, once at a drawn moment or as a two-state Markov chain, drawn from a
+    /// stream of its own (so that every other draw of the trial stays as it is).
     #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
     #[serde(default, deny_unknown_fields)]
     pub struct CooperationSwitch {
-        /// Switch T's cooperation during the trial (built-in world); true/false.
+        /// Switch T's cooperation during the trial; true/false.
         pub enabled: bool,
+        /// "once" (a single switch before the merge point) or "markov" (switches at a rate).
+        #[serde(skip_serializing_if = "is_once")]
+        pub mode: SwitchMode,
         /// c after the switch; [0, 1]; absent: 1 - c (a yielding driver stops yielding, a
         /// non-yielding one starts).
         pub to: Option<f64>,
         /// The switch comes when the ego's time to the merge point first drops to U(ttm_min,
-        /// ttm_max): the lower end, s; [0, 60].
+        /// ttm_max): the lower end, s; [0, 60] (mode "once").
         pub ttm_min: f64,
-        /// Upper end of that time, s; [0, 60], at least ttm_min.
+        /// Upper end of that time, s; [0, 60], at least ttm_min (mode "once").
         pub ttm_max: f64,
+        /// Hazard of a switch, 1/s: T switches at each world step with probability
+        /// 1 - exp(-rate dt); [0, 100] (mode "markov").
+        #[serde(skip_serializing_if = "is_default_rate")]
+        pub rate: f64,
     }
+}
+
+fn is_once(m: &SwitchMode) -> bool {
+    *m == SwitchMode::Once
+}
+
+fn is_default_rate(r: &f64) -> bool {
+    *r == CooperationSwitch::default().rate
 }
 
 impl Default for CooperationSwitch {
     fn default() -> Self {
         Self {
             enabled: false,
+            mode: SwitchMode::Once,
             to: None,
             ttm_min: 0.0,
             ttm_max: 3.0,
+            rate: 0.1,
         }
     }
 }
@@ -577,6 +606,7 @@ impl CooperationSwitch {
             &join(p, "ttm_max"),
             self.ttm_max,
         )?;
+        check_in(p, "rate", self.rate, Interval::closed(0.0, 100.0))?;
         Ok(())
     }
 

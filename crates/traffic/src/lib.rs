@@ -26,13 +26,14 @@
 //! cidm: idm vehicle
 //! accel_lane: idm vehicle                               # an acceleration lane's end, gap acceptance
 //! config: error idm road sidm vehicle
+//! switch: config                                        # a driver who changes its mind
 //! scene: accel_lane cidm config error idm road vehicle  # the planner's point-mass model
 //! sensor: accel_lane config road scene vehicle
 //! snapshot: cidm vehicle                                # one instant of any world
 //! metrics: accel_lane road snapshot vehicle            # fed snapshots and rewards only
 //! sim: metrics sensor snapshot                          # the world interface a trial loop drives
 //! episode: accel_lane config metrics sensor sim snapshot # a trial's bookkeeping, shared by the worlds
-//! world: cidm config episode error geometry idm metrics rng road scene sensor sidm sim snapshot vehicle
+//! world: cidm config episode error geometry idm metrics rng road scene sensor sidm sim snapshot switch vehicle
 //! ego: config scene sensor sidm sim
 //! ```
 
@@ -54,6 +55,7 @@ pub mod sensor;
 pub mod sidm;
 pub mod sim;
 pub mod snapshot;
+pub mod switch;
 pub mod vehicle;
 pub mod world;
 

@@ -79,8 +79,10 @@ pub struct DriverTruth {
     /// it did not, or the world's merge is by geometry at s = 0).
     pub lane_change_time: Option<f64>,
     /// When the driver changed its mind (its cooperation switched), if it did; `cooperation`
-    /// is then the value after the switch.
+    /// is then the value at the end of the trial.
     pub switch_time: Option<f64>,
+    /// How many times the driver's cooperation switched (0 without a switch).
+    pub switches: u32,
 }
 
 /// A merge world as the trial loop drives it.

@@ -40,6 +40,7 @@ use crate::sensor::{Observation, Sensor};
 use crate::sidm::NoiseState;
 use crate::sim::{DriverTruth, Sim};
 use crate::snapshot::Snapshot;
+use crate::switch::CooperationProcess;
 use crate::vehicle::{EgoLimits, Lon, VehicleId, VehicleState, point_mass_step};
 
 /// The command and step result of the world interface, re-exported where they were first
@@ -157,11 +158,8 @@ pub struct World {
     rng_world: Xoshiro256PlusPlus,
     rng_sensor: Xoshiro256PlusPlus,
     episode: Episode,
-    /// T's change of mind still to come: at the ego's time to the merge point `.0`, c
-    /// becomes `.1` (`world.cooperation_switch`).
-    pending_switch: Option<(f64, f64)>,
-    /// When T changed its mind, s.
-    switch_time: Option<f64>,
+    /// How T's c moves during the trial (`world.cooperation_switch`).
+    cooperation: CooperationProcess,
 }
 
 impl World {
@@ -232,15 +230,8 @@ impl World {
             rng_world: streams.world,
             rng_sensor: streams.sensor,
             episode: Episode::new(cfg, step_limit(cfg.world.max_time, cfg.world.dt), None),
-            pending_switch: None,
-            switch_time: None,
+            cooperation: CooperationProcess::new(&cfg.world.cooperation_switch, c, streams.switch),
         };
-        let sw = cfg.world.cooperation_switch;
-        if sw.enabled {
-            let mut rng = streams.switch;
-            let at = sw.ttm_min + (sw.ttm_max - sw.ttm_min) * rng.random::<f64>();
-            w.pending_switch = Some((at, sw.target(c)));
-        }
         snap.collision = w.collision_pair(&snap);
         w.snap = snap;
         w.episode.start(cfg, &snap, || {
@@ -296,16 +287,15 @@ impl World {
         if self.episode.is_done() {
             return;
         }
-        if let Some((at, to)) = self.pending_switch {
-            let e = &self.snap.ego;
-            if crate::cidm::ttm(e.s, e.v) <= at {
-                self.driver.c = to;
-                self.pending_switch = None;
-                self.switch_time = Some(self.snap.time);
-            }
-        }
         let wc = self.cfg.world;
         let dt = wc.dt;
+        let e = &self.snap.ego;
+        if let Some(c) = self
+            .cooperation
+            .step(self.snap.time, crate::cidm::ttm(e.s, e.v), dt)
+        {
+            self.driver.c = c;
+        }
         let prev = self.snap;
         let scene = self.scene();
 
@@ -447,7 +437,7 @@ impl World {
 
     /// When T changed its mind (`world.cooperation_switch`), s; `None` before, or without.
     pub fn switch_time(&self) -> Option<f64> {
-        self.switch_time
+        self.cooperation.first_switch()
     }
 
     /// Changes T's cooperation level from the next step on: a driver who changes its mind
@@ -532,7 +522,8 @@ impl Sim for World {
             gave_way: None,
             speed_loss: None,
             lane_change_time: None,
-            switch_time: self.switch_time,
+            switch_time: self.cooperation.first_switch(),
+            switches: self.cooperation.switches(),
         }
     }
 }
