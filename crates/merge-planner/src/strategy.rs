@@ -1060,7 +1060,7 @@ impl<D: DriverSlot> Parts<D> {
         root: Option<Theta>,
     ) -> Result<Self, ConfigError> {
         let mut plan_model = MergePomdp::for_planner(cfg)?.with_driver::<D>();
-        if strategy == StrategyName::Learned {
+        if strategy == StrategyName::LearnedSwitching {
             // The planner assumes the driver its estimator assumes.
             plan_model.switch_probability = cfg.filter.switch_probability(cfg.planner_dt);
         }
@@ -1232,11 +1232,20 @@ impl Agent {
         theta_true: Option<Theta>,
     ) -> Result<Self, ConfigError> {
         cfg.validate()?;
+        if strategy == StrategyName::LearnedSwitching && cfg.filter.switch_rate == 0.0 {
+            // At rate 0 it would be `learned` under another name.
+            return Err(bounds::RangeError::new(
+                "filter.switch_rate",
+                0,
+                "(0, 100] with the strategy learned_switching (1/s: the hazard of a switch)",
+            )
+            .into());
+        }
         let paper_model = MergePomdp::for_planner(cfg)?;
         let c_fixed = strategy.fixed_c().unwrap_or_else(|| c_true.clamp(0.0, 1.0));
         let instance = match strategy {
             StrategyName::OracleFull => Instance::Theta(Parts::new(cfg, strategy, theta_true)?),
-            StrategyName::Learned if cfg.driver.learn => {
+            StrategyName::Learned | StrategyName::LearnedSwitching if cfg.driver.learn => {
                 Instance::Theta(Parts::new(cfg, strategy, None)?)
             }
             _ => Instance::Nominal(Parts::new(cfg, strategy, None)?),
@@ -1245,7 +1254,15 @@ impl Agent {
             strategy,
             paper_model,
             instance,
-            filter_cfg: cfg.filter.clone(),
+            filter_cfg: if strategy == StrategyName::LearnedSwitching {
+                cfg.filter.clone()
+            } else {
+                // The paper's estimator: c never changes.
+                crate::config::FilterSection {
+                    switch_rate: 0.0,
+                    ..cfg.filter.clone()
+                }
+            },
             driver_prior: DriverPrior::new(&cfg.driver, &cfg.scenario.trailing.idm),
             c_fixed,
             root_position_std: cfg.planner.root_position_std,
@@ -1322,7 +1339,7 @@ impl Agent {
             return self.act_sidm(&scene, rng);
         }
         let (mut estimate, mut driver) = (None, None);
-        if self.strategy == StrategyName::Learned {
+        if self.strategy.is_learned() {
             // Only the joint model reads the silence (the paper's filter weighs every step).
             if let Instance::Theta(p) = &mut self.instance {
                 let fm = &mut p.filter_model;

@@ -41,6 +41,10 @@ pub enum StrategyName {
     /// POMCPOW knowing the true c and T's true driver parameters (not one of the paper's
     /// five, so not in [`StrategyName::ALL`]).
     OracleFull,
+    /// `learned` with a driver who may change its mind: the estimator and the planner's tree
+    /// redraw c at the hazard `filter.switch_rate` (`learned` itself is the paper's, whose c
+    /// never changes).
+    LearnedSwitching,
 }
 
 /// The cooperation level C of a [`StrategyName::Fixed`] strategy: a number strictly between
@@ -67,15 +71,21 @@ impl StrategyName {
         StrategyName::Sidm,
     ];
 
-    /// Every strategy: the paper's five, then `oracle_full`.
-    pub const EVERY: [StrategyName; 6] = [
+    /// Every strategy: the paper's five, then `oracle_full` and `learned_switching`.
+    pub const EVERY: [StrategyName; 7] = [
         StrategyName::Learned,
         StrategyName::Fixed0,
         StrategyName::Fixed1,
         StrategyName::Oracle,
         StrategyName::Sidm,
         StrategyName::OracleFull,
+        StrategyName::LearnedSwitching,
     ];
+
+    /// The strategies that estimate c from what T does: `learned` and `learned_switching`.
+    pub fn is_learned(self) -> bool {
+        matches!(self, StrategyName::Learned | StrategyName::LearnedSwitching)
+    }
 
     /// The strategy assuming the cooperation level `c` in every root state: `fixed0` for 0,
     /// `fixed1` for 1, `fixed:C` in between; a `c` outside [0, 1] (or NaN) is refused.
@@ -104,6 +114,7 @@ impl StrategyName {
             StrategyName::Fixed1 => Some(1.0),
             StrategyName::Fixed(c) => Some(c.value()),
             StrategyName::Learned
+            | StrategyName::LearnedSwitching
             | StrategyName::Oracle
             | StrategyName::Sidm
             | StrategyName::OracleFull => None,
@@ -112,7 +123,7 @@ impl StrategyName {
 
     /// The name used on the command line and in files: `learned`, `fixed0`, `fixed1`,
     /// `fixed:C` (C written in the shortest form that reads back to the same number),
-    /// `oracle`, `sidm`, `oracle_full`.
+    /// `oracle`, `sidm`, `oracle_full`, `learned_switching`.
     pub fn as_str(self) -> Cow<'static, str> {
         match self {
             StrategyName::Learned => "learned".into(),
@@ -122,14 +133,17 @@ impl StrategyName {
             StrategyName::Oracle => "oracle".into(),
             StrategyName::Sidm => "sidm".into(),
             StrategyName::OracleFull => "oracle_full".into(),
+            StrategyName::LearnedSwitching => "learned_switching".into(),
         }
     }
 
     /// Position in the report order of the paper's table, with the fixed strategies ordered
-    /// by their C: learned, fixed0, fixed:C ascending, fixed1, oracle, sidm, oracle_full.
+    /// by their C: learned, learned_switching, fixed0, fixed:C ascending, fixed1, oracle,
+    /// sidm, oracle_full.
     fn sort_key(self) -> (u8, f64) {
         match self {
             StrategyName::Learned => (0, 0.0),
+            StrategyName::LearnedSwitching => (0, 1.0),
             StrategyName::Fixed0 | StrategyName::Fixed1 | StrategyName::Fixed(_) => {
                 (1, self.fixed_c().unwrap_or(0.0))
             }
@@ -168,7 +182,7 @@ pub enum StrategyParseError {
     /// Not one of the names.
     #[error(
         "unknown strategy `{0}`: expected one of learned, fixed0, fixed1, oracle, sidm, \
-         oracle_full, or fixed:C with C in [0, 1] (e.g. fixed:0.3)"
+         oracle_full, learned_switching, or fixed:C with C in [0, 1] (e.g. fixed:0.3)"
     )]
     Unknown(String),
     /// `fixed:C` with a C that is not a number in [0, 1].

@@ -155,6 +155,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         )));
     }
     let cfg = load_config_in(&args.config, args.world)?;
+    cfg.check_switch_rate(&[args.strategy])?;
     check_world(&cfg)?;
     warn_about(&cfg);
     let c = args.c;
@@ -355,6 +356,7 @@ fn study_config(
     let mut cfg = load_config_in(config, world)?;
     plan.apply_overrides(&mut cfg.experiment);
     cfg.validate()?;
+    cfg.check_switch_rate(&cfg.experiment.strategies)?;
     Ok(cfg)
 }
 

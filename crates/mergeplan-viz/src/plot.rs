@@ -147,6 +147,7 @@ pub fn strategy_color(s: StrategyName) -> RGBColor {
         StrategyName::Oracle => RGBColor(148, 103, 189),
         StrategyName::Sidm => RGBColor(140, 86, 75),
         StrategyName::OracleFull => RGBColor(227, 119, 194),
+        StrategyName::LearnedSwitching => RGBColor(23, 190, 207),
     }
 }
 

@@ -31,6 +31,7 @@ pub use merge_planner::config::{
     YieldModelKind,
 };
 use merge_planner::config::{sensor_noise, speed_innovation_std};
+use merge_planner::strategy_name::StrategyName;
 
 /// A configuration that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -285,6 +286,40 @@ impl Config {
             (WorldKind::Builtin, None) => {}
         }
         Ok(())
+    }
+
+    /// Refuses a `filter.switch_rate` that the strategies to run would not read, or
+    /// `learned_switching` without one: either would run a study other than the one asked
+    /// for. Checked where the strategies are final (after the command line's
+    /// `--strategies`), not in [`Config::validate`].
+    ///
+    /// ```
+    /// use merge_planner::strategy_name::StrategyName;
+    /// use mergeplan::config::Config;
+    /// let mut cfg = Config::default();
+    /// assert!(cfg.check_switch_rate(&[StrategyName::Learned]).is_ok());
+    /// assert!(cfg.check_switch_rate(&[StrategyName::LearnedSwitching]).is_err());
+    /// cfg.filter.switch_rate = 0.3;
+    /// assert!(cfg.check_switch_rate(&[StrategyName::Learned, StrategyName::LearnedSwitching]).is_ok());
+    /// let e = cfg.check_switch_rate(&[StrategyName::Learned]).unwrap_err();
+    /// assert!(e.to_string().contains("filter.switch_rate"));
+    /// ```
+    pub fn check_switch_rate(&self, strategies: &[StrategyName]) -> Result<(), ConfigError> {
+        let switching = strategies.contains(&StrategyName::LearnedSwitching);
+        if switching == (self.filter.switch_rate > 0.0) {
+            return Ok(());
+        }
+        Err(RangeError::new(
+            "filter.switch_rate",
+            self.filter.switch_rate,
+            if switching {
+                "(0, 100] with the strategy learned_switching (1/s: the hazard of a switch)"
+            } else {
+                "0 unless the strategies include learned_switching, the only one that reads \
+                 it (learned is the paper's estimator, whose c never changes)"
+            },
+        )
+        .into())
     }
 
     /// The effective values of the derivable settings

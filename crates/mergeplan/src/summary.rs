@@ -536,6 +536,7 @@ pub fn paper_label(s: StrategyName) -> std::borrow::Cow<'static, str> {
         StrategyName::Oracle => "Oracle (true c)".into(),
         StrategyName::Sidm => "SIDM".into(),
         StrategyName::OracleFull => "Oracle (true c and driver)".into(),
+        StrategyName::LearnedSwitching => "Learned c, switching".into(),
     }
 }
 

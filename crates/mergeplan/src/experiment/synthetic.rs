@@ -81,7 +81,7 @@ pub fn synthetic_trial(spec: &TrialSpec) -> Result<TrialOutput, std::convert::In
     };
     let time_to_merge = (!rng.random_bool(0.02)).then(|| base_ttm + rng.random_range(-0.6..0.6));
     let steps = 80u32;
-    let estimates = if spec.strategy == StrategyName::Learned {
+    let estimates = if spec.strategy.is_learned() {
         let target = if coop { 0.85 } else { 0.12 };
         (0..=steps / 2)
             .map(|i| {

@@ -480,3 +480,104 @@ fn a_switching_driver_is_recorded_and_the_oracle_follows_it() {
     let e = cfg.validate().unwrap_err().to_string();
     assert!(e.contains("world.cooperation_switch.enabled"), "{e}");
 }
+
+#[test]
+fn learned_stays_the_papers_estimator_and_learned_switching_follows_the_rate() {
+    let mut cfg = Config::default();
+    cfg.planner.search.max_queries = Some(100);
+    let spec = |strategy| TrialSpec {
+        strategy,
+        c_true: 1.0,
+        trial_id: 5,
+        seed: 5,
+    };
+    let paper = without_times(run_trial(&cfg, &spec(StrategyName::Learned), true).unwrap());
+    cfg.filter.switch_rate = 0.5;
+    let learned = without_times(run_trial(&cfg, &spec(StrategyName::Learned), true).unwrap());
+    let switching =
+        without_times(run_trial(&cfg, &spec(StrategyName::LearnedSwitching), true).unwrap());
+    // The rate is not `learned`'s: the same trial bit for bit.
+    assert_eq!(format!("{:?}", paper.trace), format!("{:?}", learned.trace));
+    let (a, b) = (paper.trace.unwrap(), switching.trace.unwrap());
+    // Against a driver who does not switch, the switching estimate stays nearer the prior.
+    let k = a.len().min(b.len()) - 1;
+    assert!(
+        (b[k].c_mean - 0.5).abs() < (a[k].c_mean - 0.5).abs(),
+        "{} against {}",
+        b[k].c_mean,
+        a[k].c_mean
+    );
+    // At rate 0 it would be `learned` under another name.
+    cfg.filter.switch_rate = 0.0;
+    let e = run_trial(&cfg, &spec(StrategyName::LearnedSwitching), false)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("filter.switch_rate"), "{e}");
+    let e = cfg
+        .check_switch_rate(&[StrategyName::LearnedSwitching])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("filter.switch_rate") && e.contains("(0, 100]"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_trace_carries_c_of_the_moment_through_markov_switches() {
+    let mut cfg = Config::default();
+    cfg.planner.search.max_queries = Some(50);
+    let sw = &mut cfg.world.cooperation_switch;
+    sw.enabled = true;
+    sw.mode = traffic::config::SwitchMode::Markov;
+    sw.rate = 0.5;
+    cfg.validate().unwrap();
+    let mut several = 0;
+    for seed in 0..12u64 {
+        let spec = TrialSpec {
+            strategy: StrategyName::Oracle,
+            c_true: 1.0,
+            trial_id: seed,
+            seed,
+        };
+        let out = run_trial(&cfg, &spec, true).unwrap();
+        let (r, rows) = (&out.record, out.trace.unwrap());
+        // The first row is the trial's c, every row one of the two regimes, and each change
+        // between rows is at least one recorded switch.
+        assert_eq!(rows[0].trailing_c, 1.0);
+        assert!(
+            rows.iter()
+                .all(|x| x.trailing_c == 0.0 || x.trailing_c == 1.0)
+        );
+        let changes = rows
+            .windows(2)
+            .filter(|w| w[0].trailing_c != w[1].trailing_c)
+            .count() as u32;
+        assert!(
+            changes <= r.switches,
+            "{changes} changes, {} switches",
+            r.switches
+        );
+        // The rows see c once per planner step, so the regime of the last row is the parity
+        // of the changes they saw.
+        let last = rows.last().unwrap().trailing_c;
+        assert_eq!(last, if changes.is_multiple_of(2) { 1.0 } else { 0.0 });
+        let end = if r.switches.is_multiple_of(2) {
+            1.0
+        } else {
+            0.0
+        };
+        assert_eq!(r.driver_coop, Some(end));
+        assert_eq!(r.switch_time.is_some(), r.switches > 0);
+        // Every row that starts before the first switch has the trial's c.
+        let at = r.switch_time.unwrap_or(f64::INFINITY);
+        assert!(
+            rows.iter()
+                .filter(|x| x.time < at)
+                .all(|x| x.trailing_c == 1.0)
+        );
+        several += usize::from(r.switches >= 2);
+    }
+    // At 0.5/s over trials of about 8 s, two or more switches come in about half of them.
+    assert!(several >= 2, "{several}");
+}
