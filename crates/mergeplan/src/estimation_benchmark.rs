@@ -32,6 +32,7 @@
 
 use crate::record::{DRIVER_PARAM_NAMES, EstimatePoint, EstimateRow, StrategyName, TrialRecord};
 use crate::summary::{Quartiles, Z95, wilson_interval};
+use crate::switching::{EstimateQuality, estimate_quality, regime_midpoint, render_quality};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -304,6 +305,8 @@ pub struct EstimationReport {
     pub instants: Vec<InstantFigures>,
     /// Per direction of a switch of the driver's cooperation, where trials switched.
     pub switches: Vec<SwitchFigures>,
+    /// False alarms before any switch and the Brier score ([`crate::switching`]).
+    pub quality: EstimateQuality,
 }
 
 fn median(xs: &[f64]) -> f64 {
@@ -513,6 +516,7 @@ pub fn evaluate(
         trials: traces.len(),
         not_merged,
         switches: switch_figures(&traces, &trials),
+        quality: estimate_quality(&traces, &trials, step_of(&traces), regime_midpoint),
         instants,
     })
 }
@@ -604,7 +608,19 @@ pub fn render_markdown(r: &EstimationReport) -> String {
             }
         }
     }
+    let _ = writeln!(s);
+    s.push_str(&render_quality(&r.quality));
     s
+}
+
+/// The time an estimate stands for: the median spacing of consecutive estimates (one
+/// planner step), 0 without two of them.
+fn step_of(traces: &BTreeMap<u64, Vec<EstimatePoint>>) -> f64 {
+    let gaps: Vec<f64> = traces
+        .values()
+        .flat_map(|pts| pts.windows(2).map(|w| w[1].time - w[0].time))
+        .collect();
+    if gaps.is_empty() { 0.0 } else { median(&gaps) }
 }
 
 #[cfg(test)]

@@ -3,9 +3,10 @@
 //! that composes the world's and the planner's sections ([`config`]), the experiment's plan
 //! of trials ([`experiment_config`]), the parallel, resumable, sharded harness ([`experiment`],
 //! [`shards`]), the results directory ([`store`]), the aggregate and its summary files
-//! ([`summary`], [`report`]), paired differences of strategies and of studies ([`paired`]), the estimation benchmark ([`estimation_benchmark`]), two directories
-//! compared ([`compare`]), a sweep's table ([`sweep`]) and the planning benchmark
-//! ([`bench`](mod@bench)). It draws nothing (plots and replays are `mergeplan-viz`'s, handed in through
+//! ([`summary`], [`report`]), paired differences of strategies and of studies ([`paired`]),
+//! drivers who change their mind measured ([`switching`]), the estimation benchmark
+//! ([`estimation_benchmark`]), two directories compared ([`compare`]), a sweep's table
+//! ([`sweep`]) and the planning benchmark ([`bench`](mod@bench)). It draws nothing (plots and replays are `mergeplan-viz`'s, handed in through
 //! [`report::DrawPlots`]) and knows no command line (`mergeplan-cli`).
 //!
 //! # Layering
@@ -24,8 +25,9 @@
 //! config: experiment_config                 # the project configuration
 //! store: record                             # the results directory: files, formats, lock
 //! paired: record                            # paired differences of trials that ran the same situations
-//! summary: experiment_config paired record  # the aggregate of trial records
-//! estimation_benchmark: record summary      # the estimation benchmark of trial records
+//! switching: paired record                  # a driver who changes its mind, measured
+//! summary: experiment_config paired record switching  # the aggregate of trial records
+//! estimation_benchmark: record summary switching  # the estimation benchmark of trial records
 //! report: config estimation_benchmark experiment_config record store summary  # a directory's summary files
 //! experiment: experiment_config record report store summary  # the runner (run, synthetic)
 //! shards: experiment_config record report store summary  # combining shard directories
@@ -65,5 +67,6 @@ pub mod shards;
 pub mod store;
 pub mod summary;
 pub mod sweep;
+pub mod switching;
 pub mod trace;
 pub mod trial;

@@ -49,6 +49,7 @@
 use crate::experiment_config::{ExperimentConfig, plan_trials};
 use crate::paired::{StrategyPair, fmt_paired, fmt_points, ordered_key, strategy_pairs};
 use crate::record::{FailedRow, StrategyName, TrialKey, TrialRecord};
+use crate::switching::{SwitchCell, render_cells, switch_cells};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};
 use std::fmt::Write as _;
@@ -325,6 +326,10 @@ pub struct Summary {
     /// Each other strategy against `learned` (else the first strategy) per true c, on the
     /// trials both ran ([`strategy_pairs`]).
     pub paired: Vec<StrategyPair>,
+    /// Drivers who changed their mind: each (strategy, c at the start) cell split at the
+    /// switch (absent when no trial switched).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub switching: Vec<SwitchCell>,
     /// The trials are synthetic (`--dry-run`): no simulation ran.
     pub dry_run: bool,
     /// Settings where the configuration differs from the paper's scenario (`[scenario]`,
@@ -498,6 +503,7 @@ pub fn summarise(
         failures: failure_groups(&standing, &exp.strategies),
         strategies: aggregate(records, &exp.strategies),
         paired: strategy_pairs(records, &exp.strategies),
+        switching: switch_cells(records, &exp.strategies),
         ..Summary::default()
     }
 }
@@ -973,6 +979,8 @@ pub fn render_markdown(s: &Summary) -> String {
             );
         }
     }
+
+    md.push_str(&render_cells(&s.switching));
 
     let _ = writeln!(md, "\n## The paper's claims, checked\n");
     let _ = writeln!(
