@@ -635,9 +635,11 @@ fn draw_param_panel<DB: DrawingBackend>(
 /// A trial's trace to plot: its id, true c and points.
 pub type Trace<'a> = (u64, f64, &'a [EstimatePoint]);
 
+mod detection;
 mod estimation;
 mod rates;
 
+pub use detection::{DetectionCurve, detection_curves, detection_delays};
 pub use estimation::{
     DEFAULT_GRID_STEP, EstimateSpread, MIN_RUNNING, SpreadPoint, estimate_spread,
     estimation_over_trials, grid_step,
@@ -1094,13 +1096,18 @@ pub const EXPERIMENT_PLOTS: [&str; 5] = [
     "time_to_merge",
 ];
 
+/// Stem of the plot an experiment with drivers who change their mind adds
+/// ([`detection_delays`]).
+pub const DETECTION_PLOT: &str = "detection_delay";
+
 /// All plots of an experiment into the existing directory `out` (each `.png` and `.svg`),
 /// from its trial `records`, the estimate `rows`, the standing failures `failed` and the
 /// report order of the strategies: `estimation`, the estimate of c over every `learned`
 /// trial per true c ([`estimation_over_trials`]); `estimation_example`, one such trial per
 /// true c, the lowest-numbered, with its posterior band, merge and hard brake
 /// ([`estimation_pair_marked`]); `hard_brakes`, the headline table's rates as bars
-/// ([`hard_brake_bars`]); `min_ttc` and `time_to_merge` ([`distributions`]). Only the traces
+/// ([`hard_brake_bars`]); `min_ttc` and `time_to_merge` ([`distributions`]); where trials
+/// switched, `detection_delay` ([`detection_delays`]). Only the traces
 /// of trials with a record count; the estimation plots are skipped when there is none, the
 /// others when there are neither records nor failures. Returns the stems written.
 pub fn experiment_plots(
@@ -1178,6 +1185,12 @@ pub fn experiment_plots(
             distributions(&stem, metric, records, failed, strategies)?;
             written.push(stem);
         }
+    }
+    let curves = detection_curves(records, rows);
+    if !curves.is_empty() {
+        let stem = out.join(DETECTION_PLOT);
+        detection_delays(&stem, &curves, None)?;
+        written.push(stem);
     }
     Ok(written)
 }
