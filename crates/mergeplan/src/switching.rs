@@ -303,6 +303,11 @@ pub struct EstimateQuality {
     /// (the whole trial without one; the first estimate's step, where the prior's mean is
     /// the midpoint, is no crossing).
     pub false_alarms: EventRate,
+    /// The false alarms of an estimate that had been confident of T's c: its 90 % band lay
+    /// wholly on T's side of the midpoint at some step before the crossing. The prior's mean
+    /// is the midpoint, so an estimate that has not yet learned anything crosses it on noise;
+    /// these are the crossings that undo something learned.
+    pub confident_false_alarms: EventRate,
     /// Trials that contributed driving to `false_alarms`.
     pub no_switch_trials: u64,
     /// Brier score of the posterior mean as the forecast of "T cooperates now" (c(t) above
@@ -337,7 +342,7 @@ pub fn estimate_quality(
     planner_dt: f64,
     midpoint: impl Fn(&TrialRecord) -> f64,
 ) -> EstimateQuality {
-    let (mut alarms, mut steps, mut no_switch_trials) = (0u64, 0u64, 0u64);
+    let (mut alarms, mut confident_alarms, mut steps, mut no_switch_trials) = (0u64, 0, 0u64, 0u64);
     let (mut brier_before, mut brier_after) = (Vec::new(), Vec::new());
     for (id, pts) in traces {
         let Some(r) = records.get(id) else { continue };
@@ -358,15 +363,19 @@ pub fn estimate_quality(
                     -1
                 }
             };
-            let mut last = 0;
+            // The 90 % band wholly on T's side.
+            let sure = |p: &EstimatePoint| if coop { p.q05 > mid } else { p.q95 < mid };
+            let (mut last, mut confident) = (0, false);
             for p in &before {
                 let s = side(p.mean);
                 if s == -1 && last == 1 {
                     alarms += 1;
+                    confident_alarms += u64::from(confident);
                 }
                 if s != 0 {
                     last = s;
                 }
+                confident |= sure(p);
             }
         }
         let brier = |ps: &[&EstimatePoint], c: f64| {
@@ -383,8 +392,10 @@ pub fn estimate_quality(
             }
         }
     }
+    let minutes = steps as f64 * planner_dt / 60.0;
     EstimateQuality {
-        false_alarms: EventRate::of(alarms, steps as f64 * planner_dt / 60.0),
+        false_alarms: EventRate::of(alarms, minutes),
+        confident_false_alarms: EventRate::of(confident_alarms, minutes),
         no_switch_trials,
         brier_before: TrialMean::of(&brier_before),
         brier_after: TrialMean::of(&brier_after),
@@ -500,6 +511,13 @@ pub fn render_quality(q: &EstimateQuality) -> String {
             f.minutes / f.events as f64
         }
     );
+    let g = &q.confident_false_alarms;
+    let _ = writeln!(
+        md,
+        "\nOf them, crossings of an estimate that had been confident of T's c (its 90 % band \
+         wholly on T's side before): {}, {:.3} per minute [{:.3}, {:.3}].",
+        g.events, g.per_minute, g.ci95[0], g.ci95[1]
+    );
     let brier = |m: &Option<TrialMean>| match m {
         None => "–".to_string(),
         Some(m) => match m.ci95 {
@@ -604,6 +622,8 @@ mod tests {
         let traces = BTreeMap::from([(0, pts)]);
         let q = estimate_quality(&traces, &BTreeMap::from([(0, &r)]), 0.2, regime_midpoint);
         assert_eq!(q.false_alarms.events, 1);
+        // Its bands span [0, 1]: never confident.
+        assert_eq!(q.confident_false_alarms.events, 0);
         assert!((q.false_alarms.minutes - 6.0 * 0.2 / 60.0).abs() < 1e-12);
         assert_eq!(q.no_switch_trials, 1);
         // Before: truth 0; after: truth 1.
@@ -615,6 +635,31 @@ mod tests {
         let after = ((0.3f64).powi(2) + (0.1f64).powi(2)) / 2.0;
         assert!((q.brier_before.unwrap().mean - before).abs() < 1e-12);
         assert!((q.brier_after.unwrap().mean - after).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_confident_false_alarm_needs_the_band_on_t_side_first() {
+        let p = |time, mean, q05, q95| EstimatePoint {
+            time,
+            mean,
+            q05,
+            q95,
+            driver: None,
+        };
+        let r = rec(StrategyName::Learned, 0, 1.0);
+        // c = 1: unsure crossing at 0.4 s, then a band above 0.5 at 0.8 s, then a crossing.
+        let pts = vec![
+            p(0.0, 0.5, 0.05, 0.95),
+            p(0.2, 0.52, 0.1, 0.95),
+            p(0.4, 0.48, 0.1, 0.9),
+            p(0.6, 0.7, 0.3, 0.95),
+            p(0.8, 0.8, 0.6, 0.95),
+            p(1.0, 0.45, 0.1, 0.8),
+        ];
+        let traces = BTreeMap::from([(0, pts)]);
+        let q = estimate_quality(&traces, &BTreeMap::from([(0, &r)]), 0.2, regime_midpoint);
+        assert_eq!(q.false_alarms.events, 2);
+        assert_eq!(q.confident_false_alarms.events, 1);
     }
 
     #[test]
