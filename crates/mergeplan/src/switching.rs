@@ -536,6 +536,100 @@ pub fn render_quality(q: &EstimateQuality) -> String {
     md
 }
 
+/// The Kaplan-Meier estimate of the time to an event some of whose times are right-censored
+/// (a trial that ended before its estimate detected the switch), with the log-log
+/// (exponential Greenwood) 95 % band of the survival function.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KaplanMeier {
+    /// The distinct times at which an event came, ascending.
+    pub times: Vec<f64>,
+    /// The share still without the event just after each time.
+    pub survival: Vec<f64>,
+    /// Lower end of its 95 % band.
+    pub lower: Vec<f64>,
+    /// Upper end of its 95 % band.
+    pub upper: Vec<f64>,
+}
+
+impl KaplanMeier {
+    /// The estimate from `(time, event)` pairs: `event` false for a time at which the
+    /// observation stopped without the event. At a tie the events come first.
+    ///
+    /// ```
+    /// use mergeplan::switching::KaplanMeier;
+    /// // Events at 1, 2, 4, a censoring at 3: S = 3/4 after 1, 1/2 after 2, 0 after 4.
+    /// let km = KaplanMeier::of(&[(1.0, true), (2.0, true), (3.0, false), (4.0, true)]);
+    /// assert_eq!(km.times, [1.0, 2.0, 4.0]);
+    /// assert_eq!(km.survival, [0.75, 0.5, 0.0]);
+    /// assert_eq!(km.median(), Some(2.0));
+    /// ```
+    pub fn of(observations: &[(f64, bool)]) -> Self {
+        let mut obs: Vec<(f64, bool)> = observations
+            .iter()
+            .copied()
+            .filter(|(t, _)| t.is_finite())
+            .collect();
+        // Events before censorings at the same time.
+        obs.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
+        let mut km = KaplanMeier {
+            times: Vec::new(),
+            survival: Vec::new(),
+            lower: Vec::new(),
+            upper: Vec::new(),
+        };
+        let (mut at_risk, mut s, mut greenwood) = (obs.len() as f64, 1.0f64, 0.0f64);
+        let mut i = 0;
+        while i < obs.len() {
+            let t = obs[i].0;
+            let same = obs[i..].iter().take_while(|o| o.0 == t).count();
+            let events = obs[i..i + same].iter().filter(|o| o.1).count() as f64;
+            if events > 0.0 {
+                s *= 1.0 - events / at_risk;
+                if at_risk > events {
+                    greenwood += events / (at_risk * (at_risk - events));
+                }
+                // log-log band: S^exp(+-z se), se of log(-log S) = sqrt(greenwood) / |log S|.
+                let (lo, hi) = if s > 0.0 && s < 1.0 {
+                    let se = greenwood.sqrt() / s.ln().abs();
+                    (s.powf((Z95 * se).exp()), s.powf((-Z95 * se).exp()))
+                } else {
+                    (s, s)
+                };
+                km.times.push(t);
+                km.survival.push(s);
+                km.lower.push(lo);
+                km.upper.push(hi);
+            }
+            at_risk -= same as f64;
+            i += same;
+        }
+        km
+    }
+
+    fn first_at_or_below_half(&self, curve: &[f64]) -> Option<f64> {
+        self.times
+            .iter()
+            .zip(curve)
+            .find(|(_, s)| **s <= 0.5)
+            .map(|(t, _)| *t)
+    }
+
+    /// The median time: the first time the survival is at or below one half; `None` when it
+    /// never is (most observations ended without the event).
+    pub fn median(&self) -> Option<f64> {
+        self.first_at_or_below_half(&self.survival)
+    }
+
+    /// The 95 % interval of the median: where the lower and the upper end of the band first
+    /// reach one half (`None` for an end that never does: unbounded above).
+    pub fn median_ci95(&self) -> [Option<f64>; 2] {
+        [
+            self.first_at_or_below_half(&self.lower),
+            self.first_at_or_below_half(&self.upper),
+        ]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -660,6 +754,49 @@ mod tests {
         let q = estimate_quality(&traces, &BTreeMap::from([(0, &r)]), 0.2, regime_midpoint);
         assert_eq!(q.false_alarms.events, 2);
         assert_eq!(q.confident_false_alarms.events, 1);
+    }
+
+    /// Against lifelines 0.30.3 (`KaplanMeierFitter().fit(T, E)`, its default log-log band)
+    /// on the same 15 observations, run side by side once: survival, band and median.
+    #[test]
+    fn kaplan_meier_matches_lifelines() {
+        let t = [
+            0.2, 0.4, 0.4, 0.6, 0.8, 0.8, 1.0, 1.2, 1.4, 1.4, 1.6, 2.0, 2.2, 2.6, 3.0,
+        ];
+        let e = [1, 1, 0, 1, 1, 1, 0, 1, 0, 1, 1, 0, 1, 0, 1];
+        let obs: Vec<(f64, bool)> = t.iter().zip(e).map(|(&t, e)| (t, e == 1)).collect();
+        let km = KaplanMeier::of(&obs);
+        assert_eq!(km.times, [0.2, 0.4, 0.6, 0.8, 1.2, 1.4, 1.6, 2.2, 3.0]);
+        let want = [
+            (0.93333333, 0.61264124, 0.99033224),
+            (0.86666667, 0.56391201, 0.9648845),
+            (0.79444444, 0.4879052, 0.92887009),
+            (0.65, 0.35127109, 0.83746189),
+            (0.56875, 0.27728942, 0.78015151),
+            (0.4875, 0.21183545, 0.71705009),
+            (0.39, 0.13633294, 0.64085804),
+            (0.26, 0.05108146, 0.54330267),
+            (0.0, 0.0, 0.0),
+        ];
+        for (k, (s, lo, hi)) in want.into_iter().enumerate() {
+            assert!((km.survival[k] - s).abs() < 1e-7, "S at {k}");
+            assert!(
+                (km.lower[k] - lo).abs() < 1e-6,
+                "lower at {k}: {}",
+                km.lower[k]
+            );
+            assert!(
+                (km.upper[k] - hi).abs() < 1e-6,
+                "upper at {k}: {}",
+                km.upper[k]
+            );
+        }
+        assert_eq!(km.median(), Some(1.4));
+        assert_eq!(km.median_ci95(), [Some(0.6), Some(3.0)]);
+        // Mostly censored: no median, the band's upper end never reaches a half.
+        let few = KaplanMeier::of(&[(1.0, true), (2.0, false), (3.0, false)]);
+        assert_eq!(few.median(), None);
+        assert_eq!(few.median_ci95()[1], None);
     }
 
     #[test]

@@ -1,12 +1,13 @@
 //! How fast each estimator notices a driver who changed its mind: per direction of the
-//! switch, the share of trials whose posterior mean had crossed the midpoint toward the new c
-//! within a given time after the switch (an empirical distribution function that stops below
-//! 100 % by the trials never detected before they ended), one curve per strategy that
-//! estimates c.
+//! switch, the share of trials whose posterior mean has crossed the midpoint toward the new c
+//! by a given time after the switch, one curve per strategy that estimates c. A trial that
+//! ended before its estimate crossed is censored at its end (Kaplan-Meier), so trials that
+//! switched just before they ended do not count as missed detections.
 
 use super::{DrawResult, FONT, PlotError, de, draw_text, register_fonts, strategy_color};
 use mergeplan::estimation_benchmark::{Detection, detection_delay};
 use mergeplan::record::{EstimatePoint, EstimateRow, StrategyName, TrialRecord};
+use mergeplan::switching::KaplanMeier;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::HPos;
@@ -26,6 +27,21 @@ pub struct DetectionCurve {
     pub trials: usize,
     /// Their detection delays, s, ascending (the trials detected before they ended).
     pub delays: Vec<f64>,
+    /// For the others, the time from the switch to their last estimate, s, ascending.
+    pub censored: Vec<f64>,
+}
+
+impl DetectionCurve {
+    /// The Kaplan-Meier estimate of the time to detection.
+    pub fn kaplan_meier(&self) -> KaplanMeier {
+        let obs: Vec<(f64, bool)> = self
+            .delays
+            .iter()
+            .map(|&d| (d, true))
+            .chain(self.censored.iter().map(|&c| (c, false)))
+            .collect();
+        KaplanMeier::of(&obs)
+    }
 }
 
 /// The detection curves of every strategy that estimates c, per direction (c descending),
@@ -47,8 +63,9 @@ pub fn detection_curves(records: &[TrialRecord], rows: &[EstimateRow]) -> Vec<De
                 .push(row.point());
         }
     }
-    // (strategy, bits of from, bits of to) -> (trials, delays); sorted below.
-    let mut curves: BTreeMap<(StrategyName, u64, u64), (usize, Vec<f64>)> = BTreeMap::new();
+    // (strategy, bits of from, bits of to) -> (trials, delays, censored); sorted below.
+    type Tally = (usize, Vec<f64>, Vec<f64>);
+    let mut curves: BTreeMap<(StrategyName, u64, u64), Tally> = BTreeMap::new();
     for (key, pts) in &mut traces {
         pts.sort_by(|a, b| a.time.total_cmp(&b.time));
         let r = switched[key];
@@ -63,22 +80,27 @@ pub fn detection_curves(records: &[TrialRecord], rows: &[EstimateRow]) -> Vec<De
             .entry((r.strategy, r.c_true.to_bits(), to.to_bits()))
             .or_default();
         e.0 += 1;
-        if let Detection::After(delay) = d {
-            e.1.push(delay);
+        match d {
+            Detection::After(delay) => e.1.push(delay),
+            _ => e.2.push(pts.last().map_or(0.0, |p| (p.time - at).max(0.0))),
         }
     }
     let mut out: Vec<DetectionCurve> = curves
         .into_iter()
-        .map(|((strategy, from, to), (trials, mut delays))| {
-            delays.sort_by(f64::total_cmp);
-            DetectionCurve {
-                strategy,
-                from: f64::from_bits(from),
-                to: f64::from_bits(to),
-                trials,
-                delays,
-            }
-        })
+        .map(
+            |((strategy, from, to), (trials, mut delays, mut censored))| {
+                delays.sort_by(f64::total_cmp);
+                censored.sort_by(f64::total_cmp);
+                DetectionCurve {
+                    strategy,
+                    from: f64::from_bits(from),
+                    to: f64::from_bits(to),
+                    trials,
+                    delays,
+                    censored,
+                }
+            },
+        )
         .collect();
     // Directions in the outer order, strategies within.
     out.sort_by(|a, b| {
@@ -115,17 +137,24 @@ pub fn detection_delays(
     }
     let t_max = curves
         .iter()
-        .filter_map(|c| c.delays.last().copied())
+        .flat_map(|c| {
+            c.delays
+                .last()
+                .into_iter()
+                .chain(c.censored.last())
+                .copied()
+        })
         .chain(target)
         .fold(1.0, f64::max)
         .ceil();
     let size = (PANEL.0 * directions.len() as u32, PANEL.1 + CAPTION);
     let caption = [
         "Share of the switching trials (estimate on the old side at the switch) whose posterior \
-         mean of c crossed the midpoint toward the new c within the time after the switch."
+         mean of c has crossed the midpoint toward the new c by the time after the switch."
             .to_string(),
         format!(
-            "A curve ends below 100 % by the trials never detected before they ended.{}",
+            "Kaplan-Meier: a trial that ended first is censored at its last estimate; a curve \
+             ends where its last trial does.{}",
             target.map_or(String::new(), |t| format!(" Dashed: {t} s."))
         ),
     ];
@@ -187,21 +216,24 @@ fn draw_panel<DB: DrawingBackend>(
             .map_err(de)?;
     }
     for c in curves {
-        let n = c.trials.max(1) as f64;
-        // A step up by one trial at each delay, flat to the axis' end.
+        let km = c.kaplan_meier();
+        // 1 - S as steps, flat to the last observation.
         let mut pts = vec![(0.0, 0.0)];
-        for (k, &d) in c.delays.iter().enumerate() {
-            pts.push((d, 100.0 * k as f64 / n));
-            pts.push((d, 100.0 * (k + 1) as f64 / n));
+        let mut before = 0.0;
+        for (t, s) in km.times.iter().zip(&km.survival) {
+            pts.push((*t, before));
+            before = 100.0 * (1.0 - s);
+            pts.push((*t, before));
         }
-        pts.push((t_max, 100.0 * c.delays.len() as f64 / n));
-        let color = strategy_color(c.strategy);
-        // The (lower) median over every trial, those never detected counted as later than
-        // all: not reached when half or more were never detected.
-        let k = (c.trials.max(1) - 1) / 2;
-        let median = c
+        let end = c
             .delays
-            .get(k)
+            .iter()
+            .chain(&c.censored)
+            .fold(0.0f64, |a, &b| a.max(b));
+        pts.push((end.min(t_max), before));
+        let color = strategy_color(c.strategy);
+        let median = km
+            .median()
             .map_or("not reached".into(), |d| format!("{d:.2} s"));
         chart
             .draw_series(LineSeries::new(pts, color.stroke_width(3)))
@@ -291,6 +323,12 @@ mod tests {
         assert_eq!((c.strategy, c.from, c.to, c.trials), (s, 1.0, 0.0, 2));
         assert_eq!(c.delays.len(), 1);
         assert!((c.delays[0] - 0.4).abs() < 1e-12);
+        // The trial never detected is censored at its last estimate, 0.2 s after the switch;
+        // the detection at 0.4 s then has one trial at risk: S drops to 0.
+        assert_eq!(c.censored.len(), 1);
+        assert!((c.censored[0] - 0.2).abs() < 1e-12);
+        let km = c.kaplan_meier();
+        assert_eq!(km.survival, [0.0]);
         let dir = std::env::temp_dir().join(format!("mergeplan-detection-{}", std::process::id()));
         let stem = dir.join("detection_delay");
         detection_delays(&stem, &curves, Some(1.0)).unwrap();
