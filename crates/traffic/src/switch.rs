@@ -63,6 +63,20 @@ impl CooperationProcess {
         }
     }
 
+    /// A process that keeps `c` for the whole trial (draws nothing).
+    pub fn constant(c: f64) -> Self {
+        Self {
+            mode: None,
+            regimes: [c, c],
+            regime: 0,
+            pending_at: None,
+            rate: 0.0,
+            rng: rand::SeedableRng::seed_from_u64(0),
+            first_switch: None,
+            switches: 0,
+        }
+    }
+
     /// One world step starting at `time`, with the ego `ego_ttm` seconds from the merge point
     /// at its current speed, lasting `dt`: the new c if T changes its mind at this step.
     pub fn step(&mut self, time: f64, ego_ttm: f64, dt: f64) -> Option<f64> {

@@ -160,6 +160,11 @@ pub struct World {
     episode: Episode,
     /// How T's c moves during the trial (`world.cooperation_switch`).
     cooperation: CooperationProcess,
+    /// From T's first switch on, the same trial without it, stepped under the same commands:
+    /// what the switch changed in T's driving is measured against it.
+    twin: Option<Box<World>>,
+    /// The largest difference of T's speed from the twin's since the switch, m/s.
+    switch_speed_difference: f64,
 }
 
 impl World {
@@ -231,6 +236,8 @@ impl World {
             rng_sensor: streams.sensor,
             episode: Episode::new(cfg, step_limit(cfg.world.max_time, cfg.world.dt), None),
             cooperation: CooperationProcess::new(&cfg.world.cooperation_switch, c, streams.switch),
+            twin: None,
+            switch_speed_difference: 0.0,
         };
         snap.collision = w.collision_pair(&snap);
         w.snap = snap;
@@ -294,8 +301,27 @@ impl World {
             .cooperation
             .step(self.snap.time, crate::cidm::ttm(e.s, e.v), dt)
         {
+            if self.twin.is_none() {
+                let mut twin = self.clone();
+                twin.cooperation = CooperationProcess::constant(self.driver.c);
+                self.twin = Some(Box::new(twin));
+            }
             self.driver.c = c;
         }
+        self.advance(cmd);
+        if let Some(twin) = self.twin.as_mut()
+            && !twin.episode.is_done()
+        {
+            twin.advance(cmd);
+            let d = (self.snap.trailing.v - twin.snap.trailing.v).abs();
+            self.switch_speed_difference = self.switch_speed_difference.max(d);
+        }
+    }
+
+    /// The dynamics of one world step under `cmd`, with T's c as it is now.
+    fn advance(&mut self, cmd: EgoCommand) {
+        let wc = self.cfg.world;
+        let dt = wc.dt;
         let prev = self.snap;
         let scene = self.scene();
 
@@ -438,6 +464,13 @@ impl World {
     /// When T changed its mind (`world.cooperation_switch`), s; `None` before, or without.
     pub fn switch_time(&self) -> Option<f64> {
         self.cooperation.first_switch()
+    }
+
+    /// What T's change of mind changed in its driving: the largest difference of its speed,
+    /// m/s, from the same trial without the switch under the same ego commands, since the
+    /// first switch; `None` before it, or without.
+    pub fn switch_speed_difference(&self) -> Option<f64> {
+        self.twin.as_ref().map(|_| self.switch_speed_difference)
     }
 
     /// Changes T's cooperation level from the next step on: a driver who changes its mind

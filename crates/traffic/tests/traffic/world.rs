@@ -675,3 +675,49 @@ fn a_cooperation_switch_comes_once_at_its_drawn_time_to_the_merge_point() {
     let e = on.validate().unwrap_err().to_string();
     assert!(e.contains("world.cooperation_switch.ttm_max"), "{e}");
 }
+
+/// The world's own run without the switch (its twin, from the switch on) is the trial with
+/// the switch off under the same commands: T's speed differences against a second world run
+/// by hand agree exactly, and some switches change T's driving while others do not.
+#[test]
+fn the_twin_without_the_switch_is_the_same_trial_with_the_switch_off() {
+    let off = TrafficConfig::default();
+    let mut on = off;
+    on.world.cooperation_switch.enabled = true;
+    let (mut changed, mut unchanged) = (0, 0);
+    for (seed, c) in (0..30u64).map(|k| (k, if k % 2 == 0 { 1.0 } else { 0.0 })) {
+        let mut a = World::new(&on, c, seed).unwrap();
+        let mut b = World::new(&off, c, seed).unwrap();
+        let mut largest = 0.0f64;
+        let mut k = 0;
+        while !a.is_done() {
+            // A command that varies, as a planner's would.
+            let cmd = EgoCommand::Jerk(if k % 7 < 3 { 0.6 } else { -0.3 });
+            k += 1;
+            assert_eq!(
+                a.switch_speed_difference().is_some(),
+                a.switch_time().is_some()
+            );
+            a.step(cmd);
+            if !b.is_done() {
+                b.step(cmd);
+            }
+            if a.switch_time().is_some() {
+                largest = largest.max((a.snapshot().trailing.v - b.snapshot().trailing.v).abs());
+            } else {
+                assert_eq!(a.snapshot(), b.snapshot(), "seed {seed}: before the switch");
+            }
+        }
+        let d = a.switch_speed_difference().expect("switched");
+        assert_eq!(d, largest, "seed {seed}");
+        if d > 0.5 {
+            changed += 1;
+        } else {
+            unchanged += 1;
+        }
+    }
+    assert!(
+        changed > 0 && unchanged > 0,
+        "{changed} changed, {unchanged} not"
+    );
+}
