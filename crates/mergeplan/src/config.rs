@@ -270,16 +270,6 @@ impl Config {
                 .into());
             }
             (WorldKind::Sumo, section) => {
-                if self.world.cooperation_switch.enabled {
-                    return Err(SumoConfigError::Inconsistent {
-                        field: "world.cooperation_switch.enabled".into(),
-                        value: "true".into(),
-                        reason: "only the built-in world switches T's cooperation during a \
-                                 trial so far: set world.kind = \"builtin\" or switch it off"
-                            .into(),
-                    }
-                    .into());
-                }
                 SumoWorldSetup::check(&traffic, &section.clone().unwrap_or_default())?;
             }
             (WorldKind::Builtin, None) => {}

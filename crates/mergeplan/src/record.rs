@@ -153,6 +153,16 @@ pub struct TrialRecord {
     /// only in mode "markov").
     #[serde(default)]
     pub switches: u32,
+    /// T's switch changed what it did: its speed differed by more than
+    /// `sumo.behaviour_threshold` from the same trial run without the switch, the ego under
+    /// the same commands, at some step after the switch (SUMO with `sumo.counterfactual`;
+    /// empty without a switch).
+    #[serde(default)]
+    pub behaviour_changed: Option<bool>,
+    /// The largest difference of T's speed between the trial and that run without the
+    /// switch, m/s.
+    #[serde(default)]
+    pub switch_speed_difference: Option<f64>,
 }
 
 impl TrialRecord {
@@ -209,6 +219,8 @@ impl TrialRecord {
             world_warnings: 0,
             switch_time: None,
             switches: 0,
+            behaviour_changed: None,
+            switch_speed_difference: None,
         }
     }
 }
@@ -652,8 +664,10 @@ mod tests {
             speed_loss: Some(0.25),
             lane_change_time: None,
             world_warnings: 0,
-            switch_time: None,
-            switches: 0,
+            switch_time: Some(3.25),
+            switches: 1,
+            behaviour_changed: Some(true),
+            switch_speed_difference: Some(1.5),
         };
         let mut w = csv::Writer::from_writer(Vec::new());
         w.serialize(&rec).unwrap();

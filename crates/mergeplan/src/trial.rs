@@ -301,6 +301,8 @@ pub fn run_in<W: Sim>(
         driver_speed_factor: truth.speed_factor,
         gave_way: truth.gave_way,
         speed_loss: truth.speed_loss,
+        behaviour_changed: truth.behaviour_changed,
+        switch_speed_difference: truth.switch_speed_difference,
         lane_change_time: truth.lane_change_time,
         world_warnings: world.warnings().len() as u32,
         switch_time: truth.switch_time,

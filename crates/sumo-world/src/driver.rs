@@ -173,6 +173,8 @@ impl DrawnDriver {
             lane_change_time: None,
             switch_time: None,
             switches: 0,
+            behaviour_changed: None,
+            switch_speed_difference: None,
         }
     }
 }

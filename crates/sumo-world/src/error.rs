@@ -100,6 +100,18 @@ impl Error {
         }
     }
 
+    /// The error of the run of a trial without its switch, said so.
+    pub(crate) fn in_counterfactual(self) -> Self {
+        match self {
+            Error::Sumo { what, source } => Error::Sumo {
+                what: format!("the run without the switch, {what}"),
+                source,
+            },
+            Error::Setup(m) => Error::Setup(format!("the run without the switch: {m}")),
+            other => other,
+        }
+    }
+
     /// A SUMO error while doing `what`.
     pub(crate) fn sumo(what: impl Into<String>) -> impl FnOnce(traci::Error) -> Self {
         let what = what.into();

@@ -17,6 +17,15 @@
 //!
 //! Each SUMO step (`sumo.step_length`, `world.dt` by default; a planner step is
 //! `world.planner_dt / step` of them), on the state at its start, as the built-in world:
+//! - *a driver who changes its mind* (`world.cooperation_switch`): the built-in world's
+//!   [`CooperationProcess`] on the trial's `switch` stream (so a trial seed switches at the
+//!   same threshold in both worlds), stepped with the ego's time to the merge point; on a
+//!   switch T's `lcCooperative` is set over TraCI, with `lcCooperativeSpeed` and
+//!   `lcCooperativeRoundabout`, which SUMO derives from it once, when the vehicle is created
+//!   (unless the driver type sets them): it is `lcCooperativeSpeed` that weighs a follower's
+//!   speed advice for a car that wants into its lane, so `lcCooperative` alone changes
+//!   nothing T does here (measured). A switch at the first step gives T's speeds of a driver
+//!   with the new value from the start, bit for bit (tested);
 //! - *safety layer* (`safety_layer`): with the E-T centre distance below `d_safety` while
 //!   the ego is in T's lane (after its lane change; beside T before that, T passing it is no
 //!   conflict: SUMO's lane-change model keeps the ego there until the gap is safe), the
@@ -45,6 +54,15 @@
 //!   contact: `--collision.mingap-factor 0`), read whenever two cars are within 10 m, and the
 //!   built-in world's footprint overlap (which also sees cars side by side).
 //!
+//! With a switch in the trial (and `sumo.counterfactual`), once it has ended the world runs
+//! it again without the switch: the same driver, start and SUMO seed, the ego under the
+//! commands it had at every step (open loop; the world's own safety layer and lane-end guard
+//! still act on the state). T's speeds in the two runs are equal up to the switch (tested
+//! bit for bit); T's behaviour *changed* when they differ by more than
+//! `sumo.behaviour_threshold` at some step after it (`DriverTruth::behaviour_changed`, the
+//! largest difference `switch_speed_difference`). A cooperative SUMO driver that would not
+//! have given way anyway does not change by a switch to 0.
+//!
 //! The trial ends as the built-in one ([`traffic::episode::termination`]): at a collision
 //! (`world.terminate_on_collision`), once the ego has been in T's lane (since its lane
 //! change) for `world.observe_after_merge` and is `world.end_past_merge` past the merge
@@ -68,7 +86,7 @@ use traci::{
     LaneChangeMode, NewVehicle, SimulationSetup, SpeedMode, SubscriptionResult, Sumo, Value, var,
 };
 use traffic::accel_lane::AccelerationLane;
-use traffic::cidm::YieldDecision;
+use traffic::cidm::{YieldDecision, ttm};
 use traffic::config::{SafetyConfig, TrafficConfig};
 use traffic::episode::{Episode, step_limit};
 use traffic::geometry::Rect;
@@ -79,6 +97,7 @@ use traffic::scene::Scene;
 use traffic::sensor::{Observation, Sensor};
 use traffic::sim::{DriverTruth, EgoCommand, Sim, StepResult};
 use traffic::snapshot::Snapshot;
+use traffic::switch::CooperationProcess;
 use traffic::vehicle::{VehicleId, VehicleState};
 use traffic::world::{ego_acceleration, sample_initial_scene};
 
@@ -106,6 +125,13 @@ pub const EGO_LANE_CHANGE_MODE: LaneChangeMode = LaneChangeMode(1 | 512);
 /// kept; the acceleration and deceleration bounds off (`b_hard` may exceed its `decel`).
 const LAYER_SPEED_MODE: SpeedMode =
     SpeedMode(SpeedMode::SAFE_SPEED | SpeedMode::RIGHT_OF_WAY | SpeedMode::RED_LIGHT);
+
+/// The lane-change parameters that default to `lcCooperative` when a vehicle type is read,
+/// and so follow it when the type does not set them: SUMO copies them once, at the vehicle's
+/// creation, and setting `lcCooperative` later changes neither. `lcCooperativeSpeed` is the
+/// one that weighs a follower's speed advice for a car that wants into its lane, i.e. whether
+/// T gives way; without it a switch of `lcCooperative` alone changes nothing T does here.
+const FOLLOWS_LC_COOPERATIVE: [&str; 2] = ["lcCooperativeSpeed", "lcCooperativeRoundabout"];
 
 /// Two cars closer than this (centres, m) may touch: SUMO's collision list is read.
 const COLLISION_QUERY_DISTANCE: f64 = 10.0;
@@ -508,6 +534,27 @@ pub struct SumoWorld<'s> {
     speed_loss: f64,
     fronts: [(f64, f64); 3],
     warnings: Vec<String>,
+    /// How T's `lcCooperative` moves during the trial (`world.cooperation_switch`).
+    cooperation: CooperationProcess,
+    /// The world step at whose start T first changed its mind.
+    switch_step: Option<usize>,
+    /// T's speed at the start and after every SUMO step.
+    trailing_v: Vec<f64>,
+    /// The run without the switch, while it is still to come.
+    counterfactual: Option<Counterfactual>,
+    /// T's speed in the run without the switch, once it ran.
+    counterfactual_v: Option<Vec<f64>>,
+}
+
+/// What the run of a trial without its switch needs: the trial's start, and the ego's
+/// command at every SUMO step of the trial (replayed open loop, so that any difference in
+/// what T does comes from the switch alone).
+#[derive(Debug, Clone)]
+struct Counterfactual {
+    driver: DrawnDriver,
+    scene: Scene,
+    streams: TrialStreams,
+    commands: Vec<EgoCommand>,
 }
 
 impl std::fmt::Debug for SumoWorld<'_> {
@@ -566,19 +613,44 @@ impl<'s> SumoWorld<'s> {
         setup: &SumoWorldSetup,
         driver: DrawnDriver,
         scene: Scene,
-        mut streams: TrialStreams,
+        streams: TrialStreams,
     ) -> Result<Self, Error> {
+        Self::start(session, setup, driver, scene, streams, None)
+    }
+
+    /// [`SumoWorld::with_initial`], with the no-ego replay given (`replay`: the run without
+    /// the switch takes its trial's, which the same start and seed would only repeat).
+    fn start(
+        session: &'s mut Session,
+        setup: &SumoWorldSetup,
+        driver: DrawnDriver,
+        scene: Scene,
+        mut streams: TrialStreams,
+        replay: Option<Vec<f64>>,
+    ) -> Result<Self, Error> {
+        let switch = &setup.traffic.world.cooperation_switch;
+        let counterfactual =
+            (switch.enabled && setup.sumo.counterfactual).then(|| Counterfactual {
+                driver: driver.clone(),
+                scene,
+                streams: streams.clone(),
+                commands: Vec::new(),
+            });
+        let cooperation =
+            CooperationProcess::new(switch, driver.cooperation, streams.switch.clone());
         let seed = streams.world.next_u32() >> 1;
         // What SUMO wrote before this trial is not this trial's.
         let _ = session.take_stderr();
         let sim = setup.trial_files(session, &driver, seed)?;
         let max_steps = setup.max_steps();
         let run = |session: &mut Session| -> Result<(LaneMap, Option<Vec<f64>>), Error> {
-            let replay = if setup.sumo.replay {
-                let run = no_ego(session, setup, &sim, &scene, max_steps)?;
-                Some(run.into_iter().map(|p| p.v).collect())
-            } else {
-                None
+            let replay = match replay {
+                Some(r) => Some(r),
+                None if setup.sumo.replay => {
+                    let run = no_ego(session, setup, &sim, &scene, max_steps)?;
+                    Some(run.into_iter().map(|p| p.v).collect())
+                }
+                None => None,
             };
             let lanes = setup.load(session, &sim)?;
             insert(session.sumo()?, &lanes, &scene, setup.length(), true)?;
@@ -616,6 +688,11 @@ impl<'s> SumoWorld<'s> {
             speed_loss: 0.0,
             fronts: [(0.0, 0.0); 3],
             warnings: Vec::new(),
+            cooperation,
+            switch_step: None,
+            trailing_v: vec![scene.trailing.v],
+            counterfactual,
+            counterfactual_v: None,
         };
         let first = w.read_initial(&scene);
         let first = match first {
@@ -810,11 +887,71 @@ impl<'s> SumoWorld<'s> {
         // Where in the trial it failed: the reason in failed.csv says when, not only what.
         let steps = self.episode.steps();
         let at = steps as f64 * self.setup.step;
-        let r = self.step_inner(cmd).map_err(|e| e.at_time(at, steps + 1));
+        if let Some(cf) = self.counterfactual.as_mut() {
+            cf.commands.push(cmd);
+        }
+        let mut r = self.step_inner(cmd).map_err(|e| e.at_time(at, steps + 1));
+        if r.is_ok() && self.episode.is_done() && self.switch_step.is_some() {
+            r = self.run_counterfactual();
+        }
         if r.is_err() {
             self.session.mark_broken();
         }
         r
+    }
+
+    /// The trial again without the switch, the ego under the commands it had: T's speed at
+    /// every step, for comparison with the trial's. Once the trial has ended (it reloads
+    /// SUMO); does nothing without a pending run.
+    fn run_counterfactual(&mut self) -> Result<(), Error> {
+        let Some(plan) = self.counterfactual.take() else {
+            return Ok(());
+        };
+        let mut setup = self.setup.clone();
+        setup.traffic.world.cooperation_switch.enabled = false;
+        let mut w = SumoWorld::start(
+            self.session,
+            &setup,
+            plan.driver,
+            plan.scene,
+            plan.streams,
+            self.replay.clone(),
+        )
+        .map_err(Error::in_counterfactual)?;
+        for &cmd in &plan.commands {
+            if w.is_done() {
+                break;
+            }
+            w.step(cmd).map_err(Error::in_counterfactual)?;
+        }
+        self.counterfactual_v = Some(std::mem::take(&mut w.trailing_v));
+        Ok(())
+    }
+
+    /// Makes T the driver whose type had `lcCooperative = c` from the start: sets it, and the
+    /// parameters that follow it unless the driver type sets them itself.
+    fn switch_cooperation(&mut self, c: f64) -> Result<(), Error> {
+        let value = c.to_string();
+        let attrs: Vec<&str> = std::iter::once("lcCooperative")
+            .chain(FOLLOWS_LC_COOPERATIVE)
+            .filter(|k| *k == "lcCooperative" || !self.driver.attrs.contains_key(*k))
+            .collect();
+        let mut v = self.sumo()?.vehicle();
+        for attr in attrs {
+            v.set_parameter(ids::TRAILING, &format!("laneChangeModel.{attr}"), &value)
+                .map_err(Error::sumo(format!(
+                    "switching the trailing driver's {attr}"
+                )))?;
+        }
+        Ok(())
+    }
+
+    /// The largest difference of T's speed between the trial and its run without the
+    /// switch over the steps after the first switch, m/s; `None` before that run.
+    fn switch_speed_difference(&self) -> Option<f64> {
+        let (cf, k) = (self.counterfactual_v.as_ref()?, self.switch_step?);
+        let after = self.trailing_v.iter().zip(cf).skip(k + 1);
+        Some(after.map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
     }
 
     fn step_inner(&mut self, cmd: EgoCommand) -> Result<(), Error> {
@@ -822,6 +959,14 @@ impl<'s> SumoWorld<'s> {
         let wc = tc.world;
         let dt = self.setup.step;
         let prev = self.snap;
+        let switched = self
+            .cooperation
+            .step(prev.time, ttm(prev.ego.s, prev.ego.v), dt);
+        if let Some(c) = switched {
+            self.switch_step
+                .get_or_insert(self.episode.steps() as usize);
+            self.switch_cooperation(c)?;
+        }
 
         let on_accel_lane = self.accel_lane.filter(|_| prev.ego.lane == Lane::Merge);
         let safety = safety_layer(
@@ -887,6 +1032,7 @@ impl<'s> SumoWorld<'s> {
         let steps = self.episode.count_world_step();
         let time = steps as f64 * dt;
         let three = three(&subs, time)?;
+        self.trailing_v.push(three.trailing.v);
 
         // T against its no-ego replay at this step: whether it is giving way, and the
         // acceleration it would have driven at without the ego.
@@ -962,6 +1108,31 @@ impl<'s> SumoWorld<'s> {
     /// was run.
     pub fn replay(&self) -> Option<&[f64]> {
         self.replay.as_deref()
+    }
+
+    /// T's speed at the start and after every SUMO step of the trial.
+    pub fn trailing_speeds(&self) -> &[f64] {
+        &self.trailing_v
+    }
+
+    /// T's speed at the start and after every SUMO step of the same trial run without the
+    /// switch (`sumo.counterfactual`), the ego under the trial's commands; once the trial
+    /// has ended, if T changed its mind in it.
+    pub fn counterfactual_speeds(&self) -> Option<&[f64]> {
+        self.counterfactual_v.as_deref()
+    }
+
+    /// T's lane-change model parameter `attr` (`lcCooperative`, `lcCooperativeSpeed`) as
+    /// SUMO has it now, while the trial runs.
+    pub fn trailing_lane_change_parameter(&mut self, attr: &str) -> Result<f64, Error> {
+        let text = self
+            .sumo()?
+            .vehicle()
+            .parameter(ids::TRAILING, &format!("laneChangeModel.{attr}"))
+            .map_err(Error::sumo(format!("reading the trailing driver's {attr}")))?;
+        text.trim()
+            .parse()
+            .map_err(|_| Error::Setup(format!("{attr} of the trailing car reads {text:?}")))
     }
 
     /// What SUMO wrote to standard error.
@@ -1198,12 +1369,28 @@ impl Sim for SumoWorld<'_> {
         &self.warnings
     }
 
+    fn cooperation_now(&self) -> Option<f64> {
+        self.setup
+            .traffic
+            .world
+            .cooperation_switch
+            .enabled
+            .then(|| self.cooperation.c())
+    }
+
     fn ground_truth(&self) -> DriverTruth {
         let mut t = self.truth.clone();
         if self.replay.is_some() {
             t.speed_loss = Some(self.speed_loss);
             t.gave_way = Some(self.speed_loss > self.setup.sumo.gave_way_threshold);
         }
+        t.cooperation = self.cooperation.c();
+        t.switch_time = self.cooperation.first_switch();
+        t.switches = self.cooperation.switches();
+        t.switch_speed_difference = self.switch_speed_difference();
+        t.behaviour_changed = t
+            .switch_speed_difference
+            .map(|d| d > self.setup.sumo.behaviour_threshold);
         t
     }
 }

@@ -83,6 +83,14 @@ pub struct DriverTruth {
     pub switch_time: Option<f64>,
     /// How many times the driver's cooperation switched (0 without a switch).
     pub switches: u32,
+    /// The switch changed what the driver did: its speed differs by more than a threshold,
+    /// at some step after the first switch, from the same trial run without the switch with
+    /// the ego under the same commands (`None`: no switch, or the world does not run that
+    /// counterfactual).
+    pub behaviour_changed: Option<bool>,
+    /// The largest difference of the driver's speed between the trial and that run without
+    /// the switch, m/s (`None` as for `behaviour_changed`).
+    pub switch_speed_difference: Option<f64>,
 }
 
 /// A merge world as the trial loop drives it.

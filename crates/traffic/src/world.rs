@@ -500,12 +500,12 @@ impl Sim for World {
         World::time(self)
     }
 
-    /// T's drawn C-IDM parameters and true c; the built-in world does not replay trials, so
-    /// whether T gave way is not known here.
     fn cooperation_now(&self) -> Option<f64> {
         Some(self.driver.c)
     }
 
+    /// T's drawn C-IDM parameters and true c; the built-in world does not replay trials, so
+    /// whether T gave way (or whether a switch changed what it did) is not known here.
     fn ground_truth(&self) -> DriverTruth {
         let idm = &self.driver.idm;
         DriverTruth {
@@ -524,6 +524,8 @@ impl Sim for World {
             lane_change_time: None,
             switch_time: self.cooperation.first_switch(),
             switches: self.cooperation.switches(),
+            behaviour_changed: None,
+            switch_speed_difference: None,
         }
     }
 }

@@ -440,7 +440,7 @@ fn after_the_planners_episode_the_ego_follows_by_its_idm() {
 
 /// A trial whose driver changes its mind records when (`switch_time`) and its c after
 /// (`driver_coop`); the oracle plans with the c of the moment (after the switch it plans
-/// as the oracle of the new c would), and the SUMO world refuses the switch for now.
+/// as the oracle of the new c would), and the SUMO world takes the same switch.
 #[test]
 fn a_switching_driver_is_recorded_and_the_oracle_follows_it() {
     let mut cfg = Config::default();
@@ -477,6 +477,5 @@ fn a_switching_driver_is_recorded_and_the_oracle_follows_it() {
         }
     }
     cfg.world.kind = traffic::config::WorldKind::Sumo;
-    let e = cfg.validate().unwrap_err().to_string();
-    assert!(e.contains("world.cooperation_switch.enabled"), "{e}");
+    cfg.validate().unwrap();
 }
