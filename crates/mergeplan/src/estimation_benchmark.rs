@@ -192,6 +192,13 @@ pub struct SwitchFigures {
     /// A distribution-free 95 % interval of the median delay ([`median_interval`]); `None`
     /// under 6 detections.
     pub median_ci95: Option<[f64; 2]>,
+    /// `None`: every trial of the direction; `Some(b)`: only those whose driver's behaviour
+    /// changed with the switch (`b`) or not, by the world's run without it
+    /// (`behaviour_changed` of `trials.csv`).
+    pub behaviour_changed: Option<bool>,
+    /// Of the trials whose ground truth says, those whose behaviour changed (the row of every
+    /// trial only; `None` where no trial says).
+    pub changed: Option<Rate>,
 }
 
 /// How the estimate met a switch from `from` to `to`: the first estimate at or after the
@@ -256,37 +263,51 @@ fn switch_figures(
     traces: &BTreeMap<u64, Vec<EstimatePoint>>,
     trials: &BTreeMap<u64, &TrialRecord>,
 ) -> Vec<SwitchFigures> {
-    // (trials, already past, delays) per (from, to)
-    let mut by_direction: BTreeMap<(u64, u64), (usize, usize, Vec<f64>)> = BTreeMap::new();
+    // (trials, already past, delays, behaviour changed: known, yes) per (from, to), for all
+    // trials and apart by the ground truth of a change where it is known
+    type Tally = (usize, usize, Vec<f64>, u64, u64);
+    let mut by_direction: BTreeMap<(u64, u64, Option<bool>), Tally> = BTreeMap::new();
     for (id, pts) in traces {
         let r = trials[id];
         let (Some(at), Some(to)) = (r.switch_time, r.driver_coop) else {
             continue;
         };
-        let e = by_direction
-            .entry((r.c_true.to_bits(), to.to_bits()))
-            .or_default();
-        e.0 += 1;
-        match detection_delay(pts, at, r.c_true, to) {
-            Detection::After(d) => e.2.push(d),
-            Detection::AlreadyPast => e.1 += 1,
-            Detection::Never => {}
+        let detection = detection_delay(pts, at, r.c_true, to);
+        let groups = std::iter::once(None).chain(r.behaviour_changed.map(Some));
+        for group in groups {
+            let e = by_direction
+                .entry((r.c_true.to_bits(), to.to_bits(), group))
+                .or_default();
+            e.0 += 1;
+            match detection {
+                Detection::After(d) => e.2.push(d),
+                Detection::AlreadyPast => e.1 += 1,
+                Detection::Never => {}
+            }
+            if let Some(b) = r.behaviour_changed {
+                e.3 += 1;
+                e.4 += u64::from(b);
+            }
         }
     }
     by_direction
         .into_iter()
-        .map(|((from, to), (trials, already_past, mut delays))| {
-            delays.sort_by(f64::total_cmp);
-            SwitchFigures {
-                from: f64::from_bits(from),
-                to: f64::from_bits(to),
-                trials,
-                already_past,
-                detected: delays.len(),
-                delay: Quartiles::of(&delays),
-                median_ci95: median_interval(&delays),
-            }
-        })
+        .map(
+            |((from, to, group), (trials, already_past, mut delays, known, yes))| {
+                delays.sort_by(f64::total_cmp);
+                SwitchFigures {
+                    from: f64::from_bits(from),
+                    to: f64::from_bits(to),
+                    trials,
+                    already_past,
+                    detected: delays.len(),
+                    delay: Quartiles::of(&delays),
+                    median_ci95: median_interval(&delays),
+                    behaviour_changed: group,
+                    changed: (group.is_none() && known > 0).then(|| Rate::of(yes, known)),
+                }
+            },
+        )
         .collect()
 }
 
@@ -570,11 +591,33 @@ pub fn render_markdown(r: &EstimationReport) -> String {
             let ci = w
                 .median_ci95
                 .map_or("–".into(), |[lo, hi]| format!("[{lo:.2}, {hi:.2}]"));
+            let group = match w.behaviour_changed {
+                None => "",
+                Some(true) => ", behaviour changed",
+                Some(false) => ", behaviour unchanged",
+            };
             let _ = writeln!(
                 s,
-                "| c {} → {} | {} | {} | {} | {delay} | {ci} |",
+                "| c {} → {}{group} | {} | {} | {} | {delay} | {ci} |",
                 w.from, w.to, w.trials, w.already_past, w.detected
             );
+        }
+        for w in &r.switches {
+            if let Some(c) = &w.changed {
+                let _ = writeln!(
+                    s,
+                    "\nc {} → {}: the driver's behaviour changed with the switch (its speed \
+                     against the same trial without it) in {} of {} trials, {:.1} % [{:.1}, \
+                     {:.1}] (Wilson 95 %).",
+                    w.from,
+                    w.to,
+                    c.k,
+                    c.n,
+                    100.0 * c.value(),
+                    100.0 * c.ci95[0],
+                    100.0 * c.ci95[1]
+                );
+            }
         }
     }
     if r.instants.iter().any(|i| !i.params.is_empty()) {
@@ -687,6 +730,37 @@ mod tests {
             md.contains("| c 1 → 0 | 3 | 0 | 2 | 0.50 [0.45, 0.55] | – |"),
             "{md}"
         );
+        assert!(r.switches.iter().all(|w| w.behaviour_changed.is_none()));
+        assert!(!md.contains("behaviour"), "{md}");
+
+        // With the world's ground truth of a change (trials 0 and 1 changed, 2 did not; trial
+        // 3's is unknown): the rows apart, and the share of changes among the known.
+        for (r, b) in records
+            .iter_mut()
+            .zip([Some(true), Some(true), Some(false)])
+        {
+            r.behaviour_changed = b;
+        }
+        let r = evaluate(&records, &rows, StrategyName::Learned, &[1.0]).unwrap();
+        let down: Vec<_> = r.switches.iter().filter(|w| w.from == 1.0).collect();
+        let row = |d: &SwitchFigures| (d.behaviour_changed, d.trials, d.detected);
+        assert_eq!(
+            down.iter().map(|d| row(d)).collect::<Vec<_>>(),
+            [(None, 3, 2), (Some(false), 1, 0), (Some(true), 2, 2)]
+        );
+        let changed = down[0].changed.unwrap();
+        assert_eq!((changed.k, changed.n), (2, 3));
+        assert!(down[1].changed.is_none() && down[2].changed.is_none());
+        let up = r.switches.iter().find(|w| w.from == 0.0).unwrap();
+        assert!(up.changed.is_none());
+        let md = render_markdown(&r);
+        for line in [
+            "| c 1 → 0, behaviour changed | 2 | 0 | 2 | 0.50 [0.45, 0.55] | – |",
+            "| c 1 → 0, behaviour unchanged | 1 | 0 | 0 | – | – |",
+            "in 2 of 3 trials, 66.7 % [20.8, 93.9] (Wilson 95 %)",
+        ] {
+            assert!(md.contains(line), "{line} not in {md}");
+        }
     }
 
     /// Hanley and McNeil's standard error by hand for A = 0.8 with 50 and 50 cases:
