@@ -108,7 +108,7 @@ obs_trailing_v,obs_lead_s,obs_lead_v,jerk,accel_cmd,c_mean,c_q05,c_q95,plan_ms,i
     let new = "trailing_x,trailing_y,trailing_heading,lead_x,lead_y,lead_heading,\
 trailing_yields,trailing_decision,safety,collision,reward";
     // Then the driver parameters' columns, NaN unless learned, then the ego's lane as
-    // observed.
+    // observed, then T's c of the moment.
     let driver: Vec<String> = mergeplan::record::DRIVER_PARAM_NAMES
         .iter()
         .flat_map(|n| ["mean", "q05", "q95", "true"].map(|k| format!("{n}_{k}")))
@@ -118,7 +118,7 @@ trailing_yields,trailing_decision,safety,collision,reward";
         .chain(new.split(','))
         .map(String::from)
         .chain(driver)
-        .chain(["obs_ego_beside".to_string()])
+        .chain(["obs_ego_beside", "trailing_c"].map(String::from))
         .collect();
     assert_eq!(header(&dir.join(TRACE_CSV)), want);
 }
