@@ -704,6 +704,11 @@ mod docs {
             "rate",
             Absent::Default(|c| value(c.world.cooperation_switch.rate)),
         ),
+        (
+            "world.cooperation_switch",
+            "behaviour_threshold",
+            Absent::Default(|c| value(c.world.cooperation_switch.behaviour_threshold)),
+        ),
         // `[driver]` is written only when not the default: all its keys are here, at the
         // values in force (its priors are used only with learn = true, and are the same
         // then: `mergeplan config --set driver.learn=true` writes them).

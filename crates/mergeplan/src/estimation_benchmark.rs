@@ -32,7 +32,10 @@
 
 use crate::record::{DRIVER_PARAM_NAMES, EstimatePoint, EstimateRow, StrategyName, TrialRecord};
 use crate::summary::{Quartiles, Z95, wilson_interval};
-use crate::switching::{EstimateQuality, estimate_quality, regime_midpoint, render_quality};
+use crate::switching::{
+    EstimateQuality, KaplanMeier, after_one_switch, estimate_quality, regime_midpoint,
+    render_quality,
+};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -193,6 +196,12 @@ pub struct SwitchFigures {
     /// A distribution-free 95 % interval of the median delay ([`median_interval`]); `None`
     /// under 6 detections.
     pub median_ci95: Option<[f64; 2]>,
+    /// The median delay over every trial on the old side at the switch, those never
+    /// detected censored at their last estimate (Kaplan-Meier); `None`: half or more were
+    /// never detected.
+    pub km_median: Option<f64>,
+    /// Its 95 % interval (log-log band); an end `None` is unbounded above.
+    pub km_median_ci95: [Option<f64>; 2],
     /// `None`: every trial of the direction; `Some(b)`: only those whose driver's behaviour
     /// changed with the switch (`b`) or not, by the world's run without it
     /// (`behaviour_changed` of `trials.csv`).
@@ -264,13 +273,14 @@ fn switch_figures(
     traces: &BTreeMap<u64, Vec<EstimatePoint>>,
     trials: &BTreeMap<u64, &TrialRecord>,
 ) -> Vec<SwitchFigures> {
-    // (trials, already past, delays, behaviour changed: known, yes) per (from, to), for all
-    // trials and apart by the ground truth of a change where it is known
-    type Tally = (usize, usize, Vec<f64>, u64, u64);
+    // (trials, already past, delays, censoring times, behaviour changed: known, yes) per
+    // (from, to), for all trials and apart by the ground truth of a change where it is known
+    type Tally = (usize, usize, Vec<f64>, Vec<f64>, u64, u64);
     let mut by_direction: BTreeMap<(u64, u64, Option<bool>), Tally> = BTreeMap::new();
     for (id, pts) in traces {
         let r = trials[id];
-        let (Some(at), Some(to)) = (r.switch_time, r.driver_coop) else {
+        // A trial that switched more than once has no single delay.
+        let (Some(at), Some(to)) = (r.switch_time, after_one_switch(r)) else {
             continue;
         };
         let detection = detection_delay(pts, at, r.c_true, to);
@@ -283,19 +293,25 @@ fn switch_figures(
             match detection {
                 Detection::After(d) => e.2.push(d),
                 Detection::AlreadyPast => e.1 += 1,
-                Detection::Never => {}
+                Detection::Never => e.3.push(pts.last().map_or(0.0, |p| (p.time - at).max(0.0))),
             }
             if let Some(b) = r.behaviour_changed {
-                e.3 += 1;
-                e.4 += u64::from(b);
+                e.4 += 1;
+                e.5 += u64::from(b);
             }
         }
     }
     by_direction
         .into_iter()
         .map(
-            |((from, to, group), (trials, already_past, mut delays, known, yes))| {
+            |((from, to, group), (trials, already_past, mut delays, censored, known, yes))| {
                 delays.sort_by(f64::total_cmp);
+                let observed: Vec<(f64, bool)> = delays
+                    .iter()
+                    .map(|&d| (d, true))
+                    .chain(censored.iter().map(|&c| (c, false)))
+                    .collect();
+                let km = KaplanMeier::of(&observed);
                 SwitchFigures {
                     from: f64::from_bits(from),
                     to: f64::from_bits(to),
@@ -304,6 +320,8 @@ fn switch_figures(
                     detected: delays.len(),
                     delay: Quartiles::of(&delays),
                     median_ci95: median_interval(&delays),
+                    km_median: km.median(),
+                    km_median_ci95: km.median_ci95(),
                     behaviour_changed: group,
                     changed: (group.is_none() && known > 0).then(|| Rate::of(yes, known)),
                 }
@@ -581,13 +599,15 @@ pub fn render_markdown(r: &EstimationReport) -> String {
              to the first estimate whose posterior mean crossed the midpoint toward the new c, \
              in trials where it was on the old side at the switch (quartiles; the median's \
              distribution-free 95 % interval); already past: it was on the new side at the \
-             switch (it had not learned the old c).\n"
+             switch (it had not learned the old c). The Kaplan-Meier median counts every trial \
+             on the old side, those never detected censored at their last estimate (log-log \
+             95 % interval; ∞: unbounded).\n"
         );
         let _ = writeln!(
             s,
-            "| switch | trials | already past | detected | delay median [q25, q75] (s) | median 95 % |"
+            "| switch | trials | already past | detected | delay median [q25, q75] (s) | median 95 % | Kaplan-Meier median [95 %] (s) |"
         );
-        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|");
         for w in &r.switches {
             let delay = w.delay.as_ref().map_or("–".into(), |q| {
                 format!("{:.2} [{:.2}, {:.2}]", q.median, q.q25, q.q75)
@@ -600,9 +620,18 @@ pub fn render_markdown(r: &EstimationReport) -> String {
                 Some(true) => ", behaviour changed",
                 Some(false) => ", behaviour unchanged",
             };
+            let end = |x: Option<f64>| x.map_or("∞".into(), |x| format!("{x:.2}"));
+            let km = match w.km_median {
+                None => "not reached".to_string(),
+                Some(m) => format!(
+                    "{m:.2} [{}, {}]",
+                    end(w.km_median_ci95[0]),
+                    end(w.km_median_ci95[1])
+                ),
+            };
             let _ = writeln!(
                 s,
-                "| c {} → {}{group} | {} | {} | {} | {delay} | {ci} |",
+                "| c {} → {}{group} | {} | {} | {} | {delay} | {ci} | {km} |",
                 w.from, w.to, w.trials, w.already_past, w.detected
             );
         }
@@ -738,6 +767,9 @@ mod tests {
         );
         let q = down.delay.as_ref().unwrap();
         assert!((q.median - 0.5).abs() < 1e-12, "{q:?}"); // delays 0.4 and 0.6
+        // Kaplan-Meier over the three, the third censored: S = 2/3 after 0.4 s, then at most
+        // 1/3 after 0.6 s.
+        assert!((down.km_median.unwrap() - 0.6).abs() < 1e-12, "{down:?}");
         let up = r.switches.iter().find(|w| w.from == 0.0).unwrap();
         assert_eq!((up.trials, up.already_past, up.detected), (2, 1, 1));
         assert!((up.delay.as_ref().unwrap().median - 0.2).abs() < 1e-12);

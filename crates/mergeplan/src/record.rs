@@ -154,7 +154,7 @@ pub struct TrialRecord {
     #[serde(default)]
     pub switches: u32,
     /// T's switch changed what it did: its speed differed by more than
-    /// `sumo.behaviour_threshold` from the same trial run without the switch, the ego under
+    /// `world.cooperation_switch.behaviour_threshold` from the same trial run without the switch, the ego under
     /// the same commands, at some step after the switch (SUMO with `sumo.counterfactual`;
     /// empty without a switch).
     #[serde(default)]

@@ -82,7 +82,7 @@ pub struct SwitchCell {
 
 /// The c after `r`'s first switch, the trial's regime after it: `driver_coop` after one
 /// switch, and `None` for a trial without exactly one (no single "after").
-fn after_one_switch(r: &TrialRecord) -> Option<f64> {
+pub fn after_one_switch(r: &TrialRecord) -> Option<f64> {
     (r.switch_time.is_some() && r.switches <= 1)
         .then_some(r.driver_coop)
         .flatten()

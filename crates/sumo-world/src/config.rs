@@ -608,9 +608,6 @@ bounds::key_docs! {
         /// what T did (behaviour_changed, switch_speed_difference); only trials with a switch pay
         /// for it; true/false.
         pub counterfactual: bool,
-        /// T's behaviour changed with its switch when its speed in the trial and in that run
-        /// without the switch differ by more than this at some step after the switch, m/s; (0, 50].
-        pub behaviour_threshold: f64,
         /// Longest wait for one reply of SUMO before the trial fails (a hung SUMO), s; [0.1, 3600].
         pub timeout: f64,
         /// Directory for the cached networks and per-thread route files; absent: the system's
@@ -635,7 +632,6 @@ impl Default for SumoSection {
             gave_way_threshold: 1.0,
             replay: true,
             counterfactual: true,
-            behaviour_threshold: 0.5,
             timeout: 30.0,
             work_dir: None,
             drivers: vec![DriverType::default()],
@@ -675,12 +671,6 @@ impl SumoSection {
             P,
             "gave_way_threshold",
             self.gave_way_threshold,
-            Interval::open_closed(0.0, 50.0),
-        )?;
-        check_in(
-            P,
-            "behaviour_threshold",
-            self.behaviour_threshold,
             Interval::open_closed(0.0, 50.0),
         )?;
         check_in(P, "timeout", self.timeout, Interval::closed(0.1, 3600.0))?;

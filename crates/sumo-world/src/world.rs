@@ -59,8 +59,8 @@
 //! commands it had at every step (open loop; the world's own safety layer and lane-end guard
 //! still act on the state). T's speeds in the two runs are equal up to the switch (tested
 //! bit for bit); T's behaviour *changed* when they differ by more than
-//! `sumo.behaviour_threshold` at some step after it (`DriverTruth::behaviour_changed`, the
-//! largest difference `switch_speed_difference`). A cooperative SUMO driver that would not
+//! `world.cooperation_switch.behaviour_threshold` at some step after it
+//! (`DriverTruth::behaviour_changed`, the largest difference `switch_speed_difference`). A cooperative SUMO driver that would not
 //! have given way anyway does not change by a switch to 0.
 //!
 //! The trial ends as the built-in one ([`traffic::episode::termination`]): at a collision
@@ -1388,9 +1388,14 @@ impl Sim for SumoWorld<'_> {
         t.switch_time = self.cooperation.first_switch();
         t.switches = self.cooperation.switches();
         t.switch_speed_difference = self.switch_speed_difference();
-        t.behaviour_changed = t
-            .switch_speed_difference
-            .map(|d| d > self.setup.sumo.behaviour_threshold);
+        t.behaviour_changed = t.switch_speed_difference.map(|d| {
+            d > self
+                .setup
+                .traffic
+                .world
+                .cooperation_switch
+                .behaviour_threshold
+        });
         t
     }
 }

@@ -564,7 +564,16 @@ bounds::key_docs! {
         /// 1 - exp(-rate dt); [0, 100] (mode "markov").
         #[serde(skip_serializing_if = "is_default_rate")]
         pub rate: f64,
+        /// The switch changed T's driving when its speed differs by more than this, at some
+        /// step after the switch, from the same trial without the switch under the same ego
+        /// commands (`behaviour_changed`), m/s; (0, 50].
+        #[serde(skip_serializing_if = "is_default_behaviour_threshold")]
+        pub behaviour_threshold: f64,
     }
+}
+
+fn is_default_behaviour_threshold(x: &f64) -> bool {
+    *x == CooperationSwitch::default().behaviour_threshold
 }
 
 fn is_once(m: &SwitchMode) -> bool {
@@ -584,6 +593,7 @@ impl Default for CooperationSwitch {
             ttm_min: 0.0,
             ttm_max: 3.0,
             rate: 0.1,
+            behaviour_threshold: 0.5,
         }
     }
 }
@@ -607,6 +617,12 @@ impl CooperationSwitch {
             self.ttm_max,
         )?;
         check_in(p, "rate", self.rate, Interval::closed(0.0, 100.0))?;
+        check_in(
+            p,
+            "behaviour_threshold",
+            self.behaviour_threshold,
+            Interval::open_closed(0.0, 50.0),
+        )?;
         Ok(())
     }
 

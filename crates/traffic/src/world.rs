@@ -537,8 +537,9 @@ impl Sim for World {
         Some(self.driver.c)
     }
 
-    /// T's drawn C-IDM parameters and true c; the built-in world does not replay trials, so
-    /// whether T gave way (or whether a switch changed what it did) is not known here.
+    /// T's drawn C-IDM parameters and true c, and what its switch changed against the
+    /// world's twin without it; the built-in world does not replay trials without the ego,
+    /// so whether T gave way is not known here.
     fn ground_truth(&self) -> DriverTruth {
         let idm = &self.driver.idm;
         DriverTruth {
@@ -557,8 +558,10 @@ impl Sim for World {
             lane_change_time: None,
             switch_time: self.cooperation.first_switch(),
             switches: self.cooperation.switches(),
-            behaviour_changed: None,
-            switch_speed_difference: None,
+            behaviour_changed: self
+                .switch_speed_difference()
+                .map(|d| d > self.cfg.world.cooperation_switch.behaviour_threshold),
+            switch_speed_difference: self.switch_speed_difference(),
         }
     }
 }

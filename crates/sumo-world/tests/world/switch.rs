@@ -38,6 +38,7 @@ fn switching_traffic(mode: SwitchMode) -> TrafficConfig {
         ttm_min: 0.0,
         ttm_max: 3.0,
         rate: 2.0,
+        ..CooperationSwitch::default()
     };
     tc
 }
@@ -195,7 +196,7 @@ fn the_run_without_the_switch_is_the_trial_up_to_the_switch_and_shows_a_change()
     let setup = SumoWorldSetup::new(&tc, &section(&t)).unwrap();
     tc.world.cooperation_switch.enabled = false;
     let fixed = SumoWorldSetup::new(&tc, &section(&t)).unwrap();
-    let threshold = setup.sumo().behaviour_threshold;
+    let threshold = setup.traffic().world.cooperation_switch.behaviour_threshold;
     let mut changed = Vec::new();
     for seed in [2u64, 5] {
         let (trial, cf, k, truth) = speeds(&setup, seed);
