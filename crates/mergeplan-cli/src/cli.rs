@@ -115,8 +115,8 @@ pub struct EstimationArgs {
 /// Arguments of `mergeplan run`.
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
-    /// Strategy: learned, fixed0, fixed1, oracle, sidm, oracle_full, or fixed:C for any C
-    /// in [0, 1].
+    /// Strategy: learned, fixed0, fixed1, oracle, sidm, oracle_full, learned_switching, or
+    /// fixed:C for any C in [0, 1].
     #[arg(long)]
     pub strategy: StrategyName,
     /// True cooperation level of the trailing driver, in [0, 1].
