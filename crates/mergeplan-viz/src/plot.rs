@@ -226,6 +226,25 @@ pub(crate) fn text_width(text: &str, size: u32) -> Result<i32, String> {
     Ok(layout_runs(text, size)?.last().map_or(0, |r| r.4))
 }
 
+/// A figure's caption: its lines in `area`, one every 20 pixels, in the caption's grey.
+pub(crate) fn draw_caption<DB: DrawingBackend, S: AsRef<str>>(
+    area: &DrawingArea<DB, Shift>,
+    lines: &[S],
+) -> DrawResult {
+    for (k, line) in lines.iter().enumerate() {
+        let y = 14 + 20 * k as i32;
+        draw_text(
+            area,
+            line.as_ref(),
+            (12, y),
+            14,
+            RGBColor(60, 60, 60),
+            HPos::Left,
+        )?;
+    }
+    Ok(())
+}
+
 /// Draws `text` at `size` pixels in `color`, vertically centred on `at.1` and left of,
 /// centred on or right of `at.0` by `h`, with every [`C_T`] as c with a subscript T.
 pub(crate) fn draw_text<DB: DrawingBackend>(

@@ -4,7 +4,9 @@
 //! ended before its estimate crossed is censored at its end (Kaplan-Meier), so trials that
 //! switched just before they ended do not count as missed detections.
 
-use super::{DrawResult, FONT, PlotError, de, draw_text, register_fonts, strategy_color};
+use super::{
+    DrawResult, FONT, PlotError, de, draw_caption, draw_text, register_fonts, strategy_color,
+};
 use mergeplan::estimation_benchmark::{Detection, detection_delay};
 use mergeplan::record::{EstimatePoint, EstimateRow, StrategyName, TrialRecord};
 use mergeplan::switching::KaplanMeier;
@@ -161,10 +163,7 @@ pub fn detection_delays(
     render_both!(path_stem, size, |root: &DrawingArea<_, Shift>| {
         root.fill(&WHITE).map_err(de)?;
         let (body, foot) = root.split_vertically(size.1 - CAPTION);
-        for (k, line) in caption.iter().enumerate() {
-            let y = 14 + 20 * k as i32;
-            draw_text(&foot, line, (12, y), 14, RGBColor(60, 60, 60), HPos::Left)?;
-        }
+        draw_caption(&foot, &caption)?;
         let cells = body.split_evenly((1, directions.len()));
         for (cell, &(from, to)) in cells.iter().zip(&directions) {
             let here: Vec<&DetectionCurve> = curves

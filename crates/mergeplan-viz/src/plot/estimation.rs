@@ -11,7 +11,7 @@
 //! remain, and the panel's lower strip shows the count n(t) with that threshold.
 
 use super::{
-    BLUE, C_T, DrawResult, FONT, LIGHT_BLUE, PlotError, Swatch, TRUE_RED, Trace, de,
+    BLUE, C_T, DrawResult, FONT, LIGHT_BLUE, PlotError, Swatch, TRUE_RED, Trace, de, draw_caption,
     draw_legend_row, draw_text, driver_kind, register_fonts, titled,
 };
 use mergeplan::record::EstimatePoint;
@@ -229,10 +229,7 @@ pub fn estimation_over_trials(path_stem: &Path, traces: &[Trace<'_>]) -> Result<
     render_both!(path_stem, size, |root: &DrawingArea<_, Shift>| {
         root.fill(&WHITE).map_err(de)?;
         let (body, foot) = root.split_vertically(size.1 - CAPTION);
-        for (k, line) in caption.iter().enumerate() {
-            let y = 14 + 20 * k as i32;
-            draw_text(&foot, line, (12, y), 14, RGBColor(60, 60, 60), HPos::Left)?;
-        }
+        draw_caption(&foot, &caption)?;
         let cells = body.split_evenly((rows, cols));
         for (cell, s) in cells.iter().zip(&spreads) {
             draw_spread_panel(cell, s, t_end)?;

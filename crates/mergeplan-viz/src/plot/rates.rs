@@ -3,8 +3,8 @@
 //! hard brake, as bars with their Wilson 95 % intervals, and the trials each bar counts.
 
 use super::{
-    C_T, DrawResult, FONT, PlotError, TRUE_RED, area_coord, de, draw_text, driver_kind, panels,
-    register_fonts, strategy_color,
+    C_T, DrawResult, FONT, PlotError, TRUE_RED, area_coord, de, draw_caption, draw_text,
+    driver_kind, panels, register_fonts, strategy_color,
 };
 use mergeplan::record::{FailedRow, StrategyName, TrialRecord};
 use mergeplan::summary::{Z95, wilson_interval};
@@ -97,10 +97,7 @@ pub fn hard_brake_bars(
     render_both!(path_stem, size, |root: &DrawingArea<_, Shift>| {
         root.fill(&WHITE).map_err(de)?;
         let (body, foot) = root.split_vertically(size.1 - CAPTION);
-        for (k, line) in caption.iter().enumerate() {
-            let y = 14 + 20 * k as i32;
-            draw_text(&foot, line, (12, y), 14, RGBColor(60, 60, 60), HPos::Left)?;
-        }
+        draw_caption(&foot, &caption)?;
         let cells = body.split_evenly((Rate::ALL.len(), panels.len()));
         let mut cells = cells.iter();
         for rate in Rate::ALL {

@@ -29,7 +29,7 @@ use traffic::vehicle::{Lon, VehicleId, point_mass_step};
 
 /// The `[sumo]` defaults with the found binaries and a work directory shared by the tests
 /// of this process (networks are cached there; sessions make their own subdirectories).
-fn section(t: &Tools) -> SumoSection {
+pub(crate) fn section(t: &Tools) -> SumoSection {
     SumoSection {
         binary: Some(t.sumo.clone()),
         netconvert: Some(t.netconvert.clone()),

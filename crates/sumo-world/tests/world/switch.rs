@@ -4,8 +4,6 @@
 //! the same commands, is the trial itself up to the switch and says whether the switch
 //! changed what T did.
 
-use crate::common::Tools;
-
 use sumo_world::{SumoSection, SumoWorld, SumoWorldSetup, with_thread_session};
 use traffic::cidm::ttm;
 use traffic::config::{CooperationSwitch, SwitchMode, TrafficConfig};
@@ -13,16 +11,7 @@ use traffic::rng::TrialStreams;
 use traffic::sim::{DriverTruth, EgoCommand, Sim};
 use traffic::switch::CooperationProcess;
 
-fn section(t: &Tools) -> SumoSection {
-    SumoSection {
-        binary: Some(t.sumo.clone()),
-        netconvert: Some(t.netconvert.clone()),
-        work_dir: Some(
-            std::env::temp_dir().join(format!("sumo-world-tests-{}", std::process::id())),
-        ),
-        ..SumoSection::default()
-    }
-}
+use crate::sumo::section;
 
 /// The cooperation probe's scenario (T 1-2 s behind the ego at the merge point, where SUMO's
 /// cooperative drivers give way) with T switching 1 -> 0 in the ego's last 3 s before the
