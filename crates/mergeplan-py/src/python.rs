@@ -1,0 +1,406 @@
+//! The bindings: the extension module `mergeplan._core`, which the pure-Python package
+//! `mergeplan` (the gymnasium environment, its registration) wraps. Every error comes back
+//! as a Python exception: a configuration, a setting, a c, a strategy or an action that
+//! cannot be used as `ValueError` with the command line's message, a step without a running
+//! trial as `RuntimeError`; a panic becomes PyO3's `PanicException` (the workspace's
+//! profiles unwind, so none aborts the interpreter).
+
+use crate::env::{EnvCore, EnvError, OBS_BOUNDS, OBS_NAMES, termination_name};
+use crate::load::{LoadError, Source, load_config};
+use crate::planner::{PlanStep, PlannerCore};
+use crate::trial::trial_columns;
+use mergeplan::config::Config;
+use mergeplan::settings::Setting;
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+impl From<LoadError> for PyErr {
+    fn from(e: LoadError) -> Self {
+        value_error(e)
+    }
+}
+
+impl From<EnvError> for PyErr {
+    fn from(e: EnvError) -> Self {
+        match e {
+            EnvError::Value(m) => PyValueError::new_err(m),
+            EnvError::State(m) => PyRuntimeError::new_err(m),
+        }
+    }
+}
+
+/// A Python value as a TOML value: bool, int, float, str, lists and dicts of them (numpy
+/// scalars through their number protocols).
+fn to_toml(obj: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    use toml::Value;
+    if obj.is_instance_of::<PyBool>() {
+        return Ok(Value::Boolean(obj.extract()?));
+    }
+    if obj.is_instance_of::<PyInt>() {
+        return Ok(Value::Integer(obj.extract()?));
+    }
+    if obj.is_instance_of::<PyFloat>() {
+        return Ok(Value::Float(obj.extract()?));
+    }
+    if let Ok(s) = obj.cast::<PyString>() {
+        return Ok(Value::String(s.extract()?));
+    }
+    if let Ok(d) = obj.cast::<PyDict>() {
+        return Ok(Value::Table(to_table(d)?));
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        let items: PyResult<Vec<Value>> = obj.try_iter()?.map(|x| to_toml(&x?)).collect();
+        return Ok(Value::Array(items?));
+    }
+    if let Ok(i) = obj.extract::<i64>() {
+        return Ok(Value::Integer(i));
+    }
+    if let Ok(x) = obj.extract::<f64>() {
+        return Ok(Value::Float(x));
+    }
+    Err(value_error(format!(
+        "{}: not a configuration value (bool, int, float, str, or lists and dicts of them)",
+        obj.repr()?
+    )))
+}
+
+fn to_table(d: &Bound<'_, PyDict>) -> PyResult<toml::Table> {
+    let mut t = toml::Table::new();
+    for (k, v) in d.iter() {
+        let key: String = k
+            .extract()
+            .map_err(|_| value_error(format!("configuration key {k}: not a str")))?;
+        t.insert(key, to_toml(&v)?);
+    }
+    Ok(t)
+}
+
+/// `set=`: a dict of dotted keys and values, or a list of `key=value` strings as the
+/// command line's `--set`.
+fn settings(set: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Setting>> {
+    let Some(set) = set else {
+        return Ok(Vec::new());
+    };
+    if set.is_none() {
+        return Ok(Vec::new());
+    }
+    if let Ok(d) = set.cast::<PyDict>() {
+        let mut out = Vec::new();
+        for (k, v) in d.iter() {
+            let key: String = k
+                .extract()
+                .map_err(|_| value_error(format!("setting key {k}: not a str")))?;
+            // The key checked as the command line checks it, then the value as given.
+            let mut s: Setting = format!("{key}=0").parse().map_err(value_error)?;
+            if s.key != key.trim() {
+                return Err(value_error(format!("--set {key}: not a configuration key")));
+            }
+            s.value = to_toml(&v)?;
+            out.push(s);
+        }
+        return Ok(out);
+    }
+    if set.is_instance_of::<PyString>() {
+        return Err(value_error(
+            "set= takes a dict or a list of \"key=value\" strings, not one string",
+        ));
+    }
+    set.try_iter()
+        .map_err(|_| value_error("set= takes a dict or a list of \"key=value\" strings"))?
+        .map(|x| {
+            let text: String = x?
+                .extract()
+                .map_err(|_| value_error("set= list entries must be \"key=value\" strings"))?;
+            text.parse::<Setting>().map_err(value_error)
+        })
+        .collect()
+}
+
+/// The project configuration, exactly as the `mergeplan` command reads it: TOML text (or
+/// a dict of sections, or a file with `path=`) and then the settings of `set=` in order,
+/// validated. A bad key or value raises `ValueError` with the line the command prints.
+#[pyclass(name = "Config", module = "mergeplan._core", frozen)]
+struct PyConfig {
+    cfg: Config,
+}
+
+#[pymethods]
+impl PyConfig {
+    #[new]
+    #[pyo3(signature = (toml = None, *, set = None, path = None))]
+    fn new(
+        toml: Option<&Bound<'_, PyAny>>,
+        set: Option<&Bound<'_, PyAny>>,
+        path: Option<std::path::PathBuf>,
+    ) -> PyResult<Self> {
+        let sets = settings(set)?;
+        let toml = toml.filter(|t| !t.is_none());
+        let (text, source) = match (toml, path) {
+            (Some(_), Some(_)) => {
+                return Err(value_error(
+                    "give the configuration as toml= or path=, not both",
+                ));
+            }
+            (None, Some(p)) => {
+                let text = std::fs::read_to_string(&p).map_err(|e| {
+                    PyOSError::new_err(format!("reading configuration {}: {e}", p.display()))
+                })?;
+                (text, Source::File(p.display().to_string()))
+            }
+            (Some(t), None) => {
+                let text = if let Ok(d) = t.cast::<PyDict>() {
+                    to_table(d)?.to_string()
+                } else {
+                    t.extract::<String>().map_err(|_| {
+                        value_error("toml= takes TOML text (str) or a dict of sections")
+                    })?
+                };
+                (text, Source::Text)
+            }
+            (None, None) => (String::new(), Source::Defaults),
+        };
+        Ok(PyConfig {
+            cfg: load_config(&text, &source, &sets)?,
+        })
+    }
+
+    /// The configuration as TOML, every key written out (what `mergeplan config` prints).
+    fn to_toml(&self) -> String {
+        self.cfg.to_toml_string()
+    }
+
+    /// The default configuration with a comment above every key.
+    #[staticmethod]
+    fn commented_default() -> String {
+        Config::commented_default()
+    }
+
+    /// The discrete jerk set, m/s^3 (`planner.actions`).
+    #[getter]
+    fn actions(&self) -> Vec<f64> {
+        self.cfg.planner.actions.clone()
+    }
+
+    /// The ego's jerk limits (`scenario.ego.jerk_min`, `jerk_max`), m/s^3.
+    #[getter]
+    fn jerk_limits(&self) -> (f64, f64) {
+        (
+            self.cfg.scenario.ego.jerk_min,
+            self.cfg.scenario.ego.jerk_max,
+        )
+    }
+
+    /// The experiment's true cooperation levels (`experiment.c_values`).
+    #[getter]
+    fn c_values(&self) -> Vec<f64> {
+        self.cfg.experiment.c_values.clone()
+    }
+
+    /// The planner step, s (`world.planner_dt`).
+    #[getter]
+    fn planner_dt(&self) -> f64 {
+        self.cfg.world.planner_dt
+    }
+
+    /// The time limit, s (`world.max_time`).
+    #[getter]
+    fn max_time(&self) -> f64 {
+        self.cfg.world.max_time
+    }
+
+    fn __repr__(&self) -> String {
+        "mergeplan.Config(...)  # .to_toml() prints every key".into()
+    }
+}
+
+/// The built-in world one planner step at a time (the core of `mergeplan.MergeEnv`).
+#[pyclass(name = "World", module = "mergeplan._core")]
+struct PyWorld {
+    core: EnvCore,
+}
+
+type StepTuple = ([f64; 7], f64, bool, bool, Option<&'static str>);
+
+#[pymethods]
+impl PyWorld {
+    #[new]
+    fn new(config: &PyConfig) -> PyResult<Self> {
+        Ok(PyWorld {
+            core: EnvCore::new(config.cfg.clone())?,
+        })
+    }
+
+    /// Starts the trial of true cooperation `c` and seed `seed` (the world of
+    /// `mergeplan run --c C --seed SEED`); returns the first observation.
+    fn reset(&mut self, c: f64, seed: u64) -> PyResult<[f64; 7]> {
+        Ok(self.core.reset(c, seed)?)
+    }
+
+    /// One planner step holding `jerk`: (observation, reward, terminated, truncated,
+    /// termination name or None).
+    fn step(&mut self, jerk: f64) -> PyResult<StepTuple> {
+        let s = self.core.step(jerk)?;
+        Ok((
+            s.obs,
+            s.reward,
+            s.terminated,
+            s.truncated,
+            s.termination.map(termination_name),
+        ))
+    }
+
+    /// One planner step holding the commanded acceleration `accel`, m/s^2 (as the agent
+    /// does once the planner's episode is over); returns as `step`.
+    fn step_accel(&mut self, accel: f64) -> PyResult<StepTuple> {
+        let s = self
+            .core
+            .step_command(traffic::sim::EgoCommand::Accel(accel))?;
+        Ok((
+            s.obs,
+            s.reward,
+            s.terminated,
+            s.truncated,
+            s.termination.map(termination_name),
+        ))
+    }
+
+    /// What the trial is and has measured so far.
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let Some(w) = self.core.world() else {
+            return Ok(d);
+        };
+        use traffic::sim::Sim;
+        d.set_item("time", Sim::time(w))?;
+        d.set_item("seed", self.core.seed())?;
+        d.set_item("c", self.core.c())?;
+        d.set_item("c_now", self.core.cooperation_now())?;
+        d.set_item("termination", Sim::termination(w).map(termination_name))?;
+        let m = Sim::metrics(w);
+        d.set_item("close_approach", m.close_approach)?;
+        d.set_item("hard_brake", m.hard_brake)?;
+        d.set_item("collision", m.collision.is_some())?;
+        d.set_item("time_to_merge", m.time_to_merge)?;
+        d.set_item("discounted_return", m.discounted_return)?;
+        d.set_item("steps", m.planner_steps)?;
+        Ok(d)
+    }
+
+    /// The observation's entries, in order.
+    #[staticmethod]
+    fn obs_names() -> Vec<&'static str> {
+        OBS_NAMES.to_vec()
+    }
+
+    /// The observation space's (low, high) per entry.
+    #[staticmethod]
+    fn obs_bounds() -> Vec<(f64, f64)> {
+        OBS_BOUNDS.to_vec()
+    }
+}
+
+/// One trial as `mergeplan run --strategy S --c C --seed SEED` runs it: a dict with the
+/// per-step trace columns (lists, named as in `trace.csv`) and the trial's summary.
+#[pyfunction]
+#[pyo3(signature = (config, strategy = "learned", c = 1.0, seed = 1))]
+fn run_trial<'py>(
+    py: Python<'py>,
+    config: &PyConfig,
+    strategy: &str,
+    c: f64,
+    seed: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = config.cfg.clone();
+    let strategy = strategy.to_string();
+    let t = py
+        .detach(move || trial_columns(&cfg, &strategy, c, seed))
+        .map_err(value_error)?;
+    let d = PyDict::new(py);
+    for (name, values) in t.columns {
+        d.set_item(name, values)?;
+    }
+    d.set_item("termination", t.termination.map(termination_name))?;
+    d.set_item("discounted_return", t.discounted_return)?;
+    d.set_item("close_approach", t.close_approach)?;
+    d.set_item("collision", t.collision)?;
+    d.set_item("time_to_merge", t.time_to_merge)?;
+    Ok(d)
+}
+
+/// The agent of a strategy on observations you supply: `act(obs)` with the environment's
+/// 7 numbers returns the jerk and the estimate of c; `last_plan_ms` is the latency of the
+/// last call's planning.
+#[pyclass(name = "Planner", module = "mergeplan._core", unsendable)]
+struct PyPlanner {
+    core: PlannerCore,
+    last: Option<PlanStep>,
+}
+
+#[pymethods]
+impl PyPlanner {
+    #[new]
+    #[pyo3(signature = (config, strategy = "learned", seed = 1, c = f64::NAN))]
+    fn new(config: &PyConfig, strategy: &str, seed: u64, c: f64) -> PyResult<Self> {
+        Ok(PyPlanner {
+            core: PlannerCore::new(&config.cfg, strategy, seed, c).map_err(value_error)?,
+            last: None,
+        })
+    }
+
+    /// Updates on `obs` and decides: a dict with `jerk`, `c_mean`, `c_q05`, `c_q95`
+    /// (NaN without an estimator), `plan_ms`, `iterations`, `planned`, `accel` (`sidm`).
+    fn act<'py>(&mut self, py: Python<'py>, obs: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+        let obs: [f64; 7] = obs.try_into().map_err(|o: Vec<f64>| {
+            value_error(format!(
+                "obs has {} entries; expected 7 ({})",
+                o.len(),
+                OBS_NAMES.join(", ")
+            ))
+        })?;
+        if let Some(x) = obs.iter().find(|x| !x.is_finite()) {
+            return Err(value_error(format!(
+                "obs holds {x}; expected finite numbers"
+            )));
+        }
+        let p = self.core.act(obs);
+        self.last = Some(p);
+        let d = PyDict::new(py);
+        d.set_item("jerk", p.jerk)?;
+        d.set_item("accel", p.accel)?;
+        d.set_item("c_mean", p.c_mean)?;
+        d.set_item("c_q05", p.c_q05)?;
+        d.set_item("c_q95", p.c_q95)?;
+        d.set_item("plan_ms", p.plan_ms)?;
+        d.set_item("iterations", p.iterations)?;
+        d.set_item("planned", p.planned)?;
+        Ok(d)
+    }
+
+    /// Wall time of the last call's planning, ms (None before the first call).
+    #[getter]
+    fn last_plan_ms(&self) -> Option<f64> {
+        self.last.map(|p| p.plan_ms)
+    }
+}
+
+/// Panics on purpose, for the test that a panic is a Python exception, not an abort.
+#[pyfunction]
+fn _panic_for_test() {
+    panic!("a panic on purpose");
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyConfig>()?;
+    m.add_class::<PyWorld>()?;
+    m.add_class::<PyPlanner>()?;
+    m.add_function(wrap_pyfunction!(run_trial, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
