@@ -1,0 +1,20 @@
+"""Uncertainty-aware merge planning: the merge world of `mergeplan` as a gymnasium
+environment (:class:`MergeEnv`, registered as ``mergeplan/Merge-v0``), the configuration
+the ``mergeplan`` command reads (:class:`Config`), one trial as ``mergeplan run`` runs it
+(:func:`run_trial`) and the planner on observations you supply (:class:`Planner`)."""
+
+from mergeplan._core import Config, Planner, __version__, run_trial
+from mergeplan.env import ENV_ID, MergeEnv
+
+__all__ = ["Config", "ENV_ID", "MergeEnv", "Planner", "__version__", "run_trial"]
+
+
+def _register() -> None:
+    import gymnasium
+
+    # Importing twice (a reload, a test) must not warn that the id is overridden.
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="mergeplan.env:MergeEnv")
+
+
+_register()

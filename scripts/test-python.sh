@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Builds the Python package `mergeplan` (crates/mergeplan-py) into a virtual environment and
+# runs its tests: `cargo test --workspace` never compiles the bindings (they sit behind the
+# crate's `python` feature), so this script is what checks them.
+#
+#   scripts/test-python.sh            # venv in .venv-py, cargo's usual target directory
+#   VENV=/tmp/v scripts/test-python.sh -k planner   # arguments go to pytest
+#
+# MERGEPLAN_BIN=target/release/mergeplan adds the tests that compare with the command itself.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+venv="${VENV:-$root/.venv-py}"
+python="${PYTHON:-python3}"
+start=$(date +%s)
+
+if [[ ! -x "$venv/bin/python" ]]; then
+    "$python" -m venv "$venv"
+fi
+"$venv/bin/python" -m pip install --quiet --upgrade pip
+"$venv/bin/python" -m pip install --quiet "maturin>=1.9.4,<2" numpy gymnasium pytest
+
+# maturin builds with the `python` feature (pyproject.toml) and installs the package in
+# development mode; the bindings are linted here, where a Python interpreter is at hand.
+cd "$root/crates/mergeplan-py"
+VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" cargo clippy -p mergeplan-py --features python --all-targets -- -D warnings
+VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" "$venv/bin/maturin" develop --release --quiet
+"$venv/bin/python" -m pytest -q tests "$@"
+echo "test-python: $(($(date +%s) - start)) s"
