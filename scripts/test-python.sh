@@ -6,9 +6,13 @@
 #   scripts/test-python.sh            # venv in .venv-py, cargo's usual target directory
 #   VENV=/tmp/v scripts/test-python.sh -k planner   # arguments go to pytest
 #
-# MERGEPLAN_BIN=target/release/mergeplan adds the tests that compare with the command itself.
+# The tests that compare with the command itself use MERGEPLAN_BIN, or the debug binary that
+# `cargo test --workspace` leaves in target/ (the README's test command runs that first).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
+if [[ -z "${MERGEPLAN_BIN:-}" && -x "$root/target/debug/mergeplan" ]]; then
+    export MERGEPLAN_BIN="$root/target/debug/mergeplan"
+fi
 venv="${VENV:-$root/.venv-py}"
 python="${PYTHON:-python3}"
 start=$(date +%s)
