@@ -9,7 +9,7 @@ use crate::error::CliError;
 use crate::out::say;
 use crate::progress::Bar;
 use anyhow::Context;
-use mergeplan::config::Config;
+use mergeplan::config::{Config, ConfigSource};
 use mergeplan::experiment::{Hooks, StudyOutcome, run_study};
 use mergeplan::experiment_config::Shard;
 use mergeplan::record::TrialSpec;
@@ -26,16 +26,6 @@ use mergeplan_viz::render::ReplayOptions;
 use mergeplan_viz::trial_replay;
 use traffic::config::WorldKind;
 
-/// Parses `text` without validating it, so that only its own syntax, unknown keys and types
-/// are reported (with the configuration's hints); a valid parse gives `Ok`.
-fn parse_only(text: &str) -> Result<(), mergeplan::config::ConfigError> {
-    match toml::from_str::<Config>(text) {
-        Ok(_) => Ok(()),
-        // The same parse again, through the library, for its message with the hints.
-        Err(_) => Config::from_toml_str(text).map(|_| ()),
-    }
-}
-
 /// The configuration of `--config FILE` (or the defaults) with the `--set` settings applied
 /// in order; any problem is the user's to fix. A problem of the file alone is reported at the
 /// file's line, one of a setting alone names the setting, and a value out of range names its
@@ -49,66 +39,16 @@ pub fn load_config(args: &ConfigArgs) -> Result<Config, CliError> {
 /// SUMO world with that lane width (its `[sumo]` section is valid only there), and
 /// `--world builtin` drops a file's `[sumo]` section.
 pub fn load_config_in(args: &ConfigArgs, world: Option<WorldKind>) -> Result<Config, CliError> {
-    let path = args.config.as_deref();
-    let text = match path {
-        Some(p) => std::fs::read_to_string(p)
-            .with_context(|| format!("reading configuration {}", p.display()))
-            .map_err(CliError::usage)?,
-        None => String::new(),
+    let (text, source) = match args.config.as_deref() {
+        Some(p) => (
+            std::fs::read_to_string(p)
+                .with_context(|| format!("reading configuration {}", p.display()))
+                .map_err(CliError::usage)?,
+            ConfigSource::File(p.display().to_string()),
+        ),
+        None => (String::new(), ConfigSource::Defaults),
     };
-    let file = path.map(|p| format!("configuration {}", p.display()));
-    if args.set.is_empty() && world.is_none() {
-        if path.is_none() {
-            return Ok(Config::default());
-        }
-        return Config::from_toml_str(&text)
-            .with_context(|| file.clone().unwrap_or_default())
-            .map_err(CliError::usage);
-    }
-    if let Some(f) = &file {
-        parse_only(&text)
-            .with_context(|| f.clone())
-            .map_err(CliError::usage)?;
-    }
-    for s in &args.set {
-        parse_only(&s.alone().to_string())
-            .with_context(|| format!("--set {s}"))
-            .map_err(CliError::usage)?;
-    }
-    let mut table: toml::Table = toml::from_str(&text)
-        .with_context(|| file.clone().unwrap_or_default())
-        .map_err(CliError::usage)?;
-    for s in &args.set {
-        s.apply(&mut table).map_err(CliError::usage)?;
-    }
-    // `world.kind` as the file spells it (serde's name of the kind).
-    let world_name =
-        world.map(|kind| toml::Value::try_from(kind).expect("a unit enum serialises to its name"));
-    if let Some(name) = &world_name {
-        let world_table = table
-            .entry("world")
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        if let Some(w) = world_table.as_table_mut() {
-            w.insert("kind".into(), name.clone());
-        }
-        if world == Some(WorldKind::Builtin) {
-            table.remove("sumo");
-        }
-    }
-    let mut sets: Vec<String> = args.set.iter().map(|s| format!("--set {s}")).collect();
-    sets.extend(
-        world_name
-            .as_ref()
-            .and_then(|name| name.as_str())
-            .map(|name| format!("--world {name}")),
-    );
-    let what = match &file {
-        Some(f) => format!("{f} with {}", sets.join(" ")),
-        None => format!("configuration with {}", sets.join(" ")),
-    };
-    Config::from_toml_str(&table.to_string())
-        .context(what)
-        .map_err(CliError::usage)
+    Config::load(&text, &source, &args.set, world).map_err(CliError::usage)
 }
 
 /// One line on stderr per place where the estimators' models disagree with the world.

@@ -1,28 +1,25 @@
 //! Python bindings of the merge planner and its world (the `mergeplan` Python package,
 //! built by maturin from `pyproject.toml` beside this crate's `Cargo.toml`): the built-in
-//! world one planner step at a time for a gymnasium environment ([`env`]), the
-//! configuration from TOML text and `--set` settings with the command line's messages
-//! ([`load`]), one trial as `mergeplan run` runs it ([`trial`]) and the agent on
-//! observations supplied from outside ([`planner`]). The modules are plain Rust, tested by
+//! world one planner step at a time for a gymnasium environment ([`env`]), one trial as
+//! `mergeplan run` runs it ([`trial`]) and the agent on observations supplied from outside
+//! ([`planner`]). The modules are plain Rust, tested by
 //! `cargo test` without Python; the bindings themselves ([`python`]) are compiled only with
 //! the `python` feature, which maturin turns on, so the workspace's build and tests never
 //! need a Python interpreter or its headers. It knows no plot, no SUMO process and no
-//! command line.
+//! command line; the configuration is `mergeplan::config::Config::load`, the command's own.
 //!
 //! # Layering
 //!
 //! ```text
-//! load:                           # the configuration from text and settings, with the command's messages
 //! env:                            # the built-in world one planner step at a time
 //! trial:                          # one trial as `mergeplan run` runs it, as columns
 //! planner:                        # the agent on observations supplied from outside
-//! python: env load planner trial  # the bindings (feature `python`)
+//! python: env planner trial       # the bindings (feature `python`)
 //! ```
 
 #![warn(missing_docs)]
 
 pub mod env;
-pub mod load;
 pub mod planner;
 #[cfg(feature = "python")]
 pub mod python;

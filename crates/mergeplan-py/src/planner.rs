@@ -112,16 +112,7 @@ mod tests {
         let mut planner = PlannerCore::new(&cfg, "learned", 4, 0.0).unwrap();
         for (i, row) in rows.iter().enumerate() {
             let o = MergeObs::from(world.observation());
-            let obs = [
-                o.ego_s,
-                o.ego_v,
-                o.ego_a,
-                o.trailing_s,
-                o.trailing_v,
-                o.lead_s,
-                o.lead_v,
-            ];
-            let p = planner.act(obs);
+            let p = planner.act(crate::env::obs_vector(&o));
             assert_eq!(p.jerk.to_bits(), row.jerk.to_bits(), "step {i}");
             assert_eq!(p.c_mean.to_bits(), row.c_mean.to_bits(), "step {i}");
             assert_eq!(p.accel.to_bits(), row.accel_cmd.to_bits(), "step {i}");

@@ -6,10 +6,9 @@
 //! profiles unwind, so none aborts the interpreter).
 
 use crate::env::{EnvCore, EnvError, OBS_BOUNDS, OBS_NAMES, termination_name};
-use crate::load::{LoadError, Source, load_config};
 use crate::planner::{PlanStep, PlannerCore};
 use crate::trial::trial_columns;
-use mergeplan::config::Config;
+use mergeplan::config::{Config, ConfigSource, LoadError};
 use mergeplan::settings::Setting;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -17,12 +16,6 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
-}
-
-impl From<LoadError> for PyErr {
-    fn from(e: LoadError) -> Self {
-        value_error(e)
-    }
 }
 
 impl From<EnvError> for PyErr {
@@ -150,7 +143,7 @@ impl PyConfig {
                 let text = std::fs::read_to_string(&p).map_err(|e| {
                     PyOSError::new_err(format!("reading configuration {}: {e}", p.display()))
                 })?;
-                (text, Source::File(p.display().to_string()))
+                (text, ConfigSource::File(p.display().to_string()))
             }
             (Some(t), None) => {
                 let text = if let Ok(d) = t.cast::<PyDict>() {
@@ -160,12 +153,13 @@ impl PyConfig {
                         value_error("toml= takes TOML text (str) or a dict of sections")
                     })?
                 };
-                (text, Source::Text)
+                (text, ConfigSource::Text)
             }
-            (None, None) => (String::new(), Source::Defaults),
+            (None, None) => (String::new(), ConfigSource::Defaults),
         };
         Ok(PyConfig {
-            cfg: load_config(&text, &source, &sets)?,
+            cfg: Config::load(&text, &source, &sets, None)
+                .map_err(|e: LoadError| value_error(e.one_line()))?,
         })
     }
 

@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 use sumo_world::{SumoConfigError, SumoSection, SumoWorldSetup};
 use traffic::config::{RewardConfig, ScenarioConfig, TrafficConfig, WorldConfig, WorldKind};
 
+use crate::settings::{Setting, SettingError};
 pub use merge_planner::config::{
     AgentConfig, Derivable, DerivedSettings, DriverSection, EstimatorKind, FilterSection, LeafKind,
     NoiseModel, ParamPrior, PlannerConfig, PriorShape, RecoveryKind, ThetaMove, TreeLikelihood,
@@ -248,6 +249,96 @@ bounds::key_docs! {
     }
 }
 
+/// Where a configuration's TOML text came from, as [`Config::load`]'s messages name it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ConfigSource {
+    /// No text: the defaults.
+    Defaults,
+    /// Text given directly (not from a file): "configuration".
+    Text,
+    /// The text of a file: "configuration FILE".
+    File(String),
+}
+
+impl ConfigSource {
+    fn label(&self) -> Option<String> {
+        match self {
+            ConfigSource::Defaults => None,
+            ConfigSource::Text => Some("configuration".into()),
+            ConfigSource::File(p) => Some(format!("configuration {p}")),
+        }
+    }
+}
+
+/// What [`Config::load`] found wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadCause {
+    /// The text, a setting or their combination does not make a valid configuration.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A setting cannot be applied to the text.
+    #[error(transparent)]
+    Setting(#[from] SettingError),
+    /// The text is not TOML.
+    #[error(transparent)]
+    Toml(#[from] toml::de::Error),
+}
+
+/// A configuration [`Config::load`] refused: `context` names the text and the settings
+/// blamed (none for a setting that cannot be applied, whose own message names it).
+#[derive(Debug, thiserror::Error)]
+pub struct LoadError {
+    /// Which text and settings, e.g. "configuration a.toml with --set world.max_time=-1".
+    pub context: Option<String>,
+    /// What is wrong with them.
+    #[source]
+    pub cause: Box<LoadCause>,
+}
+
+impl std::fmt::Display for LoadError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.context {
+            Some(c) => f.write_str(c),
+            None => write!(f, "{}", self.cause),
+        }
+    }
+}
+
+impl LoadError {
+    fn new(context: Option<&str>, cause: impl Into<LoadCause>) -> Self {
+        LoadError {
+            context: context.map(str::to_string),
+            cause: Box::new(cause.into()),
+        }
+    }
+
+    /// The error and its causes on one line, as the command prints it after `error: `.
+    pub fn one_line(&self) -> String {
+        let mut msg = self.to_string();
+        let mut cause: Option<&dyn std::error::Error> = std::error::Error::source(self);
+        while let Some(c) = cause {
+            let text = c.to_string();
+            if !msg.ends_with(&text) {
+                msg.push_str(": ");
+                msg.push_str(&text);
+            }
+            cause = c.source();
+        }
+        msg
+    }
+}
+
+/// Parses without validating, so that a text or a setting on its own is blamed only for
+/// its own syntax, unknown keys and types.
+fn parse_only(text: &str) -> Result<(), ConfigError> {
+    match toml::from_str::<Config>(text) {
+        Ok(_) => Ok(()),
+        // The same parse again, through [`Config::from_toml_str`], for its message with the
+        // key hints.
+        Err(_) => Config::from_toml_str(text).map(|_| ()),
+    }
+}
+
 impl Config {
     /// Checks every section.
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -276,6 +367,79 @@ impl Config {
             (WorldKind::Builtin, None) => {}
         }
         Ok(())
+    }
+
+    /// The configuration of TOML `text` (from `source`) with `sets` applied in order, in
+    /// the world `world` when given, validated once at the end: the command line's
+    /// `--config FILE --set key=value ... --world KIND`, and the Python package's. A problem
+    /// of the text alone is blamed on the text (at its line), one of a setting alone on the
+    /// setting, and a value out of range on the text with every setting. `world` is set
+    /// before validation, so that a `[sumo]` setting is valid in the SUMO world, and
+    /// `WorldKind::Builtin` drops the text's `[sumo]` section.
+    ///
+    /// ```
+    /// use mergeplan::config::{Config, ConfigSource};
+    /// let sets = ["filter.particles=0".parse().unwrap()];
+    /// let e = Config::load("", &ConfigSource::Defaults, &sets, None).unwrap_err();
+    /// assert!(e.one_line().starts_with("configuration with --set filter.particles=0: filter.particles = 0"));
+    /// let sets = ["planner.max_queries=70".parse().unwrap()];
+    /// let cfg = Config::load("[planner]\nmax_queries = 50\n", &ConfigSource::Text, &sets, None).unwrap();
+    /// assert_eq!(cfg.planner.search.max_queries, Some(70));
+    /// ```
+    pub fn load(
+        text: &str,
+        source: &ConfigSource,
+        sets: &[Setting],
+        world: Option<WorldKind>,
+    ) -> Result<Config, LoadError> {
+        let label = source.label();
+        if sets.is_empty() && world.is_none() {
+            return match &label {
+                None => Ok(Config::default()),
+                Some(what) => {
+                    Config::from_toml_str(text).map_err(|e| LoadError::new(Some(what), e))
+                }
+            };
+        }
+        if let Some(what) = &label {
+            parse_only(text).map_err(|e| LoadError::new(Some(what), e))?;
+        }
+        for s in sets {
+            parse_only(&s.alone().to_string())
+                .map_err(|e| LoadError::new(Some(&format!("--set {s}")), e))?;
+        }
+        let mut table: toml::Table = toml::from_str(text)
+            .map_err(|e| LoadError::new(Some(label.as_deref().unwrap_or_default()), e))?;
+        for s in sets {
+            s.apply(&mut table).map_err(|e| LoadError::new(None, e))?;
+        }
+        // `world.kind` as a file spells it (serde's name of the kind).
+        let world_name = world
+            .map(|kind| toml::Value::try_from(kind).expect("a unit enum serialises to its name"));
+        if let Some(name) = &world_name {
+            let world_table = table
+                .entry("world")
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            if let Some(w) = world_table.as_table_mut() {
+                w.insert("kind".into(), name.clone());
+            }
+            if world == Some(WorldKind::Builtin) {
+                table.remove("sumo");
+            }
+        }
+        let mut what: Vec<String> = sets.iter().map(|s| format!("--set {s}")).collect();
+        what.extend(
+            world_name
+                .as_ref()
+                .and_then(|name| name.as_str())
+                .map(|name| format!("--world {name}")),
+        );
+        let what = format!(
+            "{} with {}",
+            label.as_deref().unwrap_or("configuration"),
+            what.join(" ")
+        );
+        Config::from_toml_str(&table.to_string()).map_err(|e| LoadError::new(Some(&what), e))
     }
 
     /// Refuses a `filter.switch_rate` that the strategies to run would not read, or
@@ -955,6 +1119,100 @@ mod docs {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod load_tests {
+    use super::*;
+    use crate::settings::Setting;
+
+    fn set(s: &str) -> Setting {
+        s.parse().unwrap()
+    }
+
+    #[test]
+    fn no_text_and_no_settings_is_the_default() {
+        assert_eq!(
+            Config::load("", &ConfigSource::Defaults, &[], None).unwrap(),
+            Config::default()
+        );
+    }
+
+    #[test]
+    fn settings_apply_in_order_over_the_text() {
+        let cfg = Config::load(
+            "[planner]\nmax_queries = 50\n",
+            &ConfigSource::Text,
+            &[set("planner.max_queries=70"), set("filter.particles=300")],
+            None,
+        )
+        .unwrap();
+        assert_eq!(cfg.planner.search.max_queries, Some(70));
+        assert_eq!(cfg.filter.particles, 300);
+    }
+
+    #[test]
+    fn a_misspelt_key_names_the_setting_and_the_key_meant() {
+        let err = Config::load(
+            "",
+            &ConfigSource::Defaults,
+            &[set("planner.max_querys=5")],
+            None,
+        )
+        .unwrap_err();
+        assert!(
+            err.one_line().starts_with("--set planner.max_querys=5: "),
+            "{}",
+            err.one_line()
+        );
+        assert!(
+            err.one_line().contains("did you mean `max_queries`?"),
+            "{}",
+            err.one_line()
+        );
+    }
+
+    #[test]
+    fn a_value_out_of_range_names_the_field_and_the_text() {
+        let err =
+            Config::load("[filter]\nparticles = 0\n", &ConfigSource::Text, &[], None).unwrap_err();
+        assert!(
+            err.one_line()
+                .starts_with("configuration: filter.particles = 0 is out of range"),
+            "{}",
+            err.one_line()
+        );
+        let err = Config::load(
+            "",
+            &ConfigSource::File("a.toml".into()),
+            &[set("world.max_time=-1")],
+            None,
+        )
+        .unwrap_err();
+        assert!(
+            err.one_line()
+                .starts_with("configuration a.toml with --set world.max_time=-1: world.max_time"),
+            "{}",
+            err.one_line()
+        );
+    }
+
+    #[test]
+    fn a_setting_below_a_value_is_refused_on_its_own() {
+        let err = Config::load(
+            "",
+            &ConfigSource::Defaults,
+            &[set("planner.max_queries=5"), set("planner.max_queries.x=1")],
+            None,
+        )
+        .unwrap_err();
+        assert!(
+            err.one_line()
+                .starts_with("--set planner.max_queries.x=1: invalid configuration"),
+            "{}",
+            err.one_line()
+        );
     }
 }
 

@@ -22,7 +22,7 @@
 //! record:                                   # the trial spec and the rows a trial yields
 //! settings:                                 # `--set key=value` on a configuration's TOML
 //! experiment_config: record                 # the [experiment] section, seeds, shards
-//! config: experiment_config                 # the project configuration
+//! config: experiment_config settings        # the project configuration, loaded from text and settings
 //! store: record                             # the results directory: files, formats, lock
 //! paired: record                            # paired differences of trials that ran the same situations
 //! switching: paired record                  # a driver who changes its mind, measured
