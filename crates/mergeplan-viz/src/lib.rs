@@ -1,9 +1,9 @@
 //! The pictures of the merge study, on the study's records ([`mergeplan`]): the experiment's
 //! plots ([`plot`], with [`plot::ExperimentPlots`] as the [`mergeplan::report::DrawPlots`]
 //! a study hands its directory to), a sweep's plots ([`sweep_plot`]), and replays of a
-//! trial as an animated GIF and a self-contained HTML page ([`render`], drawn from plain
-//! frames; [`trial_replay`] turns a trial into them). The study and the planner know nothing of
-//! this crate.
+//! trial as an animated GIF and a self-contained HTML page ([`trial_replay`] writes them,
+//! with the replay view of `mergeplan-replay`, re-exported as [`render`]). The study and the
+//! planner know nothing of this crate.
 //!
 //! # Layering
 //!
@@ -12,17 +12,18 @@
 //!
 //! ```text
 //! plot:                      # images of records and aggregates, the experiment's plots
-//! render: plot               # replays of vehicles per frame (GIF, HTML)
-//! trial_replay: plot render  # a trial's replay files
+//! trial_replay: plot         # a trial's replay files
 //! sweep_plot: plot           # a sweep's plots
 //! ```
 //!
 //! [`render`] draws plain data (lanes, vehicles per frame) and knows no world or trial, so
-//! any world that lists its vehicles can be replayed; [`trial_replay`] turns a trial into one.
+//! any world that lists its vehicles can be replayed.
 
 #![warn(missing_docs)]
 
 pub mod plot;
-pub mod render;
 pub mod sweep_plot;
 pub mod trial_replay;
+
+/// The replay view's renderer, from `mergeplan-replay` (where the Python package shares it).
+pub use mergeplan_replay::render;

@@ -37,7 +37,6 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
 /// Floor of the logarithmic minimum-TTC axis, s: smaller values (a collision has TTC 0) are
 /// drawn at the floor.
@@ -104,17 +103,10 @@ pub enum PlotError {
     },
 }
 
-/// Registers DejaVu Sans (regular and bold) as plotters' `sans-serif` family. Idempotent;
-/// called by every plotting function.
+/// Registers DejaVu Sans as plotters' `sans-serif` family (the replay view's
+/// [`mergeplan_replay::render::register_fonts`], shared so that both register it once).
 pub fn register_fonts() -> Result<(), PlotError> {
-    static DONE: OnceLock<bool> = OnceLock::new();
-    let ok = *DONE.get_or_init(|| {
-        plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
-            .is_ok()
-            && plotters::style::register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold())
-                .is_ok()
-    });
-    if ok { Ok(()) } else { Err(PlotError::Font) }
+    mergeplan_replay::render::register_fonts().map_err(|_| PlotError::Font)
 }
 
 const FONT: &str = "sans-serif";

@@ -4,49 +4,23 @@
 //! experiment directory by re-running it from its seed and the stored `config.toml`
 //! (`mergeplan replay EXPDIR --trial K --strategy NAME`), checked against its stored row.
 //!
-//! [`scene`] turns a trial's trace into the renderer's [`Animation`]: the road of the trial's
-//! world sampled from its geometry (the built-in road: main lane, merge lane with its curve
-//! converging on it, the merge point; SUMO's: the network's main lane, ramp and acceleration
-//! lane at SUMO's lane width, the merge point where the acceleration lane starts and the
-//! lane's end, from the stored configuration without SUMO:
-//! [`mergeplan::trial::sumo_lanes`]), the three vehicles at their traced x, y and heading
-//! with their real size, the trailing car's estimate, the planner's jerk, the safety layer's
-//! alerts and the trailing driver's decision.
-//!
-//! ```
-//! use mergeplan::config::Config;
-//! use mergeplan_viz::trial_replay::scene;
-//! use mergeplan::record::{StrategyName, TrialSpec};
-//! let mut cfg = Config::default();
-//! cfg.planner.search.max_queries = Some(20);
-//! let spec = TrialSpec { strategy: StrategyName::Learned, c_true: 0.0, trial_id: 0, seed: 3 };
-//! let out = mergeplan::trial::run_trial(&cfg, &spec, true).unwrap();
-//! let rows = out.trace.as_ref().unwrap();
-//! let s = scene(&cfg, &spec, &out.record, rows);
-//! assert_eq!(s.frames.len(), rows.len());
-//! let ego = s.frames[5].vehicles.iter().find(|v| v.ego).unwrap();
-//! assert_eq!((ego.x, ego.y), (rows[5].ego_x, rows[5].ego_y));
-//! ```
+//! The frames themselves come from [`mergeplan_replay::scene`] (re-exported here as
+//! [`scene`]): the replay view is its own crate, which the Python package shares.
 
 use crate::plot::{
     PlotError, TrajectoryPoint, TrialMarks, estimation_marked, register_fonts, trajectory,
-};
-use crate::render::{
-    self, Animation, Band, Command, Event, Frame, Landmark, Lane, ReplayError, ReplayOptions,
-    Vehicle,
 };
 use mergeplan::config::{Config, ConfigError};
 use mergeplan::experiment_config::plan_trials;
 use mergeplan::record::{DriverPoint, EstimatePoint, StrategyName, TrialRecord, TrialSpec};
 use mergeplan::store::{CONFIG_TOML, StoreError, TRIALS_CSV, read_text, read_trials};
-use mergeplan::trace::{
-    SafetyState, TraceError, TraceRow, TrailingDecision, read_trace, write_trace,
-};
+use mergeplan::trace::{TraceError, TraceRow, read_trace, write_trace};
 use mergeplan::trial::{TrialError, TrialOutcome, run_trial};
+use mergeplan_replay::render::{self, ReplayError, ReplayOptions};
+pub use mergeplan_replay::scene::{LANE_WIDTH, scene};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use traffic::metrics::Termination;
-use traffic::road::{Lane as RoadLane, Road};
 
 /// The trace of a run directory.
 pub const TRACE_CSV: &str = "trace.csv";
@@ -62,9 +36,6 @@ pub const TRAJECTORY: &str = "trajectory";
 pub const ESTIMATION: &str = "estimation";
 /// Where replays of an experiment's trials go by default: `EXPDIR/replays/STRATEGY-K/`.
 pub const REPLAYS_DIR: &str = "replays";
-/// Lane width drawn in replays of the built-in road, m (its model has no lateral dynamics; a
-/// common lane width). A SUMO trial's lanes are drawn at SUMO's (`sumo.lane_width`).
-pub const LANE_WIDTH: f64 = 3.5;
 
 /// `trial.json`: what identifies the trial, its summary row and how it ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -260,234 +231,6 @@ pub fn termination_text(t: Option<Termination>, end_past_merge: f64, max_time: f
         Some(Termination::TimeLimit) => format!("time limit ({max_time} s)"),
         Some(Termination::Collision) => "collision".to_string(),
         None => "not ended".to_string(),
-    }
-}
-
-fn decision_note(d: TrailingDecision) -> &'static str {
-    match d {
-        TrailingDecision::Yield => "trailing car yields to the ego",
-        TrailingDecision::NoYield => "trailing car does not yield",
-        TrailingDecision::EgoMerged => "ego merged: the trailing car follows it",
-        TrailingDecision::TrailingPassed => "trailing car passed the merge point",
-        TrailingDecision::TrailingStopped => "trailing car stopped",
-        TrailingDecision::EgoArrivesLater => "trailing car ignores the ego (it arrives later)",
-    }
-}
-
-/// The road of `cfg` as the renderer's lanes, over x from `x_lo` to `x_hi` (m) and the merge
-/// lane back to path coordinate `s_lo`: centre lines sampled every metre.
-fn lanes(road: &Road, x_lo: f64, x_hi: f64, s_lo: f64) -> Vec<Lane> {
-    let main = (x_lo.floor() as i64..=x_hi.ceil() as i64)
-        .map(|x| (x as f64, 0.0))
-        .collect();
-    let merge = (s_lo.floor() as i64..=0)
-        .map(|s| road.xy(RoadLane::Merge, s as f64))
-        .collect();
-    vec![
-        Lane {
-            name: "main".into(),
-            centre: main,
-            width: LANE_WIDTH,
-        },
-        Lane {
-            name: "merge".into(),
-            centre: merge,
-            width: LANE_WIDTH,
-        },
-    ]
-}
-
-/// The replay scene of a trial from its trace: one frame per planner step.
-pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[TraceRow]) -> Animation {
-    let size = cfg.scenario.vehicle;
-    let (mut x_lo, mut x_hi, mut s_lo) = (0.0f64, 0.0f64, 0.0f64);
-    for r in rows {
-        x_lo = x_lo.min(r.ego_x).min(r.trailing_x).min(r.lead_x);
-        x_hi = x_hi.max(r.ego_x).max(r.trailing_x).max(r.lead_x);
-        s_lo = s_lo.min(r.ego_s);
-    }
-    let (lanes, landmarks) = match mergeplan::trial::sumo_lanes(cfg) {
-        // SUMO's road is the network the trial drove, whole: the ego's poses lie on its
-        // ramp and acceleration lane, which the built-in road does not have.
-        Some(shapes) => {
-            let acc = shapes.iter().find(|l| l.name == "acceleration lane");
-            let mut landmarks = vec![Landmark {
-                label: "merge point".into(),
-                x: 0.0,
-                y: acc.map_or(0.0, |l| l.centre[0].1),
-            }];
-            if let Some(&(x, y)) = acc.and_then(|l| l.centre.last()) {
-                landmarks.push(Landmark {
-                    label: "acceleration lane ends".into(),
-                    x,
-                    y,
-                });
-            }
-            let lanes = shapes
-                .into_iter()
-                .map(|l| Lane {
-                    name: l.name,
-                    centre: l.centre,
-                    width: l.width,
-                })
-                .collect();
-            (lanes, landmarks)
-        }
-        None => {
-            // The road reaches past the view on both sides at every frame.
-            let margin = 200.0;
-            let road = Road::new(&cfg.scenario.road).ok();
-            let lanes = road.map_or_else(Vec::new, |road| {
-                lanes(&road, x_lo - margin, x_hi + margin, s_lo - margin)
-            });
-            let merge_point = Landmark {
-                label: "merge point".into(),
-                x: 0.0,
-                y: 0.0,
-            };
-            (lanes, vec![merge_point])
-        }
-    };
-    let sidm = spec.strategy == StrategyName::Sidm;
-    let ego_cfg = &cfg.scenario.ego;
-    let command_max = if sidm {
-        ego_cfg.idm.a_max
-    } else {
-        ego_cfg.jerk_max.max(-ego_cfg.jerk_min)
-    };
-    let frames = rows
-        .iter()
-        .map(|r| {
-            let car = |id: &str, label: &str, x, y, heading, v, a| Vehicle {
-                id: id.into(),
-                label: label.into(),
-                ego: id == "ego",
-                x,
-                y,
-                heading,
-                length: size.length,
-                width: size.width,
-                v,
-                a,
-                estimate: None,
-                c_true: None,
-                info: Vec::new(),
-            };
-            let mut ego = car(
-                "ego",
-                "E",
-                r.ego_x,
-                r.ego_y,
-                r.ego_heading,
-                r.ego_v,
-                r.ego_a,
-            );
-            ego.info = vec![
-                ("s".into(), format!("{:.2} m", r.ego_s)),
-                ("a_cmd".into(), format!("{:.2} m/s²", r.ego_a_cmd)),
-                ("reward".into(), format!("{:.2}", r.reward)),
-            ];
-            let mut t = car(
-                "trailing",
-                "T",
-                r.trailing_x,
-                r.trailing_y,
-                r.trailing_heading,
-                r.trailing_v,
-                r.trailing_a,
-            );
-            t.estimate = r.c_mean.is_finite().then_some(Band {
-                mean: r.c_mean,
-                q05: r.c_q05,
-                q95: r.c_q95,
-            });
-            t.c_true = Some(spec.c_true);
-            t.info = vec![
-                ("s".into(), format!("{:.2} m", r.trailing_s)),
-                ("decision".into(), r.trailing_decision.as_str().into()),
-            ];
-            // The lead drives at constant speed.
-            let mut l = car(
-                "lead",
-                "L",
-                r.lead_x,
-                r.lead_y,
-                r.lead_heading,
-                r.lead_v,
-                0.0,
-            );
-            l.info = vec![("s".into(), format!("{:.2} m", r.lead_s))];
-            let command = if r.jerk.is_finite() {
-                Some(Command {
-                    symbol: "j".into(),
-                    value: r.jerk,
-                    unit: "m/s³".into(),
-                })
-            } else {
-                r.accel_cmd.is_finite().then(|| Command {
-                    symbol: "a_cmd".into(),
-                    value: r.accel_cmd,
-                    unit: "m/s²".into(),
-                })
-            };
-            let alert = if r.collision {
-                Some("COLLISION".to_string())
-            } else {
-                match r.safety {
-                    SafetyState::Idle => None,
-                    SafetyState::BrakingEgo => Some("safety layer brakes the ego".to_string()),
-                    SafetyState::BrakingTrailing => {
-                        Some("safety layer brakes the trailing car".to_string())
-                    }
-                }
-            };
-            Frame {
-                time: r.time,
-                vehicles: vec![t, l, ego],
-                command,
-                alert,
-                notes: vec![decision_note(r.trailing_decision).to_string()],
-            }
-        })
-        .collect();
-    let mut events = Vec::new();
-    if let Some(t) = record.time_to_merge {
-        events.push(Event {
-            time: t,
-            label: "merged".into(),
-        });
-    }
-    if let Some(t) = record.lane_change_time {
-        events.push(Event {
-            time: t,
-            label: "lane change".into(),
-        });
-    }
-    if let Some(t) = record.close_approach_time {
-        events.push(Event {
-            time: t,
-            label: "close approach".into(),
-        });
-    }
-    if let Some(t) = record.hard_brake_time {
-        events.push(Event {
-            time: t,
-            label: "hard brake".into(),
-        });
-    }
-    events.sort_by(|a, b| a.time.total_cmp(&b.time));
-    Animation {
-        title: format!(
-            "{}, true c = {}, seed {}, trial #{}",
-            spec.strategy, spec.c_true, spec.seed, spec.trial_id
-        ),
-        frame_dt: cfg.world.planner_dt,
-        d_safety: cfg.world.safety.d_safety,
-        command_max,
-        lanes,
-        landmarks,
-        events,
-        frames,
     }
 }
 

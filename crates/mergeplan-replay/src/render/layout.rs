@@ -32,7 +32,7 @@ pub const C_SHADES: u32 = 16;
 /// yellow to green (1, always yields), in `C_SHADES` (16) steps.
 ///
 /// ```
-/// use mergeplan_viz::render::{Rgb, c_color};
+/// use mergeplan_replay::render::{Rgb, c_color};
 /// assert_eq!(c_color(0.0), Rgb(215, 48, 39));
 /// assert_eq!(c_color(1.0), Rgb(26, 152, 80));
 /// assert_eq!(c_color(0.52), c_color(0.5)); // one shade: 15 steps of 1/15

@@ -6,8 +6,7 @@ use super::layout::{
     self, Anchor, BACKGROUND, FrameLayers, Geometry, Prim, Rgb, footer_layer, frame_layers,
     road_layer,
 };
-use super::{Animation, ReplayError, ReplayOptions};
-use crate::plot::register_fonts;
+use super::{Animation, ReplayError, ReplayOptions, register_fonts};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;

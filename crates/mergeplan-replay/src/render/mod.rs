@@ -22,7 +22,7 @@
 //! 20 ms) every `stride`-th frame is kept ([`ReplayOptions::stride`]).
 //!
 //! ```
-//! use mergeplan_viz::render::{Frame, Lane, ReplayOptions, Animation, Vehicle};
+//! use mergeplan_replay::render::{Frame, Lane, ReplayOptions, Animation, Vehicle};
 //! let car = |id: &str, x: f64, ego: bool| Vehicle {
 //!     id: id.into(), label: id[..1].to_uppercase(), ego, x, y: 0.0, heading: 0.0,
 //!     length: 4.5, width: 1.8, v: 20.0, a: 0.0, estimate: None, c_true: None, info: vec![],
@@ -47,9 +47,9 @@
 //!     frames,
 //! };
 //! let opts = ReplayOptions::default();
-//! let gif = mergeplan_viz::render::gif_bytes(&scene, &opts).unwrap();
+//! let gif = mergeplan_replay::render::gif_bytes(&scene, &opts).unwrap();
 //! assert_eq!(&gif[..6], b"GIF89a");
-//! let html = mergeplan_viz::render::html_page(&scene, &opts).unwrap();
+//! let html = mergeplan_replay::render::html_page(&scene, &opts).unwrap();
 //! assert!(html.starts_with("<!DOCTYPE html>"));
 //! ```
 
@@ -60,6 +60,25 @@ mod raster;
 pub use html::html_page;
 pub use layout::{Geometry, Rgb, c_color, corners};
 pub use raster::{EGO_COLOR, OFF_ROAD_COLOR, ROAD_COLOR, frame_rgb, gif_bytes, write_png};
+
+/// The embedded font (DejaVu Sans) could not be registered with plotters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("cannot register the embedded font DejaVu Sans")]
+pub struct FontError;
+
+/// Registers DejaVu Sans (regular and bold) as plotters' `sans-serif` family, once per
+/// process; every drawing function calls it, so that text renders with no system fonts.
+pub fn register_fonts() -> Result<(), FontError> {
+    use plotters::style::FontStyle;
+    static DONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *DONE.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+            .is_ok()
+            && plotters::style::register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold())
+                .is_ok()
+    });
+    if ok { Ok(()) } else { Err(FontError) }
+}
 
 use bounds::{Interval, RangeError, check, check_int};
 use serde::{Deserialize, Serialize};
@@ -232,7 +251,7 @@ impl ReplayOptions {
     /// would show frames faster than [`MIN_FRAME_DELAY`].
     ///
     /// ```
-    /// use mergeplan_viz::render::ReplayOptions;
+    /// use mergeplan_replay::render::ReplayOptions;
     /// let o = |speed| ReplayOptions { speed, ..ReplayOptions::default() };
     /// assert_eq!(o(1.0).stride(0.2), 1);
     /// assert_eq!(o(10.0).stride(0.2), 1); // 20 ms per frame
@@ -264,7 +283,7 @@ pub enum ReplayError {
     Animation(String),
     /// The embedded font could not be registered.
     #[error(transparent)]
-    Font(#[from] crate::plot::PlotError),
+    Font(#[from] FontError),
     /// Drawing or encoding failed.
     #[error("cannot encode the replay: {0}")]
     Encode(String),

@@ -1,5 +1,5 @@
 //! Writes frames of a `replay.gif` as PNG files, to look at them one by one:
-//! `cargo run -p mergeplan-viz --example gif_frame -- runs/one/replay.gif 0 20 40` writes
+//! `cargo run -p mergeplan-replay --example gif_frame -- runs/one/replay.gif 0 20 40` writes
 //! `runs/one/replay-frame-0.png`, `-20.png`, `-40.png` (the decoded GIF frames, palette and
 //! all, not a fresh drawing).
 
@@ -22,7 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .flat_map(|p| [p[0], p[1], p[2]])
                 .collect();
             let out = Path::new(&gif_path).with_file_name(format!("replay-frame-{k}.png"));
-            mergeplan_viz::render::write_png(&out, w, h, &rgb)?;
+            mergeplan_replay::render::write_png(&out, w, h, &rgb)?;
             println!("wrote {} (delay {} cs)", out.display(), frame.delay);
         }
         k += 1;
