@@ -5,7 +5,9 @@
 //! the paper's reward and whether the trial ended and how.
 
 use merge_planner::model::MergeObs;
+use merge_planner::strategy::Decision;
 use mergeplan::config::Config;
+use mergeplan::trace::TraceRow;
 use traffic::config::{TrafficConfig, WorldKind};
 use traffic::metrics::{Termination, TrialMetrics};
 use traffic::sim::{EgoCommand, Sim};
@@ -88,13 +90,32 @@ pub fn obs_vector(o: &MergeObs) -> [f64; 7] {
 }
 
 /// The environment: a validated configuration and the world of the current trial.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct EnvCore {
     cfg: Config,
     tc: TrafficConfig,
     world: Option<World>,
     c: f64,
     seed: u64,
+    /// The trial's rows so far, kept only when asked for (rendering needs the past frames'
+    /// road extent; stepping for learning should not pay for them).
+    trace: Option<Vec<TraceRow>>,
+}
+
+/// What the environment's agent decided, as a trace row wants it: the command alone.
+fn decision(command: EgoCommand) -> Decision {
+    Decision {
+        command,
+        jerk: match command {
+            EgoCommand::Jerk(j) => j,
+            EgoCommand::Accel(_) => f64::NAN,
+        },
+        plan_ms: 0.0,
+        iterations: 0,
+        estimate: None,
+        driver: None,
+        planned: false,
+    }
 }
 
 impl EnvCore {
@@ -115,7 +136,34 @@ impl EnvCore {
             world: None,
             c: f64::NAN,
             seed: 0,
+            trace: None,
         })
+    }
+
+    /// Keeps the trial's trace from the next reset on (`true`), or stops keeping it.
+    pub fn set_recording(&mut self, on: bool) {
+        self.trace = on.then(Vec::new);
+    }
+
+    /// The rows of the steps taken in this trial, as `trace.csv` has them (command, reward,
+    /// no estimate); `None` unless recording.
+    pub fn trace(&self) -> Option<&[TraceRow]> {
+        self.trace.as_deref()
+    }
+
+    /// The row of the present moment: the state the next step starts from, its command not
+    /// yet known (NaN). `None` before the first reset.
+    pub fn current_row(&self) -> Option<TraceRow> {
+        let w = self.world.as_ref()?;
+        let obs = MergeObs::from(w.observation());
+        let c_now = self.cooperation_now()?;
+        Some(TraceRow::new(
+            w.snapshot(),
+            c_now,
+            &obs,
+            &decision(EgoCommand::Jerk(f64::NAN)),
+            f64::NAN,
+        ))
     }
 
     /// The configuration.
@@ -130,6 +178,9 @@ impl EnvCore {
         self.world = Some(world);
         self.c = c;
         self.seed = seed;
+        if let Some(t) = self.trace.as_mut() {
+            t.clear();
+        }
         Ok(self.observation().expect("a world was just built"))
     }
 
@@ -165,7 +216,18 @@ impl EnvCore {
                 "step() after the trial ended; call reset() first".into(),
             ));
         }
+        let c = self.c;
+        let before = self.trace.is_some().then(|| {
+            (
+                *world.snapshot(),
+                MergeObs::from(world.observation()),
+                Sim::cooperation_now(&*world).unwrap_or(c),
+            )
+        });
         let r = world.step_planner(cmd);
+        if let (Some(rows), Some((snap, obs, c_now))) = (self.trace.as_mut(), before) {
+            rows.push(TraceRow::new(&snap, c_now, &obs, &decision(cmd), r.reward));
+        }
         Ok(EnvStep {
             obs: obs_vector(&MergeObs::from(&r.observation)),
             reward: r.reward,

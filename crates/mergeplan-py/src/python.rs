@@ -8,11 +8,13 @@
 use crate::env::{EnvCore, EnvError, OBS_BOUNDS, OBS_NAMES, termination_name};
 use crate::planner::{PlanStep, PlannerCore};
 use crate::trial::trial_columns;
+use crate::vector::VecEnvCore;
 use mergeplan::config::{Config, ConfigSource, LoadError};
 use mergeplan::settings::Setting;
+use mergeplan_replay::render::ReplayOptions;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -222,11 +224,20 @@ type StepTuple = ([f64; 7], f64, bool, bool, Option<&'static str>);
 
 #[pymethods]
 impl PyWorld {
+    /// `record`: keep the trial's trace, which `render_rgb` draws.
     #[new]
-    fn new(config: &PyConfig) -> PyResult<Self> {
-        Ok(PyWorld {
-            core: EnvCore::new(config.cfg.clone())?,
-        })
+    #[pyo3(signature = (config, record = false))]
+    fn new(config: &PyConfig, record: bool) -> PyResult<Self> {
+        let mut core = EnvCore::new(config.cfg.clone())?;
+        core.set_recording(record);
+        Ok(PyWorld { core })
+    }
+
+    /// The present moment as the replay view draws it: (width, height, RGB bytes, rows
+    /// from the top). Needs `record=True`.
+    fn render_rgb<'py>(&self, py: Python<'py>) -> PyResult<(u32, u32, Bound<'py, PyBytes>)> {
+        let (w, h, rgb) = crate::view::render_rgb(&self.core, &ReplayOptions::default())?;
+        Ok((w, h, PyBytes::new(py, &rgb)))
     }
 
     /// Starts the trial of true cooperation `c` and seed `seed` (the world of
@@ -295,6 +306,118 @@ impl PyWorld {
     #[staticmethod]
     fn obs_bounds() -> Vec<(f64, f64)> {
         OBS_BOUNDS.to_vec()
+    }
+}
+
+/// Many built-in worlds stepped together (the core of `mergeplan.MergeVectorEnv`): arrays
+/// cross as bytes of native-endian float64 (bool and code arrays as bytes of uint8), which
+/// numpy reads without a copy per element.
+#[pyclass(name = "VectorWorld", module = "mergeplan._core")]
+struct PyVectorWorld {
+    core: VecEnvCore,
+}
+
+fn f64_bytes<'py>(py: Python<'py>, x: &[f64]) -> Bound<'py, PyBytes> {
+    let mut b = Vec::with_capacity(8 * x.len());
+    for v in x {
+        b.extend_from_slice(&v.to_ne_bytes());
+    }
+    PyBytes::new(py, &b)
+}
+
+fn bool_bytes<'py>(py: Python<'py>, x: &[bool]) -> Bound<'py, PyBytes> {
+    let b: Vec<u8> = x.iter().map(|&v| u8::from(v)).collect();
+    PyBytes::new(py, &b)
+}
+
+#[pymethods]
+impl PyVectorWorld {
+    /// `n` worlds of `config`; `c`: every episode's true c, or None to draw it.
+    #[new]
+    #[pyo3(signature = (config, n, c = None))]
+    fn new(config: &PyConfig, n: usize, c: Option<f64>) -> PyResult<Self> {
+        Ok(PyVectorWorld {
+            core: VecEnvCore::new(config.cfg.clone(), n, c)?,
+        })
+    }
+
+    /// Seeds every world from `seed` and starts a new episode in each (true c `c` if given,
+    /// for this reset only); returns the observations' bytes.
+    #[pyo3(signature = (seed, c = None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: u64,
+        c: Option<f64>,
+    ) -> PyResult<Bound<'py, PyBytes>> {
+        self.core.reset(seed, c)?;
+        Ok(f64_bytes(py, &self.core.obs))
+    }
+
+    /// Steps every world with its jerk (bytes of n float64); returns the bytes of
+    /// (observations, rewards, terminated, truncated, reset, termination codes).
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        jerks: &[u8],
+    ) -> PyResult<(
+        Bound<'py, PyBytes>,
+        Bound<'py, PyBytes>,
+        Bound<'py, PyBytes>,
+        Bound<'py, PyBytes>,
+        Bound<'py, PyBytes>,
+        Bound<'py, PyBytes>,
+    )> {
+        if jerks.len() != 8 * self.core.len() {
+            return Err(value_error(format!(
+                "{} bytes of actions for {} environments; expected {} float64",
+                jerks.len(),
+                self.core.len(),
+                self.core.len()
+            )));
+        }
+        let j: Vec<f64> = jerks
+            .chunks_exact(8)
+            .map(|c| f64::from_ne_bytes(c.try_into().expect("8 bytes")))
+            .collect();
+        self.core.step(&j)?;
+        let c = &self.core;
+        Ok((
+            f64_bytes(py, &c.obs),
+            f64_bytes(py, &c.rewards),
+            bool_bytes(py, &c.terminated),
+            bool_bytes(py, &c.truncated),
+            bool_bytes(py, &c.reset),
+            PyBytes::new(py, &c.endings.termination),
+        ))
+    }
+
+    /// What the episodes that ended on the last step measured: a dict of lists over every
+    /// world (meaningful where the termination code is not 0).
+    fn endings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let e = &self.core.endings;
+        let d = PyDict::new(py);
+        d.set_item("hard_brake", e.hard_brake.clone())?;
+        d.set_item("close_approach", e.close_approach.clone())?;
+        d.set_item("time_to_merge", e.time_to_merge.clone())?;
+        d.set_item("discounted_return", e.discounted_return.clone())?;
+        Ok(d)
+    }
+
+    /// Every world's current episode: (world seeds, true c values).
+    fn episodes(&self) -> (Vec<u64>, Vec<f64>) {
+        (0..self.core.len())
+            .map(|i| {
+                let e = self.core.episode(i);
+                (e.seed, e.c)
+            })
+            .unzip()
+    }
+
+    /// The number of worlds.
+    fn __len__(&self) -> usize {
+        self.core.len()
     }
 }
 
@@ -392,6 +515,7 @@ fn _panic_for_test() {
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyConfig>()?;
     m.add_class::<PyWorld>()?;
+    m.add_class::<PyVectorWorld>()?;
     m.add_class::<PyPlanner>()?;
     m.add_function(wrap_pyfunction!(run_trial, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;

@@ -67,6 +67,65 @@ fn lanes(road: &Road, x_lo: f64, x_hi: f64, s_lo: f64) -> Vec<Lane> {
 
 /// The replay scene of a trial from its trace: one frame per planner step.
 pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[TraceRow]) -> Animation {
+    let story = Story {
+        title: format!(
+            "{}, true c = {}, seed {}, trial #{}",
+            spec.strategy, spec.c_true, spec.seed, spec.trial_id
+        ),
+        c_true: spec.c_true,
+        sidm: spec.strategy == StrategyName::Sidm,
+        events: events(
+            record.time_to_merge,
+            record.lane_change_time,
+            record.close_approach_time,
+            record.hard_brake_time,
+        ),
+    };
+    scene_of(cfg, &story, rows)
+}
+
+/// What a replay shows of its trial besides the trace.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Story {
+    /// One line naming what is replayed.
+    pub title: String,
+    /// The trailing driver's true cooperation, drawn as a red tick on its estimate.
+    pub c_true: f64,
+    /// The ego drives by SIDM (its command is an acceleration, not a jerk).
+    pub sidm: bool,
+    /// Moments marked on the timeline, in time order.
+    pub events: Vec<Event>,
+}
+
+/// The timeline's events of a trial (each at the time it happened, if it did): merged, lane
+/// change, close approach, hard brake; in time order.
+pub fn events(
+    merged: Option<f64>,
+    lane_change: Option<f64>,
+    close_approach: Option<f64>,
+    hard_brake: Option<f64>,
+) -> Vec<Event> {
+    let mut out: Vec<Event> = [
+        (merged, "merged"),
+        (lane_change, "lane change"),
+        (close_approach, "close approach"),
+        (hard_brake, "hard brake"),
+    ]
+    .into_iter()
+    .filter_map(|(t, label)| {
+        t.map(|time| Event {
+            time,
+            label: label.into(),
+        })
+    })
+    .collect();
+    out.sort_by(|a, b| a.time.total_cmp(&b.time));
+    out
+}
+
+/// The replay scene of a trace (one frame per row) told by `story`; [`scene`] for a trial
+/// that is still running, such as an environment's.
+pub fn scene_of(cfg: &Config, story: &Story, rows: &[TraceRow]) -> Animation {
     let size = cfg.scenario.vehicle;
     let (mut x_lo, mut x_hi, mut s_lo) = (0.0f64, 0.0f64, 0.0f64);
     for r in rows {
@@ -116,7 +175,7 @@ pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[Trace
             (lanes, vec![merge_point])
         }
     };
-    let sidm = spec.strategy == StrategyName::Sidm;
+    let sidm = story.sidm;
     let ego_cfg = &cfg.scenario.ego;
     let command_max = if sidm {
         ego_cfg.idm.a_max
@@ -169,7 +228,7 @@ pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[Trace
                 q05: r.c_q05,
                 q95: r.c_q95,
             });
-            t.c_true = Some(spec.c_true);
+            t.c_true = Some(story.c_true);
             t.info = vec![
                 ("s".into(), format!("{:.2} m", r.trailing_s)),
                 ("decision".into(), r.trailing_decision.as_str().into()),
@@ -218,43 +277,14 @@ pub fn scene(cfg: &Config, spec: &TrialSpec, record: &TrialRecord, rows: &[Trace
             }
         })
         .collect();
-    let mut events = Vec::new();
-    if let Some(t) = record.time_to_merge {
-        events.push(Event {
-            time: t,
-            label: "merged".into(),
-        });
-    }
-    if let Some(t) = record.lane_change_time {
-        events.push(Event {
-            time: t,
-            label: "lane change".into(),
-        });
-    }
-    if let Some(t) = record.close_approach_time {
-        events.push(Event {
-            time: t,
-            label: "close approach".into(),
-        });
-    }
-    if let Some(t) = record.hard_brake_time {
-        events.push(Event {
-            time: t,
-            label: "hard brake".into(),
-        });
-    }
-    events.sort_by(|a, b| a.time.total_cmp(&b.time));
     Animation {
-        title: format!(
-            "{}, true c = {}, seed {}, trial #{}",
-            spec.strategy, spec.c_true, spec.seed, spec.trial_id
-        ),
+        title: story.title.clone(),
         frame_dt: cfg.world.planner_dt,
         d_safety: cfg.world.safety.d_safety,
         command_max,
         lanes,
         landmarks,
-        events,
+        events: story.events.clone(),
         frames,
     }
 }

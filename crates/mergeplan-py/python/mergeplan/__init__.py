@@ -1,12 +1,14 @@
 """Uncertainty-aware merge planning: the merge world of `mergeplan` as a gymnasium
-environment (:class:`MergeEnv`, registered as ``mergeplan/Merge-v0``), the configuration
+environment (:class:`MergeEnv`, registered as ``mergeplan/Merge-v0``; :class:`MergeVectorEnv`
+stepping many of its worlds in Rust, its vector entry point), the configuration
 the ``mergeplan`` command reads (:class:`Config`), one trial as ``mergeplan run`` runs it
 (:func:`run_trial`) and the planner on observations you supply (:class:`Planner`)."""
 
 from mergeplan._core import Config, Planner, __version__, run_trial
 from mergeplan.env import ENV_ID, MergeEnv
+from mergeplan.vector import MergeVectorEnv
 
-__all__ = ["Config", "ENV_ID", "MergeEnv", "Planner", "__version__", "run_trial"]
+__all__ = ["Config", "ENV_ID", "MergeEnv", "MergeVectorEnv", "Planner", "__version__", "run_trial"]
 
 
 def _register() -> None:
@@ -14,7 +16,11 @@ def _register() -> None:
 
     # Importing twice (a reload, a test) must not warn that the id is overridden.
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="mergeplan.env:MergeEnv")
+        gymnasium.register(
+            id=ENV_ID,
+            entry_point="mergeplan.env:MergeEnv",
+            vector_entry_point="mergeplan.vector:MergeVectorEnv",
+        )
 
 
 _register()

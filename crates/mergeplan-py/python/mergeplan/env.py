@@ -51,6 +51,9 @@ class MergeEnv(gymnasium.Env):
         (default): each reset draws it from ``experiment.c_values`` (0 and 1 by default) with
         the environment's random generator, so ``reset(seed=k)`` is reproducible; the drawn
         value is ``info["c"]``. ``reset(options={"c": x})`` sets it for one episode.
+    render_mode:
+        ``"rgb_array"``: :meth:`render` returns the replay view of the present moment;
+        ``None`` (default): nothing is drawn, nor kept for drawing.
     continuous:
         ``False`` (default): ``Discrete(n)``, action i is the jerk ``planner.actions[i]``
         (the paper's five jerks, -0.6 .. 0.6 m/s^3). ``True``: a ``Box`` of one jerk in
@@ -65,7 +68,7 @@ class MergeEnv(gymnasium.Env):
     ``time_limit``).
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
 
     def __init__(
         self,
@@ -76,10 +79,13 @@ class MergeEnv(gymnasium.Env):
         continuous: bool = False,
         render_mode: str | None = None,
     ) -> None:
-        if render_mode is not None:
-            raise ValueError(f"render_mode={render_mode!r}: MergeEnv renders nothing")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode={render_mode!r}: MergeEnv renders 'rgb_array' or None")
+        self.render_mode = render_mode
         self.config = _config(config, set)
-        self._world = World(self.config)
+        # A trace is kept only for rendering: stepping for learning does not pay for it.
+        self._world = World(self.config, record=render_mode == "rgb_array")
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.config.planner_dt}
         if c is not None:
             self._check_c(c)
         self._c = c
@@ -159,5 +165,11 @@ class MergeEnv(gymnasium.Env):
         obs, reward, terminated, truncated, _ = self._world.step_accel(a)
         return np.array(obs, dtype=np.float64), float(reward), terminated, truncated, self._world.info()
 
-    def render(self) -> None:
-        return None
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``: the present moment as ``mergeplan replay`` draws
+        a trial (the same road, scale, colours and labels), an array of shape (height,
+        width, 3) of uint8. ``None`` without a render mode."""
+        if self.render_mode is None:
+            return None
+        w, h, rgb = self._world.render_rgb()
+        return np.frombuffer(rgb, dtype=np.uint8).reshape(h, w, 3)
