@@ -21,7 +21,7 @@ if [[ ! -x "$venv/bin/python" ]]; then
     "$python" -m venv "$venv"
 fi
 "$venv/bin/python" -m pip install --quiet --upgrade pip
-"$venv/bin/python" -m pip install --quiet "maturin>=1.9.4,<2" numpy gymnasium pytest
+"$venv/bin/python" -m pip install --quiet "maturin>=1.9.4,<2" numpy gymnasium pytest pandas
 
 # maturin builds with the `python` feature (pyproject.toml) and installs the package in
 # development mode; the bindings are linted here, where a Python interpreter is at hand.

@@ -2,8 +2,9 @@
 //! built by maturin from `pyproject.toml` beside this crate's `Cargo.toml`): the built-in
 //! world one planner step at a time for a gymnasium environment ([`env`]), drawn with the
 //! replay view ([`view`]), many of them stepped together for gymnasium's vector API
-//! ([`vector`]), one trial as `mergeplan run` runs it ([`trial`]) and the agent on
-//! observations supplied from outside ([`planner`]). The modules are plain Rust, tested by
+//! ([`vector`]), one trial as `mergeplan run` runs it ([`trial`]), a study as `mergeplan
+//! experiment` runs it ([`study`]) and the agent on observations supplied from outside
+//! ([`planner`]). The modules are plain Rust, tested by
 //! `cargo test` without Python; the bindings themselves ([`python`]) are compiled only with
 //! the `python` feature, which maturin turns on, so the workspace's build and tests never
 //! need a Python interpreter or its headers. It knows no plot (only the replay view of
@@ -16,8 +17,9 @@
 //! view: env                       # the environment drawn as the replay draws a trial
 //! vector: env                     # many worlds stepped together, with autoreset
 //! trial:                          # one trial as `mergeplan run` runs it, as columns
+//! study:                          # a study as `mergeplan experiment` runs it, no plots
 //! planner:                        # the agent on observations supplied from outside
-//! python: env view vector planner trial  # the bindings (feature `python`)
+//! python: env view vector planner trial study  # the bindings (feature `python`)
 //! ```
 
 #![warn(missing_docs)]
@@ -26,6 +28,7 @@ pub mod env;
 pub mod planner;
 #[cfg(feature = "python")]
 pub mod python;
+pub mod study;
 pub mod trial;
 pub mod vector;
 pub mod view;

@@ -505,6 +505,44 @@ impl PyPlanner {
     }
 }
 
+/// A study as `mergeplan experiment --out OUT` runs it, without plots: a dict of what the
+/// run did (`planned`, `already_done`, `completed`, `failed` lines, `wall_seconds`).
+#[pyfunction]
+#[pyo3(signature = (config, out, *, trials = None, seed = None, strategies = None, threads = None, resume = false, force = false))]
+#[allow(clippy::too_many_arguments)]
+fn run_experiment<'py>(
+    py: Python<'py>,
+    config: &PyConfig,
+    out: std::path::PathBuf,
+    trials: Option<u64>,
+    seed: Option<u64>,
+    strategies: Option<Vec<String>>,
+    threads: Option<usize>,
+    resume: bool,
+    force: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = config.cfg.clone();
+    let args = crate::study::StudyArgs {
+        out,
+        trials,
+        seed,
+        strategies,
+        threads,
+        resume,
+        force,
+    };
+    let r = py
+        .detach(move || crate::study::run(cfg, &args))
+        .map_err(value_error)?;
+    let d = PyDict::new(py);
+    d.set_item("planned", r.planned)?;
+    d.set_item("already_done", r.already_done)?;
+    d.set_item("completed", r.completed)?;
+    d.set_item("failed", r.failed)?;
+    d.set_item("wall_seconds", r.wall_seconds)?;
+    Ok(d)
+}
+
 /// Panics on purpose, for the test that a panic is a Python exception, not an abort.
 #[pyfunction]
 fn _panic_for_test() {
@@ -518,6 +556,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyVectorWorld>()?;
     m.add_class::<PyPlanner>()?;
     m.add_function(wrap_pyfunction!(run_trial, m)?)?;
+    m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -2,13 +2,27 @@
 environment (:class:`MergeEnv`, registered as ``mergeplan/Merge-v0``; :class:`MergeVectorEnv`
 stepping many of its worlds in Rust, its vector entry point), the configuration
 the ``mergeplan`` command reads (:class:`Config`), one trial as ``mergeplan run`` runs it
-(:func:`run_trial`) and the planner on observations you supply (:class:`Planner`)."""
+(:func:`run_trial`), a study as ``mergeplan experiment`` runs it (:func:`experiment`) with its
+results in pandas (:func:`read_results`), and the planner on observations you supply
+(:class:`Planner`)."""
 
 from mergeplan._core import Config, Planner, __version__, run_trial
 from mergeplan.env import ENV_ID, MergeEnv
+from mergeplan.results import Results, experiment, read_results
 from mergeplan.vector import MergeVectorEnv
 
-__all__ = ["Config", "ENV_ID", "MergeEnv", "MergeVectorEnv", "Planner", "__version__", "run_trial"]
+__all__ = [
+    "Config",
+    "ENV_ID",
+    "MergeEnv",
+    "MergeVectorEnv",
+    "Planner",
+    "Results",
+    "__version__",
+    "experiment",
+    "read_results",
+    "run_trial",
+]
 
 
 def _register() -> None:
