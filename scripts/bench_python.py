@@ -44,10 +44,13 @@ The planner
   MergeEnv episodes (continuous env, seeds 1.., c = 1), stepping the env with the planned
   jerk, or with `step_accel(accel)` once the planner's own episode is over (jerk NaN), as
   the command's agent does; fed the same seed, it plans the trial of
-  `mergeplan run --strategy learned --c 1 --seed s`. Each `act` is timed around with
-  perf_counter; wall_ms - plan_ms (`plan_ms` is measured inside Rust) is the binding's
-  cost per call. The command's `plan_ms` comes from its trace.csv (binary: $MERGEPLAN_BIN,
-  else target/release/mergeplan). Both use the default configuration plus any --set.
+  `mergeplan run --strategy learned --c 1 --seed s` (checked: the same jerks). Each `act`
+  is timed around with perf_counter; `plan_ms` is timed inside Rust around the tree search
+  alone, so wall_ms - plan_ms is the binding's cost plus, for learned, the particle
+  filter's update on the observation. The same is run with strategy fixed1 (a known c, no
+  filter), whose wall_ms - plan_ms is the binding's cost alone. The command's `plan_ms`
+  comes from its trace.csv (binary: $MERGEPLAN_BIN, else target/release/mergeplan). Both
+  sides use the default configuration plus any --set.
 """
 
 from __future__ import annotations
@@ -216,12 +219,12 @@ def env_benchmarks(args) -> tuple[list[dict], list[str]]:
     return rows, notes
 
 
-def planner_benchmark(args) -> dict:
+def planner_benchmark(args, strategy: str) -> dict:
     config = mergeplan.Config(set=args.set)
     walls, plans, overheads, jerks = [], [], [], {}
     for seed in args.seeds:
         env = mergeplan.MergeEnv(config, continuous=True)
-        planner = mergeplan.Planner(config, strategy="learned", seed=seed)
+        planner = mergeplan.Planner(config, strategy=strategy, seed=seed)
         obs, _ = env.reset(seed=seed, options={"c": 1.0})
         jerks[seed], done = [], False
         while not done:
@@ -237,7 +240,7 @@ def planner_benchmark(args) -> dict:
             else:
                 obs, _, terminated, truncated, _ = env.step(np.array([out["jerk"]]))
             done = terminated or truncated
-    result = {"seeds": list(args.seeds), "calls": len(walls),
+    result = {"strategy": strategy, "seeds": list(args.seeds), "calls": len(walls),
               "python": {"wall_ms": statistics.median(walls), "plan_ms": statistics.median(plans),
                          "overhead_ms": statistics.median(overheads)}}
     binary = Path(os.environ.get("MERGEPLAN_BIN", ROOT / "target" / "release" / "mergeplan"))
@@ -248,7 +251,7 @@ def planner_benchmark(args) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         for seed in args.seeds:
             out_dir = Path(tmp) / f"seed{seed}"
-            cmd = [str(binary), "run", "--strategy", "learned", "--c", "1", "--seed", str(seed),
+            cmd = [str(binary), "run", "--strategy", strategy, "--c", "1", "--seed", str(seed),
                    "--out", str(out_dir)]
             for setting in args.set:
                 cmd += ["--set", setting]
@@ -268,7 +271,7 @@ def fmt(x: float) -> str:
     return f"{x:,.0f}" if x >= 100 else f"{x:.3g}"
 
 
-def print_report(args, info: dict, rows: list[dict], notes: list[str], plan: dict) -> None:
+def print_report(args, info: dict, rows: list[dict], notes: list[str], plans: list[dict]) -> None:
     print(" ".join(f"{k} {v};" for k, v in info.items()).rstrip(";"))
     print(f"{args.seconds:g} s per measurement, median of {args.repeats} repeats [min, max]\n")
     base = next((r for r in rows if r["env"] == "highway-env merge-v0"), None)
@@ -287,18 +290,25 @@ def print_report(args, info: dict, rows: list[dict], notes: list[str], plan: dic
               f"| {r['decisions_per_episode']:.1f} |")
     for note in notes:
         print(f"\nNote: {note}")
-    py = plan["python"]
-    print(f"\nPlanner (learned, c = 1, seeds {plan['seeds']}), medians per call in ms:\n")
-    print("| side | calls | wall_ms | plan_ms | overhead (wall - plan) |")
-    print("|---|---:|---:|---:|---:|")
-    print(f"| Python Planner.act | {plan['calls']} | {py['wall_ms']:.3f} | {py['plan_ms']:.3f} "
-          f"| {py['overhead_ms'] * 1e3:.1f} us |")
-    if "cli" in plan:
-        cli = plan["cli"]
-        print(f"| mergeplan run (trace.csv) | {cli['steps']} | | {cli['plan_ms']:.3f} | |")
-        print(f"\nSame jerks planned on both sides: {'yes' if cli['same_jerks_as_python'] else 'NO'}.")
+    print(f"\nPlanner, c = 1, seeds {plans[0]['seeds']}: medians per call, ms\n")
+    print("| strategy | side | calls | wall_ms | plan_ms | wall_ms - plan_ms |")
+    print("|---|---|---:|---:|---:|---:|")
+    for plan in plans:
+        py, name = plan["python"], plan["strategy"]
+        print(f"| {name} | Python Planner.act | {plan['calls']} | {py['wall_ms']:.3f} "
+              f"| {py['plan_ms']:.3f} | {py['overhead_ms'] * 1e3:.1f} us |")
+        if "cli" in plan:
+            cli = plan["cli"]
+            print(f"| {name} | mergeplan run, trace.csv | {cli['steps']} | | {cli['plan_ms']:.3f} | |")
+    if all("cli" in plan for plan in plans):
+        same = ", ".join(f"{p['strategy']} {'yes' if p['cli']['same_jerks_as_python'] else 'NO'}"
+                         for p in plans)
+        print(f"\nSame jerks planned by Python and the command: {same}.")
     else:
-        print(f"\nNote: {plan['cli_note']}")
+        print(f"\nNote: {plans[0]['cli_note']}")
+    print("\nplan_ms times the tree search only; learned's act also updates the particle filter\n"
+          "on the observation, outside plan_ms. fixed1 has no filter, so its wall - plan is\n"
+          "the binding's own cost (list to array, the call, the result dict).")
 
 
 def main() -> None:
@@ -319,14 +329,14 @@ def main() -> None:
             "mergeplan": mergeplan.__version__, "cpus": os.cpu_count(),
             "load average (1 min) at start": f"{os.getloadavg()[0]:.2f}"}
     rows, notes = env_benchmarks(args)
-    plan = planner_benchmark(args)
+    plans = [planner_benchmark(args, strategy) for strategy in ("learned", "fixed1")]
     # Others' builds on a 2-core machine move these numbers; say how busy it was.
     info["at end"] = f"{os.getloadavg()[0]:.2f}"
-    print_report(args, info, rows, notes, plan)
+    print_report(args, info, rows, notes, plans)
     if args.json:
         args.json.write_text(json.dumps({"info": info, "seconds": args.seconds,
                                          "repeats": args.repeats, "envs": rows,
-                                         "notes": notes, "planner": plan}, indent=2))
+                                         "notes": notes, "planner": plans}, indent=2))
 
 
 if __name__ == "__main__":
