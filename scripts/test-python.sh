@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Builds the Python package `mergeplan` (crates/mergeplan-py) into a virtual environment and
-# runs its tests: `cargo test --workspace` never compiles the bindings (they sit behind the
+# Builds the Python package `mergeplan` (crates/mergeplan-py) as a wheel, installs it into a
+# virtual environment and runs its tests: `cargo test --workspace` never compiles the bindings (they sit behind the
 # crate's `python` feature), so this script is what checks them.
 #
 #   scripts/test-python.sh            # venv in .venv-py, cargo's usual target directory
@@ -23,10 +23,19 @@ fi
 "$venv/bin/python" -m pip install --quiet --upgrade pip
 "$venv/bin/python" -m pip install --quiet "maturin>=1.9.4,<2" numpy gymnasium pytest pandas
 
-# maturin builds with the `python` feature (pyproject.toml) and installs the package in
-# development mode; the bindings are linted here, where a Python interpreter is at hand.
+# The bindings are linted here, where a Python interpreter is at hand. Then maturin builds
+# the wheel (with the `python` feature, pyproject.toml) that `pip install ./crates/mergeplan-py`
+# would build, and the tests run on that wheel installed, as a user gets it.
 cd "$root/crates/mergeplan-py"
 VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" cargo clippy -p mergeplan-py --features python --all-targets -- -D warnings
-VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" "$venv/bin/maturin" develop --release --quiet
+wheels="${WHEELS:-$root/target/wheels}"
+rm -f "$wheels"/mergeplan-*.whl
+VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" "$venv/bin/maturin" build --release --quiet --out "$wheels"
+wheel=$(ls "$wheels"/mergeplan-*.whl)
+echo "test-python: built $(basename "$wheel") ($(du -k "$wheel" | cut -f1) kB)"
+"$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$wheel"
+# A development build (maturin develop) leaves the extension in the source tree, where it
+# would shadow the wheel's for an import from this directory.
+rm -f python/mergeplan/_core*.so
 "$venv/bin/python" -m pytest -q tests "$@"
 echo "test-python: $(($(date +%s) - start)) s"

@@ -96,3 +96,22 @@ def test_bad_input_raises_before_anything_is_written(tmp_path):
     pd.testing.assert_frame_equal(mergeplan.read_results(tmp_path / "s").trials, before)
     again = mergeplan.experiment(set=QUICK, out=tmp_path / "s", resume=True, **SMALL)
     assert again.run["completed"] == 0 and np.array_equal(again.trials.values.shape, before.values.shape)
+
+
+def test_the_example_runs_the_commands_trials(tmp_path):
+    """examples/planner_episodes.py: its episodes are `mergeplan run`'s trials."""
+    import pathlib
+    import re
+    import sys
+
+    example = pathlib.Path(__file__).parent.parent / "examples" / "planner_episodes.py"
+    done = subprocess.run(
+        [sys.executable, str(example), "--episodes", "4", "--set", "planner.max_queries=40"],
+        check=True, capture_output=True, text=True,
+    )
+    m = re.search(r"hard brake: (\d+)/4 = .*interval \[([\d.]+)%, ([\d.]+)%\]", done.stdout)
+    assert m, done.stdout
+    cfg = mergeplan.Config(set=QUICK)
+    trials = [mergeplan.run_trial(cfg, "learned", c=1.0 if k % 2 == 0 else 0.0, seed=k) for k in range(4)]
+    mean = np.mean([t["time_to_merge"] for t in trials])
+    assert f"time to merge: mean {mean:.2f} s" in done.stdout, done.stdout
