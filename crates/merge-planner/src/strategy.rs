@@ -1338,32 +1338,7 @@ impl Agent {
         if self.strategy == StrategyName::Sidm {
             return self.act_sidm(&scene, rng);
         }
-        let (mut estimate, mut driver) = (None, None);
-        if self.strategy.is_learned() {
-            // Only the joint model reads the silence (the paper's filter weighs every step).
-            if let Instance::Theta(p) = &mut self.instance {
-                let fm = &mut p.filter_model;
-                let near = |sc: &Scene| fm.scene_model.distance_et(sc) < self.silence_distance;
-                let silent = self.ego_beside_last != obs.ego_beside
-                    || near(&scene)
-                    || self.last_scene.as_ref().is_some_and(near);
-                fm.observation_silent = silent;
-            }
-            self.last_scene = Some(scene);
-            self.ego_beside_last = obs.ego_beside;
-            let (cfg, last) = (&self.filter_cfg, self.last_jerk);
-            const VALID: &str = "the filter section was validated with the configuration";
-            (estimate, driver) = match &mut self.instance {
-                Instance::Nominal(p) => p.observe(last, obs, rng, |m, rng| {
-                    Estimator::new(cfg, m, obs, rng).expect(VALID)
-                }),
-                // The prior is cloned only when the estimator is made (the first step).
-                Instance::Theta(p) => p.observe(last, obs, rng, |m, rng| {
-                    Estimator::with_driver(cfg, self.driver_prior.clone(), m, obs, rng)
-                        .expect(VALID)
-                }),
-            };
-        }
+        let (estimate, driver) = self.observe(obs, self.last_jerk, rng);
         let root = MergeState::<Nominal> {
             scene,
             beside: obs.ego_beside,
@@ -1383,6 +1358,61 @@ impl Agent {
             estimate,
             driver,
             planned: true,
+        }
+    }
+
+    /// Updates the estimator on `obs` and returns its estimates of c and of the driver:
+    /// what [`Agent::act`] does first, with the jerk it commanded. `last_jerk` is the jerk
+    /// the ego held since the previous observation (`None` at the first, which starts the
+    /// estimator from the prior; 0 once the planner's episode is over, as the agent itself
+    /// passes). Nothing for the strategies without an estimator.
+    ///
+    /// ```
+    /// use merge_planner::config::AgentConfig;
+    /// use merge_planner::model::MergeObs;
+    /// use merge_planner::strategy::Agent;
+    /// use merge_planner::strategy_name::StrategyName;
+    /// use rand::SeedableRng;
+    /// let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
+    /// let mut agent = Agent::new(&AgentConfig::default(), StrategyName::Learned, 0.5).unwrap();
+    /// let obs = MergeObs {
+    ///     ego_s: -100.0, ego_v: 20.0, ego_a: 0.0, trailing_s: -110.0, trailing_v: 20.0,
+    ///     lead_s: -60.0, lead_v: 20.0, ego_beside: false,
+    /// };
+    /// let (first, _) = agent.observe(&obs, None, &mut rng);
+    /// assert!((first.unwrap().mean - 0.5).abs() < 0.1); // the uniform prior
+    /// ```
+    pub fn observe<R: Rng + ?Sized>(
+        &mut self,
+        obs: &MergeObs,
+        last_jerk: Option<f64>,
+        rng: &mut R,
+    ) -> (Option<Estimate>, Option<DriverPoint>) {
+        if !self.strategy.is_learned() {
+            return (None, None);
+        }
+        let scene = obs.scene();
+        // Only the joint model reads the silence (the paper's filter weighs every step).
+        if let Instance::Theta(p) = &mut self.instance {
+            let fm = &mut p.filter_model;
+            let near = |sc: &Scene| fm.scene_model.distance_et(sc) < self.silence_distance;
+            let silent = self.ego_beside_last != obs.ego_beside
+                || near(&scene)
+                || self.last_scene.as_ref().is_some_and(near);
+            fm.observation_silent = silent;
+        }
+        self.last_scene = Some(scene);
+        self.ego_beside_last = obs.ego_beside;
+        let cfg = &self.filter_cfg;
+        const VALID: &str = "the filter section was validated with the configuration";
+        match &mut self.instance {
+            Instance::Nominal(p) => p.observe(last_jerk, obs, rng, |m, rng| {
+                Estimator::new(cfg, m, obs, rng).expect(VALID)
+            }),
+            // The prior is cloned only when the estimator is made (the first step).
+            Instance::Theta(p) => p.observe(last_jerk, obs, rng, |m, rng| {
+                Estimator::with_driver(cfg, self.driver_prior.clone(), m, obs, rng).expect(VALID)
+            }),
         }
     }
 

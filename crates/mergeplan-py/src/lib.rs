@@ -3,8 +3,8 @@
 //! world one planner step at a time for a gymnasium environment ([`env`]), drawn with the
 //! replay view ([`view`]), many of them stepped together for gymnasium's vector API
 //! ([`vector`]), one trial as `mergeplan run` runs it ([`trial`]), a study as `mergeplan
-//! experiment` runs it ([`study`]) and the agent on observations supplied from outside
-//! ([`planner`]). The modules are plain Rust, tested by
+//! experiment` runs it ([`study`]), and the agent and its estimator on observations supplied
+//! from outside ([`planner`], [`estimator`]). The modules are plain Rust, tested by
 //! `cargo test` without Python; the bindings themselves ([`python`]) are compiled only with
 //! the `python` feature, which maturin turns on, so the workspace's build and tests never
 //! need a Python interpreter or its headers. It knows no plot (only the replay view of
@@ -16,15 +16,17 @@
 //! env:                            # the built-in world one planner step at a time
 //! view: env                       # the environment drawn as the replay draws a trial
 //! vector: env                     # many worlds stepped together, with autoreset
+//! estimator:                      # the learned agent's estimator on supplied observations
 //! trial:                          # one trial as `mergeplan run` runs it, as columns
 //! study:                          # a study as `mergeplan experiment` runs it, no plots
 //! planner:                        # the agent on observations supplied from outside
-//! python: env view vector planner trial study  # the bindings (feature `python`)
+//! python: env view vector estimator planner trial study  # the bindings (feature `python`)
 //! ```
 
 #![warn(missing_docs)]
 
 pub mod env;
+pub mod estimator;
 pub mod planner;
 #[cfg(feature = "python")]
 pub mod python;

@@ -449,6 +449,23 @@ fn run_trial<'py>(
     Ok(d)
 }
 
+/// The environment's 7 numbers, checked.
+fn observation(obs: Vec<f64>) -> PyResult<[f64; 7]> {
+    let obs: [f64; 7] = obs.try_into().map_err(|o: Vec<f64>| {
+        value_error(format!(
+            "obs has {} entries; expected 7 ({})",
+            o.len(),
+            OBS_NAMES.join(", ")
+        ))
+    })?;
+    if let Some(x) = obs.iter().find(|x| !x.is_finite()) {
+        return Err(value_error(format!(
+            "obs holds {x}; expected finite numbers"
+        )));
+    }
+    Ok(obs)
+}
+
 /// The agent of a strategy on observations you supply: `act(obs)` with the environment's
 /// 7 numbers returns the jerk and the estimate of c; `last_plan_ms` is the latency of the
 /// last call's planning.
@@ -456,6 +473,7 @@ fn run_trial<'py>(
 struct PyPlanner {
     core: PlannerCore,
     last: Option<PlanStep>,
+    budget: (Option<u64>, Option<f64>),
 }
 
 #[pymethods]
@@ -463,28 +481,21 @@ impl PyPlanner {
     #[new]
     #[pyo3(signature = (config, strategy = "learned", seed = 1, c = f64::NAN))]
     fn new(config: &PyConfig, strategy: &str, seed: u64, c: f64) -> PyResult<Self> {
+        let search = &config.cfg.planner.search;
         Ok(PyPlanner {
             core: PlannerCore::new(&config.cfg, strategy, seed, c).map_err(value_error)?,
             last: None,
+            budget: (
+                search.max_queries,
+                search.max_time.map(|t| t.as_secs_f64() * 1e3),
+            ),
         })
     }
 
     /// Updates on `obs` and decides: a dict with `jerk`, `c_mean`, `c_q05`, `c_q95`
     /// (NaN without an estimator), `plan_ms`, `iterations`, `planned`, `accel` (`sidm`).
     fn act<'py>(&mut self, py: Python<'py>, obs: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
-        let obs: [f64; 7] = obs.try_into().map_err(|o: Vec<f64>| {
-            value_error(format!(
-                "obs has {} entries; expected 7 ({})",
-                o.len(),
-                OBS_NAMES.join(", ")
-            ))
-        })?;
-        if let Some(x) = obs.iter().find(|x| !x.is_finite()) {
-            return Err(value_error(format!(
-                "obs holds {x}; expected finite numbers"
-            )));
-        }
-        let p = self.core.act(obs);
+        let p = self.core.act(observation(obs)?);
         self.last = Some(p);
         let d = PyDict::new(py);
         d.set_item("jerk", p.jerk)?;
@@ -502,6 +513,63 @@ impl PyPlanner {
     #[getter]
     fn last_plan_ms(&self) -> Option<f64> {
         self.last.map(|p| p.plan_ms)
+    }
+
+    /// The search's budget per planning call: a dict of `max_queries` (tree queries) and
+    /// `max_time_ms` (wall time), each None when unbounded (`planner.max_queries`,
+    /// `planner.max_time_ms`).
+    #[getter]
+    fn budget<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("max_queries", self.budget.0)?;
+        d.set_item("max_time_ms", self.budget.1)?;
+        Ok(d)
+    }
+}
+
+/// The learned agent's estimator on observations you supply: `update(obs, jerk)` with the
+/// environment's 7 numbers and the jerk the ego held since the previous observation (None
+/// at the first) returns the posterior of c (`c_mean`, `c_q05`, `c_q95`) and, with `[driver]
+/// learn`, of the driver's parameters (`driver`: name -> (mean, q05, q95)).
+#[pyclass(name = "Estimator", module = "mergeplan._core", unsendable)]
+struct PyEstimator {
+    core: crate::estimator::EstimatorCore,
+}
+
+#[pymethods]
+impl PyEstimator {
+    #[new]
+    #[pyo3(signature = (config, strategy = "learned", seed = 1))]
+    fn new(config: &PyConfig, strategy: &str, seed: u64) -> PyResult<Self> {
+        Ok(PyEstimator {
+            core: crate::estimator::EstimatorCore::new(&config.cfg, strategy, seed)
+                .map_err(value_error)?,
+        })
+    }
+
+    #[pyo3(signature = (obs, jerk = None))]
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        obs: Vec<f64>,
+        jerk: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let obs = observation(obs)?;
+        let e = self.core.update(obs, jerk).map_err(value_error)?;
+        let d = PyDict::new(py);
+        d.set_item("c_mean", e.c_mean)?;
+        d.set_item("c_q05", e.c_q05)?;
+        d.set_item("c_q95", e.c_q95)?;
+        if let Some(p) = e.driver {
+            let drv = PyDict::new(py);
+            for (i, name) in merge_planner::driver::DRIVER_PARAM_NAMES.iter().enumerate() {
+                if p.mean[i].is_finite() {
+                    drv.set_item(*name, (p.mean[i], p.q05[i], p.q95[i]))?;
+                }
+            }
+            d.set_item("driver", drv)?;
+        }
+        Ok(d)
     }
 }
 
@@ -555,6 +623,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyWorld>()?;
     m.add_class::<PyVectorWorld>()?;
     m.add_class::<PyPlanner>()?;
+    m.add_class::<PyEstimator>()?;
     m.add_function(wrap_pyfunction!(run_trial, m)?)?;
     m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;

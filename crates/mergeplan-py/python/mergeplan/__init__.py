@@ -3,10 +3,10 @@ environment (:class:`MergeEnv`, registered as ``mergeplan/Merge-v0``; :class:`Me
 stepping many of its worlds in Rust, its vector entry point), the configuration
 the ``mergeplan`` command reads (:class:`Config`), one trial as ``mergeplan run`` runs it
 (:func:`run_trial`), a study as ``mergeplan experiment`` runs it (:func:`experiment`) with its
-results in pandas (:func:`read_results`), and the planner on observations you supply
-(:class:`Planner`)."""
+results in pandas (:func:`read_results`), and the planner and its estimator on observations
+you supply (:class:`Planner`, :class:`Estimator`)."""
 
-from mergeplan._core import Config, Planner, __version__, run_trial
+from mergeplan._core import Config, Estimator, Planner, __version__, run_trial
 from mergeplan.env import ENV_ID, MergeEnv
 from mergeplan.results import Results, experiment, read_results
 from mergeplan.vector import MergeVectorEnv
@@ -14,6 +14,7 @@ from mergeplan.vector import MergeVectorEnv
 __all__ = [
     "Config",
     "ENV_ID",
+    "Estimator",
     "MergeEnv",
     "MergeVectorEnv",
     "Planner",
