@@ -28,6 +28,7 @@
 //! config: error idm road sidm vehicle
 //! switch: config                                        # a driver who changes its mind
 //! scene: accel_lane cidm config error idm road vehicle  # the planner's point-mass model
+//! stream: cidm idm scene vehicle                        # the point-mass model of a stream of cars
 //! sensor: accel_lane config road scene vehicle
 //! snapshot: cidm vehicle                                # one instant of any world
 //! metrics: accel_lane road snapshot vehicle            # fed snapshots and rewards only
@@ -55,6 +56,7 @@ pub mod sensor;
 pub mod sidm;
 pub mod sim;
 pub mod snapshot;
+pub mod stream;
 pub mod switch;
 pub mod vehicle;
 pub mod world;
