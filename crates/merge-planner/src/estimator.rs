@@ -519,7 +519,7 @@ impl GridEstimator {
 }
 
 /// `cum[i] = p[0] + ... + p[i]`, summed left to right (the grids' inverse-CDF table).
-fn cumulate(p: &[f64], cum: &mut [f64]) {
+pub(crate) fn cumulate(p: &[f64], cum: &mut [f64]) {
     let mut acc = 0.0;
     for (c, &p) in cum.iter_mut().zip(p) {
         acc += p;
@@ -530,7 +530,7 @@ fn cumulate(p: &[f64], cum: &mut [f64]) {
 /// Turns the log weights in `logw` (largest `max_ll`) into probabilities in `p`, by
 /// subtracting the largest before exponentiating; `false` (and `p` unchanged) when they are
 /// degenerate: all zero, or not finite.
-fn normalise_log_weights(logw: &mut [f64], max_ll: f64, p: &mut [f64]) -> bool {
+pub(crate) fn normalise_log_weights(logw: &mut [f64], max_ll: f64, p: &mut [f64]) -> bool {
     let mut total = 0.0;
     if max_ll.is_finite() {
         for v in logw.iter_mut() {
@@ -549,7 +549,7 @@ fn normalise_log_weights(logw: &mut [f64], max_ll: f64, p: &mut [f64]) -> bool {
 
 /// Which index of a grid `p[i * n_inner + j]` a [`dither_kernel`] moves along.
 #[derive(Clone, Copy)]
-enum Axis {
+pub(crate) enum Axis {
     /// `i` (c in both grids).
     Outer,
     /// `j` (theta in the joint grid).
@@ -559,7 +559,7 @@ enum Axis {
 /// The grids' dithering kernel along `axis`: of each point's mass 1/3 stays, 1/3 moves
 /// `m` cells down and 1/3 `m` cells up, clamped to the ends; `buf` is scratch of `p`'s
 /// length. `m = 0`: no move.
-fn dither_kernel(
+pub(crate) fn dither_kernel(
     p: &mut Vec<f64>,
     buf: &mut Vec<f64>,
     n_outer: usize,
@@ -596,7 +596,7 @@ fn dither_kernel(
 /// The grids' switch kernel along c: with probability `h` the mass of each theta column is
 /// spread uniformly over the c points (the prior on the grid), else it stays; the driver's
 /// parameters do not switch with its cooperation. `h = 0`: no change.
-fn switch_kernel(p: &mut [f64], n_c: usize, n_t: usize, h: f64) {
+pub(crate) fn switch_kernel(p: &mut [f64], n_c: usize, n_t: usize, h: f64) {
     if h <= 0.0 {
         return;
     }

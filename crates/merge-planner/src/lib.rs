@@ -34,6 +34,7 @@
 //! driver: config                            # the driver parameters theta, state slots, prior, moves
 //! model: config driver                      # the merge POMDP
 //! estimator: config driver model            # the cooperation filters
+//! stream_belief: config driver estimator model  # one grid filter per driver of a stream
 //! strategy: config driver estimator model strategy_name  # the strategies, the agent
 //! ```
 
@@ -45,3 +46,4 @@ pub mod estimator;
 pub mod model;
 pub mod strategy;
 pub mod strategy_name;
+pub mod stream_belief;

@@ -792,13 +792,21 @@ impl<D: DriverSlot> MergePomdp<D> {
     /// (no underflow for far outliers).
     #[inline]
     pub fn trailing_log_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
+        self.vehicle_log_likelihood(predicted, o.trailing_s, o.trailing_v)
+    }
+
+    /// The log-likelihood of a main-lane vehicle observed at position `s` and speed `v`
+    /// where the model predicted `predicted` ([`MergePomdp::trailing_log_likelihood`] of
+    /// any vehicle: the same noise and residual shape).
+    #[inline]
+    pub fn vehicle_log_likelihood(&self, predicted: &Lon, s: f64, v: f64) -> f64 {
         if self.observation_silent {
             return 0.0;
         }
         let log_pdf = |x: f64, mu: f64, sigma: f64| self.residual.log_density(x, mu, sigma);
-        let mut ll = log_pdf(o.trailing_s, predicted.s, self.likelihood.position_std);
+        let mut ll = log_pdf(s, predicted.s, self.likelihood.position_std);
         if self.likelihood.speed_std > 0.0 {
-            ll += log_pdf(o.trailing_v, predicted.v, self.likelihood.speed_std);
+            ll += log_pdf(v, predicted.v, self.likelihood.speed_std);
         }
         ll
     }

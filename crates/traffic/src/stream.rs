@@ -176,8 +176,15 @@ impl<const N: usize> StreamScene<N> {
     /// The acceleration of vehicle `i` at the start of a step.
     #[inline(always)]
     pub fn accel(&self, i: usize, length: f64) -> f64 {
+        self.accel_as(i, self.main[i].driver, length)
+    }
+
+    /// The acceleration vehicle `i` would have with `driver`, the scene otherwise as it is:
+    /// what a filter weighs for each candidate driver of one vehicle.
+    #[inline(always)]
+    pub fn accel_as(&self, i: usize, driver: MainDriver, length: f64) -> f64 {
         let v = &self.main[i];
-        match v.driver {
+        match driver {
             MainDriver::ConstantSpeed => 0.0,
             MainDriver::Cidm(d) => d.accel(
                 self.ego.path_state(),
@@ -186,6 +193,12 @@ impl<const N: usize> StreamScene<N> {
                 length,
             ),
         }
+    }
+
+    /// The index of the vehicle named `id`, if it is in the scene.
+    #[inline]
+    pub fn index_of(&self, id: u32) -> Option<usize> {
+        self.vehicles().iter().position(|v| v.id == id)
     }
 
     /// The C-IDM decision of vehicle `i` about the ego (`None` for a constant-speed driver).
