@@ -89,6 +89,20 @@ pub fn obs_vector(o: &MergeObs) -> [f64; 7] {
     ]
 }
 
+/// The planner's observation of the environment's vector (the inverse of [`obs_vector`]).
+pub fn obs_from_vector(x: [f64; 7]) -> MergeObs {
+    MergeObs {
+        ego_s: x[0],
+        ego_v: x[1],
+        ego_a: x[2],
+        trailing_s: x[3],
+        trailing_v: x[4],
+        lead_s: x[5],
+        lead_v: x[6],
+        ego_beside: false,
+    }
+}
+
 /// The environment: a validated configuration and the world of the current trial.
 #[derive(Debug, Clone)]
 pub struct EnvCore {

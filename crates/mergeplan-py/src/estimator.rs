@@ -5,7 +5,6 @@
 //! planner would plan with.
 
 use merge_planner::driver::DriverPoint;
-use merge_planner::model::MergeObs;
 use merge_planner::strategy::Agent;
 use merge_planner::strategy_name::StrategyName;
 use mergeplan::config::Config;
@@ -72,16 +71,7 @@ impl EstimatorCore {
         } else {
             None
         };
-        let o = MergeObs {
-            ego_s: obs[0],
-            ego_v: obs[1],
-            ego_a: obs[2],
-            trailing_s: obs[3],
-            trailing_v: obs[4],
-            lead_s: obs[5],
-            lead_v: obs[6],
-            ego_beside: false,
-        };
+        let o = crate::env::obs_from_vector(obs);
         let (e, driver) = self.agent.observe(&o, last, &mut self.rng);
         self.started = true;
         let e = e.expect("learned strategies estimate");
@@ -138,16 +128,7 @@ mod tests {
             let steps = drive(&cfg, strategy, c, seed);
             let mut est = EstimatorCore::new(&cfg, "learned", seed).unwrap();
             let first = &steps[0].0;
-            let o = |x: &[f64; 7]| MergeObs {
-                ego_s: x[0],
-                ego_v: x[1],
-                ego_a: x[2],
-                trailing_s: x[3],
-                trailing_v: x[4],
-                lead_s: x[5],
-                lead_v: x[6],
-                ego_beside: false,
-            };
+            let o = |x: &[f64; 7]| crate::env::obs_from_vector(*x);
             let mut grid = GridEstimator::new(&cfg.agent().filter, &o(first)).unwrap();
             let mut last = None;
             for (i, (obs, jerk)) in steps.iter().enumerate() {

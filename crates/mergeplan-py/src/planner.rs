@@ -3,7 +3,6 @@
 //! stream of [`traffic::rng::TrialStreams`]), so that fed the observations of trial
 //! `seed` it commands what `mergeplan run --seed SEED` commanded.
 
-use merge_planner::model::MergeObs;
 use merge_planner::strategy::Agent;
 use merge_planner::strategy_name::StrategyName;
 use mergeplan::config::Config;
@@ -60,16 +59,7 @@ impl PlannerCore {
     /// Updates on `obs` (ego s, v, a; trailing s, v; lead s, v, as the environment's
     /// observation) and decides the command for the coming planner step.
     pub fn act(&mut self, obs: [f64; 7]) -> PlanStep {
-        let o = MergeObs {
-            ego_s: obs[0],
-            ego_v: obs[1],
-            ego_a: obs[2],
-            trailing_s: obs[3],
-            trailing_v: obs[4],
-            lead_s: obs[5],
-            lead_v: obs[6],
-            ego_beside: false,
-        };
+        let o = crate::env::obs_from_vector(obs);
         let d = self.agent.act(&o, &mut self.rng);
         let e = d.estimate;
         PlanStep {
@@ -111,7 +101,7 @@ mod tests {
         let mut world = World::new(&cfg.traffic(), 0.0, 4).unwrap();
         let mut planner = PlannerCore::new(&cfg, "learned", 4, 0.0).unwrap();
         for (i, row) in rows.iter().enumerate() {
-            let o = MergeObs::from(world.observation());
+            let o = merge_planner::model::MergeObs::from(world.observation());
             let p = planner.act(crate::env::obs_vector(&o));
             assert_eq!(p.jerk.to_bits(), row.jerk.to_bits(), "step {i}");
             assert_eq!(p.c_mean.to_bits(), row.c_mean.to_bits(), "step {i}");

@@ -33,6 +33,19 @@ def _config(config: Any, set: Any) -> Config:
     return Config(config, set=set)
 
 
+def _spaces(config: Config, continuous: bool) -> tuple[np.ndarray, spaces.Space, spaces.Box]:
+    """The jerk of each discrete action, the action space and the observation space of one
+    world of ``config``."""
+    actions = np.array(config.actions, dtype=np.float64)
+    if continuous:
+        lo, hi = config.jerk_limits
+        action_space: spaces.Space = spaces.Box(lo, hi, shape=(1,), dtype=np.float64)
+    else:
+        action_space = spaces.Discrete(len(actions))
+    bounds = np.array(World.obs_bounds(), dtype=np.float64)
+    return actions, action_space, spaces.Box(bounds[:, 0], bounds[:, 1], dtype=np.float64)
+
+
 class MergeEnv(gymnasium.Env):
     """The merge as a gymnasium environment.
 
@@ -89,15 +102,8 @@ class MergeEnv(gymnasium.Env):
         if c is not None:
             self._check_c(c)
         self._c = c
-        self._actions = np.array(self.config.actions, dtype=np.float64)
         self.continuous = bool(continuous)
-        if self.continuous:
-            lo, hi = self.config.jerk_limits
-            self.action_space = spaces.Box(lo, hi, shape=(1,), dtype=np.float64)
-        else:
-            self.action_space = spaces.Discrete(len(self._actions))
-        bounds = np.array(World.obs_bounds(), dtype=np.float64)
-        self.observation_space = spaces.Box(bounds[:, 0], bounds[:, 1], dtype=np.float64)
+        self._actions, self.action_space, self.observation_space = _spaces(self.config, self.continuous)
 
     @staticmethod
     def _check_c(c: Any) -> float:

@@ -12,12 +12,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from mergeplan._core import VectorWorld, World
-from mergeplan.env import MergeEnv, _config
+from mergeplan._core import VectorWorld
+from mergeplan.env import MergeEnv, _config, _spaces
 
 #: Termination codes from Rust, in order (0: the episode goes on, or was just reset).
 TERMINATIONS = (None, "past_merge", "collision", "time_limit")
@@ -63,14 +62,9 @@ class MergeVectorEnv(VectorEnv):
         self._world = VectorWorld(self.config, int(num_envs), self._c)
         self.num_envs = int(num_envs)
         self.continuous = bool(continuous)
-        self._actions = np.array(self.config.actions, dtype=np.float64)
-        if self.continuous:
-            lo, hi = self.config.jerk_limits
-            self.single_action_space = spaces.Box(lo, hi, shape=(1,), dtype=np.float64)
-        else:
-            self.single_action_space = spaces.Discrete(len(self._actions))
-        bounds = np.array(World.obs_bounds(), dtype=np.float64)
-        self.single_observation_space = spaces.Box(bounds[:, 0], bounds[:, 1], dtype=np.float64)
+        self._actions, self.single_action_space, self.single_observation_space = _spaces(
+            self.config, self.continuous
+        )
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._started = False
