@@ -35,6 +35,7 @@
 //! model: config driver                      # the merge POMDP
 //! estimator: config driver model            # the cooperation filters
 //! stream_belief: config driver estimator model  # one grid filter per driver of a stream
+//! stream_model: driver model                 # the merge POMDP over a stream of k drivers
 //! strategy: config driver estimator model strategy_name  # the strategies, the agent
 //! ```
 
@@ -47,3 +48,4 @@ pub mod model;
 pub mod strategy;
 pub mod strategy_name;
 pub mod stream_belief;
+pub mod stream_model;

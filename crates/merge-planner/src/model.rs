@@ -644,7 +644,7 @@ impl<D: DriverSlot> MergePomdp<D> {
     /// Bound on `|x - s|` of the ego on the arc, `R (theta0 - sin theta0)`, plus a rounding
     /// allowance.
     #[inline(always)]
-    fn arc_x_offset(&self) -> f64 {
+    pub(crate) fn arc_x_offset(&self) -> f64 {
         self.arc_offset
     }
 
@@ -772,17 +772,24 @@ impl<D: DriverSlot> MergePomdp<D> {
     /// with one exponential and the constant factors computed when the model was built.
     #[inline(always)]
     pub fn trailing_likelihood(&self, predicted: &Lon, o: &MergeObs) -> f64 {
+        self.vehicle_likelihood(predicted, o.trailing_s, o.trailing_v)
+    }
+
+    /// The likelihood of a main-lane vehicle observed at position `s` and speed `v` where the
+    /// model predicted `predicted` ([`MergePomdp::trailing_likelihood`] of any vehicle).
+    #[inline(always)]
+    pub fn vehicle_likelihood(&self, predicted: &Lon, s: f64, v: f64) -> f64 {
         if self.observation_silent {
             return 1.0;
         }
         if self.residual.kind != NoiseModel::Gaussian {
-            return self.trailing_log_likelihood(predicted, o).exp();
+            return self.vehicle_log_likelihood(predicted, s, v).exp();
         }
         let t = &self.lik;
-        let zs = (o.trailing_s - predicted.s) * t.pos_inv;
+        let zs = (s - predicted.s) * t.pos_inv;
         let mut q = zs * zs;
         if self.likelihood.speed_std > 0.0 {
-            let zv = (o.trailing_v - predicted.v) * t.speed_inv;
+            let zv = (v - predicted.v) * t.speed_inv;
             q += zv * zv;
         }
         t.norm * (-0.5 * q).exp()
@@ -812,7 +819,7 @@ impl<D: DriverSlot> MergePomdp<D> {
     }
 
     #[inline(always)]
-    fn noisy<R: Rng + ?Sized>(x: f64, std: f64, rng: &mut R) -> f64 {
+    pub(crate) fn noisy<R: Rng + ?Sized>(x: f64, std: f64, rng: &mut R) -> f64 {
         if std > 0.0 {
             let z: f64 = StandardNormal.sample(rng);
             x + std * z

@@ -16,10 +16,10 @@
 //! env:                            # the built-in world one planner step at a time
 //! view: env                       # the environment drawn as the replay draws a trial
 //! vector: env                     # many worlds stepped together, with autoreset
-//! estimator:                      # the learned agent's estimator on supplied observations
+//! estimator: env                  # the learned agent's estimator on supplied observations
 //! trial:                          # one trial as `mergeplan run` runs it, as columns
 //! study:                          # a study as `mergeplan experiment` runs it, no plots
-//! planner:                        # the agent on observations supplied from outside
+//! planner: env                    # the agent on observations supplied from outside
 //! python: env view vector estimator planner trial study  # the bindings (feature `python`)
 //! ```
 

@@ -195,6 +195,17 @@ impl<const N: usize> StreamScene<N> {
         }
     }
 
+    /// The scene with `f` applied to each main-lane vehicle (a noisy observation of it, for
+    /// example). The lane order is not checked again: an observation may misorder two
+    /// vehicles that overlap, and [`StreamScene::new`] refuses what a step needs.
+    pub fn map_vehicles(&self, mut f: impl FnMut(&mut MainVehicle)) -> Self {
+        let mut out = *self;
+        for v in &mut out.main[..self.len] {
+            f(v);
+        }
+        out
+    }
+
     /// The index of the vehicle named `id`, if it is in the scene.
     #[inline]
     pub fn index_of(&self, id: u32) -> Option<usize> {
