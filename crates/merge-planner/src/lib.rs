@@ -36,6 +36,7 @@
 //! estimator: config driver model            # the cooperation filters
 //! stream_belief: config driver estimator model  # one grid filter per driver of a stream
 //! stream_model: driver model                 # the merge POMDP over a stream of k drivers
+//! stream_agent: model stream_belief stream_model  # the ego's strategies in a stream
 //! strategy: config driver estimator model strategy_name  # the strategies, the agent
 //! ```
 
@@ -47,5 +48,6 @@ pub mod estimator;
 pub mod model;
 pub mod strategy;
 pub mod strategy_name;
+pub mod stream_agent;
 pub mod stream_belief;
 pub mod stream_model;

@@ -118,6 +118,16 @@ impl<const N: usize> StreamBelief<N> {
         })
     }
 
+    /// Draws vehicle `id`'s c from its posterior (inverse CDF), `None` if it is not tracked.
+    pub fn sample<R: rand::Rng + ?Sized>(&self, id: u32, rng: &mut R) -> Option<f64> {
+        use rand::RngExt;
+        let k = self.tracks.iter().position(|t| t.id == id)?;
+        let cum = &self.cum[k * self.points..(k + 1) * self.points];
+        let u = rng.random::<f64>() * cum[cum.len() - 1];
+        let i = cum.partition_point(|&c| c <= u);
+        Some(self.point(i.min(self.points - 1)))
+    }
+
     /// Updates on the observed scene `obs` (the vehicles the sensor sees, with their ids;
     /// their drivers unread), in `model`'s dynamics and likelihood (each candidate driver
     /// C-IDM with the model's nominal IDM).

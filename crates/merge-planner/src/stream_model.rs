@@ -33,12 +33,34 @@ const EMPTY: MainVehicle = MainVehicle {
 pub struct StreamPomdp<const K: usize> {
     /// The paper's model whose settings this one uses.
     pub base: MergePomdp,
+    /// Penalty of a collision, which then ends the episode; 0 (the paper's model, which has
+    /// no collision term): none, and a collision ends nothing.
+    pub collision_penalty: f64,
+    /// The ramp is a lane of its own up to the merge point (AutonomousMerging.jl's road):
+    /// the reward's distance counts from the merge point on, along the lane. `false` (the
+    /// paper's): the Euclidean distance on the converging merge lane, from the start.
+    pub ramp_is_a_lane: bool,
 }
 
 impl<const K: usize> StreamPomdp<K> {
-    /// The stream model of the paper's planner model `base`.
+    /// The stream model of the paper's planner model `base`, without a collision term.
     pub fn new(base: MergePomdp) -> Self {
-        StreamPomdp { base }
+        StreamPomdp {
+            base,
+            collision_penalty: 0.0,
+            ramp_is_a_lane: false,
+        }
+    }
+
+    /// The ego is in the main lane (past the merge point) less than a vehicle length from
+    /// a main-lane vehicle, centre to centre (the stream world's collision).
+    #[inline]
+    pub fn collided(&self, s: &StreamScene<K>) -> bool {
+        let e = s.ego.s;
+        e >= 0.0
+            && s.vehicles()
+                .iter()
+                .any(|v| (e - v.lon.s).abs() < self.base.scene_model.length)
     }
 
     /// The reward of a state: the paper's, with the distance to the nearest vehicle in
@@ -52,6 +74,12 @@ impl<const K: usize> StreamPomdp<K> {
             if matches!(v.driver, MainDriver::ConstantSpeed) {
                 continue;
             }
+            if self.ramp_is_a_lane {
+                if e.s >= 0.0 {
+                    dist = dist.min((e.s - v.lon.s).abs());
+                }
+                continue;
+            }
             // The paper's model's shortcut: the path coordinates alone prove the distance
             // above d_safety (the reward then is as with the distance computed).
             let far = e.s >= -b.scene_model.road.merge_length()
@@ -60,7 +88,12 @@ impl<const K: usize> StreamPomdp<K> {
                 dist = dist.min(b.scene_model.road.merge_main_distance(e.s, v.lon.s));
             }
         }
-        b.reward.reward(e.v, e.a, dist, b.v_ref)
+        let r = b.reward.reward(e.v, e.a, dist, b.v_ref);
+        if self.collision_penalty > 0.0 && self.collided(s) {
+            r - self.collision_penalty
+        } else {
+            r
+        }
     }
 
     /// The planner's episode is over: the ego `end_past_merge` past the merge point.
@@ -190,7 +223,7 @@ impl<const K: usize> Pomdp for StreamPomdp<K> {
 
     #[inline]
     fn is_terminal(&self, s: &StreamScene<K>) -> bool {
-        self.done(s)
+        self.done(s) || (self.collision_penalty > 0.0 && self.collided(s))
     }
 
     fn actions(&self) -> &[f64] {

@@ -36,6 +36,7 @@
 //! trace:                                    # the per-step trace of one trial
 //! trial: config record trace                # one trial end to end
 //! bench: config experiment_config record    # the planning benchmark
+//! stream_study: config experiment_config     # merging into a stream of traffic, trial by trial
 //! ```
 //!
 //! The rules behind the table:
@@ -65,6 +66,7 @@ pub mod report;
 pub mod settings;
 pub mod shards;
 pub mod store;
+pub mod stream_study;
 pub mod summary;
 pub mod sweep;
 pub mod switching;

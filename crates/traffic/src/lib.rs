@@ -29,6 +29,7 @@
 //! switch: config                                        # a driver who changes its mind
 //! scene: accel_lane cidm config error idm road vehicle  # the planner's point-mass model
 //! stream: cidm idm scene vehicle                        # the point-mass model of a stream of cars
+//! stream_world: cidm idm scene stream vehicle           # traffic drawn, sensed and measured
 //! sensor: accel_lane config road scene vehicle
 //! snapshot: cidm vehicle                                # one instant of any world
 //! metrics: accel_lane road snapshot vehicle            # fed snapshots and rewards only
@@ -57,6 +58,7 @@ pub mod sidm;
 pub mod sim;
 pub mod snapshot;
 pub mod stream;
+pub mod stream_world;
 pub mod switch;
 pub mod vehicle;
 pub mod world;

@@ -173,6 +173,19 @@ impl<const N: usize> StreamScene<N> {
         })
     }
 
+    /// Vehicle `i` reacts to the ego: its real leader is the ego (merged ahead of it), or it
+    /// yields to the ego's projection (C-IDM's decision).
+    pub fn reacts_to_ego(&self, i: usize, length: f64) -> bool {
+        let e = self.ego;
+        let me = self.main[i].lon;
+        let behind_merged_ego = e.s >= 0.0
+            && e.s > me.s
+            && self
+                .leader(i, length)
+                .is_some_and(|l| l.gap == e.s - me.s - length && l.v == e.v);
+        behind_merged_ego || self.decision(i).is_some_and(|d| d.yields())
+    }
+
     /// The acceleration of vehicle `i` at the start of a step.
     #[inline(always)]
     pub fn accel(&self, i: usize, length: f64) -> f64 {
@@ -203,6 +216,18 @@ impl<const N: usize> StreamScene<N> {
         for v in &mut out.main[..self.len] {
             f(v);
         }
+        out
+    }
+
+    /// A scene of this ego and `vehicles`, their order not checked: what a sensor reports
+    /// (its noise may misorder two vehicles that overlap). Panics beyond the capacity.
+    pub fn with_only(&self, vehicles: &[MainVehicle]) -> Self {
+        let mut out = StreamScene {
+            ego: self.ego,
+            main: [EMPTY; N],
+            len: vehicles.len(),
+        };
+        out.main[..vehicles.len()].copy_from_slice(vehicles);
         out
     }
 
