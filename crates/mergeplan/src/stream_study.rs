@@ -137,6 +137,8 @@ pub struct StreamStep {
     pub ego: Lon,
     /// The jerk held over the step, m/s^3.
     pub jerk: f64,
+    /// Wall time of the agent's update and plan for this step, ms.
+    pub plan_ms: f64,
     /// The main-lane vehicles within 30 m of the ego's projection: id, position, speed, c.
     pub near: Vec<(u32, f64, f64, f64)>,
 }
@@ -225,6 +227,7 @@ fn run_k<const K: usize>(
                 time: world.outcome().time,
                 ego: sc.ego,
                 jerk,
+                plan_ms: ms[ms.len() - 1],
                 near,
             });
         }
