@@ -143,6 +143,12 @@ impl<const N: usize, const K: usize> StreamAgent<N, K> {
         &self.belief
     }
 
+    /// Ready for a new trial: the filters forget every vehicle; the planner's and the
+    /// filters' buffers are kept.
+    pub fn reset(&mut self) {
+        self.belief.clear();
+    }
+
     /// Updates on the observation `obs` and plans the jerk for the coming step (with the
     /// search's record; none once the planner's episode is over and the ego follows the car
     /// ahead); `truth` is the true scene, read only by `oracle`.

@@ -74,6 +74,12 @@ impl<const N: usize> StreamBelief<N> {
         })
     }
 
+    /// Forgets every vehicle, keeping the buffers: a new trial.
+    pub fn clear(&mut self) {
+        self.tracks.clear();
+        self.prev = None;
+    }
+
     /// The grid value of point `i`.
     #[inline]
     fn point(&self, i: usize) -> f64 {

@@ -130,7 +130,8 @@ impl<const K: usize> StreamPomdp<K> {
         vs[..n].copy_from_slice(obs.vehicles());
         let vs = &mut vs[..n];
         // Observed positions are noisy: the lane order is that of the observed positions.
-        vs.sort_by(|a, b| a.lon.s.total_cmp(&b.lon.s));
+        // Unstable (no buffer to allocate), ties broken by id so the order is determined.
+        vs.sort_unstable_by(|a, b| a.lon.s.total_cmp(&b.lon.s).then(a.id.cmp(&b.id)));
         let k = K.min(n);
         // The k nearest form a contiguous run of the lane around the ego's projection.
         let e = obs.ego.s;
