@@ -267,16 +267,14 @@ impl<const N: usize> StreamWorld<N> {
         }
         let was_before = self.scene.ego.s < 0.0;
         let length = self.model.length;
-        let reacting: Vec<u32> = (0..self.scene.len())
-            .filter(|&i| self.scene.reacts_to_ego(i, length))
-            .map(|i| self.scene.vehicles()[i].id)
-            .collect();
+        // Who reacts to the ego at the step's start, by lane index (a step keeps the order).
+        let mut reacting = [false; N];
+        for (i, r) in reacting.iter_mut().enumerate().take(self.scene.len()) {
+            *r = self.scene.reacts_to_ego(i, length);
+        }
         self.scene = self.scene.step(&self.model, jerk, self.cfg.dt);
-        for v in self.scene.vehicles() {
-            if v.lon.a <= -self.cfg.hard_brake_decel
-                && reacting.contains(&v.id)
-                && !self.braked[v.id as usize]
-            {
+        for (v, &r) in self.scene.vehicles().iter().zip(&reacting) {
+            if r && v.lon.a <= -self.cfg.hard_brake_decel && !self.braked[v.id as usize] {
                 self.braked[v.id as usize] = true;
                 self.outcome.hard_braked += 1;
             }
