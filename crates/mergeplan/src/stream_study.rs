@@ -13,7 +13,6 @@ use merge_planner::model::MergePomdp;
 use merge_planner::stream_agent::{StreamAgent, StreamStrategy};
 use merge_planner::stream_belief::StreamBelief;
 use merge_planner::stream_model::StreamPomdp;
-use pomdp::solvers::PomcpowConfig;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
@@ -192,10 +191,8 @@ fn run_k<const K: usize>(
     let scene =
         StreamScene::<STREAM_CAPACITY>::new(study.ego_start, &cars).expect("drawn in lane order");
     let mut world = StreamWorld::new(scene_model, study.world, scene);
-    let search = PomcpowConfig {
-        search: agent_cfg.planner.search.clone(),
-        ..PomcpowConfig::default()
-    };
+    // The configured [planner]: its search and its widening, as the paper's planner uses.
+    let search = agent_cfg.planner.pomcpow();
     let belief = StreamBelief::<STREAM_CAPACITY>::new(&agent_cfg.filter, study.world.sensing_range)
         .expect("validated");
     let mut model = StreamPomdp::<K>::new(plan);
