@@ -3,6 +3,9 @@
 //! filters that learn its cooperation level c and parameters ([`estimator`]), the strategies
 //! that turn an observation into the ego's command ([`strategy`], with [`strategy::Agent`]
 //! as the entry point), and the configuration sections they are built from ([`config`]).
+//! For a stream of main-lane drivers: one filter per driver ([`stream_belief`]), the POMDP
+//! over the k nearest ([`stream_model`]) and the ego's strategies there ([`stream_agent`]),
+//! each equal to the three-car code on the paper's scene.
 //! It knows no experiment, no file format, no plot, no SUMO and no command line: give it an
 //! observation ([`model::MergeObs`]) and it gives a command, in any world.
 //!

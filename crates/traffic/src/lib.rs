@@ -4,6 +4,8 @@
 //! parameters, noise, actuator lag, sensor, safety layer, collisions) that reports what it
 //! looks like at each instant ([`snapshot`]) and what a trial measured ([`metrics`]), all
 //! configured by the validated `[scenario]`, `[world]` and `[reward]` sections ([`config`]).
+//! A stream of any number of main-lane drivers has its point-mass model ([`stream`]) and a
+//! world that draws, senses and measures it ([`stream_world`]).
 //!
 //! What this crate must not know about: planners, beliefs and the POMDP toolkit (it depends on
 //! neither `pomdp` nor `mergeplan`), files, and the command line (configuration comes in as
