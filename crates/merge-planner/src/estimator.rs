@@ -414,7 +414,7 @@ impl GridEstimator {
     /// The grid value of point `i`.
     #[inline]
     pub fn point(&self, i: usize) -> f64 {
-        i as f64 / (self.p.len() - 1) as f64
+        grid_point(i, self.p.len())
     }
 
     /// The posterior probabilities of the grid points.
@@ -479,24 +479,12 @@ impl GridEstimator {
 
     /// Mean and 5 % / 95 % quantiles (smallest grid value with cumulative >= q).
     pub fn estimate(&self) -> Estimate {
-        let mean = self
-            .p
-            .iter()
-            .enumerate()
-            .map(|(i, &p)| p * self.point(i))
-            .sum();
-        Estimate {
-            mean,
-            q05: self.quantile(0.05),
-            q95: self.quantile(0.95),
-        }
+        grid_estimate(&self.p, &self.cum)
     }
 
     /// The `q`-quantile: the smallest grid value whose cumulative probability is >= q.
     pub fn quantile(&self, q: f64) -> f64 {
-        let target = q * (1.0 - 1e-12);
-        let i = self.cum.partition_point(|&c| c < target);
-        self.point(i.min(self.p.len() - 1))
+        grid_quantile(&self.cum, q)
     }
 
     /// Histogram on `bins` equal bins of [0, 1] (a grid point on a bin edge belongs to the
@@ -512,10 +500,43 @@ impl GridEstimator {
     /// Draws c from the posterior (inverse CDF).
     #[inline]
     pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
-        let u = rng.random::<f64>() * self.cum[self.cum.len() - 1];
-        let i = self.cum.partition_point(|&c| c <= u);
-        self.point(i.min(self.p.len() - 1))
+        grid_sample(&self.cum, rng)
     }
+}
+
+/// Grid point `i` of `n` equally spaced on [0, 1].
+#[inline]
+pub(crate) fn grid_point(i: usize, n: usize) -> f64 {
+    i as f64 / (n - 1) as f64
+}
+
+/// Mean and 5 % / 95 % quantiles of the grid posterior `p` with cumulative `cum`.
+pub(crate) fn grid_estimate(p: &[f64], cum: &[f64]) -> Estimate {
+    let mean = p
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| x * grid_point(i, p.len()))
+        .sum();
+    Estimate {
+        mean,
+        q05: grid_quantile(cum, 0.05),
+        q95: grid_quantile(cum, 0.95),
+    }
+}
+
+/// The smallest grid value whose cumulative probability (`cum`) is >= `q`.
+pub(crate) fn grid_quantile(cum: &[f64], q: f64) -> f64 {
+    let target = q * (1.0 - 1e-12);
+    let i = cum.partition_point(|&c| c < target);
+    grid_point(i.min(cum.len() - 1), cum.len())
+}
+
+/// A grid value drawn from the posterior of cumulative `cum` (inverse CDF).
+#[inline]
+pub(crate) fn grid_sample<R: Rng + ?Sized>(cum: &[f64], rng: &mut R) -> f64 {
+    let u = rng.random::<f64>() * cum[cum.len() - 1];
+    let i = cum.partition_point(|&c| c <= u);
+    grid_point(i.min(cum.len() - 1), cum.len())
 }
 
 /// `cum[i] = p[0] + ... + p[i]`, summed left to right (the grids' inverse-CDF table).

@@ -159,38 +159,26 @@ impl<const N: usize, const K: usize> StreamAgent<N, K> {
         rng: &mut R,
     ) -> (f64, Option<PlanInfo<f64>>) {
         let idm = self.model.base.scene_model.trailing_idm;
-        let (scene, source) = match self.strategy {
-            StreamStrategy::Learned => {
-                self.belief.update(&self.filter_model, obs);
-                let sc = self.model.root(obs, |_| Some(0.5)).unwrap_or_else(|_| {
-                    self.model
-                        .root(truth, |_| Some(0.5))
-                        .expect("the true lane order")
-                });
-                (sc, Source::Filters(&self.belief))
-            }
-            StreamStrategy::Oracle => {
-                // The true drivers on the observed positions.
-                let sc = self.model.root(obs, |_| None).unwrap_or_else(|_| {
-                    self.model
-                        .root(truth, |_| None)
-                        .expect("the true lane order")
-                });
-                let sc = sc.map_vehicles(|v| {
-                    if let Some(i) = truth.index_of(v.id) {
-                        v.driver = truth.vehicles()[i].driver;
-                    }
-                });
-                (sc, Source::Known)
-            }
-            StreamStrategy::Fixed(c) => {
-                let sc = self.model.root(obs, |_| Some(c)).unwrap_or_else(|_| {
-                    self.model
-                        .root(truth, |_| Some(c))
-                        .expect("the true lane order")
-                });
-                (sc, Source::Known)
-            }
+        // The observed vehicles, each with the driver the strategy gives it: learned's are
+        // drawn per root state, the oracle's are the true ones.
+        let c = match self.strategy {
+            StreamStrategy::Learned => Some(0.5),
+            StreamStrategy::Fixed(c) => Some(c),
+            StreamStrategy::Oracle => None,
+        };
+        let mut scene = self.model.root(obs, |_| c);
+        if self.strategy == StreamStrategy::Oracle {
+            scene = scene.map_vehicles(|v| {
+                if let Some(i) = truth.index_of(v.id) {
+                    v.driver = truth.vehicles()[i].driver;
+                }
+            });
+        }
+        let source = if self.strategy == StreamStrategy::Learned {
+            self.belief.update(&self.filter_model, obs);
+            Source::Filters(&self.belief)
+        } else {
+            Source::Known
         };
         if self.model.done(&scene) {
             // The planner's episode is over: the ego follows the car ahead, as the paper's
@@ -290,7 +278,7 @@ mod tests {
         let expect = FollowAhead {
             idm: m.base.scene_model.trailing_idm,
         }
-        .action(m, &a.model.root(&sc, |_| None).unwrap(), &mut rng);
+        .action(m, &a.model.root(&sc, |_| None), &mut rng);
         assert_eq!(jerk, expect);
         // Faster than the car ahead and closing: it brakes.
         assert!(jerk < 0.0);

@@ -15,7 +15,8 @@
 
 use crate::config::{ConfigError, FilterSection, RecoveryKind};
 use crate::estimator::{
-    Axis, Estimate, cumulate, dither_kernel, normalise_log_weights, switch_kernel,
+    Axis, Estimate, cumulate, dither_kernel, grid_estimate, grid_point, grid_sample,
+    normalise_log_weights, switch_kernel,
 };
 use crate::model::MergePomdp;
 use traffic::cidm::Cidm;
@@ -80,14 +81,14 @@ impl<const N: usize> StreamBelief<N> {
         self.prev = None;
     }
 
-    /// The grid value of point `i`.
-    #[inline]
-    fn point(&self, i: usize) -> f64 {
-        i as f64 / (self.points - 1) as f64
+    /// Track `k`'s probabilities and their cumulative sums.
+    fn slices(&self, k: usize) -> (&[f64], &[f64]) {
+        let r = k * self.points..(k + 1) * self.points;
+        (&self.p[r.clone()], &self.cum[r])
     }
 
-    fn slice(&self, k: usize) -> &[f64] {
-        &self.p[k * self.points..(k + 1) * self.points]
+    fn track(&self, id: u32) -> Option<usize> {
+        self.tracks.iter().position(|t| t.id == id)
     }
 
     /// The vehicles tracked (in no particular order).
@@ -102,36 +103,19 @@ impl<const N: usize> StreamBelief<N> {
 
     /// The posterior probabilities of vehicle `id`'s grid points.
     pub fn probabilities(&self, id: u32) -> Option<&[f64]> {
-        let k = self.tracks.iter().position(|t| t.id == id)?;
-        Some(self.slice(k))
+        Some(self.slices(self.track(id)?).0)
     }
 
     /// Vehicle `id`'s posterior mean of c and its 5 % and 95 % quantiles (as
     /// [`crate::estimator::GridEstimator::estimate`]).
     pub fn estimate(&self, id: u32) -> Option<Estimate> {
-        let k = self.tracks.iter().position(|t| t.id == id)?;
-        let p = self.slice(k);
-        let cum = &self.cum[k * self.points..(k + 1) * self.points];
-        let quantile = |q: f64| {
-            let target = q * (1.0 - 1e-12);
-            let i = cum.partition_point(|&c| c < target);
-            self.point(i.min(self.points - 1))
-        };
-        Some(Estimate {
-            mean: p.iter().enumerate().map(|(i, &x)| x * self.point(i)).sum(),
-            q05: quantile(0.05),
-            q95: quantile(0.95),
-        })
+        let (p, cum) = self.slices(self.track(id)?);
+        Some(grid_estimate(p, cum))
     }
 
     /// Draws vehicle `id`'s c from its posterior (inverse CDF), `None` if it is not tracked.
     pub fn sample<R: rand::Rng + ?Sized>(&self, id: u32, rng: &mut R) -> Option<f64> {
-        use rand::RngExt;
-        let k = self.tracks.iter().position(|t| t.id == id)?;
-        let cum = &self.cum[k * self.points..(k + 1) * self.points];
-        let u = rng.random::<f64>() * cum[cum.len() - 1];
-        let i = cum.partition_point(|&c| c <= u);
-        Some(self.point(i.min(self.points - 1)))
+        Some(grid_sample(self.slices(self.track(id)?).1, rng))
     }
 
     /// Updates on the observed scene `obs` (the vehicles the sensor sees, with their ids;
@@ -157,17 +141,14 @@ impl<const N: usize> StreamBelief<N> {
                 k += 1;
             }
         }
-        let idm = model.scene_model.trailing_idm;
-        let length = model.scene_model.length;
         let prev = self.prev.take();
         for v in obs.vehicles() {
             let in_range = (v.lon.s - ego.s).abs() <= self.range;
-            let k = self.tracks.iter().position(|t| t.id == v.id);
-            match k {
+            match self.track(v.id) {
                 Some(k) => {
                     let before = prev.as_ref().and_then(|p| p.index_of(v.id).map(|j| (p, j)));
                     if let (true, Some((p, j))) = (self.tracks[k].seen_last_step, before) {
-                        self.bayes(k, model, p, j, idm, length, v.lon);
+                        self.bayes(k, model, p, j, v.lon);
                     }
                     self.tracks[k].last = v.lon;
                 }
@@ -195,17 +176,16 @@ impl<const N: usize> StreamBelief<N> {
         self.prev = Some(*obs);
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// Bayes update of track `k`, seen at `seen`, from vehicle `j` of the previous scene.
     fn bayes<D: crate::driver::DriverSlot>(
         &mut self,
         k: usize,
         model: &MergePomdp<D>,
         prev: &StreamScene<N>,
         j: usize,
-        idm: traffic::idm::IdmParams,
-        length: f64,
         seen: Lon,
     ) {
+        let (idm, length) = (model.scene_model.trailing_idm, model.scene_model.length);
         let n = self.points;
         let from = prev.vehicles()[j].lon;
         let mut max_ll = f64::NEG_INFINITY;
@@ -214,7 +194,7 @@ impl<const N: usize> StreamBelief<N> {
             let ll = if p > 0.0 {
                 let driver = MainDriver::Cidm(Cidm {
                     idm,
-                    c: self.point(i),
+                    c: grid_point(i, n),
                 });
                 let a = prev.accel_as(j, driver, length);
                 let predicted = point_mass_step(from, a, model.dt);

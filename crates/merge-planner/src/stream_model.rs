@@ -15,17 +15,7 @@ use crate::model::MergePomdp;
 use pomdp::{ObservationModel, Pomdp, Step};
 use rand::{Rng, RngExt};
 use traffic::cidm::Cidm;
-use traffic::stream::{MainDriver, MainVehicle, StreamError, StreamScene};
-
-const EMPTY: MainVehicle = MainVehicle {
-    lon: traffic::vehicle::Lon {
-        s: 0.0,
-        v: 0.0,
-        a: 0.0,
-    },
-    driver: MainDriver::ConstantSpeed,
-    id: u32::MAX,
-};
+use traffic::stream::{MainDriver, MainVehicle, StreamScene};
 
 /// The stream's POMDP: the paper's planner model for the road, dynamics, reward weights,
 /// noise and actions, over scenes of up to `K` main-lane vehicles.
@@ -56,11 +46,7 @@ impl<const K: usize> StreamPomdp<K> {
     /// a main-lane vehicle, centre to centre (the stream world's collision).
     #[inline]
     pub fn collided(&self, s: &StreamScene<K>) -> bool {
-        let e = s.ego.s;
-        e >= 0.0
-            && s.vehicles()
-                .iter()
-                .any(|v| (e - v.lon.s).abs() < self.base.scene_model.length)
+        s.ego_collides(self.base.scene_model.length)
     }
 
     /// The reward of a state: the paper's, with the distance to the nearest vehicle in
@@ -115,23 +101,19 @@ impl<const K: usize> StreamPomdp<K> {
     }
 
     /// The scene the planner plans over from the observed `obs`: its `K` vehicles nearest
-    /// to the ego's projection, in lane order. `c(vehicle)` gives each one's cooperation
-    /// (a draw from its estimator, say): `Some(c)` makes it a C-IDM driver with the model's
-    /// nominal IDM, `None` keeps the driver it has in `obs` (a constant-speed lead car).
-    /// Errors when two of the chosen vehicles are observed at the same place.
+    /// to the ego's projection, in the lane order of their observed positions (ties by id).
+    /// `c(vehicle)` gives each one's cooperation (a draw from its estimator, say): `Some(c)`
+    /// makes it a C-IDM driver with the model's nominal IDM, `None` keeps the driver it has
+    /// in `obs` (a constant-speed lead car).
     pub fn root<const N: usize>(
         &self,
         obs: &StreamScene<N>,
         mut c: impl FnMut(&MainVehicle) -> Option<f64>,
-    ) -> Result<StreamScene<K>, StreamError> {
+    ) -> StreamScene<K> {
         let idm = self.base.scene_model.trailing_idm;
-        let mut vs: [MainVehicle; N] = [EMPTY; N];
-        let n = obs.len();
-        vs[..n].copy_from_slice(obs.vehicles());
-        let vs = &mut vs[..n];
-        // Observed positions are noisy: the lane order is that of the observed positions.
-        // Unstable (no buffer to allocate), ties broken by id so the order is determined.
-        vs.sort_unstable_by(|a, b| a.lon.s.total_cmp(&b.lon.s).then(a.id.cmp(&b.id)));
+        let sorted = obs.sorted();
+        let vs = sorted.vehicles();
+        let n = vs.len();
         let k = K.min(n);
         // The k nearest form a contiguous run of the lane around the ego's projection.
         let e = obs.ego.s;
@@ -148,14 +130,11 @@ impl<const K: usize> StreamPomdp<K> {
                 hi += 1;
             }
         }
-        let mut chosen: [MainVehicle; K] = [EMPTY; K];
-        for (out, v) in chosen.iter_mut().zip(&vs[lo..hi]) {
-            *out = *v;
+        StreamScene::unordered(obs.ego, &vs[lo..hi]).map_vehicles(|v| {
             if let Some(c) = c(v) {
-                out.driver = MainDriver::Cidm(Cidm { idm, c });
+                v.driver = MainDriver::Cidm(Cidm { idm, c });
             }
-        }
-        StreamScene::new(obs.ego, &chosen[..k])
+        })
     }
 }
 
@@ -194,13 +173,11 @@ impl<const K: usize> Pomdp for StreamPomdp<K> {
         a: &f64,
         rng: &mut R,
     ) -> Step<StreamScene<K>, StreamScene<K>> {
-        let next = s.step(&self.base.scene_model, *a, self.base.dt);
-        let reward = self.state_reward(&next);
-        let obs = self.observe(&next, rng);
+        let step = self.step_observing(s, a, true, rng);
         Step {
-            state: next,
-            obs,
-            reward,
+            state: step.state,
+            obs: step.obs.expect("observed"),
+            reward: step.reward,
         }
     }
 
@@ -416,7 +393,7 @@ mod tests {
             .map(|(i, &s)| car(i as u32, s))
             .collect();
         let obs = StreamScene::<8>::new(ego, &cars).unwrap();
-        let root = st4.root(&obs, |v| Some(v.id as f64 / 10.0)).unwrap();
+        let root = st4.root(&obs, |v| Some(v.id as f64 / 10.0));
         let ids: Vec<u32> = root.vehicles().iter().map(|v| v.id).collect();
         assert_eq!(ids, vec![1, 2, 3, 4]);
         let MainDriver::Cidm(d) = root.vehicles()[2].driver else {
@@ -425,7 +402,7 @@ mod tests {
         assert_eq!(d.c, 0.3);
         // None keeps the observed driver; fewer vehicles than K gives them all.
         let few = StreamScene::<8>::new(ego, &cars[4..]).unwrap();
-        let r = st4.root(&few, |_| None).unwrap();
+        let r = st4.root(&few, |_| None);
         assert_eq!(r.len(), 2);
         assert!(matches!(r.vehicles()[0].driver, MainDriver::ConstantSpeed));
     }

@@ -146,15 +146,12 @@ impl VecEnvCore {
         for i in 0..self.len() {
             self.rngs[i] = Xoshiro256PlusPlus::seed_from_u64(splitmix64(seed, i as u64));
             self.start(i, c)?;
-            self.rewards[i] = 0.0;
-            self.terminated[i] = false;
-            self.truncated[i] = false;
-            self.reset[i] = true;
             self.endings.termination[i] = 0;
         }
         Ok(())
     }
 
+    /// Starts world `i`'s next episode: its first observation, reward 0, not ended, reset.
     fn start(&mut self, i: usize, c: Option<f64>) -> Result<(), EnvError> {
         let rng = &mut self.rngs[i];
         let seed = rng.next_u64();
@@ -166,6 +163,10 @@ impl VecEnvCore {
         self.episodes[i] = Episode { seed, c };
         self.needs_reset[i] = false;
         self.obs[7 * i..7 * i + 7].copy_from_slice(&obs);
+        self.rewards[i] = 0.0;
+        self.terminated[i] = false;
+        self.truncated[i] = false;
+        self.reset[i] = true;
         Ok(())
     }
 
@@ -189,10 +190,6 @@ impl VecEnvCore {
             self.endings.termination[i] = 0;
             if self.needs_reset[i] {
                 self.start(i, None)?;
-                self.rewards[i] = 0.0;
-                self.terminated[i] = false;
-                self.truncated[i] = false;
-                self.reset[i] = true;
                 continue;
             }
             let s = self.envs[i].step(jerk)?;

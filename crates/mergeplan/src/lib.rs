@@ -36,7 +36,7 @@
 //! trace:                                    # the per-step trace of one trial
 //! trial: config record trace                # one trial end to end
 //! bench: config experiment_config record    # the planning benchmark
-//! stream_study: config experiment_config     # merging into a stream of traffic, trial by trial
+//! stream_study: config estimation_benchmark experiment_config  # merging into a stream of traffic, trial by trial
 //! ```
 //!
 //! The rules behind the table:

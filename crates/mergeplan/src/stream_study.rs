@@ -8,6 +8,7 @@
 //! its road, traffic and step, with our reward and planner.
 
 use crate::config::Config;
+use crate::estimation_benchmark::mean_ci;
 use crate::experiment_config::splitmix64;
 use merge_planner::model::MergePomdp;
 use merge_planner::stream_agent::{StreamAgent, StreamStrategy};
@@ -289,18 +290,9 @@ pub struct StreamSummary {
     pub plan_ms: (f64, f64),
 }
 
-fn mean_ci(x: &[f64]) -> (f64, (f64, f64)) {
-    let n = x.len() as f64;
-    if x.is_empty() {
-        return (f64::NAN, (f64::NAN, f64::NAN));
-    }
-    let m = x.iter().sum::<f64>() / n;
-    let var = if x.len() > 1 {
-        x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0)
-    } else {
-        0.0
-    };
-    let h = Z95 * (var / n).sqrt();
+/// A mean and its normal 95 % interval ([`mean_ci`]'s half-width either side).
+fn mean_interval(x: &[f64]) -> (f64, (f64, f64)) {
+    let (m, h) = mean_ci(x);
     (m, (m - h, m + h))
 }
 
@@ -340,8 +332,8 @@ pub fn summarize(records: &[StreamRecord], strategies: &[StreamStrategy]) -> Vec
                 n,
                 collisions: (col, wilson_interval(col as u64, n as u64, Z95)),
                 timeouts: (to, wilson_interval(to as u64, n as u64, Z95)),
-                mean_time: mean_ci(&times),
-                mean_time_to_merge: mean_ci(&merges),
+                mean_time: mean_interval(&times),
+                mean_time_to_merge: mean_interval(&merges),
                 oracle_gap,
                 hard_braked_mean: rs.iter().map(|r| r.hard_braked as f64).sum::<f64>()
                     / n.max(1) as f64,

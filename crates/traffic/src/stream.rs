@@ -127,13 +127,20 @@ impl<const N: usize> StreamScene<N> {
                 });
             }
         }
+        Ok(Self::unordered(ego, main))
+    }
+
+    /// The scene of `ego` and `vehicles`, their order not checked: what a sensor reports (its
+    /// noise may misorder two vehicles that overlap), or a run of a scene already in order.
+    /// Panics beyond the capacity.
+    pub fn unordered(ego: Lon, vehicles: &[MainVehicle]) -> Self {
         let mut out = StreamScene {
             ego,
             main: [EMPTY; N],
-            len: main.len(),
+            len: vehicles.len(),
         };
-        out.main[..main.len()].copy_from_slice(main);
-        Ok(out)
+        out.main[..vehicles.len()].copy_from_slice(vehicles);
+        out
     }
 
     /// The main-lane vehicles, rear first.
@@ -159,31 +166,32 @@ impl<const N: usize> StreamScene<N> {
     #[inline(always)]
     pub fn leader(&self, i: usize, length: f64) -> Option<Leader> {
         let me = self.main[i].lon.s;
-        let mut best: Option<Lon> = None;
-        if i + 1 < self.len && self.main[i + 1].lon.s > me {
-            best = Some(self.main[i + 1].lon);
-        }
-        let e = self.ego;
-        if e.s >= 0.0 && e.s > me && best.is_none_or(|b| e.s < b.s) {
-            best = Some(e);
-        }
-        best.map(|b| Leader {
+        self.leader_state(i).map(|(b, _)| Leader {
             gap: b.s - me - length,
             v: b.v,
         })
     }
 
+    /// The state of vehicle `i`'s real leader and whether it is the ego.
+    #[inline(always)]
+    fn leader_state(&self, i: usize) -> Option<(Lon, bool)> {
+        let me = self.main[i].lon.s;
+        let mut best: Option<(Lon, bool)> = None;
+        if i + 1 < self.len && self.main[i + 1].lon.s > me {
+            best = Some((self.main[i + 1].lon, false));
+        }
+        let e = self.ego;
+        if e.s >= 0.0 && e.s > me && best.is_none_or(|(b, _)| e.s < b.s) {
+            best = Some((e, true));
+        }
+        best
+    }
+
     /// Vehicle `i` reacts to the ego: its real leader is the ego (merged ahead of it), or it
     /// yields to the ego's projection (C-IDM's decision).
-    pub fn reacts_to_ego(&self, i: usize, length: f64) -> bool {
-        let e = self.ego;
-        let me = self.main[i].lon;
-        let behind_merged_ego = e.s >= 0.0
-            && e.s > me.s
-            && self
-                .leader(i, length)
-                .is_some_and(|l| l.gap == e.s - me.s - length && l.v == e.v);
-        behind_merged_ego || self.decision(i).is_some_and(|d| d.yields())
+    pub fn reacts_to_ego(&self, i: usize) -> bool {
+        self.leader_state(i).is_some_and(|(_, ego)| ego)
+            || self.decision(i).is_some_and(|d| d.yields())
     }
 
     /// The acceleration of vehicle `i` at the start of a step.
@@ -219,16 +227,36 @@ impl<const N: usize> StreamScene<N> {
         out
     }
 
-    /// A scene of this ego and `vehicles`, their order not checked: what a sensor reports
-    /// (its noise may misorder two vehicles that overlap). Panics beyond the capacity.
-    pub fn with_only(&self, vehicles: &[MainVehicle]) -> Self {
-        let mut out = StreamScene {
-            ego: self.ego,
-            main: [EMPTY; N],
-            len: vehicles.len(),
-        };
-        out.main[..vehicles.len()].copy_from_slice(vehicles);
+    /// The scene with only the vehicles `keep` accepts, in their order.
+    pub fn retain(&self, mut keep: impl FnMut(&MainVehicle) -> bool) -> Self {
+        let mut out = *self;
+        out.len = 0;
+        for v in self.vehicles() {
+            if keep(v) {
+                out.main[out.len] = *v;
+                out.len += 1;
+            }
+        }
         out
+    }
+
+    /// The scene with its vehicles in the order of their positions, ties by id: the lane
+    /// order an observation implies.
+    pub fn sorted(&self) -> Self {
+        let mut out = *self;
+        // Unstable (no buffer to allocate), ties broken by id so the order is determined.
+        out.main[..self.len]
+            .sort_unstable_by(|a, b| a.lon.s.total_cmp(&b.lon.s).then(a.id.cmp(&b.id)));
+        out
+    }
+
+    /// The ego is in the main lane (past the merge point) less than `length` from a
+    /// main-lane vehicle, centre to centre: a collision where the ramp is a lane of its own
+    /// up to the merge point.
+    #[inline]
+    pub fn ego_collides(&self, length: f64) -> bool {
+        let e = self.ego.s;
+        e >= 0.0 && self.vehicles().iter().any(|v| (e - v.lon.s).abs() < length)
     }
 
     /// The index of the vehicle named `id`, if it is in the scene.

@@ -234,12 +234,11 @@ impl<const N: usize> StreamWorld<N> {
     /// and speeds with the sensor's noise; the ego exact.
     pub fn observe<R: Rng + ?Sized>(&self, rng: &mut R) -> StreamScene<N> {
         let e = self.scene.ego.s;
-        let mut seen = [MainVehicle {
-            lon: Lon::default(),
-            driver: MainDriver::ConstantSpeed,
-            id: 0,
-        }; N];
-        let mut n = 0;
+        let (range, pos_std, speed_std) = (
+            self.cfg.sensing_range,
+            self.cfg.position_std,
+            self.cfg.speed_std,
+        );
         let noise = |x: f64, std: f64, rng: &mut R| {
             if std > 0.0 {
                 let z: f64 = rand_distr::StandardNormal.sample(rng);
@@ -248,16 +247,12 @@ impl<const N: usize> StreamWorld<N> {
                 x
             }
         };
-        for v in self.scene.vehicles() {
-            if (v.lon.s - e).abs() <= self.cfg.sensing_range {
-                let mut o = *v;
-                o.lon.s = noise(v.lon.s, self.cfg.position_std, rng);
-                o.lon.v = noise(v.lon.v, self.cfg.speed_std, rng);
-                seen[n] = o;
-                n += 1;
-            }
-        }
-        self.scene.with_only(&seen[..n])
+        self.scene
+            .retain(|v| (v.lon.s - e).abs() <= range)
+            .map_vehicles(|v| {
+                v.lon.s = noise(v.lon.s, pos_std, rng);
+                v.lon.v = noise(v.lon.v, speed_std, rng);
+            })
     }
 
     /// One step with the ego holding `jerk`; the ending, once there is one.
@@ -266,11 +261,10 @@ impl<const N: usize> StreamWorld<N> {
             return self.outcome.end;
         }
         let was_before = self.scene.ego.s < 0.0;
-        let length = self.model.length;
         // Who reacts to the ego at the step's start, by lane index (a step keeps the order).
         let mut reacting = [false; N];
         for (i, r) in reacting.iter_mut().enumerate().take(self.scene.len()) {
-            *r = self.scene.reacts_to_ego(i, length);
+            *r = self.scene.reacts_to_ego(i);
         }
         self.scene = self.scene.step(&self.model, jerk, self.cfg.dt);
         for (v, &r) in self.scene.vehicles().iter().zip(&reacting) {
@@ -294,15 +288,13 @@ impl<const N: usize> StreamWorld<N> {
     fn measure(&mut self) {
         let m = &self.model;
         let e = self.scene.ego;
-        let mut collided = false;
         for v in self.scene.vehicles() {
             let d = m.road.merge_main_distance(e.s, v.lon.s);
             self.outcome.min_distance = self.outcome.min_distance.min(d);
-            // The ramp is a lane of its own up to the merge point (AutonomousMerging.jl's
-            // road): the ego touches a main-lane car once it is in their lane.
-            collided |= e.s >= 0.0 && (e.s - v.lon.s).abs() < m.length;
         }
-        self.outcome.end = if collided {
+        // The ramp is a lane of its own up to the merge point (AutonomousMerging.jl's road):
+        // the ego touches a main-lane car once it is in their lane.
+        self.outcome.end = if self.scene.ego_collides(m.length) {
             Some(StreamEnd::Collision)
         } else if e.s >= self.cfg.end_past_merge {
             Some(StreamEnd::Merged)

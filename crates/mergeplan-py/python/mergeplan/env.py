@@ -46,6 +46,18 @@ def _spaces(config: Config, continuous: bool) -> tuple[np.ndarray, spaces.Space,
     return actions, action_space, spaces.Box(bounds[:, 0], bounds[:, 1], dtype=np.float64)
 
 
+def _reset_args(seed: Any, options: dict[str, Any] | None) -> tuple[int | None, float | None]:
+    """A reset's seed and its ``options["c"]``, checked (``ValueError`` naming what is wrong)."""
+    if seed is not None and not (isinstance(seed, (int, np.integer)) and 0 <= int(seed) < 2**64):
+        raise ValueError(f"seed = {seed!r} is out of range; allowed: integers in [0, 2^64)")
+    options = dict(options or {})
+    unknown = set(options) - {"c"}
+    if unknown:
+        raise ValueError(f"reset options {sorted(unknown)}: the only option is 'c'")
+    c = MergeEnv._check_c(options["c"]) if "c" in options else None
+    return (None if seed is None else int(seed)), c
+
+
 class MergeEnv(gymnasium.Env):
     """The merge as a gymnasium environment.
 
@@ -133,19 +145,11 @@ class MergeEnv(gymnasium.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        if seed is not None and not (isinstance(seed, (int, np.integer)) and 0 <= int(seed) < 2**64):
-            raise ValueError(f"seed = {seed!r} is out of range; allowed: integers in [0, 2^64)")
-        super().reset(seed=None if seed is None else int(seed))
-        options = dict(options or {})
-        unknown = set(options) - {"c"}
-        if unknown:
-            raise ValueError(f"reset options {sorted(unknown)}: the only option is 'c'")
-        if seed is None:
-            world_seed = int(self.np_random.integers(0, 2**63))
-        else:
-            world_seed = int(seed)
-        if "c" in options:
-            c = self._check_c(options["c"])
+        seed, c_option = _reset_args(seed, options)
+        super().reset(seed=seed)
+        world_seed = int(self.np_random.integers(0, 2**63)) if seed is None else seed
+        if c_option is not None:
+            c = c_option
         elif self._c is not None:
             c = float(self._c)
         else:

@@ -16,7 +16,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mergeplan._core import VectorWorld
-from mergeplan.env import MergeEnv, _config, _spaces
+from mergeplan.env import MergeEnv, _config, _reset_args, _spaces
 
 #: Termination codes from Rust, in order (0: the episode goes on, or was just reset).
 TERMINATIONS = (None, "past_merge", "collision", "time_limit")
@@ -97,15 +97,9 @@ class MergeVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         if isinstance(seed, (list, tuple)):
             raise ValueError("seed: one integer seeds every world (world i from (seed, i)); a list is not supported")
-        if seed is not None and not (isinstance(seed, (int, np.integer)) and 0 <= int(seed) < 2**64):
-            raise ValueError(f"seed = {seed!r} is out of range; allowed: integers in [0, 2^64)")
-        super().reset(seed=None if seed is None else int(seed))
-        options = dict(options or {})
-        unknown = set(options) - {"c"}
-        if unknown:
-            raise ValueError(f"reset options {sorted(unknown)}: the only option is 'c'")
-        c = MergeEnv._check_c(options["c"]) if "c" in options else None
-        s = int(self.np_random.integers(0, 2**63)) if seed is None else int(seed)
+        seed, c = _reset_args(seed, options)
+        super().reset(seed=seed)
+        s = int(self.np_random.integers(0, 2**63)) if seed is None else seed
         obs = self._obs(self._world.reset(s, c))
         self._started = True
         return obs, self._episodes({}, np.ones(self.num_envs, dtype=np.bool_))
